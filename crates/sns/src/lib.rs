@@ -1,1 +1,38 @@
-//! placeholder
+//! # sns — Synthetic Nervous Systems with time-history-dependent modulation
+//!
+//! Description, compilation and stepping of networks of normalized
+//! non-spiking neurons (the paper's Eqs 1-11, R = 1):
+//!
+//! - [`NetworkSpec`]: plain, validated, serializable data (neurons,
+//!   synapses, modulatory links, inputs), read from and written to TOML;
+//! - [`compile`] checks a spec once and lays it out as sparse rows;
+//! - [`Network::step`] advances a [`State`] by one time step, infallibly and
+//!   without allocating; [`Network::step_batch`] steps many states at once;
+//! - [`subnet`]: functional subnetworks built from the function they perform;
+//! - [`io`]: input and recording CSV files, atomic writes.
+//!
+//! It does not know about grasping: the pick-and-place controller lives in
+//! the `pnp` crate and only produces a [`NetworkSpec`].
+//!
+//! ```
+//! use sns::{compile, NetworkSpec, NeuronSpec};
+//! let mut spec = NetworkSpec::default();
+//! spec.add_neuron(NeuronSpec::new("n", 0.1));
+//! spec.add_input("x", "n", 1.0);
+//! let net = compile(&spec, 0.01).unwrap();
+//! let mut s = net.state();
+//! net.step(&mut s, &[0.5]);
+//! // h_1 = z * 0.5 with z = dt / (tau + dt) = 1/11
+//! assert!((s.h()[0] - 0.5 / 11.0).abs() < 1e-15);
+//! ```
+
+pub mod error;
+pub mod io;
+pub mod network;
+pub mod random;
+pub mod spec;
+pub mod subnet;
+
+pub use error::{CsvError, FileError, ItemRef, SpecError};
+pub use network::{compile, delay_steps, BatchState, Network, State, Var};
+pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};

@@ -1,0 +1,155 @@
+//! Errors of the `sns` crate: every variant names the culprit (file, line,
+//! item, field, value) so that a message alone tells the user what to fix.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// Which item of a [`crate::NetworkSpec`] an error is about.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ItemRef {
+    /// The TOML table name: `neuron`, `synapse`, `modulatory`, `input`, `modulation` or `network`.
+    pub kind: &'static str,
+    /// Zero-based position within its kind (0 for `modulation` and `network`).
+    pub index: usize,
+    /// A human label, for example the neuron name or `grasp -> lift`.
+    pub label: String,
+}
+
+impl fmt::Display for ItemRef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.kind {
+            "modulation" | "network" => write!(f, "[{}]", self.kind),
+            _ if self.label.is_empty() => write!(f, "{} #{}", self.kind, self.index + 1),
+            _ => write!(f, "{} #{} ({})", self.kind, self.index + 1, self.label),
+        }
+    }
+}
+
+/// A network description that cannot be compiled, or a TOML text that is not one.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecError {
+    /// A number outside its allowed range (or not finite).
+    #[error("{item}: {field} = {value} is not allowed ({rule})")]
+    InvalidValue {
+        item: ItemRef,
+        field: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+    /// Two neurons share a name.
+    #[error("{item}: duplicate neuron name {name:?}")]
+    DuplicateName { item: ItemRef, name: String },
+    /// A name that is empty or not usable as a CSV column.
+    #[error("{item}: {field} {name:?} is not a valid name (non-empty, no commas, quotes or line breaks)")]
+    BadName {
+        item: ItemRef,
+        field: &'static str,
+        name: String,
+    },
+    /// A reference to a neuron that does not exist.
+    #[error("{item}: {field} = {name:?} names no neuron of this network")]
+    UnknownNeuron {
+        item: ItemRef,
+        field: &'static str,
+        name: String,
+    },
+    /// The network has no neurons at all.
+    #[error("the network has no neurons (add at least one [[neuron]])")]
+    NoNeurons,
+    /// The time step is not a positive finite number.
+    #[error("dt = {0} s is not allowed (must be finite and > 0)")]
+    BadDt(f64),
+    /// The file is empty (or only whitespace and comments).
+    #[error("the file is empty")]
+    EmptyFile,
+    /// TOML syntax or schema error (unknown field, wrong type ...).
+    #[error("{message}")]
+    Toml {
+        message: String,
+        /// One-based line of the error, when the parser knows it.
+        line: Option<usize>,
+    },
+}
+
+impl SpecError {
+    /// The field the error is about, if it is about one.
+    pub fn field(&self) -> Option<&'static str> {
+        match self {
+            SpecError::InvalidValue { field, .. }
+            | SpecError::BadName { field, .. }
+            | SpecError::UnknownNeuron { field, .. } => Some(field),
+            SpecError::DuplicateName { .. } => Some("name"),
+            _ => None,
+        }
+    }
+
+    /// The item the error is about, if it is about one.
+    pub fn item(&self) -> Option<&ItemRef> {
+        match self {
+            SpecError::InvalidValue { item, .. }
+            | SpecError::DuplicateName { item, .. }
+            | SpecError::BadName { item, .. }
+            | SpecError::UnknownNeuron { item, .. } => Some(item),
+            _ => None,
+        }
+    }
+}
+
+/// An error while reading or writing a network file.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The file was read but its content is not a valid network.
+    #[error("{}{}: {source}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Spec {
+        path: PathBuf,
+        /// One-based line of the offending item, when known.
+        line: Option<usize>,
+        source: SpecError,
+    },
+}
+
+/// An error in a CSV file of inputs or recorded outputs.
+#[derive(Debug, thiserror::Error)]
+pub enum CsvError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The header lacks a column the network needs.
+    #[error("{path}: header has no column {column:?} (the network's inputs are: {expected})")]
+    MissingColumn {
+        path: PathBuf,
+        column: String,
+        expected: String,
+    },
+    /// A header names the same column twice.
+    #[error("{path}: header names column {column:?} twice")]
+    DuplicateColumn { path: PathBuf, column: String },
+    /// A row whose cell count differs from the header's.
+    #[error("{path}: row {row} has {found} cells, the header has {expected}")]
+    Ragged {
+        path: PathBuf,
+        row: usize,
+        found: usize,
+        expected: usize,
+    },
+    /// A cell that is not a finite number.
+    #[error("{path}: row {row}, column {column:?}: {value:?} is not a finite number")]
+    BadCell {
+        path: PathBuf,
+        row: usize,
+        column: String,
+        value: String,
+    },
+    /// Any other CSV syntax problem.
+    #[error("{path}: {message}")]
+    Syntax { path: PathBuf, message: String },
+}

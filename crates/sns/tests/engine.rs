@@ -1,0 +1,472 @@
+//! The engine against analytic solutions, invariants and goldens.
+
+use proptest::prelude::*;
+use sns::subnet::{self, Source};
+use sns::{compile, delay_steps, Network, NetworkSpec, NeuronSpec, State};
+
+const DT: f64 = 1.0 / 240.0;
+
+fn run(net: &Network, s: &mut State, x: &[f64], steps: usize) {
+    for _ in 0..steps {
+        net.step(s, x);
+    }
+}
+
+/// FNV-1a over the bits of a trace: a digest that changes with any bit.
+fn fnv(values: impl IntoIterator<Item = f64>) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+#[test]
+fn single_neuron_matches_exact_discrete_solution() {
+    // tau dh/dt = -h + x, backward Euler: h_t = x + (h_0 - x) (1 - z)^t, z = dt/(tau+dt).
+    let (tau, x, h0) = (0.05, 0.7, -0.3);
+    let mut spec = NetworkSpec::default();
+    spec.add_neuron(NeuronSpec::new("n", tau).init(h0));
+    spec.add_input("x", "n", 1.0);
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    let z = DT / (tau + DT);
+    for t in 1..=500 {
+        net.step(&mut s, &[x]);
+        let exact = x + (h0 - x) * (1.0 - z).powi(t);
+        assert!(
+            (s.h()[0] - exact).abs() < 1e-13,
+            "t={t}: {} vs {exact}",
+            s.h()[0]
+        );
+        assert_eq!(s.y()[0], s.h()[0].clamp(0.0, 1.0));
+    }
+}
+
+#[test]
+fn tau_zero_follows_h_hat_within_the_step() {
+    let mut spec = NetworkSpec::default();
+    spec.add_neuron(NeuronSpec::new("n", 0.0).bias(0.25));
+    spec.add_input("x", "n", 2.0);
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    net.step(&mut s, &[0.1]);
+    // h_1 = b + G x = 0.25 + 0.2
+    assert!((s.h()[0] - 0.45).abs() < 1e-15);
+}
+
+#[test]
+fn steady_state_current_synapse() {
+    // h = b + W y + G x with a constant presynaptic y = 0.8 (bias 0.8).
+    let mut spec = NetworkSpec::default();
+    spec.add_neuron(NeuronSpec::new("pre", 0.01).init(0.8).bias(0.8));
+    spec.add_neuron(NeuronSpec::new("post", 0.05).bias(0.1));
+    spec.add_synapse("pre", "post", 0.5, 0.0);
+    spec.add_input("x", "post", 0.25);
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    run(&net, &mut s, &[0.4], 3000);
+    // 0.1 + 0.5 * 0.8 + 0.25 * 0.4 = 0.6
+    assert!((s.h()[1] - 0.6).abs() < 1e-12, "{}", s.h()[1]);
+}
+
+#[test]
+fn steady_state_conductance_synapses() {
+    // h = (b + sum g E y) / (1 + sum g y); pre at y = 1 and y = 0.5,
+    // synapse 1: g = 2, E = 0.9; synapse 2: g = 1, E = -0.5; b = 0.2.
+    let mut spec = NetworkSpec::default();
+    spec.add_neuron(NeuronSpec::new("a", 0.01).init(1.0).bias(1.0));
+    spec.add_neuron(NeuronSpec::new("b", 0.01).init(0.5).bias(0.5));
+    spec.add_neuron(NeuronSpec::new("post", 0.05).bias(0.2));
+    spec.add_synapse("a", "post", 2.0 * 0.9, 2.0);
+    spec.add_synapse("b", "post", 1.0 * -0.5, 1.0);
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    run(&net, &mut s, &[], 4000);
+    let expected = (0.2 + 1.8 * 1.0 - 0.5 * 0.5) / (1.0 + 2.0 * 1.0 + 1.0 * 0.5);
+    assert!((s.h()[2] - expected).abs() < 1e-12, "{}", s.h()[2]);
+}
+
+fn modulation_pair(tau_m: f64, beta: f64, delay: f64, k: f64, alpha: i64) -> NetworkSpec {
+    // "pre" follows its input within the step (tau 0) and modulates "post".
+    let mut spec = NetworkSpec::default();
+    spec.modulation.tau_m = tau_m;
+    spec.modulation.beta = beta;
+    spec.modulation.delay = delay;
+    spec.add_neuron(NeuronSpec::new("pre", 0.0));
+    spec.add_neuron(NeuronSpec::new("post", 0.0).bias(0.5).modulated(k, alpha));
+    spec.add_input("drive", "pre", 1.0);
+    spec.add_modulatory("pre", "post", 1.0);
+    spec
+}
+
+/// First time (s) at which `trace` crosses `level` (interpolated between steps).
+fn crossing(trace: &[f64], level: f64, dt: f64) -> f64 {
+    for t in 1..trace.len() {
+        let (a, b) = (trace[t - 1], trace[t]);
+        if (a - level) * (b - level) <= 0.0 && a != b {
+            return dt * ((t - 1) as f64 + (level - a) / (b - a));
+        }
+    }
+    f64::NAN
+}
+
+#[test]
+fn modulation_builds_up_with_tau_m_and_decays_with_tau_m_over_beta() {
+    let (tau_m, beta) = (1.2, 0.1);
+    let dt = 0.001;
+    let net = compile(&modulation_pair(tau_m, beta, 0.0, 4.0, -1), dt).unwrap();
+    let post = net.index_of("post").unwrap();
+    let mut s = net.state();
+    // Build-up under u = 1: a -> 1 with time constant tau_m.
+    let mut up = vec![0.0];
+    for _ in 0..(8.0 * tau_m / dt) as usize {
+        net.step(&mut s, &[1.0]);
+        up.push(s.a()[post]);
+    }
+    let rise = crossing(&up, 1.0 - (-1.0f64).exp(), dt);
+    assert!((rise - tau_m).abs() / tau_m < 0.02, "rise time {rise}");
+    // Decay under u = 0: time constant tau_m / beta.
+    let a0 = s.a()[post];
+    let mut down = vec![a0];
+    for _ in 0..(3.0 * tau_m / beta / dt) as usize {
+        net.step(&mut s, &[0.0]);
+        down.push(s.a()[post]);
+    }
+    // One step of delay: u is still 1 on the first step.
+    let fall = crossing(&down[1..], down[1] * (-1.0f64).exp(), dt);
+    let expected = tau_m / beta;
+    assert!(
+        (fall - expected).abs() / expected < 0.02,
+        "decay time {fall}"
+    );
+    // alpha = -1 divides the output: y = 0.5 / (1 + k a).
+    let y = s.y()[post];
+    assert!((y - 0.5 / (1.0 + 4.0 * s.a()[post])).abs() < 1e-15);
+}
+
+#[test]
+fn modulation_update_is_the_backward_euler_step() {
+    // a_t = (u + (tau_m/dt) a_{t-1}) / (c + tau_m/dt), the authors' form.
+    let (tau_m, beta, dt) = (1.0, 0.3, 0.01);
+    let net = compile(&modulation_pair(tau_m, beta, 0.0, 1.0, 1), dt).unwrap();
+    let post = net.index_of("post").unwrap();
+    let mut s = net.state();
+    let mut a_prev = 0.0;
+    let mut u = 0.0; // pre's output one step ago
+    for t in 0..300 {
+        let drive = if t < 150 { 0.6 } else { 0.0 };
+        net.step(&mut s, &[drive]);
+        let c = beta + (1.0 - beta) * u;
+        let expected = (u + tau_m / dt * a_prev) / (c + tau_m / dt);
+        assert!((s.a()[post] - expected).abs() < 1e-14, "t={t}");
+        a_prev = s.a()[post];
+        u = s.y()[0];
+    }
+}
+
+#[test]
+fn delay_is_exactly_d_steps() {
+    for (delay, dt) in [(2.0, 0.01), (1.0, DT), (0.0, DT), (0.0123, 0.001)] {
+        let d = delay_steps(delay, dt);
+        assert_eq!(d, ((delay / dt + 0.5).floor() as usize).max(1));
+        let net = compile(&modulation_pair(1.0, 0.1, delay, 1.0, 1), dt).unwrap();
+        let post = net.index_of("post").unwrap();
+        let mut s = net.state();
+        let on = 7; // pre switches on at step 7
+        for t in 1..=on + d + 3 {
+            net.step(&mut s, &[if t >= on { 1.0 } else { 0.0 }]);
+            let a = s.a()[post];
+            if t < on + d {
+                assert_eq!(
+                    a,
+                    0.0,
+                    "delay {delay}: a moved at step {t} before {}",
+                    on + d
+                );
+            } else {
+                assert!(a > 0.0, "delay {delay}: a still 0 at step {t}");
+            }
+        }
+    }
+}
+
+#[test]
+fn beta_zero_and_no_input_holds_a() {
+    let net = compile(&modulation_pair(1.0, 0.0, 0.0, 1.0, 1), 0.01).unwrap();
+    let mut s = net.state();
+    run(&net, &mut s, &[1.0], 100);
+    let a = s.a()[1];
+    run(&net, &mut s, &[0.0], 2);
+    let held = s.a()[1];
+    run(&net, &mut s, &[0.0], 1000);
+    assert!(a > 0.0);
+    assert_eq!(s.a()[1], held);
+}
+
+fn golden_network() -> NetworkSpec {
+    let mut spec = modulation_pair(0.8, 0.2, 0.1, 3.0, 1);
+    spec.add_neuron(NeuronSpec::new("c", 0.03).bias(-0.1).init(0.2));
+    spec.add_synapse("post", "c", 1.5, 0.4);
+    spec.add_synapse("c", "pre", -0.3, 0.1);
+    spec.add_input("drive", "c", 0.5);
+    spec
+}
+
+#[test]
+fn golden_digest_of_a_fixed_trace() {
+    let net = compile(&golden_network(), 0.005).unwrap();
+    let mut s = net.state();
+    let mut trace = Vec::new();
+    for t in 0..2000 {
+        let x = ((t as f64) * 0.01).sin().abs();
+        net.step(&mut s, &[x]);
+        trace.extend_from_slice(s.h());
+        trace.extend_from_slice(s.y());
+        trace.extend_from_slice(s.a());
+    }
+    assert_eq!(format!("{:016x}", fnv(trace)), "d3fa5d65da7d445b");
+}
+
+#[test]
+fn batch_equals_single_bit_for_bit() {
+    let spec = sns::random::random_spec(60, 0.1, 7);
+    let net = compile(&spec, DT).unwrap();
+    let (b, nin) = (5, net.input_names().len());
+    let mut batch = net.batch_state(b);
+    let mut singles: Vec<State> = (0..b).map(|_| net.state()).collect();
+    for t in 0..600 {
+        let x: Vec<f64> = (0..b * nin)
+            .map(|i| ((t * 31 + i * 7) % 13) as f64 / 13.0)
+            .collect();
+        net.step_batch(&mut batch, &x);
+        for (k, s) in singles.iter_mut().enumerate() {
+            net.step(s, &x[k * nin..(k + 1) * nin]);
+        }
+    }
+    for (k, s) in singles.iter().enumerate() {
+        assert_eq!(&batch.get(k), s, "state {k} differs");
+    }
+}
+
+#[test]
+fn toml_round_trip_is_lossless() {
+    let mut spec = golden_network();
+    spec.dt = Some(0.004166667);
+    spec.neurons[2].tau_m = Some(0.3);
+    spec.neurons[2].beta = Some(0.0);
+    spec.synapses[0].w = 1.0 / 3.0;
+    let text = spec.to_toml_string();
+    let back = NetworkSpec::from_toml_str(&text).unwrap();
+    assert_eq!(back, spec);
+    assert_eq!(back.to_toml_string(), text);
+}
+
+// ---- functional subnetworks -------------------------------------------------
+
+fn settle(spec: &NetworkSpec, x: &[f64], steps: usize) -> (Network, State) {
+    let net = compile(spec, DT).unwrap();
+    let mut s = net.state();
+    run(&net, &mut s, x, steps);
+    (net, s)
+}
+
+fn source_neuron(spec: &mut NetworkSpec, name: &str, level: f64) {
+    spec.add_neuron(NeuronSpec::new(name, 0.01).bias(level).init(level));
+}
+
+#[test]
+fn subnet_transmission() {
+    let mut spec = NetworkSpec::default();
+    source_neuron(&mut spec, "a", 0.6);
+    spec.add_neuron(NeuronSpec::new("cur", 0.05));
+    spec.add_neuron(NeuronSpec::new("cond", 0.05));
+    spec.add_neuron(NeuronSpec::new("full", 0.05));
+    source_neuron(&mut spec, "one", 1.0);
+    subnet::transmission(&mut spec, "a", "cur", 0.5);
+    subnet::transmission_conductance(&mut spec, "a", "cond", 0.5, 2.0).unwrap();
+    subnet::transmission_conductance(&mut spec, "one", "full", 0.5, 2.0).unwrap();
+    assert!(subnet::transmission_conductance(&mut spec, "a", "cond", 0.5, 0.4).is_err());
+    let (net, s) = settle(&spec, &[], 4000);
+    let h = |n: &str| s.h()[net.index_of(n).unwrap()];
+    assert!((h("cur") - 0.3).abs() < 1e-12); // k y = 0.5 * 0.6
+    let g: f64 = 0.5 / (2.0 - 0.5);
+    assert!((h("cond") - g * 2.0 * 0.6 / (1.0 + g * 0.6)).abs() < 1e-12);
+    assert!((h("full") - 0.5).abs() < 1e-12); // exactly k at y = 1
+}
+
+#[test]
+fn subnet_addition_subtraction_division_multiplication() {
+    let mut spec = NetworkSpec::default();
+    source_neuron(&mut spec, "a", 0.6);
+    source_neuron(&mut spec, "b", 0.25);
+    for n in ["sum", "diff", "div"] {
+        spec.add_neuron(NeuronSpec::new(n, 0.05));
+    }
+    subnet::addition(&mut spec, "a", "b", "sum");
+    subnet::subtraction(&mut spec, "a", "b", "diff");
+    subnet::transmission(&mut spec, "a", "div", 1.0);
+    subnet::division(&mut spec, "b", "div", 0.2).unwrap();
+    subnet::multiplication(&mut spec, "a", "b", "prod", 0.05, 0.01).unwrap();
+    assert!(subnet::division(&mut spec, "b", "div", 0.0).is_err());
+    let (net, s) = settle(&spec, &[], 6000);
+    let h = |n: &str| s.h()[net.index_of(n).unwrap()];
+    assert!((h("sum") - 0.85).abs() < 1e-12);
+    assert!((h("diff") - 0.35).abs() < 1e-12);
+    // 0.6 / (1 + (1/0.2 - 1) * 0.25) = 0.3
+    assert!((h("div") - 0.3).abs() < 1e-12);
+    // 0.6 / (1 + 99 * (1 - 0.25))
+    assert!((h("prod") - 0.6 / (1.0 + 99.0 * 0.75)).abs() < 1e-12);
+}
+
+#[test]
+fn subnet_integrator_rate() {
+    let tau = 3.3;
+    let mut spec = NetworkSpec::default();
+    let int = subnet::integrator(&mut spec, "jaw", tau, 0.0);
+    subnet::connect(&mut spec, Source::Input("up"), &int.pos, 1.0);
+    subnet::connect(&mut spec, Source::Input("down"), &int.neg, 1.0);
+    let net = compile(&spec, DT).unwrap();
+    let (p, n) = (
+        net.index_of(&int.pos).unwrap(),
+        net.index_of(&int.neg).unwrap(),
+    );
+    let mut s = net.state();
+    let drive = 0.2;
+    let steps = 240;
+    run(&net, &mut s, &[drive, 0.0], steps);
+    // d_t = d_{t-1} + z * drive exactly, z = dt/(tau+dt), while 0 < h < 1.
+    let d = s.y()[p] - s.y()[n];
+    let z = DT / (tau + DT);
+    assert!((d - steps as f64 * z * drive).abs() < 1e-12, "{d}");
+    // Hold: without drive the difference stays (line attractor).
+    run(&net, &mut s, &[0.0, 0.0], 2000);
+    let held = s.y()[p] - s.y()[n];
+    assert!((held - d).abs() < 1e-12);
+    assert!((s.y()[p] + s.y()[n] - 1.0).abs() < 1e-3);
+}
+
+#[test]
+fn subnet_differentiator_ramp() {
+    let (tf, ts, gain, r) = (0.02, 0.1, 5.0, 0.5);
+    let mut spec = NetworkSpec::default();
+    subnet::differentiator(&mut spec, "d", Source::Input("x"), tf, ts, gain);
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    let out = net.index_of("d").unwrap();
+    for t in 1..=360 {
+        net.step(&mut s, &[0.05 + r * t as f64 * DT]);
+    }
+    // gain * r * (tau_slow - tau_fast) = 5 * 0.5 * 0.08 = 0.2
+    assert!((s.h()[out] - 0.2).abs() < 1e-6, "{}", s.h()[out]);
+}
+
+#[test]
+fn subnet_threshold_is_steep() {
+    let mut spec = NetworkSpec::default();
+    subnet::threshold(
+        &mut spec,
+        "far",
+        0.0,
+        0.08,
+        1000.0,
+        &[(Source::Input("dx"), 1.0), (Source::Input("dy"), 1.0)],
+    );
+    let net = compile(&spec, DT).unwrap();
+    for (dx, dy, expected) in [(0.05, 0.02, 0.0), (0.05, 0.0305, 0.5), (0.1, 0.0, 1.0)] {
+        let mut s = net.state();
+        net.step(&mut s, &[dx, dy]);
+        // clip(1000 (dx + dy - 0.08), 0, 1)
+        assert!(
+            (s.y()[0] - expected).abs() < 1e-9,
+            "{dx} {dy}: {}",
+            s.y()[0]
+        );
+    }
+}
+
+// ---- invariants -------------------------------------------------------------
+
+fn arb_spec() -> impl Strategy<Value = (NetworkSpec, f64)> {
+    let n = 1usize..8;
+    n.prop_flat_map(|n| {
+        let neuron = (
+            0.0f64..0.5,
+            -2.0f64..2.0,
+            -1.0f64..2.0,
+            0.0f64..10.0,
+            prop::bool::ANY,
+            0.01f64..3.0,
+            0.0f64..0.2,
+            0.0f64..=1.0,
+        );
+        let syn = (0..n, 0..n, -3.0f64..3.0, 0.0f64..3.0);
+        let modl = (0..n, 0..n, 0.0f64..2.0);
+        (
+            prop::collection::vec(neuron, n),
+            prop::collection::vec(syn, 0..20),
+            prop::collection::vec(modl, 0..6),
+            prop::collection::vec((0..n, -2.0f64..2.0), 0..4),
+            0.0005f64..0.05,
+        )
+            .prop_map(|(neurons, syns, mods, inputs, dt)| {
+                let mut spec = NetworkSpec::default();
+                for (i, (tau, bias, init, k, amp, tau_m, delay, beta)) in
+                    neurons.into_iter().enumerate()
+                {
+                    spec.add_neuron(
+                        NeuronSpec::new(format!("n{i}"), tau)
+                            .bias(bias)
+                            .init(init)
+                            .modulated(k, if amp { 1 } else { -1 })
+                            .modulation(tau_m, delay, beta),
+                    );
+                }
+                for (f, t, w, v) in syns {
+                    spec.add_synapse(&format!("n{f}"), &format!("n{t}"), w, v);
+                }
+                for (f, t, w) in mods {
+                    spec.add_modulatory(&format!("n{f}"), &format!("n{t}"), w);
+                }
+                for (i, (t, g)) in inputs.into_iter().enumerate() {
+                    spec.add_input(&format!("x{i}"), &format!("n{t}"), g);
+                }
+                (spec, dt)
+            })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn any_valid_spec_steps_finite_with_bounded_a((spec, dt) in arb_spec()) {
+        let net = compile(&spec, dt).unwrap();
+        let n = net.len();
+        let mut s = net.state();
+        let nin = net.input_names().len();
+        // y history to recompute u_t = Wm y_{t-d} independently.
+        let mut ys: Vec<Vec<f64>> = vec![s.y().to_vec()];
+        let mut max_u = vec![0.0f64; n];
+        for t in 1..=1000usize {
+            let x: Vec<f64> = (0..nin).map(|i| ((t + i) % 7) as f64 / 3.0 - 1.0).collect();
+            net.step(&mut s, &x);
+            prop_assert!(s.is_finite(), "non-finite at step {}", t);
+            for (to, nspec) in spec.neurons.iter().enumerate() {
+                let d = delay_steps(nspec.delay.unwrap(), dt);
+                let past = &ys[t.saturating_sub(d)];
+                let u: f64 = spec.modulatory.iter()
+                    .filter(|m| m.to == nspec.name)
+                    .map(|m| m.weight * past[net.index_of(&m.from).unwrap()])
+                    .sum();
+                max_u[to] = max_u[to].max(u);
+                let a = s.a()[to];
+                prop_assert!(a >= 0.0 && a <= max_u[to].max(1.0) * (1.0 + 1e-12),
+                    "a = {} outside [0, {}] at step {}", a, max_u[to].max(1.0), t);
+            }
+            ys.push(s.y().to_vec());
+        }
+    }
+}
