@@ -1,1 +1,32 @@
-//! placeholder
+//! Trials, protocols, metrics, result files and plots for snsgrasp.
+//!
+//! So far this crate holds the result-file writers ([`files`]) and the
+//! declarative chart layer that draws the paper's figures ([`plot`]).
+
+use std::path::PathBuf;
+
+pub mod files;
+pub mod plot;
+
+/// Everything that can go wrong in `lab`; each variant names the culprit.
+#[derive(thiserror::Error, Debug)]
+pub enum LabError {
+    /// Reading, writing, syncing or renaming a file failed.
+    #[error("I/O error on {}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// Drawing a figure failed (a plotters backend or font error).
+    #[error("cannot draw figure {}: {message}", path.display())]
+    Plot { path: PathBuf, message: String },
+    /// Serializing rows to CSV failed.
+    #[error("cannot write CSV {}: {source}", path.display())]
+    Csv { path: PathBuf, source: csv::Error },
+    /// Serializing a value to JSON failed.
+    #[error("cannot write JSON {}: {source}", path.display())]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+}

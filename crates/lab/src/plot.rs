@@ -1,0 +1,533 @@
+//! A small declarative chart layer over `plotters` for the paper's figures.
+//!
+//! Describe a [`Figure`] as plain data — a grid of [`Panel`]s, each with
+//! [`Series`] (lines and/or markers, optional SEM whiskers) and [`Band`]s
+//! (vertical shaded spans, e.g. the phases of a grasp) — then render it to PNG
+//! and/or SVG. Axis labels are printed exactly as given, so put the units in
+//! them (`"time (s)"`, `"pressure (psi)"`).
+//!
+//! Text is drawn with the Ubuntu Light font shipped inside the
+//! `epaint_default_fonts` crate, registered with plotters' `ab_glyph` font
+//! table under the family name [`FONT_FAMILY`]; no system font is needed.
+//!
+//! This is not a general plotting library: there is one axis type (linear
+//! `f64`), one legend position (upper right) and a fixed visual style.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use image::ImageEncoder;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::register_font;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::files::write_atomic;
+use crate::LabError;
+
+/// The font family every text element uses. The Ubuntu Light bytes are
+/// registered under plotters' generic name, so plotters' own defaults (which
+/// ask for `"sans-serif"`) also find a font, and SVG viewers that lack Ubuntu
+/// fall back to their own sans-serif face.
+pub const FONT_FAMILY: &str = "sans-serif";
+
+/// Height (px) of the strip above the panels that holds [`Figure::title`].
+pub const TITLE_HEIGHT: u32 = 44;
+
+/// Series colours: the Okabe–Ito colour-blind-safe palette, reordered so the
+/// first colours are the most distinct on white (yellow last).
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0x00, 0x72, 0xB2), // blue
+    RGBColor(0xD5, 0x5E, 0x00), // vermillion
+    RGBColor(0x00, 0x9E, 0x73), // bluish green
+    RGBColor(0xCC, 0x79, 0xA7), // reddish purple
+    RGBColor(0xE6, 0x9F, 0x00), // orange
+    RGBColor(0x56, 0xB4, 0xE9), // sky blue
+    RGBColor(0x00, 0x00, 0x00), // black
+    RGBColor(0xF0, 0xE4, 0x42), // yellow
+];
+
+/// Band colours: [`PALETTE`] mixed 22 % colour / 78 % white, so series drawn
+/// over a band stay legible. Opaque, so the PNG and SVG look the same.
+pub const BAND_PALETTE: [RGBColor; 8] = [
+    lighten(PALETTE[0]),
+    lighten(PALETTE[1]),
+    lighten(PALETTE[2]),
+    lighten(PALETTE[3]),
+    lighten(PALETTE[4]),
+    lighten(PALETTE[5]),
+    lighten(PALETTE[6]),
+    lighten(PALETTE[7]),
+];
+
+const fn lighten(c: RGBColor) -> RGBColor {
+    const fn mix(v: u8) -> u8 {
+        ((v as u32 * 22 + 255 * 78) / 100) as u8
+    }
+    RGBColor(mix(c.0), mix(c.1), mix(c.2))
+}
+
+/// The colour of the `i`-th series of a panel (wraps after 8).
+pub fn series_color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// The shading colour for a band with colour index `i` (wraps after 8).
+pub fn band_color(i: usize) -> RGBColor {
+    BAND_PALETTE[i % BAND_PALETTE.len()]
+}
+
+/// How a series' points are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SeriesStyle {
+    /// A 2 px line through the points; a non-finite point breaks the line.
+    #[default]
+    Line,
+    /// A line with a filled circle at each point.
+    LineMarkers,
+    /// Filled circles only.
+    Markers,
+}
+
+/// One data series of a panel. Its colour is its index in [`Panel::series`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Series {
+    /// Legend text; an empty label gets no legend entry.
+    pub label: String,
+    /// `(x, y)` in the panel's axis units; points with a non-finite
+    /// coordinate are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Half-length of a vertical error bar (e.g. the SEM) per point, in y
+    /// units. Extra or missing entries are ignored; non-finite or negative
+    /// entries draw no bar.
+    pub y_err: Option<Vec<f64>>,
+    pub style: SeriesStyle,
+}
+
+impl Series {
+    /// A series without error bars.
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, style: SeriesStyle) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            y_err: None,
+            style,
+        }
+    }
+
+    /// Adds vertical error bars of half-length `y_err[i]` at point `i`.
+    pub fn with_y_err(mut self, y_err: Vec<f64>) -> Self {
+        self.y_err = Some(y_err);
+        self
+    }
+}
+
+/// A vertical shaded span from `x0` to `x1` (x units) over the full y range.
+/// Bands with the same label get one legend entry, in the colour of the first
+/// such band; give them the same `color` so the shading matches the legend.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Band {
+    pub x0: f64,
+    pub x1: f64,
+    /// Legend text; an empty label gets no legend entry.
+    pub label: String,
+    /// Index into [`BAND_PALETTE`] (wraps after 8).
+    pub color: usize,
+}
+
+/// One chart: title, axis labels (with units), series and bands.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub bands: Vec<Band>,
+    /// Fixed x range; `None` fits the data and bands with a 5 % margin.
+    pub x_range: Option<(f64, f64)>,
+    /// Fixed y range; `None` fits the data and error bars with a 5 % margin.
+    pub y_range: Option<(f64, f64)>,
+}
+
+impl Panel {
+    /// An empty panel with the given title and axis labels.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..Self::default()
+        }
+    }
+}
+
+/// Panels laid out row by row in a grid of `cols` columns.
+///
+/// The canvas is `cols * panel_size.0` px wide and
+/// `rows * panel_size.1` px tall (plus [`TITLE_HEIGHT`] when there is a
+/// title), where `rows = ceil(panels / cols)`, at least 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure {
+    pub title: Option<String>,
+    pub panels: Vec<Panel>,
+    /// Grid columns; 0 is treated as 1.
+    pub cols: usize,
+    /// Size of one panel cell in px (width, height).
+    pub panel_size: (u32, u32),
+}
+
+impl Default for Figure {
+    fn default() -> Self {
+        Self {
+            title: None,
+            panels: Vec::new(),
+            cols: 1,
+            panel_size: (640, 420),
+        }
+    }
+}
+
+impl Figure {
+    /// `(rows, cols)` of the panel grid, each at least 1.
+    pub fn grid(&self) -> (usize, usize) {
+        let cols = self.cols.max(1);
+        (self.panels.len().div_ceil(cols).max(1), cols)
+    }
+
+    /// Canvas size in px (width, height), saturating on overflow.
+    pub fn canvas_size(&self) -> (u32, u32) {
+        let (rows, cols) = self.grid();
+        let to_u32 = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+        let title = if self.title.is_some() {
+            TITLE_HEIGHT
+        } else {
+            0
+        };
+        (
+            self.panel_size.0.saturating_mul(to_u32(cols)),
+            self.panel_size
+                .1
+                .saturating_mul(to_u32(rows))
+                .saturating_add(title),
+        )
+    }
+
+    /// Renders to a PNG file at `path`, written atomically.
+    pub fn render_png(&self, path: &Path) -> Result<(), LabError> {
+        let err = |message: String| LabError::Plot {
+            path: path.to_path_buf(),
+            message,
+        };
+        let (w, h) = self.checked_size().map_err(err)?;
+        let mut rgb = vec![0u8; w as usize * h as usize * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            self.draw(&root).map_err(err)?;
+        }
+        let mut png = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut png)
+            .write_image(&rgb, w, h, image::ColorType::Rgb8)
+            .map_err(|e| err(format!("PNG encoding failed: {e}")))?;
+        write_atomic(path, &png)
+    }
+
+    /// Renders to an SVG file at `path`, written atomically. Text stays text
+    /// (`<text font-family="sans-serif">`).
+    pub fn render_svg(&self, path: &Path) -> Result<(), LabError> {
+        let err = |message: String| LabError::Plot {
+            path: path.to_path_buf(),
+            message,
+        };
+        let size = self.checked_size().map_err(err)?;
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+            self.draw(&root).map_err(err)?;
+        }
+        write_atomic(path, svg.as_bytes())
+    }
+
+    /// Renders `<stem>.png` and `<stem>.svg` (the suffixes are appended, so a
+    /// stem like `fig3.v2` keeps its dot).
+    pub fn render(&self, stem: &Path) -> Result<(), LabError> {
+        self.render_png(&with_suffix(stem, ".png"))?;
+        self.render_svg(&with_suffix(stem, ".svg"))
+    }
+
+    fn checked_size(&self) -> Result<(u32, u32), String> {
+        let (w, h) = self.canvas_size();
+        // Keep the RGB buffer well inside memory and the backends' i32 maths.
+        const MAX_SIDE: u32 = 1 << 14;
+        if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
+            return Err(format!(
+                "canvas {w}x{h} px is empty or larger than {MAX_SIDE} px a side"
+            ));
+        }
+        Ok((w, h))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        ensure_font()?;
+        let fail = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(fail)?;
+        let body = match &self.title {
+            Some(title) => {
+                let (top, body) = root.split_vertically(TITLE_HEIGHT);
+                let (w, h) = top.dim_in_pixel();
+                let style = TextStyle::from((FONT_FAMILY, 26).into_font())
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Center, VPos::Center));
+                top.draw_text(title, &style, (w as i32 / 2, h as i32 / 2))
+                    .map_err(fail)?;
+                body
+            }
+            None => root.clone(),
+        };
+        let cells = body.split_evenly(self.grid());
+        for (cell, panel) in cells.iter().zip(&self.panels) {
+            draw_panel(cell, panel).map_err(fail)?;
+        }
+        root.present().map_err(fail)
+    }
+}
+
+fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
+    let mut s = OsString::from(stem.as_os_str());
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// Registers the shipped font once per process.
+fn ensure_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        register_font(
+            FONT_FAMILY,
+            FontStyle::Normal,
+            epaint_default_fonts::UBUNTU_LIGHT,
+        )
+        .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err("the bundled Ubuntu Light font could not be parsed".to_string())
+    }
+}
+
+/// A range covering the finite `values` with a 5 % margin each side; a
+/// single value gets ±max(5 % of it, 0.5); no value gives (0, 1).
+fn auto_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 {
+        0.05 * span
+    } else {
+        (0.05 * lo.abs()).max(0.5)
+    };
+    (lo - pad, hi + pad)
+}
+
+/// A usable user range: ordered, finite and of non-zero width.
+fn fixed_range((a, b): (f64, f64)) -> (f64, f64) {
+    let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+    if lo.is_finite() && hi.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        auto_range([a, b].into_iter())
+    }
+}
+
+fn finite(&(x, y): &(f64, f64)) -> bool {
+    x.is_finite() && y.is_finite()
+}
+
+/// Maximal runs of consecutive finite points, so lines break at NaNs.
+fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    points
+        .split(|p| !finite(p))
+        .filter(|run| !run.is_empty())
+        .map(<[_]>::to_vec)
+        .collect()
+}
+
+/// `(x, y, half_length)` of each drawable error bar of `s`.
+fn error_bars(s: &Series) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
+    let errs = s.y_err.as_deref().unwrap_or(&[]);
+    s.points
+        .iter()
+        .zip(errs)
+        .filter(|(p, e)| finite(p) && e.is_finite() && **e >= 0.0)
+        .map(|(&(x, y), &e)| (x, y, e))
+}
+
+fn panel_ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
+    let x = panel.x_range.map(fixed_range).unwrap_or_else(|| {
+        let data = panel.series.iter().flat_map(|s| &s.points).map(|p| p.0);
+        let bands = panel.bands.iter().flat_map(|b| [b.x0, b.x1]);
+        auto_range(data.chain(bands))
+    });
+    let y = panel.y_range.map(fixed_range).unwrap_or_else(|| {
+        let data = panel.series.iter().flat_map(|s| &s.points).map(|p| p.1);
+        let bars = panel
+            .series
+            .iter()
+            .flat_map(error_bars)
+            .flat_map(|(_, y, e)| [y - e, y + e]);
+        auto_range(data.chain(bars))
+    });
+    (x, y)
+}
+
+const CAP_HALF_WIDTH_PX: i32 = 4;
+const MARKER_RADIUS_PX: i32 = 4;
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let ((x0, x1), (y0, y1)) = panel_ranges(panel);
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(14)
+        .x_label_area_size(52)
+        .y_label_area_size(72);
+    if !panel.title.is_empty() {
+        builder.caption(&panel.title, (FONT_FAMILY, 22));
+    }
+    let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+
+    // Bands first, so the grid and the data are drawn over them.
+    let mut band_labels: Vec<&str> = Vec::new();
+    for band in &panel.bands {
+        let (a, b) = (band.x0.min(band.x1).max(x0), band.x0.max(band.x1).min(x1));
+        if !(a.is_finite() && b.is_finite() && a < b) {
+            continue;
+        }
+        let color = band_color(band.color);
+        let drawn = chart.draw_series(std::iter::once(Rectangle::new(
+            [(a, y0), (b, y1)],
+            color.filled(),
+        )))?;
+        if !band.label.is_empty() && !band_labels.contains(&band.label.as_str()) {
+            band_labels.push(&band.label);
+            drawn.label(&band.label).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 7), (x + 20, y + 7)], color.filled())
+            });
+        }
+    }
+
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .axis_desc_style((FONT_FAMILY, 18))
+        .label_style((FONT_FAMILY, 15))
+        .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
+        .light_line_style(TRANSPARENT)
+        .x_labels(7)
+        .y_labels(6)
+        .draw()?;
+
+    for (i, s) in panel.series.iter().enumerate() {
+        let color = series_color(i);
+        let stroke = color.stroke_width(2);
+        let bar = color.stroke_width(1);
+
+        chart.draw_series(
+            error_bars(s).map(|(x, y, e)| PathElement::new(vec![(x, y - e), (x, y + e)], bar)),
+        )?;
+        for end in [-1.0, 1.0] {
+            chart.draw_series(error_bars(s).map(|(x, y, e)| {
+                EmptyElement::at((x, y + end * e))
+                    + PathElement::new(vec![(-CAP_HALF_WIDTH_PX, 0), (CAP_HALF_WIDTH_PX, 0)], bar)
+            }))?;
+        }
+
+        let (line, markers) = match s.style {
+            SeriesStyle::Line => (true, false),
+            SeriesStyle::LineMarkers => (true, true),
+            SeriesStyle::Markers => (false, true),
+        };
+        if line {
+            for run in finite_runs(&s.points) {
+                chart.draw_series(LineSeries::new(run, stroke))?;
+            }
+        }
+        if markers {
+            chart.draw_series(
+                s.points
+                    .iter()
+                    .filter(|p| finite(p))
+                    .map(|&p| Circle::new(p, MARKER_RADIUS_PX, color.filled())),
+            )?;
+        }
+
+        if !s.label.is_empty() {
+            // An empty series carries the legend entry, so a series with no
+            // drawable point still appears in the legend.
+            let line_style = if line { stroke } else { TRANSPARENT.into() };
+            let dot_style = if markers {
+                color.filled()
+            } else {
+                TRANSPARENT.filled()
+            };
+            chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
+                .label(&s.label)
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (20, 0)], line_style)
+                        + Circle::new((10, 0), MARKER_RADIUS_PX, dot_style)
+                });
+        }
+    }
+
+    let labelled = panel.series.iter().filter(|s| !s.label.is_empty()).count();
+    if labelled > 1 || !band_labels.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(RGBColor(0xAA, 0xAA, 0xAA))
+            .label_font((FONT_FAMILY, 15))
+            .legend_area_size(28)
+            .margin(8)
+            .draw()?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_range_pads_and_handles_degenerate_input() {
+        // 0..10 with a 5 % margin: -0.5..10.5.
+        assert_eq!(auto_range([0.0, 10.0, f64::NAN].into_iter()), (-0.5, 10.5));
+        // One value 2.0: pad max(0.1, 0.5) = 0.5.
+        assert_eq!(auto_range([2.0].into_iter()), (1.5, 2.5));
+        assert_eq!(auto_range(std::iter::empty()), (0.0, 1.0));
+        assert_eq!(fixed_range((3.0, 1.0)), (1.0, 3.0));
+        assert_eq!(fixed_range((1.0, 1.0)), (0.5, 1.5));
+    }
+
+    #[test]
+    fn lines_break_at_non_finite_points() {
+        let runs = finite_runs(&[(0.0, 1.0), (1.0, f64::NAN), (2.0, 3.0), (3.0, 4.0)]);
+        assert_eq!(runs, vec![vec![(0.0, 1.0)], vec![(2.0, 3.0), (3.0, 4.0)]]);
+    }
+}

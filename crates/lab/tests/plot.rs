@@ -1,0 +1,273 @@
+//! Integration tests for `lab::plot` and `lab::files`: figures render to real
+//! PNG/SVG files with visible text, and result files are written atomically.
+
+use std::fs;
+use std::path::Path;
+
+use lab::files::{write_atomic, write_csv_atomic, write_json_atomic};
+use lab::plot::{Band, Figure, Panel, Series, SeriesStyle, PALETTE, TITLE_HEIGHT};
+use lab::LabError;
+
+/// Two panels side by side: two series each (one with SEM whiskers), three
+/// phase bands of which two share the label "hold".
+fn two_panel_figure() -> Figure {
+    let t: Vec<f64> = (0..=40).map(|i| f64::from(i) * 0.1).collect();
+    let sns: Vec<(f64, f64)> = t.iter().map(|&x| (x, 10.0 * (1.0 - (-x).exp()))).collect();
+    let base: Vec<(f64, f64)> = t.iter().map(|&x| (x, 8.0 * x / 4.0)).collect();
+    let bands = vec![
+        Band {
+            x0: 0.0,
+            x1: 1.0,
+            label: "approach".into(),
+            color: 0,
+        },
+        Band {
+            x0: 1.0,
+            x1: 2.5,
+            label: "hold".into(),
+            color: 1,
+        },
+        Band {
+            x0: 3.0,
+            x1: 3.5,
+            label: "hold".into(),
+            color: 1,
+        },
+    ];
+    let mut pressure = Panel::new("Grasp pressure", "time (s)", "pressure (psi)");
+    pressure.series = vec![
+        Series::new("SNS", sns, SeriesStyle::Line),
+        Series::new("baseline", base, SeriesStyle::LineMarkers).with_y_err(vec![0.4; t.len()]),
+    ];
+    pressure.bands = bands;
+
+    let mut success = Panel::new("Success rate", "object mass (kg)", "success (%)");
+    success.series = vec![
+        Series::new(
+            "SNS",
+            vec![(0.1, 95.0), (0.2, 90.0), (0.3, 70.0)],
+            SeriesStyle::Markers,
+        )
+        .with_y_err(vec![2.0, 3.0, 5.0]),
+        Series::new(
+            "open loop",
+            vec![(0.1, 80.0), (0.2, f64::NAN), (0.3, 40.0)],
+            SeriesStyle::LineMarkers,
+        ),
+    ];
+    success.y_range = Some((0.0, 100.0));
+
+    Figure {
+        title: Some("Figure 5: grasping".into()),
+        panels: vec![pressure, success],
+        cols: 2,
+        panel_size: (640, 420),
+    }
+}
+
+fn be_u32(b: &[u8]) -> u32 {
+    u32::from_be_bytes([b[0], b[1], b[2], b[3]])
+}
+
+fn is_dark(p: &image::Rgb<u8>) -> bool {
+    p.0.iter().all(|&c| c < 90)
+}
+
+#[test]
+fn two_panel_figure_renders_png_with_visible_text_and_marks() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig = two_panel_figure();
+    fig.render(&dir.path().join("fig5")).unwrap();
+
+    let png = fs::read(dir.path().join("fig5.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&png[12..16], b"IHDR");
+    // 2 columns x 640 px; 1 row x 420 px plus the title strip.
+    assert_eq!(be_u32(&png[16..20]), 2 * 640);
+    assert_eq!(be_u32(&png[20..24]), 420 + TITLE_HEIGHT);
+
+    let img = image::load_from_memory_with_format(&png, image::ImageFormat::Png)
+        .unwrap()
+        .to_rgb8();
+    assert_eq!(img.dimensions(), (1280, 420 + TITLE_HEIGHT));
+    let dark = img.pixels().filter(|p| is_dark(p)).count();
+    assert!(
+        dark > 2_000,
+        "only {dark} dark pixels: axes and text missing?"
+    );
+    // Only the title's glyphs are drawn in the title strip, so dark pixels
+    // there mean the bundled font really rasterised.
+    let title_ink = (0..TITLE_HEIGHT)
+        .flat_map(|y| (0..img.width()).map(move |x| (x, y)))
+        .filter(|&(x, y)| is_dark(img.get_pixel(x, y)))
+        .count();
+    assert!(title_ink > 100, "title strip has {title_ink} dark pixels");
+    // The first series is drawn in the first palette colour.
+    let c = PALETTE[0];
+    let first = img.pixels().filter(|p| p.0 == [c.0, c.1, c.2]).count();
+    assert!(
+        first > 200,
+        "only {first} pixels of the first series colour"
+    );
+}
+
+#[test]
+fn svg_keeps_axis_series_and_band_labels_as_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fig5.svg");
+    two_panel_figure().render_svg(&path).unwrap();
+    let svg = fs::read_to_string(&path).unwrap();
+    assert!(svg.starts_with("<svg"));
+    for text in [
+        "time (s)",
+        "pressure (psi)",
+        "object mass (kg)",
+        "success (%)",
+        "SNS",
+        "baseline",
+        "open loop",
+        "approach",
+        "Figure 5: grasping",
+    ] {
+        // plotters writes each text element's content on its own line.
+        let element = format!("\n{text}\n</text>");
+        assert!(svg.contains(&element), "SVG lacks text {text:?}");
+    }
+    // Two bands share "hold": one legend entry, not two.
+    assert_eq!(svg.matches("\nhold\n</text>").count(), 1);
+}
+
+#[test]
+fn degenerate_panels_render_without_panicking() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut single = Panel::new("one point", "x (m)", "y (N)");
+    single.series =
+        vec![Series::new("p", vec![(1.0, 2.0)], SeriesStyle::LineMarkers).with_y_err(vec![])];
+    let mut empty = Panel::new("", "", "");
+    empty.series = vec![
+        Series::new("empty", vec![], SeriesStyle::Line),
+        Series::new(
+            "all NaN",
+            vec![(f64::NAN, 1.0), (2.0, f64::INFINITY)],
+            SeriesStyle::Markers,
+        )
+        .with_y_err(vec![f64::NAN, -1.0]),
+    ];
+    empty.bands = vec![Band {
+        x0: 5.0,
+        x1: 5.0,
+        label: "zero width".into(),
+        color: 9,
+    }];
+    let mut flat = Panel::new("bad range", "x", "y");
+    flat.x_range = Some((3.0, 3.0));
+    flat.y_range = Some((f64::NAN, 1.0));
+    let fig = Figure {
+        title: None,
+        panels: vec![single, empty, flat],
+        cols: 2,
+        panel_size: (300, 200),
+    };
+    fig.render(&dir.path().join("degenerate")).unwrap();
+    assert_eq!(fig.canvas_size(), (600, 400));
+
+    let nothing = Figure {
+        cols: 0,
+        ..Figure::default()
+    };
+    nothing.render(&dir.path().join("nothing")).unwrap();
+    assert!(dir.path().join("nothing.png").exists());
+}
+
+#[test]
+fn zero_sized_canvas_is_a_plot_error_naming_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("zero.png");
+    let fig = Figure {
+        panel_size: (0, 100),
+        ..two_panel_figure()
+    };
+    match fig.render_png(&path) {
+        Err(LabError::Plot { path: p, .. }) => assert_eq!(p, path),
+        other => panic!("expected LabError::Plot, got {other:?}"),
+    }
+    assert!(!path.exists());
+}
+
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn write_atomic_replaces_the_file_and_leaves_no_temp_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("result.txt");
+    write_atomic(&path, b"first version, longer than the second").unwrap();
+    write_atomic(&path, b"second").unwrap();
+    assert_eq!(fs::read(&path).unwrap(), b"second");
+    assert_eq!(names_in(dir.path()), vec!["result.txt"]);
+}
+
+#[test]
+fn write_into_an_unwritable_location_is_an_io_error_naming_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    // A regular file as the "directory": fails even for root, unlike chmod.
+    let not_a_dir = dir.path().join("plain_file");
+    fs::write(&not_a_dir, b"x").unwrap();
+    let path = not_a_dir.join("out.json");
+    let err = write_json_atomic(&path, &[1, 2, 3]).unwrap_err();
+    match &err {
+        LabError::Io { path: p, .. } => assert_eq!(p, &path),
+        other => panic!("expected LabError::Io, got {other:?}"),
+    }
+    assert!(err.to_string().contains(&*path.to_string_lossy()));
+
+    let missing = dir.path().join("missing_dir").join("fig.png");
+    let err = two_panel_figure().render_png(&missing).unwrap_err();
+    assert!(
+        matches!(&err, LabError::Io { path: p, .. } if p == &missing),
+        "{err:?}"
+    );
+    assert_eq!(names_in(dir.path()), vec!["plain_file"]);
+}
+
+#[test]
+fn csv_and_json_writers_produce_the_expected_text() {
+    #[derive(serde::Serialize)]
+    struct Row {
+        trial: u32,
+        force_n: f64,
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("trials.csv");
+    write_csv_atomic(
+        &csv,
+        &[
+            Row {
+                trial: 1,
+                force_n: 2.5,
+            },
+            Row {
+                trial: 2,
+                force_n: 3.0,
+            },
+        ],
+    )
+    .unwrap();
+    assert_eq!(
+        fs::read_to_string(&csv).unwrap(),
+        "trial,force_n\n1,2.5\n2,3.0\n"
+    );
+
+    let json = dir.path().join("summary.json");
+    write_json_atomic(&json, &serde_json::json!({ "trials": 2 })).unwrap();
+    assert_eq!(
+        fs::read_to_string(&json).unwrap(),
+        "{\n  \"trials\": 2\n}\n"
+    );
+}
