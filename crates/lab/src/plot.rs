@@ -9,6 +9,8 @@
 //! Text is drawn with the Ubuntu Light font shipped inside the
 //! `epaint_default_fonts` crate, registered with plotters' `ab_glyph` font
 //! table under the family name [`FONT_FAMILY`]; no system font is needed.
+//! PNG glyphs are placed by our own rasteriser (see `raster`), because
+//! plotters 0.3.7 drops glyph side bearings.
 //!
 //! This is not a general plotting library: there is one axis type (linear
 //! `f64`), one legend position (upper right) and a fixed visual style.
@@ -25,6 +27,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::files::write_atomic;
 use crate::LabError;
+
+mod raster;
 
 /// The font family every text element uses. The Ubuntu Light bytes are
 /// registered under plotters' generic name, so plotters' own defaults (which
@@ -226,7 +230,7 @@ impl Figure {
         let (w, h) = self.checked_size().map_err(err)?;
         let mut rgb = vec![0u8; w as usize * h as usize * 3];
         {
-            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            let root = raster::PngBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
             self.draw(&root).map_err(err)?;
         }
         let mut png = Vec::new();
@@ -391,6 +395,42 @@ fn panel_ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     (x, y)
 }
 
+/// The plot corner with the fewest data points under where the legend would
+/// sit (a box of roughly 45 % x 40 % of the plot), preferring upper right,
+/// then upper left, lower right, lower left on ties.
+fn legend_corner(panel: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    let fractions: Vec<(f64, f64)> = panel
+        .series
+        .iter()
+        .flat_map(|s| &s.points)
+        .filter(|p| finite(p))
+        .map(|&(x, y)| ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0)))
+        .filter(|&(fx, fy)| (0.0..=1.0).contains(&fx) && (0.0..=1.0).contains(&fy))
+        .collect();
+    let crowd = |right: bool, upper: bool| {
+        let in_x = |fx: f64| if right { fx > 0.55 } else { fx < 0.45 };
+        let in_y = |fy: f64| if upper { fy > 0.6 } else { fy < 0.4 };
+        fractions
+            .iter()
+            .filter(|&&(fx, fy)| in_x(fx) && in_y(fy))
+            .count()
+    };
+    let corners = [(true, true), (false, true), (true, false), (false, false)];
+    let mut best = (0, usize::MAX);
+    for (i, &(right, upper)) in corners.iter().enumerate() {
+        let n = crowd(right, upper);
+        if n < best.1 {
+            best = (i, n);
+        }
+    }
+    match best.0 {
+        0 => SeriesLabelPosition::UpperRight,
+        1 => SeriesLabelPosition::UpperLeft,
+        2 => SeriesLabelPosition::LowerRight,
+        _ => SeriesLabelPosition::LowerLeft,
+    }
+}
+
 const CAP_HALF_WIDTH_PX: i32 = 4;
 const MARKER_RADIUS_PX: i32 = 4;
 
@@ -499,7 +539,7 @@ fn draw_panel<DB: DrawingBackend>(
     if labelled > 1 || !band_labels.is_empty() {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(panel, (x0, x1), (y0, y1)))
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(0xAA, 0xAA, 0xAA))
             .label_font((FONT_FAMILY, 15))
@@ -523,6 +563,16 @@ mod tests {
         assert_eq!(auto_range(std::iter::empty()), (0.0, 1.0));
         assert_eq!(fixed_range((3.0, 1.0)), (1.0, 3.0));
         assert_eq!(fixed_range((1.0, 1.0)), (0.5, 1.5));
+    }
+
+    #[test]
+    fn legend_goes_to_the_emptiest_corner() {
+        let mut panel = Panel::new("", "", "");
+        // A rising line fills lower left and upper right: upper left is free.
+        let points = (0..=10).map(|i| (f64::from(i), f64::from(i))).collect();
+        panel.series = vec![Series::new("a", points, SeriesStyle::Line)];
+        let pos = legend_corner(&panel, (0.0, 10.0), (0.0, 10.0));
+        assert!(matches!(pos, SeriesLabelPosition::UpperLeft));
     }
 
     #[test]
