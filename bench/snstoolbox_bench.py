@@ -21,8 +21,9 @@ non-spiking chemical (conductance) synapse with probability D, drawn with
 potential; e_lo = 0 mV, e_hi = 20 mV, the SNS-Toolbox defaults).  Max
 conductances are divided by the mean in-degree D*(N-1) so the network's
 activity stays bounded at every size (this does not change the cost of a
-step).  The first ``--inputs`` neurons (default 3) receive a constant
-external current; those neurons are the network's outputs (``--outputs
+step).  All neurons start at rest (``--v0 random``: seeded uniform in
+[0, 20] mV, so synapses are active from the first step).  The first
+``--inputs`` neurons (default 3) receive a constant external current; those neurons are the network's outputs (``--outputs
 all`` makes every neuron an output instead).
 
 How it is built (``--build``)
@@ -67,6 +68,11 @@ import time
 
 import numpy as np
 
+# Imported once here (it imports torch) so that build_seconds excludes it.
+from sns_toolbox.networks import Network
+from sns_toolbox.neurons import NonSpikingNeuron
+from sns_toolbox.connections import NonSpikingMatrixConnection, NonSpikingSynapse
+
 TOOL = "sns-toolbox 1.5.2"
 
 # (name, base max conductance [uS], relative reversal potential [mV])
@@ -100,10 +106,14 @@ def synapse_params(n, density):
     return g, e
 
 
-def build_matrix(n, density, seed, n_inputs, outputs):
-    from sns_toolbox.networks import Network
-    from sns_toolbox.neurons import NonSpikingNeuron
-    from sns_toolbox.connections import NonSpikingMatrixConnection
+def initial_voltages(n, seed, v0):
+    """None (every neuron at rest, 0 mV) or seeded uniform [E_LO, E_HI] mV."""
+    if v0 == "rest":
+        return None
+    return np.random.default_rng(seed + 1000003).uniform(E_LO, E_HI, size=n)
+
+
+def build_matrix(n, density, seed, n_inputs, outputs, v0="rest"):
 
     mask, type_idx = sample_synapses(n, density, seed)
     g_t, e_t = synapse_params(n, density)
@@ -113,8 +123,11 @@ def build_matrix(n, density, seed, n_inputs, outputs):
 
     neuron = NonSpikingNeuron()
     net = Network(name="bench")
-    net.add_population(neuron, [n_inputs], name="in")
-    net.add_population(neuron, [n - n_inputs], name="rest")
+    v = initial_voltages(n, seed, v0)
+    net.add_population(neuron, [n_inputs], name="in",
+                       initial_value=None if v is None else v[:n_inputs])
+    net.add_population(neuron, [n - n_inputs], name="rest",
+                       initial_value=None if v is None else v[n_inputs:])
     blocks = {"in": slice(0, n_inputs), "rest": slice(n_inputs, n)}
     for src in ("in", "rest"):
         for dst in ("in", "rest"):
@@ -136,10 +149,7 @@ def build_matrix(n, density, seed, n_inputs, outputs):
     return net, int(mask.sum())
 
 
-def build_individual(n, density, seed, n_inputs, outputs):
-    from sns_toolbox.networks import Network
-    from sns_toolbox.neurons import NonSpikingNeuron
-    from sns_toolbox.connections import NonSpikingSynapse
+def build_individual(n, density, seed, n_inputs, outputs, v0="rest"):
 
     mask, type_idx = sample_synapses(n, density, seed)
     g_t, e_t = synapse_params(n, density)
@@ -150,8 +160,9 @@ def build_individual(n, density, seed, n_inputs, outputs):
     ]
     neuron = NonSpikingNeuron()
     net = Network(name="bench")
+    v = initial_voltages(n, seed, v0)
     for i in range(n):
-        net.add_neuron(neuron, name=f"n{i}")
+        net.add_neuron(neuron, name=f"n{i}", initial_value=None if v is None else float(v[i]))
     posts, pres = np.nonzero(mask)
     for post, pre in zip(posts.tolist(), pres.tolist()):
         net.add_connection(types[type_idx[post, pre]], pre, post)
@@ -249,6 +260,7 @@ def bench_backend(net, backend, args, n, n_syn, build_s, build_kind):
         "inputs": args.inputs,
         "outputs": args.outputs,
         "seed": args.seed,
+        "v0": args.v0,
         "final_v_mean_mV": float(v.mean()),
         "final_v_max_mV": float(v.max()),
         "numpy_version": np.__version__,
@@ -262,8 +274,8 @@ def bench_backend(net, backend, args, n, n_syn, build_s, build_kind):
 
 def validate(args, n):
     """Build the network both ways and check the numpy (and torch) simulations agree."""
-    net_m, syn_m = build_matrix(n, args.density, args.seed, args.inputs, "all")
-    net_i, syn_i = build_individual(n, args.density, args.seed, args.inputs, "all")
+    net_m, syn_m = build_matrix(n, args.density, args.seed, args.inputs, "all", args.v0)
+    net_i, syn_i = build_individual(n, args.density, args.seed, args.inputs, "all", args.v0)
     assert syn_m == syn_i, (syn_m, syn_i)
     for backend in ("numpy", "torch"):
         outs = []
@@ -292,6 +304,9 @@ def main():
     p.add_argument("--inputs", type=int, default=3, help="neurons that get an external current")
     p.add_argument("--outputs", choices=["inputs", "all"], default="inputs",
                    help="which neurons are network outputs (all adds an N x N output matmul per step)")
+    p.add_argument("--v0", choices=["rest", "random"], default="rest",
+                   help="initial membrane voltages: all at rest (0 mV), or seeded uniform in [0, 20] mV "
+                        "(an active network from step 0; only the sparse backend's cost depends on activity)")
     p.add_argument("--build", choices=["matrix", "individual"], default="matrix")
     p.add_argument("--warmup", type=int, default=20, help="untimed steps before the repeats")
     p.add_argument("--torch-threads", type=int, default=0, help="torch.set_num_threads (0 = torch default)")
@@ -314,7 +329,7 @@ def main():
 
     builder = build_matrix if args.build == "matrix" else build_individual
     t0 = time.perf_counter()
-    net, n_syn = builder(n, args.density, args.seed, args.inputs, args.outputs)
+    net, n_syn = builder(n, args.density, args.seed, args.inputs, args.outputs, args.v0)
     build_s = time.perf_counter() - t0
     log(f"built {args.build} network: {n} neurons, {n_syn} synapses in {build_s:.2f} s")
 

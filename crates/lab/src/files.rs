@@ -7,17 +7,11 @@
 //! serialization layer: row and value types define their own format via
 //! `serde`.
 
-use std::fs::{self, File, OpenOptions};
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 use serde::Serialize;
 
 use crate::LabError;
-
-/// Distinguishes temporary names of concurrent writes within one process.
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> LabError + '_ {
     move |source| LabError::Io {
@@ -26,45 +20,11 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> LabError + '_ {
     }
 }
 
-/// Writes `bytes` to `path` atomically (temp file, fsync, rename), replacing
-/// any existing file. On error the temporary file is removed and the error
-/// names `path`.
+/// Writes `bytes` to `path` atomically (temp file, fsync, rename; see
+/// [`sns::io::AtomicFile`]), replacing any existing file. On error the
+/// temporary file is removed and the error names `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
-    let file_name = path.file_name().ok_or_else(|| LabError::Io {
-        path: path.to_path_buf(),
-        source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name"),
-    })?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut temp_name = std::ffi::OsString::from(".");
-    temp_name.push(file_name);
-    temp_name.push(format!(
-        ".tmp.{}.{}",
-        std::process::id(),
-        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let temp = dir.join(temp_name);
-
-    let result = write_synced(&temp, bytes).and_then(|()| fs::rename(&temp, path));
-    if let Err(source) = result {
-        // Best effort: the temp file may not exist if creating it failed.
-        let _ = fs::remove_file(&temp);
-        return Err(io_error(path)(source));
-    }
-    // Persist the rename itself. Some filesystems refuse to fsync a
-    // directory; the data is already complete and in place, so ignore that.
-    if let Ok(d) = File::open(&dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
-}
-
-fn write_synced(temp: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut f = OpenOptions::new().write(true).create_new(true).open(temp)?;
-    f.write_all(bytes)?;
-    f.sync_all()
+    sns::io::write_atomic(path, bytes).map_err(io_error(path))
 }
 
 /// Writes `rows` as CSV (a header from the first row's field names, then one

@@ -1,10 +1,13 @@
 //! Trials, protocols, metrics, result files and plots for snsgrasp.
 //!
-//! So far this crate holds the result-file writers ([`files`]) and the
-//! declarative chart layer that draws the paper's figures ([`plot`]).
+//! The result-file writers ([`files`]), the declarative chart layer that
+//! draws the paper's figures ([`plot`]), the Fig. 2 modulation demo
+//! ([`demo`]) and the SNS speed measurement ([`bench`]).
 
 use std::path::PathBuf;
 
+pub mod bench;
+pub mod demo;
 pub mod files;
 pub mod plot;
 

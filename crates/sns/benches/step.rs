@@ -1,1 +1,32 @@
-fn main() {}
+//! `cargo bench -p sns`: ns per step of random networks (10 % dense), from
+//! the pick-and-place size (60 neurons, with modulation) to 4000 neurons,
+//! and a batch of 16 states of the 60-neuron network.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use sns::random::random_spec;
+
+fn steps(c: &mut Criterion) {
+    let mut group = c.benchmark_group("sns_step");
+    for n in [60usize, 100, 1000, 4000] {
+        let net = sns::compile(&random_spec(n, 0.1, 1), 1.0 / 240.0).expect("valid");
+        let x: Vec<f64> = (0..net.input_names().len()).map(|i| i as f64 * 0.1).collect();
+        let mut s = net.state();
+        group.throughput(Throughput::Elements(n as u64));
+        if n >= 1000 {
+            group.sample_size(10);
+        }
+        group.bench_with_input(BenchmarkId::new("neurons", n), &n, |b, _| {
+            b.iter(|| net.step(&mut s, &x))
+        });
+    }
+    let net = sns::compile(&random_spec(60, 0.1, 1), 1.0 / 240.0).expect("valid");
+    let batch = 16;
+    let x = vec![0.3; net.input_names().len() * batch];
+    let mut b16 = net.batch_state(batch);
+    group.throughput(Throughput::Elements((60 * batch) as u64));
+    group.bench_function("batch16_neurons60", |b| b.iter(|| net.step_batch(&mut b16, &x)));
+    group.finish();
+}
+
+criterion_group!(benches, steps);
+criterion_main!(benches);

@@ -6,9 +6,10 @@
 //! Rust's shortest round-trip form, so reading it back gives the same bits.
 //! Files are written under a temporary name and renamed when complete.
 
-use std::fs::File;
+use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::CsvError;
 use crate::network::{Network, State, Var};
@@ -127,14 +128,20 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
-    /// Creates the temporary file for `path`.
+    /// Creates the temporary file for `path` (a hidden name in the same
+    /// folder, unique within and across processes).
     pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "out".into());
-        let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-        let out = BufWriter::new(File::create(&tmp)?);
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let name = path.file_name().ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
+        })?;
+        let tmp = path.with_file_name(format!(
+            ".{}.{}.{}.tmp",
+            name.to_string_lossy(),
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let out = BufWriter::new(OpenOptions::new().write(true).create_new(true).open(&tmp)?);
         Ok(AtomicFile {
             tmp,
             path: path.to_path_buf(),
@@ -151,7 +158,17 @@ impl AtomicFile {
             let file = out.into_inner().map_err(|e| e.into_error())?;
             file.sync_all()?;
         }
-        std::fs::rename(&self.tmp, &self.path)
+        std::fs::rename(&self.tmp, &self.path)?;
+        // Persist the rename; some filesystems refuse to sync a folder, and
+        // the data is complete and in place by now, so that is not an error.
+        let dir = match self.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
     }
 }
 

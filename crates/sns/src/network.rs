@@ -249,6 +249,15 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     })
 }
 
+/// Partial sums per synapse row (see [`Network::step`]).
+const LANES: usize = 4;
+
+/// The fixed combination order of the lane sums.
+#[inline]
+fn combine(acc: &[f64; LANES]) -> f64 {
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 #[inline]
 fn clip01(h: f64) -> f64 {
     h.clamp(0.0, 1.0)
@@ -338,20 +347,40 @@ impl Network {
         );
         let dt = self.dt;
         // Eqs 2-5 for every neuron, from y_{t-1}; y is rewritten below.
-        for i in 0..self.len() {
-            let mut num = self.bias[i];
-            let mut g = 1.0;
-            for e in self.syn_ptr[i] as usize..self.syn_ptr[i + 1] as usize {
-                let yj = s.y[self.syn_from[e] as usize];
-                num += self.syn_w[e] * yj;
-                g += self.syn_v[e] * yj;
+        let y = &s.y;
+        for (i, h) in s.h.iter_mut().enumerate() {
+            // LANES partial sums break the floating-point add dependency chain;
+            // synapse p of a row goes to lane p % LANES (step_batch does the same).
+            let mut wy = [0.0; LANES];
+            let mut vy = [0.0; LANES];
+            let r = self.syn_ptr[i] as usize..self.syn_ptr[i + 1] as usize;
+            let (from, w, v) = (&self.syn_from[r.clone()], &self.syn_w[r.clone()], &self.syn_v[r]);
+            let mut chunks = from
+                .chunks_exact(LANES)
+                .zip(w.chunks_exact(LANES))
+                .zip(v.chunks_exact(LANES));
+            for ((j, w), v) in chunks.by_ref() {
+                for l in 0..LANES {
+                    let yj = y[j[l] as usize];
+                    wy[l] += w[l] * yj;
+                    vy[l] += v[l] * yj;
+                }
             }
-            for e in self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize {
-                num += self.in_gain[e] * x[self.in_idx[e] as usize];
+            let rem = from.len() - from.len() % LANES;
+            for (l, ((&j, &w), &v)) in from[rem..].iter().zip(&w[rem..]).zip(&v[rem..]).enumerate() {
+                let yj = y[j as usize];
+                wy[l] += w * yj;
+                vy[l] += v * yj;
+            }
+            let mut num = self.bias[i] + combine(&wy);
+            let g = 1.0 + combine(&vy);
+            let r = self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize;
+            for (&m, &gain) in self.in_idx[r.clone()].iter().zip(&self.in_gain[r]) {
+                num += gain * x[m as usize];
             }
             let h_hat = num / g;
             let z = dt * g / (self.tau[i] + dt * g);
-            s.h[i] = (1.0 - z) * s.h[i] + z * h_hat;
+            *h = (1.0 - z) * *h + z * h_hat;
         }
         // Eqs 7-11: u_t from the delayed outputs y_{t-d}, stored at (t - d) mod depth
         // (a row exists only when depth >= 1).
@@ -396,6 +425,8 @@ impl Network {
             t: 0,
             num: vec![0.0; len],
             g: vec![0.0; len],
+            wy: vec![0.0; LANES * len],
+            vy: vec![0.0; LANES * len],
         };
         for k in 0..len {
             b.set(k, &one);
@@ -419,15 +450,24 @@ impl Network {
         );
         let dt = self.dt;
         for i in 0..self.len() {
-            b.num.fill(self.bias[i]);
-            b.g.fill(1.0);
-            for e in self.syn_ptr[i] as usize..self.syn_ptr[i + 1] as usize {
+            b.wy.fill(0.0);
+            b.vy.fill(0.0);
+            let start = self.syn_ptr[i] as usize;
+            for e in start..self.syn_ptr[i + 1] as usize {
                 let (w, v) = (self.syn_w[e], self.syn_v[e]);
+                let lane = (e - start) % LANES;
                 let yj = &b.y[self.syn_from[e] as usize * nb..][..nb];
-                for ((num, g), &y) in b.num.iter_mut().zip(b.g.iter_mut()).zip(yj) {
-                    *num += w * y;
-                    *g += v * y;
+                let wy = &mut b.wy[lane * nb..][..nb];
+                let vy = &mut b.vy[lane * nb..][..nb];
+                for ((wy, vy), &y) in wy.iter_mut().zip(vy.iter_mut()).zip(yj) {
+                    *wy += w * y;
+                    *vy += v * y;
                 }
+            }
+            for k in 0..nb {
+                let lanes = |acc: &[f64]| std::array::from_fn::<f64, LANES, _>(|l| acc[l * nb + k]);
+                b.num[k] = self.bias[i] + combine(&lanes(&b.wy));
+                b.g[k] = 1.0 + combine(&lanes(&b.vy));
             }
             for e in self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize {
                 let (gain, m) = (self.in_gain[e], self.in_idx[e] as usize);
@@ -493,6 +533,8 @@ pub struct BatchState {
     t: u64,
     num: Vec<f64>,
     g: Vec<f64>,
+    wy: Vec<f64>,
+    vy: Vec<f64>,
 }
 
 impl BatchState {

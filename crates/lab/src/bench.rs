@@ -1,0 +1,68 @@
+//! The `bench sns` measurement: steps per second of a random network.
+//!
+//! Not a statistics package: one timed run after a short warm-up; run it
+//! several times and quote the median (the machines are shared and noisy).
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+/// The JSON object `snsgrasp bench sns` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct SnsBench {
+    pub neurons: usize,
+    pub synapses: usize,
+    pub batch: usize,
+    pub steps: usize,
+    pub seconds: f64,
+    /// Network steps per second (a batch step counts once).
+    pub steps_per_s: f64,
+    /// neurons x batch x steps / seconds.
+    pub neuron_updates_per_s: f64,
+}
+
+/// Times `steps` steps of [`sns::random::random_spec`]`(neurons, density, seed)`
+/// at dt = 1/240 s, one state (`batch` = 1, [`sns::Network::step`]) or a batch
+/// ([`sns::Network::step_batch`]). Inputs are a fixed pattern.
+pub fn sns_step(neurons: usize, density: f64, steps: usize, batch: usize, seed: u64) -> SnsBench {
+    let spec = sns::random::random_spec(neurons, density, seed);
+    let net = sns::compile(&spec, 1.0 / 240.0).expect("random networks are valid");
+    let nin = net.input_names().len();
+    let x: Vec<f64> = (0..nin * batch.max(1)).map(|i| (i % 5) as f64 * 0.2).collect();
+    let warm = (steps / 10).max(1);
+    let seconds = if batch <= 1 {
+        let mut s = net.state();
+        for _ in 0..warm {
+            net.step(&mut s, &x[..nin]);
+        }
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            net.step(&mut s, &x[..nin]);
+        }
+        let el = t0.elapsed().as_secs_f64();
+        std::hint::black_box(s.y()[0]);
+        el
+    } else {
+        let mut b = net.batch_state(batch);
+        for _ in 0..warm {
+            net.step_batch(&mut b, &x);
+        }
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            net.step_batch(&mut b, &x);
+        }
+        let el = t0.elapsed().as_secs_f64();
+        std::hint::black_box(b.get(0));
+        el
+    };
+    let batch = batch.max(1);
+    SnsBench {
+        neurons,
+        synapses: net.synapse_count(),
+        batch,
+        steps,
+        seconds,
+        steps_per_s: steps as f64 / seconds,
+        neuron_updates_per_s: (neurons * batch * steps) as f64 / seconds,
+    }
+}
