@@ -110,7 +110,7 @@ pub enum FileError {
         path: PathBuf,
         /// One-based line of the offending item, when known.
         line: Option<usize>,
-        source: SpecError,
+        source: Box<SpecError>,
     },
 }
 

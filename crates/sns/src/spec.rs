@@ -392,7 +392,7 @@ impl NetworkSpec {
             FileError::Spec {
                 path: path.to_path_buf(),
                 line,
-                source,
+                source: Box::new(source),
             }
         })
     }
