@@ -1,0 +1,326 @@
+//! The grasper scene in Rapier and the environment that steps it.
+//!
+//! Construction (see the crate docs for why): a kinematic gantry body carries
+//! three dynamic jaw bodies on impulse prismatic joints. Each jaw's
+//! force-based position servo *is* the soft pad: its target is the jaw
+//! carrier position (rate-limited closure), its stiffness is re-set every
+//! step to the secant stiffness of the soft-jaw law at the current
+//! compression, and its force is capped at the carrier limit. The jaw body's
+//! collider is the pad face. Jaws collide only with the object.
+//!
+//! This module is not a controller: [`Env::step`] applies one [`Command`] for
+//! one time step and reports an [`Observation`].
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rapier3d::prelude::*;
+
+use crate::error::GrasperError;
+use crate::params::{SceneParams, JAW_ANGLES_RAD};
+use crate::soft_jaw::soft_jaw_secant_stiffness_n_m;
+
+/// One step's command.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Command {
+    /// Gantry set-point x, y, z (m, gantry frame). Clamped to the travel; a
+    /// non-finite axis keeps its previous set-point.
+    pub gantry_m: [f64; 3],
+    /// Grasper closure (m of jaw travel, the same for all three jaws): 0 =
+    /// open, `jaw_travel_m` = fully closed. Clamped; non-finite keeps the previous value.
+    pub closure_m: f64,
+}
+
+/// What the sensors report after a step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Observation {
+    /// Simulated time (s) since reset.
+    pub time_s: f64,
+    /// Sensed gantry position x, y, z (m, gantry frame), with Gaussian noise if enabled.
+    pub gripper_m: [f64; 3],
+    /// Per jaw, magnitude of its total normal contact force on the object (N).
+    pub jaw_forces_n: [f64; 3],
+    /// Per jaw, the travel of its pad face (m): 0 = open. While squeezing, the
+    /// carrier is ahead of this by the pad compression.
+    pub jaw_positions_m: [f64; 3],
+    /// Box centre (m): x, y as the gantry frame, z = height above the floor.
+    pub object_position_m: [f64; 3],
+    /// Box orientation as a unit quaternion x, y, z, w.
+    pub object_rotation: [f64; 4],
+}
+
+/// Rapier handles of one built scene.
+struct Scene {
+    world: PhysicsWorld,
+    gantry: RigidBodyHandle,
+    jaws: [RigidBodyHandle; 3],
+    jaw_colliders: [ColliderHandle; 3],
+    joints: [ImpulseJointHandle; 3],
+    object: RigidBodyHandle,
+    object_collider: ColliderHandle,
+}
+
+/// Collision groups: jaws touch only the object; object and floor touch everything.
+const JAW_GROUP: Group = Group::GROUP_1;
+const OBJECT_GROUP: Group = Group::GROUP_2;
+const FLOOR_GROUP: Group = Group::GROUP_3;
+
+/// Distance (m) from the grasper axis to a pad centre at zero travel.
+fn pad_centre_radius_m(p: &SceneParams) -> f64 {
+    p.jaw_open_radius_m + 0.5 * p.pad_size_m[2]
+}
+
+/// Radial unit vector (world = gantry orientation) of jaw `i`.
+fn radial(i: usize) -> Vec3 {
+    let a = JAW_ANGLES_RAD[i];
+    Vec3::new(a.cos() as f32, a.sin() as f32, 0.0)
+}
+
+/// Builds the scene of `p` (assumed valid) with the gantry at home and jaws open.
+fn build_scene(p: &SceneParams) -> Scene {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vec3::new(0.0, 0.0, -p.gravity_m_s2 as f32);
+    let ip = &mut world.integration_parameters;
+    ip.dt = p.dt_s as f32;
+    ip.num_solver_iterations = p.solver_iterations;
+    let soft = SpringCoefficients::new(p.contact_frequency_hz as f32, p.contact_damping_ratio as f32);
+    ip.contact_softness = soft;
+    ip.static_contact_softness = soft;
+    ip.contact_recycling = false;
+
+    // Floor: top face at world z = 0.
+    world.insert_collider(
+        ColliderBuilder::cuboid(2.0, 2.0, 0.05)
+            .translation(Vec3::new(0.0, 0.0, -0.05))
+            .friction(p.floor_friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Multiply)
+            .collision_groups(InteractionGroups::new(FLOOR_GROUP, Group::ALL, InteractionTestMode::And)),
+        None,
+    );
+
+    let [sx, sy, sz] = p.object_size_m.map(|v| v as f32);
+    let (object, object_collider) = world.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vec3::new(p.object_start_m[0] as f32, p.object_start_m[1] as f32, 0.5 * sz))
+            .can_sleep(false),
+        ColliderBuilder::cuboid(0.5 * sx, 0.5 * sy, 0.5 * sz)
+            .mass(p.object_mass_kg as f32)
+            .friction(p.object_friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Multiply)
+            .collision_groups(InteractionGroups::new(OBJECT_GROUP, Group::ALL, InteractionTestMode::And)),
+    );
+
+    let home = Vec3::new(0.0, 0.0, p.home_height_m() as f32);
+    let gantry = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(home));
+
+    let rc = pad_centre_radius_m(p) as f32;
+    let [pw, ph, pt] = p.pad_size_m.map(|v| v as f32);
+    let k0 = soft_jaw_secant_stiffness_n_m(p.pressure_psi, 0.0);
+    let damping = servo_damping(p, k0);
+    let mut jaws = Vec::with_capacity(3);
+    for i in 0..3 {
+        let r = radial(i);
+        let (jaw, collider) = world.insert(
+            RigidBodyBuilder::dynamic().translation(home + rc * r).can_sleep(false),
+            ColliderBuilder::cuboid(0.5 * pt, 0.5 * pw, 0.5 * ph)
+                .rotation(Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32))
+                .mass(p.jaw_mass_kg as f32)
+                .friction(p.jaw_friction as f32)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .collision_groups(InteractionGroups::new(JAW_GROUP, OBJECT_GROUP, InteractionTestMode::And)),
+        );
+        // Free axis (LinX of the joint frame) points inward: coordinate = jaw travel.
+        let joint = PrismaticJointBuilder::new(-r)
+            .local_anchor1(rc * r)
+            .local_anchor2(Vec3::ZERO)
+            .limits([0.0, p.jaw_travel_m as f32])
+            .motor_model(MotorModel::ForceBased)
+            .motor_position(0.0, k0 as f32, damping as f32)
+            .motor_max_force(p.jaw_max_force_n as f32)
+            .contacts_enabled(false);
+        let handle = world.insert_impulse_joint(gantry, jaw, joint);
+        jaws.push((jaw, collider, handle));
+    }
+    let jaw_at = |i: usize| jaws[i];
+    Scene {
+        gantry,
+        jaws: [0, 1, 2].map(|i| jaw_at(i).0),
+        jaw_colliders: [0, 1, 2].map(|i| jaw_at(i).1),
+        joints: [0, 1, 2].map(|i| jaw_at(i).2),
+        object,
+        object_collider,
+        world,
+    }
+}
+
+/// Servo damping (N s/m) for stiffness `k` (N/m): `jaw_damping_ratio` x critical.
+fn servo_damping(p: &SceneParams, k: f64) -> f64 {
+    2.0 * p.jaw_damping_ratio * (k * p.jaw_mass_kg).sqrt()
+}
+
+/// The headless, deterministic grasper environment.
+pub struct Env {
+    params: SceneParams,
+    scene: Scene,
+    /// Current (rate-limited) gantry position (m, gantry frame).
+    gantry_m: [f64; 3],
+    /// Last valid, clamped gantry set-point (m).
+    gantry_setpoint_m: [f64; 3],
+    /// Current (rate-limited) jaw carrier position = servo target (m of travel).
+    carrier_m: f64,
+    /// Last valid, clamped closure command (m).
+    closure_setpoint_m: f64,
+    time_s: f64,
+    rng: ChaCha8Rng,
+    noise: Option<Normal<f64>>,
+}
+
+impl Env {
+    /// Validates `params` and builds the scene (as after `reset(0)`).
+    pub fn new(params: SceneParams) -> Result<Env, GrasperError> {
+        params.validate()?;
+        let noise = if params.gripper_noise_m > 0.0 {
+            Some(Normal::new(0.0, params.gripper_noise_m).map_err(|_| {
+                GrasperError::InvalidParameter {
+                    name: "gripper_noise_m",
+                    value: params.gripper_noise_m,
+                    reason: "must be a valid standard deviation",
+                }
+            })?)
+        } else {
+            None
+        };
+        let scene = build_scene(&params);
+        Ok(Env {
+            params,
+            scene,
+            gantry_m: [0.0; 3],
+            gantry_setpoint_m: [0.0; 3],
+            carrier_m: 0.0,
+            closure_setpoint_m: 0.0,
+            time_s: 0.0,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            noise,
+        })
+    }
+
+    /// The parameters this environment was built from.
+    pub fn params(&self) -> &SceneParams {
+        &self.params
+    }
+
+    /// Rebuilds the scene from the parameters: gantry at home, jaws open, box
+    /// at rest on the floor at `object_start_m`, time 0. `seed` drives the
+    /// sensor noise.
+    pub fn reset(&mut self, seed: u64) -> Observation {
+        self.scene = build_scene(&self.params);
+        self.gantry_m = [0.0; 3];
+        self.gantry_setpoint_m = [0.0; 3];
+        self.carrier_m = 0.0;
+        self.closure_setpoint_m = 0.0;
+        self.time_s = 0.0;
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.observe()
+    }
+
+    /// Advances the scene by one step of `dt_s` under `cmd`. Never panics and
+    /// never reports NaN for finite physics state: non-finite command entries
+    /// hold the previous set-point, out-of-range ones are clamped.
+    pub fn step(&mut self, cmd: &Command) -> Observation {
+        let p = &self.params;
+        let dt = p.dt_s;
+        let lo = [p.travel_x_m[0], p.travel_y_m[0], p.min_gantry_z_m()];
+        let hi = [p.travel_x_m[1], p.travel_y_m[1], p.travel_z_m[1]];
+        let max_move = p.gantry_max_speed_m_s * dt;
+        for axis in 0..3 {
+            if cmd.gantry_m[axis].is_finite() {
+                self.gantry_setpoint_m[axis] = cmd.gantry_m[axis].clamp(lo[axis], hi[axis]);
+            }
+            let err = self.gantry_setpoint_m[axis] - self.gantry_m[axis];
+            self.gantry_m[axis] += err.clamp(-max_move, max_move);
+        }
+        if cmd.closure_m.is_finite() {
+            self.closure_setpoint_m = cmd.closure_m.clamp(0.0, p.jaw_travel_m);
+        }
+        let max_jaw_move = p.jaw_max_speed_m_s * dt;
+        let err = self.closure_setpoint_m - self.carrier_m;
+        self.carrier_m += err.clamp(-max_jaw_move, max_jaw_move);
+
+        let home_z = p.home_height_m();
+        let target = Vec3::new(
+            self.gantry_m[0] as f32,
+            self.gantry_m[1] as f32,
+            (home_z + self.gantry_m[2]) as f32,
+        );
+        let positions = self.jaw_positions_m();
+        let (carrier, pressure) = (self.carrier_m, p.pressure_psi);
+        let world = &mut self.scene.world;
+        if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
+            gantry.set_next_kinematic_translation(target);
+        }
+        for (i, handle) in self.scene.joints.iter().enumerate() {
+            let k = soft_jaw_secant_stiffness_n_m(pressure, carrier - positions[i]);
+            let c = servo_damping(&self.params, k);
+            if let Some(joint) = world.impulse_joints.get_mut(*handle, false) {
+                joint
+                    .data
+                    .set_motor_position(JointAxis::LinX, carrier as f32, k as f32, c as f32);
+            }
+        }
+        world.step();
+        self.time_s += dt;
+        self.observe()
+    }
+
+    /// Pad-face travel of each jaw (m), from the body poses.
+    fn jaw_positions_m(&self) -> [f64; 3] {
+        let bodies = &self.scene.world.bodies;
+        let rc = pad_centre_radius_m(&self.params);
+        let g = bodies.get(self.scene.gantry).map(|b| b.translation()).unwrap_or(Vec3::ZERO);
+        [0, 1, 2].map(|i| {
+            let j = bodies.get(self.scene.jaws[i]).map(|b| b.translation()).unwrap_or(g);
+            finite_or(rc - f64::from((j - g).dot(radial(i))), 0.0)
+        })
+    }
+
+    /// Reads the sensors.
+    fn observe(&mut self) -> Observation {
+        let world = &self.scene.world;
+        let inv_dt = 1.0 / self.params.dt_s;
+        let jaw_forces_n = self.scene.jaw_colliders.map(|c| {
+            let impulse = world
+                .narrow_phase
+                .contact_pair(c, self.scene.object_collider)
+                .map_or(0.0, |pair| f64::from(pair.total_impulse_magnitude()));
+            finite_or(impulse * inv_dt, 0.0)
+        });
+        let (pos, rot) = world
+            .bodies
+            .get(self.scene.object)
+            .map(|b| (b.translation(), *b.rotation()))
+            .unwrap_or((Vec3::ZERO, Rotation::IDENTITY));
+        let mut gripper_m = self.gantry_m;
+        if let Some(noise) = &self.noise {
+            for g in &mut gripper_m {
+                *g += noise.sample(&mut self.rng);
+            }
+        }
+        Observation {
+            time_s: self.time_s,
+            gripper_m,
+            jaw_forces_n,
+            jaw_positions_m: self.jaw_positions_m(),
+            object_position_m: [pos.x, pos.y, pos.z].map(|v| finite_or(f64::from(v), 0.0)),
+            object_rotation: [rot.x, rot.y, rot.z, rot.w].map(|v| finite_or(f64::from(v), 0.0)),
+        }
+    }
+}
+
+/// `v` if finite, else `fallback` (keeps observations NaN-free).
+fn finite_or(v: f64, fallback: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        fallback
+    }
+}

@@ -1,0 +1,226 @@
+//! Scene parameters: every numeric knob of the grasper scene, in SI units,
+//! with documented defaults from DESIGN.md §3.
+//!
+//! This is plain data. [`crate::Env::new`] validates it and builds the scene;
+//! nothing here touches the physics engine.
+
+use crate::error::{check, GrasperError};
+
+/// The grasper scene: geometry, jaw pressure, friction, object, gantry
+/// limits, time step and solver settings. All lengths in m, forces in N,
+/// masses in kg, times in s, speeds in m/s.
+///
+/// Frames: the gantry frame has x, y (m) with home at (0, 0) and z = 0 at home,
+/// negative downward. World z is the height above the floor (m).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct SceneParams {
+    /// Physics time step (s). Default 1/240.
+    pub dt_s: f64,
+    /// Gravitational acceleration (m/s², >= 0). Default 9.81.
+    pub gravity_m_s2: f64,
+    /// Jaw pad pressure (psi, > 0); sets the pad stiffness through the soft-jaw law. Default 2.5.
+    pub pressure_psi: f64,
+    /// Friction coefficient of the jaw pads (combined by multiplication). Default 1.0.
+    pub jaw_friction: f64,
+    /// Friction coefficient of the object (combined by multiplication). Default 0.5,
+    /// so jaw-object friction is 1.0 x 0.5 = 0.5, as in PyBullet.
+    pub object_friction: f64,
+    /// Friction coefficient of the floor (combined by multiplication). Default 1.0,
+    /// so object-floor friction equals `object_friction`.
+    pub floor_friction: f64,
+    /// Box size x, y, z (m). Default [0.039, 0.039, 0.0345].
+    pub object_size_m: [f64; 3],
+    /// Box mass (kg, > 0). Default 0.5.
+    pub object_mass_kg: f64,
+    /// Box start position x, y (m) on the floor. Default [0, 0].
+    pub object_start_m: [f64; 2],
+    /// Place target x, y (m) on the floor. Default [0.15, 0.15].
+    pub target_m: [f64; 2],
+    /// Gantry z (m) at which the pad centres are level with the box centre. Default -0.315.
+    pub grasp_z_m: f64,
+    /// Gantry speed limit per axis (m/s). Default 0.1.
+    pub gantry_max_speed_m_s: f64,
+    /// Gantry x travel [min, max] (m). Default [-0.2, 0.2].
+    pub travel_x_m: [f64; 2],
+    /// Gantry y travel [min, max] (m). Default [-0.3, 0.3].
+    pub travel_y_m: [f64; 2],
+    /// Gantry z travel [min, max] (m). Default [-0.5, 0.0]. The scene additionally
+    /// stops z where the pad bottoms reach the floor.
+    pub travel_z_m: [f64; 2],
+    /// Jaw travel (m): 0 = open, this value = fully closed. Default 0.028.
+    pub jaw_travel_m: f64,
+    /// Jaw carrier force limit (N). Default 20.
+    pub jaw_max_force_n: f64,
+    /// Jaw carrier speed limit (m/s). Default 0.1.
+    pub jaw_max_speed_m_s: f64,
+    /// Distance (m) from the grasper axis to a jaw face at zero travel. Default 0.0456.
+    pub jaw_open_radius_m: f64,
+    /// Pad size: tangential width, vertical height, radial thickness (m). Default [0.035, 0.033, 0.017].
+    pub pad_size_m: [f64; 3],
+    /// Mass of each jaw (pad and carrier face) body (kg). Default 0.05.
+    pub jaw_mass_kg: f64,
+    /// Damping ratio of each jaw's servo spring (1 = critical). Default 1.0.
+    pub jaw_damping_ratio: f64,
+    /// Solver substeps per step (Rapier `num_solver_iterations`). Default 4.
+    pub solver_iterations: usize,
+    /// Contact constraint natural frequency (Hz). Default 300 (Rapier's 30 Hz lets jaws sink in).
+    pub contact_frequency_hz: f64,
+    /// Contact constraint damping ratio. Default 5.
+    pub contact_damping_ratio: f64,
+    /// Standard deviation (m) of Gaussian noise added to the sensed gripper position; 0 = none. Default 0.
+    pub gripper_noise_m: f64,
+}
+
+impl Default for SceneParams {
+    fn default() -> Self {
+        SceneParams {
+            dt_s: 1.0 / 240.0,
+            gravity_m_s2: 9.81,
+            pressure_psi: 2.5,
+            jaw_friction: 1.0,
+            object_friction: 0.5,
+            floor_friction: 1.0,
+            object_size_m: [0.039, 0.039, 0.0345],
+            object_mass_kg: 0.5,
+            object_start_m: [0.0, 0.0],
+            target_m: [0.15, 0.15],
+            grasp_z_m: -0.315,
+            gantry_max_speed_m_s: 0.1,
+            travel_x_m: [-0.2, 0.2],
+            travel_y_m: [-0.3, 0.3],
+            travel_z_m: [-0.5, 0.0],
+            jaw_travel_m: 0.028,
+            jaw_max_force_n: 20.0,
+            jaw_max_speed_m_s: 0.1,
+            jaw_open_radius_m: 0.0456,
+            pad_size_m: [0.035, 0.033, 0.017],
+            jaw_mass_kg: 0.05,
+            jaw_damping_ratio: 1.0,
+            solver_iterations: 4,
+            contact_frequency_hz: 300.0,
+            contact_damping_ratio: 5.0,
+            gripper_noise_m: 0.0,
+        }
+    }
+}
+
+/// Jaw directions (rad) about the vertical grasper axis.
+pub(crate) const JAW_ANGLES_RAD: [f64; 3] = [
+    0.0,
+    2.0 * std::f64::consts::PI / 3.0,
+    4.0 * std::f64::consts::PI / 3.0,
+];
+
+impl SceneParams {
+    /// Refuses non-finite values and values outside their ranges, naming the
+    /// parameter and the value.
+    pub fn validate(&self) -> Result<(), GrasperError> {
+        let pos = |v: f64| v > 0.0;
+        let nonneg = |v: f64| v >= 0.0;
+        check("dt_s", self.dt_s, |v| v > 0.0 && v <= 0.1, "must be in (0, 0.1] s")?;
+        check("gravity_m_s2", self.gravity_m_s2, nonneg, "must be >= 0")?;
+        check("pressure_psi", self.pressure_psi, |v| v > 0.0 && v <= 10.0, "must be in (0, 10] psi")?;
+        check("jaw_friction", self.jaw_friction, nonneg, "must be >= 0")?;
+        check("object_friction", self.object_friction, nonneg, "must be >= 0")?;
+        check("floor_friction", self.floor_friction, nonneg, "must be >= 0")?;
+        for (name, v) in [
+            ("object_size_m[0]", self.object_size_m[0]),
+            ("object_size_m[1]", self.object_size_m[1]),
+            ("object_size_m[2]", self.object_size_m[2]),
+        ] {
+            check(name, v, pos, "must be > 0 m")?;
+        }
+        check("object_mass_kg", self.object_mass_kg, pos, "must be > 0 kg")?;
+        for (name, v) in [
+            ("object_start_m[0]", self.object_start_m[0]),
+            ("object_start_m[1]", self.object_start_m[1]),
+            ("target_m[0]", self.target_m[0]),
+            ("target_m[1]", self.target_m[1]),
+            ("grasp_z_m", self.grasp_z_m),
+        ] {
+            check(name, v, |_| true, "must be finite")?;
+        }
+        check("gantry_max_speed_m_s", self.gantry_max_speed_m_s, pos, "must be > 0 m/s")?;
+        for (name, t) in [
+            ("travel_x_m", self.travel_x_m),
+            ("travel_y_m", self.travel_y_m),
+            ("travel_z_m", self.travel_z_m),
+        ] {
+            check(name, t[0], |v| v <= 0.0, "minimum must be <= 0 (home is 0)")?;
+            check(name, t[1], |v| v >= 0.0, "maximum must be >= 0 (home is 0)")?;
+        }
+        check("grasp_z_m", self.grasp_z_m, |v| v < 0.0, "must be < 0 m (below home)")?;
+        check("jaw_travel_m", self.jaw_travel_m, pos, "must be > 0 m")?;
+        check("jaw_max_force_n", self.jaw_max_force_n, pos, "must be > 0 N")?;
+        check("jaw_max_speed_m_s", self.jaw_max_speed_m_s, pos, "must be > 0 m/s")?;
+        check("jaw_open_radius_m", self.jaw_open_radius_m, pos, "must be > 0 m")?;
+        let r = self.jaw_open_radius_m;
+        check("jaw_travel_m", self.jaw_travel_m, |v| v < r, "must be < jaw_open_radius_m")?;
+        for (name, v) in [
+            ("pad_size_m[0]", self.pad_size_m[0]),
+            ("pad_size_m[1]", self.pad_size_m[1]),
+            ("pad_size_m[2]", self.pad_size_m[2]),
+        ] {
+            check(name, v, pos, "must be > 0 m")?;
+        }
+        check("jaw_mass_kg", self.jaw_mass_kg, pos, "must be > 0 kg")?;
+        check("jaw_damping_ratio", self.jaw_damping_ratio, nonneg, "must be >= 0")?;
+        if !(1..=64).contains(&self.solver_iterations) {
+            return Err(GrasperError::InvalidCount {
+                name: "solver_iterations",
+                value: self.solver_iterations,
+                reason: "must be in 1..=64",
+            });
+        }
+        check("contact_frequency_hz", self.contact_frequency_hz, pos, "must be > 0 Hz")?;
+        check("contact_damping_ratio", self.contact_damping_ratio, pos, "must be > 0")?;
+        check("gripper_noise_m", self.gripper_noise_m, nonneg, "must be >= 0 m")?;
+        let reach = self.object_support_m().into_iter().fold(0.0, f64::max);
+        check(
+            "object_size_m",
+            reach,
+            |v| v < r,
+            "the box must fit between the open jaws (its extent along a jaw < jaw_open_radius_m)",
+        )?;
+        Ok(())
+    }
+
+    /// Gantry set-point (x, y, z in m) at which the jaws surround the box
+    /// centre at its start: (object_start, grasp_z_m).
+    pub fn object_grasp_point(&self) -> [f64; 3] {
+        [self.object_start_m[0], self.object_start_m[1], self.grasp_z_m]
+    }
+
+    /// Gantry set-point (x, y, z in m) that puts a held box on the floor at the
+    /// target: (target, grasp_z_m).
+    pub fn target_release_point(&self) -> [f64; 3] {
+        [self.target_m[0], self.target_m[1], self.grasp_z_m]
+    }
+
+    /// World height (m) of the gantry body (the pad centres) when the gantry z is 0.
+    pub(crate) fn home_height_m(&self) -> f64 {
+        0.5 * self.object_size_m[2] - self.grasp_z_m
+    }
+
+    /// Lowest gantry z (m): the travel minimum or where the pad bottoms touch the floor.
+    pub(crate) fn min_gantry_z_m(&self) -> f64 {
+        self.travel_z_m[0].max(0.5 * self.pad_size_m[1] - self.home_height_m())
+    }
+
+    /// Extent (m) of the centred, axis-aligned box along each jaw direction.
+    pub(crate) fn object_support_m(&self) -> [f64; 3] {
+        let (hx, hy) = (0.5 * self.object_size_m[0], 0.5 * self.object_size_m[1]);
+        JAW_ANGLES_RAD.map(|a| hx * a.cos().abs() + hy * a.sin().abs())
+    }
+
+    /// Jaw travel (m) at which all three jaws touch the box once it has slid
+    /// to its equilibrium: jaw 0 meets a face, jaws 1 and 2 meet vertical
+    /// edges, and the box shifts toward jaw 0 by `(s1 - s0) / 1.5` until the
+    /// three compressions are equal.
+    pub fn contact_closure_m(&self) -> f64 {
+        let s = self.object_support_m();
+        let shift = (s[1] - s[0]) / 1.5;
+        self.jaw_open_radius_m - s[0] - shift
+    }
+}

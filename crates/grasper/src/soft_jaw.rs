@@ -1,0 +1,77 @@
+//! The soft-jaw force law of DESIGN.md §3: pad contact force (N) versus pad
+//! compression (m) at pad pressure P (psi), fitted to the real jaw.
+//!
+//! This module is pure math (no physics engine). The scene in [`crate::Env`]
+//! makes each jaw's position servo follow this law.
+
+/// Fit coefficients `b0..b5` of `F(P, x) = (b5 P^b4 + b0)(b1^(2P) x^2 + b2^P x + b3)`,
+/// x in mm, F in N.
+const B: [f64; 6] = [0.0416, 0.1791, 0.8912, 5.4641, 1.0647, 0.5050];
+
+/// The fitted law itself: force (N) at abscissa `x_mm` (mm, not shifted) and
+/// pressure `p` (psi).
+fn law_n(p: f64, x_mm: f64) -> f64 {
+    (B[5] * p.powf(B[4]) + B[0]) * (B[1].powf(2.0 * p) * x_mm * x_mm + B[2].powf(p) * x_mm + B[3])
+}
+
+/// Quadratic coefficients (a, b, c) of the law in x (mm) at pressure `p` (psi),
+/// with the pressure gain left out.
+fn quadratic(p: f64) -> (f64, f64, f64) {
+    (B[1].powf(2.0 * p), B[2].powf(p), B[3])
+}
+
+/// The zero of the law nearest to the origin (mm): about -7.3 mm at 2.5 psi.
+/// Zero compression of the pad maps to this abscissa.
+pub fn zero_root_mm(pressure_psi: f64) -> f64 {
+    let (a, b, c) = quadratic(pressure_psi);
+    let disc = (b * b - 4.0 * a * c).max(0.0);
+    // Numerically stable form of the root with the smaller magnitude.
+    -2.0 * c / (b + disc.sqrt())
+}
+
+/// Pad contact force (N) at pressure `pressure_psi` (psi) and compression
+/// `compression_m` (m, measured from the law's zero root). 0 for compression
+/// <= 0 or a non-finite input.
+///
+/// At 2.5 psi the slope is about 1.03 N/mm; at 1.5 psi 0.63 N/mm, at 3.5 psi 1.31 N/mm.
+pub fn soft_jaw_force_n(pressure_psi: f64, compression_m: f64) -> f64 {
+    if !(compression_m > 0.0) || !compression_m.is_finite() || !pressure_psi.is_finite() {
+        return 0.0;
+    }
+    let x_mm = zero_root_mm(pressure_psi) + compression_m * 1000.0;
+    law_n(pressure_psi, x_mm).max(0.0)
+}
+
+/// Pad stiffness at zero compression (N/m) at `pressure_psi` (psi).
+pub fn soft_jaw_stiffness_n_m(pressure_psi: f64) -> f64 {
+    let (a, b, _) = quadratic(pressure_psi);
+    let gain = B[5] * pressure_psi.powf(B[4]) + B[0];
+    gain * (2.0 * a * zero_root_mm(pressure_psi) + b) * 1000.0
+}
+
+/// Secant stiffness `F(d) / d` (N/m) at compression `compression_m` (m):
+/// the spring constant that gives exactly the law's force at this compression.
+/// Falls back to the zero-compression stiffness for |d| < 1 µm.
+pub fn soft_jaw_secant_stiffness_n_m(pressure_psi: f64, compression_m: f64) -> f64 {
+    let d = compression_m.abs();
+    if d < 1e-6 {
+        soft_jaw_stiffness_n_m(pressure_psi)
+    } else {
+        soft_jaw_force_n(pressure_psi, d) / d
+    }
+}
+
+/// Compression (m) at which the pad force equals `force_n` (N) at `pressure_psi`
+/// (psi): the inverse of [`soft_jaw_force_n`]. 0 for force <= 0.
+pub fn soft_jaw_compression_m(pressure_psi: f64, force_n: f64) -> f64 {
+    if !(force_n > 0.0) {
+        return 0.0;
+    }
+    let (a, b, c) = quadratic(pressure_psi);
+    let gain = B[5] * pressure_psi.powf(B[4]) + B[0];
+    // Solve a x^2 + b x + (c - F/gain) = 0 for the root on the rising branch.
+    let c2 = c - force_n / gain;
+    let disc = (b * b - 4.0 * a * c2).max(0.0);
+    let x_mm = -2.0 * c2 / (b + disc.sqrt());
+    ((x_mm - zero_root_mm(pressure_psi)) / 1000.0).max(0.0)
+}
