@@ -83,7 +83,10 @@ fn build_scene(p: &SceneParams) -> Scene {
     let ip = &mut world.integration_parameters;
     ip.dt = p.dt_s as f32;
     ip.num_solver_iterations = p.solver_iterations;
-    let soft = SpringCoefficients::new(p.contact_frequency_hz as f32, p.contact_damping_ratio as f32);
+    let soft = SpringCoefficients::new(
+        p.contact_frequency_hz as f32,
+        p.contact_damping_ratio as f32,
+    );
     ip.contact_softness = soft;
     ip.static_contact_softness = soft;
     ip.contact_recycling = false;
@@ -94,20 +97,32 @@ fn build_scene(p: &SceneParams) -> Scene {
             .translation(Vec3::new(0.0, 0.0, -0.05))
             .friction(p.floor_friction as f32)
             .friction_combine_rule(CoefficientCombineRule::Multiply)
-            .collision_groups(InteractionGroups::new(FLOOR_GROUP, Group::ALL, InteractionTestMode::And)),
+            .collision_groups(InteractionGroups::new(
+                FLOOR_GROUP,
+                Group::ALL,
+                InteractionTestMode::And,
+            )),
         None,
     );
 
     let [sx, sy, sz] = p.object_size_m.map(|v| v as f32);
     let (object, object_collider) = world.insert(
         RigidBodyBuilder::dynamic()
-            .translation(Vec3::new(p.object_start_m[0] as f32, p.object_start_m[1] as f32, 0.5 * sz))
+            .translation(Vec3::new(
+                p.object_start_m[0] as f32,
+                p.object_start_m[1] as f32,
+                0.5 * sz,
+            ))
             .can_sleep(false),
         ColliderBuilder::cuboid(0.5 * sx, 0.5 * sy, 0.5 * sz)
             .mass(p.object_mass_kg as f32)
             .friction(p.object_friction as f32)
             .friction_combine_rule(CoefficientCombineRule::Multiply)
-            .collision_groups(InteractionGroups::new(OBJECT_GROUP, Group::ALL, InteractionTestMode::And)),
+            .collision_groups(InteractionGroups::new(
+                OBJECT_GROUP,
+                Group::ALL,
+                InteractionTestMode::And,
+            )),
     );
 
     let home = Vec3::new(0.0, 0.0, p.home_height_m() as f32);
@@ -118,16 +133,22 @@ fn build_scene(p: &SceneParams) -> Scene {
     let k0 = soft_jaw_secant_stiffness_n_m(p.pressure_psi, 0.0);
     let damping = servo_damping(p, k0);
     let mut jaws = Vec::with_capacity(3);
-    for i in 0..3 {
+    for (i, angle) in JAW_ANGLES_RAD.iter().enumerate() {
         let r = radial(i);
         let (jaw, collider) = world.insert(
-            RigidBodyBuilder::dynamic().translation(home + rc * r).can_sleep(false),
+            RigidBodyBuilder::dynamic()
+                .translation(home + rc * r)
+                .can_sleep(false),
             ColliderBuilder::cuboid(0.5 * pt, 0.5 * pw, 0.5 * ph)
-                .rotation(Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32))
+                .rotation(Vec3::new(0.0, 0.0, *angle as f32))
                 .mass(p.jaw_mass_kg as f32)
                 .friction(p.jaw_friction as f32)
                 .friction_combine_rule(CoefficientCombineRule::Multiply)
-                .collision_groups(InteractionGroups::new(JAW_GROUP, OBJECT_GROUP, InteractionTestMode::And)),
+                .collision_groups(InteractionGroups::new(
+                    JAW_GROUP,
+                    OBJECT_GROUP,
+                    InteractionTestMode::And,
+                )),
         );
         // Free axis (LinX of the joint frame) points inward: coordinate = jaw travel.
         let joint = PrismaticJointBuilder::new(-r)
@@ -276,9 +297,15 @@ impl Env {
     fn jaw_positions_m(&self) -> [f64; 3] {
         let bodies = &self.scene.world.bodies;
         let rc = pad_centre_radius_m(&self.params);
-        let g = bodies.get(self.scene.gantry).map(|b| b.translation()).unwrap_or(Vec3::ZERO);
+        let g = bodies
+            .get(self.scene.gantry)
+            .map(|b| b.translation())
+            .unwrap_or(Vec3::ZERO);
         [0, 1, 2].map(|i| {
-            let j = bodies.get(self.scene.jaws[i]).map(|b| b.translation()).unwrap_or(g);
+            let j = bodies
+                .get(self.scene.jaws[i])
+                .map(|b| b.translation())
+                .unwrap_or(g);
             finite_or(rc - f64::from((j - g).dot(radial(i))), 0.0)
         })
     }

@@ -58,7 +58,12 @@ impl GripTest {
         if let Some(mu) = self.friction {
             check("friction", mu, |v| v >= 0.0, "must be >= 0")?;
         }
-        check("pressure_psi", self.pressure_psi, |v| v > 0.0 && v <= 10.0, "must be in (0, 10] psi")
+        check(
+            "pressure_psi",
+            self.pressure_psi,
+            |v| v > 0.0 && v <= 10.0,
+            "must be in (0, 10] psi",
+        )
     }
 
     /// The scene of this test: `params` with its mass, pressure and friction, no sensor noise.
@@ -94,10 +99,20 @@ pub fn run(params: &SceneParams, test: &GripTest) -> Result<GripReport, GrasperE
     env.reset(0);
     let grasp = scene.object_grasp_point();
     let v = scene.gantry_max_speed_m_s;
-    hold(&mut env, &Command { gantry_m: grasp, closure_m: 0.0 }, grasp[2].abs() / v + 0.2);
+    hold(
+        &mut env,
+        &Command {
+            gantry_m: grasp,
+            closure_m: 0.0,
+        },
+        grasp[2].abs() / v + 0.2,
+    );
 
     let closure_m = squeeze_closure_m(&scene, test.squeeze_n);
-    let close = Command { gantry_m: grasp, closure_m };
+    let close = Command {
+        gantry_m: grasp,
+        closure_m,
+    };
     hold(&mut env, &close, closure_m / scene.jaw_max_speed_m_s + 0.5);
     let settled = hold(&mut env, &close, 0.25);
     let mut jaw_forces_n = [0.0; 3];
@@ -109,7 +124,10 @@ pub fn run(params: &SceneParams, test: &GripTest) -> Result<GripReport, GrasperE
     let before = settled.last().copied().unwrap_or_else(|| env.step(&close));
 
     let lifted = [grasp[0], grasp[1], grasp[2] + LIFT_M];
-    let lift = Command { gantry_m: lifted, closure_m };
+    let lift = Command {
+        gantry_m: lifted,
+        closure_m,
+    };
     hold(&mut env, &lift, LIFT_M / v);
     let after = hold(&mut env, &lift, HOLD_S).pop().unwrap_or(before);
 

@@ -118,12 +118,32 @@ impl SceneParams {
     pub fn validate(&self) -> Result<(), GrasperError> {
         let pos = |v: f64| v > 0.0;
         let nonneg = |v: f64| v >= 0.0;
-        check("dt_s", self.dt_s, |v| v > 0.0 && v <= 0.1, "must be in (0, 0.1] s")?;
+        check(
+            "dt_s",
+            self.dt_s,
+            |v| v > 0.0 && v <= 0.1,
+            "must be in (0, 0.1] s",
+        )?;
         check("gravity_m_s2", self.gravity_m_s2, nonneg, "must be >= 0")?;
-        check("pressure_psi", self.pressure_psi, |v| v > 0.0 && v <= 10.0, "must be in (0, 10] psi")?;
+        check(
+            "pressure_psi",
+            self.pressure_psi,
+            |v| v > 0.0 && v <= 10.0,
+            "must be in (0, 10] psi",
+        )?;
         check("jaw_friction", self.jaw_friction, nonneg, "must be >= 0")?;
-        check("object_friction", self.object_friction, nonneg, "must be >= 0")?;
-        check("floor_friction", self.floor_friction, nonneg, "must be >= 0")?;
+        check(
+            "object_friction",
+            self.object_friction,
+            nonneg,
+            "must be >= 0",
+        )?;
+        check(
+            "floor_friction",
+            self.floor_friction,
+            nonneg,
+            "must be >= 0",
+        )?;
         for (name, v) in [
             ("object_size_m[0]", self.object_size_m[0]),
             ("object_size_m[1]", self.object_size_m[1]),
@@ -141,7 +161,12 @@ impl SceneParams {
         ] {
             check(name, v, |_| true, "must be finite")?;
         }
-        check("gantry_max_speed_m_s", self.gantry_max_speed_m_s, pos, "must be > 0 m/s")?;
+        check(
+            "gantry_max_speed_m_s",
+            self.gantry_max_speed_m_s,
+            pos,
+            "must be > 0 m/s",
+        )?;
         for (name, t) in [
             ("travel_x_m", self.travel_x_m),
             ("travel_y_m", self.travel_y_m),
@@ -150,13 +175,38 @@ impl SceneParams {
             check(name, t[0], |v| v <= 0.0, "minimum must be <= 0 (home is 0)")?;
             check(name, t[1], |v| v >= 0.0, "maximum must be >= 0 (home is 0)")?;
         }
-        check("grasp_z_m", self.grasp_z_m, |v| v < 0.0, "must be < 0 m (below home)")?;
+        check(
+            "grasp_z_m",
+            self.grasp_z_m,
+            |v| v < 0.0,
+            "must be < 0 m (below home)",
+        )?;
         check("jaw_travel_m", self.jaw_travel_m, pos, "must be > 0 m")?;
-        check("jaw_max_force_n", self.jaw_max_force_n, pos, "must be > 0 N")?;
-        check("jaw_max_speed_m_s", self.jaw_max_speed_m_s, pos, "must be > 0 m/s")?;
-        check("jaw_open_radius_m", self.jaw_open_radius_m, pos, "must be > 0 m")?;
+        check(
+            "jaw_max_force_n",
+            self.jaw_max_force_n,
+            pos,
+            "must be > 0 N",
+        )?;
+        check(
+            "jaw_max_speed_m_s",
+            self.jaw_max_speed_m_s,
+            pos,
+            "must be > 0 m/s",
+        )?;
+        check(
+            "jaw_open_radius_m",
+            self.jaw_open_radius_m,
+            pos,
+            "must be > 0 m",
+        )?;
         let r = self.jaw_open_radius_m;
-        check("jaw_travel_m", self.jaw_travel_m, |v| v < r, "must be < jaw_open_radius_m")?;
+        check(
+            "jaw_travel_m",
+            self.jaw_travel_m,
+            |v| v < r,
+            "must be < jaw_open_radius_m",
+        )?;
         for (name, v) in [
             ("pad_size_m[0]", self.pad_size_m[0]),
             ("pad_size_m[1]", self.pad_size_m[1]),
@@ -165,7 +215,12 @@ impl SceneParams {
             check(name, v, pos, "must be > 0 m")?;
         }
         check("jaw_mass_kg", self.jaw_mass_kg, pos, "must be > 0 kg")?;
-        check("jaw_damping_ratio", self.jaw_damping_ratio, nonneg, "must be >= 0")?;
+        check(
+            "jaw_damping_ratio",
+            self.jaw_damping_ratio,
+            nonneg,
+            "must be >= 0",
+        )?;
         if !(1..=64).contains(&self.solver_iterations) {
             return Err(GrasperError::InvalidCount {
                 name: "solver_iterations",
@@ -173,9 +228,24 @@ impl SceneParams {
                 reason: "must be in 1..=64",
             });
         }
-        check("contact_frequency_hz", self.contact_frequency_hz, pos, "must be > 0 Hz")?;
-        check("contact_damping_ratio", self.contact_damping_ratio, pos, "must be > 0")?;
-        check("gripper_noise_m", self.gripper_noise_m, nonneg, "must be >= 0 m")?;
+        check(
+            "contact_frequency_hz",
+            self.contact_frequency_hz,
+            pos,
+            "must be > 0 Hz",
+        )?;
+        check(
+            "contact_damping_ratio",
+            self.contact_damping_ratio,
+            pos,
+            "must be > 0",
+        )?;
+        check(
+            "gripper_noise_m",
+            self.gripper_noise_m,
+            nonneg,
+            "must be >= 0 m",
+        )?;
         let reach = self.object_support_m().into_iter().fold(0.0, f64::max);
         check(
             "object_size_m",
@@ -189,7 +259,11 @@ impl SceneParams {
     /// Gantry set-point (x, y, z in m) at which the jaws surround the box
     /// centre at its start: (object_start, grasp_z_m).
     pub fn object_grasp_point(&self) -> [f64; 3] {
-        [self.object_start_m[0], self.object_start_m[1], self.grasp_z_m]
+        [
+            self.object_start_m[0],
+            self.object_start_m[1],
+            self.grasp_z_m,
+        ]
     }
 
     /// Gantry set-point (x, y, z in m) that puts a held box on the floor at the

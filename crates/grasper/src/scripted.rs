@@ -49,7 +49,11 @@ fn script(p: &SceneParams, closure_m: f64) -> Vec<Move> {
     let above_object = [grasp[0], grasp[1], grasp[2] + CARRY_LIFT_M];
     let release = p.target_release_point();
     let above_target = [release[0], release[1], release[2] + CARRY_LIFT_M];
-    let mv = |gantry_m, closure_m, duration_s| Move { gantry_m, closure_m, duration_s };
+    let mv = |gantry_m, closure_m, duration_s| Move {
+        gantry_m,
+        closure_m,
+        duration_s,
+    };
     vec![
         mv(grasp, 0.0, travel([0.0; 3], grasp)),
         mv(grasp, closure_m, jaw_time),
@@ -69,7 +73,12 @@ pub fn pick_and_place(
     seed: u64,
 ) -> Result<ScriptedOutcome, GrasperError> {
     let limit = params.jaw_max_force_n;
-    check("squeeze_n", squeeze_n, |v| v > 0.0 && v <= limit, "must be > 0 N and <= jaw_max_force_n")?;
+    check(
+        "squeeze_n",
+        squeeze_n,
+        |v| v > 0.0 && v <= limit,
+        "must be > 0 N and <= jaw_max_force_n",
+    )?;
     let mut env = Env::new(params.clone())?;
     let mut obs = env.reset(seed);
     let moves = script(params, squeeze_closure_m(params, squeeze_n));
@@ -81,7 +90,10 @@ pub fn pick_and_place(
             index += 1;
         }
         let m = &moves[index];
-        obs = env.step(&Command { gantry_m: m.gantry_m, closure_m: m.closure_m });
+        obs = env.step(&Command {
+            gantry_m: m.gantry_m,
+            closure_m: m.closure_m,
+        });
         max_force_n = max_force_n.max(obs.jaw_forces_n.iter().sum());
     }
     let [x, y, z] = obs.object_position_m;

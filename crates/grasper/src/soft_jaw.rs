@@ -35,7 +35,7 @@ pub fn zero_root_mm(pressure_psi: f64) -> f64 {
 ///
 /// At 2.5 psi the slope is about 1.03 N/mm; at 1.5 psi 0.63 N/mm, at 3.5 psi 1.31 N/mm.
 pub fn soft_jaw_force_n(pressure_psi: f64, compression_m: f64) -> f64 {
-    if !(compression_m > 0.0) || !compression_m.is_finite() || !pressure_psi.is_finite() {
+    if !(compression_m.is_finite() && compression_m > 0.0 && pressure_psi.is_finite()) {
         return 0.0;
     }
     let x_mm = zero_root_mm(pressure_psi) + compression_m * 1000.0;
@@ -64,7 +64,7 @@ pub fn soft_jaw_secant_stiffness_n_m(pressure_psi: f64, compression_m: f64) -> f
 /// Compression (m) at which the pad force equals `force_n` (N) at `pressure_psi`
 /// (psi): the inverse of [`soft_jaw_force_n`]. 0 for force <= 0.
 pub fn soft_jaw_compression_m(pressure_psi: f64, force_n: f64) -> f64 {
-    if !(force_n > 0.0) {
+    if !(force_n.is_finite() && force_n > 0.0) {
         return 0.0;
     }
     let (a, b, c) = quadratic(pressure_psi);

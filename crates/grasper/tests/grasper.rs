@@ -1,0 +1,382 @@
+//! Integration tests of the grasper scene: physics (slip, soft-jaw law),
+//! limits, the scripted task, determinism and robustness.
+
+use grasper::grip::{self, squeeze_closure_m, GripTest};
+use grasper::scripted::pick_and_place;
+use grasper::*;
+use rayon::prelude::*;
+
+const G: f64 = 9.81;
+
+/// FNV-1a digest of every field of every observation, bit for bit.
+fn digest(observations: &[Observation]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for o in observations {
+        let fields = std::iter::once(o.time_s)
+            .chain(o.gripper_m)
+            .chain(o.jaw_forces_n)
+            .chain(o.jaw_positions_m)
+            .chain(o.object_position_m)
+            .chain(o.object_rotation);
+        for v in fields {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
+fn all_finite(o: &Observation) -> bool {
+    std::iter::once(o.time_s)
+        .chain(o.gripper_m)
+        .chain(o.jaw_forces_n)
+        .chain(o.jaw_positions_m)
+        .chain(o.object_position_m)
+        .chain(o.object_rotation)
+        .all(f64::is_finite)
+}
+
+/// Descends onto the box and closes to `closure_m`, then settles; returns the last observation.
+fn squeeze(params: &SceneParams, closure_m: f64) -> Observation {
+    let mut env = Env::new(params.clone()).expect("valid params");
+    env.reset(0);
+    let g = params.object_grasp_point();
+    let mut obs = env.step(&Command {
+        gantry_m: g,
+        closure_m: 0.0,
+    });
+    for _ in 0..800 {
+        obs = env.step(&Command {
+            gantry_m: g,
+            closure_m: 0.0,
+        });
+    }
+    for _ in 0..480 {
+        obs = env.step(&Command {
+            gantry_m: g,
+            closure_m,
+        });
+    }
+    obs
+}
+
+#[test]
+fn soft_jaw_law_matches_design_values() {
+    // Zero root about -7.3 mm at 2.5 psi; force 0 at zero compression.
+    assert!((zero_root_mm(2.5) + 7.3006).abs() < 1e-3);
+    assert_eq!(soft_jaw_force_n(2.5, 0.0), 0.0);
+    assert_eq!(soft_jaw_force_n(2.5, -0.001), 0.0);
+    assert_eq!(soft_jaw_force_n(2.5, f64::NAN), 0.0);
+    // Slope about 1.03 N/mm at 2.5 psi, rising with pressure.
+    let k = [1.5, 2.5, 3.5].map(soft_jaw_stiffness_n_m);
+    assert!((k[1] - 1031.9).abs() < 1.0, "{k:?}");
+    assert!(k[0] < k[1] && k[1] < k[2]);
+    // F(2.5 psi, 5 mm) = (b5 P^b4 + b0)(b1^5 x^2 + b2^2.5 x + b3) at x = -2.3006 mm: 5.166 N.
+    assert!((soft_jaw_force_n(2.5, 0.005) - 5.1658).abs() < 1e-3);
+    for p in [1.5, 2.5, 3.5] {
+        for f in [0.3, 3.0, 15.0] {
+            let d = soft_jaw_compression_m(p, f);
+            assert!((soft_jaw_force_n(p, d) - f).abs() < 1e-9, "P {p} F {f}");
+        }
+    }
+}
+
+#[test]
+fn slip_threshold_is_physical() {
+    // mu_eff = jaw_friction x object_friction (Multiply rule); jaw friction is 1.0.
+    // 1.0 kg uses mu 1.0: at mu 0.5 its 1.5x squeeze (9.8 N) is beyond what the
+    // 28 mm jaw travel reaches on the 39 mm box at 2.5 psi.
+    for (mass, mu) in [(0.05, 0.5), (0.5, 0.5), (1.0, 1.0)] {
+        let base = mass * G / (3.0 * mu);
+        let test = |factor: f64| {
+            let t = GripTest {
+                mass_kg: mass,
+                squeeze_n: factor * base,
+                friction: Some(mu),
+                pressure_psi: 2.5,
+            };
+            grip::run(&SceneParams::default(), &t).expect("valid grip test")
+        };
+        let weak = test(0.8);
+        assert!(
+            !weak.held && weak.slip_mm > 50.0,
+            "{mass} kg at 0.8x should slip: {weak:?}"
+        );
+        let strong = test(1.5);
+        assert!(
+            strong.held && strong.slip_mm < 10.0,
+            "{mass} kg at 1.5x should hold: {strong:?}"
+        );
+    }
+}
+
+#[test]
+fn static_squeeze_follows_soft_jaw_law() {
+    for pressure_psi in [1.5, 2.5, 3.5] {
+        let params = SceneParams {
+            pressure_psi,
+            ..SceneParams::default()
+        };
+        let closure = squeeze_closure_m(&params, 6.0);
+        let obs = squeeze(&params, closure);
+        let mut checked = 0;
+        for i in 0..3 {
+            let compression = closure - obs.jaw_positions_m[i];
+            let expected = soft_jaw_force_n(pressure_psi, compression);
+            if expected > 1.0 {
+                let err = (obs.jaw_forces_n[i] - expected).abs() / expected;
+                assert!(
+                    err < 0.05,
+                    "P {pressure_psi} jaw {i}: {} N vs law {expected} N",
+                    obs.jaw_forces_n[i]
+                );
+                checked += 1;
+            }
+        }
+        assert!(
+            checked >= 2,
+            "P {pressure_psi}: too few jaws in contact: {obs:?}"
+        );
+    }
+}
+
+#[test]
+fn gantry_speed_and_travel_limits_hold() {
+    let params = SceneParams::default();
+    let mut env = Env::new(params.clone()).expect("valid params");
+    let mut prev = env.reset(0);
+    let max_step = params.gantry_max_speed_m_s * params.dt_s * (1.0 + 1e-9);
+    for _ in 0..2400 {
+        let obs = env.step(&Command {
+            gantry_m: [5.0, -5.0, -5.0],
+            closure_m: 0.0,
+        });
+        for axis in 0..3 {
+            assert!((obs.gripper_m[axis] - prev.gripper_m[axis]).abs() <= max_step);
+        }
+        assert!(obs.gripper_m[2] >= params.travel_z_m[0]);
+        prev = obs;
+    }
+    // 0.5 m at 0.1 m/s takes 5 s < 10 s: every axis sits at its limit.
+    assert_eq!(prev.gripper_m[0], params.travel_x_m[1]);
+    assert_eq!(prev.gripper_m[1], params.travel_y_m[0]);
+    assert!(prev.gripper_m[2] >= params.travel_z_m[0] && prev.gripper_m[2] < params.grasp_z_m);
+}
+
+#[test]
+fn jaw_speed_travel_and_force_limits_hold() {
+    // Free jaws (box out of reach): travel <= 0.028 m, speed <= 0.1 m/s.
+    let params = SceneParams {
+        object_start_m: [0.15, -0.15],
+        ..SceneParams::default()
+    };
+    let mut env = Env::new(params.clone()).expect("valid params");
+    let mut prev = env.reset(0);
+    for _ in 0..240 {
+        let obs = env.step(&Command {
+            gantry_m: [0.0; 3],
+            closure_m: 1.0,
+        });
+        for i in 0..3 {
+            let q = obs.jaw_positions_m[i];
+            assert!(q <= params.jaw_travel_m + 5e-4, "jaw {i} travel {q}");
+            let v = (q - prev.jaw_positions_m[i]) / params.dt_s;
+            assert!(v <= params.jaw_max_speed_m_s * 1.05, "jaw {i} speed {v}");
+        }
+        prev = obs;
+    }
+    assert!((prev.jaw_positions_m[0] - params.jaw_travel_m).abs() < 1e-3);
+    // Stiff pads and full closure on the box: the force stays at the 20 N carrier limit.
+    let stiff = SceneParams {
+        pressure_psi: 6.0,
+        ..SceneParams::default()
+    };
+    let obs = squeeze(&stiff, 1.0);
+    assert!(
+        obs.jaw_forces_n
+            .iter()
+            .all(|f| *f <= stiff.jaw_max_force_n * 1.02),
+        "{obs:?}"
+    );
+    assert!(obs.jaw_forces_n.iter().any(|f| *f > 10.0), "{obs:?}");
+}
+
+#[test]
+fn scripted_pick_and_place_places_box_within_1_cm() {
+    let params = SceneParams {
+        object_mass_kg: 0.3,
+        ..SceneParams::default()
+    };
+    let out = pick_and_place(&params, 3.0, 1).expect("valid script");
+    assert!(out.placed, "{out:?}");
+    assert!(out.final_distance_m < 0.01, "{out:?}");
+    assert_eq!(out.steps, 3600);
+    assert!(out.max_force_n > 3.0 && out.max_force_n < 60.0, "{out:?}");
+}
+
+/// A noisy scripted-style run, recorded.
+fn record(seed: u64) -> Vec<Observation> {
+    let params = SceneParams {
+        gripper_noise_m: 0.01,
+        object_mass_kg: 0.3,
+        ..SceneParams::default()
+    };
+    let mut env = Env::new(params.clone()).expect("valid params");
+    let mut out = vec![env.reset(seed)];
+    let g = params.object_grasp_point();
+    for k in 0..1500 {
+        let cmd = match k {
+            0..=799 => Command {
+                gantry_m: g,
+                closure_m: 0.0,
+            },
+            800..=1099 => Command {
+                gantry_m: g,
+                closure_m: 0.025,
+            },
+            _ => Command {
+                gantry_m: [0.05, 0.05, g[2] + 0.05],
+                closure_m: 0.025,
+            },
+        };
+        out.push(env.step(&cmd));
+    }
+    out
+}
+
+#[test]
+fn same_seed_gives_bit_identical_observations_on_one_thread_and_under_rayon() {
+    let reference = digest(&record(7));
+    assert_eq!(reference, digest(&record(7)));
+    assert_ne!(
+        reference,
+        digest(&record(8)),
+        "the seed must drive the sensor noise"
+    );
+    let parallel: Vec<u64> = (0..4).into_par_iter().map(|_| digest(&record(7))).collect();
+    assert!(
+        parallel.iter().all(|d| *d == reference),
+        "{parallel:?} vs {reference}"
+    );
+}
+
+#[test]
+fn extreme_commands_never_produce_nan() {
+    let mut env = Env::new(SceneParams::default()).expect("valid params");
+    env.reset(3);
+    let weird = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30, -1e30, 0.0];
+    for k in 0..1800 {
+        let w = weird[k % weird.len()];
+        let cmd = match (k / 300) % 3 {
+            0 => Command {
+                gantry_m: [w, -w, w],
+                closure_m: w,
+            },
+            1 => Command {
+                gantry_m: [0.0, 0.0, -1.0],
+                closure_m: 1.0,
+            },
+            _ => Command {
+                gantry_m: [f64::NAN, 0.3, f64::NAN],
+                closure_m: -1.0,
+            },
+        };
+        let obs = env.step(&cmd);
+        assert!(all_finite(&obs), "step {k}: {obs:?}");
+    }
+}
+
+#[test]
+fn bad_parameters_are_refused_by_name() {
+    let cases: [(&str, SceneParams); 5] = [
+        (
+            "dt_s",
+            SceneParams {
+                dt_s: 0.0,
+                ..SceneParams::default()
+            },
+        ),
+        (
+            "dt_s",
+            SceneParams {
+                dt_s: f64::NAN,
+                ..SceneParams::default()
+            },
+        ),
+        (
+            "object_mass_kg",
+            SceneParams {
+                object_mass_kg: -1.0,
+                ..SceneParams::default()
+            },
+        ),
+        (
+            "pressure_psi",
+            SceneParams {
+                pressure_psi: 0.0,
+                ..SceneParams::default()
+            },
+        ),
+        (
+            "object_size_m",
+            SceneParams {
+                object_size_m: [0.2, 0.039, 0.0345],
+                ..SceneParams::default()
+            },
+        ),
+    ];
+    for (name, params) in cases {
+        match Env::new(params) {
+            Err(GrasperError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: expected refusal, got {:?}", other.map(|_| ())),
+        }
+    }
+    let p = SceneParams::default();
+    let ok = GripTest {
+        mass_kg: 0.5,
+        squeeze_n: 5.0,
+        friction: None,
+        pressure_psi: 2.5,
+    };
+    for (name, bad) in [
+        (
+            "mass_kg",
+            GripTest {
+                mass_kg: -0.5,
+                ..ok
+            },
+        ),
+        (
+            "squeeze_n",
+            GripTest {
+                squeeze_n: 25.0,
+                ..ok
+            },
+        ),
+        (
+            "squeeze_n",
+            GripTest {
+                squeeze_n: f64::NAN,
+                ..ok
+            },
+        ),
+        (
+            "friction",
+            GripTest {
+                friction: Some(-1.0),
+                ..ok
+            },
+        ),
+        (
+            "pressure_psi",
+            GripTest {
+                pressure_psi: 0.0,
+                ..ok
+            },
+        ),
+    ] {
+        let err = grip::run(&p, &bad).expect_err(name);
+        assert!(err.to_string().contains(name), "{err}");
+    }
+}
