@@ -8,6 +8,15 @@
 //! ([`crate::soft_jaw_compression_m`]). A closed loop on the measured force
 //! would overshoot by about 0.4 N per step at the jaw speed limit, which is
 //! more than the whole squeeze for a 0.05 kg box.
+//!
+//! What the measured forces show: jaws 1 and 2 meet the box's vertical edges
+//! first and, on the floor, the box wedges there instead of sliding to the
+//! centre (Coulomb: the push toward jaw 0 is only `2 F (0.5 - 0.866 mu)`,
+//! 0.13 F at mu 0.5, against the floor friction). So jaws 1 and 2 report
+//! more than the requested squeeze and jaw 0 less (for a 0.5 kg box at a
+//! 4.9 N request: about [0.06, 7.2, 7.2] N). The requested squeeze is the
+//! per-jaw force of the centred, three-jaw equilibrium; measured holding
+//! thresholds sit at 1.10-1.20 x m g / (3 mu) of it.
 
 use crate::error::{check, GrasperError};
 use crate::{soft_jaw_compression_m, Command, Env, Observation, SceneParams};
