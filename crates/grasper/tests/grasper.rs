@@ -1,7 +1,7 @@
 //! Integration tests of the grasper scene: physics (slip, soft-jaw law),
 //! limits, the scripted task, determinism and robustness.
 
-use grasper::grip::{self, squeeze_closure_m, GripTest};
+use grasper::grip::{self, GripTest};
 use grasper::scripted::pick_and_place;
 use grasper::*;
 use rayon::prelude::*;
@@ -113,32 +113,68 @@ fn slip_threshold_is_physical() {
 
 #[test]
 fn static_squeeze_follows_soft_jaw_law() {
+    // A light box slides until all three jaws press; at full closure every
+    // pad's force must equal F(P, d) at its compression d = carrier - face
+    // (carrier = the commanded closure once the ramp is done), within 5 %.
     for pressure_psi in [1.5, 2.5, 3.5] {
         let params = SceneParams {
             pressure_psi,
+            object_mass_kg: 0.05,
             ..SceneParams::default()
         };
-        let closure = squeeze_closure_m(&params, 6.0);
+        let closure = params.jaw_travel_m;
         let obs = squeeze(&params, closure);
-        let mut checked = 0;
         for i in 0..3 {
             let compression = closure - obs.jaw_positions_m[i];
             let expected = soft_jaw_force_n(pressure_psi, compression);
-            if expected > 1.0 {
-                let err = (obs.jaw_forces_n[i] - expected).abs() / expected;
-                assert!(
-                    err < 0.05,
-                    "P {pressure_psi} jaw {i}: {} N vs law {expected} N",
-                    obs.jaw_forces_n[i]
-                );
-                checked += 1;
-            }
+            assert!(
+                expected > 1.0,
+                "P {pressure_psi} jaw {i} barely touches: {obs:?}"
+            );
+            let err = (obs.jaw_forces_n[i] - expected).abs() / expected;
+            assert!(
+                err < 0.05,
+                "P {pressure_psi} jaw {i}: {} N vs law {expected} N",
+                obs.jaw_forces_n[i]
+            );
         }
+        // The compression is in the pad, not in the contact: jaw 0's face
+        // (0.0456 - q from the axis) penetrates the box's +x face by < 0.5 mm.
+        let face = params.jaw_open_radius_m - obs.jaw_positions_m[0];
+        let box_face = obs.object_position_m[0] + 0.5 * params.object_size_m[0];
         assert!(
-            checked >= 2,
-            "P {pressure_psi}: too few jaws in contact: {obs:?}"
+            box_face - face < 5e-4,
+            "P {pressure_psi}: penetration {} m",
+            box_face - face
         );
     }
+}
+
+#[test]
+fn gripper_noise_has_the_requested_std() {
+    let params = SceneParams {
+        gripper_noise_m: 0.01,
+        ..SceneParams::default()
+    };
+    let mut env = Env::new(params).expect("valid params");
+    env.reset(11);
+    let n = 2000;
+    let samples: Vec<f64> = (0..n)
+        .map(|_| {
+            env.step(&Command {
+                gantry_m: [0.0; 3],
+                closure_m: 0.0,
+            })
+            .gripper_m[0]
+        })
+        .collect();
+    let mean = samples.iter().sum::<f64>() / n as f64;
+    let std = (samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+    // Standard error of the std over 2000 samples is about 1.6 %.
+    assert!(
+        mean.abs() < 1e-3 && (std - 0.01).abs() < 0.001,
+        "mean {mean} std {std}"
+    );
 }
 
 #[test]
