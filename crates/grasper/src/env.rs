@@ -128,50 +128,58 @@ fn build_scene(p: &SceneParams) -> Scene {
     let home = Vec3::new(0.0, 0.0, p.home_height_m() as f32);
     let gantry = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(home));
 
-    let rc = pad_centre_radius_m(p) as f32;
-    let [pw, ph, pt] = p.pad_size_m.map(|v| v as f32);
-    let k0 = soft_jaw_secant_stiffness_n_m(p.pressure_psi, 0.0);
-    let damping = servo_damping(p, k0);
-    let mut jaws = Vec::with_capacity(3);
-    for (i, angle) in JAW_ANGLES_RAD.iter().enumerate() {
-        let r = radial(i);
-        let (jaw, collider) = world.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(home + rc * r)
-                .can_sleep(false),
-            ColliderBuilder::cuboid(0.5 * pt, 0.5 * pw, 0.5 * ph)
-                .rotation(Vec3::new(0.0, 0.0, *angle as f32))
-                .mass(p.jaw_mass_kg as f32)
-                .friction(p.jaw_friction as f32)
-                .friction_combine_rule(CoefficientCombineRule::Multiply)
-                .collision_groups(InteractionGroups::new(
-                    JAW_GROUP,
-                    OBJECT_GROUP,
-                    InteractionTestMode::And,
-                )),
-        );
-        // Free axis (LinX of the joint frame) points inward: coordinate = jaw travel.
-        let joint = PrismaticJointBuilder::new(-r)
-            .local_anchor1(rc * r)
-            .local_anchor2(Vec3::ZERO)
-            .limits([0.0, p.jaw_travel_m as f32])
-            .motor_model(MotorModel::ForceBased)
-            .motor_position(0.0, k0 as f32, damping as f32)
-            .motor_max_force(p.jaw_max_force_n as f32)
-            .contacts_enabled(false);
-        let handle = world.insert_impulse_joint(gantry, jaw, joint);
-        jaws.push((jaw, collider, handle));
-    }
-    let jaw_at = |i: usize| jaws[i];
+    let jaws = [0, 1, 2].map(|i| add_jaw(&mut world, p, gantry, i));
     Scene {
         gantry,
-        jaws: [0, 1, 2].map(|i| jaw_at(i).0),
-        jaw_colliders: [0, 1, 2].map(|i| jaw_at(i).1),
-        joints: [0, 1, 2].map(|i| jaw_at(i).2),
+        jaws: jaws.map(|j| j.0),
+        jaw_colliders: jaws.map(|j| j.1),
+        joints: jaws.map(|j| j.2),
         object,
         object_collider,
         world,
     }
+}
+
+/// Adds jaw `i` (pad body, pad collider, prismatic joint to the gantry) at zero travel.
+fn add_jaw(
+    world: &mut PhysicsWorld,
+    p: &SceneParams,
+    gantry: RigidBodyHandle,
+    i: usize,
+) -> (RigidBodyHandle, ColliderHandle, ImpulseJointHandle) {
+    let r = radial(i);
+    let rc = pad_centre_radius_m(p) as f32;
+    let home = Vec3::new(0.0, 0.0, p.home_height_m() as f32);
+    let [pw, ph, pt] = p.pad_size_m.map(|v| v as f32);
+    // The body keeps the gantry's orientation (so both joint frames agree);
+    // only the collider is turned to face the axis.
+    let (jaw, collider) = world.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(home + rc * r)
+            .can_sleep(false),
+        ColliderBuilder::cuboid(0.5 * pt, 0.5 * pw, 0.5 * ph)
+            .rotation(Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32))
+            .mass(p.jaw_mass_kg as f32)
+            .friction(p.jaw_friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Multiply)
+            .collision_groups(InteractionGroups::new(
+                JAW_GROUP,
+                OBJECT_GROUP,
+                InteractionTestMode::And,
+            )),
+    );
+    let k0 = soft_jaw_secant_stiffness_n_m(p.pressure_psi, 0.0);
+    // Free axis (LinX of the joint frame) points inward: coordinate = jaw travel.
+    let joint = PrismaticJointBuilder::new(-r)
+        .local_anchor1(rc * r)
+        .local_anchor2(Vec3::ZERO)
+        .limits([0.0, p.jaw_travel_m as f32])
+        .motor_model(MotorModel::ForceBased)
+        .motor_position(0.0, k0 as f32, servo_damping(p, k0) as f32)
+        .motor_max_force(p.jaw_max_force_n as f32)
+        .contacts_enabled(false);
+    let handle = world.insert_impulse_joint(gantry, jaw, joint);
+    (jaw, collider, handle)
 }
 
 /// Servo damping (N s/m) for stiffness `k` (N/m): `jaw_damping_ratio` x critical.

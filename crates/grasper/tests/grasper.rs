@@ -416,3 +416,59 @@ fn bad_parameters_are_refused_by_name() {
         assert!(err.to_string().contains(name), "{err}");
     }
 }
+
+#[test]
+fn extreme_but_valid_scenes_step_without_nan() {
+    let d = SceneParams::default();
+    let scenes = [
+        SceneParams {
+            dt_s: 0.05,
+            ..d.clone()
+        },
+        SceneParams {
+            object_mass_kg: 1e-4,
+            ..d.clone()
+        },
+        SceneParams {
+            object_mass_kg: 50.0,
+            ..d.clone()
+        },
+        SceneParams {
+            jaw_friction: 0.0,
+            object_friction: 0.0,
+            ..d.clone()
+        },
+        SceneParams {
+            pressure_psi: 10.0,
+            solver_iterations: 1,
+            ..d.clone()
+        },
+        SceneParams {
+            gripper_noise_m: 0.1,
+            object_size_m: [0.005, 0.06, 0.2],
+            ..d.clone()
+        },
+    ];
+    for (n, params) in scenes.into_iter().enumerate() {
+        let mut env = Env::new(params.clone()).expect("valid params");
+        env.reset(n as u64);
+        let g = params.object_grasp_point();
+        let steps = (6.0 / params.dt_s) as usize;
+        for k in 0..steps {
+            let t = k as f64 * params.dt_s;
+            let cmd = if t < 3.5 {
+                Command {
+                    gantry_m: g,
+                    closure_m: 0.0,
+                }
+            } else {
+                Command {
+                    gantry_m: [0.1, 0.1, g[2] + 0.05],
+                    closure_m: 1.0,
+                }
+            };
+            let obs = env.step(&cmd);
+            assert!(all_finite(&obs), "scene {n} step {k}: {obs:?}");
+        }
+    }
+}
