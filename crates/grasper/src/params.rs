@@ -256,20 +256,35 @@ impl SceneParams {
         Ok(())
     }
 
-    /// Gantry set-point (x, y, z in m) at which the jaws surround the box
-    /// centre at its start: (object_start, grasp_z_m).
+    /// Offset (m, gantry x) of the box centre from the grasper axis once
+    /// all three jaws press it: jaws 1 and 2 meet vertical edges, jaw 0 a
+    /// face, so the box sits `(s1 - s0) / 1.5` toward jaw 0 (+x). Under
+    /// Coulomb friction the box does not slide there by itself (it wedges
+    /// between jaws 1 and 2), so the grasper aims its axis that far from the
+    /// box centre instead, and every jaw meets the box at the same travel.
+    pub fn grasp_offset_m(&self) -> f64 {
+        let s = self.object_support_m();
+        (s[1] - s[0]) / 1.5
+    }
+
+    /// Gantry set-point (x, y, z in m) at which the three jaws meet the box
+    /// at its start together: (object_start - (grasp offset, 0), grasp_z_m).
     pub fn object_grasp_point(&self) -> [f64; 3] {
         [
-            self.object_start_m[0],
+            self.object_start_m[0] - self.grasp_offset_m(),
             self.object_start_m[1],
             self.grasp_z_m,
         ]
     }
 
-    /// Gantry set-point (x, y, z in m) that puts a held box on the floor at the
-    /// target: (target, grasp_z_m).
+    /// Gantry set-point (x, y, z in m) that puts a held box centred on the
+    /// floor at the target: (target - (grasp offset, 0), grasp_z_m).
     pub fn target_release_point(&self) -> [f64; 3] {
-        [self.target_m[0], self.target_m[1], self.grasp_z_m]
+        [
+            self.target_m[0] - self.grasp_offset_m(),
+            self.target_m[1],
+            self.grasp_z_m,
+        ]
     }
 
     /// World height (m) of the gantry body (the pad centres) when the gantry z is 0.
@@ -293,8 +308,6 @@ impl SceneParams {
     /// edges, and the box shifts toward jaw 0 by `(s1 - s0) / 1.5` until the
     /// three compressions are equal.
     pub fn contact_closure_m(&self) -> f64 {
-        let s = self.object_support_m();
-        let shift = (s[1] - s[0]) / 1.5;
-        self.jaw_open_radius_m - s[0] - shift
+        self.jaw_open_radius_m - self.object_support_m()[0] - self.grasp_offset_m()
     }
 }
