@@ -1,0 +1,163 @@
+//! The closed loop's glue: observation -> named network inputs, one network
+//! step, motor neurons -> gantry set-points and closure. No decision is
+//! made here; every phase change comes from the network's dynamics.
+
+use grasper::{Command, Observation};
+use sns::{compile, Network, NetworkSpec, State};
+
+use crate::error::PnpError;
+use crate::network::{build, FORCE_NEURONS, INPUTS, JAW_SCALE_M, MOTORS, PHASES};
+use crate::params::{ControllerParams, Variant};
+
+/// Nominal positions the network is given (m, gantry frame): the object is
+/// not tracked, as in the authors' controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Task {
+    /// Gantry point at which the jaws meet the object.
+    pub object_m: [f64; 3],
+    /// Gantry point at which the object is released.
+    pub target_m: [f64; 3],
+}
+
+impl Task {
+    /// The task of a scene: its grasp and release points.
+    pub fn of_scene(p: &grasper::SceneParams) -> Task {
+        Task {
+            object_m: p.object_grasp_point(),
+            target_m: p.target_release_point(),
+        }
+    }
+}
+
+/// The network inputs (in [`INPUTS`] order) for one observation.
+pub fn inputs(obs: &Observation, task: &Task) -> [f64; 12] {
+    let (g, o, t, f) = (
+        obs.gripper_m,
+        task.object_m,
+        task.target_m,
+        obs.jaw_forces_n,
+    );
+    [
+        g[0], g[1], g[2], o[0], o[1], o[2], t[0], t[1], t[2], f[0], f[1], f[2],
+    ]
+}
+
+/// A compiled controller and its state.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    variant: Variant,
+    spec: NetworkSpec,
+    net: Network,
+    state: State,
+    task: Task,
+    phase_idx: [usize; 8],
+    motor_idx: [usize; 4],
+    force_idx: [usize; 3],
+    /// Position of each [`INPUTS`] entry in the network's input order.
+    input_idx: [usize; 12],
+    last_inputs: [f64; 12],
+    net_inputs: [f64; 12],
+}
+
+/// Indices of neurons by name (the builder creates them all).
+fn index_all<const N: usize>(net: &Network, names: [&str; N]) -> Result<[usize; N], PnpError> {
+    let mut out = [0; N];
+    for (o, n) in out.iter_mut().zip(names) {
+        *o = net
+            .index_of(n)
+            .ok_or_else(|| PnpError::MissingNeuron(n.to_string()))?;
+    }
+    Ok(out)
+}
+
+impl Controller {
+    /// Builds and compiles the controller for time step `dt` (s).
+    pub fn new(
+        variant: Variant,
+        params: &ControllerParams,
+        task: Task,
+        dt: f64,
+    ) -> Result<Controller, PnpError> {
+        params.validate()?;
+        let mut spec = build(variant, params);
+        spec.dt = Some(dt);
+        let net = compile(&spec, dt)?;
+        let mut input_idx = [0; 12];
+        for (slot, name) in input_idx.iter_mut().zip(INPUTS) {
+            *slot = net
+                .input_index(name)
+                .ok_or_else(|| PnpError::MissingNeuron(format!("input {name}")))?;
+        }
+        Ok(Controller {
+            input_idx,
+            net_inputs: [0.0; 12],
+            variant,
+            phase_idx: index_all(&net, PHASES)?,
+            motor_idx: index_all(&net, MOTORS)?,
+            force_idx: index_all(&net, FORCE_NEURONS)?,
+            state: net.state(),
+            spec,
+            net,
+            task,
+            last_inputs: [0.0; 12],
+        })
+    }
+
+    /// The variant.
+    pub fn variant(&self) -> Variant {
+        self.variant
+    }
+    /// The network description (what `export-network` writes).
+    pub fn spec(&self) -> &NetworkSpec {
+        &self.spec
+    }
+    /// The compiled network.
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+    /// The network state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    /// The inputs of the last step, in [`INPUTS`] order.
+    pub fn last_inputs(&self) -> &[f64; 12] {
+        &self.last_inputs
+    }
+
+    /// One control step: observation in, command out.
+    pub fn step(&mut self, obs: &Observation) -> Command {
+        self.last_inputs = inputs(obs, &self.task);
+        for (&slot, &x) in self.input_idx.iter().zip(&self.last_inputs) {
+            self.net_inputs[slot] = x;
+        }
+        self.net.step(&mut self.state, &self.net_inputs);
+        self.command()
+    }
+
+    /// The command encoded by the motor neurons now.
+    pub fn command(&self) -> Command {
+        let y = self.state.y();
+        let [mx, my, mz, mj] = self.motor_idx.map(|i| y[i]);
+        Command {
+            gantry_m: [0.4 * mx - 0.2, 0.4 * my - 0.2, -mz],
+            closure_m: JAW_SCALE_M * mj,
+        }
+    }
+
+    /// The most active command neuron (0..8): the current phase.
+    pub fn phase(&self) -> usize {
+        let y = self.state.y();
+        let mut best = 0;
+        for (k, &i) in self.phase_idx.iter().enumerate() {
+            if y[i] > y[self.phase_idx[best]] {
+                best = k;
+            }
+        }
+        best
+    }
+
+    /// Modulation activity `a` of the three force neurons.
+    pub fn modulation(&self) -> [f64; 3] {
+        self.force_idx.map(|i| self.state.a()[i])
+    }
+}
