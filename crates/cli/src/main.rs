@@ -7,8 +7,14 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod grip_test;
+
 #[derive(Parser, Debug)]
-#[command(name = "snsgrasp", version, about = "Synthetic Nervous Systems with neuromodulation, and the soft grasper they control")]
+#[command(
+    name = "snsgrasp",
+    version,
+    about = "Synthetic Nervous Systems with neuromodulation, and the soft grasper they control"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -23,6 +29,12 @@ enum Command {
         #[command(subcommand)]
         which: Demo,
     },
+    /// One closed-loop pick-and-place trial (the paper's Fig. 4).
+    Trial(TrialArgs),
+    /// Write the exact controller network a trial runs, as TOML.
+    ExportNetwork(ExportArgs),
+    /// Close the jaws on the box with a given squeeze, lift 0.1 m, hold 2 s: held or slipped?
+    GripTest(grip_test::GripTestArgs),
     /// Speed measurements, printed as one JSON object.
     Bench {
         #[command(subcommand)]
@@ -49,6 +61,73 @@ struct SimulateArgs {
     /// Number of steps (default: one per input row; required without --input).
     #[arg(long)]
     steps: Option<usize>,
+}
+
+/// Controller selection shared by `trial`, `export-network` and `experiment`.
+#[derive(clap::Args, Debug, Clone)]
+struct ControllerArgs {
+    /// position, velocity or modulated.
+    #[arg(long)]
+    controller: String,
+    /// TOML file of controller parameters (a table of NAME = VALUE).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one parameter, NAME=VALUE (repeatable); see PARAMETERS in the README.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+}
+
+impl ControllerArgs {
+    fn resolve(&self) -> Result<(pnp::Variant, pnp::ControllerParams)> {
+        let variant: pnp::Variant = self.controller.parse()?;
+        let mut params = match &self.config {
+            Some(p) => load_params(p)?,
+            None => pnp::ControllerParams::default(),
+        };
+        for s in &self.set {
+            params
+                .set_assignment(s)
+                .with_context(|| format!("--set {s}"))?;
+        }
+        Ok((variant, params))
+    }
+}
+
+fn load_params(path: &std::path::Path) -> Result<pnp::ControllerParams> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+    let params: pnp::ControllerParams =
+        toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    params
+        .validate()
+        .with_context(|| format!("{}", path.display()))?;
+    Ok(params)
+}
+
+#[derive(clap::Args, Debug)]
+struct TrialArgs {
+    #[command(flatten)]
+    controller: ControllerArgs,
+    /// Box mass (kg).
+    #[arg(long)]
+    mass: f64,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Std of the Gaussian noise on the sensed gripper position (m).
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+struct ExportArgs {
+    #[command(flatten)]
+    controller: ControllerArgs,
+    /// Output network file (TOML).
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -101,6 +180,17 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate(a),
+        Command::GripTest(a) => grip_test::run(&a),
+        Command::Trial(a) => trial(a),
+        Command::ExportNetwork(a) => {
+            let (variant, params) = a.controller.resolve()?;
+            let mut spec = pnp::build(variant, &params);
+            spec.dt = Some(grasper::SceneParams::default().dt_s);
+            sns::io::write_atomic(&a.out, spec.to_toml_string().as_bytes())
+                .with_context(|| format!("{}", a.out.display()))?;
+            eprintln!("wrote {} ({} neurons)", a.out.display(), spec.neurons.len());
+            Ok(())
+        }
         Command::Demo {
             which: Demo::Modulation { out },
         } => {
@@ -113,7 +203,10 @@ fn run(cli: Cli) -> Result<()> {
                     r.interval_s, r.enhancement_pct
                 );
             }
-            println!("wrote {}/fig2.png, fig2.svg, fig2c_trace.csv, fig2e_enhancement.csv, fig2.json", out.display());
+            println!(
+                "wrote {}/fig2.png, fig2.svg, fig2c_trace.csv, fig2e_enhancement.csv, fig2.json",
+                out.display()
+            );
             Ok(())
         }
         Command::Bench {
@@ -139,6 +232,27 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+fn trial(a: TrialArgs) -> Result<()> {
+    let (variant, params) = a.controller.resolve()?;
+    if !(a.mass.is_finite() && a.mass > 0.0) {
+        bail!("--mass = {} must be a positive number of kg", a.mass);
+    }
+    if !(a.noise.is_finite() && a.noise >= 0.0) {
+        bail!("--noise = {} must be >= 0 m", a.noise);
+    }
+    let mut spec = lab::trial::TrialSpec::new(variant, a.mass);
+    spec.params = params;
+    spec.seed = a.seed;
+    spec.noise_m = a.noise;
+    let s = lab::trial::write_trial(&spec, &a.out)?;
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    eprintln!(
+        "wrote {}/trace.csv, inputs.csv, neurons.csv, summary.json, trial.png",
+        a.out.display()
+    );
+    Ok(())
+}
+
 fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = sns::NetworkSpec::load(&a.net)?;
     let dt = match (a.dt, spec.dt) {
@@ -156,7 +270,10 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let steps = match (&inputs, a.steps) {
         (Some(t), Some(n)) if n > t.rows() => bail!(
             "--steps {n} asks for more steps than {} has rows ({})",
-            a.input.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+            a.input
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
             t.rows()
         ),
         (Some(_), Some(n)) => n,
@@ -170,6 +287,10 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         Record::A => sns::Var::A,
     };
     sns::io::simulate_to_csv(&net, inputs.as_ref(), steps, var, &a.out)?;
-    eprintln!("simulated {steps} steps of {} neurons -> {}", net.len(), a.out.display());
+    eprintln!(
+        "simulated {steps} steps of {} neurons -> {}",
+        net.len(),
+        a.out.display()
+    );
     Ok(())
 }

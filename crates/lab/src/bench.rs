@@ -28,7 +28,9 @@ pub fn sns_step(neurons: usize, density: f64, steps: usize, batch: usize, seed: 
     let spec = sns::random::random_spec(neurons, density, seed);
     let net = sns::compile(&spec, 1.0 / 240.0).expect("random networks are valid");
     let nin = net.input_names().len();
-    let x: Vec<f64> = (0..nin * batch.max(1)).map(|i| (i % 5) as f64 * 0.2).collect();
+    let x: Vec<f64> = (0..nin * batch.max(1))
+        .map(|i| (i % 5) as f64 * 0.2)
+        .collect();
     let warm = (steps / 10).max(1);
     let seconds = if batch <= 1 {
         let mut s = net.state();

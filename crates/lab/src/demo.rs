@@ -170,8 +170,11 @@ pub fn write_modulation_demo(dir: &Path) -> Result<DemoSummary, LabError> {
         trace.iter().map(|r| (r.time_s, 0.05 * r.pre_y)).collect(),
         SeriesStyle::Line,
     ));
-    c.series
-        .push(Series::new("postsynaptic y", pts(|r| r.post_y), SeriesStyle::Line));
+    c.series.push(Series::new(
+        "postsynaptic y",
+        pts(|r| r.post_y),
+        SeriesStyle::Line,
+    ));
     let mut e = Panel::new(
         "E: enhancement decays with the interval",
         "inter-pattern interval (s)",

@@ -10,6 +10,7 @@ pub mod bench;
 pub mod demo;
 pub mod files;
 pub mod plot;
+pub mod trial;
 
 /// Everything that can go wrong in `lab`; each variant names the culprit.
 #[derive(thiserror::Error, Debug)]
@@ -23,6 +24,12 @@ pub enum LabError {
     /// Drawing a figure failed (a plotters backend or font error).
     #[error("cannot draw figure {}: {message}", path.display())]
     Plot { path: PathBuf, message: String },
+    /// The grasper scene refused its parameters.
+    #[error(transparent)]
+    Grasper(#[from] grasper::GrasperError),
+    /// The controller refused its parameters.
+    #[error(transparent)]
+    Pnp(#[from] pnp::PnpError),
     /// Serializing rows to CSV failed.
     #[error("cannot write CSV {}: {source}", path.display())]
     Csv { path: PathBuf, source: csv::Error },

@@ -9,7 +9,9 @@ fn steps(c: &mut Criterion) {
     let mut group = c.benchmark_group("sns_step");
     for n in [60usize, 100, 1000, 4000] {
         let net = sns::compile(&random_spec(n, 0.1, 1), 1.0 / 240.0).expect("valid");
-        let x: Vec<f64> = (0..net.input_names().len()).map(|i| i as f64 * 0.1).collect();
+        let x: Vec<f64> = (0..net.input_names().len())
+            .map(|i| i as f64 * 0.1)
+            .collect();
         let mut s = net.state();
         group.throughput(Throughput::Elements(n as u64));
         if n >= 1000 {
@@ -24,7 +26,9 @@ fn steps(c: &mut Criterion) {
     let x = vec![0.3; net.input_names().len() * batch];
     let mut b16 = net.batch_state(batch);
     group.throughput(Throughput::Elements((60 * batch) as u64));
-    group.bench_function("batch16_neurons60", |b| b.iter(|| net.step_batch(&mut b16, &x)));
+    group.bench_function("batch16_neurons60", |b| {
+        b.iter(|| net.step_batch(&mut b16, &x))
+    });
     group.finish();
 }
 

@@ -354,7 +354,11 @@ impl Network {
             let mut wy = [0.0; LANES];
             let mut vy = [0.0; LANES];
             let r = self.syn_ptr[i] as usize..self.syn_ptr[i + 1] as usize;
-            let (from, w, v) = (&self.syn_from[r.clone()], &self.syn_w[r.clone()], &self.syn_v[r]);
+            let (from, w, v) = (
+                &self.syn_from[r.clone()],
+                &self.syn_w[r.clone()],
+                &self.syn_v[r],
+            );
             let mut chunks = from
                 .chunks_exact(LANES)
                 .zip(w.chunks_exact(LANES))
@@ -367,7 +371,8 @@ impl Network {
                 }
             }
             let rem = from.len() - from.len() % LANES;
-            for (l, ((&j, &w), &v)) in from[rem..].iter().zip(&w[rem..]).zip(&v[rem..]).enumerate() {
+            for (l, ((&j, &w), &v)) in from[rem..].iter().zip(&w[rem..]).zip(&v[rem..]).enumerate()
+            {
                 let yj = y[j as usize];
                 wy[l] += w * yj;
                 vy[l] += v * yj;
