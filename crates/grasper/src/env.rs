@@ -322,13 +322,35 @@ impl Env {
     fn observe(&mut self) -> Observation {
         let world = &self.scene.world;
         let inv_dt = 1.0 / self.params.dt_s;
-        let jaw_forces_n = self.scene.jaw_colliders.map(|c| {
-            let impulse = world
+        // The soft jaw senses pressure from its radial compression: the
+        // component of the contact force along the jaw's axis. A pad pressed
+        // onto the top of the box (a vertical normal) therefore reads ~0.
+        // Readings saturate at the jaw force limit.
+        let mut jaw_forces_n = [0.0; 3];
+        for (i, (&c, f)) in self
+            .scene
+            .jaw_colliders
+            .iter()
+            .zip(&mut jaw_forces_n)
+            .enumerate()
+        {
+            let axis = radial(i);
+            let impulse: f32 = world
                 .narrow_phase
                 .contact_pair(c, self.scene.object_collider)
-                .map_or(0.0, |pair| f64::from(pair.total_impulse_magnitude()));
-            finite_or(impulse * inv_dt, 0.0)
-        });
+                .map_or(0.0, |pair| {
+                    pair.manifolds()
+                        .iter()
+                        .map(|m| {
+                            let along = m.data.normal.dot(axis).abs();
+                            along * m.points.iter().map(|p| p.data.impulse).sum::<f32>()
+                        })
+                        .sum()
+                });
+            // The pad sensor's range is the jaw's force range: more than the
+            // jaw can push is the box being crushed by the (rigid) gantry.
+            *f = finite_or(f64::from(impulse) * inv_dt, 0.0).min(self.params.jaw_max_force_n);
+        }
         let (pos, rot) = world
             .bodies
             .get(self.scene.object)

@@ -89,6 +89,7 @@ pub struct TraceRow {
     pub force_1_n: f64,
     pub force_2_n: f64,
     pub force_3_n: f64,
+    /// Commanded closure as the grasper takes it (clipped to the jaw travel), m.
     pub closure_cmd_m: f64,
     pub gripper_x_m: f64,
     pub gripper_y_m: f64,
@@ -127,17 +128,19 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
     let steps = (spec.max_time_s / scene.dt_s).round() as usize;
     let settle = (SETTLE_S / scene.dt_s).round() as usize;
     let rest_z = 0.5 * scene.object_size_m[2];
-    let (mut attempts, mut max_force, mut last_phase) = (0u32, 0.0f64, usize::MAX);
+    let (mut attempts, mut max_force, mut last_grasp) = (0u32, 0.0f64, 0.0f64);
     let (mut ok_since, mut success_at): (Option<f64>, Option<f64>) = (None, None);
     let mut ok_run = 0usize;
     for _ in 0..steps {
         let cmd = ctl.step(&obs);
         obs = env.step(&cmd);
         let phase = ctl.phase();
-        if phase == 2 && last_phase != 2 && success_at.is_none() {
+        // An attempt: the grasp neuron's output rises through 1/2.
+        let grasp = ctl.phase_activity(2);
+        if grasp > 0.5 && last_grasp <= 0.5 && success_at.is_none() {
             attempts += 1;
         }
-        last_phase = phase;
+        last_grasp = grasp;
         let f = obs.jaw_forces_n;
         let total = f[0] + f[1] + f[2];
         max_force = max_force.max(total);
@@ -165,7 +168,7 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
                 force_1_n: f[0],
                 force_2_n: f[1],
                 force_3_n: f[2],
-                closure_cmd_m: cmd.closure_m,
+                closure_cmd_m: cmd.closure_m.clamp(0.0, scene.jaw_travel_m),
                 gripper_x_m: obs.gripper_m[0],
                 gripper_y_m: obs.gripper_m[1],
                 gripper_z_m: obs.gripper_m[2],
@@ -278,7 +281,7 @@ pub fn trial_figure(spec: &TrialSpec, trace: &[TraceRow]) -> Figure {
     ];
     force.bands = bands.clone();
     let mut closure = Panel::new("B: commanded grasper closure", "time (s)", "closure (mm)");
-    closure.series = vec![line("command", &|r| 1000.0 * r.closure_cmd_m.min(0.028))];
+    closure.series = vec![line("command", &|r| 1000.0 * r.closure_cmd_m)];
     closure.bands = bands.clone();
     let mut height = Panel::new("C: heights and modulation", "time (s)", "z (m) / a");
     height.series = vec![

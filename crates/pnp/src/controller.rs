@@ -156,6 +156,11 @@ impl Controller {
         best
     }
 
+    /// Output of command neuron `k` (0..8).
+    pub fn phase_activity(&self, k: usize) -> f64 {
+        self.state.y()[self.phase_idx[k]]
+    }
+
     /// Modulation activity `a` of the three force neurons.
     pub fn modulation(&self) -> [f64; 3] {
         self.force_idx.map(|i| self.state.a()[i])

@@ -199,8 +199,13 @@ fn command_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams)
         (1.0, &[("s2_tgt_far", -1.0), ("s7_contact", -1.0)]),
     ];
     for (i, (bias, inputs)) in drives.iter().enumerate() {
-        // Initial states of the authors' network: N1 = N7 = -1.
-        let init = if i == 1 || i == 7 { -1.0 } else { 0.0 };
+        // Initial states of the authors' network (N1 = N7 = -1), and the
+        // gripper starts far from the object: N0 (pre-grasp) starts at 1.
+        let init = match i {
+            0 => 1.0,
+            1 | 7 => -1.0,
+            _ => 0.0,
+        };
         spec.add_neuron(
             NeuronSpec::new(PHASES[i], p.tau_command)
                 .bias(*bias)

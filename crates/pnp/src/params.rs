@@ -113,7 +113,7 @@ impl Default for ControllerParams {
             tau_perceptor: 0.05,
             tau_command: 0.01,
             tau_layer: 0.1,
-            tau_force: 0.01,
+            tau_force: 0.005,
             open_gain: 100.0,
             lift_m: 0.1,
         }

@@ -1,0 +1,213 @@
+//! Whole-system behaviour of the pick-and-place controllers (fixed seeds):
+//! the paper's Fig. 4 story, the baselines, phase order, the velocity
+//! baseline's fixed grip cap, and bit-exact replay through `simulate`.
+
+use lab::trial::{run, write_trial, Recording, TrialSpec, TrialSummary};
+use pnp::{Variant, PHASES};
+
+fn trial(variant: Variant, mass: f64) -> (TrialSummary, Recording) {
+    let spec = TrialSpec::new(variant, mass);
+    let (summary, rec) = run(&spec, true).expect("trial runs");
+    (summary, rec.expect("recorded"))
+}
+
+/// Index of a neuron in the recording's neuron order.
+fn neuron(variant: Variant, name: &str) -> usize {
+    let spec = pnp::build(variant, &pnp::ControllerParams::default());
+    spec.neuron_names()
+        .iter()
+        .position(|n| *n == name)
+        .expect("neuron exists")
+}
+
+/// One grasp attempt: from the grasp neuron rising through 1/2 to falling through it.
+#[derive(Debug)]
+struct Attempt {
+    closure_at_start_m: f64,
+    min_jaw_force_at_end_n: f64,
+}
+
+fn attempts(variant: Variant, rec: &Recording) -> Vec<Attempt> {
+    let n2 = neuron(variant, "n2_grasp");
+    let mut out = Vec::new();
+    let mut open: Option<f64> = None;
+    for (t, y) in rec.neurons.iter().enumerate() {
+        let row = &rec.trace[t];
+        match open {
+            None if y[n2] > 0.5 => open = Some(row.closure_cmd_m),
+            Some(c) if y[n2] <= 0.5 => {
+                let f = [row.force_1_n, row.force_2_n, row.force_3_n];
+                out.push(Attempt {
+                    closure_at_start_m: c,
+                    min_jaw_force_at_end_n: f.iter().cloned().fold(f64::INFINITY, f64::min),
+                });
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn modulated_first_lift_slips_then_regrasp_holds_and_places_half_kilo() {
+    let (s, rec) = trial(Variant::Modulated, 0.5);
+    assert!(s.success, "{s:?}");
+    assert_eq!(s.attempts, 2, "{s:?}");
+    let a = attempts(Variant::Modulated, &rec);
+    // The regrasp squeezes harder than the first grasp (the raised threshold).
+    assert!(
+        a[1].min_jaw_force_at_end_n > 1.2 * a[0].min_jaw_force_at_end_n,
+        "{a:?}"
+    );
+    // The first lift lost the box: it was back on the floor before the regrasp.
+    let second = rec
+        .trace
+        .iter()
+        .position(|r| r.time_s > 4.5 && r.phase == 2)
+        .expect("a second grasp");
+    assert!(rec.trace[second].object_z_m < 0.5 * 0.0345 + 0.003);
+    // The modulation activity rose after the failed lift.
+    assert!(
+        rec.trace[second].mod_a_1 > 0.02,
+        "{}",
+        rec.trace[second].mod_a_1
+    );
+}
+
+#[test]
+fn velocity_baseline_fails_half_kilo_with_a_fixed_grip() {
+    let (s, rec) = trial(Variant::Velocity, 0.5);
+    assert!(!s.success, "{s:?}");
+    let a = attempts(Variant::Velocity, &rec);
+    assert!(a.len() >= 4, "{a:?}");
+    // Every attempt starts from the same open closure ...
+    for at in &a {
+        assert!(at.closure_at_start_m < 5e-4, "{a:?}");
+    }
+    // ... and stops closing at the same force (no growth without modulation).
+    let first = a[0].min_jaw_force_at_end_n;
+    for at in &a {
+        assert!(
+            (at.min_jaw_force_at_end_n - first).abs() < 0.15 * first,
+            "{a:?}"
+        );
+    }
+    // The cap is the threshold plus the neurons' reaction time: a few N.
+    assert!(first > 1.2 && first < 3.5, "{first}");
+}
+
+#[test]
+fn all_three_place_a_light_box_and_position_control_squeezes_hardest() {
+    let results: Vec<TrialSummary> = Variant::ALL.iter().map(|&v| trial(v, 0.1).0).collect();
+    for (v, s) in Variant::ALL.iter().zip(&results) {
+        assert!(s.success, "{v}: {s:?}");
+        assert_eq!(s.attempts, 1, "{v}: {s:?}");
+        assert!(s.final_distance_m < 0.02);
+    }
+    let (position, modulated) = (&results[0], &results[2]);
+    assert!(
+        position.max_force_n >= 2.0 * modulated.max_force_n,
+        "{} vs {}",
+        position.max_force_n,
+        modulated.max_force_n
+    );
+}
+
+/// The phases visited up to the first post-release after success,
+/// collapsed into runs, ignoring the network's first 0.1 s while the
+/// sensory layers settle.
+fn phase_runs(rec: &Recording, success_s: f64) -> Vec<usize> {
+    let mut runs: Vec<usize> = Vec::new();
+    for r in rec.trace.iter().filter(|r| r.time_s > 0.1) {
+        if runs.last() != Some(&r.phase) {
+            if r.time_s > success_s && runs.last() == Some(&7) {
+                break;
+            }
+            runs.push(r.phase);
+        }
+    }
+    runs
+}
+
+#[test]
+fn a_success_visits_the_phases_in_order_with_repeats_for_regrasps() {
+    for (v, m) in [(Variant::Position, 0.3), (Variant::Modulated, 0.7)] {
+        let (s, rec) = trial(v, m);
+        let runs = phase_runs(&rec, s.time_to_success_s.expect("success"));
+        // 0 1 2 3 (1 2 3)* 4 5 6 7
+        assert_eq!(&runs[..4], &[0, 1, 2, 3], "{v}: {runs:?}");
+        assert_eq!(&runs[runs.len() - 4..], &[4, 5, 6, 7], "{v}: {runs:?}");
+        let middle = &runs[4..runs.len() - 4];
+        assert_eq!(middle.len() % 3, 0, "{v}: {runs:?}");
+        for c in middle.chunks(3) {
+            assert_eq!(c, &[1, 2, 3], "{v}: {runs:?}");
+        }
+        if v == Variant::Modulated {
+            assert!(!middle.is_empty(), "a 0.7 kg box needs a regrasp: {runs:?}");
+        }
+        let names: Vec<&str> = runs.iter().map(|&p| PHASES[p]).collect();
+        assert_eq!(names.last(), Some(&"n7_post_release"));
+    }
+}
+
+#[test]
+fn modulated_grip_rises_attempt_by_attempt_on_a_heavy_box() {
+    let (_, rec) = trial(Variant::Modulated, 1.0);
+    let a = attempts(Variant::Modulated, &rec);
+    assert!(a.len() >= 4, "{a:?}");
+    for w in a.windows(2).take(3) {
+        assert!(
+            w[1].min_jaw_force_at_end_n > w[0].min_jaw_force_at_end_n,
+            "{a:?}"
+        );
+    }
+}
+
+#[test]
+fn replaying_inputs_through_the_exported_network_reproduces_neurons_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = TrialSpec::new(Variant::Modulated, 0.5);
+    write_trial(&spec, dir.path()).unwrap();
+    // The exported network: the same builder, with the scene's dt.
+    let mut net_spec = pnp::build(spec.variant, &spec.params);
+    net_spec.dt = Some(spec.scene().dt_s);
+    let text = net_spec.to_toml_string();
+    let reread = sns::NetworkSpec::from_toml_str(&text).unwrap();
+    let net = sns::compile(&reread, reread.dt.unwrap()).unwrap();
+    let inputs = sns::io::read_inputs(&dir.path().join("inputs.csv"), net.input_names()).unwrap();
+    let out = dir.path().join("replay.csv");
+    sns::io::simulate_to_csv(&net, Some(&inputs), inputs.rows(), sns::Var::Y, &out).unwrap();
+    let a = std::fs::read(dir.path().join("neurons.csv")).unwrap();
+    let b = std::fs::read(&out).unwrap();
+    assert!(a == b, "replay differs from the trial's neurons.csv");
+    for f in ["trace.csv", "summary.json", "trial.png", "trial.svg"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn trials_are_bit_identical_across_runs_and_threads() {
+    let spec = TrialSpec {
+        noise_m: 0.01,
+        seed: 9,
+        ..TrialSpec::new(Variant::Modulated, 0.6)
+    };
+    let (a, ra) = run(&spec, true).unwrap();
+    let handle = std::thread::spawn({
+        let spec = spec.clone();
+        move || run(&spec, true).unwrap()
+    });
+    let (b, rb) = handle.join().unwrap();
+    assert_eq!(a, b);
+    let bits = |r: &Option<Recording>| -> Vec<u64> {
+        r.as_ref()
+            .unwrap()
+            .neurons
+            .iter()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(&ra), bits(&rb));
+}
