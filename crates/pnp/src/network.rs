@@ -63,7 +63,7 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     spec.modulation.beta = p.beta;
     sensory_layer_1(&mut spec, p);
     sensory_layer_2(&mut spec, variant, p);
-    command_layer(&mut spec, variant, p);
+    command_layer(&mut spec, p);
     interneurons(&mut spec, variant, p);
     motor_layer(&mut spec, variant, p);
     spec
@@ -150,7 +150,7 @@ fn sensory_layer_2(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParam
     );
 }
 
-fn command_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
+fn command_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
     // Drives of DESIGN.md §4: bias + sum w s.
     let drives: [(f64, &[(&str, f64)]); 8] = [
         (
@@ -215,14 +215,18 @@ fn command_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams)
             subnet::transmission(spec, from, PHASES[i], *w);
         }
     }
-    // Lift waits for the grasp to end (N2 inhibits N3), in every variant.
-    let _ = variant;
+    // Lift waits for the grasp to end (N2 inhibits N3). The brief lists this
+    // synapse for position control; the authors' code has it in every
+    // variant, and without it velocity control lifts while still closing.
     subnet::transmission(spec, PHASES[2], PHASES[3], -1.0);
 }
 
+/// An interneuron of layer 1: name, tau (s), h_0, and (phase index, weight) inputs.
+type Interneuron = (&'static str, f64, f64, Vec<(usize, f64)>);
+
 fn interneurons(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
     let velocity = variant != Variant::Position;
-    let layer1: Vec<(&str, f64, f64, Vec<(usize, f64)>)> = {
+    let layer1: Vec<Interneuron> = {
         let mut v = vec![
             (
                 "i0_to_object",

@@ -40,6 +40,10 @@ pub struct Network {
     hist_depth: usize,
     /// Per neuron: output factor applies (k > 0 and a row exists).
     modulated: Vec<bool>,
+    /// Per neuron: no synapse of the row has a conductance (g = 1).
+    no_v: Vec<bool>,
+    /// Per neuron: dt / (tau + dt), the update weight when g = 1.
+    z0: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -233,10 +237,6 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         tau: spec.neurons.iter().map(|s| s.tau).collect(),
         bias: spec.neurons.iter().map(|s| s.bias).collect(),
         init: spec.neurons.iter().map(|s| s.init).collect(),
-        syn_ptr,
-        syn_from,
-        syn_w,
-        syn_v,
         in_ptr,
         in_idx,
         in_gain,
@@ -246,11 +246,56 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         hist_neuron,
         hist_depth,
         modulated,
+        no_v: (0..n)
+            .map(|i| {
+                syn_v[syn_ptr[i] as usize..syn_ptr[i + 1] as usize]
+                    .iter()
+                    .all(|&v| v == 0.0)
+            })
+            .collect(),
+        z0: spec.neurons.iter().map(|s| dt / (s.tau + dt)).collect(),
+        syn_ptr,
+        syn_from,
+        syn_w,
+        syn_v,
     })
 }
 
-/// Partial sums per synapse row (see [`Network::step`]).
+/// Partial sums per synapse row (see [`row_sums`]).
 const LANES: usize = 4;
+/// `(sum w y, sum v y)` over one synapse row, in [`LANES`] interleaved
+/// partial sums (synapse p to lane p % LANES, combined in a fixed order),
+/// which breaks the floating-point add dependency chain. With `V = false`
+/// the conductances are skipped (they are all zero). [`Network::step_batch`]
+/// follows the same order.
+#[inline]
+fn row_sums<const V: bool>(from: &[u32], w: &[f64], v: &[f64], y: &[f64]) -> (f64, f64) {
+    let mut wy = [0.0; LANES];
+    let mut vy = [0.0; LANES];
+    let full = from.len() - from.len() % LANES;
+    let chunks = from[..full]
+        .chunks_exact(LANES)
+        .zip(w[..full].chunks_exact(LANES))
+        .zip(v[..full].chunks_exact(LANES));
+    for ((j, wc), vc) in chunks {
+        for l in 0..LANES {
+            let yj = y[j[l] as usize];
+            wy[l] += wc[l] * yj;
+            if V {
+                vy[l] += vc[l] * yj;
+            }
+        }
+    }
+    let rest = from[full..].iter().zip(&w[full..]).zip(&v[full..]);
+    for (l, ((&j, &wl), &vl)) in rest.enumerate() {
+        let yj = y[j as usize];
+        wy[l] += wl * yj;
+        if V {
+            vy[l] += vl * yj;
+        }
+    }
+    (combine(&wy), combine(&vy))
+}
 
 /// The fixed combination order of the lane sums.
 #[inline]
@@ -349,42 +394,30 @@ impl Network {
         // Eqs 2-5 for every neuron, from y_{t-1}; y is rewritten below.
         let y = &s.y;
         for (i, h) in s.h.iter_mut().enumerate() {
-            // LANES partial sums break the floating-point add dependency chain;
-            // synapse p of a row goes to lane p % LANES (step_batch does the same).
-            let mut wy = [0.0; LANES];
-            let mut vy = [0.0; LANES];
             let r = self.syn_ptr[i] as usize..self.syn_ptr[i + 1] as usize;
             let (from, w, v) = (
                 &self.syn_from[r.clone()],
                 &self.syn_w[r.clone()],
                 &self.syn_v[r],
             );
-            let mut chunks = from
-                .chunks_exact(LANES)
-                .zip(w.chunks_exact(LANES))
-                .zip(v.chunks_exact(LANES));
-            for ((j, w), v) in chunks.by_ref() {
-                for l in 0..LANES {
-                    let yj = y[j[l] as usize];
-                    wy[l] += w[l] * yj;
-                    vy[l] += v[l] * yj;
-                }
-            }
-            let rem = from.len() - from.len() % LANES;
-            for (l, ((&j, &w), &v)) in from[rem..].iter().zip(&w[rem..]).zip(&v[rem..]).enumerate()
-            {
-                let yj = y[j as usize];
-                wy[l] += w * yj;
-                vy[l] += v * yj;
-            }
-            let mut num = self.bias[i] + combine(&wy);
-            let g = 1.0 + combine(&vy);
+            let (wy, vy) = if self.no_v[i] {
+                row_sums::<false>(from, w, v, y)
+            } else {
+                row_sums::<true>(from, w, v, y)
+            };
+            let mut num = self.bias[i] + wy;
             let r = self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize;
             for (&m, &gain) in self.in_idx[r.clone()].iter().zip(&self.in_gain[r]) {
                 num += gain * x[m as usize];
             }
-            let h_hat = num / g;
-            let z = dt * g / (self.tau[i] + dt * g);
+            // Without conductances g = 1 exactly: h_hat = num and z = dt/(tau+dt),
+            // the same bits the general formula gives.
+            let (h_hat, z) = if self.no_v[i] {
+                (num, self.z0[i])
+            } else {
+                let g = 1.0 + vy;
+                (num / g, dt * g / (self.tau[i] + dt * g))
+            };
             *h = (1.0 - z) * *h + z * h_hat;
         }
         // Eqs 7-11: u_t from the delayed outputs y_{t-d}, stored at (t - d) mod depth
@@ -457,8 +490,8 @@ impl Network {
         for i in 0..self.len() {
             b.wy.fill(0.0);
             b.vy.fill(0.0);
-            let start = self.syn_ptr[i] as usize;
-            for e in start..self.syn_ptr[i + 1] as usize {
+            let (start, end) = (self.syn_ptr[i] as usize, self.syn_ptr[i + 1] as usize);
+            for e in start..end {
                 let (w, v) = (self.syn_w[e], self.syn_v[e]);
                 let lane = (e - start) % LANES;
                 let yj = &b.y[self.syn_from[e] as usize * nb..][..nb];
@@ -480,11 +513,14 @@ impl Network {
                     *num += gain * x[k * nin + m];
                 }
             }
-            let tau = self.tau[i];
+            let (tau, no_v, z0) = (self.tau[i], self.no_v[i], self.z0[i]);
             let h = &mut b.h[i * nb..][..nb];
             for ((h, &num), &g) in h.iter_mut().zip(&b.num).zip(&b.g) {
-                let h_hat = num / g;
-                let z = dt * g / (tau + dt * g);
+                let (h_hat, z) = if no_v {
+                    (num, z0)
+                } else {
+                    (num / g, dt * g / (tau + dt * g))
+                };
                 *h = (1.0 - z) * *h + z * h_hat;
             }
         }

@@ -1,0 +1,246 @@
+//! The `snsgrasp` binary end to end: bad input exits 2 with one clear
+//! message and no panic; `trial` + `export-network` + `simulate` replay.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn snsgrasp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Asserts exit code 2, no panic, and a message containing every needle.
+macro_rules! refused {
+    ($args:expr, $($needle:expr),+) => {{
+        let out = snsgrasp($args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{:?}: {err}", $args);
+        assert!(!err.contains("panicked"), "{:?}: {err}", $args);
+        $( assert!(err.contains($needle), "{:?}: {err:?} lacks {:?}", $args, $needle); )+
+    }};
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+const NET: &str =
+    "dt = 0.01\n[[neuron]]\nname = \"a\"\ntau = 0.1\n[[input]]\nname = \"x\"\nto = \"a\"\n";
+
+#[test]
+fn simulate_refuses_bad_files_with_exit_2() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o.csv").to_string_lossy().into_owned();
+    let good = write(d.path(), "good.toml", NET);
+    let bad_tau = write(d.path(), "bad.toml", &NET.replace("tau = 0.1", "tau = -1"));
+    let syntax = write(d.path(), "syntax.toml", "[[neuron]\nname = 1");
+    let empty = write(d.path(), "empty.toml", "");
+    let ragged = write(d.path(), "ragged.csv", "x\n0.1\n0.2,0.3\n");
+    let cell = write(d.path(), "cell.csv", "x\n0.1\nfoo\n");
+    let missing = write(d.path(), "missing.csv", "y\n0.1\n");
+    refused!(
+        &["simulate", &bad_tau, "--steps", "3", "--out", &out],
+        "bad.toml",
+        "tau",
+        "-1"
+    );
+    refused!(
+        &["simulate", &syntax, "--steps", "3", "--out", &out],
+        "syntax.toml:1"
+    );
+    refused!(
+        &["simulate", &empty, "--steps", "3", "--out", &out],
+        "empty"
+    );
+    refused!(
+        &["simulate", &good, "--input", &ragged, "--out", &out],
+        "ragged.csv",
+        "row 2"
+    );
+    refused!(
+        &["simulate", &good, "--input", &cell, "--out", &out],
+        "row 2",
+        "\"x\"",
+        "foo"
+    );
+    refused!(
+        &["simulate", &good, "--input", &missing, "--out", &out],
+        "missing.csv",
+        "x"
+    );
+    refused!(&["simulate", &good, "--out", &out], "--steps");
+    refused!(
+        &["simulate", &good, "--steps", "3", "--dt", "0", "--out", &out],
+        "dt"
+    );
+    refused!(
+        &[
+            "simulate",
+            "/nonexistent.toml",
+            "--steps",
+            "3",
+            "--out",
+            &out
+        ],
+        "/nonexistent.toml"
+    );
+    assert!(!Path::new(&out).exists(), "no output after errors");
+    let ok = snsgrasp(&[
+        "simulate", &good, "--steps", "3", "--record", "h", "--out", &out,
+    ]);
+    assert!(ok.status.success());
+    let text = std::fs::read_to_string(&out).unwrap();
+    // h_t = 1 - (1 - z)^t with z = 0.01 / 0.11 is 0 here (zero input): rows 1..3.
+    assert_eq!(text, "step,a\n1,0.0\n2,0.0\n3,0.0\n");
+}
+
+#[test]
+fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("t").to_string_lossy().into_owned();
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "fast",
+            "--mass",
+            "0.5",
+            "--out",
+            &out
+        ],
+        "fast"
+    );
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass",
+            "0.5",
+            "--set",
+            "k",
+            "--out",
+            &out
+        ],
+        "NAME=VALUE"
+    );
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass",
+            "0.5",
+            "--set",
+            "kk=2",
+            "--out",
+            &out
+        ],
+        "kk"
+    );
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass",
+            "0.5",
+            "--set",
+            "beta=2",
+            "--out",
+            &out
+        ],
+        "beta",
+        "2"
+    );
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass",
+            "0.5",
+            "--set",
+            "tau_grasp=abc",
+            "--out",
+            &out
+        ],
+        "tau_grasp",
+        "abc"
+    );
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass=-1",
+            "--out",
+            &out
+        ],
+        "mass",
+        "-1"
+    );
+    refused!(
+        &["grip-test", "--mass", "0.5", "--squeeze", "25"],
+        "squeeze",
+        "25"
+    );
+    refused!(
+        &["grip-test", "--mass", "NaN", "--squeeze", "2"],
+        "mass",
+        "NaN"
+    );
+    refused!(
+        &["export-network", "--controller", "nope", "--out", &out],
+        "nope"
+    );
+}
+
+#[test]
+fn exported_network_replays_a_trial_bit_for_bit() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("trial");
+    let dir_s = dir.to_string_lossy().into_owned();
+    let net = d.path().join("net.toml").to_string_lossy().into_owned();
+    let replay = d.path().join("replay.csv").to_string_lossy().into_owned();
+    let set = ["--set", "k=3", "--set", "tau_grasp=2.5"];
+    let mut trial = vec![
+        "trial",
+        "--controller",
+        "modulated",
+        "--mass",
+        "0.6",
+        "--out",
+        &dir_s,
+    ];
+    trial.extend(set);
+    assert!(snsgrasp(&trial).status.success());
+    let mut export = vec!["export-network", "--controller", "modulated", "--out", &net];
+    export.extend(set);
+    assert!(snsgrasp(&export).status.success());
+    let inputs = dir.join("inputs.csv").to_string_lossy().into_owned();
+    let sim = snsgrasp(&["simulate", &net, "--input", &inputs, "--out", &replay]);
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let a = std::fs::read(dir.join("neurons.csv")).unwrap();
+    let b = std::fs::read(&replay).unwrap();
+    assert!(a == b, "simulate does not reproduce neurons.csv");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "success",
+        "time_to_success_s",
+        "attempts",
+        "max_force_n",
+        "final_distance_m",
+    ] {
+        assert!(summary.get(key).is_some(), "{key}");
+    }
+}
