@@ -451,7 +451,10 @@ fn draw_panel<DB: DrawingBackend>(
 
     // Bands first, so the grid and the data are drawn over them.
     let mut band_labels: Vec<&str> = Vec::new();
-    for band in &panel.bands {
+    // Drawn (and so listed in the legend) in colour order, e.g. phase order.
+    let mut bands: Vec<&Band> = panel.bands.iter().collect();
+    bands.sort_by_key(|b| b.color);
+    for band in bands {
         let (a, b) = (band.x0.min(band.x1).max(x0), band.x0.max(band.x1).min(x1));
         if !(a.is_finite() && b.is_finite() && a < b) {
             continue;
