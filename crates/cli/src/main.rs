@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod experiment_cmd;
 mod grip_test;
 
 #[derive(Parser, Debug)]
@@ -35,6 +36,10 @@ enum Command {
     ExportNetwork(ExportArgs),
     /// Close the jaws on the box with a given squeeze, lift 0.1 m, hold 2 s: held or slipped?
     GripTest(grip_test::GripTestArgs),
+    /// The Fig. 5 / Table 1 protocol: many trials over light and heavy boxes (resumable, shardable).
+    Experiment(experiment_cmd::ExperimentArgs),
+    /// Join the outputs of `experiment --shard` runs into those of one run.
+    Merge(experiment_cmd::MergeArgs),
     /// Speed measurements, printed as one JSON object.
     Bench {
         #[command(subcommand)]
@@ -181,6 +186,8 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate(a),
         Command::GripTest(a) => grip_test::run(&a),
+        Command::Experiment(a) => experiment_cmd::run(&a),
+        Command::Merge(a) => experiment_cmd::merge(&a),
         Command::Trial(a) => trial(a),
         Command::ExportNetwork(a) => {
             let (variant, params) = a.controller.resolve()?;

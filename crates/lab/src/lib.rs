@@ -2,12 +2,14 @@
 //!
 //! The result-file writers ([`files`]), the declarative chart layer that
 //! draws the paper's figures ([`plot`]), the Fig. 2 modulation demo
-//! ([`demo`]) and the SNS speed measurement ([`bench`]).
+//! ([`demo`]), the SNS speed measurement ([`bench`]), single trials
+//! ([`trial`]) and the Fig. 5 / Table 1 experiment ([`experiment`]).
 
 use std::path::PathBuf;
 
 pub mod bench;
 pub mod demo;
+pub mod experiment;
 pub mod files;
 pub mod plot;
 pub mod trial;
@@ -39,4 +41,48 @@ pub enum LabError {
         path: PathBuf,
         source: serde_json::Error,
     },
+    /// Reading a CSV file failed.
+    #[error("cannot read CSV {}: {source}", path.display())]
+    CsvRead { path: PathBuf, source: csv::Error },
+    /// Reading a JSON file failed.
+    #[error("cannot read JSON {}: {source}", path.display())]
+    JsonRead {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    /// An experiment configuration value breaks its rule.
+    #[error("invalid experiment configuration: {field} = {value:?} {rule}")]
+    Config {
+        field: String,
+        value: String,
+        rule: String,
+    },
+    /// An experiment config file cannot be parsed.
+    #[error("cannot read experiment config {}: {message}", path.display())]
+    ConfigFile { path: PathBuf, message: String },
+    /// The output folder holds another experiment.
+    #[error(
+        "{} holds a different experiment: {field} is {existing} there but {requested} now; \
+         use another --out or the same configuration",
+        dir.display()
+    )]
+    ManifestMismatch {
+        dir: PathBuf,
+        field: String,
+        existing: String,
+        requested: String,
+    },
+    /// A row of a trials file or journal does not fit the experiment.
+    #[error("{}, line {line}: {message}", path.display())]
+    Journal {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    /// Shards cannot be merged.
+    #[error("cannot merge: {0}")]
+    Merge(String),
+    /// The worker thread pool cannot be started.
+    #[error("cannot start the thread pool: {0}")]
+    ThreadPool(String),
 }

@@ -1,0 +1,163 @@
+//! The `experiment` and `merge` subcommands: parse flags over an optional
+//! config file into a `lab::experiment::ExperimentConfig`, show a progress
+//! bar, print a short summary. All work is in `lab::experiment`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use lab::experiment::{self, ExperimentConfig, ExperimentReport, RunOptions, Shard, Sweep};
+
+/// Flags of `snsgrasp experiment`; each overrides the config file.
+#[derive(clap::Args, Debug)]
+pub struct ExperimentArgs {
+    /// TOML file: controllers, reps, objects, seed, noise, heavy_kg, light_kg and a [params] table.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Comma-separated controllers, in output order [default: position,velocity,modulated].
+    #[arg(long)]
+    controllers: Option<String>,
+    /// Repetitions; masses are drawn afresh for each [default: 3].
+    #[arg(long)]
+    reps: Option<u32>,
+    /// Objects per group [default: 20].
+    #[arg(long)]
+    objects: Option<u32>,
+    /// Seed of the masses and the sensor noise [default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Std of the Gaussian noise on the sensed gripper position (m) [default: 0].
+    #[arg(long)]
+    noise: Option<f64>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// NAME=VALUE sets a controller parameter; NAME=V1,V2,... sweeps it (repeatable).
+    #[arg(long = "set", value_name = "NAME=V1,V2,...")]
+    set: Vec<String>,
+    /// Run only part I of N of the trials (1-based), e.g. 2/8.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Output folder; an interrupted run resumes in it.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Flags of `snsgrasp merge`.
+#[derive(clap::Args, Debug)]
+pub struct MergeArgs {
+    /// Output folders of the shards.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output folder of the merged experiment.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn build_config(a: &ExperimentArgs) -> Result<ExperimentConfig> {
+    let mut cfg = match &a.config {
+        Some(p) => ExperimentConfig::from_toml_file(p)?,
+        None => ExperimentConfig::default(),
+    };
+    if let Some(c) = &a.controllers {
+        let names: Vec<&str> = c.split(',').collect();
+        cfg.controllers = experiment::parse_controllers(&names)?;
+    }
+    cfg.reps = a.reps.unwrap_or(cfg.reps);
+    cfg.objects = a.objects.unwrap_or(cfg.objects);
+    cfg.seed = a.seed.unwrap_or(cfg.seed);
+    cfg.noise_m = a.noise.unwrap_or(cfg.noise_m);
+    for s in &a.set {
+        let sweep: Sweep = s.parse()?;
+        if let [v] = sweep.values[..] {
+            experiment::set_param(&mut cfg.params, &sweep.name, v)
+                .with_context(|| format!("--set {s}"))?;
+        } else {
+            cfg.sweeps.push(sweep);
+        }
+    }
+    cfg.shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+fn progress_bar(total: u64) -> ProgressBar {
+    let pb = ProgressBar::new(total);
+    let style = ProgressStyle::with_template(
+        "{bar:30} {pos}/{len} trials, {msg}, {elapsed} elapsed, {eta} left",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    pb.set_style(style);
+    pb
+}
+
+fn print_report(r: &ExperimentReport) {
+    for l in &r.lines {
+        let pct = if l.trials > 0 {
+            100.0 * l.successes as f64 / l.trials as f64
+        } else {
+            f64::NAN
+        };
+        println!(
+            "{:<28} success {:>5.1} % ({}/{})",
+            l.label, pct, l.successes, l.trials
+        );
+    }
+    let rate = if r.wall_s > 0.0 {
+        r.ran as f64 / r.wall_s
+    } else {
+        0.0
+    };
+    println!(
+        "{} trials ({} run now, {} resumed) in {:.1} s, {:.1} trials/s",
+        r.trials, r.ran, r.resumed, r.wall_s, rate
+    );
+}
+
+/// `snsgrasp experiment`.
+pub fn run(a: &ExperimentArgs) -> Result<()> {
+    let cfg = build_config(a)?;
+    let pb = progress_bar(0);
+    let first = std::cell::Cell::new(true);
+    let report = experiment::run(
+        &cfg,
+        &a.out,
+        &RunOptions {
+            threads: a.threads,
+            stop_after: None,
+        },
+        &|p| {
+            pb.set_length(p.total as u64);
+            pb.set_position(p.done as u64);
+            if first.replace(false) {
+                pb.reset_eta();
+            }
+            let pct = if p.done > 0 {
+                100.0 * p.successes as f64 / p.done as f64
+            } else {
+                0.0
+            };
+            pb.set_message(format!("success {pct:.1} %"));
+        },
+    )
+    .with_context(|| format!("experiment into {}", a.out.display()))?;
+    pb.finish_and_clear();
+    print_report(&report);
+    eprintln!(
+        "wrote {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, manifest.json",
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// `snsgrasp merge`.
+pub fn merge(a: &MergeArgs) -> Result<()> {
+    let report = experiment::merge(&a.dirs, &a.out)?;
+    print_report(&report);
+    eprintln!(
+        "merged {} folders into {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, manifest.json",
+        a.dirs.len(),
+        a.out.display()
+    );
+    Ok(())
+}

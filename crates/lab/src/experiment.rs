@@ -1,0 +1,485 @@
+//! The paper's Fig. 5 / Table 1 experiment: many closed-loop trials over
+//! groups of light and heavy boxes, run in parallel, journaled, resumable,
+//! shardable, then summarized into result files.
+//!
+//! [`run`] plans every trial of an [`ExperimentConfig`] in a canonical
+//! order (controller, sweep point, repetition, group, object), runs the
+//! ones not yet done on a rayon pool, appends each finished trial to
+//! `trials.journal.csv` at once, and finally writes `trials.csv`,
+//! `summary.csv`, `table1.md`, `fig5.png`, `fig5.svg` and `manifest.json`
+//! (atomically) and removes the journal. Every trial is a pure function of
+//! the configuration, so the outputs depend neither on the thread count nor
+//! on interruptions. [`merge`] joins the outputs of shards into those of one
+//! unsharded run.
+//!
+//! Not here: one trial's physics and success test ([`crate::trial`]), the
+//! progress bar and flags (the `snsgrasp` binary).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::files::write_json_atomic;
+use crate::LabError;
+
+mod config;
+mod outputs;
+mod plan;
+mod records;
+
+pub use config::{
+    heavy_fraction, parse_controllers, set_param, ExperimentConfig, Shard, Sweep, GROUPS,
+};
+pub use outputs::{fig5, force_norms, label, mean_sem, summarize, table1, SummaryRow};
+pub use plan::{heavy_count, masses, plan, trial_spec, PlannedTrial};
+pub use records::{header, Outcome};
+
+/// The journal of finished trials while a run is in progress.
+pub const JOURNAL: &str = "trials.journal.csv";
+/// The manifest: configuration, program version, shard.
+pub const MANIFEST: &str = "manifest.json";
+
+/// `manifest.json`: what produced the outputs of a folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub program: String,
+    /// `CARGO_PKG_VERSION` of the program that ran the trials.
+    pub version: String,
+    /// The full configuration, including the shard (`null` for all trials).
+    pub config: ExperimentConfig,
+    /// Trials in this folder's outputs (the shard's share).
+    pub trials: usize,
+    /// Trials of the whole experiment.
+    pub trials_total: usize,
+}
+
+impl Manifest {
+    /// The manifest of `cfg` as run by this program.
+    pub fn of(cfg: &ExperimentConfig) -> Manifest {
+        let total = cfg.total_trials();
+        let trials = match cfg.shard {
+            Some(s) => (0..total).filter(|&i| s.holds(i)).count(),
+            None => total,
+        };
+        Manifest {
+            program: "snsgrasp".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            config: cfg.clone(),
+            trials,
+            trials_total: total,
+        }
+    }
+}
+
+/// How to run (does not change the results).
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads; `None` or 0 uses all cores.
+    pub threads: Option<usize>,
+    /// Stop after this many newly finished trials, without writing the final
+    /// outputs (simulates an interruption; for tests).
+    pub stop_after: Option<usize>,
+}
+
+/// A snapshot of a run's progress, reported after every trial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    /// Trials done, including those resumed from an earlier run.
+    pub done: usize,
+    /// Trials of this run (the shard's share).
+    pub total: usize,
+    /// Of `done`, how many were successes.
+    pub successes: usize,
+    /// Of `done`, how many were resumed.
+    pub resumed: usize,
+}
+
+/// Success per controller line (controller and sweep point).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineResult {
+    pub label: String,
+    pub trials: usize,
+    pub successes: usize,
+}
+
+/// What [`run`] or [`merge`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentReport {
+    /// Trials in the outputs (or planned, if stopped early).
+    pub trials: usize,
+    /// Trials run now.
+    pub ran: usize,
+    /// Trials taken from an earlier, interrupted run.
+    pub resumed: usize,
+    /// False if stopped by [`RunOptions::stop_after`]: no final outputs.
+    pub finished: bool,
+    pub lines: Vec<LineResult>,
+    /// Wall time of this call (s).
+    pub wall_s: f64,
+}
+
+/// Runs (or resumes) the experiment `cfg` into `out`; see the module docs.
+///
+/// Refuses an `out` whose manifest differs from `cfg`'s, naming the first
+/// differing field. `progress` is called on the calling thread.
+pub fn run(
+    cfg: &ExperimentConfig,
+    out: &Path,
+    opts: &RunOptions,
+    progress: &dyn Fn(Progress),
+) -> Result<ExperimentReport, LabError> {
+    let start = Instant::now();
+    cfg.validate()?;
+    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let manifest = Manifest::of(cfg);
+    check_manifest(out, &manifest)?;
+    write_json_atomic(&out.join(MANIFEST), &manifest)?;
+
+    let full = plan(cfg);
+    let mine: Vec<PlannedTrial> = full
+        .iter()
+        .filter(|t| cfg.shard.is_none_or(|s| s.holds(t.index)))
+        .cloned()
+        .collect();
+    let points = cfg.sweep_points();
+    let index = records::Index::new(cfg, &points, &mine);
+    // Position in `mine` by canonical index.
+    let slot: HashMap<usize, usize> = mine.iter().enumerate().map(|(i, t)| (t.index, i)).collect();
+    let mut outcomes: Vec<Option<Outcome>> = vec![None; mine.len()];
+    for (file, norm) in [("trials.csv", true), (JOURNAL, false)] {
+        let path = out.join(file);
+        if path.exists() {
+            for (t, o) in index.read(&path, norm)? {
+                outcomes[slot[&t.index]].get_or_insert(o);
+            }
+        }
+    }
+    let resumed = outcomes.iter().filter(|o| o.is_some()).count();
+    let mut successes = outcomes.iter().flatten().filter(|o| o.success).count();
+    let total = mine.len();
+    progress(Progress {
+        done: resumed,
+        total,
+        successes,
+        resumed,
+    });
+
+    let todo: Vec<usize> = (0..total).filter(|&i| outcomes[i].is_none()).collect();
+    let mut ran = 0usize;
+    if !todo.is_empty() {
+        let journal_path = out.join(JOURNAL);
+        let mut journal = records::Journal::open(&journal_path, &header(cfg, false))?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(opts.threads.unwrap_or(0))
+            .build()
+            .map_err(|e| LabError::ThreadPool(e.to_string()))?;
+        let cancel = AtomicBool::new(false);
+        let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<Outcome, LabError>)>();
+        let mut failure: Option<LabError> = None;
+        std::thread::scope(|s| {
+            let (pool, todo, mine, points, cancel) = (&pool, &todo, &mine, &points, &cancel);
+            s.spawn(move || {
+                pool.install(|| {
+                    todo.par_iter().for_each_with(tx, |tx, &i| {
+                        if cancel.load(Ordering::Relaxed) {
+                            return;
+                        }
+                        let spec = trial_spec(cfg, points, &mine[i]);
+                        let r = crate::trial::run(&spec, false).map(|(s, _)| Outcome {
+                            success: s.success,
+                            time_to_success_s: s.time_to_success_s,
+                            attempts: s.attempts,
+                            max_force_n: s.max_force_n,
+                        });
+                        // The receiver is gone only after a stop or failure.
+                        let _ = tx.send((i, r));
+                    })
+                })
+            });
+            for (i, r) in rx {
+                let o = match r {
+                    Ok(o) => o,
+                    Err(e) => {
+                        failure = Some(e);
+                        break;
+                    }
+                };
+                if let Err(e) = journal.append(&records::cells(cfg, points, &mine[i], &o, None)) {
+                    failure = Some(e);
+                    break;
+                }
+                outcomes[i] = Some(o);
+                ran += 1;
+                successes += usize::from(o.success);
+                progress(Progress {
+                    done: resumed + ran,
+                    total,
+                    successes,
+                    resumed,
+                });
+                if opts.stop_after.is_some_and(|k| ran >= k) {
+                    break;
+                }
+            }
+            cancel.store(true, Ordering::Relaxed);
+        });
+        if let Some(e) = failure {
+            return Err(e);
+        }
+    }
+
+    let done: Vec<(PlannedTrial, Outcome)> = mine
+        .iter()
+        .zip(&outcomes)
+        .filter_map(|(t, o)| o.map(|o| (t.clone(), o)))
+        .collect();
+    let finished = done.len() == total;
+    if finished {
+        outputs::write_outputs(cfg, &done, out)?;
+        let journal = out.join(JOURNAL);
+        if journal.exists() {
+            std::fs::remove_file(&journal).map_err(|source| LabError::Io {
+                path: journal,
+                source,
+            })?;
+        }
+    }
+    Ok(ExperimentReport {
+        trials: total,
+        ran,
+        resumed,
+        finished,
+        lines: lines(cfg, &done),
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineResult> {
+    let points = cfg.sweep_points();
+    let mut out = Vec::new();
+    for (c, &v) in cfg.controllers.iter().enumerate() {
+        for (p, point) in points.iter().enumerate() {
+            let of: Vec<&Outcome> = done
+                .iter()
+                .filter(|(t, _)| t.controller == c && t.point == p)
+                .map(|(_, o)| o)
+                .collect();
+            out.push(LineResult {
+                label: label(cfg, v, point),
+                trials: of.len(),
+                successes: of.iter().filter(|o| o.success).count(),
+            });
+        }
+    }
+    out
+}
+
+/// Joins the finished outputs of shard folders `dirs` into `out`, as one
+/// unsharded run would have written them (the manifest records no shard).
+///
+/// Every folder must hold a manifest of the same configuration (apart from
+/// the shard) and program version and a `trials.csv`; together they must
+/// cover every trial exactly once.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError> {
+    let start = Instant::now();
+    let first = dirs
+        .first()
+        .ok_or_else(|| LabError::Merge("no input folders given".into()))?;
+    let read = |dir: &Path| -> Result<(Manifest, serde_json::Value), LabError> {
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).map_err(|source| LabError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
+                path: path.clone(),
+                source,
+            })?;
+        let m: Manifest =
+            serde_json::from_value(value.clone()).map_err(|source| LabError::JsonRead {
+                path: path.clone(),
+                source,
+            })?;
+        Ok((m, value))
+    };
+    let (m0, v0) = read(first)?;
+    let mut cfg = m0.config.clone();
+    cfg.shard = None;
+    cfg.validate()?;
+    let full = plan(&cfg);
+    let points = cfg.sweep_points();
+    let index = records::Index::new(&cfg, &points, &full);
+    let mut owner: Vec<Option<(usize, Outcome)>> = vec![None; full.len()];
+    for (d, dir) in dirs.iter().enumerate() {
+        let (_, v) = read(dir)?;
+        let mut a = v0.clone();
+        let mut b = v;
+        for x in [&mut a, &mut b] {
+            if let Some(c) = x.get_mut("config").and_then(|c| c.as_object_mut()) {
+                c.remove("shard");
+            }
+            if let Some(o) = x.as_object_mut() {
+                o.remove("trials");
+            }
+        }
+        if let Some((field, va, vb)) = first_difference(&a, &b, "") {
+            return Err(LabError::Merge(format!(
+                "{} and {} are different experiments: {field} is {va} in the first and {vb} in the second",
+                first.join(MANIFEST).display(),
+                dir.join(MANIFEST).display()
+            )));
+        }
+        let path = dir.join("trials.csv");
+        if !path.exists() {
+            return Err(LabError::Merge(format!(
+                "{} is missing: is that shard finished?",
+                path.display()
+            )));
+        }
+        for (t, o) in index.read(&path, true)? {
+            if let Some((other, _)) = owner[t.index] {
+                return Err(LabError::Merge(format!(
+                    "trial {} is in both {} and {}",
+                    describe(&cfg, &points, t),
+                    dirs[other].display(),
+                    dir.display()
+                )));
+            }
+            owner[t.index] = Some((d, o));
+        }
+    }
+    let missing: Vec<usize> = (0..full.len()).filter(|&i| owner[i].is_none()).collect();
+    if let Some(&i) = missing.first() {
+        return Err(LabError::Merge(format!(
+            "{} of {} trials are in none of the folders, the first: {}",
+            missing.len(),
+            full.len(),
+            describe(&cfg, &points, &full[i])
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let manifest = Manifest::of(&cfg);
+    check_manifest(out, &manifest)?;
+    let done: Vec<(PlannedTrial, Outcome)> = full
+        .iter()
+        .zip(&owner)
+        .filter_map(|(t, o)| o.map(|(_, o)| (t.clone(), o)))
+        .collect();
+    outputs::write_outputs(&cfg, &done, out)?;
+    write_json_atomic(&out.join(MANIFEST), &manifest)?;
+    Ok(ExperimentReport {
+        trials: done.len(),
+        ran: 0,
+        resumed: done.len(),
+        finished: true,
+        lines: lines(&cfg, &done),
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> String {
+    format!(
+        "#{} ({}, repetition {}, heavy_fraction {}, object {})",
+        t.index,
+        label(cfg, cfg.controllers[t.controller], &points[t.point]),
+        t.repetition,
+        heavy_fraction(t.group),
+        t.object
+    )
+}
+
+/// Refuses a folder whose existing manifest differs from `manifest`, or that
+/// holds trial files without a manifest.
+fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
+    let path = out.join(MANIFEST);
+    if !path.exists() {
+        for f in ["trials.csv", JOURNAL] {
+            if out.join(f).exists() {
+                return Err(LabError::ManifestMismatch {
+                    dir: out.to_path_buf(),
+                    field: MANIFEST.into(),
+                    existing: "missing".into(),
+                    requested: format!("present, since {f} exists"),
+                });
+            }
+        }
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(&path).map_err(|source| LabError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let existing: serde_json::Value =
+        serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
+            path: path.clone(),
+            source,
+        })?;
+    let requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
+        path: path.clone(),
+        source,
+    })?;
+    match first_difference(&existing, &requested, "") {
+        None => Ok(()),
+        Some((field, existing, requested)) => Err(LabError::ManifestMismatch {
+            dir: out.to_path_buf(),
+            field,
+            existing,
+            requested,
+        }),
+    }
+}
+
+/// The first path (`config.params.k`) where two JSON values differ, with
+/// both values as compact JSON.
+fn first_difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: &str,
+) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    let join = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            for (k, va) in x {
+                match y.get(k) {
+                    Some(vb) => {
+                        if let Some(d) = first_difference(va, vb, &join(k)) {
+                            return Some(d);
+                        }
+                    }
+                    None => return Some((join(k), va.to_string(), "absent".into())),
+                }
+            }
+            y.iter()
+                .find(|(k, _)| !x.contains_key(*k))
+                .map(|(k, vb)| (join(k), "absent".into(), vb.to_string()))
+        }
+        _ if a == b => None,
+        _ => Some((
+            if path.is_empty() {
+                "manifest".into()
+            } else {
+                path.into()
+            },
+            a.to_string(),
+            b.to_string(),
+        )),
+    }
+}

@@ -1,0 +1,312 @@
+//! The configuration of a Fig. 5 / Table 1 experiment: the protocol
+//! (controllers, repetitions, objects per group, mass ranges, seed, sensor
+//! noise), the controller parameters, parameter sweeps and the shard, with
+//! parsing (TOML file, `NAME=V1,V2`, `I/N`) and validation.
+//!
+//! This is plain data; it does not plan or run trials (see the parent module).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::str::FromStr;
+
+use pnp::{ControllerParams, Variant};
+use serde::{Deserialize, Serialize};
+
+use crate::LabError;
+
+/// Groups of the protocol: heavy fraction P_h = 0, 0.1, ..., 1.0.
+pub const GROUPS: u32 = 11;
+
+/// The fraction of heavy objects of group `g` (0..[`GROUPS`]): `g / 10`.
+pub fn heavy_fraction(group: u32) -> f64 {
+    f64::from(group) / f64::from(GROUPS - 1)
+}
+
+/// One swept controller parameter and its values, in the order given.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sweep {
+    pub name: String,
+    pub values: Vec<f64>,
+}
+
+impl FromStr for Sweep {
+    type Err = LabError;
+    /// Parses `NAME=V1,V2,...` (whitespace around items is ignored).
+    fn from_str(s: &str) -> Result<Sweep, LabError> {
+        let (name, values) = s.split_once('=').ok_or_else(|| LabError::Config {
+            field: "--set".into(),
+            value: s.into(),
+            rule: "must be NAME=VALUE or NAME=V1,V2,...".into(),
+        })?;
+        let name = name.trim().to_string();
+        let values = values
+            .split(',')
+            .map(|v| {
+                v.trim().parse::<f64>().map_err(|_| LabError::Config {
+                    field: format!("--set {name}"),
+                    value: v.trim().into(),
+                    rule: "is not a number".into(),
+                })
+            })
+            .collect::<Result<Vec<f64>, LabError>>()?;
+        Ok(Sweep { name, values })
+    }
+}
+
+/// A deterministic part `index` of `count` (1-based) of an experiment's trials:
+/// the trials whose canonical index `i` has `i % count == index - 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    /// Whether the trial with canonical index `i` belongs to this shard.
+    pub fn holds(&self, i: usize) -> bool {
+        i % self.count as usize == (self.index - 1) as usize
+    }
+
+    fn check(&self) -> Result<(), LabError> {
+        if self.count == 0 || self.index == 0 || self.index > self.count {
+            return Err(LabError::Config {
+                field: "shard".into(),
+                value: self.to_string(),
+                rule: "must be I/N with 1 <= I <= N".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = LabError;
+    /// Parses `I/N` with 1 <= I <= N.
+    fn from_str(s: &str) -> Result<Shard, LabError> {
+        let bad = || LabError::Config {
+            field: "shard".into(),
+            value: s.into(),
+            rule: "must be I/N with 1 <= I <= N".into(),
+        };
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let shard = Shard {
+            index: i.trim().parse().map_err(|_| bad())?,
+            count: n.trim().parse().map_err(|_| bad())?,
+        };
+        shard.check()?;
+        Ok(shard)
+    }
+}
+
+/// Everything that defines an experiment (and so its results). The number
+/// of threads is not part of it: results do not depend on it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Controllers, in the order of the output rows and plot lines.
+    pub controllers: Vec<Variant>,
+    /// Repetitions; masses are drawn afresh for each.
+    pub reps: u32,
+    /// Objects (boxes) per group.
+    pub objects: u32,
+    /// Seed of the masses and of the per-trial sensor-noise seeds.
+    pub seed: u64,
+    /// Std of the Gaussian noise on the sensed gripper position (m).
+    pub noise_m: f64,
+    /// Mass range of heavy boxes, [low, high] (kg).
+    pub heavy_kg: [f64; 2],
+    /// Mass range of light boxes, [low, high] (kg).
+    pub light_kg: [f64; 2],
+    /// Controller parameters (before sweeps).
+    pub params: ControllerParams,
+    /// Swept parameters; the protocol runs for each point of their cartesian
+    /// product (first sweep outermost).
+    pub sweeps: Vec<Sweep>,
+    /// Run only this part of the trials; `None` runs them all.
+    pub shard: Option<Shard>,
+}
+
+impl Default for ExperimentConfig {
+    /// The paper's protocol: 3 controllers x 3 repetitions x 11 groups x 20
+    /// objects, heavy 0.5-1.0 kg, light 0.05-0.3 kg, no sensor noise, seed 1.
+    fn default() -> Self {
+        ExperimentConfig {
+            controllers: Variant::ALL.to_vec(),
+            reps: 3,
+            objects: 20,
+            seed: 1,
+            noise_m: 0.0,
+            heavy_kg: [0.5, 1.0],
+            light_kg: [0.05, 0.3],
+            params: ControllerParams::default(),
+            sweeps: Vec::new(),
+            shard: None,
+        }
+    }
+}
+
+/// The `--config` file: protocol fields and a `[params]` table, all optional.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    controllers: Option<Vec<String>>,
+    reps: Option<u32>,
+    objects: Option<u32>,
+    seed: Option<u64>,
+    noise: Option<f64>,
+    heavy_kg: Option<[f64; 2]>,
+    light_kg: Option<[f64; 2]>,
+    params: Option<BTreeMap<String, f64>>,
+}
+
+impl ExperimentConfig {
+    /// Reads a TOML config file (fields `controllers`, `reps`, `objects`,
+    /// `seed`, `noise`, `heavy_kg`, `light_kg` and a `[params]` table) over
+    /// the defaults. Does not validate the result; call [`Self::validate`].
+    pub fn from_toml_file(path: &Path) -> Result<ExperimentConfig, LabError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LabError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text).map_err(|e| match e {
+            LabError::ConfigFile { message, .. } => LabError::ConfigFile {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    /// Parses TOML config text (see [`Self::from_toml_file`]).
+    pub fn from_toml_str(text: &str) -> Result<ExperimentConfig, LabError> {
+        let file: ConfigFile = toml::from_str(text).map_err(|e| LabError::ConfigFile {
+            path: "<config>".into(),
+            message: e.to_string(),
+        })?;
+        let mut cfg = ExperimentConfig::default();
+        if let Some(c) = file.controllers {
+            cfg.controllers = parse_controllers(&c)?;
+        }
+        cfg.reps = file.reps.unwrap_or(cfg.reps);
+        cfg.objects = file.objects.unwrap_or(cfg.objects);
+        cfg.seed = file.seed.unwrap_or(cfg.seed);
+        cfg.noise_m = file.noise.unwrap_or(cfg.noise_m);
+        cfg.heavy_kg = file.heavy_kg.unwrap_or(cfg.heavy_kg);
+        cfg.light_kg = file.light_kg.unwrap_or(cfg.light_kg);
+        for (name, value) in file.params.unwrap_or_default() {
+            set_param(&mut cfg.params, &name, value)?;
+        }
+        Ok(cfg)
+    }
+
+    /// Checks every field; the error names the field, the value and the rule.
+    pub fn validate(&self) -> Result<(), LabError> {
+        let bad = |field: &str, value: String, rule: &str| {
+            Err(LabError::Config {
+                field: field.into(),
+                value,
+                rule: rule.into(),
+            })
+        };
+        if self.controllers.is_empty() {
+            return bad("controllers", String::new(), "must name at least one");
+        }
+        for (i, c) in self.controllers.iter().enumerate() {
+            if self.controllers[..i].contains(c) {
+                return bad("controllers", c.to_string(), "is listed twice");
+            }
+        }
+        if self.reps == 0 {
+            return bad("reps", "0".into(), "must be at least 1");
+        }
+        if self.objects == 0 {
+            return bad("objects", "0".into(), "must be at least 1");
+        }
+        if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
+            return bad("noise", self.noise_m.to_string(), "must be >= 0 m");
+        }
+        for (field, [lo, hi]) in [("heavy_kg", self.heavy_kg), ("light_kg", self.light_kg)] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                return bad(
+                    field,
+                    format!("[{lo}, {hi}]"),
+                    "must be [low, high] kg with 0 < low <= high",
+                );
+            }
+        }
+        self.params.validate()?;
+        for (i, s) in self.sweeps.iter().enumerate() {
+            let field = format!("--set {}", s.name);
+            if self.sweeps[..i].iter().any(|o| o.name == s.name) {
+                return bad(&field, s.name.clone(), "is swept twice");
+            }
+            if s.values.is_empty() {
+                return bad(&field, String::new(), "needs at least one value");
+            }
+            for (j, &v) in s.values.iter().enumerate() {
+                set_param(&mut self.params.clone(), &s.name, v)?;
+                if s.values[..j].contains(&v) {
+                    return bad(&field, v.to_string(), "is listed twice");
+                }
+            }
+        }
+        if let Some(shard) = self.shard {
+            shard.check()?;
+        }
+        Ok(())
+    }
+
+    /// The points of the sweeps' cartesian product (first sweep outermost),
+    /// each a value per sweep; one empty point without sweeps.
+    pub fn sweep_points(&self) -> Vec<Vec<f64>> {
+        let mut points = vec![Vec::new()];
+        for s in &self.sweeps {
+            points = points
+                .into_iter()
+                .flat_map(|p| {
+                    s.values.iter().map(move |&v| {
+                        let mut q = p.clone();
+                        q.push(v);
+                        q
+                    })
+                })
+                .collect();
+        }
+        points
+    }
+
+    /// Trials of the whole experiment (all shards).
+    pub fn total_trials(&self) -> usize {
+        self.controllers.len()
+            * self.sweep_points().len()
+            * self.reps as usize
+            * GROUPS as usize
+            * self.objects as usize
+    }
+}
+
+/// Parses controller names (`position`, `velocity`, `modulated`).
+pub fn parse_controllers<S: AsRef<str>>(names: &[S]) -> Result<Vec<Variant>, LabError> {
+    names
+        .iter()
+        .map(|n| {
+            let n = n.as_ref().trim();
+            n.parse::<Variant>().map_err(|_| LabError::Config {
+                field: "controllers".into(),
+                value: n.into(),
+                rule: "unknown controller (choose position, velocity or modulated)".into(),
+            })
+        })
+        .collect()
+}
+
+/// Sets a parameter by name; unknown names and out-of-range values are errors.
+pub fn set_param(params: &mut ControllerParams, name: &str, value: f64) -> Result<(), LabError> {
+    params.set(name, value).map_err(LabError::Pnp)
+}

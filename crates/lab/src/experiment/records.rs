@@ -1,0 +1,311 @@
+//! The row format of `trials.csv` and of the journal `trials.journal.csv`
+//! (the same columns without `force_norm`), and reading them back against
+//! the plan. Numbers are written with Rust's shortest round-trip formatting,
+//! so a value read back is bit-identical to the one written.
+
+use std::collections::HashMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use super::config::{heavy_fraction, ExperimentConfig};
+use super::plan::PlannedTrial;
+use crate::LabError;
+
+/// What a trial produced (the columns that do not come from the plan).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub success: bool,
+    /// Start of the success window (s); `None` without success.
+    pub time_to_success_s: Option<f64>,
+    pub attempts: u32,
+    /// Max over time of the summed jaw forces (N).
+    pub max_force_n: f64,
+}
+
+/// The column names, sweep columns after `controller`; with `force_norm` for
+/// `trials.csv`, without for the journal.
+pub fn header(cfg: &ExperimentConfig, force_norm: bool) -> Vec<String> {
+    let mut h = vec!["controller".to_string()];
+    h.extend(cfg.sweeps.iter().map(|s| s.name.clone()));
+    h.extend(
+        [
+            "repetition",
+            "heavy_fraction",
+            "object",
+            "mass_kg",
+            "seed",
+            "success",
+            "time_to_success_s",
+            "attempts",
+            "max_force_n",
+        ]
+        .map(String::from),
+    );
+    if force_norm {
+        h.push("force_norm".into());
+    }
+    h
+}
+
+/// The cells of one row.
+pub fn cells(
+    cfg: &ExperimentConfig,
+    points: &[Vec<f64>],
+    t: &PlannedTrial,
+    o: &Outcome,
+    force_norm: Option<f64>,
+) -> Vec<String> {
+    let mut c = vec![cfg.controllers[t.controller].to_string()];
+    c.extend(points[t.point].iter().map(|v| v.to_string()));
+    c.extend([
+        t.repetition.to_string(),
+        heavy_fraction(t.group).to_string(),
+        t.object.to_string(),
+        t.mass_kg.to_string(),
+        t.seed.to_string(),
+        u8::from(o.success).to_string(),
+        o.time_to_success_s
+            .map(|v| v.to_string())
+            .unwrap_or_default(),
+        o.attempts.to_string(),
+        o.max_force_n.to_string(),
+    ]);
+    if let Some(f) = force_norm {
+        c.push(f.to_string());
+    }
+    c
+}
+
+/// Renders a header and rows as CSV bytes.
+pub fn to_csv(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<Vec<u8>, LabError> {
+    let csv_error = |source| LabError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).map_err(csv_error)?;
+    for r in rows {
+        w.write_record(r).map_err(csv_error)?;
+    }
+    w.into_inner().map_err(|e| LabError::Io {
+        path: path.to_path_buf(),
+        source: e.into_error(),
+    })
+}
+
+/// Maps the key columns of a row back to its planned trial.
+pub struct Index<'a> {
+    cfg: &'a ExperimentConfig,
+    points: &'a [Vec<f64>],
+    by_key: HashMap<(usize, usize, u32, u32, u32), &'a PlannedTrial>,
+}
+
+impl<'a> Index<'a> {
+    pub fn new(
+        cfg: &'a ExperimentConfig,
+        points: &'a [Vec<f64>],
+        plan: &'a [PlannedTrial],
+    ) -> Self {
+        let by_key = plan
+            .iter()
+            .map(|t| ((t.controller, t.point, t.repetition, t.group, t.object), t))
+            .collect();
+        Index {
+            cfg,
+            points,
+            by_key,
+        }
+    }
+
+    /// Reads a `trials.csv` (`force_norm`) or journal file: every row must
+    /// be a trial of the plan with the planned mass and seed. A last line
+    /// without its newline (a write cut short by a kill) is ignored.
+    pub fn read(
+        &self,
+        path: &Path,
+        force_norm: bool,
+    ) -> Result<Vec<(&'a PlannedTrial, Outcome)>, LabError> {
+        let bytes = std::fs::read(path).map_err(|source| LabError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let complete = complete_lines(&bytes);
+        let expected = header(self.cfg, force_norm);
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(&bytes[..complete]);
+        let mut out = Vec::new();
+        for (line, rec) in r.records().enumerate() {
+            let line = line + 1;
+            let rec = rec.map_err(|source| LabError::CsvRead {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            let bad = |message: String| LabError::Journal {
+                path: path.to_path_buf(),
+                line,
+                message,
+            };
+            if line == 1 {
+                if rec.iter().ne(expected.iter().map(String::as_str)) {
+                    return Err(bad(format!(
+                        "header is {:?}, expected {:?}",
+                        rec.iter().collect::<Vec<_>>().join(","),
+                        expected.join(",")
+                    )));
+                }
+                continue;
+            }
+            if rec.len() != expected.len() {
+                return Err(bad(format!(
+                    "{} cells, expected {}",
+                    rec.len(),
+                    expected.len()
+                )));
+            }
+            let cell = |name: &str| -> &str {
+                let i = expected.iter().position(|h| h == name).unwrap_or(0);
+                rec.get(i).unwrap_or("")
+            };
+            let num = |name: &str| -> Result<f64, LabError> {
+                cell(name)
+                    .parse::<f64>()
+                    .map_err(|_| bad(format!("{name} = {:?} is not a number", cell(name))))
+            };
+            let int = |name: &str| -> Result<u64, LabError> {
+                cell(name)
+                    .parse::<u64>()
+                    .map_err(|_| bad(format!("{name} = {:?} is not a whole number", cell(name))))
+            };
+            let controller = self
+                .cfg
+                .controllers
+                .iter()
+                .position(|c| c.name() == cell("controller"))
+                .ok_or_else(|| {
+                    bad(format!(
+                        "controller {:?} is not in the configuration",
+                        cell("controller")
+                    ))
+                })?;
+            let mut values = Vec::with_capacity(self.cfg.sweeps.len());
+            for s in &self.cfg.sweeps {
+                values.push(num(&s.name)?);
+            }
+            let point = self
+                .points
+                .iter()
+                .position(|p| *p == values)
+                .ok_or_else(|| {
+                    bad(format!(
+                        "sweep values {values:?} are not in the configuration"
+                    ))
+                })?;
+            let hf = num("heavy_fraction")?;
+            let group = (hf * 10.0).round();
+            if !(0.0..=10.0).contains(&group) || heavy_fraction(group as u32) != hf {
+                return Err(bad(format!("heavy_fraction = {hf} is not a group")));
+            }
+            let key = (
+                controller,
+                point,
+                int("repetition")? as u32,
+                group as u32,
+                int("object")? as u32,
+            );
+            let t = *self
+                .by_key
+                .get(&key)
+                .ok_or_else(|| bad("repetition or object outside the configuration".into()))?;
+            if num("mass_kg")? != t.mass_kg || int("seed")? != t.seed {
+                return Err(bad(format!(
+                    "mass_kg = {}, seed = {} differ from the plan's {}, {} \
+                     (written by another configuration or program version?)",
+                    cell("mass_kg"),
+                    cell("seed"),
+                    t.mass_kg,
+                    t.seed
+                )));
+            }
+            let success = match cell("success") {
+                "0" => false,
+                "1" => true,
+                s => return Err(bad(format!("success = {s:?} is not 0 or 1"))),
+            };
+            let time_to_success_s = match cell("time_to_success_s") {
+                "" => None,
+                _ => Some(num("time_to_success_s")?),
+            };
+            let outcome = Outcome {
+                success,
+                time_to_success_s,
+                attempts: int("attempts")? as u32,
+                max_force_n: num("max_force_n")?,
+            };
+            out.push((t, outcome));
+        }
+        Ok(out)
+    }
+}
+
+/// Length of the prefix of `bytes` made of complete (newline-ended) lines.
+fn complete_lines(bytes: &[u8]) -> usize {
+    bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1)
+}
+
+/// The append-only journal: one line per finished trial, written with a
+/// single `write` call as soon as the trial ends.
+pub struct Journal {
+    path: PathBuf,
+    file: File,
+}
+
+impl Journal {
+    /// Opens `path` for appending, first cutting off a partial last line; a
+    /// new or empty journal gets the header.
+    pub fn open(path: &Path, header: &[String]) -> Result<Journal, LabError> {
+        let io = |source| LabError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(path)
+            .map_err(io)?;
+        let bytes = std::fs::read(path).map_err(io)?;
+        let keep = complete_lines(&bytes);
+        if keep < bytes.len() {
+            file.set_len(keep as u64).map_err(io)?;
+        }
+        if keep == 0 {
+            let bytes = to_csv(path, header, &[])?;
+            file.write_all(&bytes).map_err(io)?;
+        }
+        Ok(Journal {
+            path: path.to_path_buf(),
+            file,
+        })
+    }
+
+    /// Appends one row and hands it to the OS (survives a killed process).
+    pub fn append(&mut self, cells: &[String]) -> Result<(), LabError> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(cells).map_err(|source| LabError::Csv {
+            path: self.path.clone(),
+            source,
+        })?;
+        let bytes = w.into_inner().map_err(|e| LabError::Io {
+            path: self.path.clone(),
+            source: e.into_error(),
+        })?;
+        let io = |source| LabError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        self.file.write_all(&bytes).map_err(io)?;
+        self.file.flush().map_err(io)
+    }
+}
