@@ -1,0 +1,400 @@
+//! Integration tests for `lab::experiment`: determinism across thread
+//! counts, kill-and-resume, shards and merge, config validation, and the
+//! summary statistics. Each protocol here is small (one controller, 1-2
+//! objects, 1-2 repetitions: 11-44 trials of about 0.1 s).
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use lab::experiment::{
+    self, header, mean_sem, plan, summarize, ExperimentConfig, Outcome, RunOptions, Shard, Sweep,
+    JOURNAL,
+};
+use lab::LabError;
+use pnp::Variant;
+
+const OUTPUTS: [&str; 6] = [
+    "trials.csv",
+    "summary.csv",
+    "table1.md",
+    "fig5.png",
+    "fig5.svg",
+    "manifest.json",
+];
+
+/// One controller, 2 repetitions x 11 groups x 1 object = 22 trials, with
+/// sensor noise so that the per-trial seeds matter.
+fn small() -> ExperimentConfig {
+    ExperimentConfig {
+        controllers: vec![Variant::Modulated],
+        reps: 2,
+        objects: 1,
+        noise_m: 0.0005,
+        ..ExperimentConfig::default()
+    }
+}
+
+fn run(cfg: &ExperimentConfig, dir: &Path, threads: usize) -> experiment::ExperimentReport {
+    let opts = RunOptions {
+        threads: Some(threads),
+        stop_after: None,
+    };
+    experiment::run(cfg, dir, &opts, &|_| {}).expect("experiment runs")
+}
+
+fn assert_same_files(a: &Path, b: &Path, files: &[&str]) {
+    for f in files {
+        let x = fs::read(a.join(f)).unwrap_or_else(|e| panic!("{}: {e}", a.join(f).display()));
+        let y = fs::read(b.join(f)).unwrap_or_else(|e| panic!("{}: {e}", b.join(f).display()));
+        assert!(
+            x == y,
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn one_and_two_threads_write_identical_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("t1"), tmp.path().join("t2"));
+    let cfg = small();
+    let r = run(&cfg, &a, 1);
+    assert_eq!((r.trials, r.ran, r.resumed, r.finished), (22, 22, 0, true));
+    run(&cfg, &b, 2);
+    assert_same_files(&a, &b, &OUTPUTS);
+    assert!(
+        !a.join(JOURNAL).exists(),
+        "the journal is removed when done"
+    );
+}
+
+#[test]
+fn kill_and_resume_writes_the_same_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("whole"), tmp.path().join("resumed"));
+    let cfg = small();
+    run(&cfg, &a, 2);
+
+    // "Kill" after 7 trials: the journal holds them, no final outputs yet.
+    let stop = RunOptions {
+        threads: Some(2),
+        stop_after: Some(7),
+    };
+    let r = experiment::run(&cfg, &b, &stop, &|_| {}).unwrap();
+    assert_eq!((r.ran, r.finished), (7, false));
+    assert!(!b.join("trials.csv").exists());
+    let journal = fs::read_to_string(b.join(JOURNAL)).unwrap();
+    assert_eq!(journal.lines().count(), 1 + 7, "header + 7 rows");
+    // A row cut short by the kill, without its newline, is dropped on resume.
+    let cut = journal.lines().nth(1).unwrap();
+    fs::write(
+        b.join(JOURNAL),
+        format!("{journal}{}", &cut[..cut.len() / 2]),
+    )
+    .unwrap();
+
+    let seen = std::cell::RefCell::new(Vec::new());
+    let opts = RunOptions {
+        threads: Some(2),
+        stop_after: None,
+    };
+    let r = experiment::run(&cfg, &b, &opts, &|p| seen.borrow_mut().push(p)).unwrap();
+    assert_eq!((r.resumed, r.ran, r.finished), (7, 15, true));
+    let seen = seen.into_inner();
+    assert_eq!(seen.first().map(|p| (p.done, p.total)), Some((7, 22)));
+    assert_eq!(seen.last().map(|p| p.done), Some(22));
+    assert_same_files(&a, &b, &OUTPUTS);
+    assert!(!b.join(JOURNAL).exists());
+
+    // Running a finished experiment again runs nothing and rewrites the same files.
+    let r = run(&cfg, &b, 1);
+    assert_eq!((r.resumed, r.ran), (22, 0));
+    assert_same_files(&a, &b, &OUTPUTS);
+}
+
+#[test]
+fn a_changed_configuration_is_refused_naming_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = small();
+    cfg.reps = 1;
+    let stop = RunOptions {
+        threads: Some(1),
+        stop_after: Some(1),
+    };
+    experiment::run(&cfg, tmp.path(), &stop, &|_| {}).unwrap();
+    let mut other = cfg.clone();
+    other.params.k = 2.0;
+    let e = experiment::run(&other, tmp.path(), &stop, &|_| {}).unwrap_err();
+    assert!(matches!(e, LabError::ManifestMismatch { .. }), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("config.params.k") && msg.contains("4.0") && msg.contains("2.0"),
+        "{msg}"
+    );
+    other = cfg.clone();
+    other.seed = 7;
+    let msg = experiment::run(&other, tmp.path(), &stop, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("config.seed"), "{msg}");
+}
+
+#[test]
+fn merged_shards_equal_one_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = small();
+    let whole = tmp.path().join("whole");
+    run(&cfg, &whole, 2);
+    let mut shards: Vec<PathBuf> = Vec::new();
+    for i in 1..=3 {
+        let mut c = cfg.clone();
+        c.shard = Some(Shard { index: i, count: 3 });
+        let dir = tmp.path().join(format!("shard{i}"));
+        let r = run(&c, &dir, 2);
+        // 22 trials: indices 0..22 with i % 3 == I - 1 -> 8, 7, 7.
+        assert_eq!(r.trials, [8, 7, 7][i as usize - 1]);
+        shards.push(dir);
+    }
+    let merged = tmp.path().join("merged");
+    let r = experiment::merge(&shards, &merged).unwrap();
+    assert_eq!(r.trials, 22);
+    // All outputs, the manifest (shard = null) and figures included.
+    assert_same_files(&whole, &merged, &OUTPUTS);
+
+    let e = experiment::merge(&shards[..2], &tmp.path().join("m2")).unwrap_err();
+    assert!(e.to_string().contains("7 of 22 trials are in none"), "{e}");
+    let twice = [
+        shards[0].clone(),
+        shards[0].clone(),
+        shards[1].clone(),
+        shards[2].clone(),
+    ];
+    let e = experiment::merge(&twice, &tmp.path().join("m3")).unwrap_err();
+    assert!(e.to_string().contains("is in both"), "{e}");
+    // A shard of another experiment.
+    let mut c = cfg.clone();
+    c.seed = 99;
+    c.shard = Some(Shard { index: 3, count: 3 });
+    let stray = tmp.path().join("stray");
+    run(&c, &stray, 2);
+    let mixed = [shards[0].clone(), shards[1].clone(), stray];
+    let e = experiment::merge(&mixed, &tmp.path().join("m4")).unwrap_err();
+    assert!(e.to_string().contains("config.seed"), "{e}");
+}
+
+#[test]
+fn bad_configurations_give_clear_errors() {
+    let check = |edit: &dyn Fn(&mut ExperimentConfig), needle: &str| {
+        let mut cfg = ExperimentConfig::default();
+        edit(&mut cfg);
+        let msg = cfg.validate().expect_err(needle).to_string();
+        assert!(msg.contains(needle), "{msg:?} lacks {needle:?}");
+    };
+    check(&|c| c.reps = 0, "reps");
+    check(&|c| c.objects = 0, "objects");
+    check(&|c| c.noise_m = -0.1, "noise");
+    check(&|c| c.heavy_kg = [1.0, 0.5], "heavy_kg");
+    check(&|c| c.light_kg = [-0.05, 0.3], "light_kg");
+    check(&|c| c.controllers.clear(), "controllers");
+    check(
+        &|c| c.controllers = vec![Variant::Velocity, Variant::Velocity],
+        "twice",
+    );
+    check(&|c| c.shard = Some(Shard { index: 3, count: 2 }), "shard");
+    check(
+        &|c| c.sweeps = vec!["nope=1,2".parse().unwrap()],
+        "unknown controller parameter \"nope\"",
+    );
+    check(&|c| c.sweeps = vec!["k=1,-1".parse().unwrap()], "k = -1");
+    check(&|c| c.sweeps = vec!["k=1,1".parse().unwrap()], "twice");
+    assert!(ExperimentConfig::default().validate().is_ok());
+
+    for s in ["3/2", "0/2", "1/0", "a/2", "2"] {
+        let msg = s.parse::<Shard>().unwrap_err().to_string();
+        assert!(msg.contains("shard") && msg.contains(s), "{msg}");
+    }
+    assert_eq!(
+        "2/8".parse::<Shard>().unwrap(),
+        Shard { index: 2, count: 8 }
+    );
+    let msg = "k=1,two".parse::<Sweep>().unwrap_err().to_string();
+    assert!(
+        msg.contains("k") && msg.contains("\"two\"") && msg.contains("not a number"),
+        "{msg}"
+    );
+    let msg = experiment::parse_controllers(&["velocity", "force"])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("\"force\""), "{msg}");
+
+    // The config file.
+    let cfg = ExperimentConfig::from_toml_str(
+        "controllers = [\"modulated\"]\nreps = 2\nnoise = 0.001\nheavy_kg = [0.6, 0.9]\n[params]\nk = 2\n",
+    )
+    .unwrap();
+    assert_eq!(cfg.controllers, vec![Variant::Modulated]);
+    assert_eq!((cfg.reps, cfg.objects, cfg.noise_m), (2, 20, 0.001));
+    assert_eq!((cfg.heavy_kg, cfg.params.k), ([0.6, 0.9], 2.0));
+    let msg = ExperimentConfig::from_toml_str("[params]\nkk = 2\n")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("\"kk\""), "{msg}");
+    let msg = ExperimentConfig::from_toml_str("repetitions = 2\n")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("repetitions"), "{msg}");
+    let msg = ExperimentConfig::from_toml_str("controllers = [\"pos\"]\n")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("\"pos\""), "{msg}");
+}
+
+#[test]
+fn mean_and_sem_match_hand_computation() {
+    // 2, 4, 9: mean 5, sample variance (9 + 1 + 16) / 2 = 13, SEM sqrt(13 / 3).
+    let (m, s) = mean_sem(&[2.0, 4.0, 9.0]);
+    assert_eq!(m, 5.0);
+    assert!((s - (13.0f64 / 3.0).sqrt()).abs() < 1e-12);
+    assert_eq!(mean_sem(&[0.7]), (0.7, 0.0));
+
+    // 2 repetitions x 2 objects. Group 0: repetition 1 succeeds twice with
+    // forces 10, 20 N; repetition 2 succeeds once with 30, 40 N. Every other
+    // trial fails with 0 N, so the largest force is 40 N.
+    // Success per repetition 1.0, 0.5 -> mean 0.75, SEM = std / sqrt(2) =
+    // (0.25 * sqrt(2)) / sqrt(2) = 0.25. Force per repetition
+    // (0.25 + 0.5) / 2 = 0.375 and (0.75 + 1) / 2 = 0.875 -> mean 0.625, SEM 0.25.
+    let cfg = ExperimentConfig {
+        controllers: vec![Variant::Velocity],
+        reps: 2,
+        objects: 2,
+        ..ExperimentConfig::default()
+    };
+    let trials: Vec<(experiment::PlannedTrial, Outcome)> = plan(&cfg)
+        .into_iter()
+        .map(|t| {
+            let (success, f) = match (t.group, t.repetition, t.object) {
+                (0, 1, o) => (true, 10.0 * f64::from(o)),
+                (0, 2, o) => (o == 1, 20.0 + 10.0 * f64::from(o)),
+                _ => (false, 0.0),
+            };
+            let o = Outcome {
+                success,
+                time_to_success_s: success.then_some(8.0),
+                attempts: 1,
+                max_force_n: f,
+            };
+            (t, o)
+        })
+        .collect();
+    let rows = summarize(&cfg, &trials);
+    assert_eq!(rows.len(), 11);
+    let g0 = &rows[0];
+    assert_eq!((g0.heavy_fraction, g0.reps), (0.0, 2));
+    assert!((g0.success_mean - 0.75).abs() < 1e-12);
+    assert!((g0.success_sem - 0.25).abs() < 1e-12);
+    assert!((g0.force_mean - 0.625).abs() < 1e-12);
+    assert!((g0.force_sem - 0.25).abs() < 1e-12);
+    for r in &rows[1..] {
+        assert_eq!(
+            (r.success_mean, r.success_sem, r.force_mean, r.force_sem),
+            (0.0, 0.0, 0.0, 0.0)
+        );
+    }
+    assert!((rows[10].heavy_fraction - 1.0).abs() < 1e-15);
+    // 3 successes of 2 x 11 x 2 = 44 trials: 6.8 %.
+    let table = experiment::table1(&cfg, &trials);
+    assert!(
+        table.contains("| velocity | 0 | 3.3 | 10 | — | 6.8 % (n = 44) |"),
+        "{table}"
+    );
+}
+
+#[test]
+fn the_plan_follows_the_protocol() {
+    let cfg = ExperimentConfig::default();
+    let p = plan(&cfg);
+    assert_eq!(
+        p.len(),
+        1980,
+        "3 controllers x 3 reps x 11 groups x 20 objects"
+    );
+    for t in &p {
+        // Each controller sees the same boxes and noise seeds.
+        let same = &p[t.index % 660];
+        assert_eq!((t.mass_kg, t.seed), (same.mass_kg, same.seed));
+        let heavy = t.object <= experiment::heavy_count(20, t.group);
+        let [lo, hi] = if heavy { cfg.heavy_kg } else { cfg.light_kg };
+        assert!((lo..hi).contains(&t.mass_kg), "{t:?}");
+    }
+    assert_eq!(experiment::heavy_count(20, 3), 6);
+    assert_eq!(experiment::heavy_count(1, 5), 1, "0.5 rounds up");
+    // Repetitions draw fresh masses.
+    assert_ne!(
+        experiment::masses(&cfg, 1, 5),
+        experiment::masses(&cfg, 2, 5)
+    );
+    // Sweep points: the cartesian product, first sweep outermost.
+    let mut c = cfg.clone();
+    c.sweeps = vec!["k=0,2".parse().unwrap(), "tau_grasp=2,5".parse().unwrap()];
+    assert_eq!(
+        c.sweep_points(),
+        vec![
+            vec![0.0, 2.0],
+            vec![0.0, 5.0],
+            vec![2.0, 2.0],
+            vec![2.0, 5.0]
+        ]
+    );
+    assert_eq!(c.total_trials(), 4 * 1980);
+    let h = header(&c, true);
+    assert_eq!(h[..4], ["controller", "k", "tau_grasp", "repetition"]);
+}
+
+#[test]
+fn rows_deserialize_with_serde_and_sweeps_add_columns() {
+    #[derive(serde::Deserialize)]
+    #[allow(dead_code)]
+    struct Row {
+        controller: String,
+        k: f64,
+        repetition: u32,
+        heavy_fraction: f64,
+        object: u32,
+        mass_kg: f64,
+        seed: u64,
+        success: u8,
+        time_to_success_s: Option<f64>,
+        attempts: u32,
+        max_force_n: f64,
+        force_norm: f64,
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = ExperimentConfig {
+        controllers: vec![Variant::Modulated],
+        reps: 1,
+        objects: 1,
+        sweeps: vec!["k=0,4".parse().unwrap()],
+        ..ExperimentConfig::default()
+    };
+    run(&cfg, tmp.path(), 2);
+    let mut r = csv::Reader::from_path(tmp.path().join("trials.csv")).unwrap();
+    let rows: Vec<Row> = r.deserialize().collect::<Result<_, _>>().unwrap();
+    assert_eq!(rows.len(), 22);
+    assert!(rows[..11].iter().all(|r| r.k == 0.0) && rows[11..].iter().all(|r| r.k == 4.0));
+    assert!(rows.iter().any(|r| r.force_norm == 1.0));
+    assert!(rows
+        .iter()
+        .all(|r| (r.success == 1) == r.time_to_success_s.is_some() && r.success <= 1));
+    let summary = fs::read_to_string(tmp.path().join("summary.csv")).unwrap();
+    assert!(summary.starts_with(
+        "controller,k,heavy_fraction,success_mean,success_sem,force_mean,force_sem\n"
+    ));
+    assert_eq!(summary.lines().count(), 1 + 22);
+    let table = fs::read_to_string(tmp.path().join("table1.md")).unwrap();
+    assert!(
+        table.contains("| modulated k=0 | 0 |") && table.contains("| modulated k=4 | 4 |"),
+        "{table}"
+    );
+}
