@@ -27,7 +27,7 @@ pub struct ExperimentArgs {
     #[arg(long)]
     seed: Option<u64>,
     /// Std of the Gaussian noise on the sensed gripper position (m) [default: 0].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     noise: Option<f64>,
     /// Worker threads [default: all cores].
     #[arg(long)]
@@ -91,7 +91,7 @@ fn progress_bar(total: u64) -> ProgressBar {
     pb
 }
 
-fn print_report(r: &ExperimentReport) {
+fn print_report(r: &ExperimentReport, merged: bool) {
     for l in &r.lines {
         let pct = if l.trials > 0 {
             100.0 * l.successes as f64 / l.trials as f64
@@ -108,10 +108,14 @@ fn print_report(r: &ExperimentReport) {
     } else {
         0.0
     };
-    println!(
-        "{} trials ({} run now, {} resumed) in {:.1} s, {:.1} trials/s",
-        r.trials, r.ran, r.resumed, r.wall_s, rate
-    );
+    if merged {
+        println!("{} trials merged in {:.1} s", r.trials, r.wall_s);
+    } else {
+        println!(
+            "{} trials ({} run now, {} resumed) in {:.1} s, {:.1} trials/s",
+            r.trials, r.ran, r.resumed, r.wall_s, rate
+        );
+    }
 }
 
 /// `snsgrasp experiment`.
@@ -142,7 +146,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
     )
     .with_context(|| format!("experiment into {}", a.out.display()))?;
     pb.finish_and_clear();
-    print_report(&report);
+    print_report(&report, false);
     eprintln!(
         "wrote {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, manifest.json",
         a.out.display()
@@ -153,7 +157,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
 /// `snsgrasp merge`.
 pub fn merge(a: &MergeArgs) -> Result<()> {
     let report = experiment::merge(&a.dirs, &a.out)?;
-    print_report(&report);
+    print_report(&report, true);
     eprintln!(
         "merged {} folders into {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, manifest.json",
         a.dirs.len(),

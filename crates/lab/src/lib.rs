@@ -51,7 +51,7 @@ pub enum LabError {
         source: serde_json::Error,
     },
     /// An experiment configuration value breaks its rule.
-    #[error("invalid experiment configuration: {field} = {value:?} {rule}")]
+    #[error("invalid experiment configuration: {field} = {value}: {rule}")]
     Config {
         field: String,
         value: String,

@@ -221,13 +221,13 @@ fn bad_configurations_give_clear_errors() {
     );
     let msg = "k=1,two".parse::<Sweep>().unwrap_err().to_string();
     assert!(
-        msg.contains("k") && msg.contains("\"two\"") && msg.contains("not a number"),
+        msg.contains("k") && msg.contains("two") && msg.contains("not a number"),
         "{msg}"
     );
     let msg = experiment::parse_controllers(&["velocity", "force"])
         .unwrap_err()
         .to_string();
-    assert!(msg.contains("\"force\""), "{msg}");
+    assert!(msg.contains("controllers = force"), "{msg}");
 
     // The config file.
     let cfg = ExperimentConfig::from_toml_str(
@@ -248,7 +248,7 @@ fn bad_configurations_give_clear_errors() {
     let msg = ExperimentConfig::from_toml_str("controllers = [\"pos\"]\n")
         .unwrap_err()
         .to_string();
-    assert!(msg.contains("\"pos\""), "{msg}");
+    assert!(msg.contains("controllers = pos"), "{msg}");
 }
 
 #[test]

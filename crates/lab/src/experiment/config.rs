@@ -174,12 +174,12 @@ impl ExperimentConfig {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_toml_str(&text).map_err(|e| match e {
-            LabError::ConfigFile { message, .. } => LabError::ConfigFile {
-                path: path.to_path_buf(),
-                message,
+        Self::from_toml_str(&text).map_err(|e| LabError::ConfigFile {
+            path: path.to_path_buf(),
+            message: match e {
+                LabError::ConfigFile { message, .. } => message,
+                other => other.to_string(),
             },
-            other => other,
         })
     }
 
@@ -215,7 +215,7 @@ impl ExperimentConfig {
             })
         };
         if self.controllers.is_empty() {
-            return bad("controllers", String::new(), "must name at least one");
+            return bad("controllers", "[]".into(), "must name at least one");
         }
         for (i, c) in self.controllers.iter().enumerate() {
             if self.controllers[..i].contains(c) {
@@ -247,7 +247,7 @@ impl ExperimentConfig {
                 return bad(&field, s.name.clone(), "is swept twice");
             }
             if s.values.is_empty() {
-                return bad(&field, String::new(), "needs at least one value");
+                return bad(&field, "[]".into(), "needs at least one value");
             }
             for (j, &v) in s.values.iter().enumerate() {
                 set_param(&mut self.params.clone(), &s.name, v)?;
