@@ -23,6 +23,11 @@ pub const TRIAL_S: f64 = 15.0;
 pub const SUCCESS_RADIUS_M: f64 = 0.02;
 /// How long the success conditions must hold (s).
 pub const SETTLE_S: f64 = 0.25;
+/// The max force of a trial is the max over time of the median of the
+/// summed jaw forces over this many steps (5 steps = 21 ms): it rejects the
+/// impulse spikes of a few steps when a descending pad lands on the box's
+/// edge (the gantry is rigid), which are not squeeze.
+pub const FORCE_MEDIAN_STEPS: usize = 5;
 /// Largest summed jaw force of a released box (N).
 pub const RELEASED_FORCE_N: f64 = 0.05;
 /// Largest height of the box centre above its resting height (m).
@@ -74,7 +79,8 @@ pub struct TrialSummary {
     pub time_to_success_s: Option<f64>,
     /// Grasp attempts: entries into the grasp phase.
     pub attempts: u32,
-    /// Max over time of the summed jaw forces (N).
+    /// Max over time of the summed jaw forces (N), each a median over
+    /// [`FORCE_MEDIAN_STEPS`] steps.
     pub max_force_n: f64,
     /// Object to target distance at the end (m, xy).
     pub final_distance_m: f64,
@@ -131,7 +137,8 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
     let (mut attempts, mut max_force, mut last_grasp) = (0u32, 0.0f64, 0.0f64);
     let (mut ok_since, mut success_at): (Option<f64>, Option<f64>) = (None, None);
     let mut ok_run = 0usize;
-    for _ in 0..steps {
+    let mut recent = [0.0; FORCE_MEDIAN_STEPS];
+    for step in 0..steps {
         let cmd = ctl.step(&obs);
         obs = env.step(&cmd);
         let phase = ctl.phase();
@@ -143,7 +150,8 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
         last_grasp = grasp;
         let f = obs.jaw_forces_n;
         let total = f[0] + f[1] + f[2];
-        max_force = max_force.max(total);
+        recent[step % FORCE_MEDIAN_STEPS] = total;
+        max_force = max_force.max(median(&recent));
         let o = obs.object_position_m;
         let dist = distance_xy(o, scene.target_m);
         let resting = dist < SUCCESS_RADIUS_M
@@ -194,6 +202,13 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
         final_distance_m: distance_xy(obs.object_position_m, scene.target_m),
     };
     Ok((summary, rec))
+}
+
+/// Median of a short window.
+fn median(w: &[f64; FORCE_MEDIAN_STEPS]) -> f64 {
+    let mut v = *w;
+    v.sort_by(f64::total_cmp);
+    v[FORCE_MEDIAN_STEPS / 2]
 }
 
 fn distance_xy(o: [f64; 3], t: [f64; 2]) -> f64 {
