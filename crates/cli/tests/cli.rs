@@ -102,73 +102,25 @@ fn simulate_refuses_bad_files_with_exit_2() {
 fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("t").to_string_lossy().into_owned();
+    // A velocity trial of a 0.5 kg box with `extra` arguments.
+    let trial = |extra: &[&'static str]| {
+        let mut a = vec!["trial", "--mass", "0.5", "--out", out.as_str()];
+        a.extend_from_slice(extra);
+        a
+    };
+    refused!(&trial(&["--controller", "fast"]), "fast");
     refused!(
-        &[
-            "trial",
-            "--controller",
-            "fast",
-            "--mass",
-            "0.5",
-            "--out",
-            &out
-        ],
-        "fast"
-    );
-    refused!(
-        &[
-            "trial",
-            "--controller",
-            "velocity",
-            "--mass",
-            "0.5",
-            "--set",
-            "k",
-            "--out",
-            &out
-        ],
+        &trial(&["--controller", "velocity", "--set", "k"]),
         "NAME=VALUE"
     );
+    refused!(&trial(&["--controller", "velocity", "--set", "kk=2"]), "kk");
     refused!(
-        &[
-            "trial",
-            "--controller",
-            "velocity",
-            "--mass",
-            "0.5",
-            "--set",
-            "kk=2",
-            "--out",
-            &out
-        ],
-        "kk"
-    );
-    refused!(
-        &[
-            "trial",
-            "--controller",
-            "velocity",
-            "--mass",
-            "0.5",
-            "--set",
-            "beta=2",
-            "--out",
-            &out
-        ],
+        &trial(&["--controller", "velocity", "--set", "beta=2"]),
         "beta",
         "2"
     );
     refused!(
-        &[
-            "trial",
-            "--controller",
-            "velocity",
-            "--mass",
-            "0.5",
-            "--set",
-            "tau_grasp=abc",
-            "--out",
-            &out
-        ],
+        &trial(&["--controller", "velocity", "--set", "tau_grasp=abc"]),
         "tau_grasp",
         "abc"
     );
@@ -198,6 +150,8 @@ fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
         &["export-network", "--controller", "nope", "--out", &out],
         "nope"
     );
+    refused!(&["experiment", "--reps", "0", "--out", &out], "reps");
+    refused!(&["experiment", "--shard", "3/2", "--out", &out], "3/2");
 }
 
 #[test]
