@@ -63,7 +63,7 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     spec.modulation.beta = p.beta;
     sensory_layer_1(&mut spec, p);
     sensory_layer_2(&mut spec, variant, p);
-    command_layer(&mut spec, p);
+    command_layer(&mut spec, variant, p);
     interneurons(&mut spec, variant, p);
     motor_layer(&mut spec, variant, p);
     spec
@@ -150,7 +150,7 @@ fn sensory_layer_2(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParam
     );
 }
 
-fn command_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
+fn command_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
     // Drives of DESIGN.md §4: bias + sum w s.
     let drives: [(f64, &[(&str, f64)]); 8] = [
         (
@@ -215,10 +215,13 @@ fn command_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
             subnet::transmission(spec, from, PHASES[i], *w);
         }
     }
-    // Lift waits for the grasp to end (N2 inhibits N3). The brief lists this
-    // synapse for position control; the authors' code has it in every
-    // variant, and without it velocity control lifts while still closing.
-    subnet::transmission(spec, PHASES[2], PHASES[3], -1.0);
+    // Position control: lift waits for the grasp to end (N2 inhibits N3).
+    // (The authors' code has this synapse in the velocity networks too;
+    // DESIGN.md lists it for position control only, and velocity control
+    // works without it: its grasp ends when the force neurons fire.)
+    if variant == Variant::Position {
+        subnet::transmission(spec, PHASES[2], PHASES[3], -1.0);
+    }
 }
 
 /// An interneuron of layer 1: name, tau (s), h_0, and (phase index, weight) inputs.
