@@ -44,6 +44,20 @@ pub struct Network {
     no_v: Vec<bool>,
     /// Per neuron: dt / (tau + dt), the update weight when g = 1.
     z0: Vec<f64>,
+    /// Per neuron, packed for the step's hot loop.
+    rows: Vec<Row>,
+}
+
+/// What the step needs of one neuron, in one place. The ranges index
+/// `syn_*` and `in_*`; `compile` makes them in bounds.
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    syn: (u32, u32),
+    inp: (u32, u32),
+    bias: f64,
+    tau: f64,
+    z0: f64,
+    no_v: bool,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -230,6 +244,24 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         });
     }
 
+    let no_v: Vec<bool> = (0..n)
+        .map(|i| {
+            syn_v[syn_ptr[i] as usize..syn_ptr[i + 1] as usize]
+                .iter()
+                .all(|&v| v == 0.0)
+        })
+        .collect();
+    let z0: Vec<f64> = spec.neurons.iter().map(|s| dt / (s.tau + dt)).collect();
+    let rows = (0..n)
+        .map(|i| Row {
+            syn: (syn_ptr[i], syn_ptr[i + 1]),
+            inp: (in_ptr[i], in_ptr[i + 1]),
+            bias: spec.neurons[i].bias,
+            tau: spec.neurons[i].tau,
+            z0: z0[i],
+            no_v: no_v[i],
+        })
+        .collect();
     Ok(Network {
         dt,
         names: spec.neurons.iter().map(|s| s.name.clone()).collect(),
@@ -246,14 +278,9 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         hist_neuron,
         hist_depth,
         modulated,
-        no_v: (0..n)
-            .map(|i| {
-                syn_v[syn_ptr[i] as usize..syn_ptr[i + 1] as usize]
-                    .iter()
-                    .all(|&v| v == 0.0)
-            })
-            .collect(),
-        z0: spec.neurons.iter().map(|s| dt / (s.tau + dt)).collect(),
+        no_v,
+        z0,
+        rows,
         syn_ptr,
         syn_from,
         syn_w,
@@ -268,30 +295,38 @@ const LANES: usize = 4;
 /// which breaks the floating-point add dependency chain. With `V = false`
 /// the conductances are skipped (they are all zero). [`Network::step_batch`]
 /// follows the same order.
-#[inline]
+#[inline(always)]
 fn row_sums<const V: bool>(from: &[u32], w: &[f64], v: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = from.len();
+    assert!(w.len() == n && v.len() == n);
     let mut wy = [0.0; LANES];
     let mut vy = [0.0; LANES];
-    let full = from.len() - from.len() % LANES;
-    let chunks = from[..full]
-        .chunks_exact(LANES)
-        .zip(w[..full].chunks_exact(LANES))
-        .zip(v[..full].chunks_exact(LANES));
-    for ((j, wc), vc) in chunks {
+    // SAFETY (every `get_unchecked` below): `e < n`, the common length of
+    // `from`, `w` and `v` (asserted above); and `compile` builds `syn_from`
+    // from neuron indices, so `from[e] < y.len()` for the rows it makes.
+    let term = |e: usize| unsafe {
+        let yj = *y.get_unchecked(*from.get_unchecked(e) as usize);
+        (
+            *w.get_unchecked(e) * yj,
+            if V { *v.get_unchecked(e) * yj } else { 0.0 },
+        )
+    };
+    let mut e = 0;
+    while e + LANES <= n {
         for l in 0..LANES {
-            let yj = y[j[l] as usize];
-            wy[l] += wc[l] * yj;
+            let (a, b) = term(e + l);
+            wy[l] += a;
             if V {
-                vy[l] += vc[l] * yj;
+                vy[l] += b;
             }
         }
+        e += LANES;
     }
-    let rest = from[full..].iter().zip(&w[full..]).zip(&v[full..]);
-    for (l, ((&j, &wl), &vl)) in rest.enumerate() {
-        let yj = y[j as usize];
-        wy[l] += wl * yj;
+    for l in 0..n - e {
+        let (a, b) = term(e + l);
+        wy[l] += a;
         if V {
-            vy[l] += vl * yj;
+            vy[l] += b;
         }
     }
     (combine(&wy), combine(&vy))
@@ -392,31 +427,44 @@ impl Network {
         );
         let dt = self.dt;
         // Eqs 2-5 for every neuron, from y_{t-1}; y is rewritten below.
+        assert_eq!(
+            s.h.len(),
+            self.len(),
+            "Network::step: a state of another network"
+        );
         let y = &s.y;
-        for (i, h) in s.h.iter_mut().enumerate() {
-            let r = self.syn_ptr[i] as usize..self.syn_ptr[i + 1] as usize;
-            let (from, w, v) = (
-                &self.syn_from[r.clone()],
-                &self.syn_w[r.clone()],
-                &self.syn_v[r],
-            );
-            let (wy, vy) = if self.no_v[i] {
+        for (h, row) in s.h.iter_mut().zip(&self.rows) {
+            let (a, b) = (row.syn.0 as usize, row.syn.1 as usize);
+            let (c, d) = (row.inp.0 as usize, row.inp.1 as usize);
+            // SAFETY: `compile` makes every row's ranges lie within `syn_*`
+            // and `in_*`, every `syn_from` entry a neuron index (< y.len(),
+            // asserted above) and every `in_idx` entry an input index
+            // (< x.len(), asserted above).
+            let (from, w, v, idx, gain) = unsafe {
+                (
+                    self.syn_from.get_unchecked(a..b),
+                    self.syn_w.get_unchecked(a..b),
+                    self.syn_v.get_unchecked(a..b),
+                    self.in_idx.get_unchecked(c..d),
+                    self.in_gain.get_unchecked(c..d),
+                )
+            };
+            let (wy, vy) = if row.no_v {
                 row_sums::<false>(from, w, v, y)
             } else {
                 row_sums::<true>(from, w, v, y)
             };
-            let mut num = self.bias[i] + wy;
-            let r = self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize;
-            for (&m, &gain) in self.in_idx[r.clone()].iter().zip(&self.in_gain[r]) {
-                num += gain * x[m as usize];
+            let mut num = row.bias + wy;
+            for (&m, &g) in idx.iter().zip(gain) {
+                num += g * unsafe { *x.get_unchecked(m as usize) };
             }
             // Without conductances g = 1 exactly: h_hat = num and z = dt/(tau+dt),
             // the same bits the general formula gives.
-            let (h_hat, z) = if self.no_v[i] {
-                (num, self.z0[i])
+            let (h_hat, z) = if row.no_v {
+                (num, row.z0)
             } else {
                 let g = 1.0 + vy;
-                (num / g, dt * g / (self.tau[i] + dt * g))
+                (num / g, dt * g / (row.tau + dt * g))
             };
             *h = (1.0 - z) * *h + z * h_hat;
         }
