@@ -121,6 +121,11 @@ fn print_report(r: &ExperimentReport, merged: bool) {
 /// `snsgrasp experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
     let cfg = build_config(a)?;
+    if let Some(t) = a.threads {
+        if t > 1024 {
+            anyhow::bail!("--threads = {t} must be at most 1024 (0 = all cores)");
+        }
+    }
     let pb = progress_bar(0);
     let first = std::cell::Cell::new(true);
     let report = experiment::run(

@@ -176,10 +176,26 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", chain(&e));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes, once each: a cause whose text its parent's
+/// message already contains is not repeated.
+fn chain(e: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !msg.contains(&text) {
+            if !msg.is_empty() {
+                msg.push_str(": ");
+            }
+            msg.push_str(&text);
+        }
+    }
+    msg
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -269,7 +285,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             a.net.display()
         ),
     };
-    let net = sns::compile(&spec, dt).with_context(|| format!("--dt {dt}"))?;
+    let net =
+        sns::compile(&spec, dt).with_context(|| format!("{} at dt = {dt} s", a.net.display()))?;
     let inputs = match &a.input {
         Some(p) => Some(sns::io::read_inputs(p, net.input_names())?),
         None => None,

@@ -89,13 +89,29 @@ fn simulate_refuses_bad_files_with_exit_2() {
         "/nonexistent.toml"
     );
     assert!(!Path::new(&out).exists(), "no output after errors");
+    let biased = write(
+        d.path(),
+        "biased.toml",
+        &NET.replace("tau = 0.1", "tau = 0.1\nbias = 0.5"),
+    );
     let ok = snsgrasp(&[
-        "simulate", &good, "--steps", "3", "--record", "h", "--out", &out,
+        "simulate", &biased, "--steps", "3", "--record", "h", "--out", &out,
     ]);
     assert!(ok.status.success());
     let text = std::fs::read_to_string(&out).unwrap();
-    // h_t = 1 - (1 - z)^t with z = 0.01 / 0.11 is 0 here (zero input): rows 1..3.
-    assert_eq!(text, "step,a\n1,0.0\n2,0.0\n3,0.0\n");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("step,a"));
+    // Zero input, bias 1/2: h_t = 0.5 (1 - (1 - z)^t) with z = 0.01 / 0.11.
+    let z: f64 = 0.01 / 0.11;
+    let mut rows = 0;
+    for (t, line) in lines.enumerate() {
+        let (step, h) = line.split_once(',').unwrap();
+        assert_eq!(step, (t + 1).to_string());
+        let exact = 0.5 * (1.0 - (1.0 - z).powi(t as i32 + 1));
+        assert!((h.parse::<f64>().unwrap() - exact).abs() < 1e-15, "{line}");
+        rows += 1;
+    }
+    assert_eq!(rows, 3);
 }
 
 #[test]

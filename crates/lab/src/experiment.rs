@@ -122,6 +122,24 @@ pub struct ExperimentReport {
     pub wall_s: f64,
 }
 
+/// Compiles every controller network of the protocol (each controller at
+/// each sweep point) before anything is written, so a parameter that makes
+/// a network impossible (say a modulation delay of 1e9 s) leaves no files.
+fn check_networks(cfg: &ExperimentConfig) -> Result<(), LabError> {
+    let dt = grasper::SceneParams::default().dt_s;
+    for values in cfg.sweep_points() {
+        let mut params = cfg.params.clone();
+        for (s, &v) in cfg.sweeps.iter().zip(&values) {
+            params.set(&s.name, v).map_err(LabError::Pnp)?;
+        }
+        for &variant in &cfg.controllers {
+            sns::compile(&pnp::build(variant, &params), dt)
+                .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
+        }
+    }
+    Ok(())
+}
+
 /// Runs (or resumes) the experiment `cfg` into `out`; see the module docs.
 ///
 /// Refuses an `out` whose manifest differs from `cfg`'s, naming the first
@@ -134,6 +152,7 @@ pub fn run(
 ) -> Result<ExperimentReport, LabError> {
     let start = Instant::now();
     cfg.validate()?;
+    check_networks(cfg)?;
     std::fs::create_dir_all(out).map_err(|source| LabError::Io {
         path: out.to_path_buf(),
         source,

@@ -298,7 +298,11 @@ pub fn trial_figure(spec: &TrialSpec, trace: &[TraceRow]) -> Figure {
     let mut closure = Panel::new("B: commanded grasper closure", "time (s)", "closure (mm)");
     closure.series = vec![line("command", &|r| 1000.0 * r.closure_cmd_m)];
     closure.bands = bands.clone();
-    let mut height = Panel::new("C: heights (m) and modulation activity a", "time (s)", "z (m), a");
+    let mut height = Panel::new(
+        "C: heights (m) and modulation activity a",
+        "time (s)",
+        "z (m), a",
+    );
     height.series = vec![
         line("gripper z + 0.315 m", &|r| r.gripper_z_m + 0.315),
         line("box centre height (m)", &|r| r.object_z_m),

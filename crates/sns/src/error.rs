@@ -59,6 +59,22 @@ pub enum SpecError {
     /// The time step is not a positive finite number.
     #[error("dt = {0} s is not allowed (must be finite and > 0)")]
     BadDt(f64),
+    /// A modulation delay too long to keep the history of delayed outputs.
+    #[error("{item}: delay = {delay} s at dt = {dt} s is {steps} steps; the history of delayed outputs would need more than {max} values")]
+    DelayTooLong {
+        item: ItemRef,
+        delay: f64,
+        dt: f64,
+        steps: f64,
+        max: usize,
+    },
+    /// More neurons, synapses or inputs than the compiled layout can index.
+    #[error("the network has {count} {what}, more than the {max} it can hold")]
+    TooLarge {
+        what: &'static str,
+        count: usize,
+        max: usize,
+    },
     /// The file is empty (or only whitespace and comments).
     #[error("the file is empty")]
     EmptyFile,
@@ -79,6 +95,7 @@ impl SpecError {
             | SpecError::BadName { field, .. }
             | SpecError::UnknownNeuron { field, .. } => Some(field),
             SpecError::DuplicateName { .. } => Some("name"),
+            SpecError::DelayTooLong { .. } => Some("delay"),
             _ => None,
         }
     }
@@ -87,6 +104,7 @@ impl SpecError {
     pub fn item(&self) -> Option<&ItemRef> {
         match self {
             SpecError::InvalidValue { item, .. }
+            | SpecError::DelayTooLong { item, .. }
             | SpecError::DuplicateName { item, .. }
             | SpecError::BadName { item, .. }
             | SpecError::UnknownNeuron { item, .. } => Some(item),

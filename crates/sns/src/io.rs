@@ -19,6 +19,8 @@ use crate::network::{Network, State, Var};
 pub struct InputTable {
     /// Column count (the network's number of inputs).
     pub width: usize,
+    /// Number of rows (steps); counted even when `width` is 0.
+    pub rows: usize,
     /// Row-major values.
     pub values: Vec<f64>,
 }
@@ -26,7 +28,7 @@ pub struct InputTable {
 impl InputTable {
     /// Number of rows (steps).
     pub fn rows(&self) -> usize {
-        self.values.len().checked_div(self.width).unwrap_or(0)
+        self.rows
     }
     /// Row `i` (the inputs of step i + 1).
     pub fn row(&self, i: usize) -> &[f64] {
@@ -86,7 +88,9 @@ pub fn read_inputs_from<R: std::io::Read>(
         }
     }
     let mut values = Vec::new();
+    let mut rows = 0;
     for (r, record) in rdr.records().enumerate() {
+        rows += 1;
         let record = record.map_err(syntax)?;
         let row = r + 1;
         if record.len() != header.len() {
@@ -114,6 +118,7 @@ pub fn read_inputs_from<R: std::io::Read>(
     }
     Ok(InputTable {
         width: names.len(),
+        rows,
         values,
     })
 }
@@ -125,6 +130,7 @@ pub struct AtomicFile {
     tmp: PathBuf,
     path: PathBuf,
     out: Option<BufWriter<File>>,
+    committed: bool,
 }
 
 impl AtomicFile {
@@ -146,6 +152,7 @@ impl AtomicFile {
             tmp,
             path: path.to_path_buf(),
             out: Some(out),
+            committed: false,
         })
     }
     /// The final path.
@@ -159,6 +166,7 @@ impl AtomicFile {
             file.sync_all()?;
         }
         std::fs::rename(&self.tmp, &self.path)?;
+        self.committed = true;
         // Persist the rename; some filesystems refuse to sync a folder, and
         // the data is complete and in place by now, so that is not an error.
         let dir = match self.path.parent() {
@@ -188,8 +196,10 @@ impl Write for AtomicFile {
 }
 
 impl Drop for AtomicFile {
+    /// An uncommitted (or failed) file is removed, never left half written.
     fn drop(&mut self) {
-        if self.out.take().is_some() {
+        drop(self.out.take());
+        if !self.committed {
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
@@ -225,13 +235,13 @@ pub fn simulate_to_csv(
         path: path.to_path_buf(),
         source,
     };
+    let zeros = vec![0.0; net.input_names().len()];
+    let mut state = net.state();
     let mut out = AtomicFile::create(path).map_err(io)?;
     let header: Vec<&str> = std::iter::once("step")
         .chain(net.names().iter().map(String::as_str))
         .collect();
     writeln!(out, "{}", header.join(",")).map_err(io)?;
-    let zeros = vec![0.0; net.input_names().len()];
-    let mut state = net.state();
     for t in 0..steps {
         let x = inputs.map(|i| i.row(t)).unwrap_or(&zeros);
         net.step(&mut state, x);

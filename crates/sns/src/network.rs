@@ -8,7 +8,7 @@
 
 use std::collections::HashMap;
 
-use crate::error::SpecError;
+use crate::error::{ItemRef, SpecError};
 use crate::spec::NetworkSpec;
 
 /// A compiled, immutable network for one time step `dt`.
@@ -132,6 +132,10 @@ impl State {
     }
 }
 
+/// Most delayed output values a state keeps (presynaptic modulators x
+/// delay steps): 50 M values, 400 MB.
+pub const MAX_HISTORY: usize = 50_000_000;
+
 /// Delay in whole steps: `max(1, floor(delay / dt + 0.5))`.
 pub fn delay_steps(delay_s: f64, dt: f64) -> usize {
     ((delay_s / dt + 0.5).floor() as usize).max(1)
@@ -144,6 +148,17 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     }
     spec.validate()?;
     let n = spec.neurons.len();
+    let max = u32::MAX as usize;
+    for (what, count) in [
+        ("neurons", n),
+        ("synapses", spec.synapses.len()),
+        ("inputs", spec.inputs.len()),
+        ("modulatory links", spec.modulatory.len()),
+    ] {
+        if count > max {
+            return Err(SpecError::TooLarge { what, count, max });
+        }
+    }
     let index: HashMap<&str, usize> = spec
         .neurons
         .iter()
@@ -220,7 +235,22 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         row.sort_by_key(|e| e.0);
         let s = &spec.neurons[i];
         let m = &spec.modulation;
-        let delay = delay_steps(s.delay.unwrap_or(m.delay), dt);
+        let delay_s = s.delay.unwrap_or(m.delay);
+        let steps = (delay_s / dt + 0.5).floor();
+        if steps > MAX_HISTORY as f64 {
+            return Err(SpecError::DelayTooLong {
+                item: ItemRef {
+                    kind: "neuron",
+                    index: i,
+                    label: s.name.clone(),
+                },
+                delay: delay_s,
+                dt,
+                steps,
+                max: MAX_HISTORY,
+            });
+        }
+        let delay = delay_steps(delay_s, dt);
         hist_depth = hist_depth.max(delay);
         let start = mod_slot.len() as u32;
         for &(from, w) in row.iter() {
@@ -244,6 +274,13 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         });
     }
 
+    if hist_neuron.len().saturating_mul(hist_depth) > MAX_HISTORY {
+        return Err(SpecError::TooLarge {
+            what: "delayed output values to keep (presynaptic modulators x delay steps)",
+            count: hist_neuron.len().saturating_mul(hist_depth),
+            max: MAX_HISTORY,
+        });
+    }
     let no_v: Vec<bool> = (0..n)
         .map(|i| {
             syn_v[syn_ptr[i] as usize..syn_ptr[i + 1] as usize]
@@ -295,15 +332,21 @@ const LANES: usize = 4;
 /// which breaks the floating-point add dependency chain. With `V = false`
 /// the conductances are skipped (they are all zero). [`Network::step_batch`]
 /// follows the same order.
+///
+/// # Safety
+/// Every entry of `from` must be `< y.len()` (true of the rows `compile`
+/// builds, whose entries are neuron indices, with `y` a state of the same
+/// network).
 #[inline(always)]
-fn row_sums<const V: bool>(from: &[u32], w: &[f64], v: &[f64], y: &[f64]) -> (f64, f64) {
+unsafe fn row_sums<const V: bool>(from: &[u32], w: &[f64], v: &[f64], y: &[f64]) -> (f64, f64) {
     let n = from.len();
     assert!(w.len() == n && v.len() == n);
+    debug_assert!(from.iter().all(|&j| (j as usize) < y.len()));
     let mut wy = [0.0; LANES];
     let mut vy = [0.0; LANES];
     // SAFETY (every `get_unchecked` below): `e < n`, the common length of
-    // `from`, `w` and `v` (asserted above); and `compile` builds `syn_from`
-    // from neuron indices, so `from[e] < y.len()` for the rows it makes.
+    // `from`, `w` and `v` (asserted above), and `from[e] < y.len()` (the
+    // caller's contract).
     let term = |e: usize| unsafe {
         let yj = *y.get_unchecked(*from.get_unchecked(e) as usize);
         (
@@ -427,9 +470,10 @@ impl Network {
         );
         let dt = self.dt;
         // Eqs 2-5 for every neuron, from y_{t-1}; y is rewritten below.
-        assert_eq!(
-            s.h.len(),
-            self.len(),
+        assert!(
+            s.h.len() == self.len()
+                && s.y.len() == self.len()
+                && s.hist.len() == self.hist_neuron.len() * self.hist_depth,
             "Network::step: a state of another network"
         );
         let y = &s.y;
@@ -449,10 +493,13 @@ impl Network {
                     self.in_gain.get_unchecked(c..d),
                 )
             };
-            let (wy, vy) = if row.no_v {
-                row_sums::<false>(from, w, v, y)
-            } else {
-                row_sums::<true>(from, w, v, y)
+            // SAFETY: as above, `from` holds neuron indices of this network.
+            let (wy, vy) = unsafe {
+                if row.no_v {
+                    row_sums::<false>(from, w, v, y)
+                } else {
+                    row_sums::<true>(from, w, v, y)
+                }
             };
             let mut num = row.bias + wy;
             for (&m, &g) in idx.iter().zip(gain) {
@@ -526,6 +573,11 @@ impl Network {
     /// (same operations in the same order); weights are read once per batch.
     pub fn step_batch(&self, b: &mut BatchState, x: &[f64]) {
         let (nb, nin) = (b.len, self.input_names.len());
+        assert!(
+            b.h.len() == self.len() * nb
+                && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb,
+            "Network::step_batch: a batch of another network"
+        );
         assert_eq!(
             x.len(),
             nb * nin,
@@ -648,7 +700,15 @@ impl BatchState {
         }
     }
     /// Overwrites state `k` (the batch's step counter is shared and kept).
+    /// Panics if `k` is out of range or `s` has another shape.
     pub fn set(&mut self, k: usize, s: &State) {
+        assert!(
+            k < self.len
+                && s.h.len() * self.len == self.h.len()
+                && s.hist.len() * self.len == self.hist.len(),
+            "BatchState::set: state {k} of {} or a state of another network",
+            self.len
+        );
         for (i, ((&h, &y), &a)) in s.h.iter().zip(&s.y).zip(&s.a).enumerate() {
             self.h[i * self.len + k] = h;
             self.y[i * self.len + k] = y;

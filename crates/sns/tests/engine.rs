@@ -195,6 +195,36 @@ fn delay_is_exactly_d_steps() {
 }
 
 #[test]
+fn delays_shorter_than_the_history_depth_read_the_right_slot() {
+    // Three modulated neurons with delays of 1, 5 and 12 steps share one
+    // presynaptic neuron, so the history is 12 deep and two rows read it
+    // at an offset.
+    let dt = 0.01;
+    let mut spec = NetworkSpec::default();
+    spec.add_neuron(NeuronSpec::new("pre", 0.0));
+    spec.add_input("drive", "pre", 1.0);
+    for (name, delay) in [("d1", 0.01), ("d5", 0.05), ("d12", 0.12)] {
+        spec.add_neuron(
+            NeuronSpec::new(name, 0.0)
+                .bias(0.5)
+                .modulated(1.0, 1)
+                .modulation(1.0, delay, 0.1),
+        );
+        spec.add_modulatory("pre", name, 1.0);
+    }
+    let net = compile(&spec, dt).unwrap();
+    let mut s = net.state();
+    let on = 20;
+    for t in 1..=on + 15 {
+        net.step(&mut s, &[if t >= on { 1.0 } else { 0.0 }]);
+        for (name, d) in [("d1", 1), ("d5", 5), ("d12", 12)] {
+            let a = s.a()[net.index_of(name).unwrap()];
+            assert_eq!(a > 0.0, t >= on + d, "{name} at step {t}: a = {a}");
+        }
+    }
+}
+
+#[test]
 fn beta_zero_and_no_input_holds_a() {
     let net = compile(&modulation_pair(1.0, 0.0, 0.0, 1.0, 1), 0.01).unwrap();
     let mut s = net.state();
@@ -437,6 +467,116 @@ fn arb_spec() -> impl Strategy<Value = (NetworkSpec, f64)> {
                 (spec, dt)
             })
     })
+}
+
+/// A plain dense re-implementation of DESIGN.md §2, for comparison.
+struct Reference {
+    n: usize,
+    w: Vec<Vec<f64>>,
+    v: Vec<Vec<f64>>,
+    wm: Vec<Vec<f64>>,
+    g: Vec<Vec<f64>>,
+    spec: NetworkSpec,
+    dt: f64,
+}
+
+impl Reference {
+    fn new(spec: &NetworkSpec, dt: f64) -> Reference {
+        let n = spec.neurons.len();
+        let idx = |name: &str| spec.neurons.iter().position(|x| x.name == name).unwrap();
+        let inputs = spec.input_names();
+        let mut r = Reference {
+            n,
+            w: vec![vec![0.0; n]; n],
+            v: vec![vec![0.0; n]; n],
+            wm: vec![vec![0.0; n]; n],
+            g: vec![vec![0.0; inputs.len()]; n],
+            spec: spec.clone(),
+            dt,
+        };
+        for s in &spec.synapses {
+            r.w[idx(&s.to)][idx(&s.from)] += s.w;
+            r.v[idx(&s.to)][idx(&s.from)] += s.v;
+        }
+        for m in &spec.modulatory {
+            r.wm[idx(&m.to)][idx(&m.from)] += m.weight;
+        }
+        for i in &spec.inputs {
+            let k = inputs.iter().position(|x| *x == i.name).unwrap();
+            r.g[idx(&i.to)][k] += i.gain;
+        }
+        r
+    }
+
+    /// Runs `steps` steps; returns (h, y, a) after each.
+    fn run(&self, x: impl Fn(usize, usize) -> f64, steps: usize) -> Vec<[Vec<f64>; 3]> {
+        let (n, dt) = (self.n, self.dt);
+        let mut h: Vec<f64> = self.spec.neurons.iter().map(|s| s.init).collect();
+        let mut ys: Vec<Vec<f64>> = vec![h.iter().map(|v| v.clamp(0.0, 1.0)).collect()];
+        let mut a = vec![0.0; n];
+        let mut out = Vec::new();
+        for t in 1..=steps {
+            let y = ys[t - 1].clone();
+            for i in 0..n {
+                let nu = &self.spec.neurons[i];
+                let g = 1.0 + (0..n).map(|j| self.v[i][j] * y[j]).sum::<f64>();
+                let num = nu.bias
+                    + (0..n).map(|j| self.w[i][j] * y[j]).sum::<f64>()
+                    + (0..self.g[i].len())
+                        .map(|k| self.g[i][k] * x(t, k))
+                        .sum::<f64>();
+                let z = dt * g / (nu.tau + dt * g);
+                h[i] = (1.0 - z) * h[i] + z * num / g;
+                let d = delay_steps(nu.delay.unwrap(), dt);
+                let past = &ys[t.saturating_sub(d)];
+                let u: f64 = (0..n).map(|j| self.wm[i][j] * past[j]).sum();
+                let beta = nu.beta.unwrap();
+                let c = beta + (1.0 - beta) * u;
+                let ut = if u == 0.0 { 0.0 } else { u / c };
+                let zt = dt * c / (nu.tau_m.unwrap() + dt * c);
+                a[i] = (1.0 - zt) * a[i] + zt * ut;
+            }
+            let y_new: Vec<f64> = (0..n)
+                .map(|i| {
+                    let nu = &self.spec.neurons[i];
+                    let f = (1.0 + nu.k * a[i]).powi(nu.alpha as i32);
+                    // Only neurons with a modulatory row are scaled (a = 0 otherwise).
+                    f * h[i].clamp(0.0, 1.0)
+                })
+                .collect();
+            ys.push(y_new.clone());
+            out.push([h.clone(), y_new, a.clone()]);
+        }
+        out
+    }
+}
+
+/// Equal up to rounding: the engine sums rows in 4 interleaved partial
+/// sums, the reference in plain order, and a recurrent network with gains
+/// of a few amplifies that difference over the steps.
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-7 * (1.0 + a.abs().max(b.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn the_engine_matches_a_dense_reference((spec, dt) in arb_spec()) {
+        let net = compile(&spec, dt).unwrap();
+        let nin = net.input_names().len();
+        let x = |t: usize, k: usize| ((t * 3 + k * 5) % 11) as f64 / 5.0 - 1.0;
+        let reference = Reference::new(&spec, dt).run(x, 150);
+        let mut s = net.state();
+        for (t, [h, y, a]) in reference.iter().enumerate() {
+            let xs: Vec<f64> = (0..nin).map(|k| x(t + 1, k)).collect();
+            net.step(&mut s, &xs);
+            for i in 0..net.len() {
+                prop_assert!(close(s.h()[i], h[i]), "h[{}] at step {}: {} vs {}", i, t + 1, s.h()[i], h[i]);
+                prop_assert!(close(s.a()[i], a[i]), "a[{}] at step {}: {} vs {}", i, t + 1, s.a()[i], a[i]);
+                prop_assert!(close(s.y()[i], y[i]), "y[{}] at step {}: {} vs {}", i, t + 1, s.y()[i], y[i]);
+            }
+        }
+    }
 }
 
 proptest! {

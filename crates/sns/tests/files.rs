@@ -165,6 +165,7 @@ fn recordings_round_trip_exactly_and_leave_no_temp_files() {
     let net = sns::compile(&spec, 0.01).unwrap();
     let inputs = io::InputTable {
         width: 1,
+        rows: 50,
         values: (0..50).map(|i| (i as f64 * 0.37).sin() * 20.0).collect(),
     };
     let dir = std::env::temp_dir().join(format!("sns-rec-{}", std::process::id()));
@@ -190,4 +191,39 @@ fn recordings_round_trip_exactly_and_leave_no_temp_files() {
         .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty());
+}
+
+#[test]
+fn a_network_without_inputs_counts_the_rows_of_its_csv() {
+    let p = tmp("three.csv", "step\n1\n2\n3\n");
+    let t = io::read_inputs(&p, &[]).unwrap();
+    assert_eq!(t.rows(), 3);
+    assert!(t.row(2).is_empty());
+}
+
+#[test]
+fn a_failed_write_leaves_no_temporary_file() {
+    let spec = NetworkSpec::from_toml_str(GOOD).unwrap();
+    let net = sns::compile(&spec, 0.01).unwrap();
+    let dir = tmp("x", "").parent().unwrap().to_path_buf();
+    // The final name is an existing non-empty folder: the rename fails.
+    let target = dir.join("occupied");
+    std::fs::create_dir_all(target.join("inside")).unwrap();
+    assert!(io::simulate_to_csv(&net, None, 5, sns::Var::Y, &target).is_err());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn too_long_delays_are_refused_not_allocated() {
+    let text = GOOD.replace("delay = 1.0", "delay = 1e12");
+    let spec = NetworkSpec::from_toml_str(&text).unwrap();
+    let e = sns::compile(&spec, 0.01).unwrap_err().to_string();
+    assert!(e.contains("force_1") && e.contains("delay"), "{e}");
+    let p = tmp("long.toml", &text);
+    assert!(NetworkSpec::load(&p).is_ok());
 }

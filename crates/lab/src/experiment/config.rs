@@ -17,6 +17,11 @@ use crate::LabError;
 /// Groups of the protocol: heavy fraction P_h = 0, 0.1, ..., 1.0.
 pub const GROUPS: u32 = 11;
 
+/// Most repetitions of a protocol.
+pub const MAX_REPS: u32 = 1000;
+/// Most objects per group.
+pub const MAX_OBJECTS: u32 = 10_000;
+
 /// The fraction of heavy objects of group `g` (0..[`GROUPS`]): `g / 10`.
 pub fn heavy_fraction(group: u32) -> f64 {
     f64::from(group) / f64::from(GROUPS - 1)
@@ -227,6 +232,12 @@ impl ExperimentConfig {
         }
         if self.objects == 0 {
             return bad("objects", "0".into(), "must be at least 1");
+        }
+        if self.reps > MAX_REPS {
+            return bad("reps", self.reps.to_string(), "must be at most 1000");
+        }
+        if self.objects > MAX_OBJECTS {
+            return bad("objects", self.objects.to_string(), "must be at most 10000");
         }
         if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
             return bad("noise", self.noise_m.to_string(), "must be >= 0 m");
