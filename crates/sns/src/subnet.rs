@@ -24,6 +24,27 @@ pub fn connect(spec: &mut NetworkSpec, source: Source<'_>, to: &str, w: f64) {
     }
 }
 
+/// The error for a design-rule synapse `from -> to` (the next synapse of `spec`).
+fn bad_synapse(
+    spec: &NetworkSpec,
+    from: &str,
+    to: &str,
+    field: &'static str,
+    value: f64,
+    rule: &'static str,
+) -> SpecError {
+    SpecError::InvalidValue {
+        item: ItemRef {
+            kind: "synapse",
+            index: spec.synapses.len(),
+            label: format!("{from} -> {to}"),
+        },
+        field,
+        value,
+        rule,
+    }
+}
+
 /// Transmission with gain `k` as a current synapse (the `E -> inf` limit):
 /// steady state `h_to = k y_from` (plus whatever else drives `to`).
 pub fn transmission(spec: &mut NetworkSpec, from: &str, to: &str, k: f64) {
@@ -41,16 +62,8 @@ pub fn transmission_conductance(
     e: f64,
 ) -> Result<(), SpecError> {
     if !(k.is_finite() && e.is_finite() && k > 0.0 && e > k) {
-        return Err(SpecError::InvalidValue {
-            item: ItemRef {
-                kind: "synapse",
-                index: spec.synapses.len(),
-                label: format!("{from} -> {to}"),
-            },
-            field: "reversal potential",
-            value: e,
-            rule: "transmission needs E > k > 0",
-        });
+        let rule = "transmission needs E > k > 0";
+        return Err(bad_synapse(spec, from, to, "reversal potential", e, rule));
     }
     let g = k / (e - k);
     spec.add_synapse(from, to, g * e, g);
@@ -74,16 +87,8 @@ pub fn subtraction(spec: &mut NetworkSpec, plus: &str, minus: &str, to: &str) {
 /// so `h_to = numerator / (1 + g y_from)`.
 pub fn division(spec: &mut NetworkSpec, from: &str, to: &str, c: f64) -> Result<(), SpecError> {
     if !(c.is_finite() && c > 0.0 && c <= 1.0) {
-        return Err(SpecError::InvalidValue {
-            item: ItemRef {
-                kind: "synapse",
-                index: spec.synapses.len(),
-                label: format!("{from} -> {to}"),
-            },
-            field: "division ratio",
-            value: c,
-            rule: "must be in (0, 1]",
-        });
+        let rule = "must be in (0, 1]";
+        return Err(bad_synapse(spec, from, to, "division ratio", c, rule));
     }
     spec.add_synapse(from, to, 0.0, 1.0 / c - 1.0);
     Ok(())
