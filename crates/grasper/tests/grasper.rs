@@ -472,3 +472,44 @@ fn extreme_but_valid_scenes_step_without_nan() {
         }
     }
 }
+
+/// Regression: the rigid gantry driving the pads down onto the box's top
+/// edges once produced jaw "forces" of thousands of N (and ruined the
+/// experiment's force normalization). The sensor reads the radial
+/// component and saturates at the jaw force limit; the soft jaws yield
+/// around the box and end up squeezing it.
+#[test]
+fn pads_driven_onto_the_box_top_never_read_beyond_the_jaw_limit() {
+    let params = SceneParams {
+        object_mass_kg: 0.5,
+        ..SceneParams::default()
+    };
+    let mut env = Env::new(params.clone()).unwrap();
+    env.reset(0);
+    let g = params.object_grasp_point();
+    // Jaws nearly closed above the box, then down onto its top.
+    let closure = params.contact_closure_m() + 0.005;
+    let mut worst: f64 = 0.0;
+    let mut last = None;
+    for step in 0..(4.5 / params.dt_s) as usize {
+        let z = if step < 240 { g[2] + 0.1 } else { g[2] };
+        let o = env.step(&Command {
+            gantry_m: [g[0], g[1], z],
+            closure_m: closure,
+        });
+        assert!(all_finite(&o));
+        for f in o.jaw_forces_n {
+            assert!(f <= params.jaw_max_force_n, "{f}");
+            worst = worst.max(f);
+        }
+        last = Some(o);
+    }
+    let o = last.unwrap();
+    // The impact saturates the sensors; afterwards the yielding pads squeeze
+    // the box (at rest on the floor) with a few N each.
+    assert_eq!(worst, params.jaw_max_force_n);
+    for f in o.jaw_forces_n {
+        assert!(f > 1.0 && f < 10.0, "{:?}", o.jaw_forces_n);
+    }
+    assert!((o.object_position_m[2] - 0.5 * 0.0345).abs() < 0.002);
+}
