@@ -386,13 +386,33 @@ fn clip01(h: f64) -> f64 {
     h.clamp(0.0, 1.0)
 }
 
-/// Eqs 8-11 for one neuron: the new modulation activity from `a_{t-1}` and `u_t`.
+/// Eqs 2-5 for one neuron: the new membrane state from `h_{t-1}`, the
+/// numerator `num = b + W y + G x` and the conductance sum `vy = V y`.
+/// Without conductances (`no_v`, g = 1) the weight `z0 = dt/(tau + dt)` is
+/// precomputed; with them, `(1 - z) h + z num/g` with `z = dt g/(tau + dt g)`
+/// is evaluated as `(tau h + dt num)/(tau + dt g)`, one division (tau = 0
+/// gives `num/g`).
+#[inline(always)]
+fn eq5(h: f64, num: f64, vy: f64, no_v: bool, tau: f64, z0: f64, dt: f64) -> f64 {
+    if no_v {
+        (1.0 - z0) * h + z0 * num
+    } else {
+        let g = 1.0 + vy;
+        (tau * h + dt * num) / (tau + dt * g)
+    }
+}
+
+/// Eqs 8-11 for one neuron: the new modulation activity from `a_{t-1}` and
+/// `u_t`. `(1 - z~) a + z~ u~` with `u~ = u/c` and `z~ = dt c/(tau_m + dt c)`
+/// is evaluated as `(tau_m a + dt u)/(tau_m + dt c)`: one division and no
+/// 0/0 at u = 0; with beta = 0 and u = 0 (c = 0) `a` is returned unchanged.
 #[inline]
 fn modulation_update(a: f64, u: f64, tau_m: f64, beta: f64, dt: f64) -> f64 {
     let c = beta + (1.0 - beta) * u;
-    let u_til = if u == 0.0 { 0.0 } else { u / c };
-    let z = dt * c / (tau_m + dt * c);
-    (1.0 - z) * a + z * u_til
+    if c == 0.0 {
+        return a; // beta = 0 and u = 0: z~ = 0, a holds exactly
+    }
+    (tau_m * a + dt * u) / (tau_m + dt * c)
 }
 
 /// Eq 6: the output factor `(1 + k a)^alpha`.
@@ -505,15 +525,7 @@ impl Network {
             for (&m, &g) in idx.iter().zip(gain) {
                 num += g * unsafe { *x.get_unchecked(m as usize) };
             }
-            // Without conductances g = 1 exactly: h_hat = num and z = dt/(tau+dt),
-            // the same bits the general formula gives.
-            let (h_hat, z) = if row.no_v {
-                (num, row.z0)
-            } else {
-                let g = 1.0 + vy;
-                (num / g, dt * g / (row.tau + dt * g))
-            };
-            *h = (1.0 - z) * *h + z * h_hat;
+            *h = eq5(*h, num, vy, row.no_v, row.tau, row.z0, dt);
         }
         // Eqs 7-11: u_t from the delayed outputs y_{t-d}, stored at (t - d) mod depth
         // (a row exists only when depth >= 1).
@@ -605,7 +617,7 @@ impl Network {
             for k in 0..nb {
                 let lanes = |acc: &[f64]| std::array::from_fn::<f64, LANES, _>(|l| acc[l * nb + k]);
                 b.num[k] = self.bias[i] + combine(&lanes(&b.wy));
-                b.g[k] = 1.0 + combine(&lanes(&b.vy));
+                b.g[k] = combine(&lanes(&b.vy));
             }
             for e in self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize {
                 let (gain, m) = (self.in_gain[e], self.in_idx[e] as usize);
@@ -615,13 +627,8 @@ impl Network {
             }
             let (tau, no_v, z0) = (self.tau[i], self.no_v[i], self.z0[i]);
             let h = &mut b.h[i * nb..][..nb];
-            for ((h, &num), &g) in h.iter_mut().zip(&b.num).zip(&b.g) {
-                let (h_hat, z) = if no_v {
-                    (num, z0)
-                } else {
-                    (num / g, dt * g / (tau + dt * g))
-                };
-                *h = (1.0 - z) * *h + z * h_hat;
+            for ((h, &num), &vy) in h.iter_mut().zip(&b.num).zip(&b.g) {
+                *h = eq5(*h, num, vy, no_v, tau, z0, dt);
             }
         }
         let depth = self.hist_depth;
@@ -673,6 +680,7 @@ pub struct BatchState {
     hist: Vec<f64>,
     t: u64,
     num: Vec<f64>,
+    /// Per state: the conductance sum V y of the current row.
     g: Vec<f64>,
     wy: Vec<f64>,
     vy: Vec<f64>,

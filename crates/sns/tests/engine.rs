@@ -258,7 +258,7 @@ fn golden_digest_of_a_fixed_trace() {
         trace.extend_from_slice(s.y());
         trace.extend_from_slice(s.a());
     }
-    assert_eq!(format!("{:016x}", fnv(trace)), "d3fa5d65da7d445b");
+    assert_eq!(format!("{:016x}", fnv(trace)), "069c2a565effa3d8");
 }
 
 #[test]
