@@ -128,10 +128,7 @@ pub struct ExperimentReport {
 fn check_networks(cfg: &ExperimentConfig) -> Result<(), LabError> {
     let dt = grasper::SceneParams::default().dt_s;
     for values in cfg.sweep_points() {
-        let mut params = cfg.params.clone();
-        for (s, &v) in cfg.sweeps.iter().zip(&values) {
-            params.set(&s.name, v).map_err(LabError::Pnp)?;
-        }
+        let params = cfg.params_at(&values);
         for &variant in &cfg.controllers {
             sns::compile(&pnp::build(variant, &params), dt)
                 .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;

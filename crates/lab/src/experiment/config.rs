@@ -292,6 +292,17 @@ impl ExperimentConfig {
         points
     }
 
+    /// The controller parameters at one sweep point (its values in sweep
+    /// order). The values were checked by [`ExperimentConfig::validate`].
+    pub fn params_at(&self, point: &[f64]) -> ControllerParams {
+        let mut params = self.params.clone();
+        for (s, &v) in self.sweeps.iter().zip(point) {
+            // Validated: an unknown name or out-of-range value cannot reach here.
+            let _ = params.set(&s.name, v);
+        }
+        params
+    }
+
     /// Trials of the whole experiment (all shards).
     pub fn total_trials(&self) -> usize {
         self.controllers.len()

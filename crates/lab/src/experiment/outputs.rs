@@ -185,11 +185,7 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
     );
     for (c, &variant) in cfg.controllers.iter().enumerate() {
         for (p, point) in points.iter().enumerate() {
-            let mut params = cfg.params.clone();
-            for (sw, &v) in cfg.sweeps.iter().zip(point) {
-                // Validated by `ExperimentConfig::validate`.
-                let _ = params.set(&sw.name, v);
-            }
+            let params = cfg.params_at(point);
             let (n, ok) = trials
                 .iter()
                 .filter(|(t, _)| t.controller == c && t.point == p)

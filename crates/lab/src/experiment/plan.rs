@@ -104,11 +104,7 @@ pub fn plan(cfg: &ExperimentConfig) -> Vec<PlannedTrial> {
 /// The trial spec of a planned trial: its controller, the parameters with its
 /// sweep point applied, its box and noise seed; stops at success.
 pub fn trial_spec(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> TrialSpec {
-    let mut params = cfg.params.clone();
-    for (s, &v) in cfg.sweeps.iter().zip(&points[t.point]) {
-        // Validated by `ExperimentConfig::validate`; an unknown name cannot reach here.
-        let _ = params.set(&s.name, v);
-    }
+    let params = cfg.params_at(&points[t.point]);
     TrialSpec {
         variant: cfg.controllers[t.controller],
         params,
