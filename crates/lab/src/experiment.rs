@@ -310,15 +310,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
         .ok_or_else(|| LabError::Merge("no input folders given".into()))?;
     let read = |dir: &Path| -> Result<(Manifest, serde_json::Value), LabError> {
         let path = dir.join(MANIFEST);
-        let text = std::fs::read_to_string(&path).map_err(|source| LabError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
-                path: path.clone(),
-                source,
-            })?;
+        let value = read_json(&path)?;
         let m: Manifest =
             serde_json::from_value(value.clone()).map_err(|source| LabError::JsonRead {
                 path: path.clone(),
@@ -417,6 +409,18 @@ fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> St
 
 /// Refuses a folder whose existing manifest differs from `manifest`, or that
 /// holds trial files without a manifest.
+/// Reads and parses a JSON file (a manifest); errors name the path.
+fn read_json(path: &Path) -> Result<serde_json::Value, LabError> {
+    let text = std::fs::read_to_string(path).map_err(|source| LabError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
 fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
     let path = out.join(MANIFEST);
     if !path.exists() {
@@ -432,15 +436,7 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
         }
         return Ok(());
     }
-    let text = std::fs::read_to_string(&path).map_err(|source| LabError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    let existing: serde_json::Value =
-        serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
-            path: path.clone(),
-            source,
-        })?;
+    let existing = read_json(&path)?;
     let requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
         path: path.clone(),
         source,
