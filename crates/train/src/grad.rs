@@ -1,0 +1,394 @@
+//! The loss and its exact gradient: the engine's forward pass, then the
+//! hand-written reverse-mode adjoint of Eqs 1-11 (DESIGN §6, "Gradients of
+//! one step"), checkpointed.
+//!
+//! Loss: the sum of squared errors (y - target)^2 over every target cell;
+//! [`Gradient::mean`] divides by the number of cells (the mean squared
+//! error). Memory: the forward pass keeps a clone of the batch state every
+//! `K = ceil(sqrt(T))` steps and the outputs of the presynaptic modulators
+//! at every step; the backward pass recomputes one segment of `K` steps at a
+//! time with the engine and walks it backwards. For 4000 neurons, 10,000
+//! steps and a batch of 1 that is about 100 checkpoints and a 100-step tape
+//! (tens of MB), plus the engine's own delay history per checkpoint.
+//!
+//! Conventions at the kinks: the clip's derivative is 1 for 0 < h < 1 and
+//! 0 elsewhere (h exactly at 0 or 1 gets 0); with beta = 0 and u = 0, `a`
+//! holds and only `lambda_a` passes. `y_0` (from `init`) is constant.
+
+use crate::data::Dataset;
+use crate::engine::Engine;
+use crate::model::Model;
+use crate::params::{ParamId, ParamKind};
+
+/// Sum of squared errors over some sequences and its gradient with respect
+/// to every parameter of the [`Model`] (same shapes as the model's arrays).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gradient {
+    /// Sum of (y - target)^2.
+    pub sse: f64,
+    /// Number of target cells summed.
+    pub cells: usize,
+    pub tau: Vec<f64>,
+    pub bias: Vec<f64>,
+    pub k: Vec<f64>,
+    pub tau_m: Vec<f64>,
+    pub beta: Vec<f64>,
+    pub w: Vec<f64>,
+    pub v: Vec<f64>,
+    pub gain: Vec<f64>,
+}
+
+impl Gradient {
+    /// Zero sums for `model`.
+    pub fn zeros(model: &Model) -> Self {
+        let n = model.len();
+        Gradient {
+            sse: 0.0,
+            cells: 0,
+            tau: vec![0.0; n],
+            bias: vec![0.0; n],
+            k: vec![0.0; n],
+            tau_m: vec![0.0; n],
+            beta: vec![0.0; n],
+            w: vec![0.0; model.syn_w.len()],
+            v: vec![0.0; model.syn_v.len()],
+            gain: vec![0.0; model.in_gain.len()],
+        }
+    }
+
+    /// The sum's derivative with respect to one parameter.
+    pub fn get(&self, id: ParamId) -> f64 {
+        let i = id.index;
+        match id.kind {
+            ParamKind::Tau => self.tau[i],
+            ParamKind::Bias => self.bias[i],
+            ParamKind::K => self.k[i],
+            ParamKind::TauM => self.tau_m[i],
+            ParamKind::Beta => self.beta[i],
+            ParamKind::W => self.w[i],
+            ParamKind::V => self.v[i],
+            ParamKind::Gain => self.gain[i],
+        }
+    }
+
+    /// The mean squared error (sse / cells) and its gradient for `ids`.
+    pub fn mean(&self, ids: &[ParamId]) -> (f64, Vec<f64>) {
+        let c = self.cells.max(1) as f64;
+        (
+            self.sse / c,
+            ids.iter().map(|&id| self.get(id) / c).collect(),
+        )
+    }
+}
+
+/// Sequences per batch when the whole data set is evaluated at once.
+pub const EVAL_BATCH: usize = 64;
+
+/// Mean squared error over every sequence of `data` and its gradient for
+/// `ids`, at the parameters of `engine`/`model` (the same spec).
+pub fn gradient(
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+    ids: &[ParamId],
+) -> (f64, Vec<f64>) {
+    let mut g = Gradient::zeros(model);
+    let all: Vec<usize> = (0..data.sequences.len()).collect();
+    for chunk in all.chunks(EVAL_BATCH) {
+        accumulate(engine, model, data, chunk, &mut g, true);
+    }
+    g.mean(ids)
+}
+
+/// Mean squared error over every sequence of `data` (forward only).
+pub fn loss(engine: &Engine, model: &Model, data: &Dataset) -> f64 {
+    let mut g = Gradient::zeros(model);
+    let all: Vec<usize> = (0..data.sequences.len()).collect();
+    for chunk in all.chunks(EVAL_BATCH) {
+        accumulate(engine, model, data, chunk, &mut g, false);
+    }
+    g.sse / g.cells.max(1) as f64
+}
+
+/// Adds the squared errors of sequences `seqs` (run as one batch) to `g`,
+/// and, with `backward`, their gradient.
+// Index loops over neurons and batch lanes read like the equations here.
+#[allow(clippy::needless_range_loop)]
+pub fn accumulate(
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+    seqs: &[usize],
+    g: &mut Gradient,
+    backward: bool,
+) {
+    let (nb, n, nin, ns) = (
+        seqs.len(),
+        model.len(),
+        model.input_names.len(),
+        model.slots.len(),
+    );
+    if nb == 0 {
+        return;
+    }
+    let nt = data.targets.len();
+    let lens: Vec<usize> = seqs.iter().map(|&s| data.sequences[s].steps).collect();
+    let steps = lens.iter().copied().max().unwrap_or(0);
+    let seg = ((steps as f64).sqrt().ceil() as usize).max(1);
+    let fill_x = |t: usize, x: &mut [f64]| {
+        for (kb, &s) in seqs.iter().enumerate() {
+            let sq = &data.sequences[s];
+            let row = &mut x[kb * nin..(kb + 1) * nin];
+            if t <= sq.steps {
+                row.copy_from_slice(&sq.x[(t - 1) * nin..t * nin]);
+            } else {
+                row.fill(0.0);
+            }
+        }
+    };
+
+    // Forward: checkpoints, modulator outputs, squared errors.
+    let mut b = engine.batch(nb);
+    let mut checkpoints = Vec::with_capacity(steps / seg + 1);
+    let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
+    let (mut h, mut y, mut a) = (vec![0.0; n * nb], vec![0.0; n * nb], vec![0.0; n * nb]);
+    let mut x = vec![0.0; nb * nin];
+    for t in 1..=steps {
+        if backward && (t - 1) % seg == 0 {
+            checkpoints.push(b.clone());
+        }
+        fill_x(t, &mut x);
+        engine.step(&mut b, &x);
+        engine.read(&b, &mut h, &mut y, &mut a);
+        for (kb, &s) in seqs.iter().enumerate() {
+            if t <= lens[kb] {
+                let tg = &data.sequences[s].y[(t - 1) * nt..t * nt];
+                for (c, &i) in data.targets.iter().enumerate() {
+                    let e = y[i * nb + kb] - tg[c];
+                    g.sse += e * e;
+                }
+            }
+        }
+        if backward {
+            for (slot, &j) in model.slots.iter().enumerate() {
+                ymod[(t * ns + slot) * nb..][..nb].copy_from_slice(&y[j * nb..(j + 1) * nb]);
+            }
+        }
+    }
+    g.cells += lens.iter().sum::<usize>() * nt;
+    if !backward {
+        return;
+    }
+    for (slot, &j) in model.slots.iter().enumerate() {
+        ymod[slot * nb..][..nb].fill(model.y0[j]);
+    }
+
+    // Backward, one recomputed segment at a time.
+    let target_col: Vec<Option<usize>> = {
+        let mut v = vec![None; n];
+        for (c, &i) in data.targets.iter().enumerate() {
+            v[i] = Some(c);
+        }
+        v
+    };
+    let nn = n * nb;
+    let mut tape_h = vec![0.0; (seg + 1) * nn];
+    let mut tape_y = vec![0.0; (seg + 1) * nn];
+    let mut tape_a = vec![0.0; (seg + 1) * nn];
+    let mut tape_x = vec![0.0; (seg + 1) * nb * nin];
+    let mut lam_ymod = vec![0.0; (steps + 1) * ns * nb];
+    let (mut lh_next, mut ly_next, mut la_next) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
+    let (mut lh_prev, mut ly_prev, mut la_prev) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
+    let mut s = Scratch::new(nb);
+    let dt = model.dt;
+    for (c, cp) in checkpoints.iter().enumerate().rev() {
+        let t0 = c * seg;
+        let t1 = (t0 + seg).min(steps);
+        let mut bb = cp.clone();
+        engine.read(&bb, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
+        for t in t0 + 1..=t1 {
+            let r = t - t0;
+            fill_x(t, &mut tape_x[r * nb * nin..(r + 1) * nb * nin]);
+            engine.step(&mut bb, &tape_x[r * nb * nin..(r + 1) * nb * nin]);
+            let (hh, yy, aa) = (
+                &mut tape_h[r * nn..(r + 1) * nn],
+                &mut tape_y[r * nn..(r + 1) * nn],
+                &mut tape_a[r * nn..(r + 1) * nn],
+            );
+            engine.read(&bb, hh, yy, aa);
+        }
+        for t in (t0 + 1..=t1).rev() {
+            let r = t - t0;
+            let (hc, yc, ac) = (
+                &tape_h[r * nn..(r + 1) * nn],
+                &tape_y[r * nn..(r + 1) * nn],
+                &tape_a[r * nn..(r + 1) * nn],
+            );
+            let (hp, yp, ap) = (
+                &tape_h[(r - 1) * nn..r * nn],
+                &tape_y[(r - 1) * nn..r * nn],
+                &tape_a[(r - 1) * nn..r * nn],
+            );
+            let xt = &tape_x[r * nb * nin..(r + 1) * nb * nin];
+            ly_prev.fill(0.0);
+            for i in 0..n {
+                let idx = i * nb;
+                // dL/dy_t: from step t+1's synapses, later modulation, the loss.
+                s.ly.copy_from_slice(&ly_next[idx..idx + nb]);
+                if let Some(slot) = model.slot_of[i] {
+                    let l = &lam_ymod[(t * ns + slot) * nb..][..nb];
+                    for kb in 0..nb {
+                        s.ly[kb] += l[kb];
+                    }
+                }
+                if let Some(col) = target_col[i] {
+                    for (kb, &sq) in seqs.iter().enumerate() {
+                        if t <= lens[kb] {
+                            let tg = data.sequences[sq].y[(t - 1) * nt + col];
+                            s.ly[kb] += 2.0 * (yc[idx + kb] - tg);
+                        }
+                    }
+                }
+                // Eqs 1, 6: y = f(a) clip(h).
+                for kb in 0..nb {
+                    let hv = hc[idx + kb];
+                    s.lh[kb] = lh_next[idx + kb];
+                    s.m[kb] = if hv > 0.0 && hv < 1.0 { 1.0 } else { 0.0 };
+                    s.clip[kb] = hv.clamp(0.0, 1.0);
+                }
+                if model.has_mod(i) {
+                    let (kk, divide) = (model.k[i], model.alpha[i] < 0.0);
+                    let (tau_m, beta) = (model.tau_m[i], model.beta[i]);
+                    let d = model.delay[i];
+                    let (mut dk, mut dtm, mut dbeta) = (0.0, 0.0, 0.0);
+                    for kb in 0..nb {
+                        let av = ac[idx + kb];
+                        let base = 1.0 + kk * av;
+                        // f = base^alpha and df/dbase.
+                        let (f, df) = if divide {
+                            (1.0 / base, -1.0 / (base * base))
+                        } else {
+                            (base, 1.0)
+                        };
+                        let ly = s.ly[kb];
+                        s.lh[kb] += ly * f * s.m[kb];
+                        let mut la = la_next[idx + kb] + ly * s.clip[kb] * df * kk;
+                        dk += ly * s.clip[kb] * df * av;
+                        // Eq 11 with u = Wm y_{t-d} (y_s = y_0 for s <= 0).
+                        let mut u = 0.0;
+                        for e in model.mod_ptr[i]..model.mod_ptr[i + 1] {
+                            let j = model.mod_from[e];
+                            let yd = if t > d {
+                                let slot = model.slot_of[j].expect("a modulator has a slot");
+                                ymod[((t - d) * ns + slot) * nb + kb]
+                            } else {
+                                model.y0[j]
+                            };
+                            u += model.mod_w[e] * yd;
+                        }
+                        let cc = beta + (1.0 - beta) * u;
+                        if cc == 0.0 {
+                            la_prev[idx + kb] = la; // a holds
+                            continue;
+                        }
+                        let big_e = tau_m + dt * cc;
+                        let lu = la * dt * (1.0 - (1.0 - beta) * av) / big_e;
+                        dtm += la * (ap[idx + kb] - av) / big_e;
+                        dbeta -= la * av * dt * (1.0 - u) / big_e;
+                        la = la * tau_m / big_e;
+                        la_prev[idx + kb] = la;
+                        if t > d {
+                            for e in model.mod_ptr[i]..model.mod_ptr[i + 1] {
+                                let slot = model.slot_of[model.mod_from[e]].expect("slot");
+                                lam_ymod[((t - d) * ns + slot) * nb + kb] += model.mod_w[e] * lu;
+                            }
+                        }
+                    }
+                    g.k[i] += dk;
+                    g.tau_m[i] += dtm;
+                    g.beta[i] += dbeta;
+                } else {
+                    for kb in 0..nb {
+                        s.lh[kb] += s.ly[kb] * s.m[kb];
+                    }
+                }
+                // Eqs 2-5: h_t = (tau h_{t-1} + dt num) / (tau + dt g).
+                let (start, end) = (model.syn_ptr[i], model.syn_ptr[i + 1]);
+                s.g.fill(1.0);
+                for e in start..end {
+                    let v = model.syn_v[e];
+                    if v != 0.0 {
+                        let yj = &yp[model.syn_from[e] * nb..][..nb];
+                        for kb in 0..nb {
+                            s.g[kb] += v * yj[kb];
+                        }
+                    }
+                }
+                let tau = model.tau[i];
+                let (mut dtau, mut dbias) = (0.0, 0.0);
+                for kb in 0..nb {
+                    let dd = tau + dt * s.g[kb];
+                    let lh = s.lh[kb];
+                    s.lnum[kb] = lh * dt / dd;
+                    s.lg[kb] = -lh * dt * hc[idx + kb] / dd;
+                    lh_prev[idx + kb] = lh * tau / dd;
+                    dtau += lh * (hp[idx + kb] - hc[idx + kb]) / dd;
+                    dbias += s.lnum[kb];
+                }
+                g.tau[i] += dtau;
+                g.bias[i] += dbias;
+                for e in start..end {
+                    let j = model.syn_from[e];
+                    let (w, v) = (model.syn_w[e], model.syn_v[e]);
+                    let yj = &yp[j * nb..][..nb];
+                    let lyj = &mut ly_prev[j * nb..][..nb];
+                    let (mut dw, mut dv) = (0.0, 0.0);
+                    for kb in 0..nb {
+                        dw += s.lnum[kb] * yj[kb];
+                        dv += s.lg[kb] * yj[kb];
+                        lyj[kb] += w * s.lnum[kb] + v * s.lg[kb];
+                    }
+                    g.w[e] += dw;
+                    g.v[e] += dv;
+                }
+                for e in model.in_ptr[i]..model.in_ptr[i + 1] {
+                    let m = model.in_idx[e];
+                    let mut dg = 0.0;
+                    for kb in 0..nb {
+                        dg += s.lnum[kb] * xt[kb * nin + m];
+                    }
+                    g.gain[e] += dg;
+                }
+            }
+            std::mem::swap(&mut lh_next, &mut lh_prev);
+            std::mem::swap(&mut ly_next, &mut ly_prev);
+            std::mem::swap(&mut la_next, &mut la_prev);
+        }
+    }
+}
+
+/// Per-neuron work vectors over the batch.
+struct Scratch {
+    ly: Vec<f64>,
+    lh: Vec<f64>,
+    m: Vec<f64>,
+    clip: Vec<f64>,
+    g: Vec<f64>,
+    lnum: Vec<f64>,
+    lg: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(nb: usize) -> Self {
+        let z = || vec![0.0; nb];
+        Scratch {
+            ly: z(),
+            lh: z(),
+            m: z(),
+            clip: z(),
+            g: z(),
+            lnum: z(),
+            lg: z(),
+        }
+    }
+}

@@ -1,0 +1,35 @@
+//! Training SNS networks by gradient descent.
+//!
+//! The forward pass is the engine's own kernel ([`sns::compile`],
+//! `Network::step_batch`), reached through one adapter ([`engine`]); the
+//! backward pass is the exact, hand-written f64 adjoint of Eqs 1-11 (DESIGN
+//! §2, §6) over a sparse view of the [`sns::NetworkSpec`] ([`model`]), so
+//! gradients exist only for the synapses, inputs and modulatory links that
+//! are in the file. Long sequences are checkpointed: the forward pass keeps
+//! the batch state every `K ~ sqrt(T)` steps and the backward pass recomputes
+//! one segment at a time ([`grad`]).
+//!
+//! - [`params`]: parameter ids (`neuron.NAME.tau`, `synapse.FROM->TO.w`,
+//!   `input.INPUT->TO.gain`, ...), `*` globs, projection to valid ranges.
+//! - [`data`]: the training CSV (`sequence`, input columns, `y:NEURON`).
+//! - [`optim`]: Adam and NAdam exactly as PyTorch defines them.
+//! - [`fit`]: epochs, seeded shuffling, clipping, learning-rate decay.
+//!
+//! This crate writes no files; `lab::fit` writes the training products.
+
+pub mod data;
+pub mod engine;
+pub mod error;
+pub mod fit;
+pub mod grad;
+pub mod model;
+pub mod optim;
+pub mod params;
+
+pub use data::{Dataset, Sequence};
+pub use error::TrainError;
+pub use fit::{train, Epoch, FitParams};
+pub use grad::{gradient, Gradient};
+pub use model::Model;
+pub use optim::{Optimizer, OptimizerKind};
+pub use params::{ParamId, ParamKind, ParamSet};
