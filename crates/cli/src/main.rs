@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 mod experiment_cmd;
 mod grip_test;
+mod train_cmd;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -40,6 +41,10 @@ enum Command {
     Experiment(experiment_cmd::ExperimentArgs),
     /// Join the outputs of `experiment --shard` runs into those of one run.
     Merge(experiment_cmd::MergeArgs),
+    /// The loss of a network on data and its gradient, as one JSON object.
+    Gradient(train_cmd::GradientArgs),
+    /// Fit a network's parameters to data by gradient descent (BPTT, Adam/NAdam).
+    Train(train_cmd::TrainArgs),
     /// Speed measurements, printed as one JSON object.
     Bench {
         #[command(subcommand)]
@@ -205,6 +210,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Experiment(a) => experiment_cmd::run(&a),
         Command::Merge(a) => experiment_cmd::merge(&a),
         Command::Trial(a) => trial(a),
+        Command::Gradient(a) => train_cmd::gradient(&a),
+        Command::Train(a) => train_cmd::train(&a),
         Command::ExportNetwork(a) => {
             let (variant, params) = a.controller.resolve()?;
             let mut spec = pnp::build(variant, &params);

@@ -11,6 +11,7 @@ pub mod bench;
 pub mod demo;
 pub mod experiment;
 pub mod files;
+pub mod fit;
 pub mod plot;
 pub mod trial;
 
@@ -85,4 +86,16 @@ pub enum LabError {
     /// The worker thread pool cannot be started.
     #[error("cannot start the thread pool: {0}")]
     ThreadPool(String),
+    /// A network file cannot be read or parsed.
+    #[error(transparent)]
+    NetworkFile(#[from] sns::FileError),
+    /// A network file is invalid as a whole (e.g. at its dt).
+    #[error("{}: {message}", path.display())]
+    Network { path: PathBuf, message: String },
+    /// A network file without `dt` where the file's dt is required.
+    #[error("{}: no time step: the file has no `dt`", path.display())]
+    NoDt { path: PathBuf },
+    /// A training request or its data is refused.
+    #[error(transparent)]
+    Train(#[from] train::TrainError),
 }

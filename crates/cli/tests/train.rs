@@ -1,0 +1,230 @@
+//! `snsgrasp gradient` and `snsgrasp train` end to end: bad input exits 2
+//! naming file, line and column (or the id / the value) and leaves no
+//! output; the same seed gives the same bytes; the trained network loads.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn snsgrasp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+const NET: &str = "dt = 0.01
+[[neuron]]
+name = \"a\"
+tau = 0.05
+bias = 0.2
+[[neuron]]
+name = \"b\"
+tau = 0.0
+bias = 0.1
+k = 2.0
+alpha = -1
+[[synapse]]
+from = \"a\"
+to = \"b\"
+w = 0.5
+v = 0.3
+[[modulatory]]
+from = \"a\"
+to = \"b\"
+[[input]]
+name = \"x\"
+to = \"a\"
+gain = 0.5
+";
+
+fn data() -> String {
+    let mut s = String::from("sequence,x,y:b\n");
+    for q in 0..6 {
+        for t in 0..20 {
+            let x = ((q * 7 + t * 3) % 11) as f64 / 11.0;
+            s.push_str(&format!("s{q},{x},{}\n", 0.3 + 0.01 * (t % 5) as f64));
+        }
+    }
+    s
+}
+
+#[test]
+fn gradient_and_train_refuse_bad_input_and_leave_no_output() {
+    let d = tempfile::tempdir().unwrap();
+    let net = write(d.path(), "net.toml", NET);
+    let good = write(d.path(), "good.csv", &data());
+    let out = d.path().join("out");
+    let out_s = out.to_string_lossy().into_owned();
+    let cases: [(&str, &str, &[&str]); 6] = [
+        ("sequence,y:b\ns,0\n", "no column \"x\"", &[]),
+        (
+            "sequence,x,y:zz\ns,0,0\n",
+            "column \"y:zz\" names no neuron",
+            &[],
+        ),
+        (
+            "sequence,x,y:b\ns,0,0\ns,oops,0\n",
+            "line 3, column \"x\": \"oops\"",
+            &[],
+        ),
+        (
+            "sequence,x,y:b\ns,0,nan\n",
+            "line 2, column \"y:b\": \"nan\"",
+            &[],
+        ),
+        ("sequence,x,y:b\ns,0,0\ns,0\n", "line 3 has 2 cells", &[]),
+        ("sequence,x,y:b\n,0,0\n", "line 2, column \"sequence\"", &[]),
+    ];
+    for (i, (text, needle, _)) in cases.iter().enumerate() {
+        let f = write(d.path(), &format!("bad{i}.csv"), text);
+        for cmd in ["gradient", "train"] {
+            let mut args = vec![cmd, &net, "--data", &f, "--learn", "neuron.*.bias"];
+            if cmd == "train" {
+                args.extend([
+                    "--epochs", "2", "--batch", "2", "--lr", "0.01", "--out", &out_s,
+                ]);
+            }
+            let o = snsgrasp(&args);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(
+                err.contains(&format!("bad{i}.csv")) && err.contains(needle),
+                "{err}"
+            );
+            assert!(!err.contains("panicked") && !out.exists(), "{err}");
+        }
+    }
+    for (learn, lr, needle) in [
+        (
+            "neuron.zz.*",
+            "0.1",
+            "--learn \"neuron.zz.*\" matches no parameter",
+        ),
+        (
+            "neuron.a.k",
+            "0.1",
+            "--learn \"neuron.a.k\" matches no parameter",
+        ),
+        ("neuron.*.bias", "-0.1", "--lr = -0.1 is not allowed"),
+    ] {
+        let args = [
+            "train", &net, "--data", &good, "--learn", learn, "--epochs", "2", "--batch", "2",
+            "--lr", lr, "--out", &out_s,
+        ];
+        let o = snsgrasp(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle) && !out.exists(), "{err}");
+    }
+}
+
+#[test]
+fn gradient_prints_one_json_object_and_train_is_reproducible() {
+    let d = tempfile::tempdir().unwrap();
+    let net = write(d.path(), "net.toml", NET);
+    let good = write(d.path(), "good.csv", &data());
+    let o = snsgrasp(&[
+        "gradient",
+        &net,
+        "--data",
+        &good,
+        "--learn",
+        "neuron.b.*,synapse.*",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let keys: Vec<&str> = v["grad"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
+    assert_eq!(keys.len(), 7, "{keys:?}"); // b: tau bias k tau_m beta; a->b: w v
+    assert!(v["loss"].as_f64().unwrap() > 0.0);
+
+    let run = |name: &str| {
+        let dir = d.path().join(name);
+        let args = [
+            "train",
+            &net,
+            "--data",
+            &good,
+            "--val",
+            &good,
+            "--learn",
+            "neuron.*.bias,synapse.*",
+            "--epochs",
+            "4",
+            "--batch",
+            "4",
+            "--lr",
+            "0.02",
+            "--optimizer",
+            "nadam",
+            "--lr-decay",
+            "0.9",
+            "--clip-grad",
+            "0.5",
+            "--seed",
+            "7",
+            "--out",
+            &dir.to_string_lossy(),
+        ];
+        let o = snsgrasp(&args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        dir
+    };
+    let (a, b) = (run("a"), run("b"));
+    for f in ["network.toml", "report.json", "loss.svg", "loss.png"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // history.csv: identical but for the wall-clock `seconds` column.
+    let strip = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p.join("history.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .collect()
+    };
+    assert_eq!(strip(&a), strip(&b));
+    assert_eq!(strip(&a)[0], "epoch,loss,val_loss");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("report.json")).unwrap()).unwrap();
+    assert!(report["final_loss"].as_f64() < report["initial_loss"].as_f64());
+    // The trained network is an ordinary network file.
+    let sim = d.path().join("sim.csv");
+    let o = snsgrasp(&[
+        "simulate",
+        &a.join("network.toml").to_string_lossy(),
+        "--steps",
+        "5",
+        "--out",
+        &sim.to_string_lossy(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
