@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lab::experiment::{self, ExperimentConfig, ExperimentReport, RunOptions, Shard, Sweep};
 
@@ -41,6 +41,9 @@ pub struct ExperimentArgs {
     /// Output folder; an interrupted run resumes in it.
     #[arg(long)]
     out: PathBuf,
+    /// Run this network file as controller VARIANT instead of the built one (repeatable).
+    #[arg(long = "network", value_name = "VARIANT=FILE")]
+    network: Vec<String>,
 }
 
 /// Flags of `snsgrasp merge`.
@@ -77,6 +80,13 @@ fn build_config(a: &ExperimentArgs) -> Result<ExperimentConfig> {
         }
     }
     cfg.shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
+    for arg in &a.network {
+        let file = experiment::NetworkFile::from_arg(arg)?;
+        if cfg.networks.iter().any(|n| n.variant == file.variant) {
+            bail!("--network {arg}: a second network for the same controller");
+        }
+        cfg.networks.push(file);
+    }
     cfg.validate()?;
     Ok(cfg)
 }

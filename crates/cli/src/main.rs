@@ -126,6 +126,9 @@ struct TrialArgs {
     /// Std of the Gaussian noise on the sensed gripper position (m).
     #[arg(long, default_value_t = 0.0)]
     noise: f64,
+    /// Run this network file instead of the built one (VARIANT = the --controller).
+    #[arg(long = "network", value_name = "VARIANT=FILE")]
+    network: Vec<String>,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -274,6 +277,13 @@ fn trial(a: TrialArgs) -> Result<()> {
     spec.params = params;
     spec.seed = a.seed;
     spec.noise_m = a.noise;
+    for arg in &a.network {
+        let file = lab::experiment::NetworkFile::from_arg(arg)?;
+        if file.variant != variant {
+            bail!("--network {arg}: this trial runs the {variant:?} controller");
+        }
+        spec.network = Some(std::sync::Arc::new(file.spec));
+    }
     let s = lab::trial::write_trial(&spec, &a.out)?;
     println!("{}", serde_json::to_string_pretty(&s)?);
     eprintln!(

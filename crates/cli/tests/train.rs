@@ -228,3 +228,90 @@ fn gradient_prints_one_json_object_and_train_is_reproducible() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+fn a_network_file_replaces_the_built_controller() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |n: &str| d.path().join(n).to_string_lossy().into_owned();
+    let net = write(d.path(), "net.toml", NET);
+    let o = snsgrasp(&[
+        "export-network",
+        "--controller",
+        "modulated",
+        "--out",
+        &p("hand.toml"),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    // The exported network run as a file replays the built controller bit for bit.
+    for (dir, extra) in [
+        ("built", vec![]),
+        (
+            "file",
+            vec![
+                "--network".to_string(),
+                format!("modulated={}", p("hand.toml")),
+            ],
+        ),
+    ] {
+        let mut args = vec![
+            "trial",
+            "--controller",
+            "modulated",
+            "--mass",
+            "0.2",
+            "--out",
+        ];
+        let out = p(dir);
+        args.push(&out);
+        args.extend(extra.iter().map(String::as_str));
+        let o = snsgrasp(&args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let read = |dir: &str| std::fs::read(d.path().join(dir).join("trace.csv")).unwrap();
+    assert_eq!(read("built"), read("file"));
+    // A file without the controller's inputs and neurons is refused, naming them.
+    let arg = format!("modulated={net}");
+    for cmd in [
+        vec![
+            "trial",
+            "--controller",
+            "modulated",
+            "--mass",
+            "0.2",
+            "--network",
+            &arg,
+            "--out",
+        ],
+        vec![
+            "experiment",
+            "--controllers",
+            "modulated",
+            "--objects",
+            "1",
+            "--reps",
+            "1",
+            "--network",
+            &arg,
+            "--out",
+        ],
+    ] {
+        let out = p("refused");
+        let mut args = cmd.clone();
+        args.push(&out);
+        let o = snsgrasp(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("net.toml")
+                && err.contains("input gx")
+                && err.contains("neuron motor_jaw"),
+            "{err}"
+        );
+        assert!(!d.path().join("refused").exists());
+    }
+}

@@ -32,7 +32,8 @@ mod plan;
 mod records;
 
 pub use config::{
-    heavy_fraction, parse_controllers, set_param, ExperimentConfig, Shard, Sweep, GROUPS,
+    heavy_fraction, parse_controllers, set_param, ExperimentConfig, NetworkFile, Shard, Sweep,
+    GROUPS,
 };
 pub use outputs::{fig5, force_norms, label, mean_sem, summarize, table1, SummaryRow};
 pub use plan::{heavy_count, masses, plan, trial_spec, PlannedTrial};
@@ -130,8 +131,12 @@ fn check_networks(cfg: &ExperimentConfig) -> Result<(), LabError> {
     for values in cfg.sweep_points() {
         let params = cfg.params_at(&values);
         for &variant in &cfg.controllers {
-            sns::compile(&pnp::build(variant, &params), dt)
-                .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
+            match cfg.networks.iter().find(|n| n.variant == variant) {
+                Some(n) => n.check(dt)?,
+                None => sns::compile(&pnp::build(variant, &params), dt)
+                    .map(|_| ())
+                    .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?,
+            }
         }
     }
     Ok(())

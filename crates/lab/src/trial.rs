@@ -46,6 +46,10 @@ pub struct TrialSpec {
     pub max_time_s: f64,
     /// Stop this long after success (s; 0 for experiments), else run to the limit.
     pub after_success_s: f64,
+    /// A network file that replaces the built network of `variant`
+    /// (`--network VARIANT=FILE`); `None` builds it from `params`.
+    #[serde(skip)]
+    pub network: Option<std::sync::Arc<sns::NetworkSpec>>,
 }
 
 impl TrialSpec {
@@ -59,6 +63,7 @@ impl TrialSpec {
             noise_m: 0.0,
             max_time_s: TRIAL_S,
             after_success_s: 1.0,
+            network: None,
         }
     }
 
@@ -122,12 +127,20 @@ pub struct Recording {
 pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recording>), LabError> {
     let scene = spec.scene();
     let mut env = Env::new(scene.clone()).map_err(LabError::Grasper)?;
-    let mut ctl = Controller::new(
-        spec.variant,
-        &spec.params,
-        Task::of_scene(&scene),
-        scene.dt_s,
-    )
+    let mut ctl = match &spec.network {
+        Some(net) => Controller::from_spec(
+            spec.variant,
+            (**net).clone(),
+            Task::of_scene(&scene),
+            scene.dt_s,
+        ),
+        None => Controller::new(
+            spec.variant,
+            &spec.params,
+            Task::of_scene(&scene),
+            scene.dt_s,
+        ),
+    }
     .map_err(LabError::Pnp)?;
     let mut rec = record.then(Recording::default);
     let mut obs = env.reset(spec.seed);
@@ -225,9 +238,15 @@ pub fn write_trial(spec: &TrialSpec, dir: &Path) -> Result<TrialSummary, LabErro
     let (summary, rec) = run(spec, true)?;
     let rec = rec.unwrap_or_default();
     write_csv_atomic(&dir.join("trace.csv"), &rec.trace)?;
-    let names = pnp::build(spec.variant, &spec.params)
-        .neuron_names()
-        .join(",");
+    let built;
+    let net = match &spec.network {
+        Some(n) => &**n,
+        None => {
+            built = pnp::build(spec.variant, &spec.params);
+            &built
+        }
+    };
+    let names = net.neuron_names().join(",");
     write_table(
         &dir.join("inputs.csv"),
         &INPUTS.join(","),

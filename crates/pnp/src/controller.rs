@@ -59,6 +59,32 @@ pub struct Controller {
     net_inputs: [f64; 12],
 }
 
+/// Refuses a network that lacks an input or neuron the controller reads or
+/// drives ([`INPUTS`], [`PHASES`], [`MOTORS`], [`FORCE_NEURONS`]), naming
+/// every one that is missing.
+pub fn check_network(spec: &NetworkSpec) -> Result<(), PnpError> {
+    let inputs = spec.input_names();
+    let neurons = spec.neuron_names();
+    let mut missing: Vec<String> = INPUTS
+        .iter()
+        .filter(|n| !inputs.contains(n))
+        .map(|n| format!("input {n}"))
+        .collect();
+    missing.extend(
+        PHASES
+            .iter()
+            .chain(&MOTORS)
+            .chain(&FORCE_NEURONS)
+            .filter(|n| !neurons.contains(n))
+            .map(|n| format!("neuron {n}")),
+    );
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(PnpError::MissingNames(missing.join(", ")))
+    }
+}
+
 /// Indices of neurons by name (the builder creates them all).
 fn index_all<const N: usize>(net: &Network, names: [&str; N]) -> Result<[usize; N], PnpError> {
     let mut out = [0; N];
@@ -79,7 +105,20 @@ impl Controller {
         dt: f64,
     ) -> Result<Controller, PnpError> {
         params.validate()?;
-        let mut spec = build(variant, params);
+        Controller::from_spec(variant, build(variant, params), task, dt)
+    }
+
+    /// A controller running `spec` (e.g. a trained network file) in place
+    /// of the built network of `variant`. The file must have every input of
+    /// [`INPUTS`] and every neuron of [`PHASES`], [`MOTORS`] and
+    /// [`FORCE_NEURONS`]; otherwise the error names all that are missing.
+    pub fn from_spec(
+        variant: Variant,
+        mut spec: NetworkSpec,
+        task: Task,
+        dt: f64,
+    ) -> Result<Controller, PnpError> {
+        check_network(&spec)?;
         spec.dt = Some(dt);
         let net = compile(&spec, dt)?;
         let mut input_idx = [0; 12];

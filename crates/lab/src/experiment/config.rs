@@ -135,6 +135,55 @@ pub struct ExperimentConfig {
     pub sweeps: Vec<Sweep>,
     /// Run only this part of the trials; `None` runs them all.
     pub shard: Option<Shard>,
+    /// Network files that replace the built network of a controller
+    /// (`--network VARIANT=FILE`); sweeps then do not change that network.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub networks: Vec<NetworkFile>,
+}
+
+/// A network file standing in for the built network of one controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkFile {
+    pub variant: Variant,
+    /// Where it was read from (for the reader; the spec is what counts).
+    pub path: String,
+    pub spec: sns::NetworkSpec,
+}
+
+impl NetworkFile {
+    /// Parses `VARIANT=FILE`, loads the file and checks that it has every
+    /// input and neuron the controller needs and compiles at the scene's dt.
+    pub fn from_arg(arg: &str) -> Result<Self, LabError> {
+        let bad = |rule: &str| LabError::Config {
+            field: "--network".into(),
+            value: arg.into(),
+            rule: rule.into(),
+        };
+        let (v, path) = arg
+            .split_once('=')
+            .ok_or_else(|| bad("must be VARIANT=FILE"))?;
+        let variant: Variant = v.parse().map_err(LabError::Pnp)?;
+        let spec = sns::NetworkSpec::load(Path::new(path))?;
+        let file = NetworkFile {
+            variant,
+            path: path.to_string(),
+            spec,
+        };
+        file.check(grasper::SceneParams::default().dt_s)?;
+        Ok(file)
+    }
+
+    /// Refuses a network the controller cannot run, naming the file.
+    pub fn check(&self, dt: f64) -> Result<(), LabError> {
+        let named = |message: String| LabError::Network {
+            path: self.path.clone().into(),
+            message,
+        };
+        pnp::check_network(&self.spec).map_err(|e| named(e.to_string()))?;
+        sns::compile(&self.spec, dt).map_err(|e| named(e.to_string()))?;
+        Ok(())
+    }
 }
 
 impl Default for ExperimentConfig {
@@ -152,6 +201,7 @@ impl Default for ExperimentConfig {
             params: ControllerParams::default(),
             sweeps: Vec::new(),
             shard: None,
+            networks: Vec::new(),
         }
     }
 }
@@ -171,6 +221,14 @@ struct ConfigFile {
 }
 
 impl ExperimentConfig {
+    /// The network file that replaces `variant`'s built network, if any.
+    pub fn network_of(&self, variant: Variant) -> Option<std::sync::Arc<sns::NetworkSpec>> {
+        self.networks
+            .iter()
+            .find(|n| n.variant == variant)
+            .map(|n| std::sync::Arc::new(n.spec.clone()))
+    }
+
     /// Reads a TOML config file (fields `controllers`, `reps`, `objects`,
     /// `seed`, `noise`, `heavy_kg`, `light_kg` and a `[params]` table) over
     /// the defaults. Does not validate the result; call [`Self::validate`].

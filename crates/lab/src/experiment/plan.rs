@@ -113,5 +113,6 @@ pub fn trial_spec(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial)
         noise_m: cfg.noise_m,
         max_time_s: TRIAL_S,
         after_success_s: 0.0,
+        network: cfg.network_of(cfg.controllers[t.controller]),
     }
 }
