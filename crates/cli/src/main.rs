@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 mod experiment_cmd;
 mod grip_test;
+mod layer2_cmd;
 mod train_cmd;
 
 #[derive(Parser, Debug)]
@@ -45,6 +46,11 @@ enum Command {
     Gradient(train_cmd::GradientArgs),
     /// Fit a network's parameters to data by gradient descent (BPTT, Adam/NAdam).
     Train(train_cmd::TrainArgs),
+    /// The authors' training of sensory layer 2: data, untrained network, install.
+    Layer2 {
+        #[command(subcommand)]
+        which: layer2_cmd::Layer2,
+    },
     /// Speed measurements, printed as one JSON object.
     Bench {
         #[command(subcommand)]
@@ -214,6 +220,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Merge(a) => experiment_cmd::merge(&a),
         Command::Trial(a) => trial(a),
         Command::Gradient(a) => train_cmd::gradient(&a),
+        Command::Layer2 { which } => layer2_cmd::run(&which),
         Command::Train(a) => train_cmd::train(&a),
         Command::ExportNetwork(a) => {
             let (variant, params) = a.controller.resolve()?;

@@ -12,6 +12,7 @@ pub mod demo;
 pub mod experiment;
 pub mod files;
 pub mod fit;
+pub mod layer2;
 pub mod plot;
 pub mod trial;
 

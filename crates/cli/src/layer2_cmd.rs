@@ -1,0 +1,111 @@
+//! `snsgrasp layer2 ...`: the authors' training of sensory layer 2 (data,
+//! untrained network, installing a trained layer, the report tables).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Subcommand;
+use lab::layer2;
+
+#[derive(Subcommand, Debug)]
+pub enum Layer2 {
+    /// Write the authors' synthetic training data for sensory layer 2.
+    Data {
+        #[arg(long, default_value_t = 10_000)]
+        sequences: usize,
+        /// Rows (steps) per sequence; the inputs are constant.
+        #[arg(long, default_value_t = 240)]
+        steps: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write the modulated controller network with an untrained layer 2 (authors' init).
+    Untrained {
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Put a trained layer 2 into the built modulated controller; print the report tables.
+    Install {
+        /// The trained network (from `snsgrasp train`).
+        #[arg(long)]
+        trained: PathBuf,
+        /// Held-out data (from `layer2 data` with another seed) for the error table.
+        #[arg(long)]
+        heldout: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+pub fn run(cmd: &Layer2) -> Result<()> {
+    let p = pnp::ControllerParams::default();
+    let dt = grasper::SceneParams::default().dt_s;
+    match cmd {
+        Layer2::Data {
+            sequences,
+            steps,
+            seed,
+            out,
+        } => {
+            layer2::write_data(out, *sequences, *steps, *seed, &p)?;
+            eprintln!(
+                "wrote {} ({sequences} sequences x {steps} steps)",
+                out.display()
+            );
+        }
+        Layer2::Untrained { out } => {
+            let spec = layer2::untrained(&p, dt);
+            lab::files::write_atomic(out, spec.to_toml_string().as_bytes())?;
+            eprintln!(
+                "wrote {}; train it with --learn '{}'",
+                out.display(),
+                layer2::LEARN
+            );
+        }
+        Layer2::Install {
+            trained,
+            heldout,
+            out,
+        } => {
+            let t = sns::NetworkSpec::load(trained)?;
+            let mut hand = pnp::build(pnp::Variant::Modulated, &p);
+            hand.dt = Some(dt);
+            let spec = layer2::install(&t, hand.clone());
+            pnp::check_network(&spec).with_context(|| format!("{}", trained.display()))?;
+            sns::compile(&spec, dt).with_context(|| format!("{}", trained.display()))?;
+            let errors = match heldout {
+                Some(h) => {
+                    let model = train::Model::new(&t, dt)
+                        .with_context(|| format!("{}", trained.display()))?;
+                    let data = train::Dataset::load(h, &model)?;
+                    Some(layer2::label_errors(&t, dt, &data)?)
+                }
+                None => None,
+            };
+            lab::files::write_atomic(out, spec.to_toml_string().as_bytes())?;
+            println!("| neuron | source | unit | hand-set | trained | error % |");
+            println!("|---|---|---|---|---|---|");
+            for r in layer2::thresholds(&hand, &t) {
+                println!(
+                    "| {} | {} | {} | {:.4} | {:.4} | {:+.1} |",
+                    r.neuron, r.source, r.unit, r.hand, r.trained, r.error_pct
+                );
+            }
+            if let Some(errors) = errors {
+                println!();
+                println!("| neuron | held-out misclassified % | mean abs error |");
+                println!("|---|---|---|");
+                for e in errors {
+                    println!(
+                        "| {} | {:.2} | {:.4} |",
+                        e.neuron, e.misclassified_pct, e.mean_abs_error
+                    );
+                }
+            }
+            eprintln!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}

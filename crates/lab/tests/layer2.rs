@@ -1,0 +1,86 @@
+//! The layer-2 recipe's pieces: the synthetic labels follow the controller's
+//! thresholds, the untrained layer is the authors' initialisation, a layer
+//! installs into the built network, the threshold table reads the hand-set
+//! values.
+
+use lab::layer2::{self, LAYER2};
+use pnp::{ControllerParams, Variant};
+
+const DT: f64 = 1.0 / 240.0;
+
+#[test]
+fn the_hand_set_layer_classifies_the_synthetic_data() {
+    let p = ControllerParams::default();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.csv");
+    layer2::write_data(&path, 400, 3, 5, &p).unwrap();
+    // The untrained network's tau = 0 sensory layers with the hand-set layer 2.
+    let hand = pnp::build(Variant::Modulated, &p);
+    let net = layer2::install(&hand, layer2::untrained(&p, DT));
+    let model = train::Model::new(&net, DT).unwrap();
+    let data = train::Dataset::load(&path, &model).unwrap();
+    assert_eq!(data.sequences.len(), 400);
+    assert_eq!(data.target_names, LAYER2);
+    let errors = layer2::label_errors(&net, DT, &data).unwrap();
+    for e in &errors {
+        // Only samples within the hand-set ramp (its 1/2 crossing is
+        // 0.5/steepness above the threshold: 1 mm, 0.05 N) can be on the
+        // wrong side; a third of the jaw forces are drawn near 1.2 N with a
+        // std of 0.12 N, about 16 % of them within 0.05 N above it.
+        assert!(e.misclassified_pct <= 7.0, "{e:?}");
+    }
+    // Each label is sometimes 0 and sometimes 1.
+    for (c, name) in LAYER2.iter().enumerate() {
+        let ones = data.sequences.iter().filter(|s| s.y[c] > 0.5).count();
+        assert!(ones > 5 && ones < 399, "{name}: {ones} of 400");
+    }
+}
+
+#[test]
+fn untrained_layer_is_the_authors_initialisation_and_installs_back() {
+    let p = ControllerParams::default();
+    let u = layer2::untrained(&p, DT);
+    let into_l2: Vec<_> = u
+        .synapses
+        .iter()
+        .filter(|s| LAYER2.contains(&s.to.as_str()))
+        .collect();
+    let inputs: Vec<_> = u
+        .inputs
+        .iter()
+        .filter(|s| LAYER2.contains(&s.to.as_str()))
+        .collect();
+    assert_eq!(into_l2.len() + inputs.len(), 36); // 4 x 6 distances, 3 x 3 forces, 3 contact inputs
+    assert!(into_l2.iter().all(|s| s.w == 1.0 && s.v == 0.0));
+    assert!(inputs.iter().all(|s| s.gain == 1.0));
+    for n in u
+        .neurons
+        .iter()
+        .filter(|n| LAYER2.contains(&n.name.as_str()))
+    {
+        assert_eq!((n.bias, n.tau), (0.0, 0.0), "{}", n.name);
+    }
+    // Installing the hand-set layer back gives the hand-set network.
+    let hand = pnp::build(Variant::Modulated, &p);
+    let back = layer2::install(&hand, hand.clone());
+    let key = |s: &sns::NetworkSpec| {
+        let mut v: Vec<String> = s.synapses.iter().map(|x| format!("{x:?}")).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(key(&back), key(&hand));
+    assert_eq!(back.neurons, hand.neurons);
+    // Hand-set crossings: theta + 0.5 / steepness.
+    for r in layer2::thresholds(&hand, &hand) {
+        let want = match r.neuron.as_str() {
+            "s0_obj_far" | "s2_tgt_far" => 0.08 + 0.5 / 500.0,
+            "s1_obj_off" | "s3_tgt_off" => 0.01 + 0.5 / 500.0,
+            "s7_contact" => 0.5 + 0.5 / 10.0,
+            _ => 1.2 + 0.5 / 10.0,
+        };
+        assert!(
+            (r.hand - want).abs() < 1e-12 && r.error_pct.abs() < 1e-9,
+            "{r:?}"
+        );
+    }
+}
