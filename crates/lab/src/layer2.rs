@@ -73,14 +73,16 @@ pub fn sample(rng: &mut ChaCha8Rng, p: &ControllerParams) -> ([f64; 12], [f64; 8
         }
     };
     let (o, t) = (near(rng), near(rng));
-    // Jaw forces: a third near the per-jaw threshold, a third near a third of
-    // the contact threshold, a third uniform up to 50 N / K_SNS.
+    // Jaw forces, one kind per sequence: a third near the per-jaw threshold
+    // (std 10 %), a third near a third of the contact threshold (std 30 %,
+    // so the total sits near the contact threshold), a third uniform up to
+    // 50 N / K_SNS; negative draws are 0.
     let jaw = p.jaw_threshold_n();
+    let kind = uniform(rng, 0.0, 3.0);
     let f: [f64; 3] = std::array::from_fn(|_| {
-        let c = uniform(rng, 0.0, 3.0);
-        let v = if c < 1.0 {
+        let v = if kind < 1.0 {
             jaw * (1.0 + 0.1 * normal(rng))
-        } else if c < 2.0 {
+        } else if kind < 2.0 {
             p.contact_threshold_n / 3.0 * (1.0 + 0.3 * normal(rng))
         } else {
             uniform(rng, 0.0, 50.0 / p.k_sns)

@@ -27,7 +27,12 @@ fn the_hand_set_layer_classifies_the_synthetic_data() {
         // 0.5/steepness above the threshold: 1 mm, 0.05 N) can be on the
         // wrong side; a third of the jaw forces are drawn near 1.2 N with a
         // std of 0.12 N, about 16 % of them within 0.05 N above it.
-        assert!(e.misclassified_pct <= 7.0, "{e:?}");
+        // The same holds for the total force near 0.5 N (std 0.09 N).
+        let force = ["s4", "s5", "s6", "s7"]
+            .iter()
+            .any(|p| e.neuron.starts_with(p));
+        let bound = if force { 12.0 } else { 3.0 };
+        assert!(e.misclassified_pct <= bound, "{e:?}");
     }
     // Each label is sometimes 0 and sometimes 1.
     for (c, name) in LAYER2.iter().enumerate() {
