@@ -111,7 +111,8 @@ pub fn sample(rng: &mut ChaCha8Rng, p: &ControllerParams) -> ([f64; 12], [f64; 8
 }
 
 /// Writes `sequences` sequences of `steps` constant rows to `path` in the
-/// training CSV format (`sequence`, the 12 inputs, `y:s0..` targets).
+/// training CSV format (`sequence`, the 12 inputs, `y:s0..` targets; the
+/// first row of a sequence has empty targets).
 pub fn write_data(
     path: &Path,
     sequences: usize,
@@ -119,11 +120,11 @@ pub fn write_data(
     seed: u64,
     p: &ControllerParams,
 ) -> Result<(), LabError> {
-    if sequences == 0 || steps == 0 {
+    if sequences == 0 || steps < 2 {
         return Err(LabError::Config {
             field: "--sequences/--steps".into(),
             value: format!("{sequences}/{steps}"),
-            rule: "both must be >= 1".into(),
+            rule: "at least 1 sequence of at least 2 steps".into(),
         });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -139,13 +140,22 @@ pub fn write_data(
     s.push('\n');
     for q in 0..sequences {
         let (x, y) = sample(&mut rng, p);
+        // The first step has no targets: sensory layer 2 reads layer 1's
+        // y_0 then (one synaptic step), not the inputs.
         let mut row = format!("{q}");
-        for v in x.iter().chain(&y) {
+        for v in &x {
+            row.push(',');
+            row.push_str(&v.to_string());
+        }
+        s.push_str(&row);
+        s.push_str(&",".repeat(y.len()));
+        s.push('\n');
+        for v in &y {
             row.push(',');
             row.push_str(&v.to_string());
         }
         row.push('\n');
-        for _ in 0..steps {
+        for _ in 1..steps {
             s.push_str(&row);
         }
     }

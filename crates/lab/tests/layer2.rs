@@ -36,7 +36,11 @@ fn the_hand_set_layer_classifies_the_synthetic_data() {
     }
     // Each label is sometimes 0 and sometimes 1.
     for (c, name) in LAYER2.iter().enumerate() {
-        let ones = data.sequences.iter().filter(|s| s.y[c] > 0.5).count();
+        let ones = data
+            .sequences
+            .iter()
+            .filter(|s| s.y[(s.steps - 1) * 8 + c] > 0.5)
+            .count();
         assert!(ones > 5 && ones < 399, "{name}: {ones} of 400");
     }
 }

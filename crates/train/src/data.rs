@@ -2,7 +2,9 @@
 //! network input (by input name) and one `y:NEURON` column per target
 //! neuron. Rows of a sequence are consecutive steps (row i of a sequence is
 //! step i, inputs x_i and targets for y_i); every sequence starts from the
-//! network's initial state.
+//! network's initial state. An empty target cell means "no target at this
+//! step" (it is not scored; stored as NaN); every other cell must be a
+//! finite number.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -171,7 +173,11 @@ impl Dataset {
             }
             let mut ys = Vec::with_capacity(target_col.len());
             for &c in &target_col {
-                ys.push(cell(c)?);
+                ys.push(if rec[c].is_empty() {
+                    f64::NAN
+                } else {
+                    cell(c)?
+                });
             }
             let s = sequences.last_mut().expect("pushed above");
             s.x.extend(xs);
@@ -188,9 +194,12 @@ impl Dataset {
         })
     }
 
-    /// Number of target cells (steps x targets over every sequence).
+    /// Number of scored target cells (non-empty, over every sequence).
     pub fn cells(&self) -> usize {
-        self.sequences.iter().map(|s| s.steps).sum::<usize>() * self.targets.len()
+        self.sequences
+            .iter()
+            .map(|s| s.y.iter().filter(|v| !v.is_nan()).count())
+            .sum()
     }
 
     /// Refuses `other` unless it has the same targets (for validation data).

@@ -2,7 +2,8 @@
 //! hand-written reverse-mode adjoint of Eqs 1-11 (DESIGN §6, "Gradients of
 //! one step"), checkpointed.
 //!
-//! Loss: the sum of squared errors (y - target)^2 over every target cell;
+//! Loss: the sum of squared errors (y - target)^2 over every scored target
+//! cell (an empty cell, NaN here, is not scored);
 //! [`Gradient::mean`] divides by the number of cells (the mean squared
 //! error). Memory: the forward pass keeps a clone of the batch state every
 //! `K = ceil(sqrt(T))` steps and the outputs of the presynaptic modulators
@@ -164,8 +165,11 @@ pub fn accumulate(
             if t <= lens[kb] {
                 let tg = &data.sequences[s].y[(t - 1) * nt..t * nt];
                 for (c, &i) in data.targets.iter().enumerate() {
-                    let e = y[i * nb + kb] - tg[c];
-                    g.sse += e * e;
+                    if !tg[c].is_nan() {
+                        let e = y[i * nb + kb] - tg[c];
+                        g.sse += e * e;
+                        g.cells += 1;
+                    }
                 }
             }
         }
@@ -175,7 +179,6 @@ pub fn accumulate(
             }
         }
     }
-    g.cells += lens.iter().sum::<usize>() * nt;
     if !backward {
         return;
     }
@@ -245,7 +248,9 @@ pub fn accumulate(
                     for (kb, &sq) in seqs.iter().enumerate() {
                         if t <= lens[kb] {
                             let tg = data.sequences[sq].y[(t - 1) * nt + col];
-                            s.ly[kb] += 2.0 * (yc[idx + kb] - tg);
+                            if !tg.is_nan() {
+                                s.ly[kb] += 2.0 * (yc[idx + kb] - tg);
+                            }
                         }
                     }
                 }

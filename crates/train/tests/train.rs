@@ -95,7 +95,10 @@ fn random_data(seed: u64, spec: &NetworkSpec, targets: &[usize], lens: &[usize])
                 }
                 x.extend_from_slice(&cur);
             }
-            let y = (0..steps * targets.len()).map(|_| r.next()).collect();
+            // Every 5th cell unscored (empty in a file).
+            let y = (0..steps * targets.len())
+                .map(|c| if c % 5 == 3 { f64::NAN } else { r.next() })
+                .collect();
             Sequence {
                 label: format!("s{s}"),
                 steps,
@@ -329,6 +332,10 @@ fn bad_data_is_refused_naming_file_line_and_column() {
     assert_eq!(d.sequences.len(), 2);
     assert_eq!(d.sequences[0].steps, 2);
     assert_eq!(d.cells(), 3);
+    // An empty target cell is not scored; an empty input cell is an error.
+    let d = Dataset::parse("sequence,x0,x1,x2,y:n1\na,0,0,0,\na,0,0,0,1\n", p, &model).unwrap();
+    assert_eq!((d.cells(), d.sequences[0].y[0].is_nan()), (1, true));
+    assert!(parse("sequence,x0,x1,x2,y:n1\na,0,,0,1\n").contains("line 2, column \"x1\": \"\""));
     for (text, want) in [
         (
             "sequence,x0,x1,y:n1\na,0,0,0\n",
