@@ -85,12 +85,19 @@ pub fn run(cmd: &Layer2) -> Result<()> {
                 None => None,
             };
             lab::files::write_atomic(out, spec.to_toml_string().as_bytes())?;
-            println!("| neuron | source | unit | hand-set | trained | error % |");
-            println!("|---|---|---|---|---|---|");
-            for r in layer2::thresholds(&hand, &t) {
+            println!("| neuron | source | unit | hand-set theta | hand-set 1/2 crossing | trained 1/2 crossing | vs theta % | vs crossing % |");
+            println!("|---|---|---|---|---|---|---|---|");
+            for r in layer2::thresholds(&hand, &t, &p) {
                 println!(
-                    "| {} | {} | {} | {:.4} | {:.4} | {:+.1} |",
-                    r.neuron, r.source, r.unit, r.hand, r.trained, r.error_pct
+                    "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:+.1} | {:+.1} |",
+                    r.neuron,
+                    r.source,
+                    r.unit,
+                    r.theta,
+                    r.hand,
+                    r.trained,
+                    r.error_pct,
+                    r.error_vs_crossing_pct
                 );
             }
             if let Some(errors) = errors {

@@ -234,10 +234,16 @@ pub struct ThresholdRow {
     pub source: String,
     /// Unit of the thresholds (m of L1 distance along the source's axis, or N).
     pub unit: &'static str,
+    /// The hand-set threshold parameter theta (`far_m`, `near_m`, the jaw
+    /// and contact thresholds): where the hand-set ramp starts.
+    pub theta: f64,
+    /// The hand-set network's 1/2 crossing (theta + 0.5 / steepness).
     pub hand: f64,
     pub trained: f64,
-    /// (trained - hand) / hand, percent.
+    /// (trained - theta) / theta, percent.
     pub error_pct: f64,
+    /// (trained - hand) / hand, percent.
+    pub error_vs_crossing_pct: f64,
 }
 
 /// The 1/2-crossing of `neuron` driven by `source` alone: with
@@ -270,20 +276,33 @@ fn crossing(spec: &NetworkSpec, neuron: &str, source: &str, scale: f64) -> f64 {
 /// Thresholds of the hand-set and the trained layer, source by source:
 /// s0..s3 on each of their six layer-1 sources (m), s4..s6 on their own
 /// jaw's force neuron (N), s7 on each jaw force input (N).
-pub fn thresholds(hand: &NetworkSpec, trained: &NetworkSpec) -> Vec<ThresholdRow> {
+pub fn thresholds(
+    hand: &NetworkSpec,
+    trained: &NetworkSpec,
+    p: &ControllerParams,
+) -> Vec<ThresholdRow> {
     let mut rows = Vec::new();
+    let theta_of = |neuron: &str| match neuron {
+        "s0_obj_far" | "s2_tgt_far" => p.far_m,
+        "s1_obj_off" | "s3_tgt_off" => p.near_m,
+        "s7_contact" => p.contact_threshold_n,
+        _ => p.jaw_threshold_n(),
+    };
     let mut push = |neuron: &str, source: String, unit, scale| {
         let (h, t) = (
             crossing(hand, neuron, &source, scale),
             crossing(trained, neuron, &source, scale),
         );
+        let theta = theta_of(neuron);
         rows.push(ThresholdRow {
             neuron: neuron.to_string(),
             source,
             unit,
+            theta,
             hand: h,
             trained: t,
-            error_pct: 100.0 * (t - h) / h,
+            error_pct: 100.0 * (t - theta) / theta,
+            error_vs_crossing_pct: 100.0 * (t - h) / h,
         });
     };
     for (k, pair) in ["o", "o", "t", "t"].iter().enumerate() {
@@ -293,7 +312,7 @@ pub fn thresholds(hand: &NetworkSpec, trained: &NetworkSpec) -> Vec<ThresholdRow
             push(LAYER2[k], format!("d_{pair}g_{axis}"), "m", range);
         }
     }
-    let f_max = ControllerParams::default().f_max_n;
+    let f_max = p.f_max_n;
     for i in 0..3 {
         push(LAYER2[4 + i], format!("force_{}", i + 1), "N", f_max);
     }

@@ -80,15 +80,16 @@ fn untrained_layer_is_the_authors_initialisation_and_installs_back() {
     assert_eq!(key(&back), key(&hand));
     assert_eq!(back.neurons, hand.neurons);
     // Hand-set crossings: theta + 0.5 / steepness.
-    for r in layer2::thresholds(&hand, &hand) {
+    for r in layer2::thresholds(&hand, &hand, &p) {
         let want = match r.neuron.as_str() {
             "s0_obj_far" | "s2_tgt_far" => 0.08 + 0.5 / 500.0,
             "s1_obj_off" | "s3_tgt_off" => 0.01 + 0.5 / 500.0,
             "s7_contact" => 0.5 + 0.5 / 10.0,
             _ => 1.2 + 0.5 / 10.0,
         };
+        assert!((r.hand - want).abs() < 1e-12, "{r:?}");
         assert!(
-            (r.hand - want).abs() < 1e-12 && r.error_pct.abs() < 1e-9,
+            r.error_vs_crossing_pct.abs() < 1e-9 && r.theta < r.hand,
             "{r:?}"
         );
     }
