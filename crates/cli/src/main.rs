@@ -209,8 +209,7 @@ fn run(cli: Cli) -> Result<()> {
             let (variant, params) = a.controller.resolve()?;
             let mut spec = pnp::build(variant, &params);
             spec.dt = Some(grasper::SceneParams::default().dt_s);
-            sns::io::write_atomic(&a.out, spec.to_toml_string().as_bytes())
-                .with_context(|| format!("{}", a.out.display()))?;
+            lab::files::write_atomic(&a.out, spec.to_toml_string()?.as_bytes())?;
             eprintln!("wrote {} ({} neurons)", a.out.display(), spec.neurons.len());
             Ok(())
         }
@@ -242,13 +241,7 @@ fn run(cli: Cli) -> Result<()> {
                     seed,
                 },
         } => {
-            if neurons == 0 || steps == 0 || batch == 0 {
-                bail!("--neurons, --steps and --batch must be at least 1 (got {neurons}, {steps}, {batch})");
-            }
-            if !(0.0..=1.0).contains(&density) {
-                bail!("--density = {density} must be in [0, 1]");
-            }
-            let r = lab::bench::sns_step(neurons, density, steps, batch, seed);
+            let r = lab::bench::sns_step(neurons, density, steps, batch, seed)?;
             println!("{}", serde_json::to_string(&r)?);
             Ok(())
         }
@@ -310,7 +303,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         Record::H => sns::Var::H,
         Record::A => sns::Var::A,
     };
-    sns::io::simulate_to_csv(&net, inputs.as_ref(), steps, var, &a.out)?;
+    lab::files::simulate_to_csv(&net, inputs.as_ref(), steps, var, &a.out)?;
     eprintln!(
         "simulated {steps} steps of {} neurons -> {}",
         net.len(),

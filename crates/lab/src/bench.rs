@@ -7,6 +7,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::LabError;
+
 /// The JSON object `snsgrasp bench sns` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct SnsBench {
@@ -21,18 +23,44 @@ pub struct SnsBench {
     pub neuron_updates_per_s: f64,
 }
 
-/// Times `steps` steps of [`sns::random::random_spec`]`(neurons, density, seed)`
+/// Times `steps` steps of [`sns::bench::random_spec`]`(neurons, density, seed)`
 /// at dt = 1/240 s, one state (`batch` = 1, [`sns::Network::step`]) or a batch
 /// ([`sns::Network::step_batch`]). Inputs are a fixed pattern.
-pub fn sns_step(neurons: usize, density: f64, steps: usize, batch: usize, seed: u64) -> SnsBench {
-    let spec = sns::random::random_spec(neurons, density, seed);
-    let net = sns::compile(&spec, 1.0 / 240.0).expect("random networks are valid");
+///
+/// Refuses `neurons`, `steps` or `batch` of 0 and a density outside [0, 1],
+/// naming the value.
+pub fn sns_step(
+    neurons: usize,
+    density: f64,
+    steps: usize,
+    batch: usize,
+    seed: u64,
+) -> Result<SnsBench, LabError> {
+    for (field, value) in [("neurons", neurons), ("steps", steps), ("batch", batch)] {
+        if value == 0 {
+            return Err(LabError::Bench {
+                field,
+                value: value.to_string(),
+                rule: "must be at least 1",
+            });
+        }
+    }
+    let bad = |e: sns::SpecError| match e {
+        sns::SpecError::InvalidValue {
+            field, value, rule, ..
+        } => LabError::Bench {
+            field,
+            value: value.to_string(),
+            rule,
+        },
+        other => LabError::Network(other),
+    };
+    let spec = sns::bench::random_spec(neurons, density, seed).map_err(bad)?;
+    let net = sns::compile(&spec, 1.0 / 240.0).map_err(bad)?;
     let nin = net.input_names().len();
-    let x: Vec<f64> = (0..nin * batch.max(1))
-        .map(|i| (i % 5) as f64 * 0.2)
-        .collect();
+    let x: Vec<f64> = (0..nin * batch).map(|i| (i % 5) as f64 * 0.2).collect();
     let warm = (steps / 10).max(1);
-    let seconds = if batch <= 1 {
+    let seconds = if batch == 1 {
         let mut s = net.state();
         for _ in 0..warm {
             net.step(&mut s, &x[..nin]);
@@ -54,11 +82,10 @@ pub fn sns_step(neurons: usize, density: f64, steps: usize, batch: usize, seed: 
             net.step_batch(&mut b, &x);
         }
         let el = t0.elapsed().as_secs_f64();
-        std::hint::black_box(b.get(0));
+        std::hint::black_box(b.y()[0]);
         el
     };
-    let batch = batch.max(1);
-    SnsBench {
+    Ok(SnsBench {
         neurons,
         synapses: net.synapse_count(),
         batch,
@@ -66,5 +93,5 @@ pub fn sns_step(neurons: usize, density: f64, steps: usize, batch: usize, seed: 
         seconds,
         steps_per_s: steps as f64 / seconds,
         neuron_updates_per_s: (neurons * batch * steps) as f64 / seconds,
-    }
+    })
 }

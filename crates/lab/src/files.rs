@@ -1,4 +1,5 @@
-//! Atomic result-file writers: raw bytes, CSV rows and pretty JSON.
+//! Atomic result-file writers: raw bytes, CSV rows and pretty JSON, the
+//! [`AtomicFile`] under them, and the recording of a network run.
 //!
 //! Every writer renders the whole file in memory, writes it to a hidden
 //! temporary file in the destination's directory, fsyncs it and renames it
@@ -7,11 +8,96 @@
 //! serialization layer: row and value types define their own format via
 //! `serde`.
 
-use std::path::Path;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
 use crate::LabError;
+
+/// A file written under a temporary name in the same folder and renamed to
+/// its final name by [`AtomicFile::commit`]; dropped uncommitted, the
+/// temporary file is removed, so no half-written result is ever left.
+pub struct AtomicFile {
+    tmp: PathBuf,
+    path: PathBuf,
+    out: Option<BufWriter<File>>,
+    committed: bool,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file for `path` (a hidden name in the same
+    /// folder, unique within and across processes).
+    pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let name = path.file_name().ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
+        })?;
+        let tmp = path.with_file_name(format!(
+            ".{}.{}.{}.tmp",
+            name.to_string_lossy(),
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let out = BufWriter::new(OpenOptions::new().write(true).create_new(true).open(&tmp)?);
+        Ok(AtomicFile {
+            tmp,
+            path: path.to_path_buf(),
+            out: Some(out),
+            committed: false,
+        })
+    }
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    /// Flushes, syncs and renames to the final name.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        if let Some(out) = self.out.take() {
+            let file = out.into_inner().map_err(|e| e.into_error())?;
+            file.sync_all()?;
+        }
+        std::fs::rename(&self.tmp, &self.path)?;
+        self.committed = true;
+        // Persist the rename; some filesystems refuse to sync a folder, and
+        // the data is complete and in place by now, so that is not an error.
+        let dir = match self.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self.out.as_mut() {
+            Some(o) => o.write(buf),
+            None => Err(std::io::Error::other("file already committed")),
+        }
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self.out.as_mut() {
+            Some(o) => o.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for AtomicFile {
+    /// An uncommitted (or failed) file is removed, never left half written.
+    fn drop(&mut self) {
+        drop(self.out.take());
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> LabError + '_ {
     move |source| LabError::Io {
@@ -21,10 +107,37 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> LabError + '_ {
 }
 
 /// Writes `bytes` to `path` atomically (temp file, fsync, rename; see
-/// [`sns::io::AtomicFile`]), replacing any existing file. On error the
+/// [`AtomicFile`]), replacing any existing file. On error the
 /// temporary file is removed and the error names `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
-    sns::io::write_atomic(path, bytes).map_err(io_error(path))
+    let write = || {
+        let mut f = AtomicFile::create(path)?;
+        f.write_all(bytes)?;
+        f.commit()
+    };
+    write().map_err(io_error(path))
+}
+
+/// Runs `net` from its initial state through `steps` steps and writes the
+/// recording ([`sns::io::simulate_csv`]) to `path` atomically. Returns the
+/// final state; on any error nothing is left at `path`.
+pub fn simulate_to_csv(
+    net: &sns::Network,
+    inputs: Option<&sns::io::InputTable>,
+    steps: usize,
+    var: sns::Var,
+    path: &Path,
+) -> Result<sns::State, LabError> {
+    let mut out = AtomicFile::create(path).map_err(io_error(path))?;
+    let state = sns::io::simulate_csv(net, inputs, steps, var, &mut out).map_err(|e| match e {
+        sns::CsvError::Write(source) => LabError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        other => LabError::Simulate(other),
+    })?;
+    out.commit().map_err(io_error(path))?;
+    Ok(state)
 }
 
 /// Writes `rows` as CSV (a header from the first row's field names, then one

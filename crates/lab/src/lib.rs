@@ -23,6 +23,19 @@ pub enum LabError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// A benchmark argument out of its range.
+    #[error("bench: {field} = {value} is not allowed ({rule})")]
+    Bench {
+        field: &'static str,
+        value: String,
+        rule: &'static str,
+    },
+    /// A network that does not compile.
+    #[error(transparent)]
+    Network(sns::SpecError),
+    /// A network run refused its inputs (the table's width or length).
+    #[error(transparent)]
+    Simulate(sns::CsvError),
     /// Drawing a figure failed (a plotters backend or font error).
     #[error("cannot draw figure {}: {message}", path.display())]
     Plot { path: PathBuf, message: String },

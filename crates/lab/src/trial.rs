@@ -253,7 +253,7 @@ fn write_table<'a>(
         path: path.to_path_buf(),
         source,
     };
-    let mut out = sns::io::AtomicFile::create(path).map_err(io)?;
+    let mut out = crate::files::AtomicFile::create(path).map_err(io)?;
     writeln!(out, "step,{header}").map_err(io)?;
     for (t, row) in rows.enumerate() {
         sns::io::write_row(&mut out, t as u64 + 1, row).map_err(io)?;

@@ -172,12 +172,12 @@ fn replaying_inputs_through_the_exported_network_reproduces_neurons_exactly() {
     // The exported network: the same builder, with the scene's dt.
     let mut net_spec = pnp::build(spec.variant, &spec.params);
     net_spec.dt = Some(spec.scene().dt_s);
-    let text = net_spec.to_toml_string();
+    let text = net_spec.to_toml_string().unwrap();
     let reread = sns::NetworkSpec::from_toml_str(&text).unwrap();
     let net = sns::compile(&reread, reread.dt.unwrap()).unwrap();
     let inputs = sns::io::read_inputs(&dir.path().join("inputs.csv"), net.input_names()).unwrap();
     let out = dir.path().join("replay.csv");
-    sns::io::simulate_to_csv(&net, Some(&inputs), inputs.rows(), sns::Var::Y, &out).unwrap();
+    lab::files::simulate_to_csv(&net, Some(&inputs), inputs.rows(), sns::Var::Y, &out).unwrap();
     let a = std::fs::read(dir.path().join("neurons.csv")).unwrap();
     let b = std::fs::read(&out).unwrap();
     assert!(a == b, "replay differs from the trial's neurons.csv");

@@ -3,12 +3,13 @@
 //! and a batch of 16 states of the 60-neuron network.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use sns::random::random_spec;
+use sns::bench::random_spec;
 
 fn steps(c: &mut Criterion) {
     let mut group = c.benchmark_group("sns_step");
     for n in [60usize, 100, 1000, 4000] {
-        let net = sns::compile(&random_spec(n, 0.1, 1), 1.0 / 240.0).expect("valid");
+        let net =
+            sns::compile(&random_spec(n, 0.1, 1).expect("valid"), 1.0 / 240.0).expect("valid");
         let x: Vec<f64> = (0..net.input_names().len())
             .map(|i| i as f64 * 0.1)
             .collect();
@@ -21,7 +22,7 @@ fn steps(c: &mut Criterion) {
             b.iter(|| net.step(&mut s, &x))
         });
     }
-    let net = sns::compile(&random_spec(60, 0.1, 1), 1.0 / 240.0).expect("valid");
+    let net = sns::compile(&random_spec(60, 0.1, 1).expect("valid"), 1.0 / 240.0).expect("valid");
     let batch = 16;
     let x = vec![0.3; net.input_names().len() * batch];
     let mut b16 = net.batch_state(batch);

@@ -75,6 +75,9 @@ pub enum SpecError {
         count: usize,
         max: usize,
     },
+    /// [`crate::Params`] whose vectors no longer match the network's shape.
+    #[error("the parameters do not match the network (a vector was resized)")]
+    ParamsShape,
     /// The file is empty (or only whitespace and comments).
     #[error("the file is empty")]
     EmptyFile,
@@ -111,6 +114,17 @@ impl SpecError {
             _ => None,
         }
     }
+}
+
+/// A request for a state a batch does not hold.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum StateError {
+    /// The index is not that of a state of the batch.
+    #[error("state {index} asked of a batch of {len} states")]
+    OutOfRange { index: usize, len: usize },
+    /// A state of another network (another shape).
+    #[error("a state of another network ({neurons} neurons, or another history; the batch's have {expected})")]
+    OtherNetwork { neurons: usize, expected: usize },
 }
 
 /// An error while reading or writing a network file.
@@ -167,6 +181,22 @@ pub enum CsvError {
         column: String,
         value: String,
     },
+    /// An input table with another number of columns than the network's inputs.
+    #[error("the input table has {width} columns, the network has {expected} inputs")]
+    WrongWidth { width: usize, expected: usize },
+    /// More steps asked than the input table has rows.
+    #[error("{steps} steps asked, the input table has only {rows} rows")]
+    TooFewRows { steps: usize, rows: usize },
+    /// An input table whose values do not fill `rows x width`.
+    #[error("the input table holds {values} values, not rows x width = {rows} x {width}")]
+    BadTable {
+        values: usize,
+        rows: usize,
+        width: usize,
+    },
+    /// Writing the recording failed.
+    #[error("cannot write the recording: {0}")]
+    Write(#[source] std::io::Error),
     /// Any other CSV syntax problem.
     #[error("{path}: {message}")]
     Syntax { path: PathBuf, message: String },

@@ -26,13 +26,16 @@
 //! assert!((s.h()[0] - 0.5 / 11.0).abs() < 1e-15);
 //! ```
 
+#[cfg(feature = "bench")]
+pub mod bench;
 pub mod error;
 pub mod io;
 pub mod network;
-pub mod random;
 pub mod spec;
 pub mod subnet;
 
-pub use error::{CsvError, FileError, ItemRef, SpecError};
-pub use network::{compile, delay_steps, BatchState, Network, State, Var};
+pub use error::{CsvError, FileError, ItemRef, SpecError, StateError};
+pub use network::{
+    compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Var,
+};
 pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};

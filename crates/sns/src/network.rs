@@ -1,136 +1,40 @@
 //! The compiled network and its step: the paper's Eqs 1-11 exactly as the
 //! README states them (the backward-Euler form that never divides by zero).
 //!
-//! [`compile`] validates a [`NetworkSpec`] once and lays it out as sparse
-//! rows (CSR). [`Network::step`] is infallible and allocation-free; all
-//! mutable data lives in a [`State`], so one network serves many states
-//! ([`Network::step_batch`] steps many at once, bit-identical to one by one).
+//! # Layout
+//!
+//! [`compile`] validates a [`NetworkSpec`] once and lays it out as one
+//! sparse matrix (CSR): row i lists the columns that feed neuron i, sorted,
+//! duplicates summed. Columns `0..n` are the neurons' outputs `y`, columns
+//! `n..n + inputs` are the external inputs `x`, so an input gain is just
+//! another entry of the row (its `w`, with `v = 0`). The numbers live in
+//! [`Params`] (per neuron, per entry, per modulatory entry); everything the
+//! step derives from them (`z0 = dt/(tau + dt)`, which rows have
+//! conductances, which neurons have tau = 0) is recomputed by
+//! [`Network::refresh`], which sorts the rows into classes so that each class
+//! is one branch-free loop: current-only rows (`g = 1`), rows with
+//! conductances, tau = 0 rows of either kind; rows longer than
+//! [`LONG_ROW`] entries sum in four interleaved partial sums. Modulated
+//! neurons (Eqs 7-11) are a further list.
+//!
+//! There is one kernel. A [`BatchState`] holds `len` independent states
+//! neuron-major (`v[i * len + k]` is neuron i of state k), so a row's sum
+//! runs across the batch in vector registers while its weights are read
+//! once; a [`State`] is a batch of one, and [`Network::step`] is
+//! [`Network::step_batch`] on it. Every state's arithmetic is the same in
+//! any batch size, so a state stepped alone and in a batch agree bit for bit.
 
 use std::collections::HashMap;
+use std::ops::Range;
 
-use crate::error::{ItemRef, SpecError};
+use crate::error::{ItemRef, SpecError, StateError};
 use crate::spec::NetworkSpec;
 
-/// A compiled, immutable network for one time step `dt`.
-#[derive(Debug, Clone)]
-pub struct Network {
-    dt: f64,
-    names: Vec<String>,
-    input_names: Vec<String>,
-    tau: Vec<f64>,
-    bias: Vec<f64>,
-    init: Vec<f64>,
-    /// Synapse rows: for neuron i, entries `syn_ptr[i]..syn_ptr[i+1]`.
-    syn_ptr: Vec<u32>,
-    syn_from: Vec<u32>,
-    syn_w: Vec<f64>,
-    syn_v: Vec<f64>,
-    /// Input rows: for neuron i, entries `in_ptr[i]..in_ptr[i+1]`.
-    in_ptr: Vec<u32>,
-    in_idx: Vec<u32>,
-    in_gain: Vec<f64>,
-    /// Neurons with a modulatory row, and their parameters.
-    mod_rows: Vec<ModRow>,
-    /// Modulatory entries: (history slot of the presynaptic neuron, weight).
-    mod_slot: Vec<u32>,
-    mod_w: Vec<f64>,
-    /// Neurons whose past outputs are kept (presynaptic to a modulatory link).
-    hist_neuron: Vec<u32>,
-    /// Depth of the output history (the largest delay in steps).
-    hist_depth: usize,
-    /// Per neuron: output factor applies (k > 0 and a row exists).
-    modulated: Vec<bool>,
-    /// Per neuron: no synapse of the row has a conductance (g = 1).
-    no_v: Vec<bool>,
-    /// Per neuron: dt / (tau + dt), the update weight when g = 1.
-    z0: Vec<f64>,
-    /// Per neuron, packed for the step's hot loop.
-    rows: Vec<Row>,
-}
-
-/// What the step needs of one neuron, in one place. The ranges index
-/// `syn_*` and `in_*`; `compile` makes them in bounds.
-#[derive(Debug, Clone, Copy)]
-struct Row {
-    syn: (u32, u32),
-    inp: (u32, u32),
-    bias: f64,
-    tau: f64,
-    z0: f64,
-    no_v: bool,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct ModRow {
-    neuron: u32,
-    start: u32,
-    end: u32,
-    k: f64,
-    divide: bool,
-    tau_m: f64,
-    beta: f64,
-    delay: usize,
-}
-
-/// The mutable state of one network: `h`, `y`, `a` per neuron, the output
-/// history that feeds delayed modulation, and the step counter.
-#[derive(Debug, Clone, PartialEq)]
-pub struct State {
-    h: Vec<f64>,
-    y: Vec<f64>,
-    a: Vec<f64>,
-    hist: Vec<f64>,
-    t: u64,
-}
-
-impl State {
-    /// Membrane states h_t (normalized).
-    pub fn h(&self) -> &[f64] {
-        &self.h
-    }
-    /// Outputs y_t.
-    pub fn y(&self) -> &[f64] {
-        &self.y
-    }
-    /// Modulation activities a_t.
-    pub fn a(&self) -> &[f64] {
-        &self.a
-    }
-    /// Steps taken since the initial state.
-    pub fn steps(&self) -> u64 {
-        self.t
-    }
-    /// True when every h, y and a is finite.
-    pub fn is_finite(&self) -> bool {
-        self.h
-            .iter()
-            .chain(&self.y)
-            .chain(&self.a)
-            .all(|v| v.is_finite())
-    }
-}
-
-/// Which variable a recording takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Var {
-    /// Output y.
-    Y,
-    /// Membrane state h.
-    H,
-    /// Modulation activity a.
-    A,
-}
-
-impl State {
-    /// The chosen variable for every neuron.
-    pub fn var(&self, var: Var) -> &[f64] {
-        match var {
-            Var::Y => &self.y,
-            Var::H => &self.h,
-            Var::A => &self.a,
-        }
-    }
-}
+/// Rows with more entries than this sum in four interleaved partial sums
+/// (entry e to partial sum e % 4, combined as `(s0 + s1) + (s2 + s3)`),
+/// which breaks the add dependency chain of long rows; shorter rows sum in
+/// entry order.
+pub const LONG_ROW: usize = 16;
 
 /// Most delayed output values a state keeps (presynaptic modulators x
 /// delay steps): 50 M values, 400 MB.
@@ -141,6 +45,121 @@ pub fn delay_steps(delay_s: f64, dt: f64) -> usize {
     ((delay_s / dt + 0.5).floor() as usize).max(1)
 }
 
+/// The numbers of a compiled network, in the layout the kernel reads.
+///
+/// Per neuron (spec order): `tau`, `bias`, `init`, `k`, `alpha`, `tau_m`,
+/// `beta`. Per row entry (see [`Network::row`]): `w` and `v`; an entry of
+/// an input column holds the input's gain in `w` and must keep `v = 0`.
+/// Per modulatory entry (see [`Network::mod_row`]): `wm`. Change them
+/// through [`Network::params_mut`] and call [`Network::refresh`] before the
+/// next step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// Membrane time constant (s, >= 0).
+    pub tau: Vec<f64>,
+    /// Bias b.
+    pub bias: Vec<f64>,
+    /// Initial membrane state h_0 (used by [`Network::state`]).
+    pub init: Vec<f64>,
+    /// Modulation strength k (>= 0).
+    pub k: Vec<f64>,
+    /// Modulation exponent, +1 or -1.
+    pub alpha: Vec<i64>,
+    /// Modulation time constant tau_m (s, > 0).
+    pub tau_m: Vec<f64>,
+    /// Modulation decay ratio beta in [0, 1].
+    pub beta: Vec<f64>,
+    /// Numerator weight of each row entry (W, or G for an input column).
+    pub w: Vec<f64>,
+    /// Conductance of each row entry (V, >= 0; 0 for input columns).
+    pub v: Vec<f64>,
+    /// Weight of each modulatory entry (Wm, >= 0).
+    pub wm: Vec<f64>,
+}
+
+/// One row of the matrix: the columns feeding a neuron and where their
+/// entries sit in [`Params::w`] and [`Params::v`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RowView<'a> {
+    /// Sorted columns: `< n` a neuron's output, `>= n` input `col - n`.
+    pub cols: &'a [u32],
+    /// Indices of the entries in [`Params::w`] / [`Params::v`].
+    pub entries: Range<usize>,
+}
+
+/// The modulatory row of a neuron (Eq 7).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModRowView<'a> {
+    /// Presynaptic neurons, sorted.
+    pub from: &'a [u32],
+    /// Indices of the entries in [`Params::wm`].
+    pub entries: Range<usize>,
+    /// The delay d in steps (>= 1; meaningful only for a non-empty row).
+    pub delay: usize,
+}
+
+/// What the kernel needs of one row, packed.
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    neuron: u32,
+    start: u32,
+    end: u32,
+    bias: f64,
+    /// z0 (current-only rows) or tau (rows with conductances).
+    p: f64,
+    /// 1 - z0 (current-only rows).
+    q: f64,
+}
+
+/// What the kernel needs of one modulated neuron, packed.
+#[derive(Debug, Clone, Copy)]
+struct ModRow {
+    neuron: u32,
+    start: u32,
+    end: u32,
+    delay: u32,
+    tau_m: f64,
+    beta: f64,
+    k: f64,
+    /// alpha = -1.
+    divide: bool,
+    /// k > 0: the output is scaled.
+    scaled: bool,
+}
+
+/// Number of row classes: (conductances?, tau = 0?, long?).
+const CLASSES: usize = 8;
+
+fn class_of(v: bool, instant: bool, long: bool) -> usize {
+    v as usize | (instant as usize) << 1 | (long as usize) << 2
+}
+
+/// A compiled network for one time step `dt`.
+#[derive(Debug, Clone)]
+pub struct Network {
+    dt: f64,
+    names: Vec<String>,
+    input_names: Vec<String>,
+    params: Params,
+    /// CSR rows over columns `[y; x]`.
+    row_ptr: Vec<u32>,
+    col: Vec<u32>,
+    synapses: usize,
+    /// Modulatory rows: presynaptic neuron and its history slot per entry.
+    mod_ptr: Vec<u32>,
+    mod_from: Vec<u32>,
+    mod_slot: Vec<u32>,
+    /// Per neuron: delay in steps (1 where there is no modulatory row).
+    delay: Vec<u32>,
+    /// Neurons whose past outputs are kept (presynaptic to a modulatory link).
+    hist_neuron: Vec<u32>,
+    /// Depth of the output history (the largest delay in steps, 0 without modulation).
+    hist_depth: usize,
+    // Derived by `refresh`:
+    classes: [Vec<Row>; CLASSES],
+    mods: Vec<ModRow>,
+}
+
 /// Validates `spec` and compiles it for time step `dt` (s).
 pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     if !(dt.is_finite() && dt > 0.0) {
@@ -148,11 +167,15 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     }
     spec.validate()?;
     let n = spec.neurons.len();
+    let input_names: Vec<String> = spec.input_names().iter().map(|s| s.to_string()).collect();
+    let nin = input_names.len();
     let max = u32::MAX as usize;
     for (what, count) in [
-        ("neurons", n),
-        ("synapses", spec.synapses.len()),
-        ("inputs", spec.inputs.len()),
+        ("neurons and inputs", n + nin),
+        (
+            "synapses and inputs",
+            spec.synapses.len() + spec.inputs.len(),
+        ),
         ("modulatory links", spec.modulatory.len()),
     ] {
         if count > max {
@@ -165,77 +188,74 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         .enumerate()
         .map(|(i, s)| (s.name.as_str(), i))
         .collect();
-    let input_names: Vec<String> = spec.input_names().iter().map(|s| s.to_string()).collect();
     let input_index: HashMap<&str, usize> = input_names
         .iter()
         .enumerate()
         .map(|(i, s)| (s.as_str(), i))
         .collect();
 
-    // Synapses: sum duplicates, keep rows sorted by presynaptic index.
+    // Rows over [y; x]: synapses, then inputs as columns n + m; sorted by
+    // column (stable, so duplicates are summed in file order).
     let mut rows: Vec<Vec<(u32, f64, f64)>> = vec![Vec::new(); n];
     for s in &spec.synapses {
         let (to, from) = (index[s.to.as_str()], index[s.from.as_str()] as u32);
         rows[to].push((from, s.w, s.v));
     }
-    let (mut syn_ptr, mut syn_from, mut syn_w, mut syn_v) = (vec![0u32], vec![], vec![], vec![]);
+    for s in &spec.inputs {
+        let (to, m) = (index[s.to.as_str()], input_index[s.name.as_str()]);
+        rows[to].push(((n + m) as u32, s.gain, 0.0));
+    }
+    let (mut row_ptr, mut col, mut w, mut v) = (vec![0u32], vec![], vec![], vec![]);
     for row in &mut rows {
-        // Stable sort keeps file order among duplicates, which are summed.
         row.sort_by_key(|e| e.0);
-        for &(f, w, v) in row.iter() {
-            if syn_from.len() > *syn_ptr.last().unwrap_or(&0) as usize
-                && syn_from.last() == Some(&f)
-            {
-                *syn_w.last_mut().expect("non-empty") += w;
-                *syn_v.last_mut().expect("non-empty") += v;
+        let start = col.len();
+        for &(c, wc, vc) in row.iter() {
+            if col.len() > start && col.last() == Some(&c) {
+                *w.last_mut().expect("non-empty") += wc;
+                *v.last_mut().expect("non-empty") += vc;
             } else {
-                syn_from.push(f);
-                syn_w.push(w);
-                syn_v.push(v);
+                col.push(c);
+                w.push(wc);
+                v.push(vc);
             }
         }
-        syn_ptr.push(syn_from.len() as u32);
+        row_ptr.push(col.len() as u32);
     }
-
-    let mut in_rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
-    for s in &spec.inputs {
-        let (to, idx) = (index[s.to.as_str()], input_index[s.name.as_str()] as u32);
-        match in_rows[to].iter_mut().find(|e| e.0 == idx) {
-            Some(e) => e.1 += s.gain,
-            None => in_rows[to].push((idx, s.gain)),
-        }
-    }
-    let (mut in_ptr, mut in_idx, mut in_gain) = (vec![0u32], vec![], vec![]);
-    for row in &in_rows {
-        for &(i, g) in row {
-            in_idx.push(i);
-            in_gain.push(g);
-        }
-        in_ptr.push(in_idx.len() as u32);
-    }
+    let synapses = col.iter().filter(|&&c| (c as usize) < n).count();
 
     // Modulatory rows: presynaptic neurons get history slots.
-    let mut mrows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let mut mrows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
     for m in &spec.modulatory {
-        let (to, from) = (index[m.to.as_str()], index[m.from.as_str()]);
-        match mrows[to].iter_mut().find(|e| e.0 == from) {
-            Some(e) => e.1 += m.weight,
-            None => mrows[to].push((from, m.weight)),
-        }
+        let (to, from) = (index[m.to.as_str()], index[m.from.as_str()] as u32);
+        mrows[to].push((from, m.weight));
     }
-    let mut slot_of: HashMap<usize, u32> = HashMap::new();
+    let mut slot_of: HashMap<u32, u32> = HashMap::new();
     let mut hist_neuron = Vec::new();
-    let (mut mod_rows, mut mod_slot, mut mod_w) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut mod_ptr, mut mod_from, mut mod_slot, mut wm) = (vec![0u32], vec![], vec![], vec![]);
+    let mut delay = vec![1u32; n];
     let mut hist_depth = 0;
-    let mut modulated = vec![false; n];
     for (i, row) in mrows.iter_mut().enumerate() {
+        row.sort_by_key(|e| e.0);
+        let start = mod_from.len();
+        for &(from, wt) in row.iter() {
+            if mod_from.len() > start && mod_from.last() == Some(&from) {
+                *wm.last_mut().expect("non-empty") += wt;
+                continue;
+            }
+            let slot = *slot_of.entry(from).or_insert_with(|| {
+                hist_neuron.push(from);
+                (hist_neuron.len() - 1) as u32
+            });
+            mod_from.push(from);
+            mod_slot.push(slot);
+            wm.push(wt);
+        }
+        mod_ptr.push(mod_from.len() as u32);
         if row.is_empty() {
             continue;
         }
-        row.sort_by_key(|e| e.0);
         let s = &spec.neurons[i];
-        let m = &spec.modulation;
-        let delay_s = s.delay.unwrap_or(m.delay);
+        let delay_s = s.delay.unwrap_or(spec.modulation.delay);
         let steps = (delay_s / dt + 0.5).floor();
         if steps > MAX_HISTORY as f64 {
             return Err(SpecError::DelayTooLong {
@@ -250,30 +270,10 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
                 max: MAX_HISTORY,
             });
         }
-        let delay = delay_steps(delay_s, dt);
-        hist_depth = hist_depth.max(delay);
-        let start = mod_slot.len() as u32;
-        for &(from, w) in row.iter() {
-            let slot = *slot_of.entry(from).or_insert_with(|| {
-                hist_neuron.push(from as u32);
-                (hist_neuron.len() - 1) as u32
-            });
-            mod_slot.push(slot);
-            mod_w.push(w);
-        }
-        modulated[i] = s.k > 0.0;
-        mod_rows.push(ModRow {
-            neuron: i as u32,
-            start,
-            end: mod_slot.len() as u32,
-            k: s.k,
-            divide: s.alpha == -1,
-            tau_m: s.tau_m.unwrap_or(m.tau_m),
-            beta: s.beta.unwrap_or(m.beta),
-            delay,
-        });
+        let d = delay_steps(delay_s, dt);
+        hist_depth = hist_depth.max(d);
+        delay[i] = d as u32;
     }
-
     if hist_neuron.len().saturating_mul(hist_depth) > MAX_HISTORY {
         return Err(SpecError::TooLarge {
             what: "delayed output values to keep (presynaptic modulators x delay steps)",
@@ -281,104 +281,46 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
             max: MAX_HISTORY,
         });
     }
-    let no_v: Vec<bool> = (0..n)
-        .map(|i| {
-            syn_v[syn_ptr[i] as usize..syn_ptr[i + 1] as usize]
-                .iter()
-                .all(|&v| v == 0.0)
-        })
-        .collect();
-    let z0: Vec<f64> = spec.neurons.iter().map(|s| dt / (s.tau + dt)).collect();
-    let rows = (0..n)
-        .map(|i| Row {
-            syn: (syn_ptr[i], syn_ptr[i + 1]),
-            inp: (in_ptr[i], in_ptr[i + 1]),
-            bias: spec.neurons[i].bias,
-            tau: spec.neurons[i].tau,
-            z0: z0[i],
-            no_v: no_v[i],
-        })
-        .collect();
-    Ok(Network {
-        dt,
-        names: spec.neurons.iter().map(|s| s.name.clone()).collect(),
-        input_names,
+    let m = &spec.modulation;
+    let params = Params {
         tau: spec.neurons.iter().map(|s| s.tau).collect(),
         bias: spec.neurons.iter().map(|s| s.bias).collect(),
         init: spec.neurons.iter().map(|s| s.init).collect(),
-        in_ptr,
-        in_idx,
-        in_gain,
-        mod_rows,
+        k: spec.neurons.iter().map(|s| s.k).collect(),
+        alpha: spec.neurons.iter().map(|s| s.alpha).collect(),
+        tau_m: spec
+            .neurons
+            .iter()
+            .map(|s| s.tau_m.unwrap_or(m.tau_m))
+            .collect(),
+        beta: spec
+            .neurons
+            .iter()
+            .map(|s| s.beta.unwrap_or(m.beta))
+            .collect(),
+        w,
+        v,
+        wm,
+    };
+    let mut net = Network {
+        dt,
+        names: spec.neurons.iter().map(|s| s.name.clone()).collect(),
+        input_names,
+        params,
+        row_ptr,
+        col,
+        synapses,
+        mod_ptr,
+        mod_from,
         mod_slot,
-        mod_w,
+        delay,
         hist_neuron,
         hist_depth,
-        modulated,
-        no_v,
-        z0,
-        rows,
-        syn_ptr,
-        syn_from,
-        syn_w,
-        syn_v,
-    })
-}
-
-/// Partial sums per synapse row (see [`row_sums`]).
-const LANES: usize = 4;
-/// `(sum w y, sum v y)` over one synapse row, in [`LANES`] interleaved
-/// partial sums (synapse p to lane p % LANES, combined in a fixed order),
-/// which breaks the floating-point add dependency chain. With `V = false`
-/// the conductances are skipped (they are all zero). [`Network::step_batch`]
-/// follows the same order.
-///
-/// # Safety
-/// Every entry of `from` must be `< y.len()` (true of the rows `compile`
-/// builds, whose entries are neuron indices, with `y` a state of the same
-/// network).
-#[inline(always)]
-unsafe fn row_sums<const V: bool>(from: &[u32], w: &[f64], v: &[f64], y: &[f64]) -> (f64, f64) {
-    let n = from.len();
-    assert!(w.len() == n && v.len() == n);
-    debug_assert!(from.iter().all(|&j| (j as usize) < y.len()));
-    let mut wy = [0.0; LANES];
-    let mut vy = [0.0; LANES];
-    // SAFETY (every `get_unchecked` below): `e < n`, the common length of
-    // `from`, `w` and `v` (asserted above), and `from[e] < y.len()` (the
-    // caller's contract).
-    let term = |e: usize| unsafe {
-        let yj = *y.get_unchecked(*from.get_unchecked(e) as usize);
-        (
-            *w.get_unchecked(e) * yj,
-            if V { *v.get_unchecked(e) * yj } else { 0.0 },
-        )
+        classes: Default::default(),
+        mods: Vec::new(),
     };
-    let mut e = 0;
-    while e + LANES <= n {
-        for l in 0..LANES {
-            let (a, b) = term(e + l);
-            wy[l] += a;
-            if V {
-                vy[l] += b;
-            }
-        }
-        e += LANES;
-    }
-    for l in 0..n - e {
-        let (a, b) = term(e + l);
-        wy[l] += a;
-        if V {
-            vy[l] += b;
-        }
-    }
-    (combine(&wy), combine(&vy))
-}
-
-/// The fixed combination order of the lane sums.
-#[inline]
-fn combine(acc: &[f64; LANES]) -> f64 {
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
+    net.refresh()?;
+    Ok(net)
 }
 
 #[inline]
@@ -386,42 +328,239 @@ fn clip01(h: f64) -> f64 {
     h.clamp(0.0, 1.0)
 }
 
-/// Eqs 2-5 for one neuron: the new membrane state from `h_{t-1}`, the
-/// numerator `num = b + W y + G x` and the conductance sum `vy = V y`.
-/// Without conductances (`no_v`, g = 1) the weight `z0 = dt/(tau + dt)` is
-/// precomputed; with them, `(1 - z) h + z num/g` with `z = dt g/(tau + dt g)`
-/// is evaluated as `(tau h + dt num)/(tau + dt g)`, one division (tau = 0
-/// gives `num/g`).
-#[inline(always)]
-fn eq5(h: f64, num: f64, vy: f64, no_v: bool, tau: f64, z0: f64, dt: f64) -> f64 {
-    if no_v {
-        (1.0 - z0) * h + z0 * num
-    } else {
-        let g = 1.0 + vy;
-        (tau * h + dt * num) / (tau + dt * g)
-    }
-}
-
 /// Eqs 8-11 for one neuron: the new modulation activity from `a_{t-1}` and
 /// `u_t`. `(1 - z~) a + z~ u~` with `u~ = u/c` and `z~ = dt c/(tau_m + dt c)`
 /// is evaluated as `(tau_m a + dt u)/(tau_m + dt c)`: one division and no
 /// 0/0 at u = 0; with beta = 0 and u = 0 (c = 0) `a` is returned unchanged.
-#[inline]
+#[inline(always)]
 fn modulation_update(a: f64, u: f64, tau_m: f64, beta: f64, dt: f64) -> f64 {
     let c = beta + (1.0 - beta) * u;
+    let next = (tau_m * a + dt * u) / (tau_m + dt * c);
     if c == 0.0 {
-        return a; // beta = 0 and u = 0: z~ = 0, a holds exactly
+        a // beta = 0 and u = 0: z~ = 0, a holds exactly
+    } else {
+        next
     }
-    (tau_m * a + dt * u) / (tau_m + dt * c)
 }
 
 /// Eq 6: the output factor `(1 + k a)^alpha`.
-#[inline]
+#[inline(always)]
 fn output_factor(k: f64, a: f64, divide: bool) -> f64 {
+    let f = 1.0 + k * a;
     if divide {
-        1.0 / (1.0 + k * a)
+        1.0 / f
     } else {
-        1.0 + k * a
+        f
+    }
+}
+
+/// Eqs 2-5 for one neuron of a row class: the new membrane state from
+/// `h_{t-1}`, the numerator `num = b + W y + G x` and the conductance sum
+/// `vy = V y` (g = 1 + vy). Current-only rows: `(1 - z0) h + z0 num`; with
+/// conductances `(1 - z) h + z num/g`, `z = dt g/(tau + dt g)`, evaluated as
+/// `(tau h + dt num)/(tau + dt g)`; tau = 0: `num/g`.
+#[inline(always)]
+fn eq5<const V: bool, const INSTANT: bool>(h: f64, num: f64, vy: f64, r: &Row, dt: f64) -> f64 {
+    match (V, INSTANT) {
+        (false, false) => r.q * h + r.p * num,
+        (true, false) => (r.p * h + dt * num) / (r.p + dt * (1.0 + vy)),
+        (false, true) => num,
+        (true, true) => num / (1.0 + vy),
+    }
+}
+
+/// Row sums `(b + sum w u, sum v u)` for states `k0..k0 + C` of a batch of
+/// `nb`, `u` neuron-major over the columns. Short rows sum in entry order
+/// from `b`; long rows (`LONG`) in four partial sums from 0 (entry e to sum
+/// e % 4), `b + ((s0 + s1) + (s2 + s3))`, the same order for every `C`.
+#[inline(always)]
+fn row_sums<const C: usize, const V: bool, const LONG: bool>(
+    cols: &[u32],
+    w: &[f64],
+    v: &[f64],
+    u: &[f64],
+    nb: usize,
+    k0: usize,
+    bias: f64,
+) -> ([f64; C], [f64; C]) {
+    let at = |j: u32| &u[j as usize * nb + k0..][..C];
+    if !LONG {
+        let mut num = [bias; C];
+        let mut vy = [0.0; C];
+        for ((&j, &wj), &vj) in cols.iter().zip(w).zip(v) {
+            let y = at(j);
+            for c in 0..C {
+                num[c] += wj * y[c];
+                if V {
+                    vy[c] += vj * y[c];
+                }
+            }
+        }
+        return (num, vy);
+    }
+    let mut wl = [[0.0; C]; 4];
+    let mut vl = [[0.0; C]; 4];
+    if C == 1 {
+        // One state: the four partial sums interleaved, for instruction-level parallelism.
+        let mut e = 0;
+        let len = cols.len();
+        while e + 4 <= len {
+            for l in 0..4 {
+                let y = at(cols[e + l]);
+                wl[l][0] += w[e + l] * y[0];
+                if V {
+                    vl[l][0] += v[e + l] * y[0];
+                }
+            }
+            e += 4;
+        }
+        for l in 0..len - e {
+            let y = at(cols[e + l]);
+            wl[l][0] += w[e + l] * y[0];
+            if V {
+                vl[l][0] += v[e + l] * y[0];
+            }
+        }
+    } else {
+        // Several states: one partial sum at a time, the states in lanes.
+        for l in 0..4 {
+            let (wl, vl) = (&mut wl[l], &mut vl[l]);
+            for ((&j, &wj), &vj) in cols.iter().zip(w).zip(v).skip(l).step_by(4) {
+                let y = at(j);
+                for c in 0..C {
+                    wl[c] += wj * y[c];
+                    if V {
+                        vl[c] += vj * y[c];
+                    }
+                }
+            }
+        }
+    }
+    let mut num = [0.0; C];
+    let mut vy = [0.0; C];
+    for c in 0..C {
+        num[c] = bias + ((wl[0][c] + wl[1][c]) + (wl[2][c] + wl[3][c]));
+        vy[c] = (vl[0][c] + vl[1][c]) + (vl[2][c] + vl[3][c]);
+    }
+    (num, vy)
+}
+
+/// States per chunk of the batch kernel (held in vector registers).
+const CHUNK: usize = 8;
+
+/// Eqs 2-5 for every row of one class, every state of the batch.
+#[inline(always)]
+fn class_rows<const V: bool, const INSTANT: bool, const LONG: bool>(
+    rows: &[Row],
+    col: &[u32],
+    p: &Params,
+    u: &[f64],
+    h: &mut [f64],
+    nb: usize,
+    dt: f64,
+) {
+    for r in rows {
+        let (s, e) = (r.start as usize, r.end as usize);
+        let (cols, w, v) = (&col[s..e], &p.w[s..e], &p.v[s..e]);
+        let h = &mut h[r.neuron as usize * nb..][..nb];
+        let mut k0 = 0;
+        while k0 + CHUNK <= nb {
+            let (num, vy) = row_sums::<CHUNK, V, LONG>(cols, w, v, u, nb, k0, r.bias);
+            for c in 0..CHUNK {
+                h[k0 + c] = eq5::<V, INSTANT>(h[k0 + c], num[c], vy[c], r, dt);
+            }
+            k0 += CHUNK;
+        }
+        while k0 < nb {
+            let (num, vy) = row_sums::<1, V, LONG>(cols, w, v, u, nb, k0, r.bias);
+            h[k0] = eq5::<V, INSTANT>(h[k0], num[0], vy[0], r, dt);
+            k0 += 1;
+        }
+    }
+}
+
+/// Eqs 7-11 for one modulated neuron, states `k0..k0 + C`.
+#[inline(always)]
+fn mod_chunk<const C: usize>(
+    net: &Network,
+    r: &ModRow,
+    hist: &[f64],
+    a: &mut [f64],
+    at: usize,
+    nb: usize,
+    k0: usize,
+) {
+    let depth = net.hist_depth;
+    let mut u = [0.0; C];
+    let (s, e) = (r.start as usize, r.end as usize);
+    for (&slot, &wm) in net.mod_slot[s..e].iter().zip(&net.params.wm[s..e]) {
+        let past = &hist[(slot as usize * depth + at) * nb + k0..][..C];
+        for c in 0..C {
+            u[c] += wm * past[c];
+        }
+    }
+    for c in 0..C {
+        a[k0 + c] = modulation_update(a[k0 + c], u[c], r.tau_m, r.beta, net.dt);
+    }
+}
+
+/// The step of every state of a batch: the one kernel.
+#[inline(always)]
+fn kernel(net: &Network, b: &mut BatchState, x: &[f64]) {
+    let (nb, n, nin) = (b.len, net.len(), net.input_names.len());
+    let dt = net.dt;
+    // x_t into the input columns, neuron-major.
+    for m in 0..nin {
+        let dst = &mut b.u[(n + m) * nb..][..nb];
+        for (k, d) in dst.iter_mut().enumerate() {
+            *d = x[k * nin + m];
+        }
+    }
+    // Eqs 2-5 from y_{t-1}: every row class, one loop each.
+    let (u, h, p, col) = (&b.u[..], &mut b.h[..], &net.params, &net.col[..]);
+    let c = &net.classes;
+    class_rows::<false, false, false>(&c[class_of(false, false, false)], col, p, u, h, nb, dt);
+    class_rows::<true, false, false>(&c[class_of(true, false, false)], col, p, u, h, nb, dt);
+    class_rows::<false, true, false>(&c[class_of(false, true, false)], col, p, u, h, nb, dt);
+    class_rows::<true, true, false>(&c[class_of(true, true, false)], col, p, u, h, nb, dt);
+    class_rows::<false, false, true>(&c[class_of(false, false, true)], col, p, u, h, nb, dt);
+    class_rows::<true, false, true>(&c[class_of(true, false, true)], col, p, u, h, nb, dt);
+    class_rows::<false, true, true>(&c[class_of(false, true, true)], col, p, u, h, nb, dt);
+    class_rows::<true, true, true>(&c[class_of(true, true, true)], col, p, u, h, nb, dt);
+    // Eqs 7-11: u_t from y_{t-d}, kept at slot (t - d) mod depth.
+    let depth = net.hist_depth;
+    for r in &net.mods {
+        let at = (b.t as usize + 1 + depth - r.delay as usize) % depth;
+        let a = &mut b.a[r.neuron as usize * nb..][..nb];
+        let mut k0 = 0;
+        while k0 + CHUNK <= nb {
+            mod_chunk::<CHUNK>(net, r, &b.hist, a, at, nb, k0);
+            k0 += CHUNK;
+        }
+        while k0 < nb {
+            mod_chunk::<1>(net, r, &b.hist, a, at, nb, k0);
+            k0 += 1;
+        }
+    }
+    // Eqs 1 and 6.
+    let y = &mut b.u[..n * nb];
+    for (y, &h) in y.iter_mut().zip(&b.h) {
+        *y = clip01(h);
+    }
+    for r in net.mods.iter().filter(|r| r.scaled) {
+        let i = r.neuron as usize;
+        let (y, a) = (&mut y[i * nb..][..nb], &b.a[i * nb..][..nb]);
+        for (y, &a) in y.iter_mut().zip(a) {
+            *y *= output_factor(r.k, a, r.divide);
+        }
+    }
+    b.t += 1;
+    if depth > 0 {
+        let at = b.t as usize % depth;
+        for (slot, &j) in net.hist_neuron.iter().enumerate() {
+            let src = &b.u[j as usize * nb..][..nb];
+            b.hist[(slot * depth + at) * nb..][..nb].copy_from_slice(src);
+        }
     }
 }
 
@@ -454,236 +593,307 @@ impl Network {
     pub fn input_index(&self, name: &str) -> Option<usize> {
         self.input_names.iter().position(|n| n == name)
     }
-    /// Number of synapse entries after merging duplicates.
+    /// Number of synapse entries after merging duplicates (input columns not counted).
     pub fn synapse_count(&self) -> usize {
-        self.syn_from.len()
+        self.synapses
+    }
+
+    /// The parameters the kernel reads.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Mutable parameters; call [`Network::refresh`] after changing them
+    /// (the step reads the values `refresh` derived).
+    pub fn params_mut(&mut self) -> &mut Params {
+        &mut self.params
+    }
+
+    /// Row `i` of the matrix (the columns feeding neuron i).
+    ///
+    /// Panics if `i >= self.len()`.
+    pub fn row(&self, i: usize) -> RowView<'_> {
+        let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
+        RowView {
+            cols: &self.col[s..e],
+            entries: s..e,
+        }
+    }
+    /// The entry of synapse `from -> to` (neuron indices), if it exists.
+    pub fn synapse_entry(&self, from: usize, to: usize) -> Option<usize> {
+        let r = self.row(to);
+        let c = u32::try_from(from)
+            .ok()
+            .filter(|&c| (c as usize) < self.len())?;
+        r.cols.binary_search(&c).ok().map(|e| r.entries.start + e)
+    }
+    /// The entry of input `input` into neuron `to`, if it exists.
+    pub fn input_entry(&self, input: usize, to: usize) -> Option<usize> {
+        if input >= self.input_names.len() {
+            return None;
+        }
+        let r = self.row(to);
+        let c = u32::try_from(self.len() + input).ok()?;
+        r.cols.binary_search(&c).ok().map(|e| r.entries.start + e)
+    }
+    /// The modulatory row of neuron `i` (empty when it is not modulated).
+    ///
+    /// Panics if `i >= self.len()`.
+    pub fn mod_row(&self, i: usize) -> ModRowView<'_> {
+        let (s, e) = (self.mod_ptr[i] as usize, self.mod_ptr[i + 1] as usize);
+        ModRowView {
+            from: &self.mod_from[s..e],
+            entries: s..e,
+            delay: self.delay[i] as usize,
+        }
+    }
+
+    /// Checks the parameters and recomputes every value the step derives
+    /// from them: `z0 = dt/(tau + dt)` and `1 - z0`, the row classes
+    /// (conductances or not, tau = 0 or not), and the packed rows of
+    /// modulated neurons. O(neurons + entries); allocates only when a class
+    /// grows. Training calls it after each parameter update.
+    ///
+    /// Errors name the neuron or entry and the value that breaks a rule of
+    /// the network format; the network is then left unchanged for stepping
+    /// (its parameters hold the refused values until fixed).
+    pub fn refresh(&mut self) -> Result<(), SpecError> {
+        self.check_params()?;
+        let (p, dt, n) = (&self.params, self.dt, self.names.len());
+        for c in &mut self.classes {
+            c.clear();
+        }
+        for i in 0..n {
+            let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
+            let has_v = p.v[s..e].iter().any(|&v| v != 0.0);
+            let (tau, instant) = (p.tau[i], p.tau[i] == 0.0);
+            let z0 = dt / (tau + dt);
+            self.classes[class_of(has_v, instant, e - s > LONG_ROW)].push(Row {
+                neuron: i as u32,
+                start: s as u32,
+                end: e as u32,
+                bias: p.bias[i],
+                p: if has_v { tau } else { z0 },
+                q: 1.0 - z0,
+            });
+        }
+        self.mods.clear();
+        for i in 0..n {
+            let (s, e) = (self.mod_ptr[i], self.mod_ptr[i + 1]);
+            if s == e {
+                continue;
+            }
+            self.mods.push(ModRow {
+                neuron: i as u32,
+                start: s,
+                end: e,
+                delay: self.delay[i],
+                tau_m: p.tau_m[i],
+                beta: p.beta[i],
+                k: p.k[i],
+                divide: p.alpha[i] == -1,
+                scaled: p.k[i] > 0.0,
+            });
+        }
+        Ok(())
+    }
+
+    fn check_params(&self) -> Result<(), SpecError> {
+        let p = &self.params;
+        let n = self.names.len();
+        let shape_ok = [&p.tau, &p.bias, &p.init, &p.k, &p.tau_m, &p.beta]
+            .iter()
+            .all(|v| v.len() == n)
+            && p.alpha.len() == n
+            && p.w.len() == self.col.len()
+            && p.v.len() == self.col.len()
+            && p.wm.len() == self.mod_from.len();
+        if !shape_ok {
+            return Err(SpecError::ParamsShape);
+        }
+        let bad = |item: ItemRef, field: &'static str, value: f64, rule: &'static str| {
+            SpecError::InvalidValue {
+                item,
+                field,
+                value,
+                rule: if value.is_finite() {
+                    rule
+                } else {
+                    "must be finite"
+                },
+            }
+        };
+        for i in 0..n {
+            let item = || ItemRef {
+                kind: "neuron",
+                index: i,
+                label: self.names[i].clone(),
+            };
+            let checks = [
+                ("tau", p.tau[i], p.tau[i] >= 0.0, "must be >= 0 s"),
+                ("bias", p.bias[i], true, "must be finite"),
+                ("init", p.init[i], true, "must be finite"),
+                ("k", p.k[i], p.k[i] >= 0.0, "must be >= 0"),
+                ("tau_m", p.tau_m[i], p.tau_m[i] > 0.0, "must be > 0 s"),
+                (
+                    "beta",
+                    p.beta[i],
+                    (0.0..=1.0).contains(&p.beta[i]),
+                    "must be in [0, 1]",
+                ),
+            ];
+            for (field, value, ok, rule) in checks {
+                if !(value.is_finite() && ok) {
+                    return Err(bad(item(), field, value, rule));
+                }
+            }
+            if p.alpha[i] != 1 && p.alpha[i] != -1 {
+                return Err(bad(item(), "alpha", p.alpha[i] as f64, "must be +1 or -1"));
+            }
+            for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                let c = self.col[e] as usize;
+                let (kind, from, vrule, vok) = if c < n {
+                    ("synapse", &self.names[c], "must be >= 0", p.v[e] >= 0.0)
+                } else {
+                    (
+                        "input",
+                        &self.input_names[c - n],
+                        "must be 0 (an input has no conductance)",
+                        p.v[e] == 0.0,
+                    )
+                };
+                let item = || ItemRef {
+                    kind,
+                    index: e,
+                    label: format!("{from} -> {}", self.names[i]),
+                };
+                if !p.w[e].is_finite() {
+                    return Err(bad(item(), if c < n { "w" } else { "gain" }, p.w[e], ""));
+                }
+                if !(p.v[e].is_finite() && vok) {
+                    return Err(bad(item(), "v", p.v[e], vrule));
+                }
+            }
+            for e in self.mod_ptr[i] as usize..self.mod_ptr[i + 1] as usize {
+                if !(p.wm[e].is_finite() && p.wm[e] >= 0.0) {
+                    let item = ItemRef {
+                        kind: "modulatory",
+                        index: e,
+                        label: format!(
+                            "{} -> {}",
+                            self.names[self.mod_from[e] as usize], self.names[i]
+                        ),
+                    };
+                    return Err(bad(item, "weight", p.wm[e], "must be >= 0"));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The initial state: h_0 = init, y_0 = clip(h_0, 0, 1), a_0 = 0, and
     /// y_s = y_0 for every s <= 0 in the modulation history.
     pub fn state(&self) -> State {
-        let y: Vec<f64> = self.init.iter().map(|&h| clip01(h)).collect();
-        let mut hist = vec![0.0; self.hist_neuron.len() * self.hist_depth];
-        for (slot, &j) in self.hist_neuron.iter().enumerate() {
-            hist[slot * self.hist_depth..(slot + 1) * self.hist_depth].fill(y[j as usize]);
-        }
-        State {
-            h: self.init.clone(),
-            y,
-            a: vec![0.0; self.len()],
-            hist,
-            t: 0,
-        }
-    }
-
-    /// One step t-1 -> t with inputs `x` (one value per [`Network::input_names`]).
-    ///
-    /// Panics only if `x.len()` differs from the number of inputs (a
-    /// programming error, like an out-of-bounds index).
-    pub fn step(&self, s: &mut State, x: &[f64]) {
-        assert_eq!(
-            x.len(),
-            self.input_names.len(),
-            "Network::step: {} inputs given, the network has {}",
-            x.len(),
-            self.input_names.len()
-        );
-        let dt = self.dt;
-        // Eqs 2-5 for every neuron, from y_{t-1}; y is rewritten below.
-        assert!(
-            s.h.len() == self.len()
-                && s.y.len() == self.len()
-                && s.hist.len() == self.hist_neuron.len() * self.hist_depth,
-            "Network::step: a state of another network"
-        );
-        let y = &s.y;
-        for (h, row) in s.h.iter_mut().zip(&self.rows) {
-            let (a, b) = (row.syn.0 as usize, row.syn.1 as usize);
-            let (c, d) = (row.inp.0 as usize, row.inp.1 as usize);
-            // SAFETY: `compile` makes every row's ranges lie within `syn_*`
-            // and `in_*`, every `syn_from` entry a neuron index (< y.len(),
-            // asserted above) and every `in_idx` entry an input index
-            // (< x.len(), asserted above).
-            let (from, w, v, idx, gain) = unsafe {
-                (
-                    self.syn_from.get_unchecked(a..b),
-                    self.syn_w.get_unchecked(a..b),
-                    self.syn_v.get_unchecked(a..b),
-                    self.in_idx.get_unchecked(c..d),
-                    self.in_gain.get_unchecked(c..d),
-                )
-            };
-            // SAFETY: as above, `from` holds neuron indices of this network.
-            let (wy, vy) = unsafe {
-                if row.no_v {
-                    row_sums::<false>(from, w, v, y)
-                } else {
-                    row_sums::<true>(from, w, v, y)
-                }
-            };
-            let mut num = row.bias + wy;
-            for (&m, &g) in idx.iter().zip(gain) {
-                num += g * unsafe { *x.get_unchecked(m as usize) };
-            }
-            *h = eq5(*h, num, vy, row.no_v, row.tau, row.z0, dt);
-        }
-        // Eqs 7-11: u_t from the delayed outputs y_{t-d}, stored at (t - d) mod depth
-        // (a row exists only when depth >= 1).
-        let depth = self.hist_depth;
-        for r in &self.mod_rows {
-            let mut u = 0.0;
-            let at = (s.t as usize + 1 + depth - r.delay) % depth;
-            for e in r.start as usize..r.end as usize {
-                u += self.mod_w[e] * s.hist[self.mod_slot[e] as usize * depth + at];
-            }
-            let i = r.neuron as usize;
-            s.a[i] = modulation_update(s.a[i], u, r.tau_m, r.beta, dt);
-        }
-        // Eqs 1 and 6.
-        for i in 0..self.len() {
-            s.y[i] = clip01(s.h[i]);
-        }
-        for r in &self.mod_rows {
-            let i = r.neuron as usize;
-            if self.modulated[i] {
-                s.y[i] *= output_factor(r.k, s.a[i], r.divide);
-            }
-        }
-        s.t += 1;
-        if depth > 0 {
-            let at = s.t as usize % depth;
-            for (slot, &j) in self.hist_neuron.iter().enumerate() {
-                s.hist[slot * depth + at] = s.y[j as usize];
-            }
-        }
+        State(self.batch_state(1))
     }
 
     /// A batch of `len` independent copies of the initial state.
     pub fn batch_state(&self, len: usize) -> BatchState {
-        let one = self.state();
+        let (n, nin) = (self.len(), self.input_names.len());
         let mut b = BatchState {
             len,
-            h: vec![0.0; self.len() * len],
-            y: vec![0.0; self.len() * len],
-            a: vec![0.0; self.len() * len],
-            hist: vec![0.0; one.hist.len() * len],
+            n,
+            h: vec![0.0; n * len],
+            u: vec![0.0; (n + nin) * len],
+            a: vec![0.0; n * len],
+            hist: vec![0.0; self.hist_neuron.len() * self.hist_depth * len],
             t: 0,
-            num: vec![0.0; len],
-            g: vec![0.0; len],
-            wy: vec![0.0; LANES * len],
-            vy: vec![0.0; LANES * len],
         };
-        for k in 0..len {
-            b.set(k, &one);
+        for (i, &h0) in self.params.init.iter().enumerate() {
+            b.h[i * len..][..len].fill(h0);
+            b.u[i * len..][..len].fill(clip01(h0));
+        }
+        for (slot, &j) in self.hist_neuron.iter().enumerate() {
+            let y0 = clip01(self.params.init[j as usize]);
+            b.hist[slot * self.hist_depth * len..][..self.hist_depth * len].fill(y0);
         }
         b
     }
 
+    /// One step t-1 -> t with inputs `x` (one value per [`Network::input_names`]).
+    /// It is [`Network::step_batch`] on a batch of one.
+    ///
+    /// Panics only if `x.len()` differs from the number of inputs or `s` is
+    /// a state of another network (programming errors, like an
+    /// out-of-bounds index).
+    pub fn step(&self, s: &mut State, x: &[f64]) {
+        self.step_batch(&mut s.0, x)
+    }
+
     /// Steps every state of the batch once. `x` holds the inputs state by
-    /// state: `x[k * n_inputs + m]` is input m of state k. The result is
-    /// bit-identical to calling [`Network::step`] on each state alone
-    /// (same operations in the same order); weights are read once per batch.
+    /// state: `x[k * n_inputs + m]` is input m of state k. Each state
+    /// gets the same operations in the same order as alone.
+    ///
+    /// Panics if `x.len()` is not `b.len()` times the number of inputs, or
+    /// `b` is a batch of another network.
     pub fn step_batch(&self, b: &mut BatchState, x: &[f64]) {
-        let (nb, nin) = (b.len, self.input_names.len());
+        let (nb, n, nin) = (b.len, self.len(), self.input_names.len());
         assert!(
-            b.h.len() == self.len() * nb
+            b.n == n
+                && b.u.len() == (n + nin) * nb
                 && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb,
-            "Network::step_batch: a batch of another network"
+            "Network::step_batch: a state of another network"
         );
         assert_eq!(
             x.len(),
             nb * nin,
-            "Network::step_batch: {} inputs given, expected {} states x {} inputs",
+            "Network::step: {} inputs given, expected {} states x {} inputs",
             x.len(),
             nb,
             nin
         );
-        let dt = self.dt;
-        for i in 0..self.len() {
-            b.wy.fill(0.0);
-            b.vy.fill(0.0);
-            let (start, end) = (self.syn_ptr[i] as usize, self.syn_ptr[i + 1] as usize);
-            for e in start..end {
-                let (w, v) = (self.syn_w[e], self.syn_v[e]);
-                let lane = (e - start) % LANES;
-                let yj = &b.y[self.syn_from[e] as usize * nb..][..nb];
-                let wy = &mut b.wy[lane * nb..][..nb];
-                let vy = &mut b.vy[lane * nb..][..nb];
-                for ((wy, vy), &y) in wy.iter_mut().zip(vy.iter_mut()).zip(yj) {
-                    *wy += w * y;
-                    *vy += v * y;
-                }
-            }
-            for k in 0..nb {
-                let lanes = |acc: &[f64]| std::array::from_fn::<f64, LANES, _>(|l| acc[l * nb + k]);
-                b.num[k] = self.bias[i] + combine(&lanes(&b.wy));
-                b.g[k] = combine(&lanes(&b.vy));
-            }
-            for e in self.in_ptr[i] as usize..self.in_ptr[i + 1] as usize {
-                let (gain, m) = (self.in_gain[e], self.in_idx[e] as usize);
-                for (k, num) in b.num.iter_mut().enumerate() {
-                    *num += gain * x[k * nin + m];
-                }
-            }
-            let (tau, no_v, z0) = (self.tau[i], self.no_v[i], self.z0[i]);
-            let h = &mut b.h[i * nb..][..nb];
-            for ((h, &num), &vy) in h.iter_mut().zip(&b.num).zip(&b.g) {
-                *h = eq5(*h, num, vy, no_v, tau, z0, dt);
-            }
-        }
-        let depth = self.hist_depth;
-        let slots = self.hist_neuron.len();
-        for r in &self.mod_rows {
-            let at = (b.t as usize + 1 + depth - r.delay) % depth;
-            let i = r.neuron as usize;
-            for k in 0..nb {
-                let hist = &b.hist[k * slots * depth..];
-                let mut u = 0.0;
-                for e in r.start as usize..r.end as usize {
-                    u += self.mod_w[e] * hist[self.mod_slot[e] as usize * depth + at];
-                }
-                let a = &mut b.a[i * nb + k];
-                *a = modulation_update(*a, u, r.tau_m, r.beta, dt);
-            }
-        }
-        for (y, &h) in b.y.iter_mut().zip(&b.h) {
-            *y = clip01(h);
-        }
-        for r in &self.mod_rows {
-            let i = r.neuron as usize;
-            if self.modulated[i] {
-                for k in 0..nb {
-                    b.y[i * nb + k] *= output_factor(r.k, b.a[i * nb + k], r.divide);
-                }
-            }
-        }
-        b.t += 1;
-        if depth > 0 {
-            let at = b.t as usize % depth;
-            for k in 0..nb {
-                for (slot, &j) in self.hist_neuron.iter().enumerate() {
-                    b.hist[(k * slots + slot) * depth + at] = b.y[j as usize * nb + k];
-                }
-            }
-        }
+        kernel(self, b, x)
     }
 }
 
-/// Many independent states of one network, stored neuron-major
-/// (`v[i * len + k]` is neuron i of state k) so a weight is read once per step.
+/// Which variable a recording takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Var {
+    /// Output y.
+    Y,
+    /// Membrane state h.
+    H,
+    /// Modulation activity a.
+    A,
+}
+
+/// Many independent states of one network, stored neuron-major:
+/// `h()[i * len() + k]` is neuron i of state k (likewise `y`, `a`), so the
+/// kernel reads a weight once per step for the whole batch.
 #[derive(Debug, Clone)]
 pub struct BatchState {
     len: usize,
+    n: usize,
     h: Vec<f64>,
-    y: Vec<f64>,
+    /// Neuron-major over the columns `[y; x]`: the outputs, then the inputs
+    /// of the last step (scratch, not part of the state).
+    u: Vec<f64>,
     a: Vec<f64>,
+    /// Past outputs of presynaptic modulators: `hist[(slot * depth + s) * len + k]`.
     hist: Vec<f64>,
     t: u64,
-    num: Vec<f64>,
-    /// Per state: the conductance sum V y of the current row.
-    g: Vec<f64>,
-    wy: Vec<f64>,
-    vy: Vec<f64>,
+}
+
+impl PartialEq for BatchState {
+    /// Equal states: same h, y, a, history and step count (the last inputs do not count).
+    fn eq(&self, o: &Self) -> bool {
+        self.len == o.len
+            && self.n == o.n
+            && self.h == o.h
+            && self.y() == o.y()
+            && self.a == o.a
+            && self.hist == o.hist
+            && self.t == o.t
+    }
 }
 
 impl BatchState {
@@ -695,34 +905,134 @@ impl BatchState {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
-    /// A copy of state `k` as a single [`State`].
-    pub fn get(&self, k: usize) -> State {
-        let n = self.h.len() / self.len.max(1);
-        let per = self.hist.len() / self.len.max(1);
-        State {
-            h: (0..n).map(|i| self.h[i * self.len + k]).collect(),
-            y: (0..n).map(|i| self.y[i * self.len + k]).collect(),
-            a: (0..n).map(|i| self.a[i * self.len + k]).collect(),
-            hist: self.hist[k * per..(k + 1) * per].to_vec(),
-            t: self.t,
+    /// Number of neurons of each state.
+    pub fn neurons(&self) -> usize {
+        self.n
+    }
+    /// Membrane states h_t, neuron-major (`[i * len + k]`).
+    pub fn h(&self) -> &[f64] {
+        &self.h
+    }
+    /// Outputs y_t, neuron-major.
+    pub fn y(&self) -> &[f64] {
+        &self.u[..self.n * self.len]
+    }
+    /// Modulation activities a_t, neuron-major.
+    pub fn a(&self) -> &[f64] {
+        &self.a
+    }
+    /// The chosen variable, neuron-major.
+    pub fn var(&self, var: Var) -> &[f64] {
+        match var {
+            Var::Y => self.y(),
+            Var::H => self.h(),
+            Var::A => self.a(),
         }
     }
-    /// Overwrites state `k` (the batch's step counter is shared and kept).
-    /// Panics if `k` is out of range or `s` has another shape.
-    pub fn set(&mut self, k: usize, s: &State) {
-        assert!(
-            k < self.len
-                && s.h.len() * self.len == self.h.len()
-                && s.hist.len() * self.len == self.hist.len(),
-            "BatchState::set: state {k} of {} or a state of another network",
-            self.len
-        );
-        for (i, ((&h, &y), &a)) in s.h.iter().zip(&s.y).zip(&s.a).enumerate() {
-            self.h[i * self.len + k] = h;
-            self.y[i * self.len + k] = y;
-            self.a[i * self.len + k] = a;
+    /// Neuron `i` of every state: `len` values.
+    ///
+    /// Panics if `i` is not a neuron index.
+    pub fn neuron(&self, var: Var, i: usize) -> &[f64] {
+        &self.var(var)[i * self.len..][..self.len]
+    }
+    /// Steps taken since the initial state (shared by all states).
+    pub fn steps(&self) -> u64 {
+        self.t
+    }
+    /// True when every h, y and a is finite.
+    pub fn is_finite(&self) -> bool {
+        self.h
+            .iter()
+            .chain(self.y())
+            .chain(&self.a)
+            .all(|v| v.is_finite())
+    }
+    /// A copy of state `k` as a single [`State`].
+    pub fn get(&self, k: usize) -> Result<State, StateError> {
+        if k >= self.len {
+            return Err(StateError::OutOfRange {
+                index: k,
+                len: self.len,
+            });
         }
-        let per = s.hist.len();
-        self.hist[k * per..(k + 1) * per].copy_from_slice(&s.hist);
+        let (n, len) = (self.n, self.len);
+        let nin = self.u.len() / len - n;
+        let pick = |v: &[f64], rows: usize| (0..rows).map(|i| v[i * len + k]).collect();
+        let per = self.hist.len() / len;
+        Ok(State(BatchState {
+            len: 1,
+            n,
+            h: pick(&self.h, n),
+            u: pick(&self.u, n + nin),
+            a: pick(&self.a, n),
+            hist: pick(&self.hist, per),
+            t: self.t,
+        }))
+    }
+    /// Overwrites state `k` with `s` (the batch's step counter is shared and kept).
+    pub fn set(&mut self, k: usize, s: &State) -> Result<(), StateError> {
+        let s = &s.0;
+        if k >= self.len {
+            return Err(StateError::OutOfRange {
+                index: k,
+                len: self.len,
+            });
+        }
+        if s.n != self.n
+            || s.u.len() * self.len != self.u.len()
+            || s.hist.len() * self.len != self.hist.len()
+        {
+            return Err(StateError::OtherNetwork {
+                neurons: s.n,
+                expected: self.n,
+            });
+        }
+        let len = self.len;
+        let put = |dst: &mut [f64], src: &[f64]| {
+            for (i, &v) in src.iter().enumerate() {
+                dst[i * len + k] = v;
+            }
+        };
+        put(&mut self.h, &s.h);
+        put(&mut self.u, &s.u);
+        put(&mut self.a, &s.a);
+        put(&mut self.hist, &s.hist);
+        Ok(())
+    }
+}
+
+/// The state of one network: a [`BatchState`] of one, so `h()`, `y()` and
+/// `a()` have one value per neuron.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State(BatchState);
+
+impl State {
+    /// Membrane states h_t (normalized).
+    pub fn h(&self) -> &[f64] {
+        self.0.h()
+    }
+    /// Outputs y_t.
+    pub fn y(&self) -> &[f64] {
+        self.0.y()
+    }
+    /// Modulation activities a_t.
+    pub fn a(&self) -> &[f64] {
+        self.0.a()
+    }
+    /// The chosen variable for every neuron.
+    pub fn var(&self, var: Var) -> &[f64] {
+        self.0.var(var)
+    }
+    /// Steps taken since the initial state.
+    pub fn steps(&self) -> u64 {
+        self.0.steps()
+    }
+    /// True when every h, y and a is finite.
+    pub fn is_finite(&self) -> bool {
+        self.0.is_finite()
+    }
+    /// The state as a batch of one.
+    pub fn as_batch(&self) -> &BatchState {
+        &self.0
     }
 }

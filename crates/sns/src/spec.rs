@@ -371,9 +371,15 @@ impl NetworkSpec {
     }
 
     /// Writes the TOML network format; `from_toml_str` reads it back equal.
-    pub fn to_toml_string(&self) -> String {
-        // Serializing plain structs of strings and numbers cannot fail.
-        toml::to_string(self).unwrap_or_else(|e| format!("# serialization failed: {e}\n"))
+    ///
+    /// A spec that breaks a rule of the format is refused (with the error
+    /// [`NetworkSpec::validate`] gives), so every text written can be read.
+    pub fn to_toml_string(&self) -> Result<String, SpecError> {
+        self.validate()?;
+        toml::to_string(self).map_err(|e| SpecError::Toml {
+            message: format!("cannot write the network as TOML: {e}"),
+            line: None,
+        })
     }
 
     /// Reads a network file; errors name the file and, where possible, the line.

@@ -258,14 +258,20 @@ fn golden_digest_of_a_fixed_trace() {
         trace.extend_from_slice(s.y());
         trace.extend_from_slice(s.a());
     }
-    assert_eq!(format!("{:016x}", fnv(trace)), "069c2a565effa3d8");
+    // Re-recorded for the one-kernel layout (inputs summed as row entries,
+    // tau = 0 with conductances as num/g): the largest difference against
+    // the previous trace (069c2a565effa3d8) was 4.4e-16.
+    assert_eq!(format!("{:016x}", fnv(trace)), "d2cdfb578cdf7e37");
 }
 
 #[test]
 fn batch_equals_single_bit_for_bit() {
-    let spec = sns::random::random_spec(60, 0.1, 7);
+    // One kernel serves both, so this guards the batch layout (neuron-major
+    // indexing, chunks of states, the long-row partial sums) rather than a
+    // second copy of the equations. 21 states: two chunks and a remainder.
+    let spec = sns::bench::random_spec(60, 0.3, 7).unwrap();
     let net = compile(&spec, DT).unwrap();
-    let (b, nin) = (5, net.input_names().len());
+    let (b, nin) = (21, net.input_names().len());
     let mut batch = net.batch_state(b);
     let mut singles: Vec<State> = (0..b).map(|_| net.state()).collect();
     for t in 0..600 {
@@ -278,8 +284,85 @@ fn batch_equals_single_bit_for_bit() {
         }
     }
     for (k, s) in singles.iter().enumerate() {
-        assert_eq!(&batch.get(k), s, "state {k} differs");
+        assert_eq!(&batch.get(k).unwrap(), s, "state {k} differs");
     }
+}
+
+#[test]
+fn batch_get_and_set_refuse_bad_indices_and_other_networks() {
+    let net = compile(&golden_network(), DT).unwrap();
+    let mut b = net.batch_state(3);
+    let e = b.get(3).unwrap_err();
+    assert_eq!(e, sns::StateError::OutOfRange { index: 3, len: 3 });
+    assert!(e.to_string().contains("state 3") && e.to_string().contains("3 states"));
+    assert!(b.set(7, &net.state()).is_err());
+    let other = compile(&sns::bench::random_spec(5, 0.5, 1).unwrap(), DT).unwrap();
+    assert!(matches!(
+        b.set(0, &other.state()),
+        Err(sns::StateError::OtherNetwork { .. })
+    ));
+    // A state put in and taken out again is the same state.
+    let mut s = net.state();
+    run(&net, &mut s, &[0.4], 30);
+    b.set(1, &s).unwrap();
+    let back = b.get(1).unwrap();
+    assert_eq!((back.h(), back.y(), back.a()), (s.h(), s.y(), s.a()));
+    assert_eq!(back.steps(), 0, "the batch keeps its own step counter");
+    assert_ne!(b.get(0).unwrap().h(), s.h());
+}
+
+#[test]
+fn refresh_follows_parameter_updates_like_a_recompile() {
+    // Changing tau, bias, w, v, a gain, k and beta through the parameters and
+    // refreshing must step exactly like compiling the changed spec.
+    let mut spec = golden_network();
+    let mut net = compile(&spec, DT).unwrap();
+    let (pre, post, c) = (0, 1, 2);
+    let syn = net.synapse_entry(post, c).unwrap();
+    let gain = net.input_entry(0, c).unwrap();
+    {
+        let p = net.params_mut();
+        p.tau[c] = 0.0; // to the tau = 0 class
+        p.bias[c] = 0.3;
+        p.w[syn] = -0.7;
+        p.v[syn] = 0.0; // to the current-only class
+        p.w[gain] = 0.9;
+        p.k[post] = 1.5;
+        p.beta[post] = 0.6;
+    }
+    net.refresh().unwrap();
+    spec.neurons[c].tau = 0.0;
+    spec.neurons[c].bias = 0.3;
+    spec.synapses[0].w = -0.7;
+    spec.synapses[0].v = 0.0;
+    spec.inputs[1].gain = 0.9;
+    spec.neurons[post].k = 1.5;
+    spec.modulation.beta = 0.6;
+    spec.neurons[pre].beta = Some(0.2);
+    let fresh = compile(&spec, DT).unwrap();
+    let (mut s1, mut s2) = (net.state(), fresh.state());
+    for t in 0..300 {
+        let x = [(t as f64 * 0.05).sin().abs()];
+        net.step(&mut s1, &x);
+        fresh.step(&mut s2, &x);
+    }
+    assert_eq!(s1, s2);
+    // A refused value is named.
+    net.params_mut().v[syn] = -1.0;
+    let e = net.refresh().unwrap_err().to_string();
+    assert!(e.contains("post -> c") && e.contains("v = -1"), "{e}");
+    net.params_mut().v[syn] = 0.0;
+    net.params_mut().tau_m[post] = 0.0;
+    let e = net.refresh().unwrap_err().to_string();
+    assert!(e.contains("post") && e.contains("tau_m = 0"), "{e}");
+}
+
+#[test]
+fn random_networks_refuse_bad_arguments() {
+    let e = sns::bench::random_spec(0, 0.1, 1).unwrap_err().to_string();
+    assert!(e.contains("neurons = 0"), "{e}");
+    let e = sns::bench::random_spec(10, 1.5, 1).unwrap_err().to_string();
+    assert!(e.contains("density = 1.5"), "{e}");
 }
 
 #[test]
@@ -289,10 +372,18 @@ fn toml_round_trip_is_lossless() {
     spec.neurons[2].tau_m = Some(0.3);
     spec.neurons[2].beta = Some(0.0);
     spec.synapses[0].w = 1.0 / 3.0;
-    let text = spec.to_toml_string();
+    let text = spec.to_toml_string().unwrap();
     let back = NetworkSpec::from_toml_str(&text).unwrap();
     assert_eq!(back, spec);
-    assert_eq!(back.to_toml_string(), text);
+    assert_eq!(back.to_toml_string().unwrap(), text);
+}
+
+#[test]
+fn an_invalid_spec_is_not_written() {
+    let mut spec = golden_network();
+    spec.neurons[2].tau = -0.5;
+    let e = spec.to_toml_string().unwrap_err().to_string();
+    assert!(e.contains("tau = -0.5") && e.contains("(c)"), "{e}");
 }
 
 // ---- functional subnetworks -------------------------------------------------

@@ -160,7 +160,7 @@ fn input_csv_errors_name_row_and_column() {
 }
 
 #[test]
-fn recordings_round_trip_exactly_and_leave_no_temp_files() {
+fn recordings_round_trip_exactly() {
     let spec = NetworkSpec::from_toml_str(GOOD).unwrap();
     let net = sns::compile(&spec, 0.01).unwrap();
     let inputs = io::InputTable {
@@ -168,11 +168,9 @@ fn recordings_round_trip_exactly_and_leave_no_temp_files() {
         rows: 50,
         values: (0..50).map(|i| (i as f64 * 0.37).sin() * 20.0).collect(),
     };
-    let dir = std::env::temp_dir().join(format!("sns-rec-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("out.csv");
-    let last = io::simulate_to_csv(&net, Some(&inputs), 50, sns::Var::Y, &out).unwrap();
-    let text = std::fs::read_to_string(&out).unwrap();
+    let mut out = Vec::new();
+    let last = io::simulate_csv(&net, Some(&inputs), 50, sns::Var::Y, &mut out).unwrap();
+    let text = String::from_utf8(out).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("step,lift,force_1"));
     let final_row: Vec<f64> = text
@@ -185,12 +183,33 @@ fn recordings_round_trip_exactly_and_leave_no_temp_files() {
         .collect();
     assert_eq!(final_row, last.y());
     assert_eq!(text.lines().count(), 51);
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
-        .collect();
-    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn simulate_refuses_short_or_misshapen_tables_before_writing() {
+    let spec = NetworkSpec::from_toml_str(GOOD).unwrap();
+    let net = sns::compile(&spec, 0.01).unwrap();
+    let table = |width, rows| io::InputTable {
+        width,
+        rows,
+        values: vec![0.5; width * rows],
+    };
+    let mut out = Vec::new();
+    let e = io::simulate_csv(&net, Some(&table(1, 10)), 11, sns::Var::Y, &mut out).unwrap_err();
+    assert!(
+        e.to_string().contains("11 steps") && e.to_string().contains("10 rows"),
+        "{e}"
+    );
+    let e = io::simulate_csv(&net, Some(&table(2, 10)), 5, sns::Var::Y, &mut out).unwrap_err();
+    assert!(
+        e.to_string().contains("2 columns") && e.to_string().contains("1 inputs"),
+        "{e}"
+    );
+    let mut bad = table(1, 10);
+    bad.values.pop();
+    let e = io::simulate_csv(&net, Some(&bad), 5, sns::Var::Y, &mut out).unwrap_err();
+    assert!(e.to_string().contains("9 values"), "{e}");
+    assert!(out.is_empty(), "nothing is written before the checks");
 }
 
 #[test]
@@ -199,23 +218,6 @@ fn a_network_without_inputs_counts_the_rows_of_its_csv() {
     let t = io::read_inputs(&p, &[]).unwrap();
     assert_eq!(t.rows(), 3);
     assert!(t.row(2).is_empty());
-}
-
-#[test]
-fn a_failed_write_leaves_no_temporary_file() {
-    let spec = NetworkSpec::from_toml_str(GOOD).unwrap();
-    let net = sns::compile(&spec, 0.01).unwrap();
-    let dir = tmp("x", "").parent().unwrap().to_path_buf();
-    // The final name is an existing non-empty folder: the rename fails.
-    let target = dir.join("occupied");
-    std::fs::create_dir_all(target.join("inside")).unwrap();
-    assert!(io::simulate_to_csv(&net, None, 5, sns::Var::Y, &target).is_err());
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
-        .collect();
-    assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! Reproducible random networks for benchmarks and comparisons.
+//! Reproducible random networks for benchmarks and comparisons (the
+//! `bench` cargo feature; not part of the model API).
 //!
 //! Not a model of anything: `n` neurons, each ordered pair `i != j`
 //! connected with probability `density` by a conductance synapse, a few
@@ -6,6 +7,7 @@
 //! SplitMix64 stream, so the same `(n, density, seed)` always gives the
 //! same network on every platform.
 
+use crate::error::{ItemRef, SpecError};
 use crate::spec::{NetworkSpec, NeuronSpec};
 
 /// SplitMix64: a tiny, well-mixed 64-bit generator.
@@ -13,9 +15,11 @@ use crate::spec::{NetworkSpec, NeuronSpec};
 pub struct SplitMix64(u64);
 
 impl SplitMix64 {
+    /// A stream from `seed`.
     pub fn new(seed: u64) -> Self {
         SplitMix64(seed)
     }
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -38,7 +42,30 @@ impl SplitMix64 {
 /// `W = g E`); tau ~ U(0.02, 0.2) s; bias ~ U(-0.2, 0.5). Every 20th
 /// neuron is modulated (k = 2, alpha alternating) by its predecessor with
 /// delay 0.05 s. Inputs `x0, x1, ...` feed every 10th neuron.
-pub fn random_spec(n: usize, density: f64, seed: u64) -> NetworkSpec {
+///
+/// Refuses `n = 0` and a density outside [0, 1], naming the value.
+pub fn random_spec(n: usize, density: f64, seed: u64) -> Result<NetworkSpec, SpecError> {
+    let item = ItemRef {
+        kind: "network",
+        index: 0,
+        label: String::new(),
+    };
+    if n == 0 {
+        return Err(SpecError::InvalidValue {
+            item,
+            field: "neurons",
+            value: 0.0,
+            rule: "a random network needs at least 1 neuron",
+        });
+    }
+    if !(0.0..=1.0).contains(&density) {
+        return Err(SpecError::InvalidValue {
+            item,
+            field: "density",
+            value: density,
+            rule: "must be in [0, 1]",
+        });
+    }
     let mut rng = SplitMix64::new(seed);
     let mut spec = NetworkSpec::default();
     spec.modulation.delay = 0.05;
@@ -66,5 +93,5 @@ pub fn random_spec(n: usize, density: f64, seed: u64) -> NetworkSpec {
             spec.add_input(&format!("x{}", i / 10), &format!("n{i}"), 1.0);
         }
     }
-    spec
+    Ok(spec)
 }
