@@ -111,6 +111,23 @@ struct Row {
     q: f64,
 }
 
+/// Four short rows of one class stepped together for one state (one row
+/// per vector lane): their entries interleaved and padded to the longest
+/// with `w = v = 0` entries that read the zero column, which adds exactly
+/// +0 to a sum (sums start at a bias normalised to +0, so none is -0).
+#[derive(Debug, Clone, Copy)]
+struct Group {
+    neuron: [u32; 4],
+    /// Rows in use (the last group of a class may hold fewer than 4).
+    count: u32,
+    /// First entry in `Network::group_*`; `len` entries per row follow, row-interleaved.
+    start: u32,
+    len: u32,
+    bias: [f64; 4],
+    p: [f64; 4],
+    q: [f64; 4],
+}
+
 /// What the kernel needs of one modulated neuron, packed.
 #[derive(Debug, Clone, Copy)]
 struct ModRow {
@@ -155,8 +172,17 @@ pub struct Network {
     hist_neuron: Vec<u32>,
     /// Depth of the output history (the largest delay in steps, 0 without modulation).
     hist_depth: usize,
+    /// The CPU has AVX2 and the columns fit its gathers' 32-bit indices.
+    avx2: bool,
+    /// The CPU has AVX-512F (used for batches).
+    avx512: bool,
     // Derived by `refresh`:
     classes: [Vec<Row>; CLASSES],
+    /// The short classes (0..4) again as groups of four rows, for one state with AVX2.
+    groups: [Vec<Group>; 4],
+    group_col: Vec<u32>,
+    group_w: Vec<f64>,
+    group_v: Vec<f64>,
     mods: Vec<ModRow>,
 }
 
@@ -316,9 +342,21 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         delay,
         hist_neuron,
         hist_depth,
+        avx2: false,
+        avx512: false,
         classes: Default::default(),
+        groups: Default::default(),
+        group_col: Vec::new(),
+        group_w: Vec::new(),
+        group_v: Vec::new(),
         mods: Vec::new(),
     };
+    net.validate_layout();
+    #[cfg(target_arch = "x86_64")]
+    {
+        net.avx2 = std::arch::is_x86_feature_detected!("avx2") && n + nin < i32::MAX as usize;
+        net.avx512 = net.avx2 && std::arch::is_x86_feature_detected!("avx512f");
+    }
     net.refresh()?;
     Ok(net)
 }
@@ -335,7 +373,7 @@ fn clip01(h: f64) -> f64 {
 #[inline(always)]
 fn modulation_update(a: f64, u: f64, tau_m: f64, beta: f64, dt: f64) -> f64 {
     let c = beta + (1.0 - beta) * u;
-    let next = (tau_m * a + dt * u) / (tau_m + dt * c);
+    let next = flush((tau_m * a + dt * u) / (tau_m + dt * c));
     if c == 0.0 {
         a // beta = 0 and u = 0: z~ = 0, a holds exactly
     } else {
@@ -361,11 +399,25 @@ fn output_factor(k: f64, a: f64, divide: bool) -> f64 {
 /// `(tau h + dt num)/(tau + dt g)`; tau = 0: `num/g`.
 #[inline(always)]
 fn eq5<const V: bool, const INSTANT: bool>(h: f64, num: f64, vy: f64, r: &Row, dt: f64) -> f64 {
-    match (V, INSTANT) {
+    flush(match (V, INSTANT) {
         (false, false) => r.q * h + r.p * num,
         (true, false) => (r.p * h + dt * num) / (r.p + dt * (1.0 + vy)),
         (false, true) => num,
         (true, true) => num / (1.0 + vy),
+    })
+}
+
+/// A state value of magnitude below `f64::MIN_POSITIVE` (2.2e-308, a
+/// subnormal number) becomes +0. Decaying neurons otherwise settle on
+/// subnormal fixed points such as h = -5e-324, and every operation on a
+/// subnormal costs about a hundred times a normal one on x86. The step
+/// differs from the exact equations by at most 2.2e-308 in h and a.
+#[inline(always)]
+fn flush(x: f64) -> f64 {
+    if x.abs() < f64::MIN_POSITIVE {
+        0.0
+    } else {
+        x
     }
 }
 
@@ -374,7 +426,7 @@ fn eq5<const V: bool, const INSTANT: bool>(h: f64, num: f64, vy: f64, r: &Row, d
 /// from `b`; long rows (`LONG`) in four partial sums from 0 (entry e to sum
 /// e % 4), `b + ((s0 + s1) + (s2 + s3))`, the same order for every `C`.
 #[inline(always)]
-fn row_sums<const C: usize, const V: bool, const LONG: bool>(
+fn row_sums<const X86: bool, const NB: usize, const C: usize, const V: bool, const LONG: bool>(
     cols: &[u32],
     w: &[f64],
     v: &[f64],
@@ -383,6 +435,7 @@ fn row_sums<const C: usize, const V: bool, const LONG: bool>(
     k0: usize,
     bias: f64,
 ) -> ([f64; C], [f64; C]) {
+    let nb = if NB > 0 { NB } else { nb };
     let at = |j: u32| &u[j as usize * nb + k0..][..C];
     if !LONG {
         let mut num = [bias; C];
@@ -396,6 +449,19 @@ fn row_sums<const C: usize, const V: bool, const LONG: bool>(
                 }
             }
         }
+        return (num, vy);
+    }
+    #[cfg(target_arch = "x86_64")]
+    if X86 && NB == 1 && C == 1 {
+        // SAFETY: `X86` is set only when the CPU has AVX2 (see
+        // `Network::step_batch`); with one state `u` holds exactly the
+        // columns, and `compile` checked every column index `< u.len()`
+        // (`validate_layout`), which `step_batch` asserts for this state.
+        let (sw, sv) = unsafe { simd::long_row::<V>(cols, w, v, u) };
+        let mut num = [0.0; C];
+        let mut vy = [0.0; C];
+        num[0] = bias + sw;
+        vy[0] = sv;
         return (num, vy);
     }
     let mut wl = [[0.0; C]; 4];
@@ -446,11 +512,17 @@ fn row_sums<const C: usize, const V: bool, const LONG: bool>(
 }
 
 /// States per chunk of the batch kernel (held in vector registers).
-const CHUNK: usize = 8;
+const CHUNK: usize = 16;
 
 /// Eqs 2-5 for every row of one class, every state of the batch.
 #[inline(always)]
-fn class_rows<const V: bool, const INSTANT: bool, const LONG: bool>(
+fn class_rows<
+    const X86: bool,
+    const NB: usize,
+    const V: bool,
+    const INSTANT: bool,
+    const LONG: bool,
+>(
     rows: &[Row],
     col: &[u32],
     p: &Params,
@@ -459,20 +531,22 @@ fn class_rows<const V: bool, const INSTANT: bool, const LONG: bool>(
     nb: usize,
     dt: f64,
 ) {
+    let nb = if NB > 0 { NB } else { nb };
     for r in rows {
         let (s, e) = (r.start as usize, r.end as usize);
         let (cols, w, v) = (&col[s..e], &p.w[s..e], &p.v[s..e]);
         let h = &mut h[r.neuron as usize * nb..][..nb];
         let mut k0 = 0;
         while k0 + CHUNK <= nb {
-            let (num, vy) = row_sums::<CHUNK, V, LONG>(cols, w, v, u, nb, k0, r.bias);
-            for c in 0..CHUNK {
-                h[k0 + c] = eq5::<V, INSTANT>(h[k0 + c], num[c], vy[c], r, dt);
+            let (num, vy) = row_sums::<X86, NB, CHUNK, V, LONG>(cols, w, v, u, nb, k0, r.bias);
+            let hc: &mut [f64; CHUNK] = (&mut h[k0..k0 + CHUNK]).try_into().expect("a chunk");
+            for ((h, &num), &vy) in hc.iter_mut().zip(&num).zip(&vy) {
+                *h = eq5::<V, INSTANT>(*h, num, vy, r, dt);
             }
             k0 += CHUNK;
         }
         while k0 < nb {
-            let (num, vy) = row_sums::<1, V, LONG>(cols, w, v, u, nb, k0, r.bias);
+            let (num, vy) = row_sums::<X86, NB, 1, V, LONG>(cols, w, v, u, nb, k0, r.bias);
             h[k0] = eq5::<V, INSTANT>(h[k0], num[0], vy[0], r, dt);
             k0 += 1;
         }
@@ -481,7 +555,7 @@ fn class_rows<const V: bool, const INSTANT: bool, const LONG: bool>(
 
 /// Eqs 7-11 for one modulated neuron, states `k0..k0 + C`.
 #[inline(always)]
-fn mod_chunk<const C: usize>(
+fn mod_chunk<const NB: usize, const C: usize>(
     net: &Network,
     r: &ModRow,
     hist: &[f64],
@@ -490,6 +564,7 @@ fn mod_chunk<const C: usize>(
     nb: usize,
     k0: usize,
 ) {
+    let nb = if NB > 0 { NB } else { nb };
     let depth = net.hist_depth;
     let mut u = [0.0; C];
     let (s, e) = (r.start as usize, r.end as usize);
@@ -499,15 +574,16 @@ fn mod_chunk<const C: usize>(
             u[c] += wm * past[c];
         }
     }
-    for c in 0..C {
-        a[k0 + c] = modulation_update(a[k0 + c], u[c], r.tau_m, r.beta, net.dt);
+    for (a, &u) in a[k0..k0 + C].iter_mut().zip(&u) {
+        *a = modulation_update(*a, u, r.tau_m, r.beta, net.dt);
     }
 }
 
 /// The step of every state of a batch: the one kernel.
 #[inline(always)]
-fn kernel(net: &Network, b: &mut BatchState, x: &[f64]) {
-    let (nb, n, nin) = (b.len, net.len(), net.input_names.len());
+fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x: &[f64]) {
+    let (n, nin) = (net.len(), net.input_names.len());
+    let nb = if NB > 0 { NB } else { b.len };
     let dt = net.dt;
     // x_t into the input columns, neuron-major.
     for m in 0..nin {
@@ -519,14 +595,70 @@ fn kernel(net: &Network, b: &mut BatchState, x: &[f64]) {
     // Eqs 2-5 from y_{t-1}: every row class, one loop each.
     let (u, h, p, col) = (&b.u[..], &mut b.h[..], &net.params, &net.col[..]);
     let c = &net.classes;
-    class_rows::<false, false, false>(&c[class_of(false, false, false)], col, p, u, h, nb, dt);
-    class_rows::<true, false, false>(&c[class_of(true, false, false)], col, p, u, h, nb, dt);
-    class_rows::<false, true, false>(&c[class_of(false, true, false)], col, p, u, h, nb, dt);
-    class_rows::<true, true, false>(&c[class_of(true, true, false)], col, p, u, h, nb, dt);
-    class_rows::<false, false, true>(&c[class_of(false, false, true)], col, p, u, h, nb, dt);
-    class_rows::<true, false, true>(&c[class_of(true, false, true)], col, p, u, h, nb, dt);
-    class_rows::<false, true, true>(&c[class_of(false, true, true)], col, p, u, h, nb, dt);
-    class_rows::<true, true, true>(&c[class_of(true, true, true)], col, p, u, h, nb, dt);
+    let grouped = cfg!(target_arch = "x86_64") && X86 && NB == 1;
+    if grouped {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `X86` only with AVX2 (`step_batch`); one state, whose `u`
+        // has `n + inputs + 1` values (asserted by `step_batch`) and `h` has
+        // `n`; `build_groups` checked every group column `<= n + inputs` and
+        // every group's neurons and entries in range.
+        unsafe {
+            let g = &net.groups;
+            simd::groups::<false, false>(&g[0], net, u, h, dt);
+            simd::groups::<true, false>(&g[1], net, u, h, dt);
+            simd::groups::<false, true>(&g[2], net, u, h, dt);
+            simd::groups::<true, true>(&g[3], net, u, h, dt);
+        }
+    } else {
+        class_rows::<X86, NB, false, false, false>(
+            &c[class_of(false, false, false)],
+            col,
+            p,
+            u,
+            h,
+            nb,
+            dt,
+        );
+        class_rows::<X86, NB, true, false, false>(
+            &c[class_of(true, false, false)],
+            col,
+            p,
+            u,
+            h,
+            nb,
+            dt,
+        );
+        class_rows::<X86, NB, false, true, false>(
+            &c[class_of(false, true, false)],
+            col,
+            p,
+            u,
+            h,
+            nb,
+            dt,
+        );
+        class_rows::<X86, NB, true, true, false>(
+            &c[class_of(true, true, false)],
+            col,
+            p,
+            u,
+            h,
+            nb,
+            dt,
+        );
+    }
+    class_rows::<X86, NB, false, false, true>(
+        &c[class_of(false, false, true)],
+        col,
+        p,
+        u,
+        h,
+        nb,
+        dt,
+    );
+    class_rows::<X86, NB, true, false, true>(&c[class_of(true, false, true)], col, p, u, h, nb, dt);
+    class_rows::<X86, NB, false, true, true>(&c[class_of(false, true, true)], col, p, u, h, nb, dt);
+    class_rows::<X86, NB, true, true, true>(&c[class_of(true, true, true)], col, p, u, h, nb, dt);
     // Eqs 7-11: u_t from y_{t-d}, kept at slot (t - d) mod depth.
     let depth = net.hist_depth;
     for r in &net.mods {
@@ -534,11 +666,11 @@ fn kernel(net: &Network, b: &mut BatchState, x: &[f64]) {
         let a = &mut b.a[r.neuron as usize * nb..][..nb];
         let mut k0 = 0;
         while k0 + CHUNK <= nb {
-            mod_chunk::<CHUNK>(net, r, &b.hist, a, at, nb, k0);
+            mod_chunk::<NB, CHUNK>(net, r, &b.hist, a, at, nb, k0);
             k0 += CHUNK;
         }
         while k0 < nb {
-            mod_chunk::<1>(net, r, &b.hist, a, at, nb, k0);
+            mod_chunk::<NB, 1>(net, r, &b.hist, a, at, nb, k0);
             k0 += 1;
         }
     }
@@ -561,6 +693,156 @@ fn kernel(net: &Network, b: &mut BatchState, x: &[f64]) {
             let src = &b.u[j as usize * nb..][..nb];
             b.hist[(slot * depth + at) * nb..][..nb].copy_from_slice(src);
         }
+    }
+}
+
+/// The AVX2 versions: the same kernel compiled with AVX2 enabled (so the
+/// batch chunks run in 256-bit registers), and the long-row sums of one
+/// state with AVX2 gathers. Same operations in the same order as the
+/// portable code, so the results are bit-identical to it.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{BatchState, Network};
+    use std::arch::x86_64::*;
+
+    /// [`super::kernel`] compiled with AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn kernel<const NB: usize>(net: &Network, b: &mut BatchState, x: &[f64]) {
+        super::kernel::<true, NB>(net, b, x)
+    }
+
+    /// [`super::kernel`] compiled with AVX-512, for batches.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn kernel512(net: &Network, b: &mut BatchState, x: &[f64]) {
+        super::kernel::<true, 0>(net, b, x)
+    }
+
+    /// Eqs 2-5 for groups of four short rows of one class, one state: each
+    /// row in a lane, its sum in entry order from its bias (as
+    /// [`super::row_sums`]), then the class's update ([`super::eq5`]) in
+    /// the same operations, lane by lane.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2; `u.len() > ` every group column,
+    /// `h.len() >` every group neuron, and every group's entries lie within
+    /// `net.group_*` (all checked by `build_groups` and `step_batch`).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn groups<const V: bool, const INSTANT: bool>(
+        groups: &[super::Group],
+        net: &Network,
+        u: &[f64],
+        h: &mut [f64],
+        dt: f64,
+    ) {
+        let (gc, gw, gv) = (&net.group_col, &net.group_w, &net.group_v);
+        for g in groups {
+            // SAFETY: the group's `4 * len` entries from `start` lie within
+            // the group arrays, the columns within `u`, the neurons within
+            // `h` (the caller's contract).
+            unsafe {
+                let mut num = _mm256_loadu_pd(g.bias.as_ptr());
+                let mut vy = _mm256_setzero_pd();
+                let mut e = g.start as usize;
+                for _ in 0..g.len {
+                    let idx = _mm_loadu_si128(gc.as_ptr().add(e) as *const __m128i);
+                    let y = _mm256_i32gather_pd::<8>(u.as_ptr(), idx);
+                    num = _mm256_add_pd(num, _mm256_mul_pd(_mm256_loadu_pd(gw.as_ptr().add(e)), y));
+                    if V {
+                        vy = _mm256_add_pd(
+                            vy,
+                            _mm256_mul_pd(_mm256_loadu_pd(gv.as_ptr().add(e)), y),
+                        );
+                    }
+                    e += 4;
+                }
+                // Scalar loads, not a gather: a gather waits for the
+                // stores of the previous groups to retire.
+                let hv = |l: usize| *h.get_unchecked(g.neuron[l] as usize);
+                let h0 = _mm256_set_pd(hv(3), hv(2), hv(1), hv(0));
+                let p = _mm256_loadu_pd(g.p.as_ptr());
+                let dtv = _mm256_set1_pd(dt);
+                let one = _mm256_set1_pd(1.0);
+                let new = match (V, INSTANT) {
+                    (false, false) => _mm256_add_pd(
+                        _mm256_mul_pd(_mm256_loadu_pd(g.q.as_ptr()), h0),
+                        _mm256_mul_pd(p, num),
+                    ),
+                    (true, false) => _mm256_div_pd(
+                        _mm256_add_pd(_mm256_mul_pd(p, h0), _mm256_mul_pd(dtv, num)),
+                        _mm256_add_pd(p, _mm256_mul_pd(dtv, _mm256_add_pd(one, vy))),
+                    ),
+                    (false, true) => num,
+                    (true, true) => _mm256_div_pd(num, _mm256_add_pd(one, vy)),
+                };
+                // `super::flush`: |h| < f64::MIN_POSITIVE to +0.
+                let abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), new);
+                let tiny = _mm256_cmp_pd::<_CMP_LT_OQ>(abs, _mm256_set1_pd(f64::MIN_POSITIVE));
+                let new = _mm256_andnot_pd(tiny, new);
+                let mut out = [0.0; 4];
+                _mm256_storeu_pd(out.as_mut_ptr(), new);
+                for (&i, &v) in g.neuron.iter().zip(&out).take(g.count as usize) {
+                    *h.get_unchecked_mut(i as usize) = v;
+                }
+            }
+        }
+    }
+
+    /// `(sum w u[col], sum v u[col])` over one row in four partial sums
+    /// (entry e to sum e % 4, combined `(s0 + s1) + (s2 + s3)`): the four
+    /// sums are the four lanes of one register, the `u` values gathered.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2; `cols`, `w` and `v` have one length and
+    /// every `cols[e] < u.len()`, with `u.len() <= i32::MAX`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn long_row<const V: bool>(
+        cols: &[u32],
+        w: &[f64],
+        v: &[f64],
+        u: &[f64],
+    ) -> (f64, f64) {
+        let len = cols.len();
+        debug_assert!(w.len() == len && v.len() == len);
+        debug_assert!(cols.iter().all(|&j| (j as usize) < u.len()));
+        let (mut aw, mut av) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        let mut e = 0;
+        while e + 4 <= len {
+            // SAFETY: e + 4 <= len bounds the loads of cols, w and v; the
+            // gathered indices are < u.len() (the caller's contract) and
+            // fit an i32.
+            unsafe {
+                let idx = _mm_loadu_si128(cols.as_ptr().add(e) as *const __m128i);
+                let y = _mm256_i32gather_pd::<8>(u.as_ptr(), idx);
+                aw = _mm256_add_pd(aw, _mm256_mul_pd(_mm256_loadu_pd(w.as_ptr().add(e)), y));
+                if V {
+                    av = _mm256_add_pd(av, _mm256_mul_pd(_mm256_loadu_pd(v.as_ptr().add(e)), y));
+                }
+            }
+            e += 4;
+        }
+        let (mut lw, mut lv) = ([0.0; 4], [0.0; 4]);
+        // SAFETY: four f64 into arrays of four.
+        unsafe {
+            _mm256_storeu_pd(lw.as_mut_ptr(), aw);
+            _mm256_storeu_pd(lv.as_mut_ptr(), av);
+        }
+        for l in 0..len - e {
+            let y = u[cols[e + l] as usize];
+            lw[l] += w[e + l] * y;
+            if V {
+                lv[l] += v[e + l] * y;
+            }
+        }
+        (
+            (lw[0] + lw[1]) + (lw[2] + lw[3]),
+            (lv[0] + lv[1]) + (lv[2] + lv[3]),
+        )
     }
 }
 
@@ -671,11 +953,13 @@ impl Network {
                 neuron: i as u32,
                 start: s as u32,
                 end: e as u32,
-                bias: p.bias[i],
+                bias: p.bias[i] + 0.0, // -0 to +0: see `Group`
                 p: if has_v { tau } else { z0 },
                 q: 1.0 - z0,
             });
         }
+        self.build_groups();
+        let p = &self.params;
         self.mods.clear();
         for i in 0..n {
             let (s, e) = (self.mod_ptr[i], self.mod_ptr[i + 1]);
@@ -695,6 +979,84 @@ impl Network {
             });
         }
         Ok(())
+    }
+
+    /// Groups the rows of each short class by four, longest first (so the
+    /// padding is small), and lays out their entries row-interleaved.
+    fn build_groups(&mut self) {
+        let zero = (self.len() + self.input_names.len()) as u32;
+        let (gc, gw, gv) = (&mut self.group_col, &mut self.group_w, &mut self.group_v);
+        gc.clear();
+        gw.clear();
+        gv.clear();
+        for class in 0..4 {
+            let mut rows = self.classes[class].clone();
+            rows.sort_by_key(|r| std::cmp::Reverse(r.end - r.start));
+            let groups = &mut self.groups[class];
+            groups.clear();
+            for chunk in rows.chunks(4) {
+                let len = chunk.iter().map(|r| r.end - r.start).max().unwrap_or(0);
+                let mut g = Group {
+                    neuron: [0; 4],
+                    count: chunk.len() as u32,
+                    start: gc.len() as u32,
+                    len,
+                    bias: [0.0; 4],
+                    p: [0.0; 4],
+                    q: [0.0; 4],
+                };
+                for (l, r) in chunk.iter().enumerate() {
+                    g.neuron[l] = r.neuron;
+                    g.bias[l] = r.bias;
+                    g.p[l] = r.p;
+                    g.q[l] = r.q;
+                }
+                for k in 0..len {
+                    for l in 0..4 {
+                        match chunk.get(l).filter(|r| r.start + k < r.end) {
+                            Some(r) => {
+                                let e = (r.start + k) as usize;
+                                gc.push(self.col[e]);
+                                gw.push(self.params.w[e]);
+                                gv.push(self.params.v[e]);
+                            }
+                            None => {
+                                gc.push(zero);
+                                gw.push(0.0);
+                                gv.push(0.0);
+                            }
+                        }
+                    }
+                }
+                groups.push(g);
+            }
+        }
+        let n = self.len() as u32;
+        assert!(
+            self.group_col.iter().all(|&c| c <= zero)
+                && self.groups.iter().flatten().all(|g| {
+                    g.neuron.iter().all(|&i| i < n)
+                        && (g.start + 4 * g.len) as usize <= self.group_col.len()
+                }),
+            "refresh: a row group out of range"
+        );
+    }
+
+    /// The invariants the `unsafe` gathers rely on, checked once, O(entries):
+    /// rows are ordered ranges of `col`, every column is `< n + inputs`.
+    /// A failure is a bug of `compile`, hence a panic.
+    fn validate_layout(&self) {
+        let (n, nin) = (self.len(), self.input_names.len());
+        assert_eq!(self.row_ptr.len(), n + 1, "compile: row pointers");
+        assert!(
+            self.row_ptr.windows(2).all(|w| w[0] <= w[1])
+                && self.row_ptr[n] as usize == self.col.len(),
+            "compile: rows out of order"
+        );
+        assert!(
+            self.col.iter().all(|&c| (c as usize) < n + nin),
+            "compile: a column out of range"
+        );
     }
 
     fn check_params(&self) -> Result<(), SpecError> {
@@ -803,7 +1165,7 @@ impl Network {
             len,
             n,
             h: vec![0.0; n * len],
-            u: vec![0.0; (n + nin) * len],
+            u: vec![0.0; (n + nin + 1) * len],
             a: vec![0.0; n * len],
             hist: vec![0.0; self.hist_neuron.len() * self.hist_depth * len],
             t: 0,
@@ -839,7 +1201,7 @@ impl Network {
         let (nb, n, nin) = (b.len, self.len(), self.input_names.len());
         assert!(
             b.n == n
-                && b.u.len() == (n + nin) * nb
+                && b.u.len() == (n + nin + 1) * nb
                 && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb,
             "Network::step_batch: a state of another network"
         );
@@ -851,7 +1213,27 @@ impl Network {
             nb,
             nin
         );
-        kernel(self, b, x)
+        // The same kernel; a batch of one gets its size as a constant, and
+        // with AVX2 the whole kernel is compiled for it.
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only when the CPU reports AVX2 (`compile`).
+            unsafe {
+                if nb == 1 {
+                    simd::kernel::<1>(self, b, x)
+                } else if self.avx512 {
+                    simd::kernel512(self, b, x)
+                } else {
+                    simd::kernel::<0>(self, b, x)
+                }
+            }
+            return;
+        }
+        if nb == 1 {
+            kernel::<false, 1>(self, b, x)
+        } else {
+            kernel::<false, 0>(self, b, x)
+        }
     }
 }
 
@@ -874,8 +1256,9 @@ pub struct BatchState {
     len: usize,
     n: usize,
     h: Vec<f64>,
-    /// Neuron-major over the columns `[y; x]`: the outputs, then the inputs
-    /// of the last step (scratch, not part of the state).
+    /// Neuron-major over the columns `[y; x; 0]`: the outputs, the inputs
+    /// of the last step (scratch, not part of the state) and a column of
+    /// zeros (what the padding entries of row groups read).
     u: Vec<f64>,
     a: Vec<f64>,
     /// Past outputs of presynaptic modulators: `hist[(slot * depth + s) * len + k]`.
@@ -956,14 +1339,14 @@ impl BatchState {
             });
         }
         let (n, len) = (self.n, self.len);
-        let nin = self.u.len() / len - n;
+        let cols = self.u.len() / len;
         let pick = |v: &[f64], rows: usize| (0..rows).map(|i| v[i * len + k]).collect();
         let per = self.hist.len() / len;
         Ok(State(BatchState {
             len: 1,
             n,
             h: pick(&self.h, n),
-            u: pick(&self.u, n + nin),
+            u: pick(&self.u, cols),
             a: pick(&self.a, n),
             hist: pick(&self.hist, per),
             t: self.t,

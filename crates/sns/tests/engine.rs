@@ -599,54 +599,49 @@ impl Reference {
         r
     }
 
-    /// Runs `steps` steps; returns (h, y, a) after each.
-    fn run(&self, x: impl Fn(usize, usize) -> f64, steps: usize) -> Vec<[Vec<f64>; 3]> {
+    /// One step from `(h, a)` and the outputs so far `ys` (`ys[s]` = y_s,
+    /// the last one y_{t-1}) with inputs `x`: updates `h` and `a`, returns y_t.
+    fn step(&self, h: &mut [f64], a: &mut [f64], ys: &[Vec<f64>], x: &[f64]) -> Vec<f64> {
         let (n, dt) = (self.n, self.dt);
-        let mut h: Vec<f64> = self.spec.neurons.iter().map(|s| s.init).collect();
-        let mut ys: Vec<Vec<f64>> = vec![h.iter().map(|v| v.clamp(0.0, 1.0)).collect()];
-        let mut a = vec![0.0; n];
-        let mut out = Vec::new();
-        for t in 1..=steps {
-            let y = ys[t - 1].clone();
-            for i in 0..n {
-                let nu = &self.spec.neurons[i];
-                let g = 1.0 + (0..n).map(|j| self.v[i][j] * y[j]).sum::<f64>();
-                let num = nu.bias
-                    + (0..n).map(|j| self.w[i][j] * y[j]).sum::<f64>()
-                    + (0..self.g[i].len())
-                        .map(|k| self.g[i][k] * x(t, k))
-                        .sum::<f64>();
-                let z = dt * g / (nu.tau + dt * g);
-                h[i] = (1.0 - z) * h[i] + z * num / g;
-                let d = delay_steps(nu.delay.unwrap(), dt);
-                let past = &ys[t.saturating_sub(d)];
-                let u: f64 = (0..n).map(|j| self.wm[i][j] * past[j]).sum();
-                let beta = nu.beta.unwrap();
-                let c = beta + (1.0 - beta) * u;
-                let ut = if u == 0.0 { 0.0 } else { u / c };
-                let zt = dt * c / (nu.tau_m.unwrap() + dt * c);
-                a[i] = (1.0 - zt) * a[i] + zt * ut;
-            }
-            let y_new: Vec<f64> = (0..n)
-                .map(|i| {
-                    let nu = &self.spec.neurons[i];
-                    let f = (1.0 + nu.k * a[i]).powi(nu.alpha as i32);
-                    // Only neurons with a modulatory row are scaled (a = 0 otherwise).
-                    f * h[i].clamp(0.0, 1.0)
-                })
-                .collect();
-            ys.push(y_new.clone());
-            out.push([h.clone(), y_new, a.clone()]);
+        let t = ys.len();
+        let y = &ys[t - 1];
+        for i in 0..n {
+            let nu = &self.spec.neurons[i];
+            let g = 1.0 + (0..n).map(|j| self.v[i][j] * y[j]).sum::<f64>();
+            let num = nu.bias
+                + (0..n).map(|j| self.w[i][j] * y[j]).sum::<f64>()
+                + (0..self.g[i].len())
+                    .map(|k| self.g[i][k] * x[k])
+                    .sum::<f64>();
+            let z = dt * g / (nu.tau + dt * g);
+            h[i] = (1.0 - z) * h[i] + z * num / g;
+            let d = delay_steps(nu.delay.unwrap(), dt);
+            let past = &ys[t.saturating_sub(d)];
+            let u: f64 = (0..n).map(|j| self.wm[i][j] * past[j]).sum();
+            let beta = nu.beta.unwrap();
+            let c = beta + (1.0 - beta) * u;
+            let ut = if u == 0.0 { 0.0 } else { u / c };
+            let zt = dt * c / (nu.tau_m.unwrap() + dt * c);
+            a[i] = (1.0 - zt) * a[i] + zt * ut;
         }
-        out
+        (0..n)
+            .map(|i| {
+                let nu = &self.spec.neurons[i];
+                let f = (1.0 + nu.k * a[i]).powi(nu.alpha as i32);
+                // Only neurons with a modulatory row are scaled (a = 0 otherwise).
+                f * h[i].clamp(0.0, 1.0)
+            })
+            .collect()
     }
 }
 
-/// Equal up to rounding: the engine sums rows in 4 interleaved partial
-/// sums, the reference in plain order, and a recurrent network with gains
-/// of a few amplifies that difference over the steps.
+/// Equal up to the rounding of one step: the engine evaluates Eq 5 as
+/// `(tau h + dt num)/(tau + dt g)` and sums in its own order, the
+/// reference literally; the two start each step from the engine's state,
+/// so chaotic networks (which amplify any rounding difference over the
+/// steps) cannot hide or fake a disagreement.
 fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-7 * (1.0 + a.abs().max(b.abs()))
+    (a - b).abs() <= 1e-10 * (1.0 + a.abs().max(b.abs()))
 }
 
 proptest! {
@@ -656,16 +651,20 @@ proptest! {
         let net = compile(&spec, dt).unwrap();
         let nin = net.input_names().len();
         let x = |t: usize, k: usize| ((t * 3 + k * 5) % 11) as f64 / 5.0 - 1.0;
-        let reference = Reference::new(&spec, dt).run(x, 150);
+        let reference = Reference::new(&spec, dt);
         let mut s = net.state();
-        for (t, [h, y, a]) in reference.iter().enumerate() {
-            let xs: Vec<f64> = (0..nin).map(|k| x(t + 1, k)).collect();
+        let mut ys = vec![s.y().to_vec()];
+        for t in 1..=150 {
+            let xs: Vec<f64> = (0..nin).map(|k| x(t, k)).collect();
+            let (mut h, mut a) = (s.h().to_vec(), s.a().to_vec());
+            let y = reference.step(&mut h, &mut a, &ys, &xs);
             net.step(&mut s, &xs);
             for i in 0..net.len() {
-                prop_assert!(close(s.h()[i], h[i]), "h[{}] at step {}: {} vs {}", i, t + 1, s.h()[i], h[i]);
-                prop_assert!(close(s.a()[i], a[i]), "a[{}] at step {}: {} vs {}", i, t + 1, s.a()[i], a[i]);
-                prop_assert!(close(s.y()[i], y[i]), "y[{}] at step {}: {} vs {}", i, t + 1, s.y()[i], y[i]);
+                prop_assert!(close(s.h()[i], h[i]), "h[{}] at step {}: {} vs {}", i, t, s.h()[i], h[i]);
+                prop_assert!(close(s.a()[i], a[i]), "a[{}] at step {}: {} vs {}", i, t, s.a()[i], a[i]);
+                prop_assert!(close(s.y()[i], y[i]), "y[{}] at step {}: {} vs {}", i, t, s.y()[i], y[i]);
             }
+            ys.push(s.y().to_vec());
         }
     }
 }
