@@ -1,6 +1,6 @@
 //! `cargo bench -p sns`: ns per step of random networks (10 % dense), from
 //! the pick-and-place size (60 neurons, with modulation) to 4000 neurons,
-//! and a batch of 16 states of the 60-neuron network.
+//! and a batch of 32 states of the 60-neuron network.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sns::bench::random_spec;
@@ -23,12 +23,12 @@ fn steps(c: &mut Criterion) {
         });
     }
     let net = sns::compile(&random_spec(60, 0.1, 1).expect("valid"), 1.0 / 240.0).expect("valid");
-    let batch = 16;
+    let batch = 32;
     let x = vec![0.3; net.input_names().len() * batch];
-    let mut b16 = net.batch_state(batch);
+    let mut b32 = net.batch_state(batch);
     group.throughput(Throughput::Elements((60 * batch) as u64));
-    group.bench_function("batch16_neurons60", |b| {
-        b.iter(|| net.step_batch(&mut b16, &x))
+    group.bench_function("batch32_neurons60", |b| {
+        b.iter(|| net.step_batch(&mut b32, &x))
     });
     group.finish();
 }

@@ -5,11 +5,19 @@
 //!
 //! - [`NetworkSpec`]: plain, validated, serializable data (neurons,
 //!   synapses, modulatory links, inputs), read from and written to TOML;
-//! - [`compile`] checks a spec once and lays it out as sparse rows;
-//! - [`Network::step`] advances a [`State`] by one time step, infallibly and
-//!   without allocating; [`Network::step_batch`] steps many states at once;
+//! - [`compile`] checks a spec once and lays it out as one sparse matrix
+//!   over the columns `[y; x]` (inputs are entries like synapses), its
+//!   numbers in [`Params`]; [`Network::refresh`] recomputes what the step
+//!   derives from them (training calls it after each update);
+//! - [`Network::step_batch`] advances a [`BatchState`] (states stored
+//!   neuron-major, `h[i * len + k]`) by one time step, infallibly and
+//!   without allocating; [`Network::step`] is the same kernel on a
+//!   [`State`], a batch of one;
 //! - [`subnet`]: functional subnetworks built from the function they perform;
-//! - [`io`]: input and recording CSV files, atomic writes.
+//! - [`io`]: the input and recording CSV formats;
+//! - `bench` (cargo feature `bench`): random networks for benchmarks.
+//!
+//! The layout and the kernel are described in [`network`].
 //!
 //! It does not know about grasping: the pick-and-place controller lives in
 //! the `pnp` crate and only produces a [`NetworkSpec`].

@@ -23,6 +23,16 @@
 //! once; a [`State`] is a batch of one, and [`Network::step`] is
 //! [`Network::step_batch`] on it. Every state's arithmetic is the same in
 //! any batch size, so a state stepped alone and in a batch agree bit for bit.
+//!
+//! On x86-64 with AVX2 (detected at run time) the same kernel is compiled
+//! for AVX2 (batches: AVX-512F when present); one state then steps the
+//! short rows of a class four at a time, one row per vector lane (entries
+//! interleaved and padded with zeros that read a column of zeros), and
+//! long rows with gathers. Those gathers are the only `unsafe` code; the
+//! indices they rely on are checked once when the layout is built
+//! (`validate_layout`, `build_groups`), and the lengths at each step.
+//! Magnitudes of h and a below `f64::MIN_POSITIVE` are set to +0 (see
+//! `flush`).
 
 use std::collections::HashMap;
 use std::ops::Range;
