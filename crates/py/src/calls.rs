@@ -1,0 +1,382 @@
+//! Every call the Python module makes into the snsgrasp crates, in plain
+//! Rust (no Python types): load and compile networks, run them, build the
+//! grasper scene, run trials and experiments. Errors are `anyhow` chains
+//! with the same contexts as the `snsgrasp` command line, so a Python
+//! `ValueError` reads exactly like the CLI's `error:` line.
+//!
+//! This is the only file that names items of `sns`, `grasper`, `pnp` and
+//! `lab`; when their public APIs move, this is what follows them.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use serde_json::Value;
+
+pub use grasper::{Command, Env, Observation, SceneParams};
+pub use sns::{Network, NetworkSpec, NeuronSpec, State, Var};
+
+/// The error and its causes, once each, joined by `: ` (as the CLI prints them).
+pub fn chain(e: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !msg.contains(&text) {
+            if !msg.is_empty() {
+                msg.push_str(": ");
+            }
+            msg.push_str(&text);
+        }
+    }
+    msg
+}
+
+/// A validated network description and its compiled form.
+pub struct Compiled {
+    pub spec: NetworkSpec,
+    pub net: Network,
+}
+
+/// Reads a network file as `snsgrasp simulate` does; `dt` overrides the file's.
+pub fn load_network(path: &Path, dt: Option<f64>) -> Result<Compiled> {
+    let spec = NetworkSpec::load(path)?;
+    compile(spec, dt, &path.display().to_string())
+}
+
+/// Parses a network from TOML text; messages call it `label`.
+pub fn parse_network(text: &str, dt: Option<f64>, label: &str) -> Result<Compiled> {
+    let spec = NetworkSpec::from_toml_str(text).with_context(|| label.to_string())?;
+    compile(spec, dt, label)
+}
+
+/// Validates and compiles a spec at `dt` (or the spec's own), with the CLI's messages.
+pub fn compile(mut spec: NetworkSpec, dt: Option<f64>, label: &str) -> Result<Compiled> {
+    let dt = match (dt, spec.dt) {
+        (Some(dt), _) | (None, Some(dt)) => dt,
+        (None, None) => bail!("{label}: no time step: the file has no `dt` and --dt was not given"),
+    };
+    let net = sns::compile(&spec, dt).with_context(|| format!("{label} at dt = {dt} s"))?;
+    spec.dt = Some(dt);
+    Ok(Compiled { spec, net })
+}
+
+/// `y`, `h` or `a`.
+pub fn parse_var(name: &str) -> Result<Var> {
+    match name {
+        "y" => Ok(Var::Y),
+        "h" => Ok(Var::H),
+        "a" => Ok(Var::A),
+        _ => bail!("record = {name:?} is not a variable (choose y, h or a)"),
+    }
+}
+
+/// Runs `batch` independent copies of `net` from its initial state through
+/// `steps` steps each. `x` holds `[batch, rows, inputs]` row-major with
+/// `rows >= steps` (None: zero inputs); returns per `vars[k]` the values
+/// `[batch, steps, neurons]`.
+pub fn simulate(
+    net: &Network,
+    x: Option<(&[f64], usize)>,
+    batch: usize,
+    steps: usize,
+    vars: &[Var],
+) -> Vec<Vec<f64>> {
+    let (n, nin) = (net.len(), net.input_names().len());
+    let zeros = vec![0.0; nin];
+    let mut out: Vec<Vec<f64>> = vars
+        .iter()
+        .map(|_| Vec::with_capacity(batch * steps * n))
+        .collect();
+    for b in 0..batch {
+        let mut s = net.state();
+        for t in 0..steps {
+            let xt = match x {
+                Some((x, rows)) => &x[(b * rows + t) * nin..(b * rows + t + 1) * nin],
+                None => &zeros,
+            };
+            net.step(&mut s, xt);
+            for (o, &v) in out.iter_mut().zip(vars) {
+                o.extend_from_slice(s.var(v));
+            }
+        }
+    }
+    out
+}
+
+/// The grasper scene with the named fields of `overrides` replaced; an
+/// unknown name or a value of the wrong type is refused, naming it.
+pub fn scene_params(overrides: &serde_json::Map<String, Value>) -> Result<SceneParams> {
+    let mut base = match serde_json::to_value(SceneParams::default())? {
+        Value::Object(m) => m,
+        _ => bail!("scene parameters are not a table"),
+    };
+    for (k, v) in overrides {
+        if !base.contains_key(k) {
+            let known: Vec<&str> = base.keys().map(String::as_str).collect();
+            bail!(
+                "unknown scene parameter {k:?} (known: {})",
+                known.join(", ")
+            );
+        }
+        base.insert(k.clone(), v.clone());
+    }
+    let p: SceneParams = serde_json::from_value(Value::Object(base)).context("scene parameters")?;
+    p.validate()?;
+    Ok(p)
+}
+
+/// The scene parameters as JSON.
+pub fn scene_json(p: &SceneParams) -> String {
+    serde_json::to_string(p).unwrap_or_default()
+}
+
+/// The grasper environment of `p` (validated by `Env::new`).
+pub fn new_env(p: SceneParams) -> Result<Env> {
+    Ok(Env::new(p)?)
+}
+
+/// The numeric fields of an observation flattened in field order (arrays
+/// as `name[i]`), and its flags (boolean fields).
+pub fn flatten_observation(obs: &Observation) -> (Vec<(String, f64)>, Vec<(String, bool)>) {
+    let mut nums = Vec::new();
+    let mut flags = Vec::new();
+    if let Ok(Value::Object(m)) = serde_json::to_value(obs) {
+        for (k, v) in m {
+            match v {
+                Value::Number(x) => nums.push((k, x.as_f64().unwrap_or(f64::NAN))),
+                Value::Bool(b) => flags.push((k, b)),
+                Value::Array(a) => {
+                    for (i, x) in a.iter().enumerate() {
+                        nums.push((format!("{k}[{i}]"), x.as_f64().unwrap_or(f64::NAN)));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    (nums, flags)
+}
+
+/// Names of the entries of [`flatten_observation`]'s vector.
+pub fn observation_names() -> Result<Vec<String>> {
+    let mut env = Env::new(SceneParams::default())?;
+    let (nums, _) = flatten_observation(&env.reset(0));
+    Ok(nums.into_iter().map(|(k, _)| k).collect())
+}
+
+/// Constants of the success test of a trial (lab::trial), for a per-step reward.
+pub fn success_rule() -> [(&'static str, f64); 5] {
+    [
+        ("trial_s", lab::trial::TRIAL_S),
+        ("success_radius_m", lab::trial::SUCCESS_RADIUS_M),
+        ("settle_s", lab::trial::SETTLE_S),
+        ("released_force_n", lab::trial::RELEASED_FORCE_N),
+        ("resting_tolerance_m", lab::trial::RESTING_TOLERANCE_M),
+    ]
+}
+
+/// Controller variant and parameters as `--controller`, `--config` and
+/// `--set NAME=VALUE` give them.
+pub fn resolve_controller(
+    controller: &str,
+    config: Option<&Path>,
+    set: &[String],
+) -> Result<(pnp::Variant, pnp::ControllerParams)> {
+    let variant: pnp::Variant = controller.parse()?;
+    let mut params = match config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+            let params: pnp::ControllerParams =
+                toml::from_str(&text).with_context(|| format!("{}", p.display()))?;
+            params
+                .validate()
+                .with_context(|| format!("{}", p.display()))?;
+            params
+        }
+        None => pnp::ControllerParams::default(),
+    };
+    for s in set {
+        params
+            .set_assignment(s)
+            .with_context(|| format!("--set {s}"))?;
+    }
+    Ok((variant, params))
+}
+
+/// The exact controller network a trial runs (as `export-network` writes it).
+pub fn controller_network(
+    controller: &str,
+    config: Option<&Path>,
+    set: &[String],
+) -> Result<Compiled> {
+    let (variant, params) = resolve_controller(controller, config, set)?;
+    let spec = pnp::build(variant, &params);
+    compile(
+        spec,
+        Some(SceneParams::default().dt_s),
+        &format!("{variant} controller"),
+    )
+}
+
+/// A column of a trace: numbers, or text.
+pub enum Column {
+    Num(Vec<f64>),
+    Text(Vec<String>),
+}
+
+/// What `snsgrasp.trial` returns.
+pub struct TrialOut {
+    pub summary: String,
+    pub trace: Vec<(String, Column)>,
+    pub input_names: Vec<String>,
+    pub inputs: Vec<f64>,
+    pub neuron_names: Vec<String>,
+    pub neurons: Vec<f64>,
+    pub steps: usize,
+}
+
+/// Arguments of a trial, as `snsgrasp trial` takes them.
+pub struct TrialArgs {
+    pub controller: String,
+    pub config: Option<PathBuf>,
+    pub set: Vec<String>,
+    pub mass_kg: f64,
+    pub seed: u64,
+    pub noise_m: f64,
+}
+
+/// Runs one trial and records it; with `out`, also writes the files of
+/// `snsgrasp trial --out` (the trial is deterministic: the same run twice).
+pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
+    let (variant, params) = resolve_controller(&a.controller, a.config.as_deref(), &a.set)?;
+    if !(a.mass_kg.is_finite() && a.mass_kg > 0.0) {
+        bail!("--mass = {} must be a positive number of kg", a.mass_kg);
+    }
+    if !(a.noise_m.is_finite() && a.noise_m >= 0.0) {
+        bail!("--noise = {} must be >= 0 m", a.noise_m);
+    }
+    let mut spec = lab::trial::TrialSpec::new(variant, a.mass_kg);
+    spec.params = params;
+    spec.seed = a.seed;
+    spec.noise_m = a.noise_m;
+    if let Some(dir) = out {
+        lab::trial::write_trial(&spec, dir)?;
+    }
+    let (summary, rec) = lab::trial::run(&spec, true)?;
+    let rec = rec.unwrap_or_default();
+    let mut trace: Vec<(String, Column)> = Vec::new();
+    for (r, row) in rec.trace.iter().enumerate() {
+        let Ok(Value::Object(m)) = serde_json::to_value(row) else {
+            continue;
+        };
+        for (c, (k, v)) in m.into_iter().enumerate() {
+            if r == 0 {
+                let col = match v {
+                    Value::String(_) => Column::Text(Vec::new()),
+                    _ => Column::Num(Vec::new()),
+                };
+                trace.push((k, col));
+            }
+            match (&mut trace[c].1, v) {
+                (Column::Text(t), Value::String(s)) => t.push(s),
+                (Column::Num(n), Value::Bool(b)) => n.push(f64::from(u8::from(b))),
+                (Column::Num(n), v) => n.push(v.as_f64().unwrap_or(f64::NAN)),
+                (Column::Text(t), v) => t.push(v.to_string()),
+            }
+        }
+    }
+    Ok(TrialOut {
+        summary: serde_json::to_string(&summary)?,
+        trace,
+        input_names: pnp::INPUTS.iter().map(|s| s.to_string()).collect(),
+        inputs: rec.inputs.iter().flatten().copied().collect(),
+        neuron_names: pnp::build(variant, &spec.params)
+            .neuron_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        neurons: rec.neurons.iter().flatten().copied().collect(),
+        steps: rec.trace.len(),
+    })
+}
+
+/// Arguments of an experiment, as `snsgrasp experiment` takes them.
+#[derive(Default)]
+pub struct ExperimentArgs {
+    pub config: Option<PathBuf>,
+    pub controllers: Option<String>,
+    pub reps: Option<u32>,
+    pub objects: Option<u32>,
+    pub seed: Option<u64>,
+    pub noise: Option<f64>,
+    pub threads: Option<usize>,
+    pub set: Vec<String>,
+    pub shard: Option<String>,
+}
+
+/// Runs the Fig. 5 / Table 1 protocol into `out` (the CLI's files, resumable
+/// there); returns per line (label, trials, successes) and the totals.
+pub fn experiment(
+    a: &ExperimentArgs,
+    out: &Path,
+) -> Result<(Vec<(String, usize, usize)>, usize, usize)> {
+    use lab::experiment::{self, ExperimentConfig, RunOptions, Shard, Sweep};
+    let mut cfg = match &a.config {
+        Some(p) => ExperimentConfig::from_toml_file(p)?,
+        None => ExperimentConfig::default(),
+    };
+    if let Some(c) = &a.controllers {
+        let names: Vec<&str> = c.split(',').collect();
+        cfg.controllers = experiment::parse_controllers(&names)?;
+    }
+    cfg.reps = a.reps.unwrap_or(cfg.reps);
+    cfg.objects = a.objects.unwrap_or(cfg.objects);
+    cfg.seed = a.seed.unwrap_or(cfg.seed);
+    cfg.noise_m = a.noise.unwrap_or(cfg.noise_m);
+    for s in &a.set {
+        let sweep: Sweep = s.parse()?;
+        if let [v] = sweep.values[..] {
+            experiment::set_param(&mut cfg.params, &sweep.name, v)
+                .with_context(|| format!("--set {s}"))?;
+        } else {
+            cfg.sweeps.push(sweep);
+        }
+    }
+    cfg.shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
+    cfg.validate()?;
+    if let Some(t) = a.threads {
+        if t > 1024 {
+            bail!("--threads = {t} must be at most 1024 (0 = all cores)");
+        }
+    }
+    let report = experiment::run(
+        &cfg,
+        out,
+        &RunOptions {
+            threads: a.threads,
+            stop_after: None,
+        },
+        &|_| {},
+    )
+    .with_context(|| format!("experiment into {}", out.display()))?;
+    let lines = report
+        .lines
+        .iter()
+        .map(|l| (l.label.clone(), l.trials, l.successes))
+        .collect();
+    Ok((lines, report.ran, report.resumed))
+}
+
+/// The random network of `snsgrasp bench sns` (neurons, density, seed) at dt = 1/240 s.
+pub fn random_network(neurons: usize, density: f64, seed: u64) -> Result<Compiled> {
+    if neurons == 0 {
+        bail!("--neurons must be at least 1 (got 0)");
+    }
+    if !(0.0..=1.0).contains(&density) {
+        bail!("--density = {density} must be in [0, 1]");
+    }
+    compile(
+        sns::random::random_spec(neurons, density, seed),
+        Some(1.0 / 240.0),
+        "random network",
+    )
+}

@@ -1,0 +1,652 @@
+//! `snsgrasp._core`: the Python extension module of snsgrasp (PyO3).
+//!
+//! Only conversion between Python and Rust lives here; every call into the
+//! snsgrasp crates goes through [`calls`]. Every error becomes a
+//! `ValueError` carrying the message the `snsgrasp` command line prints.
+//! The pure-Python part and the stubs are in `python/snsgrasp`.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString};
+
+mod calls;
+
+fn value_error(e: anyhow::Error) -> PyErr {
+    PyValueError::new_err(calls::chain(&e))
+}
+
+trait OrValueError<T> {
+    fn py(self) -> PyResult<T>;
+}
+
+impl<T> OrValueError<T> for anyhow::Result<T> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(value_error)
+    }
+}
+
+/// A compiled network for one time step, with its description.
+#[pyclass(module = "snsgrasp._core", dict)]
+struct Network {
+    spec: calls::NetworkSpec,
+    net: Arc<calls::Network>,
+}
+
+impl Network {
+    fn wrap(c: calls::Compiled) -> Network {
+        Network {
+            spec: c.spec,
+            net: Arc::new(c.net),
+        }
+    }
+}
+
+/// A path given as `str` or `os.PathLike`.
+fn fspath(obj: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
+    obj.extract::<PathBuf>()
+}
+
+#[pymethods]
+impl Network {
+    /// A network from a TOML file (a path) or TOML text; `dt` overrides the file's.
+    #[staticmethod]
+    #[pyo3(signature = (path_or_text, dt = None))]
+    fn from_toml(path_or_text: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<Network> {
+        if let Ok(s) = path_or_text.cast::<PyString>() {
+            let s = s.to_str()?;
+            if s.contains('\n') || s.contains('=') || s.contains('[') {
+                return calls::parse_network(s, dt, "<toml text>")
+                    .py()
+                    .map(Network::wrap);
+            }
+        }
+        let path = fspath(path_or_text)?;
+        calls::load_network(&path, dt).py().map(Network::wrap)
+    }
+
+    /// Neuron names, in file order (the columns of every recording).
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.net.names().to_vec()
+    }
+
+    /// Input names, in the order of the columns of `inputs`.
+    #[getter]
+    fn input_names(&self) -> Vec<String> {
+        self.net.input_names().to_vec()
+    }
+
+    /// Time step (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.net.dt()
+    }
+
+    fn __len__(&self) -> usize {
+        self.net.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Network({} neurons, {} inputs, dt = {} s)",
+            self.net.len(),
+            self.net.input_names().len(),
+            self.net.dt()
+        )
+    }
+
+    /// The network file (with its `dt`); `from_toml` reads it back equal.
+    fn to_toml(&self) -> String {
+        self.spec.to_toml_string()
+    }
+
+    /// Simulates from the initial state. `inputs`: an array `[steps, inputs]`
+    /// or `[batch, steps, inputs]` (converted to float64); `steps`: fewer
+    /// steps than rows, or the number of steps without inputs (zeros);
+    /// `record`: one of "y", "h", "a" (returns an array `[steps, neurons]` or
+    /// `[batch, steps, neurons]`) or a sequence of them (returns a dict of
+    /// such arrays, keyed by variable).
+    #[pyo3(signature = (inputs = None, record = None, steps = None))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        inputs: Option<&Bound<'py, PyAny>>,
+        record: Option<&Bound<'py, PyAny>>,
+        steps: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (names, single) = match record {
+            None => (vec!["y".to_string()], true),
+            Some(r) => match r.cast::<PyString>() {
+                Ok(s) => (vec![s.to_str()?.to_string()], true),
+                Err(_) => (r.extract::<Vec<String>>()?, false),
+            },
+        };
+        let vars = names
+            .iter()
+            .map(|n| calls::parse_var(n))
+            .collect::<anyhow::Result<Vec<_>>>()
+            .py()?;
+        let inputs: Option<PyReadonlyArrayDyn<'py, f64>> = match inputs {
+            None => None,
+            Some(obj) => {
+                let np = py.import("numpy")?;
+                let kw = PyDict::new(py);
+                kw.set_item("dtype", np.getattr("float64")?)?;
+                let a = np.call_method("ascontiguousarray", (obj,), Some(&kw))?;
+                Some(a.extract()?)
+            }
+        };
+        let nin = self.net.input_names().len();
+        let (batch, t, batched, x) = match &inputs {
+            Some(a) => {
+                let shape = a.shape().to_vec();
+                let (batch, t, w, batched) = match shape[..] {
+                    [t, w] => (1, t, w, false),
+                    [b, t, w] => (b, t, w, true),
+                    _ => {
+                        return Err(PyValueError::new_err(format!(
+                            "inputs must be [steps, inputs] or [batch, steps, inputs], got shape {shape:?}"
+                        )))
+                    }
+                };
+                if w != nin {
+                    return Err(PyValueError::new_err(format!(
+                        "inputs have {w} columns but the network has {nin} inputs ({})",
+                        self.net.input_names().join(", ")
+                    )));
+                }
+                let t = match steps {
+                    Some(n) if n > t => {
+                        return Err(PyValueError::new_err(format!(
+                            "steps = {n} asks for more steps than inputs has rows ({t})"
+                        )))
+                    }
+                    Some(n) => n,
+                    None => t,
+                };
+                let x = a
+                    .as_slice()
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "inputs hold {bad}, not a finite number"
+                    )));
+                }
+                (batch, t, batched, Some((x, shape[shape.len() - 2])))
+            }
+            None => match steps {
+                Some(n) => (1, n, false, None),
+                None => return Err(PyValueError::new_err("give inputs or steps")),
+            },
+        };
+        let net = Arc::clone(&self.net);
+        let out = py.detach(|| calls::simulate(&net, x, batch, t, &vars));
+        let n = self.net.len();
+        let shape = if batched {
+            vec![batch, t, n]
+        } else {
+            vec![t, n]
+        };
+        let arrays = out
+            .into_iter()
+            .map(|v| PyArray1::from_vec(py, v).reshape(shape.clone()))
+            .collect::<PyResult<Vec<Bound<'py, PyArrayDyn<f64>>>>>()?;
+        if single {
+            return Ok(arrays.into_iter().next().expect("one variable").into_any());
+        }
+        let d = PyDict::new(py);
+        for (k, a) in names.iter().zip(arrays) {
+            d.set_item(k, a)?;
+        }
+        Ok(d.into_any())
+    }
+
+    /// A stepping object for closed loops written in Python.
+    fn simulator(&self) -> Simulator {
+        Simulator {
+            state: self.net.state(),
+            net: Arc::clone(&self.net),
+            x: vec![0.0; self.net.input_names().len()],
+        }
+    }
+}
+
+/// One state of a network, stepped one time step per call.
+#[pyclass(module = "snsgrasp._core")]
+struct Simulator {
+    net: Arc<calls::Network>,
+    state: calls::State,
+    x: Vec<f64>,
+}
+
+#[pymethods]
+impl Simulator {
+    /// Advances one step with inputs `x` (one value per input name; a
+    /// float64 array or any sequence of numbers); returns the outputs y.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let nin = self.x.len();
+        if let Ok(a) = x.cast::<PyArray1<f64>>() {
+            let r = a.readonly();
+            let s = r
+                .as_slice()
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            if s.len() != nin {
+                return Err(self.width_error(s.len()));
+            }
+            self.x.copy_from_slice(s);
+        } else {
+            let v: Vec<f64> = x.extract()?;
+            if v.len() != nin {
+                return Err(self.width_error(v.len()));
+            }
+            self.x.copy_from_slice(&v);
+        }
+        if let Some(bad) = self.x.iter().find(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "x holds {bad}, not a finite number"
+            )));
+        }
+        self.net.step(&mut self.state, &self.x);
+        Ok(PyArray1::from_slice(py, self.state.y()))
+    }
+
+    /// Back to the initial state.
+    fn reset(&mut self) {
+        self.state = self.net.state();
+    }
+
+    /// Outputs y of the last step.
+    #[getter]
+    fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.state.y())
+    }
+
+    /// Membrane states h of the last step.
+    #[getter]
+    fn h<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.state.h())
+    }
+
+    /// Modulation activities a of the last step.
+    #[getter]
+    fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.state.a())
+    }
+
+    /// Steps taken since the initial state.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.state.steps()
+    }
+}
+
+impl Simulator {
+    fn width_error(&self, got: usize) -> PyErr {
+        PyValueError::new_err(format!(
+            "x has {got} values but the network has {} inputs ({})",
+            self.x.len(),
+            self.net.input_names().join(", ")
+        ))
+    }
+}
+
+/// A network description under construction (mirrors `sns::NetworkSpec`'s
+/// `add_*` methods); `build()` validates and compiles it.
+#[pyclass(module = "snsgrasp._core")]
+#[derive(Default)]
+struct Builder {
+    spec: calls::NetworkSpec,
+}
+
+#[pymethods]
+impl Builder {
+    #[new]
+    #[pyo3(signature = (dt = None))]
+    fn new(dt: Option<f64>) -> Builder {
+        let mut spec = calls::NetworkSpec::default();
+        spec.dt = dt;
+        Builder { spec }
+    }
+
+    /// Default modulation of every neuron (`[modulation]`).
+    #[pyo3(signature = (tau_m = None, delay = None, beta = None))]
+    fn modulation(
+        mut slf: PyRefMut<'_, Self>,
+        tau_m: Option<f64>,
+        delay: Option<f64>,
+        beta: Option<f64>,
+    ) -> PyRefMut<'_, Self> {
+        let m = &mut slf.spec.modulation;
+        m.tau_m = tau_m.unwrap_or(m.tau_m);
+        m.delay = delay.unwrap_or(m.delay);
+        m.beta = beta.unwrap_or(m.beta);
+        slf
+    }
+
+    /// Adds a neuron (`[[neuron]]`).
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (name, tau, bias = 0.0, init = 0.0, k = 0.0, alpha = 1, tau_m = None, delay = None, beta = None))]
+    fn add_neuron(
+        mut slf: PyRefMut<'_, Self>,
+        name: String,
+        tau: f64,
+        bias: f64,
+        init: f64,
+        k: f64,
+        alpha: i64,
+        tau_m: Option<f64>,
+        delay: Option<f64>,
+        beta: Option<f64>,
+    ) -> PyRefMut<'_, Self> {
+        let mut n = calls::NeuronSpec::new(name, tau)
+            .bias(bias)
+            .init(init)
+            .modulated(k, alpha);
+        n.tau_m = tau_m;
+        n.delay = delay;
+        n.beta = beta;
+        slf.spec.add_neuron(n);
+        slf
+    }
+
+    /// Adds a synapse (`[[synapse]]`): W[to][from] += w, V[to][from] += v.
+    #[pyo3(signature = (from_, to, w = 0.0, v = 0.0))]
+    fn add_synapse<'a>(
+        mut slf: PyRefMut<'a, Self>,
+        from_: &str,
+        to: &str,
+        w: f64,
+        v: f64,
+    ) -> PyRefMut<'a, Self> {
+        slf.spec.add_synapse(from_, to, w, v);
+        slf
+    }
+
+    /// Adds a modulatory link (`[[modulatory]]`): Wm[to][from] += weight.
+    #[pyo3(signature = (from_, to, weight = 1.0))]
+    fn add_modulatory<'a>(
+        mut slf: PyRefMut<'a, Self>,
+        from_: &str,
+        to: &str,
+        weight: f64,
+    ) -> PyRefMut<'a, Self> {
+        slf.spec.add_modulatory(from_, to, weight);
+        slf
+    }
+
+    /// Adds an input (`[[input]]`): input `name` enters `to` with `gain`.
+    #[pyo3(signature = (name, to, gain = 1.0))]
+    fn add_input<'a>(
+        mut slf: PyRefMut<'a, Self>,
+        name: &str,
+        to: &str,
+        gain: f64,
+    ) -> PyRefMut<'a, Self> {
+        slf.spec.add_input(name, to, gain);
+        slf
+    }
+
+    /// The description so far, as a network file.
+    fn to_toml(&self) -> String {
+        self.spec.to_toml_string()
+    }
+
+    /// Validates and compiles at `dt` (or the builder's).
+    #[pyo3(signature = (dt = None))]
+    fn build(&self, dt: Option<f64>) -> PyResult<Network> {
+        calls::compile(self.spec.clone(), dt, "network")
+            .py()
+            .map(Network::wrap)
+    }
+}
+
+/// The grasper scene (Rapier), stepped one physics step per call.
+#[pyclass(module = "snsgrasp._core")]
+struct Env {
+    env: calls::Env,
+}
+
+fn observation<'py>(
+    py: Python<'py>,
+    obs: &calls::Observation,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+    let (nums, flags) = calls::flatten_observation(obs);
+    let v: Vec<f64> = nums.into_iter().map(|(_, v)| v).collect();
+    let d = PyDict::new(py);
+    for (k, b) in flags {
+        d.set_item(k, b)?;
+    }
+    Ok((PyArray1::from_vec(py, v), d))
+}
+
+#[pymethods]
+impl Env {
+    /// The scene of `SceneParams` with the fields given as JSON replaced.
+    #[new]
+    fn new(params_json: &str) -> PyResult<Env> {
+        let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
+            .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
+        let p = calls::scene_params(&map).py()?;
+        Ok(Env {
+            env: calls::new_env(p).py()?,
+        })
+    }
+
+    /// Names of the observation vector's entries.
+    #[staticmethod]
+    fn observation_names() -> PyResult<Vec<String>> {
+        calls::observation_names().py()
+    }
+
+    /// The scene parameters as JSON.
+    fn params_json(&self) -> String {
+        calls::scene_json(self.env.params())
+    }
+
+    /// Rebuilds the initial scene; `seed` seeds the sensor noise.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let obs = self.env.reset(seed);
+        observation(py, &obs)
+    }
+
+    /// One physics step toward gantry set-point (x, y, z) and jaw closure (m).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: f64,
+        y: f64,
+        z: f64,
+        closure: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let obs = self.env.step(&calls::Command {
+            gantry_m: [x, y, z],
+            closure_m: closure,
+        });
+        observation(py, &obs)
+    }
+}
+
+/// Constants of a trial's success test (lab::trial).
+#[pyfunction]
+fn success_rule() -> Vec<(&'static str, f64)> {
+    calls::success_rule().to_vec()
+}
+
+/// One closed-loop trial; returns (summary JSON, trace columns, input names,
+/// inputs [steps, 12], neuron names, neuron outputs [steps, neurons]).
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(signature = (controller, mass_kg, seed = 0, noise_m = 0.0, config = None, set = Vec::new(), out = None))]
+fn trial<'py>(
+    py: Python<'py>,
+    controller: String,
+    mass_kg: f64,
+    seed: u64,
+    noise_m: f64,
+    config: Option<PathBuf>,
+    set: Vec<String>,
+    out: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let args = calls::TrialArgs {
+        controller,
+        config,
+        set,
+        mass_kg,
+        seed,
+        noise_m,
+    };
+    let r = py.detach(|| calls::trial(&args, out.as_deref())).py()?;
+    let d = PyDict::new(py);
+    d.set_item("summary", r.summary)?;
+    let trace = PyDict::new(py);
+    for (k, c) in r.trace {
+        match c {
+            calls::Column::Num(v) => trace.set_item(k, PyArray1::from_vec(py, v))?,
+            calls::Column::Text(t) => trace.set_item(k, PyList::new(py, t)?)?,
+        }
+    }
+    d.set_item("trace", trace)?;
+    let ni = r.input_names.len();
+    d.set_item("input_names", r.input_names)?;
+    d.set_item(
+        "inputs",
+        PyArray1::from_vec(py, r.inputs).reshape(vec![r.steps, ni])?,
+    )?;
+    let nn = r.neuron_names.len();
+    d.set_item("neuron_names", r.neuron_names)?;
+    d.set_item(
+        "neurons",
+        PyArray1::from_vec(py, r.neurons).reshape(vec![r.steps, nn])?,
+    )?;
+    Ok(d)
+}
+
+/// The Fig. 5 / Table 1 protocol into `out`; returns ([(label, trials,
+/// successes)], trials run now, trials resumed).
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, set = Vec::new(), shard = None))]
+fn experiment(
+    py: Python<'_>,
+    out: PathBuf,
+    config: Option<PathBuf>,
+    controllers: Option<String>,
+    reps: Option<u32>,
+    objects: Option<u32>,
+    seed: Option<u64>,
+    noise: Option<f64>,
+    threads: Option<usize>,
+    set: Vec<String>,
+    shard: Option<String>,
+) -> PyResult<(Vec<(String, usize, usize)>, usize, usize)> {
+    let args = calls::ExperimentArgs {
+        config,
+        controllers,
+        reps,
+        objects,
+        seed,
+        noise,
+        threads,
+        set,
+        shard,
+    };
+    py.detach(|| calls::experiment(&args, &out)).py()
+}
+
+/// The exact controller network a trial runs.
+#[pyfunction]
+#[pyo3(signature = (controller, config = None, set = Vec::new()))]
+fn controller_network(
+    controller: &str,
+    config: Option<PathBuf>,
+    set: Vec<String>,
+) -> PyResult<Network> {
+    calls::controller_network(controller, config.as_deref(), &set)
+        .py()
+        .map(Network::wrap)
+}
+
+/// The random network of `snsgrasp bench sns`.
+#[pyfunction]
+#[pyo3(signature = (neurons, density = 0.1, seed = 1))]
+fn random_network(neurons: usize, density: f64, seed: u64) -> PyResult<Network> {
+    calls::random_network(neurons, density, seed)
+        .py()
+        .map(Network::wrap)
+}
+
+/// Times `steps` Rust steps of `net` with fixed inputs `x` (seconds per
+/// step), the baseline of the per-call overhead of `Simulator.step`.
+#[pyfunction]
+fn rust_step_seconds(py: Python<'_>, net: &Network, x: Vec<f64>, steps: usize) -> PyResult<f64> {
+    if x.len() != net.net.input_names().len() {
+        return Err(PyValueError::new_err(
+            "x does not match the network's inputs",
+        ));
+    }
+    let net = Arc::clone(&net.net);
+    Ok(py.detach(|| {
+        let mut s = net.state();
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            net.step(&mut s, std::hint::black_box(&x));
+        }
+        std::hint::black_box(s.y());
+        t0.elapsed().as_secs_f64() / steps.max(1) as f64
+    }))
+}
+
+/// Times `steps` Rust `Env::step` calls with a fixed command (seconds per step).
+#[pyfunction]
+fn rust_env_step_seconds(
+    py: Python<'_>,
+    params_json: &str,
+    command: [f64; 4],
+    steps: usize,
+) -> PyResult<f64> {
+    let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
+        .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
+    let p = calls::scene_params(&map).py()?;
+    let mut env = calls::new_env(p).py()?;
+    Ok(py.detach(|| {
+        env.reset(0);
+        let cmd = calls::Command {
+            gantry_m: [command[0], command[1], command[2]],
+            closure_m: command[3],
+        };
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            std::hint::black_box(env.step(&cmd));
+        }
+        t0.elapsed().as_secs_f64() / steps.max(1) as f64
+    }))
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Network>()?;
+    m.add_class::<Simulator>()?;
+    m.add_class::<Builder>()?;
+    m.add_class::<Env>()?;
+    m.add_function(wrap_pyfunction!(trial, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(controller_network, m)?)?;
+    m.add_function(wrap_pyfunction!(random_network, m)?)?;
+    m.add_function(wrap_pyfunction!(success_rule, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_step_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_env_step_seconds, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,146 @@
+"""Trials and experiments, as ``snsgrasp trial`` and ``snsgrasp experiment``."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _core
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _assignments(params: Optional[Mapping[str, Any]]) -> List[str]:
+    """``{"k": 4.0, "tau_m": [1, 2]}`` -> ``["k=4.0", "tau_m=1,2"]`` (the CLI's ``--set``)."""
+    out = []
+    for name, value in (params or {}).items():
+        if isinstance(value, (list, tuple, np.ndarray)):
+            out.append(f"{name}=" + ",".join(repr(float(v)) for v in value))
+        else:
+            out.append(f"{name}={value!r}" if isinstance(value, float) else f"{name}={value}")
+    return out
+
+
+@dataclass
+class Trial:
+    """One trial: its summary (``summary.json``) and traces, one row per step."""
+
+    summary: Dict[str, Any]
+    #: ``trace.csv`` columns: numeric ones as float64 arrays, ``phase_name`` as a list.
+    trace: Dict[str, Any]
+    #: Network inputs per step, ``[steps, 12]``, columns ``input_names``.
+    inputs: np.ndarray
+    input_names: List[str]
+    #: Every neuron's output y per step, ``[steps, neurons]``, columns ``neuron_names``.
+    neurons: np.ndarray
+    neuron_names: List[str] = field(default_factory=list)
+
+
+def trial(
+    controller: str,
+    mass_kg: float,
+    *,
+    seed: int = 0,
+    params: Optional[Mapping[str, float]] = None,
+    noise: float = 0.0,
+    config: Optional[PathLike] = None,
+    out: Optional[PathLike] = None,
+) -> Trial:
+    """One closed-loop pick-and-place trial (``snsgrasp trial``).
+
+    ``controller``: position, velocity or modulated; ``params``: controller
+    parameters by name (``--set NAME=VALUE``); ``config``: a TOML file of them
+    (``--config``); ``noise``: std of the sensed gripper position (m); ``out``:
+    a folder to also write the CLI's files (trace.csv, inputs.csv,
+    neurons.csv, summary.json, trial.png, trial.svg) into.
+    """
+    r = _core.trial(
+        str(controller),
+        float(mass_kg),
+        seed=int(seed),
+        noise_m=float(noise),
+        config=os.fspath(config) if config is not None else None,
+        set=_assignments(params),
+        out=os.fspath(out) if out is not None else None,
+    )
+    return Trial(
+        summary=json.loads(r["summary"]),
+        trace=r["trace"],
+        inputs=r["inputs"],
+        input_names=r["input_names"],
+        neurons=r["neurons"],
+        neuron_names=r["neuron_names"],
+    )
+
+
+def _cell(text: str) -> Any:
+    if text == "":
+        return None
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_rows(path: PathLike) -> List[Dict[str, Any]]:
+    """The rows of a ``trials.csv`` as dicts (numbers, booleans, None for empty cells)."""
+    with open(path, newline="") as f:
+        return [{k: _cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def experiment(
+    out: Optional[PathLike] = None,
+    *,
+    config: Optional[PathLike] = None,
+    controllers: Union[None, str, Sequence[str]] = None,
+    reps: Optional[int] = None,
+    objects: Optional[int] = None,
+    seed: Optional[int] = None,
+    noise: Optional[float] = None,
+    threads: Optional[int] = None,
+    params: Optional[Mapping[str, Any]] = None,
+    shard: Union[None, str, Sequence[int]] = None,
+) -> List[Dict[str, Any]]:
+    """The Fig. 5 / Table 1 protocol (``snsgrasp experiment``); returns the
+    rows of ``trials.csv`` (``pandas.DataFrame(rows)`` works).
+
+    Options are the CLI's: ``params`` maps a controller parameter to a value
+    (``--set NAME=VALUE``) or to a list of values (a sweep, ``--set
+    NAME=V1,V2``); ``shard`` is ``"i/n"`` or ``(i, n)``. With ``out``, the
+    CLI's files are written there (and an interrupted run resumes there);
+    without, the run goes to a temporary folder that is removed.
+    """
+    if controllers is not None and not isinstance(controllers, str):
+        controllers = ",".join(controllers)
+    if shard is not None and not isinstance(shard, str):
+        i, n = shard
+        shard = f"{i}/{n}"
+    kwargs = dict(
+        config=os.fspath(config) if config is not None else None,
+        controllers=controllers,
+        reps=reps,
+        objects=objects,
+        seed=seed,
+        noise=noise,
+        threads=threads,
+        set=_assignments(params),
+        shard=shard,
+    )
+    if out is not None:
+        _core.experiment(os.fspath(out), **kwargs)
+        return read_rows(os.path.join(os.fspath(out), "trials.csv"))
+    with tempfile.TemporaryDirectory(prefix="snsgrasp-experiment-") as tmp:
+        _core.experiment(tmp, **kwargs)
+        return read_rows(os.path.join(tmp, "trials.csv"))
