@@ -1,0 +1,89 @@
+import json
+
+import numpy as np
+import pytest
+
+import snsgrasp
+from conftest import cli_error
+
+gym = pytest.importorskip("gymnasium")
+
+
+def test_check_env_passes():
+    from gymnasium.utils.env_checker import check_env
+
+    env = snsgrasp.GraspEnv(mass_kg=0.1)
+    check_env(env, skip_render_check=True)
+    assert env.observation_space.shape == (len(env.observation_names),)
+
+
+def test_registered_id_and_determinism():
+    env = gym.make(snsgrasp.ENV_ID, mass_kg=0.2)
+    assert env.unwrapped.params["object_mass_kg"] == 0.2
+    a = np.array([0.0, 0.0, -0.05, 0.01])
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=3)
+        for _ in range(30):
+            obs, reward, terminated, truncated, info = env.step(a)
+        runs.append(obs)
+    assert np.array_equal(runs[0], runs[1])
+    names = env.unwrapped.observation_names
+    z = obs[names.index("gripper_m[2]")]
+    assert -0.05 < z < 0.0  # moving down toward the set-point at the speed limit
+
+
+def test_scene_arguments_are_checked():
+    with pytest.raises(ValueError, match="unknown scene parameter \"mass\""):
+        snsgrasp.GraspEnv(mass=0.1)
+    with pytest.raises(ValueError, match="object_mass_kg"):
+        snsgrasp.GraspEnv(mass_kg=-1.0)
+
+
+def test_position_trial_of_a_light_box_succeeds(tmp_path):
+    t = snsgrasp.trial("position", 0.1, seed=0, out=tmp_path)
+    assert t.summary["success"] is True
+    assert t.summary["attempts"] >= 1
+    assert t.summary["final_distance_m"] < 0.02
+    steps = len(t.trace["time_s"])
+    assert t.inputs.shape == (steps, 12) and len(t.input_names) == 12
+    assert t.neurons.shape == (steps, len(t.neuron_names))
+    assert isinstance(t.trace["force_1_n"], np.ndarray)
+    # The files are the CLI's, and agree with what was returned.
+    assert json.loads((tmp_path / "summary.json").read_text()) == t.summary
+    for f in ("trace.csv", "inputs.csv", "neurons.csv", "trial.png"):
+        assert (tmp_path / f).exists()
+    # The peak force reported is the max of 5-step medians of the trace.
+    total = t.trace["force_1_n"] + t.trace["force_2_n"] + t.trace["force_3_n"]
+    assert t.summary["max_force_n"] <= total.max() + 1e-12
+
+
+def test_trial_arguments_raise_the_cli_message(cli, tmp_path):
+    cases = [
+        (("position", -1.0), {}, ["--controller", "position", "--mass=-1"]),
+        (("gripper", 0.1), {}, ["--controller", "gripper", "--mass", "0.1"]),
+        (("position", 0.1), {"params": {"nope": 1.0}}, ["--controller", "position", "--mass", "0.1", "--set", "nope=1.0"]),
+        (("position", 0.1), {"params": {"k": -2}}, ["--controller", "position", "--mass", "0.1", "--set=k=-2"]),
+        (("position", 0.1), {"noise": -0.1}, ["--controller", "position", "--mass", "0.1", "--noise=-0.1"]),
+    ]
+    for args, kwargs, flags in cases:
+        code, _, err = cli("trial", *flags, "--out", tmp_path / "t")
+        assert code == 2, err
+        with pytest.raises(ValueError) as e:
+            snsgrasp.trial(*args, **kwargs)
+        assert str(e.value) == cli_error(err)
+
+
+def test_experiment_rows_and_files(tmp_path):
+    rows = snsgrasp.experiment(tmp_path / "exp", controllers=["position"], reps=1, objects=1, seed=2, threads=1)
+    assert len(rows) == 11
+    assert {r["controller"] for r in rows} == {"position"}
+    assert [r["heavy_fraction"] for r in rows] == pytest.approx([g / 10 for g in range(11)])
+    for f in ("trials.csv", "summary.csv", "table1.md", "manifest.json"):
+        assert (tmp_path / "exp" / f).exists()
+    pandas = pytest.importorskip("pandas")
+    df = pandas.DataFrame(rows)
+    assert len(df) == 11 and df["success"].sum() == sum(r["success"] for r in rows)
+    assert df["mass_kg"].between(0.05, 1.0).all()
+    with pytest.raises(ValueError, match="unknown controller"):
+        snsgrasp.experiment(controllers="nobody", reps=1, objects=1)
