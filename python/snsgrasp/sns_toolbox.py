@@ -21,6 +21,14 @@ b = I_b/(G_m R), V = G_max/G_m, W = G_max dE/(G_m R).
 
 SNS-Toolbox integrates by forward Euler, this project by backward Euler
 (stable at any dt): the two agree to O(dt) and converge as dt -> 0.
+
+A quirk of SNS-Toolbox 1.5.2's backends (numpy, torch, sparse, iterative):
+they step ``U += dt/(C_m/G_m) * (-G_m (U - E_r) + I)``, which is the
+documented equation only when G_m = 1 (the default, and what its design
+helpers use); otherwise the simulated time constant is C_m/G_m**2. The
+default mapping follows the documented equation (tau = C_m/G_m); with
+``match_backend=True`` it uses tau = C_m/G_m**2 and so reproduces what
+SNS-Toolbox's backends compute. Everything else is the same either way.
 """
 
 from __future__ import annotations
@@ -50,12 +58,16 @@ def _as_matrix(value: Any, rows: int, cols: int, what: str, label: str) -> np.nd
     return a
 
 
-def from_sns_toolbox(network: Any, dt_ms: float = 0.01, R: float = 20.0) -> Network:
+def from_sns_toolbox(
+    network: Any, dt_ms: float = 0.01, R: float = 20.0, match_backend: bool = False
+) -> Network:
     """Maps an SNS-Toolbox 1.5 ``Network`` exactly onto this model (see the
     module doc for the derivation) and compiles it at ``dt_ms`` (ms, the
     number SNS-Toolbox's ``compile(dt=...)`` takes; the network's own ``dt``
     and ``tau`` are in s, as everywhere in this project). ``R`` (mV) scales
-    neurons that have no outgoing synapse.
+    neurons that have no outgoing synapse. ``match_backend``: use SNS-Toolbox
+    1.5.2's simulated time constant C_m/G_m**2 instead of the documented
+    C_m/G_m (they differ only where G_m != 1; see the module doc).
 
     Supported: non-spiking neurons and populations, non-spiking chemical
     synapses (individual and matrix connections), inputs and voltage outputs.
@@ -145,7 +157,7 @@ def from_sns_toolbox(network: Any, dt_ms: float = 0.01, R: float = 20.0) -> Netw
         g, r, l = gm[i], scale[i], offset[i]
         b.add_neuron(
             names[i],
-            tau=cm[i] / g / 1000.0,  # ms -> s
+            tau=(cm[i] / g / g if match_backend else cm[i] / g) / 1000.0,  # ms -> s
             bias=(ib[i] + g * (er[i] - l)) / (g * r),
             init=(u0[i] - l) / r,
         )
