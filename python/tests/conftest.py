@@ -15,6 +15,8 @@ def cli():
     if not Path(exe).exists():
         exe = shutil.which("snsgrasp")
     if not exe:
+        if os.environ.get("SNSGRASP_REQUIRE_CLI"):
+            pytest.fail(f"the snsgrasp binary is not at {os.environ.get('SNSGRASP_BIN')}")
         pytest.skip("the snsgrasp binary is not built (cargo build --release -p cli)")
 
     def run(*args):

@@ -1,0 +1,13 @@
+from ._core import Builder as Builder
+from ._core import Network as Network
+from ._core import Simulator as Simulator
+from ._core import __version__ as __version__
+from ._core import controller_network as controller_network
+from ._core import random_network as random_network
+from .env import GraspEnv as GraspEnv
+from .sns_toolbox import from_sns_toolbox as from_sns_toolbox
+from .trials import Trial as Trial
+from .trials import experiment as experiment
+from .trials import trial as trial
+
+ENV_ID: str
