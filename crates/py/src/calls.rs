@@ -134,9 +134,15 @@ pub fn new_env(p: SceneParams) -> Result<Env> {
     Ok(Env::new(p)?)
 }
 
+/// Values by name, in order.
+pub type Named<T> = Vec<(String, T)>;
+
+/// Per experiment line: label, trials, successes.
+pub type LineCounts = Vec<(String, usize, usize)>;
+
 /// The numeric fields of an observation flattened in field order (arrays
 /// as `name[i]`), and its flags (boolean fields).
-pub fn flatten_observation(obs: &Observation) -> (Vec<(String, f64)>, Vec<(String, bool)>) {
+pub fn flatten_observation(obs: &Observation) -> (Named<f64>, Named<bool>) {
     let mut nums = Vec::new();
     let mut flags = Vec::new();
     if let Ok(Value::Object(m)) = serde_json::to_value(obs) {
@@ -315,10 +321,7 @@ pub struct ExperimentArgs {
 
 /// Runs the Fig. 5 / Table 1 protocol into `out` (the CLI's files, resumable
 /// there); returns per line (label, trials, successes) and the totals.
-pub fn experiment(
-    a: &ExperimentArgs,
-    out: &Path,
-) -> Result<(Vec<(String, usize, usize)>, usize, usize)> {
+pub fn experiment(a: &ExperimentArgs, out: &Path) -> Result<(LineCounts, usize, usize)> {
     use lab::experiment::{self, ExperimentConfig, RunOptions, Shard, Sweep};
     let mut cfg = match &a.config {
         Some(p) => ExperimentConfig::from_toml_file(p)?,

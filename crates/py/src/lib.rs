@@ -233,11 +233,8 @@ impl Simulator {
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let nin = self.x.len();
-        if let Ok(a) = x.cast::<PyArray1<f64>>() {
-            let r = a.readonly();
-            let s = r
-                .as_slice()
-                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let fast = x.cast::<PyArray1<f64>>().ok().map(|a| a.readonly());
+        if let Some(s) = fast.as_ref().and_then(|r| r.as_slice().ok()) {
             if s.len() != nin {
                 return Err(self.width_error(s.len()));
             }
@@ -311,9 +308,12 @@ impl Builder {
     #[new]
     #[pyo3(signature = (dt = None))]
     fn new(dt: Option<f64>) -> Builder {
-        let mut spec = calls::NetworkSpec::default();
-        spec.dt = dt;
-        Builder { spec }
+        Builder {
+            spec: calls::NetworkSpec {
+                dt,
+                ..Default::default()
+            },
+        }
     }
 
     /// Default modulation of every neuron (`[modulation]`).
@@ -550,7 +550,7 @@ fn experiment(
     threads: Option<usize>,
     set: Vec<String>,
     shard: Option<String>,
-) -> PyResult<(Vec<(String, usize, usize)>, usize, usize)> {
+) -> PyResult<(calls::LineCounts, usize, usize)> {
     let args = calls::ExperimentArgs {
         config,
         controllers,
