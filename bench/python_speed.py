@@ -12,7 +12,8 @@ Prints one JSON object:
   the per-call overhead;
 - simulate: `Network.simulate` of 100,000 steps of the 60-neuron random
   network (density 0.1, seed 1; recording y every step) against
-  `snsgrasp bench sns --neurons 60 --steps 100000`, which does not record;
+  `snsgrasp bench sns --neurons 60 --steps 100000`, which does not record
+  (simulate_norecord: the same call with record=(), which records nothing);
 - env_step: `GraspEnv.step` against the Rust `Env::step` (timed in Rust) with
   the same fixed command.
 """
@@ -54,13 +55,18 @@ def simulate(exe):
     nin = len(net.input_names)
     x = np.tile((np.arange(nin) % 5) * 0.2, (100_000, 1))
     t0 = time.perf_counter()
-    net.simulate(x)
+    y = net.simulate(x)
     py = time.perf_counter() - t0
+    del y
+    t0 = time.perf_counter()
+    net.simulate(x, record=())
+    bare = time.perf_counter() - t0
     out = subprocess.run(
         [exe, "bench", "sns", "--neurons", "60", "--density", "0.1", "--steps", "100000", "--seed", "1"],
         capture_output=True, text=True, check=True,
     )
-    return py, json.loads(out.stdout)["seconds"]
+    rust = json.loads(out.stdout)["seconds"]
+    return (py, rust), (bare, rust)
 
 
 def env_step(n):
@@ -82,10 +88,12 @@ def main():
     ap.add_argument("--env-steps", type=int, default=2000)
     ap.add_argument("--cli", default=os.environ.get("SNSGRASP_BIN", str(REPO / "target/release/snsgrasp")))
     a = ap.parse_args()
-    rows = {"sim_step": [], "simulate": [], "env_step": []}
+    rows = {"sim_step": [], "simulate": [], "simulate_norecord": [], "env_step": []}
     for r in range(a.rounds):
         rows["sim_step"].append(sim_step(a.calls))
-        rows["simulate"].append(simulate(a.cli))
+        rec, bare = simulate(a.cli)
+        rows["simulate"].append(rec)
+        rows["simulate_norecord"].append(bare)
         rows["env_step"].append(env_step(a.env_steps))
         print(f"round {r + 1}/{a.rounds}", file=sys.stderr)
     res = {}

@@ -62,7 +62,7 @@ class GraspEnv(gym.Env):
         self._released = rule["released_force_n"]
         self._tolerance = rule["resting_tolerance_m"]
         self._rest_z = 0.5 * self.params["object_size_m"][2]
-        self._target = np.asarray(self.params["target_m"], dtype=np.float64)
+        self._target_xy = [float(t) for t in self.params["target_m"]]
         idx = {n: i for i, n in enumerate(self.observation_names)}
         self._obj = [idx[f"object_position_m[{i}]"] for i in range(3)]
         self._force = [idx[f"jaw_forces_n[{i}]"] for i in range(3)]
@@ -86,17 +86,21 @@ class GraspEnv(gym.Env):
         return obs, self._info(obs, flags, False)
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (4,):
-            raise ValueError(f"action must have shape (4,): gantry x, y, z (m) and closure (m); got {a.shape}")
+        a = action.tolist() if isinstance(action, np.ndarray) else list(action)
+        if len(a) != 4 or (isinstance(action, np.ndarray) and action.ndim != 1):
+            raise ValueError(
+                f"action must have shape (4,): gantry x, y, z (m) and closure (m); got {np.shape(action)}"
+            )
         obs, flags = self._env.step(float(a[0]), float(a[1]), float(a[2]), float(a[3]))
         self._steps += 1
-        o = obs[self._obj]
-        total = float(obs[self._force].sum())
+        v = obs.tolist()
+        i, j, k = self._obj
+        f0, f1, f2 = self._force
+        dx, dy = v[i] - self._target_xy[0], v[j] - self._target_xy[1]
         resting = (
-            float(np.hypot(o[0] - self._target[0], o[1] - self._target[1])) < self._radius
-            and abs(o[2] - self._rest_z) < self._tolerance
-            and total < self._released
+            dx * dx + dy * dy < self._radius * self._radius
+            and abs(v[k] - self._rest_z) < self._tolerance
+            and v[f0] + v[f1] + v[f2] < self._released
         )
         self._ok = self._ok + 1 if resting else 0
         terminated = self._ok >= self._settle_steps or bool(flags.get("diverged", False))
@@ -104,7 +108,6 @@ class GraspEnv(gym.Env):
         return obs, 1.0 if resting else 0.0, terminated, truncated, self._info(obs, flags, resting)
 
     def _info(self, obs, flags, resting: bool) -> Dict[str, Any]:
-        info: Dict[str, Any] = dict(flags)
-        info["resting_at_target"] = resting
-        info["steps"] = self._steps
-        return info
+        flags["resting_at_target"] = resting
+        flags["steps"] = self._steps
+        return flags
