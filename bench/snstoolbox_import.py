@@ -63,7 +63,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--steps", type=int, default=20_000)
-    ap.add_argument("--backends", default="numpy,torch,sparse")
+    ap.add_argument("--backends", default="numpy,torch")  # sparse: 6.7 ms per step here, add it by hand
     a = ap.parse_args()
     net = example_network()
     accuracy = {}
