@@ -371,15 +371,6 @@ pub fn experiment(a: &ExperimentArgs, out: &Path) -> Result<(LineCounts, usize, 
 
 /// The random network of `snsgrasp bench sns` (neurons, density, seed) at dt = 1/240 s.
 pub fn random_network(neurons: usize, density: f64, seed: u64) -> Result<Compiled> {
-    if neurons == 0 {
-        bail!("--neurons must be at least 1 (got 0)");
-    }
-    if !(0.0..=1.0).contains(&density) {
-        bail!("--density = {density} must be in [0, 1]");
-    }
-    compile(
-        sns::random::random_spec(neurons, density, seed),
-        Some(1.0 / 240.0),
-        "random network",
-    )
+    let spec = sns::bench::random_spec(neurons, density, seed)?;
+    compile(spec, Some(1.0 / 240.0), "random network")
 }

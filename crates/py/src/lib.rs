@@ -100,8 +100,10 @@ impl Network {
     }
 
     /// The network file (with its `dt`); `from_toml` reads it back equal.
-    fn to_toml(&self) -> String {
-        self.spec.to_toml_string()
+    fn to_toml(&self) -> PyResult<String> {
+        self.spec
+            .to_toml_string()
+            .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     /// Simulates from the initial state. `inputs`: an array `[steps, inputs]`
@@ -395,8 +397,10 @@ impl Builder {
     }
 
     /// The description so far, as a network file.
-    fn to_toml(&self) -> String {
-        self.spec.to_toml_string()
+    fn to_toml(&self) -> PyResult<String> {
+        self.spec
+            .to_toml_string()
+            .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     /// Validates and compiles at `dt` (or the builder's).
