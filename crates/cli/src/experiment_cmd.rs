@@ -33,8 +33,22 @@ pub struct ExperimentArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// NAME=VALUE sets a controller parameter; NAME=V1,V2,... sweeps it (repeatable).
-    #[arg(long = "set", value_name = "NAME=V1,V2,...")]
+    #[arg(
+        long = "set",
+        value_name = "NAME=V1,V2,...",
+        allow_hyphen_values = true
+    )]
     set: Vec<String>,
+    /// NAME=VALUE sets a scene parameter (repeatable): friction, box size, target, pad pressure.
+    #[arg(
+        long = "scene-set",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    scene_set: Vec<String>,
+    /// Units of Fig. 5's force panel: n (newtons) or norm (normalized, the paper's).
+    #[arg(long, default_value = "norm")]
+    force_units: String,
     /// Run only part I of N of the trials (1-based), e.g. 2/8.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
@@ -52,6 +66,9 @@ pub struct MergeArgs {
     /// Output folder of the merged experiment.
     #[arg(long)]
     out: PathBuf,
+    /// Units of Fig. 5's force panel: n (newtons) or norm (normalized).
+    #[arg(long, default_value = "norm")]
+    force_units: String,
 }
 
 fn build_config(a: &ExperimentArgs) -> Result<ExperimentConfig> {
@@ -75,6 +92,10 @@ fn build_config(a: &ExperimentArgs) -> Result<ExperimentConfig> {
         } else {
             cfg.sweeps.push(sweep);
         }
+    }
+    for s in &a.scene_set {
+        let (name, value) = experiment::parse_single(s, "--scene-set")?;
+        lab::params::set_scene(&mut cfg.scene, &name, value)?;
     }
     cfg.shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
     cfg.validate()?;
@@ -110,6 +131,11 @@ fn print_report(r: &ExperimentReport, merged: bool) {
     };
     if merged {
         println!("{} trials merged in {:.1} s", r.trials, r.wall_s);
+    } else if r.ran == 0 {
+        println!(
+            "{} trials, all resumed from the folder (none run now)",
+            r.trials
+        );
     } else {
         println!(
             "{} trials ({} run now, {} resumed) in {:.1} s, {:.1} trials/s",
@@ -121,6 +147,10 @@ fn print_report(r: &ExperimentReport, merged: bool) {
 /// `snsgrasp experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
     let cfg = build_config(a)?;
+    let units: experiment::ForceUnits = a.force_units.parse()?;
+    for note in cfg.notes() {
+        eprintln!("note: {note}");
+    }
     if let Some(t) = a.threads {
         if t > 1024 {
             anyhow::bail!("--threads = {t} must be at most 1024 (0 = all cores)");
@@ -134,6 +164,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
         &RunOptions {
             threads: a.threads,
             stop_after: None,
+            force_units: units,
         },
         &|p| {
             pb.set_length(p.total as u64);
@@ -153,18 +184,19 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
     pb.finish_and_clear();
     print_report(&report, false);
     eprintln!(
-        "wrote {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, manifest.json",
-        a.out.display()
+        "wrote {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, fig6.png, fig6.svg,{} manifest.json",
+        a.out.display(),
+        if cfg.sweeps.is_empty() { "" } else { " sweep.png, sweep.svg," }
     );
     Ok(())
 }
 
 /// `snsgrasp merge`.
 pub fn merge(a: &MergeArgs) -> Result<()> {
-    let report = experiment::merge(&a.dirs, &a.out)?;
+    let report = experiment::merge(&a.dirs, &a.out, a.force_units.parse()?)?;
     print_report(&report, true);
     eprintln!(
-        "merged {} folders into {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, manifest.json",
+        "merged {} folders into {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, fig6.png, fig6.svg, manifest.json",
         a.dirs.len(),
         a.out.display()
     );

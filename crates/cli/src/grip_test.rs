@@ -32,6 +32,24 @@ pub struct GripTestArgs {
 /// Runs the grip test and prints the report.
 pub fn run(args: &GripTestArgs) -> anyhow::Result<()> {
     let params = SceneParams::default();
+    // The most the pads can squeeze at this pressure: full jaw travel past contact.
+    let scene = SceneParams {
+        pressure_psi: args.pressure,
+        ..params.clone()
+    };
+    if scene.validate().is_ok() && args.squeeze.is_finite() {
+        let reach = scene.jaw_travel_m - scene.contact_closure_m();
+        let max = grasper::soft_jaw_force_n(args.pressure, reach).min(scene.jaw_max_force_n);
+        if args.squeeze > max {
+            anyhow::bail!(
+                "--squeeze = {} N is more than the pads give at {} psi: at most {max:.2} N per jaw \
+                 (full jaw travel, {:.1} mm past contact)",
+                args.squeeze,
+                args.pressure,
+                1000.0 * reach
+            );
+        }
+    }
     let test = GripTest {
         mass_kg: args.mass,
         squeeze_n: args.squeeze,

@@ -40,6 +40,8 @@ enum Command {
     Experiment(experiment_cmd::ExperimentArgs),
     /// Join the outputs of `experiment --shard` runs into those of one run.
     Merge(experiment_cmd::MergeArgs),
+    /// Every controller and scene parameter: default, unit, range, the controllers it acts on, meaning.
+    Params(ParamsArgs),
     /// Speed measurements, printed as one JSON object.
     Bench {
         #[command(subcommand)]
@@ -68,59 +70,59 @@ struct SimulateArgs {
     steps: Option<usize>,
 }
 
-/// Controller selection shared by `trial`, `export-network` and `experiment`.
+/// Controller selection shared by `trial` and `export-network`.
 #[derive(clap::Args, Debug, Clone)]
 struct ControllerArgs {
     /// position, velocity or modulated.
     #[arg(long)]
     controller: String,
-    /// TOML file of controller parameters (a table of NAME = VALUE).
+    /// The experiment's config file: its [params] and [scene] tables and `noise` are used.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Override one parameter, NAME=VALUE (repeatable); see PARAMETERS in the README.
-    #[arg(long = "set", value_name = "NAME=VALUE")]
+    /// Override one controller parameter, NAME=VALUE (repeatable); see `snsgrasp params`.
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
 }
 
 impl ControllerArgs {
-    fn resolve(&self) -> Result<(pnp::Variant, pnp::ControllerParams)> {
+    fn resolve(&self, scene_sets: &[String]) -> Result<lab::trial::TrialSpec> {
         let variant: pnp::Variant = self.controller.parse()?;
-        let mut params = match &self.config {
-            Some(p) => load_params(p)?,
-            None => pnp::ControllerParams::default(),
-        };
-        for s in &self.set {
-            params
-                .set_assignment(s)
-                .with_context(|| format!("--set {s}"))?;
-        }
-        Ok((variant, params))
+        Ok(lab::trial::configure(
+            variant,
+            self.config.as_deref(),
+            &self.set,
+            scene_sets,
+        )?)
     }
 }
 
-fn load_params(path: &std::path::Path) -> Result<pnp::ControllerParams> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-    let params: pnp::ControllerParams =
-        toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
-    params
-        .validate()
-        .with_context(|| format!("{}", path.display()))?;
-    Ok(params)
+#[derive(clap::Args, Debug)]
+struct ParamsArgs {
+    /// List only the parameters that act on this controller.
+    #[arg(long)]
+    controller: Option<String>,
 }
 
 #[derive(clap::Args, Debug)]
 struct TrialArgs {
     #[command(flatten)]
     controller: ControllerArgs,
+    /// Set one scene parameter, NAME=VALUE (repeatable): friction, box size, target, pad pressure.
+    #[arg(
+        long = "scene-set",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    scene_set: Vec<String>,
     /// Box mass (kg).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     mass: f64,
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Std of the Gaussian noise on the sensed gripper position (m).
-    #[arg(long, default_value_t = 0.0)]
-    noise: f64,
+    /// Std of the Gaussian noise on the sensed gripper position (m) [default: the config's, else 0].
+    #[arg(long, allow_hyphen_values = true)]
+    noise: Option<f64>,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -205,11 +207,21 @@ fn run(cli: Cli) -> Result<()> {
         Command::Experiment(a) => experiment_cmd::run(&a),
         Command::Merge(a) => experiment_cmd::merge(&a),
         Command::Trial(a) => trial(a),
+        Command::Params(a) => {
+            let only = a
+                .controller
+                .as_deref()
+                .map(str::parse::<pnp::Variant>)
+                .transpose()?;
+            print!("{}", lab::params::markdown(only));
+            Ok(())
+        }
         Command::ExportNetwork(a) => {
-            let (variant, params) = a.controller.resolve()?;
-            let mut spec = pnp::build(variant, &params);
-            spec.dt = Some(grasper::SceneParams::default().dt_s);
-            sns::io::write_atomic(&a.out, spec.to_toml_string().as_bytes())
+            let t = a.controller.resolve(&[])?;
+            let mut spec = pnp::build(t.variant, &t.params);
+            spec.dt = Some(t.scene.dt_s);
+            let text = lab::network_doc::annotate(&spec.to_toml_string());
+            sns::io::write_atomic(&a.out, text.as_bytes())
                 .with_context(|| format!("{}", a.out.display()))?;
             eprintln!("wrote {} ({} neurons)", a.out.display(), spec.neurons.len());
             Ok(())
@@ -256,23 +268,25 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn trial(a: TrialArgs) -> Result<()> {
-    let (variant, params) = a.controller.resolve()?;
+    let mut spec = a.controller.resolve(&a.scene_set)?;
     if !(a.mass.is_finite() && a.mass > 0.0) {
         bail!("--mass = {} must be a positive number of kg", a.mass);
     }
-    if !(a.noise.is_finite() && a.noise >= 0.0) {
-        bail!("--noise = {} must be >= 0 m", a.noise);
+    if let Some(noise) = a.noise {
+        if !(noise.is_finite() && noise >= 0.0) {
+            bail!("--noise = {noise} must be >= 0 m");
+        }
+        spec.noise_m = noise;
     }
-    let mut spec = lab::trial::TrialSpec::new(variant, a.mass);
-    spec.params = params;
+    spec.mass_kg = a.mass;
     spec.seed = a.seed;
-    spec.noise_m = a.noise;
-    let s = lab::trial::write_trial(&spec, &a.out)?;
+    let (s, files) = lab::trial::write_trial(&spec, &a.out)?;
     println!("{}", serde_json::to_string_pretty(&s)?);
-    eprintln!(
-        "wrote {}/trace.csv, inputs.csv, neurons.csv, summary.json, trial.png",
-        a.out.display()
-    );
+    let names: Vec<String> = files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    eprintln!("wrote {}/: {}", a.out.display(), names.join(", "));
     Ok(())
 }
 

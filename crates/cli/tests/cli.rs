@@ -157,6 +157,51 @@ fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
         "squeeze",
         "25"
     );
+    // Negative numbers are values: the range message, not "unexpected argument".
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass",
+            "-1",
+            "--out",
+            &out
+        ],
+        "--mass = -1 must be a positive number"
+    );
+    refused!(
+        &trial(&["--controller", "velocity", "--noise", "-0.1"]),
+        "--noise = -0.1 must be >= 0"
+    );
+    refused!(
+        &trial(&["--controller", "velocity", "--scene-set", "pressure_psi=-2"]),
+        "pressure_psi = -2"
+    );
+    refused!(
+        &["experiment", "--noise", "-1", "--out", &out],
+        "noise",
+        "-1"
+    );
+    // A parameter that does not act on the controller is refused.
+    refused!(
+        &trial(&["--controller", "velocity", "--set", "k=8"]),
+        "acts on modulated"
+    );
+    // A squeeze beyond what the pads give at this pressure: the achievable maximum.
+    refused!(
+        &[
+            "grip-test",
+            "--mass",
+            "0.5",
+            "--squeeze",
+            "15",
+            "--pressure",
+            "0.5"
+        ],
+        "at most",
+        "per jaw"
+    );
     refused!(
         &["grip-test", "--mass", "NaN", "--squeeze", "2"],
         "mass",
@@ -213,4 +258,20 @@ fn exported_network_replays_a_trial_bit_for_bit() {
     ] {
         assert!(summary.get(key).is_some(), "{key}");
     }
+}
+
+#[test]
+fn params_lists_the_parameters_acting_on_a_controller() {
+    let out = snsgrasp(&["params", "--controller", "position"]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("| `force_threshold_n` | `--set`, `[params]` | 12 | N |"),
+        "{text}"
+    );
+    assert!(text.contains("`pressure_psi`"));
+    assert!(
+        !text.contains("`tau_grasp`") && !text.contains("`k`"),
+        "{text}"
+    );
 }

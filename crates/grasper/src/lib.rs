@@ -37,7 +37,7 @@ mod soft_jaw;
 
 pub use env::{Command, Env, Observation};
 pub use error::GrasperError;
-pub use params::SceneParams;
+pub use params::{SceneParamInfo, SceneParams, SCENE_PARAMS};
 pub use soft_jaw::{
     soft_jaw_compression_m, soft_jaw_force_n, soft_jaw_secant_stiffness_n_m,
     soft_jaw_stiffness_n_m, zero_root_mm,

@@ -311,3 +311,119 @@ impl SceneParams {
         self.jaw_open_radius_m - self.object_support_m()[0] - self.grasp_offset_m()
     }
 }
+
+/// One scene parameter settable by name (`--scene-set NAME=VALUE` or a
+/// `[scene]` table): its name, unit, valid range and meaning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SceneParamInfo {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub range: &'static str,
+    pub meaning: &'static str,
+}
+
+/// The scene parameters settable by name, in listing order.
+pub const SCENE_PARAMS: &[SceneParamInfo] = &[
+    SceneParamInfo {
+        name: "object_friction",
+        unit: "",
+        range: ">= 0",
+        meaning: "friction coefficient of the box; jaw-box friction = jaw_friction x this",
+    },
+    SceneParamInfo {
+        name: "jaw_friction",
+        unit: "",
+        range: ">= 0",
+        meaning: "friction coefficient of the jaw pads (combined by multiplication)",
+    },
+    SceneParamInfo {
+        name: "box_x_m",
+        unit: "m",
+        range: "> 0, box fits the open jaws",
+        meaning: "box size along x",
+    },
+    SceneParamInfo {
+        name: "box_y_m",
+        unit: "m",
+        range: "> 0, box fits the open jaws",
+        meaning: "box size along y",
+    },
+    SceneParamInfo {
+        name: "box_z_m",
+        unit: "m",
+        range: "> 0",
+        meaning: "box height",
+    },
+    SceneParamInfo {
+        name: "target_x_m",
+        unit: "m",
+        range: "finite",
+        meaning: "place target x on the floor (gantry frame)",
+    },
+    SceneParamInfo {
+        name: "target_y_m",
+        unit: "m",
+        range: "finite",
+        meaning: "place target y on the floor (gantry frame)",
+    },
+    SceneParamInfo {
+        name: "pressure_psi",
+        unit: "psi",
+        range: "(0, 10]",
+        meaning: "jaw pad pressure; sets the pad stiffness (about 1 kN/m at 2.5 psi)",
+    },
+];
+
+impl SceneParams {
+    fn named_slot(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "object_friction" => &mut self.object_friction,
+            "jaw_friction" => &mut self.jaw_friction,
+            "box_x_m" => &mut self.object_size_m[0],
+            "box_y_m" => &mut self.object_size_m[1],
+            "box_z_m" => &mut self.object_size_m[2],
+            "target_x_m" => &mut self.target_m[0],
+            "target_y_m" => &mut self.target_m[1],
+            "pressure_psi" => &mut self.pressure_psi,
+            _ => return None,
+        })
+    }
+
+    /// The value of a [`SCENE_PARAMS`] entry by name; `None` for other names.
+    pub fn get_named(&self, name: &str) -> Option<f64> {
+        self.clone().named_slot(name).map(|v| *v)
+    }
+
+    /// Sets a [`SCENE_PARAMS`] entry by name and validates the scene; on an
+    /// error the previous value is kept. `None` if `name` is not settable.
+    pub fn set_named(&mut self, name: &str, value: f64) -> Option<Result<(), GrasperError>> {
+        let slot = self.named_slot(name)?;
+        let old = std::mem::replace(slot, value);
+        let r = self.validate();
+        if r.is_err() {
+            if let Some(slot) = self.named_slot(name) {
+                *slot = old;
+            }
+        }
+        Some(r)
+    }
+}
+
+#[cfg(test)]
+mod named_tests {
+    use super::*;
+
+    #[test]
+    fn every_listed_scene_parameter_is_settable_and_bad_values_are_not_kept() {
+        let mut p = SceneParams::default();
+        for info in SCENE_PARAMS {
+            let v = p.get_named(info.name).expect("listed names are settable");
+            assert!(matches!(p.set_named(info.name, v), Some(Ok(()))));
+            assert!(matches!(p.set_named(info.name, f64::NAN), Some(Err(_))));
+            assert_eq!(p.get_named(info.name), Some(v), "{}", info.name);
+        }
+        assert!(p.set_named("gravity_m_s2", 1.0).is_none());
+        assert!(matches!(p.set_named("box_x_m", 0.2), Some(Err(_))));
+        assert_eq!(p, SceneParams::default());
+    }
+}

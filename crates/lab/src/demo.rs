@@ -196,6 +196,7 @@ pub fn write_modulation_demo(dir: &Path) -> Result<DemoSummary, LabError> {
         panels: vec![c, e],
         cols: 2,
         panel_size: (720, 460),
+        legend: Vec::new(),
     };
     fig.render(&dir.join("fig2"))?;
     let summary = DemoSummary {

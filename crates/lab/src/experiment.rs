@@ -32,9 +32,13 @@ mod plan;
 mod records;
 
 pub use config::{
-    heavy_fraction, parse_controllers, set_param, ExperimentConfig, Shard, Sweep, GROUPS,
+    heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig, Shard, Sweep,
+    GROUPS,
 };
-pub use outputs::{fig5, force_norms, label, mean_sem, summarize, table1, SummaryRow};
+pub use outputs::{
+    fig5, fig6, force_norms, label, mean_sem, summarize, sweep_figure, table1, ForceUnits,
+    SummaryRow,
+};
 pub use plan::{heavy_count, masses, plan, trial_spec, PlannedTrial};
 pub use records::{header, Outcome};
 
@@ -55,7 +59,18 @@ pub struct Manifest {
     pub trials: usize,
     /// Trials of the whole experiment.
     pub trials_total: usize,
+    /// The largest max_force_n of the outputs (N): force_norm = max_force_n
+    /// / this. `null` until the outputs are written.
+    #[serde(default)]
+    pub force_normaliser_n: Option<f64>,
+    /// Units of Fig. 5's force panel (`n` or `norm`); `null` until written.
+    #[serde(default)]
+    pub force_units: Option<ForceUnits>,
 }
+
+/// Manifest keys that describe the outputs, not the experiment: ignored
+/// when a folder's manifest is compared with a configuration.
+const OUTPUT_KEYS: [&str; 2] = ["force_normaliser_n", "force_units"];
 
 impl Manifest {
     /// The manifest of `cfg` as run by this program.
@@ -71,7 +86,16 @@ impl Manifest {
             config: cfg.clone(),
             trials,
             trials_total: total,
+            force_normaliser_n: None,
+            force_units: None,
         }
+    }
+
+    /// This manifest with what the outputs of `done` used.
+    fn with_outputs(mut self, done: &[(PlannedTrial, Outcome)], units: ForceUnits) -> Manifest {
+        self.force_normaliser_n = Some(outputs::force_normaliser(done));
+        self.force_units = Some(units);
+        self
     }
 }
 
@@ -83,6 +107,8 @@ pub struct RunOptions {
     /// Stop after this many newly finished trials, without writing the final
     /// outputs (simulates an interruption; for tests).
     pub stop_after: Option<usize>,
+    /// Units of Fig. 5's force panel.
+    pub force_units: ForceUnits,
 }
 
 /// A snapshot of a run's progress, reported after every trial.
@@ -168,6 +194,14 @@ pub fn run(
     let index = records::Index::new(cfg, &points, &mine);
     // Position in `mine` by canonical index.
     let slot: HashMap<usize, usize> = mine.iter().enumerate().map(|(i, t)| (t.index, i)).collect();
+    // The trial each one repeats (itself, unless a swept parameter does not
+    // act on its controller): by (controller, point, repetition, group, object).
+    let key = |t: &PlannedTrial, p: usize| (t.controller, p, t.repetition, t.group, t.object);
+    let by_key: HashMap<_, usize> = full.iter().map(|t| (key(t, t.point), t.index)).collect();
+    let source: Vec<usize> = mine
+        .iter()
+        .map(|t| by_key[&key(t, cfg.representative(t.controller, t.point))])
+        .collect();
     let mut outcomes: Vec<Option<Outcome>> = vec![None; mine.len()];
     for (file, norm) in [("trials.csv", true), (JOURNAL, false)] {
         let path = out.join(file);
@@ -177,9 +211,19 @@ pub fn run(
             }
         }
     }
-    let resumed = outcomes.iter().filter(|o| o.is_some()).count();
-    let mut successes = outcomes.iter().flatten().filter(|o| o.success).count();
-    let total = mine.len();
+    // Trials to run: the representatives (a copy's source may be in another shard).
+    let runs: Vec<bool> = mine
+        .iter()
+        .zip(&source)
+        .map(|(t, &s)| s == t.index || !slot.contains_key(&s))
+        .collect();
+    let resumed = (0..mine.len())
+        .filter(|&i| runs[i] && outcomes[i].is_some())
+        .count();
+    let mut successes = (0..mine.len())
+        .filter(|&i| runs[i] && outcomes[i].as_ref().is_some_and(|o| o.success))
+        .count();
+    let total = runs.iter().filter(|&&r| r).count();
     progress(Progress {
         done: resumed,
         total,
@@ -187,7 +231,9 @@ pub fn run(
         resumed,
     });
 
-    let todo: Vec<usize> = (0..total).filter(|&i| outcomes[i].is_none()).collect();
+    let todo: Vec<usize> = (0..mine.len())
+        .filter(|&i| runs[i] && outcomes[i].is_none())
+        .collect();
     let mut ran = 0usize;
     if !todo.is_empty() {
         let journal_path = out.join(JOURNAL);
@@ -208,12 +254,7 @@ pub fn run(
                             return;
                         }
                         let spec = trial_spec(cfg, points, &mine[i]);
-                        let r = crate::trial::run(&spec, false).map(|(s, _)| Outcome {
-                            success: s.success,
-                            time_to_success_s: s.time_to_success_s,
-                            attempts: s.attempts,
-                            max_force_n: s.max_force_n,
-                        });
+                        let r = crate::trial::run(&spec, false).map(|(s, _)| Outcome::of(&s));
                         // The receiver is gone only after a stop or failure.
                         let _ = tx.send((i, r));
                     })
@@ -231,9 +272,9 @@ pub fn run(
                     failure = Some(e);
                     break;
                 }
-                outcomes[i] = Some(o);
                 ran += 1;
                 successes += usize::from(o.success);
+                outcomes[i] = Some(o);
                 progress(Progress {
                     done: resumed + ran,
                     total,
@@ -251,14 +292,24 @@ pub fn run(
         }
     }
 
+    // Copies take their representative's outcome.
+    for i in 0..mine.len() {
+        if outcomes[i].is_none() && !runs[i] {
+            outcomes[i] = outcomes[slot[&source[i]]].clone();
+        }
+    }
     let done: Vec<(PlannedTrial, Outcome)> = mine
         .iter()
         .zip(&outcomes)
-        .filter_map(|(t, o)| o.map(|o| (t.clone(), o)))
+        .filter_map(|(t, o)| o.clone().map(|o| (t.clone(), o)))
         .collect();
-    let finished = done.len() == total;
+    let finished = done.len() == mine.len();
     if finished {
-        outputs::write_outputs(cfg, &done, out)?;
+        outputs::write_outputs(cfg, &done, out, opts.force_units)?;
+        write_json_atomic(
+            &out.join(MANIFEST),
+            &manifest.clone().with_outputs(&done, opts.force_units),
+        )?;
         let journal = out.join(JOURNAL);
         if journal.exists() {
             std::fs::remove_file(&journal).map_err(|source| LabError::Io {
@@ -268,7 +319,7 @@ pub fn run(
         }
     }
     Ok(ExperimentReport {
-        trials: total,
+        trials: mine.len(),
         ran,
         resumed,
         finished,
@@ -282,6 +333,9 @@ fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineRe
     let mut out = Vec::new();
     for (c, &v) in cfg.controllers.iter().enumerate() {
         for (p, point) in points.iter().enumerate() {
+            if cfg.representative(c, p) != p {
+                continue;
+            }
             let of: Vec<&Outcome> = done
                 .iter()
                 .filter(|(t, _)| t.controller == c && t.point == p)
@@ -303,7 +357,11 @@ fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineRe
 /// Every folder must hold a manifest of the same configuration (apart from
 /// the shard) and program version and a `trials.csv`; together they must
 /// cover every trial exactly once.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError> {
+pub fn merge(
+    dirs: &[PathBuf],
+    out: &Path,
+    force_units: ForceUnits,
+) -> Result<ExperimentReport, LabError> {
     let start = Instant::now();
     let first = dirs
         .first()
@@ -336,6 +394,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
             }
             if let Some(o) = x.as_object_mut() {
                 o.remove("trials");
+                for k in OUTPUT_KEYS {
+                    o.remove(k);
+                }
             }
         }
         if let Some((field, va, vb)) = first_difference(&a, &b, "") {
@@ -353,11 +414,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
             )));
         }
         for (t, o) in index.read(&path, true)? {
-            if let Some((other, _)) = owner[t.index] {
+            if let Some((other, _)) = &owner[t.index] {
                 return Err(LabError::Merge(format!(
                     "trial {} is in both {} and {}",
                     describe(&cfg, &points, t),
-                    dirs[other].display(),
+                    dirs[*other].display(),
                     dir.display()
                 )));
             }
@@ -382,10 +443,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
     let done: Vec<(PlannedTrial, Outcome)> = full
         .iter()
         .zip(&owner)
-        .filter_map(|(t, o)| o.map(|(_, o)| (t.clone(), o)))
+        .filter_map(|(t, o)| o.clone().map(|(_, o)| (t.clone(), o)))
         .collect();
-    outputs::write_outputs(&cfg, &done, out)?;
-    write_json_atomic(&out.join(MANIFEST), &manifest)?;
+    outputs::write_outputs(&cfg, &done, out, force_units)?;
+    write_json_atomic(
+        &out.join(MANIFEST),
+        &manifest.with_outputs(&done, force_units),
+    )?;
     Ok(ExperimentReport {
         trials: done.len(),
         ran: 0,
@@ -399,7 +463,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
 fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> String {
     format!(
         "#{} ({}, repetition {}, heavy_fraction {}, object {})",
-        t.index,
+        t.index + 1,
         label(cfg, cfg.controllers[t.controller], &points[t.point]),
         t.repetition,
         heavy_fraction(t.group),
@@ -436,11 +500,18 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
         }
         return Ok(());
     }
-    let existing = read_json(&path)?;
-    let requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
+    let mut existing = read_json(&path)?;
+    let mut requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
         path: path.clone(),
         source,
     })?;
+    for v in [&mut existing, &mut requested] {
+        if let Some(o) = v.as_object_mut() {
+            for k in OUTPUT_KEYS {
+                o.remove(k);
+            }
+        }
+    }
     match first_difference(&existing, &requested, "") {
         None => Ok(()),
         Some((field, existing, requested)) => Err(LabError::ManifestMismatch {

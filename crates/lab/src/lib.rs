@@ -11,8 +11,13 @@ pub mod bench;
 pub mod demo;
 pub mod experiment;
 pub mod files;
+pub mod network_doc;
+pub mod params;
 pub mod plot;
+pub mod snapshots;
 pub mod trial;
+
+pub use trial::Outcome;
 
 /// Everything that can go wrong in `lab`; each variant names the culprit.
 #[derive(thiserror::Error, Debug)]

@@ -39,6 +39,9 @@ pub const FONT_FAMILY: &str = "sans-serif";
 /// Height (px) of the strip above the panels that holds [`Figure::title`].
 pub const TITLE_HEIGHT: u32 = 44;
 
+/// Height (px) of the strip above the panels that holds [`Figure::legend`].
+pub const LEGEND_HEIGHT: u32 = 34;
+
 /// Series colours: the Okabe–Ito colour-blind-safe palette, reordered so the
 /// first colours are the most distinct on white (yellow last).
 pub const PALETTE: [RGBColor; 8] = [
@@ -92,6 +95,10 @@ pub enum SeriesStyle {
     LineMarkers,
     /// Filled circles only.
     Markers,
+    /// A 2 px dashed line (10 px dashes), to tell overlapping lines apart.
+    Dashed,
+    /// A 2 px dotted line (3 px dots), to tell overlapping lines apart.
+    Dotted,
 }
 
 /// One data series of a panel. Its colour is its index in [`Panel::series`].
@@ -152,6 +159,20 @@ pub struct Panel {
     pub x_range: Option<(f64, f64)>,
     /// Fixed y range; `None` fits the data and error bars with a 5 % margin.
     pub y_range: Option<(f64, f64)>,
+    /// Filled polygons in axis units, drawn in order after the bands (e.g.
+    /// the projected faces of a 3D scene, back to front).
+    pub polygons: Vec<Polygon>,
+    /// Draw no axes, grid or tick labels (for pictures such as scene snapshots).
+    pub hide_axes: bool,
+}
+
+/// A filled polygon with an outline, in a panel's axis units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Polygon {
+    pub points: Vec<(f64, f64)>,
+    pub fill: RGBColor,
+    /// Outline colour; `None` draws no outline.
+    pub stroke: Option<RGBColor>,
 }
 
 impl Panel {
@@ -183,6 +204,10 @@ pub struct Figure {
     pub cols: usize,
     /// Size of one panel cell in px (width, height).
     pub panel_size: (u32, u32),
+    /// One legend for the whole figure, in a strip under the title (outside
+    /// every panel): `(label, band colour index)` swatches, e.g. the phases
+    /// shading every panel. Give those bands empty labels.
+    pub legend: Vec<(String, usize)>,
 }
 
 impl Default for Figure {
@@ -192,6 +217,7 @@ impl Default for Figure {
             panels: Vec::new(),
             cols: 1,
             panel_size: (640, 420),
+            legend: Vec::new(),
         }
     }
 }
@@ -211,6 +237,10 @@ impl Figure {
             TITLE_HEIGHT
         } else {
             0
+        } + if self.legend.is_empty() {
+            0
+        } else {
+            LEGEND_HEIGHT
         };
         (
             self.panel_size.0.saturating_mul(to_u32(cols)),
@@ -292,12 +322,60 @@ impl Figure {
             }
             None => root.clone(),
         };
+        let body = if self.legend.is_empty() {
+            body
+        } else {
+            let (strip, rest) = body.split_vertically(LEGEND_HEIGHT);
+            draw_figure_legend(&strip, &self.legend).map_err(fail)?;
+            rest
+        };
         let cells = body.split_evenly(self.grid());
         for (cell, panel) in cells.iter().zip(&self.panels) {
             draw_panel(cell, panel).map_err(fail)?;
         }
         root.present().map_err(fail)
     }
+}
+
+/// Swatches and labels centred in one row.
+fn draw_figure_legend<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    entries: &[(String, usize)],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (w, h) = strip.dim_in_pixel();
+    let font = (FONT_FAMILY, 15).into_font();
+    let style = TextStyle::from(font)
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    const SWATCH: i32 = 18;
+    const GAP: i32 = 5;
+    const SPACING: i32 = 14;
+    let widths: Vec<i32> = entries
+        .iter()
+        .map(|(l, _)| {
+            let tw = strip
+                .estimate_text_size(l, &style)
+                .map(|(x, _)| x as i32)
+                .unwrap_or(8 * l.len() as i32);
+            SWATCH + GAP + tw
+        })
+        .collect();
+    let total: i32 = widths.iter().sum::<i32>() + SPACING * (entries.len() as i32 - 1).max(0);
+    let mut x = ((w as i32 - total) / 2).max(4);
+    let y = h as i32 / 2;
+    for ((label, color), width) in entries.iter().zip(widths) {
+        strip.draw(&Rectangle::new(
+            [(x, y - 8), (x + SWATCH, y + 8)],
+            band_color(*color).filled(),
+        ))?;
+        strip.draw(&Rectangle::new(
+            [(x, y - 8), (x + SWATCH, y + 8)],
+            RGBColor(0x99, 0x99, 0x99).stroke_width(1),
+        ))?;
+        strip.draw_text(label, &style, (x + SWATCH + GAP, y))?;
+        x += width + SPACING;
+    }
+    Ok(())
 }
 
 fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
@@ -440,10 +518,11 @@ fn draw_panel<DB: DrawingBackend>(
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let ((x0, x1), (y0, y1)) = panel_ranges(panel);
     let mut builder = ChartBuilder::on(area);
+    let (xa, ya) = if panel.hide_axes { (0, 0) } else { (52, 72) };
     builder
         .margin(14)
-        .x_label_area_size(52)
-        .y_label_area_size(72);
+        .x_label_area_size(xa)
+        .y_label_area_size(ya);
     if !panel.title.is_empty() {
         builder.caption(&panel.title, (FONT_FAMILY, 22));
     }
@@ -472,17 +551,31 @@ fn draw_panel<DB: DrawingBackend>(
         }
     }
 
-    chart
-        .configure_mesh()
-        .x_desc(&panel.x_label)
-        .y_desc(&panel.y_label)
-        .axis_desc_style((FONT_FAMILY, 18))
-        .label_style((FONT_FAMILY, 15))
-        .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
-        .light_line_style(TRANSPARENT)
-        .x_labels(7)
-        .y_labels(6)
-        .draw()?;
+    for poly in &panel.polygons {
+        chart.draw_series(std::iter::once(plotters::element::Polygon::new(
+            poly.points.clone(),
+            poly.fill.filled(),
+        )))?;
+        if let Some(c) = poly.stroke {
+            let mut ring = poly.points.clone();
+            ring.extend(poly.points.first().copied());
+            chart.draw_series(std::iter::once(PathElement::new(ring, c.stroke_width(1))))?;
+        }
+    }
+
+    if !panel.hide_axes {
+        chart
+            .configure_mesh()
+            .x_desc(&panel.x_label)
+            .y_desc(&panel.y_label)
+            .axis_desc_style((FONT_FAMILY, 18))
+            .label_style((FONT_FAMILY, 15))
+            .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
+            .light_line_style(TRANSPARENT)
+            .x_labels(7)
+            .y_labels(6)
+            .draw()?;
+    }
 
     for (i, s) in panel.series.iter().enumerate() {
         let color = series_color(i);
@@ -500,13 +593,25 @@ fn draw_panel<DB: DrawingBackend>(
         }
 
         let (line, markers) = match s.style {
-            SeriesStyle::Line => (true, false),
+            SeriesStyle::Line | SeriesStyle::Dashed | SeriesStyle::Dotted => (true, false),
             SeriesStyle::LineMarkers => (true, true),
             SeriesStyle::Markers => (false, true),
         };
+        let dash = match s.style {
+            SeriesStyle::Dashed => Some((10, 6)),
+            SeriesStyle::Dotted => Some((3, 4)),
+            _ => None,
+        };
         if line {
             for run in finite_runs(&s.points) {
-                chart.draw_series(LineSeries::new(run, stroke))?;
+                match dash {
+                    Some((on, off)) => {
+                        chart.draw_series(DashedLineSeries::new(run, on, off, stroke))?;
+                    }
+                    None => {
+                        chart.draw_series(LineSeries::new(run, stroke))?;
+                    }
+                }
             }
         }
         if markers {
@@ -531,9 +636,20 @@ fn draw_panel<DB: DrawingBackend>(
                 .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
                 .label(&s.label)
                 .legend(move |(x, y)| {
+                    // Four segments: solid, dashed or dotted like the line.
+                    let seg: [(i32, i32); 4] = match dash {
+                        Some((10, _)) => [(0, 9), (15, 24), (15, 24), (15, 24)],
+                        Some(_) => [(0, 3), (7, 10), (14, 17), (21, 24)],
+                        None => [(0, 6), (6, 12), (12, 18), (18, 24)],
+                    };
+                    let path =
+                        |(a, b): (i32, i32)| PathElement::new(vec![(a, 0), (b, 0)], line_style);
                     EmptyElement::at((x, y))
-                        + PathElement::new(vec![(0, 0), (20, 0)], line_style)
-                        + Circle::new((10, 0), MARKER_RADIUS_PX, dot_style)
+                        + Circle::new((12, 0), MARKER_RADIUS_PX, dot_style)
+                        + path(seg[0])
+                        + path(seg[1])
+                        + path(seg[2])
+                        + path(seg[3])
                 });
         }
     }

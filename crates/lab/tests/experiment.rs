@@ -7,8 +7,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use lab::experiment::{
-    self, header, mean_sem, plan, summarize, ExperimentConfig, Outcome, RunOptions, Shard, Sweep,
-    JOURNAL,
+    self, header, mean_sem, plan, summarize, ExperimentConfig, ForceUnits, Outcome, RunOptions,
+    Shard, Sweep, JOURNAL,
 };
 use lab::LabError;
 use pnp::Variant;
@@ -38,6 +38,7 @@ fn run(cfg: &ExperimentConfig, dir: &Path, threads: usize) -> experiment::Experi
     let opts = RunOptions {
         threads: Some(threads),
         stop_after: None,
+        ..RunOptions::default()
     };
     experiment::run(cfg, dir, &opts, &|_| {}).expect("experiment runs")
 }
@@ -81,6 +82,7 @@ fn kill_and_resume_writes_the_same_files() {
     let stop = RunOptions {
         threads: Some(2),
         stop_after: Some(7),
+        ..RunOptions::default()
     };
     let r = experiment::run(&cfg, &b, &stop, &|_| {}).unwrap();
     assert_eq!((r.ran, r.finished), (7, false));
@@ -99,6 +101,7 @@ fn kill_and_resume_writes_the_same_files() {
     let opts = RunOptions {
         threads: Some(2),
         stop_after: None,
+        ..RunOptions::default()
     };
     let r = experiment::run(&cfg, &b, &opts, &|p| seen.borrow_mut().push(p)).unwrap();
     assert_eq!((r.resumed, r.ran, r.finished), (7, 15, true));
@@ -122,6 +125,7 @@ fn a_changed_configuration_is_refused_naming_the_field() {
     let stop = RunOptions {
         threads: Some(1),
         stop_after: Some(1),
+        ..RunOptions::default()
     };
     experiment::run(&cfg, tmp.path(), &stop, &|_| {}).unwrap();
     let mut other = cfg.clone();
@@ -158,12 +162,12 @@ fn merged_shards_equal_one_run() {
         shards.push(dir);
     }
     let merged = tmp.path().join("merged");
-    let r = experiment::merge(&shards, &merged).unwrap();
+    let r = experiment::merge(&shards, &merged, ForceUnits::Norm).unwrap();
     assert_eq!(r.trials, 22);
     // All outputs, the manifest (shard = null) and figures included.
     assert_same_files(&whole, &merged, &OUTPUTS);
 
-    let e = experiment::merge(&shards[..2], &tmp.path().join("m2")).unwrap_err();
+    let e = experiment::merge(&shards[..2], &tmp.path().join("m2"), ForceUnits::Norm).unwrap_err();
     assert!(e.to_string().contains("7 of 22 trials are in none"), "{e}");
     let twice = [
         shards[0].clone(),
@@ -171,7 +175,7 @@ fn merged_shards_equal_one_run() {
         shards[1].clone(),
         shards[2].clone(),
     ];
-    let e = experiment::merge(&twice, &tmp.path().join("m3")).unwrap_err();
+    let e = experiment::merge(&twice, &tmp.path().join("m3"), ForceUnits::Norm).unwrap_err();
     assert!(e.to_string().contains("is in both"), "{e}");
     // A shard of another experiment.
     let mut c = cfg.clone();
@@ -180,7 +184,7 @@ fn merged_shards_equal_one_run() {
     let stray = tmp.path().join("stray");
     run(&c, &stray, 2);
     let mixed = [shards[0].clone(), shards[1].clone(), stray];
-    let e = experiment::merge(&mixed, &tmp.path().join("m4")).unwrap_err();
+    let e = experiment::merge(&mixed, &tmp.path().join("m4"), ForceUnits::Norm).unwrap_err();
     assert!(e.to_string().contains("config.seed"), "{e}");
 }
 
@@ -284,6 +288,12 @@ fn mean_and_sem_match_hand_computation() {
                 time_to_success_s: success.then_some(8.0),
                 attempts: 1,
                 max_force_n: f,
+                outcome: if success {
+                    lab::Outcome::Placed
+                } else {
+                    lab::Outcome::Timeout
+                },
+                per_attempt: vec![(f, 20.0)],
             };
             (t, o)
         })
@@ -296,6 +306,10 @@ fn mean_and_sem_match_hand_computation() {
     assert!((g0.success_sem - 0.25).abs() < 1e-12);
     assert!((g0.force_mean - 0.625).abs() < 1e-12);
     assert!((g0.force_sem - 0.25).abs() < 1e-12);
+    // Raw forces: repetition means 15 N and 35 N.
+    assert!((g0.force_n_mean - 25.0).abs() < 1e-12);
+    assert!((g0.force_n_sem - 10.0).abs() < 1e-12);
+    assert_eq!(g0.outcomes, [3, 0, 1, 0, 0, 0]);
     for r in &rows[1..] {
         assert_eq!(
             (r.success_mean, r.success_sem, r.force_mean, r.force_sem),
@@ -368,6 +382,9 @@ fn rows_deserialize_with_serde_and_sweeps_add_columns() {
         time_to_success_s: Option<f64>,
         attempts: u32,
         max_force_n: f64,
+        outcome: String,
+        attempt_max_force_n: String,
+        attempt_max_closure_mm: String,
         force_norm: f64,
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -389,7 +406,8 @@ fn rows_deserialize_with_serde_and_sweeps_add_columns() {
         .all(|r| (r.success == 1) == r.time_to_success_s.is_some() && r.success <= 1));
     let summary = fs::read_to_string(tmp.path().join("summary.csv")).unwrap();
     assert!(summary.starts_with(
-        "controller,k,heavy_fraction,success_mean,success_sem,force_mean,force_sem\n"
+        "controller,k,heavy_fraction,success_mean,success_sem,force_mean,force_sem,\
+         force_n_mean,force_n_sem,placed,dropped,timeout,not_released,missed_target,diverged\n"
     ));
     assert_eq!(summary.lines().count(), 1 + 22);
     let table = fs::read_to_string(tmp.path().join("table1.md")).unwrap();

@@ -62,6 +62,7 @@ fn two_panel_figure() -> Figure {
         panels: vec![pressure, success],
         cols: 2,
         panel_size: (640, 420),
+        legend: Vec::new(),
     }
 }
 
@@ -167,6 +168,7 @@ fn degenerate_panels_render_without_panicking() {
         panels: vec![single, empty, flat],
         cols: 2,
         panel_size: (300, 200),
+        legend: Vec::new(),
     };
     fig.render(&dir.path().join("degenerate")).unwrap();
     assert_eq!(fig.canvas_size(), (600, 400));

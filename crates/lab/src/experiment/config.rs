@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::str::FromStr;
 
+use grasper::SceneParams;
 use pnp::{ControllerParams, Variant};
 use serde::{Deserialize, Serialize};
 
@@ -130,6 +131,9 @@ pub struct ExperimentConfig {
     pub light_kg: [f64; 2],
     /// Controller parameters (before sweeps).
     pub params: ControllerParams,
+    /// The scene (box mass and sensor noise are set per trial).
+    #[serde(default)]
+    pub scene: SceneParams,
     /// Swept parameters; the protocol runs for each point of their cartesian
     /// product (first sweep outermost).
     pub sweeps: Vec<Sweep>,
@@ -150,6 +154,7 @@ impl Default for ExperimentConfig {
             heavy_kg: [0.5, 1.0],
             light_kg: [0.05, 0.3],
             params: ControllerParams::default(),
+            scene: SceneParams::default(),
             sweeps: Vec::new(),
             shard: None,
         }
@@ -167,7 +172,16 @@ struct ConfigFile {
     noise: Option<f64>,
     heavy_kg: Option<[f64; 2]>,
     light_kg: Option<[f64; 2]>,
-    params: Option<BTreeMap<String, f64>>,
+    params: Option<BTreeMap<String, OneOrMany>>,
+    scene: Option<BTreeMap<String, f64>>,
+}
+
+/// A `[params]` entry: one value, or a list of values to sweep.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum OneOrMany {
+    One(f64),
+    Many(Vec<f64>),
 }
 
 impl ExperimentConfig {
@@ -205,7 +219,13 @@ impl ExperimentConfig {
         cfg.heavy_kg = file.heavy_kg.unwrap_or(cfg.heavy_kg);
         cfg.light_kg = file.light_kg.unwrap_or(cfg.light_kg);
         for (name, value) in file.params.unwrap_or_default() {
-            set_param(&mut cfg.params, &name, value)?;
+            match value {
+                OneOrMany::One(v) => set_param(&mut cfg.params, &name, v)?,
+                OneOrMany::Many(values) => cfg.sweeps.push(Sweep { name, values }),
+            }
+        }
+        for (name, value) in file.scene.unwrap_or_default() {
+            crate::params::set_scene(&mut cfg.scene, &name, value)?;
         }
         Ok(cfg)
     }
@@ -252,6 +272,8 @@ impl ExperimentConfig {
             }
         }
         self.params.validate()?;
+        self.scene.validate()?;
+        crate::params::check_acting(&self.set_names(), &self.controllers)?;
         for (i, s) in self.sweeps.iter().enumerate() {
             let field = format!("--set {}", s.name);
             if self.sweeps[..i].iter().any(|o| o.name == s.name) {
@@ -271,6 +293,50 @@ impl ExperimentConfig {
             shard.check()?;
         }
         Ok(())
+    }
+
+    /// Controller parameters that differ from the defaults or are swept.
+    pub fn set_names(&self) -> Vec<&str> {
+        let d = ControllerParams::default();
+        let mut names: Vec<&str> = pnp::PARAM_NAMES
+            .iter()
+            .map(|(n, _)| *n)
+            .filter(|n| self.params.get(n) != d.get(n))
+            .collect();
+        for s in &self.sweeps {
+            if !names.contains(&s.name.as_str()) {
+                names.push(&s.name);
+            }
+        }
+        names
+    }
+
+    /// Notes on parameters that act on some of the controllers only
+    /// (validated configurations; the others run without them).
+    pub fn notes(&self) -> Vec<String> {
+        crate::params::check_acting(&self.set_names(), &self.controllers).unwrap_or_default()
+    }
+
+    /// The sweep point whose trials controller `c` at point `p` repeats:
+    /// `p` with every sweep that does not act on the controller at its first
+    /// value. Trials at a point other than their representative are identical
+    /// to the representative's and are not run again.
+    pub fn representative(&self, c: usize, p: usize) -> usize {
+        let points = self.sweep_points();
+        let variant = self.controllers[c];
+        let rep: Vec<f64> = self
+            .sweeps
+            .iter()
+            .zip(&points[p])
+            .map(|(s, &v)| {
+                if crate::params::acts(&s.name, variant) {
+                    v
+                } else {
+                    s.values[0]
+                }
+            })
+            .collect();
+        points.iter().position(|q| *q == rep).unwrap_or(p)
     }
 
     /// The points of the sweeps' cartesian product (first sweep outermost),
@@ -326,6 +392,26 @@ pub fn parse_controllers<S: AsRef<str>>(names: &[S]) -> Result<Vec<Variant>, Lab
             })
         })
         .collect()
+}
+
+/// Parses `NAME=VALUE` (one value) for `flag`, with the messages of [`Sweep`].
+pub fn parse_single(s: &str, flag: &str) -> Result<(String, f64), LabError> {
+    let sweep: Sweep = s.parse().map_err(|e| match e {
+        LabError::Config { field, value, rule } => LabError::Config {
+            field: field.replace("--set", flag),
+            value,
+            rule,
+        },
+        other => other,
+    })?;
+    match sweep.values[..] {
+        [v] => Ok((sweep.name, v)),
+        _ => Err(LabError::Config {
+            field: format!("{flag} {}", sweep.name),
+            value: s.into(),
+            rule: "takes one value here".into(),
+        }),
+    }
 }
 
 /// Sets a parameter by name; unknown names and out-of-range values are errors.

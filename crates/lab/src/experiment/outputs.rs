@@ -30,6 +30,31 @@ pub fn mean_sem(values: &[f64]) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
+/// Units of Fig. 5's force panel: newtons (`n`) or normalized by the
+/// largest max force of the outputs (`norm`, the paper's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ForceUnits {
+    N,
+    #[default]
+    Norm,
+}
+
+impl std::str::FromStr for ForceUnits {
+    type Err = LabError;
+    fn from_str(s: &str) -> Result<ForceUnits, LabError> {
+        match s {
+            "n" => Ok(ForceUnits::N),
+            "norm" => Ok(ForceUnits::Norm),
+            _ => Err(LabError::Config {
+                field: "--force-units".into(),
+                value: s.into(),
+                rule: "must be n (newtons) or norm (normalized)".into(),
+            }),
+        }
+    }
+}
+
 /// One row of `summary.csv`: a controller (and sweep point) and group, with
 /// the success rate and the mean normalized max force per repetition
 /// averaged over repetitions.
@@ -45,19 +70,29 @@ pub struct SummaryRow {
     pub success_sem: f64,
     pub force_mean: f64,
     pub force_sem: f64,
+    /// The same for the raw max force (N).
+    pub force_n_mean: f64,
+    pub force_n_sem: f64,
+    /// Trials of each outcome, in [`crate::trial::Outcome::ALL`] order.
+    pub outcomes: [usize; 6],
 }
 
 /// force_norm of each trial: max_force_n over the largest max_force_n of
 /// all `trials` (0 when every force is 0).
 pub fn force_norms(trials: &[(PlannedTrial, Outcome)]) -> Vec<f64> {
-    let max = trials
-        .iter()
-        .map(|(_, o)| o.max_force_n)
-        .fold(0.0f64, f64::max);
+    let max = force_normaliser(trials);
     trials
         .iter()
         .map(|(_, o)| if max > 0.0 { o.max_force_n / max } else { 0.0 })
         .collect()
+}
+
+/// The largest max_force_n of `trials` (N; 0 for none): the normaliser of force_norm.
+pub fn force_normaliser(trials: &[(PlannedTrial, Outcome)]) -> f64 {
+    trials
+        .iter()
+        .map(|(_, o)| o.max_force_n)
+        .fold(0.0f64, f64::max)
 }
 
 /// The summary rows of `trials` (canonical order), one per controller,
@@ -71,15 +106,23 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
     for c in 0..cfg.controllers.len() {
         for (p, point) in points.iter().enumerate() {
             for g in 0..GROUPS {
-                let (mut succ, mut force) = (Vec::new(), Vec::new());
+                let (mut succ, mut force, mut newton) = (Vec::new(), Vec::new(), Vec::new());
+                let mut outcomes = [0usize; 6];
                 for r in 1..=cfg.reps {
-                    let cell: Vec<(f64, f64)> = trials
+                    let cell: Vec<(f64, f64, f64)> = trials
                         .iter()
                         .zip(&norms)
                         .filter(|((t, _), _)| {
                             t.controller == c && t.point == p && t.group == g && t.repetition == r
                         })
-                        .map(|((_, o), &f)| (f64::from(u8::from(o.success)), f))
+                        .map(|((_, o), &f)| {
+                            let k = crate::trial::Outcome::ALL
+                                .iter()
+                                .position(|x| *x == o.outcome)
+                                .unwrap_or(0);
+                            outcomes[k] += 1;
+                            (f64::from(u8::from(o.success)), f, o.max_force_n)
+                        })
                         .collect();
                     if cell.is_empty() {
                         continue;
@@ -87,12 +130,14 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
                     let n = cell.len() as f64;
                     succ.push(cell.iter().map(|x| x.0).sum::<f64>() / n);
                     force.push(cell.iter().map(|x| x.1).sum::<f64>() / n);
+                    newton.push(cell.iter().map(|x| x.2).sum::<f64>() / n);
                 }
                 if succ.is_empty() {
                     continue;
                 }
                 let (success_mean, success_sem) = mean_sem(&succ);
                 let (force_mean, force_sem) = mean_sem(&force);
+                let (force_n_mean, force_n_sem) = mean_sem(&newton);
                 rows.push(SummaryRow {
                     controller: cfg.controllers[c],
                     sweep: point.clone(),
@@ -102,6 +147,9 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
                     success_sem,
                     force_mean,
                     force_sem,
+                    force_n_mean,
+                    force_n_sem,
+                    outcomes,
                 });
             }
         }
@@ -109,12 +157,51 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
     rows
 }
 
-/// The plot and table label of a controller at a sweep point, e.g.
-/// `modulated k=2`.
+/// The plot and table label of a controller at a sweep point, with the
+/// value in effect: `modulated k=2`, or `velocity (k not used)` for a swept
+/// parameter that does not act on the controller.
 pub fn label(cfg: &ExperimentConfig, controller: Variant, point: &[f64]) -> String {
     let mut s = controller.to_string();
+    let mut unused = Vec::new();
     for (sw, v) in cfg.sweeps.iter().zip(point) {
-        s.push_str(&format!(" {}={}", sw.name, v));
+        if crate::params::acts(&sw.name, controller) {
+            s.push_str(&format!(" {}={}", sw.name, v));
+        } else {
+            unused.push(sw.name.as_str());
+        }
+    }
+    if !unused.is_empty() {
+        s.push_str(&format!(" ({} not used)", unused.join(", ")));
+    }
+    s
+}
+
+/// What the figures' titles say about the protocol: repetitions, groups,
+/// objects, seed, swept values and what differs from the defaults.
+fn protocol_caption(cfg: &ExperimentConfig) -> String {
+    let mut s = format!(
+        "{} repetition(s) x {GROUPS} groups x {} object(s), seed {}",
+        cfg.reps, cfg.objects, cfg.seed
+    );
+    for sw in &cfg.sweeps {
+        let v: Vec<String> = sw.values.iter().map(|v| v.to_string()).collect();
+        s.push_str(&format!(", {} = {}", sw.name, v.join(", ")));
+    }
+    let mut d: Vec<String> = cfg
+        .set_names()
+        .into_iter()
+        .filter(|n| !cfg.sweeps.iter().any(|s| s.name == *n))
+        .filter_map(|n| cfg.params.get(n).map(|v| format!("{n}={v}")))
+        .collect();
+    d.extend(crate::params::scene_differences(&cfg.scene));
+    if cfg.noise_m != 0.0 {
+        d.push(format!("noise={} m", cfg.noise_m));
+    }
+    if !d.is_empty() {
+        s.push_str(&format!(", {}", d.join(", ")));
+    }
+    if let Some(sh) = cfg.shard {
+        s.push_str(&format!(", shard {sh}"));
     }
     s
 }
@@ -125,6 +212,7 @@ pub fn write_outputs(
     cfg: &ExperimentConfig,
     trials: &[(PlannedTrial, Outcome)],
     dir: &Path,
+    units: ForceUnits,
 ) -> Result<(), LabError> {
     let points = cfg.sweep_points();
     let norms = force_norms(trials);
@@ -147,8 +235,15 @@ pub fn write_outputs(
             "success_sem",
             "force_mean",
             "force_sem",
+            "force_n_mean",
+            "force_n_sem",
         ]
         .map(String::from),
+    );
+    h.extend(
+        crate::trial::Outcome::ALL
+            .iter()
+            .map(|o| o.name().to_string()),
     );
     let rows: Vec<Vec<String>> = summary
         .iter()
@@ -162,16 +257,24 @@ pub fn write_outputs(
                     r.success_sem,
                     r.force_mean,
                     r.force_sem,
+                    r.force_n_mean,
+                    r.force_n_sem,
                 ]
                 .map(|v| v.to_string()),
             );
+            c.extend(r.outcomes.iter().map(|n| n.to_string()));
             c
         })
         .collect();
     write_atomic(&path, &to_csv(&path, &h, &rows)?)?;
 
     write_atomic(&dir.join("table1.md"), table1(cfg, trials).as_bytes())?;
-    fig5(cfg, &summary).render(&dir.join("fig5"))
+    fig5(cfg, &summary, units).render(&dir.join("fig5"))?;
+    fig6(cfg, trials).render(&dir.join("fig6"))?;
+    if !cfg.sweeps.is_empty() {
+        sweep_figure(cfg, trials).render(&dir.join("sweep"))?;
+    }
+    Ok(())
 }
 
 /// Table 1 of the paper as Markdown: per controller (and sweep point) its
@@ -185,6 +288,9 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
     );
     for (c, &variant) in cfg.controllers.iter().enumerate() {
         for (p, point) in points.iter().enumerate() {
+            if cfg.representative(c, p) != p {
+                continue;
+            }
             let params = cfg.params_at(point);
             let (n, ok) = trials
                 .iter()
@@ -229,22 +335,29 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
     s
 }
 
-/// Fig. 5: normalized max force and success rate vs the fraction of heavy
-/// objects, one line per controller (and sweep point), SEM error bars.
-pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow]) -> Figure {
+/// Fig. 5: max force (normalized or in N) and success rate vs the fraction
+/// of heavy objects, one line per controller (and sweep point whose values
+/// act on it), SEM error bars.
+pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow], units: ForceUnits) -> Figure {
     let points = cfg.sweep_points();
     let mut force = Panel::new(
         "A: max force",
         "fraction of heavy objects P_h",
-        "normalized max force",
+        match units {
+            ForceUnits::Norm => "normalized max force",
+            ForceUnits::N => "max summed jaw force (N)",
+        },
     );
     let mut success = Panel::new(
         "B: success rate",
         "fraction of heavy objects P_h",
         "success rate",
     );
-    for &variant in &cfg.controllers {
-        for point in &points {
+    for (c, &variant) in cfg.controllers.iter().enumerate() {
+        for (p, point) in points.iter().enumerate() {
+            if cfg.representative(c, p) != p {
+                continue;
+            }
             let rows: Vec<&SummaryRow> = summary
                 .iter()
                 .filter(|r| r.controller == variant && r.sweep == *point)
@@ -258,7 +371,10 @@ pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow]) -> Figure {
                 )
                 .with_y_err(rows.iter().map(|r| f(r).1).collect())
             };
-            force.series.push(line(&|r| (r.force_mean, r.force_sem)));
+            force.series.push(match units {
+                ForceUnits::Norm => line(&|r| (r.force_mean, r.force_sem)),
+                ForceUnits::N => line(&|r| (r.force_n_mean, r.force_n_sem)),
+            });
             success
                 .series
                 .push(line(&|r| (r.success_mean, r.success_sem)));
@@ -266,19 +382,157 @@ pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow]) -> Figure {
     }
     force.x_range = Some((-0.05, 1.05));
     success.x_range = Some((-0.05, 1.05));
-    force.y_range = Some((0.0, 1.05));
+    if units == ForceUnits::Norm {
+        force.y_range = Some((0.0, 1.05));
+    }
     success.y_range = Some((0.0, 1.05));
     Figure {
-        title: Some(format!(
-            "Fig. 5: {} repetition(s) x {GROUPS} groups x {} object(s){}",
-            cfg.reps,
-            cfg.objects,
-            cfg.shard
-                .map(|s| format!(", shard {s}"))
-                .unwrap_or_default()
-        )),
+        title: Some(format!("Fig. 5: {}", protocol_caption(cfg))),
         panels: vec![force, success],
         cols: 2,
         panel_size: (640, 420),
+        legend: Vec::new(),
+    }
+}
+
+/// Most attempts shown in Fig. 6.
+pub const FIG6_MAX_ATTEMPTS: usize = 8;
+
+/// Fig. 6 of the paper over an experiment: per controller line, the mean
+/// (SEM bars) over trials of the max summed jaw force and of the max
+/// commanded closure of attempt 1, 2, ... (trials with that many attempts).
+pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figure {
+    let points = cfg.sweep_points();
+    let mut force = Panel::new(
+        "A: max force per attempt",
+        "attempt",
+        "max summed jaw force (N)",
+    );
+    let mut closure = Panel::new(
+        "B: max commanded closure per attempt",
+        "attempt",
+        "max closure (mm)",
+    );
+    let mut most = 1usize;
+    for (c, &variant) in cfg.controllers.iter().enumerate() {
+        for (p, point) in points.iter().enumerate() {
+            if cfg.representative(c, p) != p {
+                continue;
+            }
+            let of: Vec<&Outcome> = trials
+                .iter()
+                .filter(|(t, _)| t.controller == c && t.point == p)
+                .map(|(_, o)| o)
+                .collect();
+            let (mut fp, mut fe, mut cp, mut ce) = (vec![], vec![], vec![], vec![]);
+            for k in 0..FIG6_MAX_ATTEMPTS {
+                let at: Vec<(f64, f64)> = of
+                    .iter()
+                    .filter_map(|o| o.per_attempt.get(k).copied())
+                    .collect();
+                if at.is_empty() {
+                    break;
+                }
+                most = most.max(k + 1);
+                let x = (k + 1) as f64;
+                let (m, e) = mean_sem(&at.iter().map(|a| a.0).collect::<Vec<_>>());
+                fp.push((x, m));
+                fe.push(e);
+                let (m, e) = mean_sem(&at.iter().map(|a| a.1).collect::<Vec<_>>());
+                cp.push((x, m));
+                ce.push(e);
+            }
+            let name = label(cfg, variant, point);
+            force
+                .series
+                .push(Series::new(name.clone(), fp, SeriesStyle::LineMarkers).with_y_err(fe));
+            closure
+                .series
+                .push(Series::new(name, cp, SeriesStyle::LineMarkers).with_y_err(ce));
+        }
+    }
+    force.x_range = Some((0.5, most as f64 + 0.5));
+    closure.x_range = Some((0.5, most as f64 + 0.5));
+    Figure {
+        title: Some(format!(
+            "Fig. 6: per grasp attempt, mean and SEM over trials; {}",
+            protocol_caption(cfg)
+        )),
+        panels: vec![force, closure],
+        cols: 2,
+        panel_size: (640, 420),
+        legend: Vec::new(),
+    }
+}
+
+/// For sweeps: success rate and mean max force (N) over all groups against
+/// the first swept parameter, one line per controller (and value of the
+/// other sweeps), SEM over repetitions.
+pub fn sweep_figure(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figure {
+    let points = cfg.sweep_points();
+    let name = cfg
+        .sweeps
+        .first()
+        .map(|s| s.name.clone())
+        .unwrap_or_default();
+    let mut success = Panel::new("A: success rate", name.clone(), "success rate");
+    let mut force = Panel::new("B: max force", name.clone(), "max summed jaw force (N)");
+    for (c, &variant) in cfg.controllers.iter().enumerate() {
+        // One line per value of the other sweeps.
+        let mut lines: Vec<(Vec<f64>, Vec<usize>)> = Vec::new();
+        for (p, point) in points.iter().enumerate() {
+            let rest = point.get(1..).unwrap_or(&[]).to_vec();
+            match lines.iter_mut().find(|l| l.0 == rest) {
+                Some(l) => l.1.push(p),
+                None => lines.push((rest, vec![p])),
+            }
+        }
+        for (rest, ps) in lines {
+            let (mut sp, mut se, mut fp, mut fe) = (vec![], vec![], vec![], vec![]);
+            for &p in &ps {
+                let x = points[p].first().copied().unwrap_or(0.0);
+                let (mut succ, mut newton) = (Vec::new(), Vec::new());
+                for r in 1..=cfg.reps {
+                    let cell: Vec<&Outcome> = trials
+                        .iter()
+                        .filter(|(t, _)| t.controller == c && t.point == p && t.repetition == r)
+                        .map(|(_, o)| o)
+                        .collect();
+                    if cell.is_empty() {
+                        continue;
+                    }
+                    let n = cell.len() as f64;
+                    succ.push(cell.iter().filter(|o| o.success).count() as f64 / n);
+                    newton.push(cell.iter().map(|o| o.max_force_n).sum::<f64>() / n);
+                }
+                let (m, e) = mean_sem(&succ);
+                sp.push((x, m));
+                se.push(e);
+                let (m, e) = mean_sem(&newton);
+                fp.push((x, m));
+                fe.push(e);
+            }
+            let mut point = vec![points[ps[0]].first().copied().unwrap_or(0.0)];
+            point.extend(rest);
+            let mut l = label(cfg, variant, &point);
+            // The line spans the first sweep: drop its value from the label.
+            if let Some(sw) = cfg.sweeps.first() {
+                l = l.replace(&format!(" {}={}", sw.name, point[0]), "");
+            }
+            success
+                .series
+                .push(Series::new(l.clone(), sp, SeriesStyle::LineMarkers).with_y_err(se));
+            force
+                .series
+                .push(Series::new(l, fp, SeriesStyle::LineMarkers).with_y_err(fe));
+        }
+    }
+    success.y_range = Some((0.0, 1.05));
+    Figure {
+        title: Some(format!("Sweep of {name}: {}", protocol_caption(cfg))),
+        panels: vec![success, force],
+        cols: 2,
+        panel_size: (640, 420),
+        legend: Vec::new(),
     }
 }

@@ -108,6 +108,7 @@ pub fn trial_spec(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial)
     TrialSpec {
         variant: cfg.controllers[t.controller],
         params,
+        scene: cfg.scene.clone(),
         mass_kg: t.mass_kg,
         seed: t.seed,
         noise_m: cfg.noise_m,

@@ -13,7 +13,7 @@ use super::plan::PlannedTrial;
 use crate::LabError;
 
 /// What a trial produced (the columns that do not come from the plan).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     pub success: bool,
     /// Start of the success window (s); `None` without success.
@@ -21,6 +21,33 @@ pub struct Outcome {
     pub attempts: u32,
     /// Max over time of the summed jaw forces (N).
     pub max_force_n: f64,
+    /// Why the trial ended as it did.
+    pub outcome: crate::trial::Outcome,
+    /// Per attempt: max summed jaw force (N) and max commanded closure (mm).
+    pub per_attempt: Vec<(f64, f64)>,
+}
+
+impl Outcome {
+    /// The columns of a trial's summary.
+    pub fn of(s: &crate::trial::TrialSummary) -> Outcome {
+        Outcome {
+            success: s.success,
+            time_to_success_s: s.time_to_success_s,
+            attempts: s.attempts,
+            max_force_n: s.max_force_n,
+            outcome: s.outcome,
+            per_attempt: s
+                .per_attempt
+                .iter()
+                .map(|a| (a.max_force_n, a.max_closure_mm))
+                .collect(),
+        }
+    }
+}
+
+/// `a;b;c` of the numbers (empty for none).
+fn join(values: impl Iterator<Item = f64>) -> String {
+    values.map(|v| v.to_string()).collect::<Vec<_>>().join(";")
 }
 
 /// The column names, sweep columns after `controller`; with `force_norm` for
@@ -39,6 +66,9 @@ pub fn header(cfg: &ExperimentConfig, force_norm: bool) -> Vec<String> {
             "time_to_success_s",
             "attempts",
             "max_force_n",
+            "outcome",
+            "attempt_max_force_n",
+            "attempt_max_closure_mm",
         ]
         .map(String::from),
     );
@@ -70,6 +100,9 @@ pub fn cells(
             .unwrap_or_default(),
         o.attempts.to_string(),
         o.max_force_n.to_string(),
+        o.outcome.to_string(),
+        join(o.per_attempt.iter().map(|a| a.0)),
+        join(o.per_attempt.iter().map(|a| a.1)),
     ]);
     if let Some(f) = force_norm {
         c.push(f.to_string());
@@ -237,11 +270,36 @@ impl<'a> Index<'a> {
                 "" => None,
                 _ => Some(num("time_to_success_s")?),
             };
+            let list = |name: &str| -> Result<Vec<f64>, LabError> {
+                let c = cell(name);
+                if c.is_empty() {
+                    return Ok(Vec::new());
+                }
+                c.split(';')
+                    .map(|v| {
+                        v.parse::<f64>()
+                            .map_err(|_| bad(format!("{name} = {c:?} is not a list of numbers")))
+                    })
+                    .collect()
+            };
+            let (forces, closures) = (
+                list("attempt_max_force_n")?,
+                list("attempt_max_closure_mm")?,
+            );
+            if forces.len() != closures.len() {
+                return Err(bad(format!(
+                    "attempt_max_force_n has {} values but attempt_max_closure_mm {}",
+                    forces.len(),
+                    closures.len()
+                )));
+            }
             let outcome = Outcome {
                 success,
                 time_to_success_s,
                 attempts: int("attempts")? as u32,
                 max_force_n: num("max_force_n")?,
+                outcome: cell("outcome").parse().map_err(bad)?,
+                per_attempt: forces.into_iter().zip(closures).collect(),
             };
             out.push((t, outcome));
         }
