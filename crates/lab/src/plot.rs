@@ -164,6 +164,8 @@ pub struct Panel {
     pub polygons: Vec<Polygon>,
     /// Draw no axes, grid or tick labels (for pictures such as scene snapshots).
     pub hide_axes: bool,
+    /// Label only whole x values (counts such as attempt numbers).
+    pub x_integer: bool,
 }
 
 /// A filled polygon with an outline, in a panel's axis units.
@@ -564,15 +566,26 @@ fn draw_panel<DB: DrawingBackend>(
     }
 
     if !panel.hide_axes {
-        chart
-            .configure_mesh()
-            .x_desc(&panel.x_label)
+        let whole = |v: &f64| {
+            if (v - v.round()).abs() < 1e-9 {
+                format!("{}", v.round())
+            } else {
+                String::new()
+            }
+        };
+        let mut mesh = chart.configure_mesh();
+        if panel.x_integer {
+            mesh.x_label_formatter(&whole)
+                .x_labels(((x1 - x0).ceil() as usize + 1).clamp(2, 12));
+        } else {
+            mesh.x_labels(7);
+        }
+        mesh.x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
             .axis_desc_style((FONT_FAMILY, 18))
             .label_style((FONT_FAMILY, 15))
             .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
             .light_line_style(TRANSPARENT)
-            .x_labels(7)
             .y_labels(6)
             .draw()?;
     }

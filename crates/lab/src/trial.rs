@@ -711,6 +711,8 @@ pub fn attempts_figure(spec: &TrialSpec, s: &TrialSummary) -> Figure {
     let n = s.per_attempt.len().max(1) as f64;
     force.x_range = Some((0.5, n + 0.5));
     closure.x_range = Some((0.5, n + 0.5));
+    force.x_integer = true;
+    closure.x_integer = true;
     force.y_range = Some((
         0.0,
         1.1 * s

@@ -382,9 +382,10 @@ pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow], units: ForceUnits) -
     }
     force.x_range = Some((-0.05, 1.05));
     success.x_range = Some((-0.05, 1.05));
-    if units == ForceUnits::Norm {
-        force.y_range = Some((0.0, 1.05));
-    }
+    force.y_range = Some(match units {
+        ForceUnits::Norm => (0.0, 1.05),
+        ForceUnits::N => (0.0, 1.3 * top(&force)),
+    });
     success.y_range = Some((0.0, 1.05));
     Figure {
         title: Some(format!("Fig. 5: {}", protocol_caption(cfg))),
@@ -395,12 +396,29 @@ pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow], units: ForceUnits) -
     }
 }
 
+/// The largest finite point plus error bar of a panel (1 if none).
+fn top(panel: &Panel) -> f64 {
+    panel
+        .series
+        .iter()
+        .flat_map(|s| {
+            let errs = s.y_err.clone().unwrap_or_default();
+            s.points
+                .iter()
+                .enumerate()
+                .map(move |(i, p)| p.1 + errs.get(i).copied().unwrap_or(0.0))
+        })
+        .filter(|v| v.is_finite())
+        .fold(1.0, f64::max)
+}
+
 /// Most attempts shown in Fig. 6.
 pub const FIG6_MAX_ATTEMPTS: usize = 8;
 
 /// Fig. 6 of the paper over an experiment: per controller line, the mean
 /// (SEM bars) over trials of the max summed jaw force and of the max
-/// commanded closure of attempt 1, 2, ... (trials with that many attempts).
+/// commanded closure of attempt 1, 2, ... (trials with that many attempts;
+/// the last attempt of a failed trial, cut by the time limit, is left out).
 pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figure {
     let points = cfg.sweep_points();
     let mut force = Panel::new(
@@ -426,8 +444,10 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
                 .collect();
             let (mut fp, mut fe, mut cp, mut ce) = (vec![], vec![], vec![], vec![]);
             for k in 0..FIG6_MAX_ATTEMPTS {
+                // The last attempt of a failed trial was cut by the time limit.
                 let at: Vec<(f64, f64)> = of
                     .iter()
+                    .filter(|o| o.success || k + 1 < o.per_attempt.len())
                     .filter_map(|o| o.per_attempt.get(k).copied())
                     .collect();
                 if at.is_empty() {
@@ -453,9 +473,24 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
     }
     force.x_range = Some((0.5, most as f64 + 0.5));
     closure.x_range = Some((0.5, most as f64 + 0.5));
+    force.x_integer = true;
+    closure.x_integer = true;
+    // Headroom for the legend above the data.
+    force.y_range = Some((0.0, 1.3 * top(&force)));
+    let low = closure
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let high = top(&closure);
+    if low < high {
+        let span = high - low;
+        closure.y_range = Some(((low - 0.3 * span).max(0.0), high + 0.6 * span));
+    }
     Figure {
         title: Some(format!(
-            "Fig. 6: per grasp attempt, mean and SEM over trials; {}",
+            "Fig. 6: per grasp attempt (mean, SEM; attempts cut at 15 s left out); {}",
             protocol_caption(cfg)
         )),
         panels: vec![force, closure],
@@ -528,6 +563,7 @@ pub fn sweep_figure(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) 
         }
     }
     success.y_range = Some((0.0, 1.05));
+    force.y_range = Some((0.0, 1.3 * top(&force)));
     Figure {
         title: Some(format!("Sweep of {name}: {}", protocol_caption(cfg))),
         panels: vec![success, force],
