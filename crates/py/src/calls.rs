@@ -356,7 +356,7 @@ pub fn experiment(a: &ExperimentArgs, out: &Path) -> Result<(LineCounts, usize, 
         out,
         &RunOptions {
             threads: a.threads,
-            stop_after: None,
+            ..RunOptions::default()
         },
         &|_| {},
     )
