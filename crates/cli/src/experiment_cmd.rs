@@ -99,8 +99,8 @@ fn print_report(r: &ExperimentReport, merged: bool) {
             f64::NAN
         };
         println!(
-            "{:<28} success {:>5.1} % ({}/{})",
-            l.label, pct, l.successes, l.trials
+            "{:<28} success {:>5.1} % ({}/{}), diverged {}",
+            l.label, pct, l.successes, l.trials, l.diverged
         );
     }
     let rate = if r.wall_s > 0.0 {
@@ -134,6 +134,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
         &RunOptions {
             threads: a.threads,
             stop_after: None,
+            ..RunOptions::default()
         },
         &|p| {
             pb.set_length(p.total as u64);

@@ -100,12 +100,7 @@ impl ControllerArgs {
 
 fn load_params(path: &std::path::Path) -> Result<pnp::ControllerParams> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-    let params: pnp::ControllerParams =
-        toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
-    params
-        .validate()
-        .with_context(|| format!("{}", path.display()))?;
-    Ok(params)
+    pnp::ControllerParams::from_toml_str(&text).with_context(|| format!("{}", path.display()))
 }
 
 #[derive(clap::Args, Debug)]
@@ -257,12 +252,6 @@ fn run(cli: Cli) -> Result<()> {
 
 fn trial(a: TrialArgs) -> Result<()> {
     let (variant, params) = a.controller.resolve()?;
-    if !(a.mass.is_finite() && a.mass > 0.0) {
-        bail!("--mass = {} must be a positive number of kg", a.mass);
-    }
-    if !(a.noise.is_finite() && a.noise >= 0.0) {
-        bail!("--noise = {} must be >= 0 m", a.noise);
-    }
     let mut spec = lab::trial::TrialSpec::new(variant, a.mass);
     spec.params = params;
     spec.seed = a.seed;

@@ -31,15 +31,26 @@ pub struct Command {
     pub closure_m: f64,
 }
 
-/// What the sensors report after a step.
+/// The state after a step: the physics readings as the simulation has them
+/// (never cleaned: a non-finite value stays non-finite and sets
+/// [`Observation::diverged`]) and, separately, what the sensors report
+/// (the controller's inputs: noisy gantry position, pad readings saturated
+/// at the jaw force limit).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Observation {
     /// Simulated time (s) since reset.
     pub time_s: f64,
-    /// Sensed gantry position x, y, z (m, gantry frame), with Gaussian noise if enabled.
-    pub gripper_m: [f64; 3],
-    /// Per jaw, magnitude of its total normal contact force on the object (N).
-    pub jaw_forces_n: [f64; 3],
+    /// True gantry position x, y, z (m, gantry frame).
+    pub gantry_m: [f64; 3],
+    /// Sensed gantry position (m): [`Observation::gantry_m`] plus Gaussian
+    /// noise of std `gripper_noise_m`.
+    pub sensed_gantry_m: [f64; 3],
+    /// Per jaw, the radial component of its contact force on the object (N),
+    /// as the solver has it (not saturated).
+    pub jaw_contact_forces_n: [f64; 3],
+    /// Per jaw, the pad sensor's reading (N): the contact force clamped to
+    /// [0, `jaw_max_force_n`], the range of the pad.
+    pub sensed_jaw_forces_n: [f64; 3],
     /// Per jaw, the travel of its pad face (m): 0 = open. While squeezing, the
     /// carrier is ahead of this by the pad compression.
     pub jaw_positions_m: [f64; 3],
@@ -47,6 +58,17 @@ pub struct Observation {
     pub object_position_m: [f64; 3],
     /// Box orientation as a unit quaternion x, y, z, w.
     pub object_rotation: [f64; 4],
+    /// Force (N) with which the grasper pushes the box down onto the floor:
+    /// the floor's normal force on the box less the box's weight, >= 0.
+    /// This is the load that stalls the gantry's vertical axis.
+    pub floor_push_n: f64,
+    /// True while the gantry's vertical axis is stalled (the push exceeded
+    /// `gantry_z_max_force_n`).
+    pub z_stalled: bool,
+    /// True once any physics state (a body pose or velocity, a contact
+    /// force) has become non-finite. Sticky until [`Env::reset`]; a
+    /// diverged scene is no longer stepped.
+    pub diverged: bool,
 }
 
 /// Rapier handles of one built scene.
@@ -58,7 +80,14 @@ struct Scene {
     joints: [ImpulseJointHandle; 3],
     object: RigidBodyHandle,
     object_collider: ColliderHandle,
+    floor_collider: ColliderHandle,
 }
+
+/// Stiffness (N/m) the stalled vertical axis assumes for the pads, box and
+/// floor in series when it yields to bring the push back to its limit. Set
+/// above the stiff contacts' real stiffness (about 2e5 N/m), so the yield
+/// never overshoots: the push settles at the limit within a few steps.
+const STALL_STIFFNESS_N_M: f64 = 1.0e7;
 
 /// Collision groups: jaws touch only the object; object and floor touch everything.
 const JAW_GROUP: Group = Group::GROUP_1;
@@ -92,7 +121,7 @@ fn build_scene(p: &SceneParams) -> Scene {
     ip.contact_recycling = false;
 
     // Floor: top face at world z = 0.
-    world.insert_collider(
+    let floor_collider = world.insert_collider(
         ColliderBuilder::cuboid(2.0, 2.0, 0.05)
             .translation(Vec3::new(0.0, 0.0, -0.05))
             .friction(p.floor_friction as f32)
@@ -136,6 +165,7 @@ fn build_scene(p: &SceneParams) -> Scene {
         joints: jaws.map(|j| j.2),
         object,
         object_collider,
+        floor_collider,
         world,
     }
 }
@@ -200,6 +230,16 @@ pub struct Env {
     /// Last valid, clamped closure command (m).
     closure_setpoint_m: f64,
     time_s: f64,
+    /// Steps since reset.
+    steps: u64,
+    /// Push (N) of the last step; the vertical axis stalls above its limit.
+    floor_push_n: f64,
+    /// The pads touched the box at the last step.
+    touching: bool,
+    z_stalled: bool,
+    diverged: bool,
+    /// Test hook: corrupt the box's pose after this many steps since reset.
+    fault_after_steps: Option<u64>,
     rng: ChaCha8Rng,
     noise: Option<Normal<f64>>,
 }
@@ -228,9 +268,22 @@ impl Env {
             carrier_m: 0.0,
             closure_setpoint_m: 0.0,
             time_s: 0.0,
+            steps: 0,
+            floor_push_n: 0.0,
+            touching: false,
+            z_stalled: false,
+            diverged: false,
+            fault_after_steps: None,
             rng: ChaCha8Rng::seed_from_u64(0),
             noise,
         })
+    }
+
+    /// Fault injection for tests of the divergence path: after `steps`
+    /// steps since each reset, the box's pose is set to NaN, as a diverging
+    /// solver would leave it. The observation then reports `diverged`.
+    pub fn inject_fault_after(&mut self, steps: u64) {
+        self.fault_after_steps = Some(steps);
     }
 
     /// The parameters this environment was built from.
@@ -248,25 +301,57 @@ impl Env {
         self.carrier_m = 0.0;
         self.closure_setpoint_m = 0.0;
         self.time_s = 0.0;
+        self.steps = 0;
+        self.floor_push_n = 0.0;
+        self.touching = false;
+        self.z_stalled = false;
+        self.diverged = false;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.observe()
     }
 
-    /// Advances the scene by one step of `dt_s` under `cmd`. Never panics and
-    /// never reports NaN for finite physics state: non-finite command entries
-    /// hold the previous set-point, out-of-range ones are clamped.
+    /// Advances the scene by one step of `dt_s` under `cmd`. Never panics:
+    /// non-finite command entries hold the previous set-point, out-of-range
+    /// ones are clamped. A diverged scene (see [`Observation::diverged`]) only
+    /// advances its clock.
+    ///
+    /// The vertical axis is force-limited like a stepper gantry's: while the
+    /// grasper pushes the box onto the floor with more than
+    /// `gantry_z_max_force_n`, it does not descend and is back-driven up at
+    /// its speed limit (a stalled stepper slips), so the pads are never
+    /// driven onto the box by an infinitely strong axis.
     pub fn step(&mut self, cmd: &Command) -> Observation {
+        if self.diverged {
+            self.time_s += self.params.dt_s;
+            self.steps += 1;
+            return self.observe();
+        }
         let p = &self.params;
         let dt = p.dt_s;
         let lo = [p.travel_x_m[0], p.travel_y_m[0], p.min_gantry_z_m()];
         let hi = [p.travel_x_m[1], p.travel_y_m[1], p.travel_z_m[1]];
         let max_move = p.gantry_max_speed_m_s * dt;
+        let limit = p.gantry_z_max_force_n;
         for axis in 0..3 {
             if cmd.gantry_m[axis].is_finite() {
                 self.gantry_setpoint_m[axis] = cmd.gantry_m[axis].clamp(lo[axis], hi[axis]);
             }
             let err = self.gantry_setpoint_m[axis] - self.gantry_m[axis];
-            self.gantry_m[axis] += err.clamp(-max_move, max_move);
+            let mut mv = err.clamp(-max_move, max_move);
+            if axis == 2 {
+                // The stall: entered when the push exceeds the limit, left
+                // when the pads lose the box or the axis is sent up. While
+                // stalled the axis yields so that the push settles at the
+                // limit (at most as fast as it moves).
+                self.z_stalled =
+                    (self.z_stalled || self.floor_push_n > limit) && self.touching && err <= 0.0;
+                if self.z_stalled {
+                    // Up (positive) while the push exceeds the limit, down below it.
+                    let give = (self.floor_push_n - limit) / STALL_STIFFNESS_N_M;
+                    mv = give.clamp(-max_move, max_move).max(err);
+                }
+            }
+            self.gantry_m[axis] = (self.gantry_m[axis] + mv).clamp(lo[axis], hi[axis]);
         }
         if cmd.closure_m.is_finite() {
             self.closure_setpoint_m = cmd.closure_m.clamp(0.0, p.jaw_travel_m);
@@ -298,6 +383,12 @@ impl Env {
         }
         world.step();
         self.time_s += dt;
+        self.steps += 1;
+        if self.fault_after_steps.is_some_and(|n| self.steps >= n) {
+            if let Some(b) = self.scene.world.bodies.get_mut(self.scene.object) {
+                b.set_translation(Vec3::splat(f32::NAN), true);
+            }
+        }
         self.observe()
     }
 
@@ -314,24 +405,25 @@ impl Env {
                 .get(self.scene.jaws[i])
                 .map(|b| b.translation())
                 .unwrap_or(g);
-            finite_or(rc - f64::from((j - g).dot(radial(i))), 0.0)
+            rc - f64::from((j - g).dot(radial(i)))
         })
     }
 
-    /// Reads the sensors.
+    /// Reads the physics state and the sensors; sets `diverged` on any
+    /// non-finite physics value.
     fn observe(&mut self) -> Observation {
         let world = &self.scene.world;
         let inv_dt = 1.0 / self.params.dt_s;
         // The soft jaw senses pressure from its radial compression: the
         // component of the contact force along the jaw's axis. A pad pressed
         // onto the top of the box (a vertical normal) therefore reads ~0.
-        // Readings saturate at the jaw force limit.
-        let mut jaw_forces_n = [0.0; 3];
+        let mut contact = [0.0; 3];
+        let mut touched = false;
         for (i, (&c, f)) in self
             .scene
             .jaw_colliders
             .iter()
-            .zip(&mut jaw_forces_n)
+            .zip(&mut contact)
             .enumerate()
         {
             let axis = radial(i);
@@ -342,42 +434,78 @@ impl Env {
                     pair.manifolds()
                         .iter()
                         .map(|m| {
-                            let along = m.data.normal.dot(axis).abs();
-                            along * m.points.iter().map(|p| p.data.impulse).sum::<f32>()
+                            let total = m.points.iter().map(|p| p.data.impulse).sum::<f32>();
+                            touched |= total > 0.0;
+                            m.data.normal.dot(axis).abs() * total
                         })
                         .sum()
                 });
-            // The pad sensor's range is the jaw's force range: more than the
-            // jaw can push is the box being crushed by the (rigid) gantry.
-            *f = finite_or(f64::from(impulse) * inv_dt, 0.0).min(self.params.jaw_max_force_n);
+            *f = f64::from(impulse) * inv_dt;
         }
+        let floor_impulse: f32 = world
+            .narrow_phase
+            .contact_pair(self.scene.floor_collider, self.scene.object_collider)
+            .map_or(0.0, |pair| {
+                pair.manifolds()
+                    .iter()
+                    .flat_map(|m| m.points.iter().map(|p| p.data.impulse))
+                    .sum()
+            });
+        let weight = self.params.object_mass_kg * self.params.gravity_m_s2;
+        // Only a box the pads touch (in any direction) can be pushed by the grasper.
+        let floor_n = f64::from(floor_impulse) * inv_dt;
+        let push = if touched {
+            (floor_n - weight).max(0.0)
+        } else {
+            0.0
+        };
+        let push = if floor_n.is_finite() { push } else { floor_n };
         let (pos, rot) = world
             .bodies
             .get(self.scene.object)
             .map(|b| (b.translation(), *b.rotation()))
-            .unwrap_or((Vec3::ZERO, Rotation::IDENTITY));
-        let mut gripper_m = self.gantry_m;
+            .unwrap_or((Vec3::NAN, Rotation::from_xyzw(f32::NAN, 0.0, 0.0, 0.0)));
+        let bodies_finite = std::iter::once(self.scene.gantry)
+            .chain(self.scene.jaws)
+            .chain([self.scene.object])
+            .all(|h| {
+                world.bodies.get(h).is_some_and(|b| {
+                    b.translation().is_finite()
+                        && b.rotation().is_finite()
+                        && b.linvel().is_finite()
+                        && b.angvel().is_finite()
+                })
+            });
+        let jaw_positions_m = self.jaw_positions_m();
+        let finite = bodies_finite
+            && push.is_finite()
+            && contact
+                .iter()
+                .chain(&jaw_positions_m)
+                .all(|v| v.is_finite());
+        self.diverged |= !finite;
+        self.floor_push_n = push;
+        self.touching = touched;
+        let mut sensed_gantry_m = self.gantry_m;
         if let Some(noise) = &self.noise {
-            for g in &mut gripper_m {
+            for g in &mut sensed_gantry_m {
                 *g += noise.sample(&mut self.rng);
             }
         }
+        let limit = self.params.jaw_max_force_n;
         Observation {
             time_s: self.time_s,
-            gripper_m,
-            jaw_forces_n,
-            jaw_positions_m: self.jaw_positions_m(),
-            object_position_m: [pos.x, pos.y, pos.z].map(|v| finite_or(f64::from(v), 0.0)),
-            object_rotation: [rot.x, rot.y, rot.z, rot.w].map(|v| finite_or(f64::from(v), 0.0)),
+            gantry_m: self.gantry_m,
+            sensed_gantry_m,
+            jaw_contact_forces_n: contact,
+            // The pad's range is the jaw's force range (NaN stays NaN).
+            sensed_jaw_forces_n: contact.map(|f| f.clamp(0.0, limit)),
+            jaw_positions_m,
+            object_position_m: [pos.x, pos.y, pos.z].map(f64::from),
+            object_rotation: [rot.x, rot.y, rot.z, rot.w].map(f64::from),
+            floor_push_n: push,
+            z_stalled: self.z_stalled,
+            diverged: self.diverged,
         }
-    }
-}
-
-/// `v` if finite, else `fallback` (keeps observations NaN-free).
-fn finite_or(v: f64, fallback: f64) -> f64 {
-    if v.is_finite() {
-        v
-    } else {
-        fallback
     }
 }

@@ -126,7 +126,7 @@ pub fn run(params: &SceneParams, test: &GripTest) -> Result<GripReport, GrasperE
     let settled = hold(&mut env, &close, 0.25);
     let mut jaw_forces_n = [0.0; 3];
     for o in &settled {
-        for (sum, f) in jaw_forces_n.iter_mut().zip(o.jaw_forces_n) {
+        for (sum, f) in jaw_forces_n.iter_mut().zip(o.jaw_contact_forces_n) {
             *sum += f / settled.len() as f64;
         }
     }
@@ -140,7 +140,7 @@ pub fn run(params: &SceneParams, test: &GripTest) -> Result<GripReport, GrasperE
     hold(&mut env, &lift, LIFT_M / v);
     let after = hold(&mut env, &lift, HOLD_S).pop().unwrap_or(before);
 
-    let rise_gripper = after.gripper_m[2] - before.gripper_m[2];
+    let rise_gripper = after.gantry_m[2] - before.gantry_m[2];
     let rise_object = after.object_position_m[2] - before.object_position_m[2];
     let slip_m = rise_gripper - rise_object;
     Ok(GripReport {

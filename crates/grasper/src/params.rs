@@ -41,6 +41,9 @@ pub struct SceneParams {
     pub grasp_z_m: f64,
     /// Gantry speed limit per axis (m/s). Default 0.1.
     pub gantry_max_speed_m_s: f64,
+    /// Force limit (N) of the gantry's vertical axis: pushing the box onto
+    /// the floor harder than this stalls it (see [`crate::Env::step`]). Default 30.
+    pub gantry_z_max_force_n: f64,
     /// Gantry x travel [min, max] (m). Default [-0.2, 0.2].
     pub travel_x_m: [f64; 2],
     /// Gantry y travel [min, max] (m). Default [-0.3, 0.3].
@@ -87,6 +90,7 @@ impl Default for SceneParams {
             target_m: [0.15, 0.15],
             grasp_z_m: -0.315,
             gantry_max_speed_m_s: 0.1,
+            gantry_z_max_force_n: 30.0,
             travel_x_m: [-0.2, 0.2],
             travel_y_m: [-0.3, 0.3],
             travel_z_m: [-0.5, 0.0],
@@ -166,6 +170,12 @@ impl SceneParams {
             self.gantry_max_speed_m_s,
             pos,
             "must be > 0 m/s",
+        )?;
+        check(
+            "gantry_z_max_force_n",
+            self.gantry_z_max_force_n,
+            pos,
+            "must be > 0 N",
         )?;
         for (name, t) in [
             ("travel_x_m", self.travel_x_m),

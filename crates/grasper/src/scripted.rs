@@ -94,12 +94,12 @@ pub fn pick_and_place(
             gantry_m: m.gantry_m,
             closure_m: m.closure_m,
         });
-        max_force_n = max_force_n.max(obs.jaw_forces_n.iter().sum());
+        max_force_n = max_force_n.max(obs.jaw_contact_forces_n.iter().sum());
     }
     let [x, y, z] = obs.object_position_m;
     let final_distance_m = (x - params.target_m[0]).hypot(y - params.target_m[1]);
     let on_floor = (z - 0.5 * params.object_size_m[2]).abs() < 0.002;
-    let released = obs.jaw_forces_n.iter().all(|f| *f == 0.0);
+    let released = obs.jaw_contact_forces_n.iter().all(|f| *f == 0.0);
     Ok(ScriptedOutcome {
         placed: on_floor && released && final_distance_m < 0.02,
         final_distance_m,

@@ -8,17 +8,28 @@ use rayon::prelude::*;
 
 const G: f64 = 9.81;
 
+/// Every number of an observation, physics readings and sensor readings.
+fn numbers(o: &Observation) -> impl Iterator<Item = f64> + '_ {
+    std::iter::once(o.time_s)
+        .chain(o.gantry_m)
+        .chain(o.sensed_gantry_m)
+        .chain(o.jaw_contact_forces_n)
+        .chain(o.sensed_jaw_forces_n)
+        .chain(o.jaw_positions_m)
+        .chain(o.object_position_m)
+        .chain(o.object_rotation)
+        .chain([o.floor_push_n])
+}
+
 /// FNV-1a digest of every field of every observation, bit for bit.
 fn digest(observations: &[Observation]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for o in observations {
-        let fields = std::iter::once(o.time_s)
-            .chain(o.gripper_m)
-            .chain(o.jaw_forces_n)
-            .chain(o.jaw_positions_m)
-            .chain(o.object_position_m)
-            .chain(o.object_rotation);
-        for v in fields {
+        let flags = [
+            f64::from(u8::from(o.z_stalled)),
+            f64::from(u8::from(o.diverged)),
+        ];
+        for v in numbers(o).chain(flags) {
             for b in v.to_bits().to_le_bytes() {
                 h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
             }
@@ -27,14 +38,9 @@ fn digest(observations: &[Observation]) -> u64 {
     h
 }
 
-fn all_finite(o: &Observation) -> bool {
-    std::iter::once(o.time_s)
-        .chain(o.gripper_m)
-        .chain(o.jaw_forces_n)
-        .chain(o.jaw_positions_m)
-        .chain(o.object_position_m)
-        .chain(o.object_rotation)
-        .all(f64::is_finite)
+/// Not diverged, and every physics and sensor number finite.
+fn healthy(o: &Observation) -> bool {
+    !o.diverged && numbers(o).all(f64::is_finite)
 }
 
 /// Descends onto the box and closes to `closure_m`, then settles; returns the last observation.
@@ -131,11 +137,11 @@ fn static_squeeze_follows_soft_jaw_law() {
                 expected > 1.0,
                 "P {pressure_psi} jaw {i} barely touches: {obs:?}"
             );
-            let err = (obs.jaw_forces_n[i] - expected).abs() / expected;
+            let err = (obs.jaw_contact_forces_n[i] - expected).abs() / expected;
             assert!(
                 err < 0.05,
                 "P {pressure_psi} jaw {i}: {} N vs law {expected} N",
-                obs.jaw_forces_n[i]
+                obs.jaw_contact_forces_n[i]
             );
         }
         // The compression is in the pad, not in the contact: jaw 0's face
@@ -161,11 +167,13 @@ fn gripper_noise_has_the_requested_std() {
     let n = 2000;
     let samples: Vec<f64> = (0..n)
         .map(|_| {
-            env.step(&Command {
+            let o = env.step(&Command {
                 gantry_m: [0.0; 3],
                 closure_m: 0.0,
-            })
-            .gripper_m[0]
+            });
+            // The noise is in the sensor only, never in the physics.
+            assert_eq!(o.gantry_m, [0.0; 3]);
+            o.sensed_gantry_m[0]
         })
         .collect();
     let mean = samples.iter().sum::<f64>() / n as f64;
@@ -189,15 +197,15 @@ fn gantry_speed_and_travel_limits_hold() {
             closure_m: 0.0,
         });
         for axis in 0..3 {
-            assert!((obs.gripper_m[axis] - prev.gripper_m[axis]).abs() <= max_step);
+            assert!((obs.gantry_m[axis] - prev.gantry_m[axis]).abs() <= max_step);
         }
-        assert!(obs.gripper_m[2] >= params.travel_z_m[0]);
+        assert!(obs.gantry_m[2] >= params.travel_z_m[0]);
         prev = obs;
     }
     // 0.5 m at 0.1 m/s takes 5 s < 10 s: every axis sits at its limit.
-    assert_eq!(prev.gripper_m[0], params.travel_x_m[1]);
-    assert_eq!(prev.gripper_m[1], params.travel_y_m[0]);
-    assert!(prev.gripper_m[2] >= params.travel_z_m[0] && prev.gripper_m[2] < params.grasp_z_m);
+    assert_eq!(prev.gantry_m[0], params.travel_x_m[1]);
+    assert_eq!(prev.gantry_m[1], params.travel_y_m[0]);
+    assert!(prev.gantry_m[2] >= params.travel_z_m[0] && prev.gantry_m[2] < params.grasp_z_m);
 }
 
 #[test]
@@ -229,13 +237,17 @@ fn jaw_speed_travel_and_force_limits_hold() {
         ..SceneParams::default()
     };
     let obs = squeeze(&stiff, 1.0);
+    // The physics reading, not the (saturating) sensor: the servo's cap holds.
     assert!(
-        obs.jaw_forces_n
+        obs.jaw_contact_forces_n
             .iter()
             .all(|f| *f <= stiff.jaw_max_force_n * 1.02),
         "{obs:?}"
     );
-    assert!(obs.jaw_forces_n.iter().any(|f| *f > 10.0), "{obs:?}");
+    assert!(
+        obs.jaw_contact_forces_n.iter().any(|f| *f > 10.0),
+        "{obs:?}"
+    );
 }
 
 #[test]
@@ -253,8 +265,13 @@ fn scripted_pick_and_place_places_box_within_1_cm() {
 
 /// A noisy scripted-style run, recorded.
 fn record(seed: u64) -> Vec<Observation> {
+    record_with(0.01, seed)
+}
+
+/// The scripted-style run with sensor noise `noise_m`, recorded.
+fn record_with(noise_m: f64, seed: u64) -> Vec<Observation> {
     let params = SceneParams {
-        gripper_noise_m: 0.01,
+        gripper_noise_m: noise_m,
         object_mass_kg: 0.3,
         ..SceneParams::default()
     };
@@ -319,7 +336,7 @@ fn extreme_commands_never_produce_nan() {
             },
         };
         let obs = env.step(&cmd);
-        assert!(all_finite(&obs), "step {k}: {obs:?}");
+        assert!(healthy(&obs), "step {k}: {obs:?}");
     }
 }
 
@@ -468,18 +485,19 @@ fn extreme_but_valid_scenes_step_without_nan() {
                 }
             };
             let obs = env.step(&cmd);
-            assert!(all_finite(&obs), "scene {n} step {k}: {obs:?}");
+            assert!(healthy(&obs), "scene {n} step {k}: {obs:?}");
         }
     }
 }
 
 /// Regression: the rigid gantry driving the pads down onto the box's top
-/// edges once produced jaw "forces" of thousands of N (and ruined the
-/// experiment's force normalization). The sensor reads the radial
-/// component and saturates at the jaw force limit; the soft jaws yield
-/// around the box and end up squeezing it.
+/// once produced jaw forces of thousands of N (and ruined the experiment's
+/// force normalization). The vertical axis now stalls at
+/// `gantry_z_max_force_n` of push onto the floor: the pads come to rest on
+/// the box's top, the push stays near the stall force, and the physics
+/// contact force (not the saturating sensor) reads no squeeze.
 #[test]
-fn pads_driven_onto_the_box_top_never_read_beyond_the_jaw_limit() {
+fn pads_driven_onto_the_box_top_stall_the_gantry() {
     let params = SceneParams {
         object_mass_kg: 0.5,
         ..SceneParams::default()
@@ -489,7 +507,7 @@ fn pads_driven_onto_the_box_top_never_read_beyond_the_jaw_limit() {
     let g = params.object_grasp_point();
     // Jaws nearly closed above the box, then down onto its top.
     let closure = params.contact_closure_m() + 0.005;
-    let mut worst: f64 = 0.0;
+    let (mut stalled, mut sums, mut pushes) = (0usize, Vec::new(), Vec::new());
     let mut last = None;
     for step in 0..(4.5 / params.dt_s) as usize {
         let z = if step < 240 { g[2] + 0.1 } else { g[2] };
@@ -497,19 +515,81 @@ fn pads_driven_onto_the_box_top_never_read_beyond_the_jaw_limit() {
             gantry_m: [g[0], g[1], z],
             closure_m: closure,
         });
-        assert!(all_finite(&o));
-        for f in o.jaw_forces_n {
-            assert!(f <= params.jaw_max_force_n, "{f}");
-            worst = worst.max(f);
-        }
+        assert!(healthy(&o), "step {step}: {o:?}");
+        sums.push(o.jaw_contact_forces_n.iter().sum::<f64>());
+        pushes.push(o.floor_push_n);
+        stalled += usize::from(o.z_stalled);
         last = Some(o);
     }
     let o = last.unwrap();
-    // The impact saturates the sensors; afterwards the yielding pads squeeze
-    // the box (at rest on the floor) with a few N each.
-    assert_eq!(worst, params.jaw_max_force_n);
-    for f in o.jaw_forces_n {
-        assert!(f > 1.0 && f < 10.0, "{:?}", o.jaw_forces_n);
-    }
+    let median5 = |v: &[f64]| {
+        v.windows(5)
+            .map(|w| {
+                let mut w = w.to_vec();
+                w.sort_by(f64::total_cmp);
+                w[2]
+            })
+            .fold(0.0, f64::max)
+    };
+    // The trial's force metric (max of 5-step medians) sees no squeeze (an
+    // ordinary grip is about 20 N summed).
+    let worst = median5(&sums);
+    assert!(stalled > 100, "the axis must stall on the box: {stalled}");
+    assert!(worst < 5.0, "radial force {worst} N");
+    // Over the last second the push sits at the stall force.
+    let tail = &pushes[pushes.len() - 240..];
+    let limit = params.gantry_z_max_force_n;
+    assert!(
+        tail.iter().all(|p| (p - limit).abs() < 0.05 * limit),
+        "push {:?} N",
+        &tail[..10]
+    );
+    // The gantry stopped above the grasp height, the box rests on the floor.
+    assert!(o.gantry_m[2] > g[2] + 0.01, "{o:?}");
     assert!((o.object_position_m[2] - 0.5 * 0.0345).abs() < 0.002);
+}
+
+/// A non-finite physics state is reported, never cleaned: the raw readings
+/// carry the NaN, `diverged` is set and stays set, the scene stops, and a
+/// reset clears it.
+#[test]
+fn a_diverged_scene_is_reported_as_diverged() {
+    let params = SceneParams::default();
+    let mut env = Env::new(params.clone()).unwrap();
+    env.inject_fault_after(100);
+    env.reset(0);
+    let cmd = Command {
+        gantry_m: params.object_grasp_point(),
+        closure_m: 0.0,
+    };
+    for step in 1..100 {
+        let o = env.step(&cmd);
+        assert!(healthy(&o), "step {step}: {o:?}");
+    }
+    let o = env.step(&cmd);
+    assert!(o.diverged, "{o:?}");
+    assert!(o.object_position_m.iter().all(|v| v.is_nan()), "{o:?}");
+    let later = env.step(&cmd);
+    assert!(later.diverged && later.time_s > o.time_s, "{later:?}");
+    let fresh = env.reset(0);
+    assert!(healthy(&fresh), "{fresh:?}");
+}
+
+/// Golden digest of a fixed scripted scene (no noise): descend, squeeze,
+/// lift and carry a 0.3 kg box for 1500 steps. A Rapier upgrade or any
+/// change of the physics settings or of the observation changes it.
+///
+/// To re-record deliberately: check that the physics tests above still
+/// pass, run `cargo test --release -p grasper --test grasper golden -- --nocapture`,
+/// and paste the printed digest here, saying why in the commit message.
+#[test]
+fn golden_digest_of_a_fixed_scripted_scene() {
+    let observations = record_with(0.0, 0);
+    assert!(observations.iter().all(healthy));
+    let d = digest(&observations);
+    println!("golden digest: {d:#018x}");
+    assert_eq!(
+        d, 0x160d_762a_f72d_4b33,
+        "the scene's physics changed (see the doc comment to re-record)"
+    );
 }

@@ -27,6 +27,7 @@ use crate::files::write_json_atomic;
 use crate::LabError;
 
 mod config;
+mod lock;
 mod outputs;
 mod plan;
 mod records;
@@ -34,6 +35,7 @@ mod records;
 pub use config::{
     heavy_fraction, parse_controllers, set_param, ExperimentConfig, Shard, Sweep, GROUPS,
 };
+pub use lock::FolderLock;
 pub use outputs::{fig5, force_norms, label, mean_sem, summarize, table1, SummaryRow};
 pub use plan::{heavy_count, masses, plan, trial_spec, PlannedTrial};
 pub use records::{header, Outcome};
@@ -43,12 +45,52 @@ pub const JOURNAL: &str = "trials.journal.csv";
 /// The manifest: configuration, program version, shard.
 pub const MANIFEST: &str = "manifest.json";
 
+/// The lock file of an experiment folder: the process id of the holder.
+pub const LOCK: &str = "experiment.lock";
+
+/// The build that ran an experiment (`manifest.json`'s `build`): a resume or
+/// merge with a different build is refused, naming the differing field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BuildInfo {
+    /// The package version (`CARGO_PKG_VERSION`).
+    pub version: String,
+    /// The git commit the program was built from, `null` when unknown.
+    pub commit: Option<String>,
+    /// FNV-1a 64 digest (hex) of the default scene and controller
+    /// parameters as JSON: changes with any default of the physics or the controller.
+    pub defaults_digest: String,
+}
+
+impl BuildInfo {
+    /// The build of this program.
+    pub fn current() -> BuildInfo {
+        let commit = env!("SNSGRASP_GIT_COMMIT");
+        // Plain structs of numbers: serializing cannot fail.
+        let defaults = serde_json::to_string(&(
+            grasper::SceneParams::default(),
+            pnp::ControllerParams::default(),
+        ))
+        .unwrap_or_default();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in defaults.bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        BuildInfo {
+            version: env!("CARGO_PKG_VERSION").into(),
+            commit: (!commit.is_empty()).then(|| commit.to_string()),
+            defaults_digest: format!("{h:016x}"),
+        }
+    }
+}
+
 /// `manifest.json`: what produced the outputs of a folder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     pub program: String,
     /// `CARGO_PKG_VERSION` of the program that ran the trials.
     pub version: String,
+    /// The build that ran the trials.
+    pub build: BuildInfo,
     /// The full configuration, including the shard (`null` for all trials).
     pub config: ExperimentConfig,
     /// Trials in this folder's outputs (the shard's share).
@@ -68,6 +110,7 @@ impl Manifest {
         Manifest {
             program: "snsgrasp".into(),
             version: env!("CARGO_PKG_VERSION").into(),
+            build: BuildInfo::current(),
             config: cfg.clone(),
             trials,
             trials_total: total,
@@ -83,6 +126,9 @@ pub struct RunOptions {
     /// Stop after this many newly finished trials, without writing the final
     /// outputs (simulates an interruption; for tests).
     pub stop_after: Option<usize>,
+    /// Fail every write after this many journal rows as a full disk would
+    /// (`StorageFull`), including the final outputs (for tests).
+    pub full_disk_after: Option<usize>,
 }
 
 /// A snapshot of a run's progress, reported after every trial.
@@ -104,6 +150,8 @@ pub struct LineResult {
     pub label: String,
     pub trials: usize,
     pub successes: usize,
+    /// Trials whose physics diverged (counted as failures).
+    pub diverged: usize,
 }
 
 /// What [`run`] or [`merge`] did.
@@ -128,7 +176,7 @@ pub struct ExperimentReport {
 fn check_networks(cfg: &ExperimentConfig) -> Result<(), LabError> {
     let dt = grasper::SceneParams::default().dt_s;
     for values in cfg.sweep_points() {
-        let params = cfg.params_at(&values);
+        let params = cfg.params_at(&values)?;
         for &variant in &cfg.controllers {
             sns::compile(&pnp::build(variant, &params), dt)
                 .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
@@ -154,6 +202,7 @@ pub fn run(
         path: out.to_path_buf(),
         source,
     })?;
+    let _lock = FolderLock::acquire(out)?;
     let manifest = Manifest::of(cfg);
     check_manifest(out, &manifest)?;
     write_json_atomic(&out.join(MANIFEST), &manifest)?;
@@ -207,13 +256,15 @@ pub fn run(
                         if cancel.load(Ordering::Relaxed) {
                             return;
                         }
-                        let spec = trial_spec(cfg, points, &mine[i]);
-                        let r = crate::trial::run(&spec, false).map(|(s, _)| Outcome {
-                            success: s.success,
-                            time_to_success_s: s.time_to_success_s,
-                            attempts: s.attempts,
-                            max_force_n: s.max_force_n,
-                        });
+                        let r = trial_spec(cfg, points, &mine[i])
+                            .and_then(|spec| crate::trial::run(&spec, false))
+                            .map(|(s, _)| Outcome {
+                                success: s.success,
+                                time_to_success_s: s.time_to_success_s,
+                                attempts: s.attempts,
+                                max_force_n: s.max_force_n,
+                                diverged: s.diverged,
+                            });
                         // The receiver is gone only after a stop or failure.
                         let _ = tx.send((i, r));
                     })
@@ -227,7 +278,13 @@ pub fn run(
                         break;
                     }
                 };
-                if let Err(e) = journal.append(&records::cells(cfg, points, &mine[i], &o, None)) {
+                let row = records::cells(cfg, points, &mine[i], &o, None);
+                let appended = if opts.full_disk_after.is_some_and(|k| ran >= k) {
+                    Err(full_disk(&journal_path))
+                } else {
+                    journal.append(&row)
+                };
+                if let Err(e) = appended {
                     failure = Some(e);
                     break;
                 }
@@ -247,7 +304,7 @@ pub fn run(
             cancel.store(true, Ordering::Relaxed);
         });
         if let Some(e) = failure {
-            return Err(e);
+            return Err(interrupted(e, &journal_path, resumed + ran));
         }
     }
 
@@ -258,7 +315,13 @@ pub fn run(
         .collect();
     let finished = done.len() == total;
     if finished {
-        outputs::write_outputs(cfg, &done, out)?;
+        let written = if opts.full_disk_after.is_some() {
+            Err(full_disk(&out.join("trials.csv")))
+        } else {
+            outputs::write_outputs(cfg, &done, out)
+        };
+        // Outputs are written before the journal goes: a failed write keeps it.
+        written.map_err(|e| interrupted(e, &out.join(JOURNAL), done.len()))?;
         let journal = out.join(JOURNAL);
         if journal.exists() {
             std::fs::remove_file(&journal).map_err(|source| LabError::Io {
@@ -277,6 +340,32 @@ pub fn run(
     })
 }
 
+/// The error a full disk gives (see [`RunOptions::full_disk_after`]).
+fn full_disk(path: &Path) -> LabError {
+    LabError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::StorageFull,
+            "no space left on device (injected)",
+        ),
+    }
+}
+
+/// A write error of a run: I/O errors say that the journal keeps the
+/// finished trials for a resume; other errors pass unchanged.
+fn interrupted(e: LabError, journal: &Path, done: usize) -> LabError {
+    match e {
+        LabError::Io { .. } | LabError::Csv { .. } | LabError::Plot { .. } => {
+            LabError::Interrupted {
+                source: Box::new(e),
+                journal: journal.to_path_buf(),
+                done,
+            }
+        }
+        other => other,
+    }
+}
+
 fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineResult> {
     let points = cfg.sweep_points();
     let mut out = Vec::new();
@@ -291,6 +380,7 @@ fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineRe
                 label: label(cfg, v, point),
                 trials: of.len(),
                 successes: of.iter().filter(|o| o.success).count(),
+                diverged: of.iter().filter(|o| o.diverged).count(),
             });
         }
     }
@@ -377,6 +467,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
         path: out.to_path_buf(),
         source,
     })?;
+    let _lock = FolderLock::acquire(out)?;
     let manifest = Manifest::of(&cfg);
     check_manifest(out, &manifest)?;
     let done: Vec<(PlannedTrial, Outcome)> = full

@@ -79,6 +79,24 @@ pub enum LabError {
         line: usize,
         message: String,
     },
+    /// Another live process holds the experiment folder.
+    #[error(
+        "{} is in use by another experiment (process {pid}, see its experiment.lock); \
+         wait for it to finish or use another --out",
+        dir.display()
+    )]
+    Locked { dir: PathBuf, pid: u32 },
+    /// Writing failed during a run; the journal keeps the finished trials.
+    #[error(
+        "{source}; the {done} finished trials are kept in {}: fix the cause (disk space, \
+         permissions) and run the same command again to resume",
+        journal.display()
+    )]
+    Interrupted {
+        source: Box<LabError>,
+        journal: PathBuf,
+        done: usize,
+    },
     /// Shards cannot be merged.
     #[error("cannot merge: {0}")]
     Merge(String),

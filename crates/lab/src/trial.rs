@@ -19,6 +19,8 @@ use crate::LabError;
 
 /// Time limit of a trial (s).
 pub const TRIAL_S: f64 = 15.0;
+/// Longest time limit a [`TrialSpec`] may ask for (s).
+pub const MAX_TRIAL_S: f64 = 3600.0;
 /// Success radius around the target (m, xy).
 pub const SUCCESS_RADIUS_M: f64 = 0.02;
 /// How long the success conditions must hold (s).
@@ -62,6 +64,35 @@ impl TrialSpec {
         }
     }
 
+    /// Refuses a spec that cannot be run, naming the field and the value:
+    /// the box mass and noise (through the scene's own rules), the time
+    /// limit, the stop after success and the controller parameters.
+    pub fn validate(&self) -> Result<(), LabError> {
+        let bad = |field: &str, value: f64, rule: &str| {
+            Err(LabError::Config {
+                field: format!("trial {field}"),
+                value: value.to_string(),
+                rule: rule.into(),
+            })
+        };
+        if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
+            return bad("mass_kg", self.mass_kg, "must be > 0 kg");
+        }
+        if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
+            return bad("noise_m", self.noise_m, "must be >= 0 m");
+        }
+        if !(self.max_time_s.is_finite() && self.max_time_s > 0.0 && self.max_time_s <= MAX_TRIAL_S)
+        {
+            return bad("max_time_s", self.max_time_s, "must be in (0, 3600] s");
+        }
+        if !(self.after_success_s.is_finite() && self.after_success_s >= 0.0) {
+            return bad("after_success_s", self.after_success_s, "must be >= 0 s");
+        }
+        self.scene().validate()?;
+        self.params.validate()?;
+        Ok(())
+    }
+
     /// The scene of this trial.
     pub fn scene(&self) -> SceneParams {
         SceneParams {
@@ -84,6 +115,9 @@ pub struct TrialSummary {
     pub max_force_n: f64,
     /// Object to target distance at the end (m, xy).
     pub final_distance_m: f64,
+    /// The physics diverged (a non-finite state): the trial stopped there
+    /// and is not a success.
+    pub diverged: bool,
 }
 
 /// One row of `trace.csv`.
@@ -120,8 +154,20 @@ pub struct Recording {
 
 /// Runs one trial; with `record`, keeps the trace, inputs and neuron outputs.
 pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recording>), LabError> {
-    let scene = spec.scene();
-    let mut env = Env::new(scene.clone()).map_err(LabError::Grasper)?;
+    spec.validate()?;
+    let env = Env::new(spec.scene()).map_err(LabError::Grasper)?;
+    run_in(spec, env, record)
+}
+
+/// [`run`] in a given environment (built from `spec.scene()`; tests use it to
+/// inject a fault with [`Env::inject_fault_after`]). A diverged scene stops
+/// the trial at once, recorded as `diverged`, never as a success.
+pub fn run_in(
+    spec: &TrialSpec,
+    mut env: Env,
+    record: bool,
+) -> Result<(TrialSummary, Option<Recording>), LabError> {
+    let scene = env.params().clone();
     let mut ctl = Controller::new(
         spec.variant,
         &spec.params,
@@ -148,8 +194,13 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
             attempts += 1;
         }
         last_grasp = grasp;
-        let f = obs.jaw_forces_n;
-        let total = f[0] + f[1] + f[2];
+        if obs.diverged {
+            break;
+        }
+        // Physics truth for the metrics; the controller saw the sensors.
+        let c = obs.jaw_contact_forces_n;
+        let total = c[0] + c[1] + c[2];
+        let f = obs.sensed_jaw_forces_n;
         recent[step % FORCE_MEDIAN_STEPS] = total;
         max_force = max_force.max(median(&recent));
         let o = obs.object_position_m;
@@ -177,9 +228,9 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
                 force_2_n: f[1],
                 force_3_n: f[2],
                 closure_cmd_m: cmd.closure_m.clamp(0.0, scene.jaw_travel_m),
-                gripper_x_m: obs.gripper_m[0],
-                gripper_y_m: obs.gripper_m[1],
-                gripper_z_m: obs.gripper_m[2],
+                gripper_x_m: obs.sensed_gantry_m[0],
+                gripper_y_m: obs.sensed_gantry_m[1],
+                gripper_z_m: obs.sensed_gantry_m[2],
                 object_x_m: o[0],
                 object_y_m: o[1],
                 object_z_m: o[2],
@@ -194,12 +245,14 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
             break;
         }
     }
+    let diverged = obs.diverged;
     let summary = TrialSummary {
-        success: success_at.is_some(),
-        time_to_success_s: success_at,
+        success: success_at.is_some() && !diverged,
+        time_to_success_s: success_at.filter(|_| !diverged),
         attempts,
         max_force_n: max_force,
         final_distance_m: distance_xy(obs.object_position_m, scene.target_m),
+        diverged,
     };
     Ok((summary, rec))
 }
@@ -218,6 +271,7 @@ fn distance_xy(o: [f64; 3], t: [f64; 2]) -> f64 {
 /// Runs a trial and writes `trace.csv`, `inputs.csv`, `neurons.csv`,
 /// `summary.json`, `trial.png` and `trial.svg` into `dir`.
 pub fn write_trial(spec: &TrialSpec, dir: &Path) -> Result<TrialSummary, LabError> {
+    spec.validate()?;
     std::fs::create_dir_all(dir).map_err(|source| LabError::Io {
         path: dir.to_path_buf(),
         source,

@@ -38,6 +38,7 @@ fn run(cfg: &ExperimentConfig, dir: &Path, threads: usize) -> experiment::Experi
     let opts = RunOptions {
         threads: Some(threads),
         stop_after: None,
+        ..RunOptions::default()
     };
     experiment::run(cfg, dir, &opts, &|_| {}).expect("experiment runs")
 }
@@ -81,6 +82,7 @@ fn kill_and_resume_writes_the_same_files() {
     let stop = RunOptions {
         threads: Some(2),
         stop_after: Some(7),
+        ..RunOptions::default()
     };
     let r = experiment::run(&cfg, &b, &stop, &|_| {}).unwrap();
     assert_eq!((r.ran, r.finished), (7, false));
@@ -99,6 +101,7 @@ fn kill_and_resume_writes_the_same_files() {
     let opts = RunOptions {
         threads: Some(2),
         stop_after: None,
+        ..RunOptions::default()
     };
     let r = experiment::run(&cfg, &b, &opts, &|p| seen.borrow_mut().push(p)).unwrap();
     assert_eq!((r.resumed, r.ran, r.finished), (7, 15, true));
@@ -122,6 +125,7 @@ fn a_changed_configuration_is_refused_naming_the_field() {
     let stop = RunOptions {
         threads: Some(1),
         stop_after: Some(1),
+        ..RunOptions::default()
     };
     experiment::run(&cfg, tmp.path(), &stop, &|_| {}).unwrap();
     let mut other = cfg.clone();
@@ -256,8 +260,13 @@ fn mean_and_sem_match_hand_computation() {
     // 2, 4, 9: mean 5, sample variance (9 + 1 + 16) / 2 = 13, SEM sqrt(13 / 3).
     let (m, s) = mean_sem(&[2.0, 4.0, 9.0]);
     assert_eq!(m, 5.0);
-    assert!((s - (13.0f64 / 3.0).sqrt()).abs() < 1e-12);
-    assert_eq!(mean_sem(&[0.7]), (0.7, 0.0));
+    assert!((s.unwrap() - (13.0f64 / 3.0).sqrt()).abs() < 1e-12);
+    // One repetition: the SEM is undefined, not 0.
+    assert_eq!(mean_sem(&[0.7]), (0.7, None));
+    // Repetitions that agree: exactly 0 (summing 0.1 three times and
+    // dividing by 3 would leave a residue of about 1e-17).
+    assert_eq!(mean_sem(&[0.1, 0.1, 0.1]), (0.1, Some(0.0)));
+    assert_eq!(mean_sem(&[0.7, 0.7]), (0.7, Some(0.0)));
 
     // 2 repetitions x 2 objects. Group 0: repetition 1 succeeds twice with
     // forces 10, 20 N; repetition 2 succeeds once with 30, 40 N. Every other
@@ -284,6 +293,7 @@ fn mean_and_sem_match_hand_computation() {
                 time_to_success_s: success.then_some(8.0),
                 attempts: 1,
                 max_force_n: f,
+                diverged: false,
             };
             (t, o)
         })
@@ -293,18 +303,18 @@ fn mean_and_sem_match_hand_computation() {
     let g0 = &rows[0];
     assert_eq!((g0.heavy_fraction, g0.reps), (0.0, 2));
     assert!((g0.success_mean - 0.75).abs() < 1e-12);
-    assert!((g0.success_sem - 0.25).abs() < 1e-12);
+    assert!((g0.success_sem.unwrap() - 0.25).abs() < 1e-12);
     assert!((g0.force_mean - 0.625).abs() < 1e-12);
-    assert!((g0.force_sem - 0.25).abs() < 1e-12);
+    assert!((g0.force_sem.unwrap() - 0.25).abs() < 1e-12);
     for r in &rows[1..] {
         assert_eq!(
             (r.success_mean, r.success_sem, r.force_mean, r.force_sem),
-            (0.0, 0.0, 0.0, 0.0)
+            (0.0, Some(0.0), 0.0, Some(0.0))
         );
     }
     assert!((rows[10].heavy_fraction - 1.0).abs() < 1e-15);
     // 3 successes of 2 x 11 x 2 = 44 trials: 6.8 %.
-    let table = experiment::table1(&cfg, &trials);
+    let table = experiment::table1(&cfg, &trials).unwrap();
     assert!(
         table.contains("| velocity | 0 | 3.3 | 10 | — | 6.8 % (n = 44) |"),
         "{table}"
@@ -368,6 +378,7 @@ fn rows_deserialize_with_serde_and_sweeps_add_columns() {
         time_to_success_s: Option<f64>,
         attempts: u32,
         max_force_n: f64,
+        diverged: u8,
         force_norm: f64,
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -392,9 +403,175 @@ fn rows_deserialize_with_serde_and_sweeps_add_columns() {
         "controller,k,heavy_fraction,success_mean,success_sem,force_mean,force_sem\n"
     ));
     assert_eq!(summary.lines().count(), 1 + 22);
+    // One repetition: every SEM cell is empty (undefined), never 0.
+    for line in summary.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!((cells[4], cells[6]), ("", ""), "{line}");
+    }
+    assert!(rows.iter().all(|r| r.diverged == 0));
     let table = fs::read_to_string(tmp.path().join("table1.md")).unwrap();
     assert!(
         table.contains("| modulated k=0 | 0 |") && table.contains("| modulated k=4 | 4 |"),
         "{table}"
     );
+}
+
+/// One controller, one repetition, one object: 11 short trials.
+fn tiny() -> ExperimentConfig {
+    ExperimentConfig {
+        controllers: vec![Variant::Position],
+        reps: 1,
+        objects: 1,
+        ..ExperimentConfig::default()
+    }
+}
+
+#[test]
+fn a_held_folder_is_refused_naming_the_holder_and_a_stale_lock_is_taken_over() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    // A live holder: a sleeping child process.
+    let mut child = std::process::Command::new("sleep")
+        .arg("30")
+        .spawn()
+        .unwrap();
+    fs::write(dir.join(experiment::LOCK), format!("{}\n", child.id())).unwrap();
+    let e = experiment::run(&tiny(), dir, &RunOptions::default(), &|_| {}).unwrap_err();
+    assert!(
+        matches!(e, LabError::Locked { pid, .. } if pid == child.id()),
+        "{e}"
+    );
+    assert!(e.to_string().contains(&child.id().to_string()), "{e}");
+    assert!(!dir.join(JOURNAL).exists() && !dir.join("manifest.json").exists());
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // The holder is dead now: its lock is stale and taken over.
+    let r = experiment::run(&tiny(), dir, &RunOptions::default(), &|_| {}).unwrap();
+    assert!(r.finished);
+    assert!(!dir.join(experiment::LOCK).exists(), "released when done");
+}
+
+#[test]
+fn a_resume_by_another_build_is_refused_naming_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let stop = RunOptions {
+        stop_after: Some(2),
+        ..RunOptions::default()
+    };
+    experiment::run(&tiny(), tmp.path(), &stop, &|_| {}).unwrap();
+    let path = tmp.path().join("manifest.json");
+    let text = fs::read_to_string(&path).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let build = &m["build"];
+    assert_eq!(build["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(build["defaults_digest"].as_str().map(str::len), Some(16));
+    for (field, value) in [
+        ("commit", serde_json::json!("0123abcd")),
+        ("defaults_digest", serde_json::json!("ffffffffffffffff")),
+    ] {
+        let mut other = m.clone();
+        other["build"][field] = value;
+        fs::write(&path, serde_json::to_string_pretty(&other).unwrap()).unwrap();
+        let e = experiment::run(&tiny(), tmp.path(), &stop, &|_| {}).unwrap_err();
+        assert!(matches!(e, LabError::ManifestMismatch { .. }), "{e}");
+        assert!(e.to_string().contains(&format!("build.{field}")), "{e}");
+    }
+    fs::write(&path, text).unwrap();
+    let r = experiment::run(&tiny(), tmp.path(), &RunOptions::default(), &|_| {}).unwrap();
+    assert_eq!((r.resumed, r.finished), (2, true));
+}
+
+#[test]
+fn a_full_disk_gives_one_clear_error_and_keeps_the_journal_for_the_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (whole, full) = (tmp.path().join("whole"), tmp.path().join("full"));
+    run(&tiny(), &whole, 1);
+    let opts = RunOptions {
+        threads: Some(1),
+        full_disk_after: Some(4),
+        ..RunOptions::default()
+    };
+    let e = experiment::run(&tiny(), &full, &opts, &|_| {}).unwrap_err();
+    assert!(matches!(e, LabError::Interrupted { done: 4, .. }), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("no space left") && msg.contains(JOURNAL) && msg.contains("resume"),
+        "{msg}"
+    );
+    let journal = fs::read_to_string(full.join(JOURNAL)).unwrap();
+    assert_eq!(journal.lines().count(), 1 + 4, "{journal}");
+    assert!(!full.join("trials.csv").exists());
+    // Every trial done, but the outputs cannot be written: the journal stays.
+    let late = RunOptions {
+        full_disk_after: Some(100),
+        ..RunOptions::default()
+    };
+    let e = experiment::run(&tiny(), &full, &late, &|_| {}).unwrap_err();
+    assert!(matches!(e, LabError::Interrupted { done: 11, .. }), "{e}");
+    let journal = fs::read_to_string(full.join(JOURNAL)).unwrap();
+    assert_eq!(journal.lines().count(), 1 + 11);
+    assert!(!full.join("trials.csv").exists());
+    let r = experiment::run(&tiny(), &full, &RunOptions::default(), &|_| {}).unwrap();
+    assert_eq!((r.resumed, r.ran, r.finished), (11, 0, true));
+    assert_same_files(&whole, &full, &OUTPUTS);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_read_only_folder_gives_one_clear_error_and_keeps_the_journal() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("ro");
+    let stop = RunOptions {
+        threads: Some(1),
+        stop_after: Some(3),
+        ..RunOptions::default()
+    };
+    experiment::run(&tiny(), &dir, &stop, &|_| {}).unwrap();
+    let journal = fs::read(dir.join(JOURNAL)).unwrap();
+    fs::set_permissions(&dir, fs::Permissions::from_mode(0o555)).unwrap();
+    // Root ignores permission bits: then there is nothing to test here.
+    let enforced = fs::write(dir.join("probe"), b"").is_err();
+    if enforced {
+        let e = experiment::run(&tiny(), &dir, &RunOptions::default(), &|_| {}).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains(&dir.display().to_string()), "{msg}");
+        assert!(msg.to_lowercase().contains("permission denied"), "{msg}");
+    } else {
+        eprintln!("permissions are not enforced for this user (root?): skipped");
+        let _ = fs::remove_file(dir.join("probe"));
+    }
+    fs::set_permissions(&dir, fs::Permissions::from_mode(0o755)).unwrap();
+    assert_eq!(
+        fs::read(dir.join(JOURNAL)).unwrap(),
+        journal,
+        "journal intact"
+    );
+    let r = experiment::run(&tiny(), &dir, &RunOptions::default(), &|_| {}).unwrap();
+    assert_eq!((r.resumed, r.finished), (3, true));
+}
+
+#[test]
+fn a_zero_shard_count_and_a_bad_sweep_point_are_errors_naming_the_value() {
+    let e = Shard::new(1, 0).unwrap_err();
+    assert!(e.to_string().contains("1/0"), "{e}");
+    assert!(Shard::new(3, 2).is_err() && Shard::new(0, 2).is_err());
+    // A shard built by hand with a zero count holds nothing (no division by zero).
+    assert!(!Shard { index: 1, count: 0 }.holds(5));
+    let mut cfg = tiny();
+    cfg.shard = Some(Shard { index: 1, count: 0 });
+    assert!(cfg.validate().unwrap_err().to_string().contains("1/0"));
+    cfg.shard = None;
+    cfg.sweeps = vec!["k=1,2".parse().unwrap()];
+    assert!(cfg.params_at(&[2.0]).is_ok());
+    let e = cfg.params_at(&[-1.0]).unwrap_err();
+    assert!(e.to_string().contains("k = -1"), "{e}");
+    let e = cfg.params_at(&[]).unwrap_err();
+    assert!(e.to_string().contains("sweep point"), "{e}");
+    cfg.sweeps = vec![Sweep {
+        name: "nope".into(),
+        values: vec![1.0],
+    }];
+    let e = cfg.params_at(&[1.0]).unwrap_err();
+    assert!(e.to_string().contains("nope"), "{e}");
 }

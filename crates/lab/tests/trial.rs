@@ -211,3 +211,84 @@ fn trials_are_bit_identical_across_runs_and_threads() {
     };
     assert_eq!(bits(&ra), bits(&rb));
 }
+
+/// A diverged scene stops the trial at once and is recorded as diverged,
+/// never as a success (the fault is injected: the box's pose turns NaN).
+#[test]
+fn a_diverged_trial_stops_and_is_recorded_as_diverged() {
+    let spec = TrialSpec::new(Variant::Position, 0.1);
+    let mut env = grasper::Env::new(spec.scene()).unwrap();
+    env.inject_fault_after(240);
+    let (s, rec) = lab::trial::run_in(&spec, env, true).expect("trial runs");
+    assert!(
+        s.diverged && !s.success && s.time_to_success_s.is_none(),
+        "{s:?}"
+    );
+    // Stopped at the fault: 239 healthy steps recorded, none after.
+    assert_eq!(rec.expect("recorded").trace.len(), 239);
+    let (healthy, _) = run(&spec, false).unwrap();
+    assert!(!healthy.diverged && healthy.success, "{healthy:?}");
+}
+
+/// Bad trial specs are refused by name before anything runs or is written.
+#[test]
+fn bad_trial_specs_are_refused_naming_the_field() {
+    let ok = TrialSpec::new(Variant::Modulated, 0.3);
+    ok.validate().expect("the default spec is valid");
+    let mut bad_params = ok.clone();
+    assert!(bad_params.params.set("k", -1.0).is_err());
+    let cases: Vec<(&str, TrialSpec)> = vec![
+        (
+            "mass_kg",
+            TrialSpec {
+                mass_kg: 0.0,
+                ..ok.clone()
+            },
+        ),
+        (
+            "mass_kg",
+            TrialSpec {
+                mass_kg: f64::NAN,
+                ..ok.clone()
+            },
+        ),
+        (
+            "noise_m",
+            TrialSpec {
+                noise_m: -1.0,
+                ..ok.clone()
+            },
+        ),
+        (
+            "max_time_s",
+            TrialSpec {
+                max_time_s: f64::INFINITY,
+                ..ok.clone()
+            },
+        ),
+        (
+            "max_time_s",
+            TrialSpec {
+                max_time_s: 0.0,
+                ..ok.clone()
+            },
+        ),
+        (
+            "after_success_s",
+            TrialSpec {
+                after_success_s: -1.0,
+                ..ok.clone()
+            },
+        ),
+    ];
+    let tmp = tempfile::tempdir().unwrap();
+    for (field, spec) in cases {
+        let err = spec.validate().expect_err(field).to_string();
+        assert!(err.contains(field), "{field}: {err}");
+        let dir = tmp.path().join(field);
+        assert!(write_trial(&spec, &dir).is_err());
+        assert!(!dir.exists(), "{field}: nothing may be written");
+    }
+    // A refused parameter does not stay in place.
+    assert_eq!(bad_params, ok);
+}

@@ -31,11 +31,12 @@ impl Task {
 
 /// The network inputs (in [`INPUTS`] order) for one observation.
 pub fn inputs(obs: &Observation, task: &Task) -> [f64; 12] {
+    // The sensors, never the physics truth.
     let (g, o, t, f) = (
-        obs.gripper_m,
+        obs.sensed_gantry_m,
         task.object_m,
         task.target_m,
-        obs.jaw_forces_n,
+        obs.sensed_jaw_forces_n,
     );
     [
         g[0], g[1], g[2], o[0], o[1], o[2], t[0], t[1], t[2], f[0], f[1], f[2],

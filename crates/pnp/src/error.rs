@@ -17,6 +17,8 @@ pub enum PnpError {
         value: f64,
         rule: &'static str,
     },
+    #[error("cannot read the controller configuration: {0}")]
+    Config(String),
     #[error("the controller network has no neuron {0:?}")]
     MissingNeuron(String),
     #[error("the controller network does not compile: {0}")]

@@ -180,12 +180,17 @@ impl ControllerParams {
     }
 
     /// Sets one parameter by name, checking its rule.
+    ///
+    /// On error the parameters are unchanged: a refused value never stays in place.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), PnpError> {
-        let slot = self
+        let mut next = self.clone();
+        let slot = next
             .slot(name)
             .ok_or_else(|| PnpError::UnknownParam(name.to_string()))?;
         *slot = value;
-        self.validate()
+        next.validate()?;
+        *self = next;
+        Ok(())
     }
 
     /// Parses and applies `NAME=VALUE`.
@@ -198,6 +203,15 @@ impl ControllerParams {
             value: value.to_string(),
         })?;
         self.set(name.trim(), value)
+    }
+
+    /// Reads a controller configuration (TOML, the fields of
+    /// [`ControllerParams`], all optional over the defaults) and validates it.
+    pub fn from_toml_str(text: &str) -> Result<ControllerParams, PnpError> {
+        let params: ControllerParams =
+            toml::from_str(text).map_err(|e| PnpError::Config(e.to_string()))?;
+        params.validate()?;
+        Ok(params)
     }
 
     /// Checks every parameter against its rule.

@@ -67,12 +67,22 @@ pub struct Shard {
 }
 
 impl Shard {
-    /// Whether the trial with canonical index `i` belongs to this shard.
-    pub fn holds(&self, i: usize) -> bool {
-        i % self.count as usize == (self.index - 1) as usize
+    /// The shard `index` of `count`; refuses a zero count or an index
+    /// outside 1..=count, naming the value.
+    pub fn new(index: u32, count: u32) -> Result<Shard, LabError> {
+        let shard = Shard { index, count };
+        shard.check()?;
+        Ok(shard)
     }
 
-    fn check(&self) -> Result<(), LabError> {
+    /// Whether the trial with canonical index `i` belongs to this shard. An
+    /// invalid shard (refused by [`Shard::new`] and by validation) holds none.
+    pub fn holds(&self, i: usize) -> bool {
+        self.count != 0 && i % self.count as usize == self.index.wrapping_sub(1) as usize
+    }
+
+    /// Refuses a zero count or an index outside 1..=count.
+    pub fn check(&self) -> Result<(), LabError> {
         if self.count == 0 || self.index == 0 || self.index > self.count {
             return Err(LabError::Config {
                 field: "shard".into(),
@@ -293,14 +303,21 @@ impl ExperimentConfig {
     }
 
     /// The controller parameters at one sweep point (its values in sweep
-    /// order). The values were checked by [`ExperimentConfig::validate`].
-    pub fn params_at(&self, point: &[f64]) -> ControllerParams {
+    /// order). An unknown name, an out-of-range value or a point of the
+    /// wrong length is an error naming it.
+    pub fn params_at(&self, point: &[f64]) -> Result<ControllerParams, LabError> {
+        if point.len() != self.sweeps.len() {
+            return Err(LabError::Config {
+                field: "sweep point".into(),
+                value: format!("{point:?}"),
+                rule: format!("must have one value per sweep ({})", self.sweeps.len()),
+            });
+        }
         let mut params = self.params.clone();
         for (s, &v) in self.sweeps.iter().zip(point) {
-            // Validated: an unknown name or out-of-range value cannot reach here.
-            let _ = params.set(&s.name, v);
+            set_param(&mut params, &s.name, v)?;
         }
-        params
+        Ok(params)
     }
 
     /// Trials of the whole experiment (all shards).

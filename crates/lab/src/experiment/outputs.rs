@@ -16,18 +16,24 @@ use crate::plot::{Figure, Panel, Series, SeriesStyle};
 use crate::LabError;
 
 /// Mean and standard error of the mean of `values`: SEM = sample standard
-/// deviation (n - 1) / sqrt(n); 0 for a single value; (NaN, NaN) for none.
-pub fn mean_sem(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    if values.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let mean = values.iter().sum::<f64>() / n;
+/// deviation (n - 1) / sqrt(n). Where every value is the same, the mean is
+/// that value and the SEM exactly 0 (no rounding residue); the SEM of a
+/// single value is undefined (`None`, an empty cell in `summary.csv`); the
+/// mean of none is NaN.
+pub fn mean_sem(values: &[f64]) -> (f64, Option<f64>) {
+    let Some(&first) = values.first() else {
+        return (f64::NAN, None);
+    };
     if values.len() == 1 {
-        return (mean, 0.0);
+        return (first, None);
     }
+    if values.iter().all(|&v| v == first) {
+        return (first, Some(0.0));
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    (mean, Some((var / n).sqrt()))
 }
 
 /// One row of `summary.csv`: a controller (and sweep point) and group, with
@@ -42,9 +48,11 @@ pub struct SummaryRow {
     /// Repetitions that contributed (all of them unless sharded).
     pub reps: usize,
     pub success_mean: f64,
-    pub success_sem: f64,
+    /// `None` with one repetition (undefined).
+    pub success_sem: Option<f64>,
     pub force_mean: f64,
-    pub force_sem: f64,
+    /// `None` with one repetition (undefined).
+    pub force_sem: Option<f64>,
 }
 
 /// force_norm of each trial: max_force_n over the largest max_force_n of
@@ -155,28 +163,29 @@ pub fn write_outputs(
         .map(|r| {
             let mut c = vec![r.controller.to_string()];
             c.extend(r.sweep.iter().map(|v| v.to_string()));
-            c.extend(
-                [
-                    r.heavy_fraction,
-                    r.success_mean,
-                    r.success_sem,
-                    r.force_mean,
-                    r.force_sem,
-                ]
-                .map(|v| v.to_string()),
-            );
+            let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+            c.extend([
+                r.heavy_fraction.to_string(),
+                r.success_mean.to_string(),
+                opt(r.success_sem),
+                r.force_mean.to_string(),
+                opt(r.force_sem),
+            ]);
             c
         })
         .collect();
     write_atomic(&path, &to_csv(&path, &h, &rows)?)?;
 
-    write_atomic(&dir.join("table1.md"), table1(cfg, trials).as_bytes())?;
+    write_atomic(&dir.join("table1.md"), table1(cfg, trials)?.as_bytes())?;
     fig5(cfg, &summary).render(&dir.join("fig5"))
 }
 
 /// Table 1 of the paper as Markdown: per controller (and sweep point) its
 /// k, tau_grasp, K_SNS, K_p and overall success rate with n.
-pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> String {
+pub fn table1(
+    cfg: &ExperimentConfig,
+    trials: &[(PlannedTrial, Outcome)],
+) -> Result<String, LabError> {
     let points = cfg.sweep_points();
     let mut s = String::from(
         "# Table 1: controller parameters and success rate\n\n\
@@ -185,7 +194,7 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
     );
     for (c, &variant) in cfg.controllers.iter().enumerate() {
         for (p, point) in points.iter().enumerate() {
-            let params = cfg.params_at(point);
+            let params = cfg.params_at(point)?;
             let (n, ok) = trials
                 .iter()
                 .filter(|(t, _)| t.controller == c && t.point == p)
@@ -209,6 +218,12 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
             ));
         }
     }
+    let diverged = trials.iter().filter(|(_, o)| o.diverged).count();
+    s.push_str(&format!(
+        "\nDiverged trials (physics went non-finite; stopped and counted as failures): \
+         {diverged} of {}.\n",
+        trials.len()
+    ));
     s.push_str(&format!(
         "\nSimulation: K_p (the hardware position gain) has no counterpart (—); \
          position control has no modulation and no integrator. Protocol: {} \
@@ -226,7 +241,7 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
             .map(|s| format!(", shard {s} only"))
             .unwrap_or_default()
     ));
-    s
+    Ok(s)
 }
 
 /// Fig. 5: normalized max force and success rate vs the fraction of heavy
@@ -250,13 +265,14 @@ pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow]) -> Figure {
                 .filter(|r| r.controller == variant && r.sweep == *point)
                 .collect();
             let name = label(cfg, variant, point);
-            let line = |f: &dyn Fn(&SummaryRow) -> (f64, f64)| {
+            // An undefined SEM (one repetition) draws no error bar.
+            let line = |f: &dyn Fn(&SummaryRow) -> (f64, Option<f64>)| {
                 Series::new(
                     name.clone(),
                     rows.iter().map(|r| (r.heavy_fraction, f(r).0)).collect(),
                     SeriesStyle::LineMarkers,
                 )
-                .with_y_err(rows.iter().map(|r| f(r).1).collect())
+                .with_y_err(rows.iter().map(|r| f(r).1.unwrap_or(0.0)).collect())
             };
             force.series.push(line(&|r| (r.force_mean, r.force_sem)));
             success

@@ -13,6 +13,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::config::{ExperimentConfig, GROUPS};
 use crate::trial::{TrialSpec, TRIAL_S};
+use crate::LabError;
 
 /// One planned trial. `repetition` and `object` are 1-based, `group` is
 /// 0..[`GROUPS`] (heavy fraction `group / 10`).
@@ -103,15 +104,35 @@ pub fn plan(cfg: &ExperimentConfig) -> Vec<PlannedTrial> {
 
 /// The trial spec of a planned trial: its controller, the parameters with its
 /// sweep point applied, its box and noise seed; stops at success.
-pub fn trial_spec(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> TrialSpec {
-    let params = cfg.params_at(&points[t.point]);
-    TrialSpec {
-        variant: cfg.controllers[t.controller],
+pub fn trial_spec(
+    cfg: &ExperimentConfig,
+    points: &[Vec<f64>],
+    t: &PlannedTrial,
+) -> Result<TrialSpec, LabError> {
+    let point = points.get(t.point).ok_or_else(|| LabError::Config {
+        field: "sweep point".into(),
+        value: t.point.to_string(),
+        rule: format!("must be below the number of points ({})", points.len()),
+    })?;
+    let params = cfg.params_at(point)?;
+    let variant = *cfg
+        .controllers
+        .get(t.controller)
+        .ok_or_else(|| LabError::Config {
+            field: "controller".into(),
+            value: t.controller.to_string(),
+            rule: format!(
+                "must be below the number of controllers ({})",
+                cfg.controllers.len()
+            ),
+        })?;
+    Ok(TrialSpec {
+        variant,
         params,
         mass_kg: t.mass_kg,
         seed: t.seed,
         noise_m: cfg.noise_m,
         max_time_s: TRIAL_S,
         after_success_s: 0.0,
-    }
+    })
 }

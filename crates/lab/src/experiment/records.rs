@@ -21,6 +21,8 @@ pub struct Outcome {
     pub attempts: u32,
     /// Max over time of the summed jaw forces (N).
     pub max_force_n: f64,
+    /// The trial's physics diverged (it stopped there, not a success).
+    pub diverged: bool,
 }
 
 /// The column names, sweep columns after `controller`; with `force_norm` for
@@ -39,6 +41,7 @@ pub fn header(cfg: &ExperimentConfig, force_norm: bool) -> Vec<String> {
             "time_to_success_s",
             "attempts",
             "max_force_n",
+            "diverged",
         ]
         .map(String::from),
     );
@@ -70,6 +73,7 @@ pub fn cells(
             .unwrap_or_default(),
         o.attempts.to_string(),
         o.max_force_n.to_string(),
+        u8::from(o.diverged).to_string(),
     ]);
     if let Some(f) = force_norm {
         c.push(f.to_string());
@@ -228,11 +232,12 @@ impl<'a> Index<'a> {
                     t.seed
                 )));
             }
-            let success = match cell("success") {
-                "0" => false,
-                "1" => true,
-                s => return Err(bad(format!("success = {s:?} is not 0 or 1"))),
+            let flag = |name: &str| match cell(name) {
+                "0" => Ok(false),
+                "1" => Ok(true),
+                s => Err(bad(format!("{name} = {s:?} is not 0 or 1"))),
             };
+            let success = flag("success")?;
             let time_to_success_s = match cell("time_to_success_s") {
                 "" => None,
                 _ => Some(num("time_to_success_s")?),
@@ -242,6 +247,7 @@ impl<'a> Index<'a> {
                 time_to_success_s,
                 attempts: int("attempts")? as u32,
                 max_force_n: num("max_force_n")?,
+                diverged: flag("diverged")?,
             };
             out.push((t, outcome));
         }
