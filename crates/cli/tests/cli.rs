@@ -168,6 +168,17 @@ fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
     );
     refused!(&["experiment", "--reps", "0", "--out", &out], "reps");
     refused!(&["experiment", "--shard", "3/2", "--out", &out], "3/2");
+    // A folder held by a live process (this test) is refused naming it.
+    let held = d.path().join("held");
+    std::fs::create_dir_all(&held).unwrap();
+    let me = std::process::id().to_string();
+    std::fs::write(held.join("experiment.lock"), format!("{me}\n")).unwrap();
+    let held = held.to_string_lossy().into_owned();
+    refused!(
+        &["experiment", "--controllers", "position", "--reps", "1", "--objects", "1", "--out", &held],
+        "in use",
+        &me
+    );
 }
 
 #[test]
@@ -210,6 +221,7 @@ fn exported_network_replays_a_trial_bit_for_bit() {
         "attempts",
         "max_force_n",
         "final_distance_m",
+        "diverged",
     ] {
         assert!(summary.get(key).is_some(), "{key}");
     }

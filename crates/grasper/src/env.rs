@@ -478,6 +478,8 @@ impl Env {
             });
         let jaw_positions_m = self.jaw_positions_m();
         let finite = bodies_finite
+            && self.gantry_m.iter().all(|v| v.is_finite())
+            && self.carrier_m.is_finite()
             && push.is_finite()
             && contact
                 .iter()

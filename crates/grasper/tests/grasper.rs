@@ -231,12 +231,16 @@ fn jaw_speed_travel_and_force_limits_hold() {
         prev = obs;
     }
     assert!((prev.jaw_positions_m[0] - params.jaw_travel_m).abs() < 1e-3);
-    // Stiff pads and full closure on the box: the force stays at the 20 N carrier limit.
+    // Stiff pads and full closure on a wide box: the soft-jaw law asks for
+    // more than the 20 N carrier limit, and the force stays at the limit.
     let stiff = SceneParams {
         pressure_psi: 6.0,
+        object_size_m: [0.06, 0.06, 0.0345],
         ..SceneParams::default()
     };
     let obs = squeeze(&stiff, 1.0);
+    let asked = soft_jaw_force_n(6.0, stiff.jaw_travel_m - obs.jaw_positions_m[0]);
+    assert!(asked > 1.2 * stiff.jaw_max_force_n, "the law asks {asked} N");
     // The physics reading, not the (saturating) sensor: the servo's cap holds.
     assert!(
         obs.jaw_contact_forces_n
