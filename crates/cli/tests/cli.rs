@@ -175,7 +175,17 @@ fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
     std::fs::write(held.join("experiment.lock"), format!("{me}\n")).unwrap();
     let held = held.to_string_lossy().into_owned();
     refused!(
-        &["experiment", "--controllers", "position", "--reps", "1", "--objects", "1", "--out", &held],
+        &[
+            "experiment",
+            "--controllers",
+            "position",
+            "--reps",
+            "1",
+            "--objects",
+            "1",
+            "--out",
+            &held
+        ],
         "in use",
         &me
     );

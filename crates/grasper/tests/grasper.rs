@@ -240,7 +240,10 @@ fn jaw_speed_travel_and_force_limits_hold() {
     };
     let obs = squeeze(&stiff, 1.0);
     let asked = soft_jaw_force_n(6.0, stiff.jaw_travel_m - obs.jaw_positions_m[0]);
-    assert!(asked > 1.2 * stiff.jaw_max_force_n, "the law asks {asked} N");
+    assert!(
+        asked > 1.2 * stiff.jaw_max_force_n,
+        "the law asks {asked} N"
+    );
     // The physics reading, not the (saturating) sensor: the servo's cap holds.
     assert!(
         obs.jaw_contact_forces_n
