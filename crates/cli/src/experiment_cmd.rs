@@ -120,8 +120,8 @@ fn print_report(r: &ExperimentReport, merged: bool) {
             f64::NAN
         };
         println!(
-            "{:<28} success {:>5.1} % ({}/{})",
-            l.label, pct, l.successes, l.trials
+            "{:<28} success {:>5.1} % ({}/{}), diverged {}",
+            l.label, pct, l.successes, l.trials, l.diverged
         );
     }
     let rate = if r.wall_s > 0.0 {
@@ -163,8 +163,8 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
         &a.out,
         &RunOptions {
             threads: a.threads,
-            stop_after: None,
             force_units: units,
+            ..RunOptions::default()
         },
         &|p| {
             pb.set_length(p.total as u64);

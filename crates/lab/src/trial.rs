@@ -9,7 +9,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use grasper::{Env, Observation, SceneParams};
+use grasper::{Env, SceneParams};
 use pnp::{Controller, ControllerParams, Task, Variant, INPUTS, PHASES};
 use serde::Serialize;
 
@@ -19,6 +19,8 @@ use crate::LabError;
 
 /// Time limit of a trial (s).
 pub const TRIAL_S: f64 = 15.0;
+/// Longest time limit a [`TrialSpec`] may ask for (s).
+pub const MAX_TRIAL_S: f64 = 3600.0;
 /// Success radius around the target (m, xy).
 pub const SUCCESS_RADIUS_M: f64 = 0.02;
 /// How long the success conditions must hold (s).
@@ -74,6 +76,35 @@ impl TrialSpec {
             max_time_s: TRIAL_S,
             after_success_s: 1.0,
         }
+    }
+
+    /// Refuses a spec that cannot be run, naming the field and the value:
+    /// the box mass and noise (through the scene's own rules), the time
+    /// limit, the stop after success and the controller parameters.
+    pub fn validate(&self) -> Result<(), LabError> {
+        let bad = |field: &str, value: f64, rule: &str| {
+            Err(LabError::Config {
+                field: format!("trial {field}"),
+                value: value.to_string(),
+                rule: rule.into(),
+            })
+        };
+        if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
+            return bad("mass_kg", self.mass_kg, "must be > 0 kg");
+        }
+        if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
+            return bad("noise_m", self.noise_m, "must be >= 0 m");
+        }
+        if !(self.max_time_s.is_finite() && self.max_time_s > 0.0 && self.max_time_s <= MAX_TRIAL_S)
+        {
+            return bad("max_time_s", self.max_time_s, "must be in (0, 3600] s");
+        }
+        if !(self.after_success_s.is_finite() && self.after_success_s >= 0.0) {
+            return bad("after_success_s", self.after_success_s, "must be >= 0 s");
+        }
+        self.scene().validate()?;
+        self.params.validate()?;
+        Ok(())
     }
 
     /// The scene of this trial.
@@ -173,17 +204,6 @@ impl std::str::FromStr for Outcome {
     }
 }
 
-/// Whether an observation holds a non-finite value (the physics diverged).
-pub fn observation_diverged(obs: &Observation) -> bool {
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    !(obs.time_s.is_finite()
-        && finite(&obs.gripper_m)
-        && finite(&obs.jaw_forces_n)
-        && finite(&obs.jaw_positions_m)
-        && finite(&obs.object_position_m)
-        && finite(&obs.object_rotation))
-}
-
 /// One grasp attempt (Fig. 6): from the grasp neuron rising through 1/2 to
 /// the next attempt (or the end of the trial).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -268,8 +288,20 @@ pub struct Recording {
 
 /// Runs one trial; with `record`, keeps the trace, inputs and neuron outputs.
 pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recording>), LabError> {
-    let scene = spec.scene();
-    let mut env = Env::new(scene.clone()).map_err(LabError::Grasper)?;
+    spec.validate()?;
+    let env = Env::new(spec.scene()).map_err(LabError::Grasper)?;
+    run_in(spec, env, record)
+}
+
+/// [`run`] in a given environment (built from `spec.scene()`; tests use it to
+/// inject a fault with [`Env::inject_fault_after`]). A diverged scene stops
+/// the trial at once, recorded as `diverged`, never as a success.
+pub fn run_in(
+    spec: &TrialSpec,
+    mut env: Env,
+    record: bool,
+) -> Result<(TrialSummary, Option<Recording>), LabError> {
+    let scene = env.params().clone();
     let mut ctl = Controller::new(
         spec.variant,
         &spec.params,
@@ -300,7 +332,7 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
     for step in 0..steps {
         let cmd = ctl.step(&obs);
         obs = env.step(&cmd);
-        if observation_diverged(&obs) {
+        if obs.diverged {
             diverged = true;
             break;
         }
@@ -315,8 +347,10 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
             stable_phase = phase;
             reached_release |= phase == 6;
         }
-        let f = obs.jaw_forces_n;
-        total = f[0] + f[1] + f[2];
+        // Physics truth for the metrics; the controller saw the sensors.
+        let c = obs.jaw_contact_forces_n;
+        total = c[0] + c[1] + c[2];
+        let f = obs.sensed_jaw_forces_n;
         recent[step % FORCE_MEDIAN_STEPS] = total;
         let force = median(&recent);
         max_force = max_force.max(force);
@@ -384,9 +418,9 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
                 gantry_true_x_m: g[0],
                 gantry_true_y_m: g[1],
                 gantry_true_z_m: g[2],
-                gantry_sensed_x_m: obs.gripper_m[0],
-                gantry_sensed_y_m: obs.gripper_m[1],
-                gantry_sensed_z_m: obs.gripper_m[2],
+                gantry_sensed_x_m: obs.sensed_gantry_m[0],
+                gantry_sensed_y_m: obs.sensed_gantry_m[1],
+                gantry_sensed_z_m: obs.sensed_gantry_m[2],
                 object_x_m: o[0],
                 object_y_m: o[1],
                 object_z_m: o[2],
@@ -515,6 +549,7 @@ pub fn write_trial(
     spec: &TrialSpec,
     dir: &Path,
 ) -> Result<(TrialSummary, Vec<std::path::PathBuf>), LabError> {
+    spec.validate()?; // before the folder is made
     std::fs::create_dir_all(dir).map_err(|source| LabError::Io {
         path: dir.to_path_buf(),
         source,

@@ -109,7 +109,7 @@ fn trial_and_experiment_read_the_same_config_file_alike() {
     let cfg = ExperimentConfig::from_toml_file(&path).unwrap();
     cfg.validate().unwrap();
     let planned = &plan(&cfg)[0];
-    let e = trial_spec(&cfg, &cfg.sweep_points(), planned);
+    let e = trial_spec(&cfg, &cfg.sweep_points(), planned).unwrap();
     assert_eq!(t.params, e.params);
     assert_eq!(t.scene, e.scene);
     assert_eq!(t.noise_m, e.noise_m);

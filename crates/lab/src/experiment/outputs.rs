@@ -16,18 +16,24 @@ use crate::plot::{Figure, Panel, Series, SeriesStyle};
 use crate::LabError;
 
 /// Mean and standard error of the mean of `values`: SEM = sample standard
-/// deviation (n - 1) / sqrt(n); 0 for a single value; (NaN, NaN) for none.
-pub fn mean_sem(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    if values.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let mean = values.iter().sum::<f64>() / n;
+/// deviation (n - 1) / sqrt(n). Where every value is the same, the mean is
+/// that value and the SEM exactly 0 (no rounding residue); the SEM of a
+/// single value is undefined (`None`, an empty cell in `summary.csv`); the
+/// mean of none is NaN.
+pub fn mean_sem(values: &[f64]) -> (f64, Option<f64>) {
+    let Some(&first) = values.first() else {
+        return (f64::NAN, None);
+    };
     if values.len() == 1 {
-        return (mean, 0.0);
+        return (first, None);
     }
+    if values.iter().all(|&v| v == first) {
+        return (first, Some(0.0));
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    (mean, Some((var / n).sqrt()))
 }
 
 /// Units of Fig. 5's force panel: newtons (`n`) or normalized by the
@@ -67,12 +73,14 @@ pub struct SummaryRow {
     /// Repetitions that contributed (all of them unless sharded).
     pub reps: usize,
     pub success_mean: f64,
-    pub success_sem: f64,
+    /// `None` with one repetition (undefined).
+    pub success_sem: Option<f64>,
     pub force_mean: f64,
-    pub force_sem: f64,
+    /// `None` with one repetition (undefined).
+    pub force_sem: Option<f64>,
     /// The same for the raw max force (N).
     pub force_n_mean: f64,
-    pub force_n_sem: f64,
+    pub force_n_sem: Option<f64>,
     /// Trials of each outcome, in [`crate::trial::Outcome::ALL`] order.
     pub outcomes: [usize; 6],
 }
@@ -250,25 +258,23 @@ pub fn write_outputs(
         .map(|r| {
             let mut c = vec![r.controller.to_string()];
             c.extend(r.sweep.iter().map(|v| v.to_string()));
-            c.extend(
-                [
-                    r.heavy_fraction,
-                    r.success_mean,
-                    r.success_sem,
-                    r.force_mean,
-                    r.force_sem,
-                    r.force_n_mean,
-                    r.force_n_sem,
-                ]
-                .map(|v| v.to_string()),
-            );
+            let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+            c.extend([
+                r.heavy_fraction.to_string(),
+                r.success_mean.to_string(),
+                opt(r.success_sem),
+                r.force_mean.to_string(),
+                opt(r.force_sem),
+                r.force_n_mean.to_string(),
+                opt(r.force_n_sem),
+            ]);
             c.extend(r.outcomes.iter().map(|n| n.to_string()));
             c
         })
         .collect();
     write_atomic(&path, &to_csv(&path, &h, &rows)?)?;
 
-    write_atomic(&dir.join("table1.md"), table1(cfg, trials).as_bytes())?;
+    write_atomic(&dir.join("table1.md"), table1(cfg, trials)?.as_bytes())?;
     fig5(cfg, &summary, units).render(&dir.join("fig5"))?;
     fig6(cfg, trials).render(&dir.join("fig6"))?;
     if !cfg.sweeps.is_empty() {
@@ -279,7 +285,10 @@ pub fn write_outputs(
 
 /// Table 1 of the paper as Markdown: per controller (and sweep point) its
 /// k, tau_grasp, K_SNS, K_p and overall success rate with n.
-pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> String {
+pub fn table1(
+    cfg: &ExperimentConfig,
+    trials: &[(PlannedTrial, Outcome)],
+) -> Result<String, LabError> {
     let points = cfg.sweep_points();
     let mut s = String::from(
         "# Table 1: controller parameters and success rate\n\n\
@@ -291,7 +300,7 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
             if cfg.representative(c, p) != p {
                 continue;
             }
-            let params = cfg.params_at(point);
+            let params = cfg.params_at(point)?;
             let (n, ok) = trials
                 .iter()
                 .filter(|(t, _)| t.controller == c && t.point == p)
@@ -315,6 +324,15 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
             ));
         }
     }
+    let diverged = trials
+        .iter()
+        .filter(|(_, o)| o.outcome == crate::trial::Outcome::Diverged)
+        .count();
+    s.push_str(&format!(
+        "\nDiverged trials (physics went non-finite; stopped and counted as failures): \
+         {diverged} of {}.\n",
+        trials.len()
+    ));
     s.push_str(&format!(
         "\nSimulation: K_p (the hardware position gain) has no counterpart (—); \
          position control has no modulation and no integrator. Protocol: {} \
@@ -332,7 +350,7 @@ pub fn table1(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Str
             .map(|s| format!(", shard {s} only"))
             .unwrap_or_default()
     ));
-    s
+    Ok(s)
 }
 
 /// Fig. 5: max force (normalized or in N) and success rate vs the fraction
@@ -363,13 +381,14 @@ pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow], units: ForceUnits) -
                 .filter(|r| r.controller == variant && r.sweep == *point)
                 .collect();
             let name = label(cfg, variant, point);
-            let line = |f: &dyn Fn(&SummaryRow) -> (f64, f64)| {
+            // An undefined SEM (one repetition) draws no error bar.
+            let line = |f: &dyn Fn(&SummaryRow) -> (f64, Option<f64>)| {
                 Series::new(
                     name.clone(),
                     rows.iter().map(|r| (r.heavy_fraction, f(r).0)).collect(),
                     SeriesStyle::LineMarkers,
                 )
-                .with_y_err(rows.iter().map(|r| f(r).1).collect())
+                .with_y_err(rows.iter().map(|r| f(r).1.unwrap_or(0.0)).collect())
             };
             force.series.push(match units {
                 ForceUnits::Norm => line(&|r| (r.force_mean, r.force_sem)),
@@ -457,10 +476,10 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
                 let x = (k + 1) as f64;
                 let (m, e) = mean_sem(&at.iter().map(|a| a.0).collect::<Vec<_>>());
                 fp.push((x, m));
-                fe.push(e);
+                fe.push(e.unwrap_or(0.0));
                 let (m, e) = mean_sem(&at.iter().map(|a| a.1).collect::<Vec<_>>());
                 cp.push((x, m));
-                ce.push(e);
+                ce.push(e.unwrap_or(0.0));
             }
             let name = label(cfg, variant, point);
             force
@@ -542,10 +561,10 @@ pub fn sweep_figure(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) 
                 }
                 let (m, e) = mean_sem(&succ);
                 sp.push((x, m));
-                se.push(e);
+                se.push(e.unwrap_or(0.0));
                 let (m, e) = mean_sem(&newton);
                 fp.push((x, m));
-                fe.push(e);
+                fe.push(e.unwrap_or(0.0));
             }
             let mut point = vec![points[ps[0]].first().copied().unwrap_or(0.0)];
             point.extend(rest);

@@ -261,11 +261,12 @@ impl<'a> Index<'a> {
                     t.seed
                 )));
             }
-            let success = match cell("success") {
-                "0" => false,
-                "1" => true,
-                s => return Err(bad(format!("success = {s:?} is not 0 or 1"))),
+            let flag = |name: &str| match cell(name) {
+                "0" => Ok(false),
+                "1" => Ok(true),
+                s => Err(bad(format!("{name} = {s:?} is not 0 or 1"))),
             };
+            let success = flag("success")?;
             let time_to_success_s = match cell("time_to_success_s") {
                 "" => None,
                 _ => Some(num("time_to_success_s")?),
