@@ -57,7 +57,7 @@ pub fn run(cmd: &Layer2) -> Result<()> {
         }
         Layer2::Untrained { out } => {
             let spec = layer2::untrained(&p, dt);
-            lab::files::write_atomic(out, spec.to_toml_string().as_bytes())?;
+            lab::files::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
             eprintln!(
                 "wrote {}; train it with --learn '{}'",
                 out.display(),
@@ -84,7 +84,7 @@ pub fn run(cmd: &Layer2) -> Result<()> {
                 }
                 None => None,
             };
-            lab::files::write_atomic(out, spec.to_toml_string().as_bytes())?;
+            lab::files::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
             println!("| neuron | source | unit | hand-set theta | hand-set 1/2 crossing | trained 1/2 crossing | vs theta % | vs crossing % |");
             println!("|---|---|---|---|---|---|---|---|");
             for r in layer2::thresholds(&hand, &t, &p) {

@@ -27,15 +27,20 @@ use crate::files::write_json_atomic;
 use crate::LabError;
 
 mod config;
+mod lock;
 mod outputs;
 mod plan;
 mod records;
 
 pub use config::{
-    heavy_fraction, parse_controllers, set_param, ExperimentConfig, NetworkFile, Shard, Sweep,
+    heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig, NetworkFile, Shard, Sweep,
     GROUPS,
 };
-pub use outputs::{fig5, force_norms, label, mean_sem, summarize, table1, SummaryRow};
+pub use lock::FolderLock;
+pub use outputs::{
+    fig5, fig6, force_norms, label, mean_sem, summarize, sweep_figure, table1, ForceUnits,
+    SummaryRow,
+};
 pub use plan::{heavy_count, masses, plan, trial_spec, PlannedTrial};
 pub use records::{header, Outcome};
 
@@ -44,19 +49,70 @@ pub const JOURNAL: &str = "trials.journal.csv";
 /// The manifest: configuration, program version, shard.
 pub const MANIFEST: &str = "manifest.json";
 
+/// The lock file of an experiment folder: the process id of the holder.
+pub const LOCK: &str = "experiment.lock";
+
+/// The build that ran an experiment (`manifest.json`'s `build`): a resume or
+/// merge with a different build is refused, naming the differing field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BuildInfo {
+    /// The package version (`CARGO_PKG_VERSION`).
+    pub version: String,
+    /// The git commit the program was built from, `null` when unknown.
+    pub commit: Option<String>,
+    /// FNV-1a 64 digest (hex) of the default scene and controller
+    /// parameters as JSON: changes with any default of the physics or the controller.
+    pub defaults_digest: String,
+}
+
+impl BuildInfo {
+    /// The build of this program.
+    pub fn current() -> BuildInfo {
+        let commit = env!("SNSGRASP_GIT_COMMIT");
+        // Plain structs of numbers: serializing cannot fail.
+        let defaults = serde_json::to_string(&(
+            grasper::SceneParams::default(),
+            pnp::ControllerParams::default(),
+        ))
+        .unwrap_or_default();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in defaults.bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        BuildInfo {
+            version: env!("CARGO_PKG_VERSION").into(),
+            commit: (!commit.is_empty()).then(|| commit.to_string()),
+            defaults_digest: format!("{h:016x}"),
+        }
+    }
+}
+
 /// `manifest.json`: what produced the outputs of a folder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     pub program: String,
     /// `CARGO_PKG_VERSION` of the program that ran the trials.
     pub version: String,
+    /// The build that ran the trials.
+    pub build: BuildInfo,
     /// The full configuration, including the shard (`null` for all trials).
     pub config: ExperimentConfig,
     /// Trials in this folder's outputs (the shard's share).
     pub trials: usize,
     /// Trials of the whole experiment.
     pub trials_total: usize,
+    /// The largest max_force_n of the outputs (N): force_norm = max_force_n
+    /// / this. `null` until the outputs are written.
+    #[serde(default)]
+    pub force_normaliser_n: Option<f64>,
+    /// Units of Fig. 5's force panel (`n` or `norm`); `null` until written.
+    #[serde(default)]
+    pub force_units: Option<ForceUnits>,
 }
+
+/// Manifest keys that describe the outputs, not the experiment: ignored
+/// when a folder's manifest is compared with a configuration.
+const OUTPUT_KEYS: [&str; 2] = ["force_normaliser_n", "force_units"];
 
 impl Manifest {
     /// The manifest of `cfg` as run by this program.
@@ -69,10 +125,20 @@ impl Manifest {
         Manifest {
             program: "snsgrasp".into(),
             version: env!("CARGO_PKG_VERSION").into(),
+            build: BuildInfo::current(),
             config: cfg.clone(),
             trials,
             trials_total: total,
+            force_normaliser_n: None,
+            force_units: None,
         }
+    }
+
+    /// This manifest with what the outputs of `done` used.
+    fn with_outputs(mut self, done: &[(PlannedTrial, Outcome)], units: ForceUnits) -> Manifest {
+        self.force_normaliser_n = Some(outputs::force_normaliser(done));
+        self.force_units = Some(units);
+        self
     }
 }
 
@@ -84,6 +150,11 @@ pub struct RunOptions {
     /// Stop after this many newly finished trials, without writing the final
     /// outputs (simulates an interruption; for tests).
     pub stop_after: Option<usize>,
+    /// Units of Fig. 5's force panel.
+    pub force_units: ForceUnits,
+    /// Fail every write after this many journal rows as a full disk would
+    /// (`StorageFull`), including the final outputs (for tests).
+    pub full_disk_after: Option<usize>,
 }
 
 /// A snapshot of a run's progress, reported after every trial.
@@ -105,6 +176,8 @@ pub struct LineResult {
     pub label: String,
     pub trials: usize,
     pub successes: usize,
+    /// Trials whose physics diverged (counted as failures).
+    pub diverged: usize,
 }
 
 /// What [`run`] or [`merge`] did.
@@ -129,7 +202,7 @@ pub struct ExperimentReport {
 fn check_networks(cfg: &ExperimentConfig) -> Result<(), LabError> {
     let dt = grasper::SceneParams::default().dt_s;
     for values in cfg.sweep_points() {
-        let params = cfg.params_at(&values);
+        let params = cfg.params_at(&values)?;
         for &variant in &cfg.controllers {
             match cfg.networks.iter().find(|n| n.variant == variant) {
                 Some(n) => n.check(dt)?,
@@ -159,6 +232,7 @@ pub fn run(
         path: out.to_path_buf(),
         source,
     })?;
+    let _lock = FolderLock::acquire(out)?;
     let manifest = Manifest::of(cfg);
     check_manifest(out, &manifest)?;
     write_json_atomic(&out.join(MANIFEST), &manifest)?;
@@ -173,6 +247,14 @@ pub fn run(
     let index = records::Index::new(cfg, &points, &mine);
     // Position in `mine` by canonical index.
     let slot: HashMap<usize, usize> = mine.iter().enumerate().map(|(i, t)| (t.index, i)).collect();
+    // The trial each one repeats (itself, unless a swept parameter does not
+    // act on its controller): by (controller, point, repetition, group, object).
+    let key = |t: &PlannedTrial, p: usize| (t.controller, p, t.repetition, t.group, t.object);
+    let by_key: HashMap<_, usize> = full.iter().map(|t| (key(t, t.point), t.index)).collect();
+    let source: Vec<usize> = mine
+        .iter()
+        .map(|t| by_key[&key(t, cfg.representative(t.controller, t.point))])
+        .collect();
     let mut outcomes: Vec<Option<Outcome>> = vec![None; mine.len()];
     for (file, norm) in [("trials.csv", true), (JOURNAL, false)] {
         let path = out.join(file);
@@ -182,9 +264,19 @@ pub fn run(
             }
         }
     }
-    let resumed = outcomes.iter().filter(|o| o.is_some()).count();
-    let mut successes = outcomes.iter().flatten().filter(|o| o.success).count();
-    let total = mine.len();
+    // Trials to run: the representatives (a copy's source may be in another shard).
+    let runs: Vec<bool> = mine
+        .iter()
+        .zip(&source)
+        .map(|(t, &s)| s == t.index || !slot.contains_key(&s))
+        .collect();
+    let resumed = (0..mine.len())
+        .filter(|&i| runs[i] && outcomes[i].is_some())
+        .count();
+    let mut successes = (0..mine.len())
+        .filter(|&i| runs[i] && outcomes[i].as_ref().is_some_and(|o| o.success))
+        .count();
+    let total = runs.iter().filter(|&&r| r).count();
     progress(Progress {
         done: resumed,
         total,
@@ -192,7 +284,9 @@ pub fn run(
         resumed,
     });
 
-    let todo: Vec<usize> = (0..total).filter(|&i| outcomes[i].is_none()).collect();
+    let todo: Vec<usize> = (0..mine.len())
+        .filter(|&i| runs[i] && outcomes[i].is_none())
+        .collect();
     let mut ran = 0usize;
     if !todo.is_empty() {
         let journal_path = out.join(JOURNAL);
@@ -212,13 +306,9 @@ pub fn run(
                         if cancel.load(Ordering::Relaxed) {
                             return;
                         }
-                        let spec = trial_spec(cfg, points, &mine[i]);
-                        let r = crate::trial::run(&spec, false).map(|(s, _)| Outcome {
-                            success: s.success,
-                            time_to_success_s: s.time_to_success_s,
-                            attempts: s.attempts,
-                            max_force_n: s.max_force_n,
-                        });
+                        let r = trial_spec(cfg, points, &mine[i])
+                            .and_then(|spec| crate::trial::run(&spec, false))
+                            .map(|(s, _)| Outcome::of(&s));
                         // The receiver is gone only after a stop or failure.
                         let _ = tx.send((i, r));
                     })
@@ -232,13 +322,19 @@ pub fn run(
                         break;
                     }
                 };
-                if let Err(e) = journal.append(&records::cells(cfg, points, &mine[i], &o, None)) {
+                let row = records::cells(cfg, points, &mine[i], &o, None);
+                let appended = if opts.full_disk_after.is_some_and(|k| ran >= k) {
+                    Err(full_disk(&journal_path))
+                } else {
+                    journal.append(&row)
+                };
+                if let Err(e) = appended {
                     failure = Some(e);
                     break;
                 }
-                outcomes[i] = Some(o);
                 ran += 1;
                 successes += usize::from(o.success);
+                outcomes[i] = Some(o);
                 progress(Progress {
                     done: resumed + ran,
                     total,
@@ -252,18 +348,35 @@ pub fn run(
             cancel.store(true, Ordering::Relaxed);
         });
         if let Some(e) = failure {
-            return Err(e);
+            return Err(interrupted(e, &journal_path, resumed + ran));
         }
     }
 
+    // Copies take their representative's outcome.
+    for i in 0..mine.len() {
+        if outcomes[i].is_none() && !runs[i] {
+            outcomes[i] = outcomes[slot[&source[i]]].clone();
+        }
+    }
     let done: Vec<(PlannedTrial, Outcome)> = mine
         .iter()
         .zip(&outcomes)
-        .filter_map(|(t, o)| o.map(|o| (t.clone(), o)))
+        .filter_map(|(t, o)| o.clone().map(|o| (t.clone(), o)))
         .collect();
-    let finished = done.len() == total;
+    let finished = done.len() == mine.len();
     if finished {
-        outputs::write_outputs(cfg, &done, out)?;
+        let written = if opts.full_disk_after.is_some() {
+            Err(full_disk(&out.join("trials.csv")))
+        } else {
+            outputs::write_outputs(cfg, &done, out, opts.force_units).and_then(|()| {
+                write_json_atomic(
+                    &out.join(MANIFEST),
+                    &manifest.clone().with_outputs(&done, opts.force_units),
+                )
+            })
+        };
+        // Outputs are written before the journal goes: a failed write keeps it.
+        written.map_err(|e| interrupted(e, &out.join(JOURNAL), done.len()))?;
         let journal = out.join(JOURNAL);
         if journal.exists() {
             std::fs::remove_file(&journal).map_err(|source| LabError::Io {
@@ -273,7 +386,7 @@ pub fn run(
         }
     }
     Ok(ExperimentReport {
-        trials: total,
+        trials: mine.len(),
         ran,
         resumed,
         finished,
@@ -282,11 +395,40 @@ pub fn run(
     })
 }
 
+/// The error a full disk gives (see [`RunOptions::full_disk_after`]).
+fn full_disk(path: &Path) -> LabError {
+    LabError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::StorageFull,
+            "no space left on device (injected)",
+        ),
+    }
+}
+
+/// A write error of a run: I/O errors say that the journal keeps the
+/// finished trials for a resume; other errors pass unchanged.
+fn interrupted(e: LabError, journal: &Path, done: usize) -> LabError {
+    match e {
+        LabError::Io { .. } | LabError::Csv { .. } | LabError::Plot { .. } => {
+            LabError::Interrupted {
+                source: Box::new(e),
+                journal: journal.to_path_buf(),
+                done,
+            }
+        }
+        other => other,
+    }
+}
+
 fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineResult> {
     let points = cfg.sweep_points();
     let mut out = Vec::new();
     for (c, &v) in cfg.controllers.iter().enumerate() {
         for (p, point) in points.iter().enumerate() {
+            if cfg.representative(c, p) != p {
+                continue;
+            }
             let of: Vec<&Outcome> = done
                 .iter()
                 .filter(|(t, _)| t.controller == c && t.point == p)
@@ -296,6 +438,10 @@ fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineRe
                 label: label(cfg, v, point),
                 trials: of.len(),
                 successes: of.iter().filter(|o| o.success).count(),
+                diverged: of
+                    .iter()
+                    .filter(|o| o.outcome == crate::trial::Outcome::Diverged)
+                    .count(),
             });
         }
     }
@@ -308,7 +454,11 @@ fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineRe
 /// Every folder must hold a manifest of the same configuration (apart from
 /// the shard) and program version and a `trials.csv`; together they must
 /// cover every trial exactly once.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError> {
+pub fn merge(
+    dirs: &[PathBuf],
+    out: &Path,
+    force_units: ForceUnits,
+) -> Result<ExperimentReport, LabError> {
     let start = Instant::now();
     let first = dirs
         .first()
@@ -341,6 +491,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
             }
             if let Some(o) = x.as_object_mut() {
                 o.remove("trials");
+                for k in OUTPUT_KEYS {
+                    o.remove(k);
+                }
             }
         }
         if let Some((field, va, vb)) = first_difference(&a, &b, "") {
@@ -358,11 +511,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
             )));
         }
         for (t, o) in index.read(&path, true)? {
-            if let Some((other, _)) = owner[t.index] {
+            if let Some((other, _)) = &owner[t.index] {
                 return Err(LabError::Merge(format!(
                     "trial {} is in both {} and {}",
                     describe(&cfg, &points, t),
-                    dirs[other].display(),
+                    dirs[*other].display(),
                     dir.display()
                 )));
             }
@@ -382,15 +535,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
         path: out.to_path_buf(),
         source,
     })?;
+    let _lock = FolderLock::acquire(out)?;
     let manifest = Manifest::of(&cfg);
     check_manifest(out, &manifest)?;
     let done: Vec<(PlannedTrial, Outcome)> = full
         .iter()
         .zip(&owner)
-        .filter_map(|(t, o)| o.map(|(_, o)| (t.clone(), o)))
+        .filter_map(|(t, o)| o.clone().map(|(_, o)| (t.clone(), o)))
         .collect();
-    outputs::write_outputs(&cfg, &done, out)?;
-    write_json_atomic(&out.join(MANIFEST), &manifest)?;
+    outputs::write_outputs(&cfg, &done, out, force_units)?;
+    write_json_atomic(
+        &out.join(MANIFEST),
+        &manifest.with_outputs(&done, force_units),
+    )?;
     Ok(ExperimentReport {
         trials: done.len(),
         ran: 0,
@@ -404,7 +561,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExperimentReport, LabError>
 fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> String {
     format!(
         "#{} ({}, repetition {}, heavy_fraction {}, object {})",
-        t.index,
+        t.index + 1,
         label(cfg, cfg.controllers[t.controller], &points[t.point]),
         t.repetition,
         heavy_fraction(t.group),
@@ -441,11 +598,18 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
         }
         return Ok(());
     }
-    let existing = read_json(&path)?;
-    let requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
+    let mut existing = read_json(&path)?;
+    let mut requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
         path: path.clone(),
         source,
     })?;
+    for v in [&mut existing, &mut requested] {
+        if let Some(o) = v.as_object_mut() {
+            for k in OUTPUT_KEYS {
+                o.remove(k);
+            }
+        }
+    }
     match first_difference(&existing, &requested, "") {
         None => Ok(()),
         Some((field, existing, requested)) => Err(LabError::ManifestMismatch {

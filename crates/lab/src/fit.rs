@@ -47,7 +47,7 @@ impl TrainPlan {
         let dt = spec.dt.ok_or_else(|| LabError::NoDt {
             path: net.to_path_buf(),
         })?;
-        let model = Model::new(&spec, dt).map_err(|e| LabError::Network {
+        let model = Model::new(&spec, dt).map_err(|e| LabError::NetworkInvalid {
             path: net.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -78,7 +78,7 @@ impl TrainPlan {
     /// object `{"loss": L, "grad": {"<id>": value, ...}}` (ids in
     /// [`ParamSet`] order, numbers in shortest round-trip form).
     pub fn gradient_json(&self) -> Result<String, LabError> {
-        let engine = Engine::build(&self.spec, self.dt).map_err(|e| LabError::Network {
+        let engine = Engine::build(&self.spec, self.dt).map_err(|e| LabError::NetworkInvalid {
             path: self.net_path.clone(),
             message: e.to_string(),
         })?;
@@ -134,7 +134,7 @@ pub fn write_training(
     dir: &Path,
     on_epoch: impl FnMut(&Epoch),
 ) -> Result<(TrainReport, Vec<Epoch>), LabError> {
-    let engine0 = Engine::build(&plan.spec, plan.dt).map_err(|e| LabError::Network {
+    let engine0 = Engine::build(&plan.spec, plan.dt).map_err(|e| LabError::NetworkInvalid {
         path: plan.net_path.clone(),
         message: e.to_string(),
     })?;
@@ -154,11 +154,11 @@ pub fn write_training(
         &plan.params,
         on_epoch,
     )?;
-    let trained_model = Model::new(&spec, plan.dt).map_err(|e| LabError::Network {
+    let trained_model = Model::new(&spec, plan.dt).map_err(|e| LabError::NetworkInvalid {
         path: plan.net_path.clone(),
         message: e.to_string(),
     })?;
-    let engine = Engine::build(&spec, plan.dt).map_err(|e| LabError::Network {
+    let engine = Engine::build(&spec, plan.dt).map_err(|e| LabError::NetworkInvalid {
         path: plan.net_path.clone(),
         message: e.to_string(),
     })?;
@@ -203,7 +203,7 @@ pub fn write_training(
         path: dir.to_path_buf(),
         source,
     })?;
-    write_atomic(&dir.join("network.toml"), spec.to_toml_string().as_bytes())?;
+    write_atomic(&dir.join("network.toml"), spec.to_toml_string().map_err(LabError::Network)?.as_bytes())?;
     write_atomic(&dir.join("history.csv"), history_csv(&history).as_bytes())?;
     write_json_atomic(&dir.join("report.json"), &report)?;
     loss_figure(&history).render(&dir.join("loss"))?;
@@ -246,5 +246,6 @@ fn loss_figure(history: &[Epoch]) -> Figure {
         panels: vec![panel],
         cols: 1,
         panel_size: (720, 480),
+        legend: Vec::new(),
     }
 }

@@ -13,8 +13,13 @@ pub mod experiment;
 pub mod files;
 pub mod fit;
 pub mod layer2;
+pub mod network_doc;
+pub mod params;
 pub mod plot;
+pub mod snapshots;
 pub mod trial;
+
+pub use trial::Outcome;
 
 /// Everything that can go wrong in `lab`; each variant names the culprit.
 #[derive(thiserror::Error, Debug)]
@@ -25,6 +30,19 @@ pub enum LabError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// A benchmark argument out of its range.
+    #[error("bench: {field} = {value} is not allowed ({rule})")]
+    Bench {
+        field: &'static str,
+        value: String,
+        rule: &'static str,
+    },
+    /// A network that does not compile.
+    #[error(transparent)]
+    Network(sns::SpecError),
+    /// A network run refused its inputs (the table's width or length).
+    #[error(transparent)]
+    Simulate(sns::CsvError),
     /// Drawing a figure failed (a plotters backend or font error).
     #[error("cannot draw figure {}: {message}", path.display())]
     Plot { path: PathBuf, message: String },
@@ -81,6 +99,24 @@ pub enum LabError {
         line: usize,
         message: String,
     },
+    /// Another live process holds the experiment folder.
+    #[error(
+        "{} is in use by another experiment (process {pid}, see its experiment.lock); \
+         wait for it to finish or use another --out",
+        dir.display()
+    )]
+    Locked { dir: PathBuf, pid: u32 },
+    /// Writing failed during a run; the journal keeps the finished trials.
+    #[error(
+        "{source}; the {done} finished trials are kept in {}: fix the cause (disk space, \
+         permissions) and run the same command again to resume",
+        journal.display()
+    )]
+    Interrupted {
+        source: Box<LabError>,
+        journal: PathBuf,
+        done: usize,
+    },
     /// Shards cannot be merged.
     #[error("cannot merge: {0}")]
     Merge(String),
@@ -92,7 +128,7 @@ pub enum LabError {
     NetworkFile(#[from] sns::FileError),
     /// A network file is invalid as a whole (e.g. at its dt).
     #[error("{}: {message}", path.display())]
-    Network { path: PathBuf, message: String },
+    NetworkInvalid { path: PathBuf, message: String },
     /// A network file without `dt` where the file's dt is required.
     #[error("{}: no time step: the file has no `dt`", path.display())]
     NoDt { path: PathBuf },

@@ -19,6 +19,8 @@ pub enum PnpError {
     },
     #[error("the network lacks what the controller needs: {0}")]
     MissingNames(String),
+    #[error("cannot read the controller configuration: {0}")]
+    Config(String),
     #[error("the controller network has no neuron {0:?}")]
     MissingNeuron(String),
     #[error("the controller network does not compile: {0}")]

@@ -5,11 +5,19 @@
 //!
 //! - [`NetworkSpec`]: plain, validated, serializable data (neurons,
 //!   synapses, modulatory links, inputs), read from and written to TOML;
-//! - [`compile`] checks a spec once and lays it out as sparse rows;
-//! - [`Network::step`] advances a [`State`] by one time step, infallibly and
-//!   without allocating; [`Network::step_batch`] steps many states at once;
+//! - [`compile`] checks a spec once and lays it out as one sparse matrix
+//!   over the columns `[y; x]` (inputs are entries like synapses), its
+//!   numbers in [`Params`]; [`Network::refresh`] recomputes what the step
+//!   derives from them (training calls it after each update);
+//! - [`Network::step_batch`] advances a [`BatchState`] (states stored
+//!   neuron-major, `h[i * len + k]`) by one time step, infallibly and
+//!   without allocating; [`Network::step`] is the same kernel on a
+//!   [`State`], a batch of one;
 //! - [`subnet`]: functional subnetworks built from the function they perform;
-//! - [`io`]: input and recording CSV files, atomic writes.
+//! - [`io`]: the input and recording CSV formats;
+//! - `bench` (cargo feature `bench`): random networks for benchmarks.
+//!
+//! The layout and the kernel are described in [`network`].
 //!
 //! It does not know about grasping: the pick-and-place controller lives in
 //! the `pnp` crate and only produces a [`NetworkSpec`].
@@ -26,13 +34,16 @@
 //! assert!((s.h()[0] - 0.5 / 11.0).abs() < 1e-15);
 //! ```
 
+#[cfg(feature = "bench")]
+pub mod bench;
 pub mod error;
 pub mod io;
 pub mod network;
-pub mod random;
 pub mod spec;
 pub mod subnet;
 
-pub use error::{CsvError, FileError, ItemRef, SpecError};
-pub use network::{compile, delay_steps, BatchState, Network, State, Var};
+pub use error::{CsvError, FileError, ItemRef, SpecError, StateError};
+pub use network::{
+    compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Var,
+};
 pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};

@@ -258,14 +258,20 @@ fn golden_digest_of_a_fixed_trace() {
         trace.extend_from_slice(s.y());
         trace.extend_from_slice(s.a());
     }
-    assert_eq!(format!("{:016x}", fnv(trace)), "069c2a565effa3d8");
+    // Re-recorded for the one-kernel layout (inputs summed as row entries,
+    // tau = 0 with conductances as num/g): the largest difference against
+    // the previous trace (069c2a565effa3d8) was 4.4e-16.
+    assert_eq!(format!("{:016x}", fnv(trace)), "d2cdfb578cdf7e37");
 }
 
 #[test]
 fn batch_equals_single_bit_for_bit() {
-    let spec = sns::random::random_spec(60, 0.1, 7);
+    // One kernel serves both, so this guards the batch layout (neuron-major
+    // indexing, chunks of states, the long-row partial sums) rather than a
+    // second copy of the equations. 21 states: two chunks and a remainder.
+    let spec = sns::bench::random_spec(60, 0.3, 7).unwrap();
     let net = compile(&spec, DT).unwrap();
-    let (b, nin) = (5, net.input_names().len());
+    let (b, nin) = (21, net.input_names().len());
     let mut batch = net.batch_state(b);
     let mut singles: Vec<State> = (0..b).map(|_| net.state()).collect();
     for t in 0..600 {
@@ -278,8 +284,85 @@ fn batch_equals_single_bit_for_bit() {
         }
     }
     for (k, s) in singles.iter().enumerate() {
-        assert_eq!(&batch.get(k), s, "state {k} differs");
+        assert_eq!(&batch.get(k).unwrap(), s, "state {k} differs");
     }
+}
+
+#[test]
+fn batch_get_and_set_refuse_bad_indices_and_other_networks() {
+    let net = compile(&golden_network(), DT).unwrap();
+    let mut b = net.batch_state(3);
+    let e = b.get(3).unwrap_err();
+    assert_eq!(e, sns::StateError::OutOfRange { index: 3, len: 3 });
+    assert!(e.to_string().contains("state 3") && e.to_string().contains("3 states"));
+    assert!(b.set(7, &net.state()).is_err());
+    let other = compile(&sns::bench::random_spec(5, 0.5, 1).unwrap(), DT).unwrap();
+    assert!(matches!(
+        b.set(0, &other.state()),
+        Err(sns::StateError::OtherNetwork { .. })
+    ));
+    // A state put in and taken out again is the same state.
+    let mut s = net.state();
+    run(&net, &mut s, &[0.4], 30);
+    b.set(1, &s).unwrap();
+    let back = b.get(1).unwrap();
+    assert_eq!((back.h(), back.y(), back.a()), (s.h(), s.y(), s.a()));
+    assert_eq!(back.steps(), 0, "the batch keeps its own step counter");
+    assert_ne!(b.get(0).unwrap().h(), s.h());
+}
+
+#[test]
+fn refresh_follows_parameter_updates_like_a_recompile() {
+    // Changing tau, bias, w, v, a gain, k and beta through the parameters and
+    // refreshing must step exactly like compiling the changed spec.
+    let mut spec = golden_network();
+    let mut net = compile(&spec, DT).unwrap();
+    let (pre, post, c) = (0, 1, 2);
+    let syn = net.synapse_entry(post, c).unwrap();
+    let gain = net.input_entry(0, c).unwrap();
+    {
+        let p = net.params_mut();
+        p.tau[c] = 0.0; // to the tau = 0 class
+        p.bias[c] = 0.3;
+        p.w[syn] = -0.7;
+        p.v[syn] = 0.0; // to the current-only class
+        p.w[gain] = 0.9;
+        p.k[post] = 1.5;
+        p.beta[post] = 0.6;
+    }
+    net.refresh().unwrap();
+    spec.neurons[c].tau = 0.0;
+    spec.neurons[c].bias = 0.3;
+    spec.synapses[0].w = -0.7;
+    spec.synapses[0].v = 0.0;
+    spec.inputs[1].gain = 0.9;
+    spec.neurons[post].k = 1.5;
+    spec.modulation.beta = 0.6;
+    spec.neurons[pre].beta = Some(0.2);
+    let fresh = compile(&spec, DT).unwrap();
+    let (mut s1, mut s2) = (net.state(), fresh.state());
+    for t in 0..300 {
+        let x = [(t as f64 * 0.05).sin().abs()];
+        net.step(&mut s1, &x);
+        fresh.step(&mut s2, &x);
+    }
+    assert_eq!(s1, s2);
+    // A refused value is named.
+    net.params_mut().v[syn] = -1.0;
+    let e = net.refresh().unwrap_err().to_string();
+    assert!(e.contains("post -> c") && e.contains("v = -1"), "{e}");
+    net.params_mut().v[syn] = 0.0;
+    net.params_mut().tau_m[post] = 0.0;
+    let e = net.refresh().unwrap_err().to_string();
+    assert!(e.contains("post") && e.contains("tau_m = 0"), "{e}");
+}
+
+#[test]
+fn random_networks_refuse_bad_arguments() {
+    let e = sns::bench::random_spec(0, 0.1, 1).unwrap_err().to_string();
+    assert!(e.contains("neurons = 0"), "{e}");
+    let e = sns::bench::random_spec(10, 1.5, 1).unwrap_err().to_string();
+    assert!(e.contains("density = 1.5"), "{e}");
 }
 
 #[test]
@@ -289,10 +372,18 @@ fn toml_round_trip_is_lossless() {
     spec.neurons[2].tau_m = Some(0.3);
     spec.neurons[2].beta = Some(0.0);
     spec.synapses[0].w = 1.0 / 3.0;
-    let text = spec.to_toml_string();
+    let text = spec.to_toml_string().unwrap();
     let back = NetworkSpec::from_toml_str(&text).unwrap();
     assert_eq!(back, spec);
-    assert_eq!(back.to_toml_string(), text);
+    assert_eq!(back.to_toml_string().unwrap(), text);
+}
+
+#[test]
+fn an_invalid_spec_is_not_written() {
+    let mut spec = golden_network();
+    spec.neurons[2].tau = -0.5;
+    let e = spec.to_toml_string().unwrap_err().to_string();
+    assert!(e.contains("tau = -0.5") && e.contains("(c)"), "{e}");
 }
 
 // ---- functional subnetworks -------------------------------------------------
@@ -508,54 +599,49 @@ impl Reference {
         r
     }
 
-    /// Runs `steps` steps; returns (h, y, a) after each.
-    fn run(&self, x: impl Fn(usize, usize) -> f64, steps: usize) -> Vec<[Vec<f64>; 3]> {
+    /// One step from `(h, a)` and the outputs so far `ys` (`ys[s]` = y_s,
+    /// the last one y_{t-1}) with inputs `x`: updates `h` and `a`, returns y_t.
+    fn step(&self, h: &mut [f64], a: &mut [f64], ys: &[Vec<f64>], x: &[f64]) -> Vec<f64> {
         let (n, dt) = (self.n, self.dt);
-        let mut h: Vec<f64> = self.spec.neurons.iter().map(|s| s.init).collect();
-        let mut ys: Vec<Vec<f64>> = vec![h.iter().map(|v| v.clamp(0.0, 1.0)).collect()];
-        let mut a = vec![0.0; n];
-        let mut out = Vec::new();
-        for t in 1..=steps {
-            let y = ys[t - 1].clone();
-            for i in 0..n {
-                let nu = &self.spec.neurons[i];
-                let g = 1.0 + (0..n).map(|j| self.v[i][j] * y[j]).sum::<f64>();
-                let num = nu.bias
-                    + (0..n).map(|j| self.w[i][j] * y[j]).sum::<f64>()
-                    + (0..self.g[i].len())
-                        .map(|k| self.g[i][k] * x(t, k))
-                        .sum::<f64>();
-                let z = dt * g / (nu.tau + dt * g);
-                h[i] = (1.0 - z) * h[i] + z * num / g;
-                let d = delay_steps(nu.delay.unwrap(), dt);
-                let past = &ys[t.saturating_sub(d)];
-                let u: f64 = (0..n).map(|j| self.wm[i][j] * past[j]).sum();
-                let beta = nu.beta.unwrap();
-                let c = beta + (1.0 - beta) * u;
-                let ut = if u == 0.0 { 0.0 } else { u / c };
-                let zt = dt * c / (nu.tau_m.unwrap() + dt * c);
-                a[i] = (1.0 - zt) * a[i] + zt * ut;
-            }
-            let y_new: Vec<f64> = (0..n)
-                .map(|i| {
-                    let nu = &self.spec.neurons[i];
-                    let f = (1.0 + nu.k * a[i]).powi(nu.alpha as i32);
-                    // Only neurons with a modulatory row are scaled (a = 0 otherwise).
-                    f * h[i].clamp(0.0, 1.0)
-                })
-                .collect();
-            ys.push(y_new.clone());
-            out.push([h.clone(), y_new, a.clone()]);
+        let t = ys.len();
+        let y = &ys[t - 1];
+        for i in 0..n {
+            let nu = &self.spec.neurons[i];
+            let g = 1.0 + (0..n).map(|j| self.v[i][j] * y[j]).sum::<f64>();
+            let num = nu.bias
+                + (0..n).map(|j| self.w[i][j] * y[j]).sum::<f64>()
+                + (0..self.g[i].len())
+                    .map(|k| self.g[i][k] * x[k])
+                    .sum::<f64>();
+            let z = dt * g / (nu.tau + dt * g);
+            h[i] = (1.0 - z) * h[i] + z * num / g;
+            let d = delay_steps(nu.delay.unwrap(), dt);
+            let past = &ys[t.saturating_sub(d)];
+            let u: f64 = (0..n).map(|j| self.wm[i][j] * past[j]).sum();
+            let beta = nu.beta.unwrap();
+            let c = beta + (1.0 - beta) * u;
+            let ut = if u == 0.0 { 0.0 } else { u / c };
+            let zt = dt * c / (nu.tau_m.unwrap() + dt * c);
+            a[i] = (1.0 - zt) * a[i] + zt * ut;
         }
-        out
+        (0..n)
+            .map(|i| {
+                let nu = &self.spec.neurons[i];
+                let f = (1.0 + nu.k * a[i]).powi(nu.alpha as i32);
+                // Only neurons with a modulatory row are scaled (a = 0 otherwise).
+                f * h[i].clamp(0.0, 1.0)
+            })
+            .collect()
     }
 }
 
-/// Equal up to rounding: the engine sums rows in 4 interleaved partial
-/// sums, the reference in plain order, and a recurrent network with gains
-/// of a few amplifies that difference over the steps.
+/// Equal up to the rounding of one step: the engine evaluates Eq 5 as
+/// `(tau h + dt num)/(tau + dt g)` and sums in its own order, the
+/// reference literally; the two start each step from the engine's state,
+/// so chaotic networks (which amplify any rounding difference over the
+/// steps) cannot hide or fake a disagreement.
 fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-7 * (1.0 + a.abs().max(b.abs()))
+    (a - b).abs() <= 1e-10 * (1.0 + a.abs().max(b.abs()))
 }
 
 proptest! {
@@ -565,16 +651,20 @@ proptest! {
         let net = compile(&spec, dt).unwrap();
         let nin = net.input_names().len();
         let x = |t: usize, k: usize| ((t * 3 + k * 5) % 11) as f64 / 5.0 - 1.0;
-        let reference = Reference::new(&spec, dt).run(x, 150);
+        let reference = Reference::new(&spec, dt);
         let mut s = net.state();
-        for (t, [h, y, a]) in reference.iter().enumerate() {
-            let xs: Vec<f64> = (0..nin).map(|k| x(t + 1, k)).collect();
+        let mut ys = vec![s.y().to_vec()];
+        for t in 1..=150 {
+            let xs: Vec<f64> = (0..nin).map(|k| x(t, k)).collect();
+            let (mut h, mut a) = (s.h().to_vec(), s.a().to_vec());
+            let y = reference.step(&mut h, &mut a, &ys, &xs);
             net.step(&mut s, &xs);
             for i in 0..net.len() {
-                prop_assert!(close(s.h()[i], h[i]), "h[{}] at step {}: {} vs {}", i, t + 1, s.h()[i], h[i]);
-                prop_assert!(close(s.a()[i], a[i]), "a[{}] at step {}: {} vs {}", i, t + 1, s.a()[i], a[i]);
-                prop_assert!(close(s.y()[i], y[i]), "y[{}] at step {}: {} vs {}", i, t + 1, s.y()[i], y[i]);
+                prop_assert!(close(s.h()[i], h[i]), "h[{}] at step {}: {} vs {}", i, t, s.h()[i], h[i]);
+                prop_assert!(close(s.a()[i], a[i]), "a[{}] at step {}: {} vs {}", i, t, s.a()[i], a[i]);
+                prop_assert!(close(s.y()[i], y[i]), "y[{}] at step {}: {} vs {}", i, t, s.y()[i], y[i]);
             }
+            ys.push(s.y().to_vec());
         }
     }
 }

@@ -68,15 +68,9 @@ impl Engine {
     /// Copies `h`, `y`, `a` of every state into neuron-major slices of
     /// length `len() * b.len()`.
     pub fn read(&self, b: &Batch, h: &mut [f64], y: &mut [f64], a: &mut [f64]) {
-        let nb = b.state.len();
-        for k in 0..nb {
-            let s = b.state.get(k);
-            for (i, ((&hi, &yi), &ai)) in s.h().iter().zip(s.y()).zip(s.a()).enumerate() {
-                h[i * nb + k] = hi;
-                y[i * nb + k] = yi;
-                a[i * nb + k] = ai;
-            }
-        }
+        h.copy_from_slice(b.state.h());
+        y.copy_from_slice(b.state.y());
+        a.copy_from_slice(b.state.a());
     }
 }
 

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::str::FromStr;
 
+use grasper::SceneParams;
 use pnp::{ControllerParams, Variant};
 use serde::{Deserialize, Serialize};
 
@@ -67,12 +68,22 @@ pub struct Shard {
 }
 
 impl Shard {
-    /// Whether the trial with canonical index `i` belongs to this shard.
-    pub fn holds(&self, i: usize) -> bool {
-        i % self.count as usize == (self.index - 1) as usize
+    /// The shard `index` of `count`; refuses a zero count or an index
+    /// outside 1..=count, naming the value.
+    pub fn new(index: u32, count: u32) -> Result<Shard, LabError> {
+        let shard = Shard { index, count };
+        shard.check()?;
+        Ok(shard)
     }
 
-    fn check(&self) -> Result<(), LabError> {
+    /// Whether the trial with canonical index `i` belongs to this shard. An
+    /// invalid shard (refused by [`Shard::new`] and by validation) holds none.
+    pub fn holds(&self, i: usize) -> bool {
+        self.count != 0 && i % self.count as usize == self.index.wrapping_sub(1) as usize
+    }
+
+    /// Refuses a zero count or an index outside 1..=count.
+    pub fn check(&self) -> Result<(), LabError> {
         if self.count == 0 || self.index == 0 || self.index > self.count {
             return Err(LabError::Config {
                 field: "shard".into(),
@@ -130,6 +141,9 @@ pub struct ExperimentConfig {
     pub light_kg: [f64; 2],
     /// Controller parameters (before sweeps).
     pub params: ControllerParams,
+    /// The scene (box mass and sensor noise are set per trial).
+    #[serde(default)]
+    pub scene: SceneParams,
     /// Swept parameters; the protocol runs for each point of their cartesian
     /// product (first sweep outermost).
     pub sweeps: Vec<Sweep>,
@@ -176,7 +190,7 @@ impl NetworkFile {
 
     /// Refuses a network the controller cannot run, naming the file.
     pub fn check(&self, dt: f64) -> Result<(), LabError> {
-        let named = |message: String| LabError::Network {
+        let named = |message: String| LabError::NetworkInvalid {
             path: self.path.clone().into(),
             message,
         };
@@ -199,6 +213,7 @@ impl Default for ExperimentConfig {
             heavy_kg: [0.5, 1.0],
             light_kg: [0.05, 0.3],
             params: ControllerParams::default(),
+            scene: SceneParams::default(),
             sweeps: Vec::new(),
             shard: None,
             networks: Vec::new(),
@@ -217,7 +232,16 @@ struct ConfigFile {
     noise: Option<f64>,
     heavy_kg: Option<[f64; 2]>,
     light_kg: Option<[f64; 2]>,
-    params: Option<BTreeMap<String, f64>>,
+    params: Option<BTreeMap<String, OneOrMany>>,
+    scene: Option<BTreeMap<String, f64>>,
+}
+
+/// A `[params]` entry: one value, or a list of values to sweep.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum OneOrMany {
+    One(f64),
+    Many(Vec<f64>),
 }
 
 impl ExperimentConfig {
@@ -263,7 +287,13 @@ impl ExperimentConfig {
         cfg.heavy_kg = file.heavy_kg.unwrap_or(cfg.heavy_kg);
         cfg.light_kg = file.light_kg.unwrap_or(cfg.light_kg);
         for (name, value) in file.params.unwrap_or_default() {
-            set_param(&mut cfg.params, &name, value)?;
+            match value {
+                OneOrMany::One(v) => set_param(&mut cfg.params, &name, v)?,
+                OneOrMany::Many(values) => cfg.sweeps.push(Sweep { name, values }),
+            }
+        }
+        for (name, value) in file.scene.unwrap_or_default() {
+            crate::params::set_scene(&mut cfg.scene, &name, value)?;
         }
         Ok(cfg)
     }
@@ -310,6 +340,8 @@ impl ExperimentConfig {
             }
         }
         self.params.validate()?;
+        self.scene.validate()?;
+        crate::params::check_acting(&self.set_names(), &self.controllers)?;
         for (i, s) in self.sweeps.iter().enumerate() {
             let field = format!("--set {}", s.name);
             if self.sweeps[..i].iter().any(|o| o.name == s.name) {
@@ -329,6 +361,50 @@ impl ExperimentConfig {
             shard.check()?;
         }
         Ok(())
+    }
+
+    /// Controller parameters that differ from the defaults or are swept.
+    pub fn set_names(&self) -> Vec<&str> {
+        let d = ControllerParams::default();
+        let mut names: Vec<&str> = pnp::PARAM_NAMES
+            .iter()
+            .map(|(n, _)| *n)
+            .filter(|n| self.params.get(n) != d.get(n))
+            .collect();
+        for s in &self.sweeps {
+            if !names.contains(&s.name.as_str()) {
+                names.push(&s.name);
+            }
+        }
+        names
+    }
+
+    /// Notes on parameters that act on some of the controllers only
+    /// (validated configurations; the others run without them).
+    pub fn notes(&self) -> Vec<String> {
+        crate::params::check_acting(&self.set_names(), &self.controllers).unwrap_or_default()
+    }
+
+    /// The sweep point whose trials controller `c` at point `p` repeats:
+    /// `p` with every sweep that does not act on the controller at its first
+    /// value. Trials at a point other than their representative are identical
+    /// to the representative's and are not run again.
+    pub fn representative(&self, c: usize, p: usize) -> usize {
+        let points = self.sweep_points();
+        let variant = self.controllers[c];
+        let rep: Vec<f64> = self
+            .sweeps
+            .iter()
+            .zip(&points[p])
+            .map(|(s, &v)| {
+                if crate::params::acts(&s.name, variant) {
+                    v
+                } else {
+                    s.values[0]
+                }
+            })
+            .collect();
+        points.iter().position(|q| *q == rep).unwrap_or(p)
     }
 
     /// The points of the sweeps' cartesian product (first sweep outermost),
@@ -351,14 +427,21 @@ impl ExperimentConfig {
     }
 
     /// The controller parameters at one sweep point (its values in sweep
-    /// order). The values were checked by [`ExperimentConfig::validate`].
-    pub fn params_at(&self, point: &[f64]) -> ControllerParams {
+    /// order). An unknown name, an out-of-range value or a point of the
+    /// wrong length is an error naming it.
+    pub fn params_at(&self, point: &[f64]) -> Result<ControllerParams, LabError> {
+        if point.len() != self.sweeps.len() {
+            return Err(LabError::Config {
+                field: "sweep point".into(),
+                value: format!("{point:?}"),
+                rule: format!("must have one value per sweep ({})", self.sweeps.len()),
+            });
+        }
         let mut params = self.params.clone();
         for (s, &v) in self.sweeps.iter().zip(point) {
-            // Validated: an unknown name or out-of-range value cannot reach here.
-            let _ = params.set(&s.name, v);
+            set_param(&mut params, &s.name, v)?;
         }
-        params
+        Ok(params)
     }
 
     /// Trials of the whole experiment (all shards).
@@ -384,6 +467,26 @@ pub fn parse_controllers<S: AsRef<str>>(names: &[S]) -> Result<Vec<Variant>, Lab
             })
         })
         .collect()
+}
+
+/// Parses `NAME=VALUE` (one value) for `flag`, with the messages of [`Sweep`].
+pub fn parse_single(s: &str, flag: &str) -> Result<(String, f64), LabError> {
+    let sweep: Sweep = s.parse().map_err(|e| match e {
+        LabError::Config { field, value, rule } => LabError::Config {
+            field: field.replace("--set", flag),
+            value,
+            rule,
+        },
+        other => other,
+    })?;
+    match sweep.values[..] {
+        [v] => Ok((sweep.name, v)),
+        _ => Err(LabError::Config {
+            field: format!("{flag} {}", sweep.name),
+            value: s.into(),
+            rule: "takes one value here".into(),
+        }),
+    }
 }
 
 /// Sets a parameter by name; unknown names and out-of-range values are errors.
