@@ -276,7 +276,7 @@ fn exported_network_replays_a_trial_bit_for_bit() {
         "attempts",
         "max_force_n",
         "final_distance_m",
-        "diverged",
+        "outcome",
     ] {
         assert!(summary.get(key).is_some(), "{key}");
     }
