@@ -203,7 +203,10 @@ pub fn write_training(
         path: dir.to_path_buf(),
         source,
     })?;
-    write_atomic(&dir.join("network.toml"), spec.to_toml_string().map_err(LabError::Network)?.as_bytes())?;
+    write_atomic(
+        &dir.join("network.toml"),
+        spec.to_toml_string().map_err(LabError::Network)?.as_bytes(),
+    )?;
     write_atomic(&dir.join("history.csv"), history_csv(&history).as_bytes())?;
     write_json_atomic(&dir.join("report.json"), &report)?;
     loss_figure(&history).render(&dir.join("loss"))?;
