@@ -29,7 +29,7 @@ def test_registered_id_and_determinism():
         runs.append(obs)
     assert np.array_equal(runs[0], runs[1])
     names = env.unwrapped.observation_names
-    z = obs[names.index("gripper_m[2]")]
+    z = obs[names.index("gantry_m[2]")]
     assert -0.05 < z < 0.0  # moving down toward the set-point at the speed limit
 
 

@@ -291,12 +291,6 @@ impl Env {
         &self.params
     }
 
-    /// The true gantry position x, y, z (m, gantry frame), without sensor
-    /// noise (the observation's `gripper_m` is what the sensor reports).
-    pub fn gantry_m(&self) -> [f64; 3] {
-        self.gantry_m
-    }
-
     /// Rebuilds the scene from the parameters: gantry at home, jaws open, box
     /// at rest on the floor at `object_start_m`, time 0. `seed` drives the
     /// sensor noise.

@@ -419,7 +419,7 @@ pub fn run_in(
         }
         if let Some(r) = rec.as_mut() {
             let a = ctl.modulation();
-            let g = env.gantry_m();
+            let g = obs.gantry_m;
             r.trace.push(TraceRow {
                 time_s: obs.time_s,
                 phase,

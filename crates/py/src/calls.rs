@@ -188,24 +188,8 @@ pub fn resolve_controller(
     set: &[String],
 ) -> Result<(pnp::Variant, pnp::ControllerParams)> {
     let variant: pnp::Variant = controller.parse()?;
-    let mut params = match config {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
-            let params: pnp::ControllerParams =
-                toml::from_str(&text).with_context(|| format!("{}", p.display()))?;
-            params
-                .validate()
-                .with_context(|| format!("{}", p.display()))?;
-            params
-        }
-        None => pnp::ControllerParams::default(),
-    };
-    for s in set {
-        params
-            .set_assignment(s)
-            .with_context(|| format!("--set {s}"))?;
-    }
-    Ok((variant, params))
+    let spec = lab::trial::configure(variant, config, set, &[])?;
+    Ok((variant, spec.params))
 }
 
 /// The exact controller network a trial runs (as `export-network` writes it).
@@ -253,15 +237,15 @@ pub struct TrialArgs {
 /// Runs one trial and records it; with `out`, also writes the files of
 /// `snsgrasp trial --out` (the trial is deterministic: the same run twice).
 pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
-    let (variant, params) = resolve_controller(&a.controller, a.config.as_deref(), &a.set)?;
+    let variant: pnp::Variant = a.controller.parse()?;
+    let mut spec = lab::trial::configure(variant, a.config.as_deref(), &a.set, &[])?;
     if !(a.mass_kg.is_finite() && a.mass_kg > 0.0) {
         bail!("--mass = {} must be a positive number of kg", a.mass_kg);
     }
     if !(a.noise_m.is_finite() && a.noise_m >= 0.0) {
         bail!("--noise = {} must be >= 0 m", a.noise_m);
     }
-    let mut spec = lab::trial::TrialSpec::new(variant, a.mass_kg);
-    spec.params = params;
+    spec.mass_kg = a.mass_kg;
     spec.seed = a.seed;
     spec.noise_m = a.noise_m;
     if let Some(dir) = out {
