@@ -65,7 +65,7 @@ class GraspEnv(gym.Env):
         self._target_xy = [float(t) for t in self.params["target_m"]]
         idx = {n: i for i, n in enumerate(self.observation_names)}
         self._obj = [idx[f"object_position_m[{i}]"] for i in range(3)]
-        self._force = [idx[f"jaw_forces_n[{i}]"] for i in range(3)]
+        self._force = [idx[f"jaw_contact_forces_n[{i}]"] for i in range(3)]
         p = self.params
         low = [p["travel_x_m"][0], p["travel_y_m"][0], p["travel_z_m"][0], 0.0]
         high = [p["travel_x_m"][1], p["travel_y_m"][1], p["travel_z_m"][1], p["jaw_travel_m"]]
