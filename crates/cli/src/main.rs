@@ -171,6 +171,11 @@ enum Bench {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Wall time of the scripted 15 s pick-and-place (median over trials).
+    Grasper {
+        #[arg(long, default_value_t = 7)]
+        trials: usize,
+    },
 }
 
 fn main() -> ExitCode {
@@ -254,6 +259,13 @@ fn run(cli: Cli) -> Result<()> {
                 },
         } => {
             let r = lab::bench::sns_step(neurons, density, steps, batch, seed)?;
+            println!("{}", serde_json::to_string(&r)?);
+            Ok(())
+        }
+        Command::Bench {
+            which: Bench::Grasper { trials },
+        } => {
+            let r = lab::bench::grasper_scripted(trials)?;
             println!("{}", serde_json::to_string(&r)?);
             Ok(())
         }

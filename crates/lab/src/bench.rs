@@ -95,3 +95,61 @@ pub fn sns_step(
         neuron_updates_per_s: (neurons * batch * steps) as f64 / seconds,
     })
 }
+
+/// The JSON object `snsgrasp bench grasper` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct GrasperBench {
+    pub trials: usize,
+    /// Physics steps per trial.
+    pub steps: usize,
+    /// Median wall time of one trial, scene build included (s).
+    pub seconds_per_trial: f64,
+    /// Median wall time of one trial over its steps (s).
+    pub seconds_per_step: f64,
+    /// Whether every trial placed the box (the run did the task).
+    pub all_placed: bool,
+}
+
+/// Times `trials` runs of [`grasper::scripted::pick_and_place`] (0.3 kg box,
+/// 3 N squeeze, the default scene; the task of `bench/pybullet_pick_place.py`)
+/// after one warm-up run, and reports the medians.
+///
+/// Refuses `trials` = 0, naming the value.
+pub fn grasper_scripted(trials: usize) -> Result<GrasperBench, LabError> {
+    if trials == 0 {
+        return Err(LabError::Bench {
+            field: "trials",
+            value: trials.to_string(),
+            rule: "must be at least 1",
+        });
+    }
+    let params = grasper::SceneParams {
+        object_mass_kg: 0.3,
+        ..grasper::SceneParams::default()
+    };
+    let run = || grasper::scripted::pick_and_place(&params, 3.0, 1);
+    let mut all_placed = run()?.placed;
+    let mut times = Vec::with_capacity(trials);
+    let mut steps = 0;
+    for _ in 0..trials {
+        let t0 = Instant::now();
+        let out = run()?;
+        times.push(t0.elapsed().as_secs_f64());
+        all_placed &= out.placed;
+        steps = out.steps;
+    }
+    times.sort_by(f64::total_cmp);
+    let n = times.len();
+    let median = if n % 2 == 1 {
+        times[n / 2]
+    } else {
+        0.5 * (times[n / 2 - 1] + times[n / 2])
+    };
+    Ok(GrasperBench {
+        trials,
+        steps,
+        seconds_per_trial: median,
+        seconds_per_step: median / steps as f64,
+        all_placed,
+    })
+}

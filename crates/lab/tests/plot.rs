@@ -320,3 +320,16 @@ fn the_benchmark_refuses_empty_networks_and_bad_densities() {
     let ok = lab::bench::sns_step(10, 0.2, 20, 3, 1).unwrap();
     assert_eq!((ok.neurons, ok.batch, ok.steps), (10, 3, 20));
 }
+
+#[test]
+fn the_grasper_benchmark_refuses_zero_trials_and_times_a_placing_trial() {
+    let e = lab::bench::grasper_scripted(0).unwrap_err();
+    assert!(e.to_string().contains("trials = 0"), "{e}");
+    let ok = lab::bench::grasper_scripted(1).unwrap();
+    assert_eq!((ok.trials, ok.steps), (1, 3600));
+    assert!(ok.all_placed);
+    assert!(
+        ok.seconds_per_trial > 0.0
+            && (ok.seconds_per_step * 3600.0 - ok.seconds_per_trial).abs() < 1e-12
+    );
+}
