@@ -136,11 +136,15 @@ pub fn read_inputs_from<R: std::io::Read>(
 
 /// Writes one CSV row: `step` then the values, shortest round-trip form.
 pub fn write_row<W: Write>(out: &mut W, step: u64, values: &[f64]) -> std::io::Result<()> {
+    // ryu: the shortest digits that round-trip (what `{:?}` prints, e.g.
+    // `1e-7`, `0.5`, `NaN`, `inf`), several times faster than `fmt`.
+    let mut buf = ryu::Buffer::new();
     write!(out, "{step}")?;
     for v in values {
-        write!(out, ",{v:?}")?;
+        out.write_all(b",")?;
+        out.write_all(buf.format(*v).as_bytes())?;
     }
-    writeln!(out)
+    out.write_all(b"\n")
 }
 
 /// Runs `net` from its initial state through `steps` steps (input rows from
