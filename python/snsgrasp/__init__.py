@@ -7,6 +7,7 @@ same Rust core as the ``snsgrasp`` command line.
 - :class:`GraspEnv`, the grasper as a Gymnasium environment (registered as
   ``snsgrasp/Grasp-v0`` when Gymnasium is installed);
 - :func:`trial` and :func:`experiment`, as ``snsgrasp trial`` / ``experiment``;
+- :func:`gradient` and :func:`train`, as ``snsgrasp gradient`` / ``train``;
 - :func:`from_sns_toolbox`, an SNS-Toolbox 1.5 network mapped exactly onto
   this model.
 
@@ -15,6 +16,7 @@ Every bad argument raises ``ValueError`` with the command line's message.
 
 from ._core import Builder, Network, Simulator, __version__, controller_network, random_network
 from .sns_toolbox import from_sns_toolbox
+from .training import TrainResult, gradient, train
 from .trials import Trial, experiment, trial
 
 __all__ = [
@@ -22,12 +24,15 @@ __all__ = [
     "GraspEnv",
     "Network",
     "Simulator",
+    "TrainResult",
     "Trial",
     "__version__",
     "controller_network",
     "experiment",
     "from_sns_toolbox",
+    "gradient",
     "random_network",
+    "train",
     "trial",
 ]
 

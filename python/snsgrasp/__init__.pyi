@@ -6,6 +6,9 @@ from ._core import controller_network as controller_network
 from ._core import random_network as random_network
 from .env import GraspEnv as GraspEnv
 from .sns_toolbox import from_sns_toolbox as from_sns_toolbox
+from .training import TrainResult as TrainResult
+from .training import gradient as gradient
+from .training import train as train
 from .trials import Trial as Trial
 from .trials import experiment as experiment
 from .trials import trial as trial

@@ -104,8 +104,29 @@ def experiment(
     noise: Optional[float] = None,
     threads: Optional[int] = None,
     set: Sequence[str] = ...,
+    scene_set: Sequence[str] = ...,
     shard: Optional[str] = None,
+    network: Sequence[str] = ...,
 ) -> Tuple[List[Tuple[str, int, int]], int, int]: ...
+def gradient(
+    net: Union[Network, _Path], data: _Path, learn: str, data_text: Optional[str] = None
+) -> str: ...
+def train(
+    net: Union[Network, _Path],
+    data: _Path,
+    learn: str,
+    epochs: int,
+    batch: int,
+    lr: float,
+    optimizer: str = "adam",
+    lr_decay: float = 1.0,
+    clip_grad: Optional[float] = None,
+    seed: int = 0,
+    val: Optional[_Path] = None,
+    out: Optional[_Path] = None,
+    data_text: Optional[str] = None,
+    val_text: Optional[str] = None,
+) -> Tuple[Network, str, Dict[str, npt.NDArray[Any]]]: ...
 def controller_network(controller: str, config: Optional[_Path] = None, set: Sequence[str] = ...) -> Network: ...
 def random_network(neurons: int, density: float = 0.1, seed: int = 1) -> Network: ...
 def success_rule() -> List[Tuple[str, float]]: ...

@@ -111,14 +111,19 @@ def experiment(
     noise: Optional[float] = None,
     threads: Optional[int] = None,
     params: Optional[Mapping[str, Any]] = None,
+    scene: Optional[Mapping[str, float]] = None,
     shard: Union[None, str, Sequence[int]] = None,
+    networks: Optional[Mapping[str, PathLike]] = None,
 ) -> List[Dict[str, Any]]:
     """The Fig. 5 / Table 1 protocol (``snsgrasp experiment``); returns the
     rows of ``trials.csv`` (``pandas.DataFrame(rows)`` works).
 
     Options are the CLI's: ``params`` maps a controller parameter to a value
     (``--set NAME=VALUE``) or to a list of values (a sweep, ``--set
-    NAME=V1,V2``); ``shard`` is ``"i/n"`` or ``(i, n)``. With ``out``, the
+    NAME=V1,V2``); ``scene`` maps a scene parameter to a value
+    (``--scene-set NAME=VALUE``); ``shard`` is ``"i/n"`` or ``(i, n)``;
+    ``networks`` maps a controller to a network file run in place of the
+    built one (``--network VARIANT=FILE``). With ``out``, the
     CLI's files are written there (and an interrupted run resumes there);
     without, the run goes to a temporary folder that is removed.
     """
@@ -136,7 +141,9 @@ def experiment(
         noise=noise,
         threads=threads,
         set=_assignments(params),
+        scene_set=_assignments(scene),
         shard=shard,
+        network=[f"{v}={os.fspath(p)}" for v, p in (networks or {}).items()],
     )
     if out is not None:
         _core.experiment(os.fspath(out), **kwargs)

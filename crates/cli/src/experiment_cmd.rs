@@ -4,9 +4,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use lab::experiment::{self, ExperimentConfig, ExperimentReport, RunOptions, Shard, Sweep};
+use lab::experiment::{self, ExperimentOptions, ExperimentReport, RunOptions};
 
 /// Flags of `snsgrasp experiment`; each overrides the config file.
 #[derive(clap::Args, Debug)]
@@ -74,42 +74,22 @@ pub struct MergeArgs {
     force_units: String,
 }
 
-fn build_config(a: &ExperimentArgs) -> Result<ExperimentConfig> {
-    let mut cfg = match &a.config {
-        Some(p) => ExperimentConfig::from_toml_file(p)?,
-        None => ExperimentConfig::default(),
-    };
-    if let Some(c) = &a.controllers {
-        let names: Vec<&str> = c.split(',').collect();
-        cfg.controllers = experiment::parse_controllers(&names)?;
-    }
-    cfg.reps = a.reps.unwrap_or(cfg.reps);
-    cfg.objects = a.objects.unwrap_or(cfg.objects);
-    cfg.seed = a.seed.unwrap_or(cfg.seed);
-    cfg.noise_m = a.noise.unwrap_or(cfg.noise_m);
-    for s in &a.set {
-        let sweep: Sweep = s.parse()?;
-        if let [v] = sweep.values[..] {
-            experiment::set_param(&mut cfg.params, &sweep.name, v)
-                .with_context(|| format!("--set {s}"))?;
-        } else {
-            cfg.sweeps.push(sweep);
+impl ExperimentArgs {
+    fn options(&self) -> ExperimentOptions {
+        ExperimentOptions {
+            config: self.config.clone(),
+            controllers: self.controllers.clone(),
+            reps: self.reps,
+            objects: self.objects,
+            seed: self.seed,
+            noise: self.noise,
+            threads: self.threads,
+            set: self.set.clone(),
+            scene_set: self.scene_set.clone(),
+            shard: self.shard.clone(),
+            network: self.network.clone(),
         }
     }
-    for s in &a.scene_set {
-        let (name, value) = experiment::parse_single(s, "--scene-set")?;
-        lab::params::set_scene(&mut cfg.scene, &name, value)?;
-    }
-    cfg.shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
-    for arg in &a.network {
-        let file = experiment::NetworkFile::from_arg(arg)?;
-        if cfg.networks.iter().any(|n| n.variant == file.variant) {
-            bail!("--network {arg}: a second network for the same controller");
-        }
-        cfg.networks.push(file);
-    }
-    cfg.validate()?;
-    Ok(cfg)
 }
 
 fn progress_bar(total: u64) -> ProgressBar {
@@ -156,15 +136,10 @@ fn print_report(r: &ExperimentReport, merged: bool) {
 
 /// `snsgrasp experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
-    let cfg = build_config(a)?;
+    let cfg = a.options().resolve()?;
     let units: experiment::ForceUnits = a.force_units.parse()?;
     for note in cfg.notes() {
         eprintln!("note: {note}");
-    }
-    if let Some(t) = a.threads {
-        if t > 1024 {
-            anyhow::bail!("--threads = {t} must be at most 1024 (0 = all cores)");
-        }
     }
     let pb = progress_bar(0);
     let first = std::cell::Cell::new(true);

@@ -197,26 +197,10 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", chain(&e));
+            eprintln!("error: {}", lab::error_chain(e.as_ref()));
             ExitCode::from(2)
         }
     }
-}
-
-/// The error and its causes, once each: a cause whose text its parent's
-/// message already contains is not repeated.
-fn chain(e: &anyhow::Error) -> String {
-    let mut msg = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if !msg.contains(&text) {
-            if !msg.is_empty() {
-                msg.push_str(": ");
-            }
-            msg.push_str(&text);
-        }
-    }
-    msg
 }
 
 fn run(cli: Cli) -> Result<()> {

@@ -33,8 +33,8 @@ mod plan;
 mod records;
 
 pub use config::{
-    heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig, NetworkFile,
-    Shard, Sweep, GROUPS,
+    heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig,
+    ExperimentOptions, NetworkFile, Shard, Sweep, GROUPS, MAX_THREADS,
 };
 pub use lock::FolderLock;
 pub use outputs::{

@@ -44,6 +44,21 @@ impl TrainPlan {
     ) -> Result<Self, LabError> {
         params.validate()?;
         let spec = NetworkSpec::load(net)?;
+        let val = val.map(DataSource::File);
+        Self::from_parts(net, spec, DataSource::File(data), val, learn, params)
+    }
+
+    /// [`TrainPlan::new`] with the network already parsed (`net` names it
+    /// in messages and the report) and the data from files or text.
+    pub fn from_parts(
+        net: &Path,
+        spec: NetworkSpec,
+        data: DataSource<'_>,
+        val: Option<DataSource<'_>>,
+        learn: &str,
+        params: FitParams,
+    ) -> Result<Self, LabError> {
+        params.validate()?;
         let dt = spec.dt.ok_or_else(|| LabError::NoDt {
             path: net.to_path_buf(),
         })?;
@@ -52,12 +67,12 @@ impl TrainPlan {
             message: e.to_string(),
         })?;
         let learn = ParamSet::select(&model, learn)?;
-        let train_data = Dataset::load(data, &model)?;
+        let train_data = data.load(&model)?;
         let val = match val {
-            Some(p) => {
-                let d = Dataset::load(p, &model)?;
-                train_data.check_same_targets(&d, p)?;
-                Some((p.to_path_buf(), d))
+            Some(v) => {
+                let d = v.load(&model)?;
+                train_data.check_same_targets(&d, v.path())?;
+                Some((v.path().to_path_buf(), d))
             }
             None => None,
         };
@@ -67,7 +82,7 @@ impl TrainPlan {
             dt,
             model,
             learn,
-            data_path: data.to_path_buf(),
+            data_path: data.path().to_path_buf(),
             data: train_data,
             val,
             params,
@@ -94,6 +109,30 @@ impl TrainPlan {
         }
         s.push_str("}}");
         Ok(s)
+    }
+}
+
+/// Training data: a CSV file, or CSV text named `path` in messages (data
+/// built in memory, e.g. from numpy arrays).
+#[derive(Debug, Clone, Copy)]
+pub enum DataSource<'a> {
+    File(&'a Path),
+    Text { path: &'a Path, text: &'a str },
+}
+
+impl DataSource<'_> {
+    /// The file, or the name of the text.
+    pub fn path(&self) -> &Path {
+        match self {
+            DataSource::File(p) | DataSource::Text { path: p, .. } => p,
+        }
+    }
+
+    fn load(&self, model: &Model) -> Result<Dataset, LabError> {
+        Ok(match self {
+            DataSource::File(p) => Dataset::load(p, model)?,
+            DataSource::Text { path, text } => Dataset::parse(text, path, model)?,
+        })
     }
 }
 
@@ -127,6 +166,14 @@ pub struct TrainReport {
     pub params: Vec<ParamReport>,
 }
 
+/// What a training run gives: the trained network, its report, its history.
+#[derive(Debug, Clone)]
+pub struct Trained {
+    pub spec: NetworkSpec,
+    pub report: TrainReport,
+    pub history: Vec<Epoch>,
+}
+
 /// Trains as planned and writes the products into `dir` (created). Calls
 /// `on_epoch` after every epoch (for a progress bar).
 pub fn write_training(
@@ -134,6 +181,13 @@ pub fn write_training(
     dir: &Path,
     on_epoch: impl FnMut(&Epoch),
 ) -> Result<(TrainReport, Vec<Epoch>), LabError> {
+    let t = run_training(plan, on_epoch)?;
+    write_trained(&t, dir)?;
+    Ok((t.report, t.history))
+}
+
+/// Trains as planned, writing nothing; `on_epoch` as in [`write_training`].
+pub fn run_training(plan: &TrainPlan, on_epoch: impl FnMut(&Epoch)) -> Result<Trained, LabError> {
     let engine0 = Engine::build(&plan.spec, plan.dt).map_err(|e| LabError::NetworkInvalid {
         path: plan.net_path.clone(),
         message: e.to_string(),
@@ -198,19 +252,31 @@ pub fn write_training(
             })
             .collect(),
     };
+    Ok(Trained {
+        spec,
+        report,
+        history,
+    })
+}
 
+/// Writes `network.toml`, `history.csv`, `report.json` and `loss.png`/`.svg`
+/// of a training run into `dir` (created), each atomically.
+pub fn write_trained(t: &Trained, dir: &Path) -> Result<(), LabError> {
     std::fs::create_dir_all(dir).map_err(|source| LabError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
     write_atomic(
         &dir.join("network.toml"),
-        spec.to_toml_string().map_err(LabError::Network)?.as_bytes(),
+        t.spec
+            .to_toml_string()
+            .map_err(LabError::Network)?
+            .as_bytes(),
     )?;
-    write_atomic(&dir.join("history.csv"), history_csv(&history).as_bytes())?;
-    write_json_atomic(&dir.join("report.json"), &report)?;
-    loss_figure(&history).render(&dir.join("loss"))?;
-    Ok((report, history))
+    write_atomic(&dir.join("history.csv"), history_csv(&t.history).as_bytes())?;
+    write_json_atomic(&dir.join("report.json"), &t.report)?;
+    loss_figure(&t.history).render(&dir.join("loss"))?;
+    Ok(())
 }
 
 /// `epoch,loss,val_loss,seconds`, losses in shortest round-trip form,

@@ -135,4 +135,36 @@ pub enum LabError {
     /// A training request or its data is refused.
     #[error(transparent)]
     Train(#[from] train::TrainError),
+    /// An option's value refused by the check that follows it (the
+    /// message names the option, its cause says why).
+    #[error("{flag}")]
+    Flag {
+        flag: String,
+        #[source]
+        source: Box<LabError>,
+    },
+    /// Options that cannot go together or a value out of range; the
+    /// message names them.
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// An error and its causes, once each, joined by `: ` (how the `snsgrasp`
+/// command line prints an error, and the text of the Python module's
+/// `ValueError`): a cause whose text the message so far already contains
+/// is not repeated.
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut msg = String::new();
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !msg.contains(&text) {
+            if !msg.is_empty() {
+                msg.push_str(": ");
+            }
+            msg.push_str(&text);
+        }
+        cause = c.source();
+    }
+    msg
 }

@@ -562,6 +562,16 @@ pub fn write_trial(
     spec: &TrialSpec,
     dir: &Path,
 ) -> Result<(TrialSummary, Vec<std::path::PathBuf>), LabError> {
+    let (summary, _, files) = write_trial_recorded(spec, dir)?;
+    Ok((summary, files))
+}
+
+/// [`write_trial`], also returning the recording it wrote (one run for the
+/// files and the caller, e.g. the Python module).
+pub fn write_trial_recorded(
+    spec: &TrialSpec,
+    dir: &Path,
+) -> Result<(TrialSummary, Recording, Vec<std::path::PathBuf>), LabError> {
     spec.validate()?; // before the folder is made
     std::fs::create_dir_all(dir).map_err(|source| LabError::Io {
         path: dir.to_path_buf(),
@@ -596,7 +606,8 @@ pub fn write_trial(
     attempts_figure(spec, &summary).render(&dir.join("attempts"))?;
     let shots = crate::snapshots::transitions(&rec);
     crate::snapshots::write_snapshots(spec, &rec, &shots, &dir.join("snapshots"))?;
-    Ok((summary, TRIAL_FILES.iter().map(|f| dir.join(f)).collect()))
+    let files = TRIAL_FILES.iter().map(|f| dir.join(f)).collect();
+    Ok((summary, rec, files))
 }
 
 /// Writes `step,<header>` and one row per step in the `simulate` format.

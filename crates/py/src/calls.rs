@@ -4,8 +4,8 @@
 //! with the same contexts as the `snsgrasp` command line, so a Python
 //! `ValueError` reads exactly like the CLI's `error:` line.
 //!
-//! This is the only file that names items of `sns`, `grasper`, `pnp` and
-//! `lab`; when their public APIs move, this is what follows them.
+//! This is the only file that names items of `sns`, `grasper`, `pnp`,
+//! `train` and `lab`; when their public APIs move, this is what follows them.
 
 use std::path::{Path, PathBuf};
 
@@ -15,19 +15,9 @@ use serde_json::Value;
 pub use grasper::{Command, Env, Observation, SceneParams};
 pub use sns::{Network, NetworkSpec, NeuronSpec, State, Var};
 
-/// The error and its causes, once each, joined by `: ` (as the CLI prints them).
+/// The error and its causes, once each, as the CLI prints them.
 pub fn chain(e: &anyhow::Error) -> String {
-    let mut msg = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if !msg.contains(&text) {
-            if !msg.is_empty() {
-                msg.push_str(": ");
-            }
-            msg.push_str(&text);
-        }
-    }
-    msg
+    lab::error_chain(e.as_ref())
 }
 
 /// A validated network description and its compiled form.
@@ -235,7 +225,7 @@ pub struct TrialArgs {
 }
 
 /// Runs one trial and records it; with `out`, also writes the files of
-/// `snsgrasp trial --out` (the trial is deterministic: the same run twice).
+/// `snsgrasp trial --out` (from the same run).
 pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
     let variant: pnp::Variant = a.controller.parse()?;
     let mut spec = lab::trial::configure(variant, a.config.as_deref(), &a.set, &[])?;
@@ -248,11 +238,16 @@ pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
     spec.mass_kg = a.mass_kg;
     spec.seed = a.seed;
     spec.noise_m = a.noise_m;
-    if let Some(dir) = out {
-        lab::trial::write_trial(&spec, dir)?;
-    }
-    let (summary, rec) = lab::trial::run(&spec, true)?;
-    let rec = rec.unwrap_or_default();
+    let (summary, rec) = match out {
+        Some(dir) => {
+            let (summary, rec, _) = lab::trial::write_trial_recorded(&spec, dir)?;
+            (summary, rec)
+        }
+        None => {
+            let (summary, rec) = lab::trial::run(&spec, true)?;
+            (summary, rec.unwrap_or_default())
+        }
+    };
     let mut trace: Vec<(String, Column)> = Vec::new();
     for (r, row) in rec.trace.iter().enumerate() {
         let Ok(Value::Object(m)) = serde_json::to_value(row) else {
@@ -289,52 +284,14 @@ pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
     })
 }
 
-/// Arguments of an experiment, as `snsgrasp experiment` takes them.
-#[derive(Default)]
-pub struct ExperimentArgs {
-    pub config: Option<PathBuf>,
-    pub controllers: Option<String>,
-    pub reps: Option<u32>,
-    pub objects: Option<u32>,
-    pub seed: Option<u64>,
-    pub noise: Option<f64>,
-    pub threads: Option<usize>,
-    pub set: Vec<String>,
-    pub shard: Option<String>,
-}
+pub use lab::experiment::ExperimentOptions;
 
 /// Runs the Fig. 5 / Table 1 protocol into `out` (the CLI's files, resumable
-/// there); returns per line (label, trials, successes) and the totals.
-pub fn experiment(a: &ExperimentArgs, out: &Path) -> Result<(LineCounts, usize, usize)> {
-    use lab::experiment::{self, ExperimentConfig, RunOptions, Shard, Sweep};
-    let mut cfg = match &a.config {
-        Some(p) => ExperimentConfig::from_toml_file(p)?,
-        None => ExperimentConfig::default(),
-    };
-    if let Some(c) = &a.controllers {
-        let names: Vec<&str> = c.split(',').collect();
-        cfg.controllers = experiment::parse_controllers(&names)?;
-    }
-    cfg.reps = a.reps.unwrap_or(cfg.reps);
-    cfg.objects = a.objects.unwrap_or(cfg.objects);
-    cfg.seed = a.seed.unwrap_or(cfg.seed);
-    cfg.noise_m = a.noise.unwrap_or(cfg.noise_m);
-    for s in &a.set {
-        let sweep: Sweep = s.parse()?;
-        if let [v] = sweep.values[..] {
-            experiment::set_param(&mut cfg.params, &sweep.name, v)
-                .with_context(|| format!("--set {s}"))?;
-        } else {
-            cfg.sweeps.push(sweep);
-        }
-    }
-    cfg.shard = a.shard.as_deref().map(str::parse::<Shard>).transpose()?;
-    cfg.validate()?;
-    if let Some(t) = a.threads {
-        if t > 1024 {
-            bail!("--threads = {t} must be at most 1024 (0 = all cores)");
-        }
-    }
+/// there); returns per line (label, trials, successes) and the trials run
+/// now and resumed.
+pub fn experiment(a: &ExperimentOptions, out: &Path) -> Result<(LineCounts, usize, usize)> {
+    use lab::experiment::{self, RunOptions};
+    let cfg = a.resolve()?;
     let report = experiment::run(
         &cfg,
         out,
@@ -357,4 +314,140 @@ pub fn experiment(a: &ExperimentArgs, out: &Path) -> Result<(LineCounts, usize, 
 pub fn random_network(neurons: usize, density: f64, seed: u64) -> Result<Compiled> {
     let spec = sns::bench::random_spec(neurons, density, seed)?;
     compile(spec, Some(1.0 / 240.0), "random network")
+}
+
+/// The network of a training run: a file (as the CLI takes it) or a
+/// description built in Python (named `<network>` in messages).
+pub enum TrainNet {
+    File(PathBuf),
+    Spec(NetworkSpec),
+}
+
+/// Training data: a CSV file, or CSV text (from numpy arrays) named `path`.
+pub struct TrainData {
+    pub path: PathBuf,
+    pub text: Option<String>,
+}
+
+impl TrainData {
+    fn source(&self) -> lab::fit::DataSource<'_> {
+        match &self.text {
+            Some(text) => lab::fit::DataSource::Text {
+                path: &self.path,
+                text,
+            },
+            None => lab::fit::DataSource::File(&self.path),
+        }
+    }
+}
+
+/// The hyper-parameters of `snsgrasp train` (`--epochs` ... `--seed`).
+pub struct FitArgs {
+    pub epochs: usize,
+    pub batch: usize,
+    pub lr: f64,
+    pub optimizer: String,
+    pub lr_decay: f64,
+    pub clip_grad: Option<f64>,
+    pub seed: u64,
+}
+
+impl FitArgs {
+    fn params(&self) -> Result<train::FitParams> {
+        let optimizer = match self.optimizer.as_str() {
+            "adam" => train::OptimizerKind::Adam,
+            "nadam" => train::OptimizerKind::NAdam,
+            o => bail!("--optimizer = {o:?} is not an optimizer (choose adam or nadam)"),
+        };
+        Ok(train::FitParams {
+            epochs: self.epochs,
+            batch: self.batch,
+            lr: self.lr,
+            optimizer,
+            lr_decay: self.lr_decay,
+            clip_grad: self.clip_grad,
+            seed: self.seed,
+        })
+    }
+}
+
+/// The plan of `snsgrasp gradient` / `train` (`lab::fit::TrainPlan`).
+fn train_plan(
+    net: TrainNet,
+    data: &TrainData,
+    val: Option<&TrainData>,
+    learn: &str,
+    params: train::FitParams,
+) -> Result<lab::fit::TrainPlan> {
+    params.validate()?; // before any file, as TrainPlan::new
+    let (label, spec) = match net {
+        TrainNet::File(p) => {
+            let spec = NetworkSpec::load(&p)?;
+            (p, spec)
+        }
+        TrainNet::Spec(s) => (PathBuf::from("<network>"), s),
+    };
+    let val = val.map(TrainData::source);
+    Ok(lab::fit::TrainPlan::from_parts(
+        &label,
+        spec,
+        data.source(),
+        val,
+        learn,
+        params,
+    )?)
+}
+
+/// `snsgrasp gradient NET --data D --learn IDS`: its JSON line.
+pub fn gradient(net: TrainNet, data: &TrainData, learn: &str) -> Result<String> {
+    let plan = train_plan(net, data, None, learn, train::FitParams::default())?;
+    Ok(plan.gradient_json()?)
+}
+
+/// One epoch of a training history.
+pub struct EpochRow {
+    pub epoch: usize,
+    pub loss: f64,
+    pub val_loss: Option<f64>,
+    pub seconds: f64,
+    pub lr: f64,
+}
+
+/// What `snsgrasp.train` returns: the trained network, `report.json`, the history.
+pub struct TrainOut {
+    pub net: Compiled,
+    pub report: String,
+    pub history: Vec<EpochRow>,
+}
+
+/// `snsgrasp train`: trains; with `out`, writes the CLI's files there.
+pub fn train(
+    net: TrainNet,
+    data: &TrainData,
+    val: Option<&TrainData>,
+    learn: &str,
+    fit: &FitArgs,
+    out: Option<&Path>,
+) -> Result<TrainOut> {
+    let plan = train_plan(net, data, val, learn, fit.params()?)?;
+    let t = lab::fit::run_training(&plan, |_| {})?;
+    if let Some(dir) = out {
+        lab::fit::write_trained(&t, dir)?;
+    }
+    let label = plan.net_path.display().to_string();
+    Ok(TrainOut {
+        net: compile(t.spec, Some(plan.dt), &format!("trained {label}"))?,
+        report: serde_json::to_string(&t.report)?,
+        history: t
+            .history
+            .iter()
+            .map(|e| EpochRow {
+                epoch: e.epoch,
+                loss: e.loss,
+                val_loss: e.val_loss,
+                seconds: e.seconds,
+                lr: e.lr,
+            })
+            .collect(),
+    })
 }

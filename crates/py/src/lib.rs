@@ -541,7 +541,7 @@ fn trial<'py>(
 /// successes)], trials run now, trials resumed).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, set = Vec::new(), shard = None))]
+#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, set = Vec::new(), scene_set = Vec::new(), shard = None, network = Vec::new()))]
 fn experiment(
     py: Python<'_>,
     out: PathBuf,
@@ -553,9 +553,11 @@ fn experiment(
     noise: Option<f64>,
     threads: Option<usize>,
     set: Vec<String>,
+    scene_set: Vec<String>,
     shard: Option<String>,
+    network: Vec<String>,
 ) -> PyResult<(calls::LineCounts, usize, usize)> {
-    let args = calls::ExperimentArgs {
+    let args = calls::ExperimentOptions {
         config,
         controllers,
         reps,
@@ -564,9 +566,90 @@ fn experiment(
         noise,
         threads,
         set,
+        scene_set,
         shard,
+        network,
     };
     py.detach(|| calls::experiment(&args, &out)).py()
+}
+
+/// A training network argument: a `Network` (its description) or a path.
+fn train_net(net: &Bound<'_, PyAny>) -> PyResult<calls::TrainNet> {
+    if let Ok(n) = net.cast::<Network>() {
+        return Ok(calls::TrainNet::Spec(n.borrow().spec.clone()));
+    }
+    Ok(calls::TrainNet::File(fspath(net)?))
+}
+
+/// Training data: `path` is the CSV file, or with `text` the name of that CSV text.
+fn train_data(path: PathBuf, text: Option<String>) -> calls::TrainData {
+    calls::TrainData { path, text }
+}
+
+/// `snsgrasp gradient`: the JSON line it prints.
+#[pyfunction]
+#[pyo3(signature = (net, data, learn, data_text = None))]
+fn gradient(
+    py: Python<'_>,
+    net: &Bound<'_, PyAny>,
+    data: PathBuf,
+    learn: &str,
+    data_text: Option<String>,
+) -> PyResult<String> {
+    let net = train_net(net)?;
+    let data = train_data(data, data_text);
+    py.detach(|| calls::gradient(net, &data, learn)).py()
+}
+
+/// `snsgrasp train`: (trained network, report JSON, history columns).
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(name = "train", signature = (net, data, learn, epochs, batch, lr, optimizer = "adam".to_string(), lr_decay = 1.0, clip_grad = None, seed = 0, val = None, out = None, data_text = None, val_text = None))]
+fn train_net_py<'py>(
+    py: Python<'py>,
+    net: &Bound<'py, PyAny>,
+    data: PathBuf,
+    learn: &str,
+    epochs: usize,
+    batch: usize,
+    lr: f64,
+    optimizer: String,
+    lr_decay: f64,
+    clip_grad: Option<f64>,
+    seed: u64,
+    val: Option<PathBuf>,
+    out: Option<PathBuf>,
+    data_text: Option<String>,
+    val_text: Option<String>,
+) -> PyResult<(Network, String, Bound<'py, PyDict>)> {
+    let net = train_net(net)?;
+    let data = train_data(data, data_text);
+    let val = val.map(|v| train_data(v, val_text));
+    let fit = calls::FitArgs {
+        epochs,
+        batch,
+        lr,
+        optimizer,
+        lr_decay,
+        clip_grad,
+        seed,
+    };
+    let r = py
+        .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
+        .py()?;
+    let h = PyDict::new(py);
+    let col =
+        |f: &dyn Fn(&calls::EpochRow) -> f64| -> Vec<f64> { r.history.iter().map(f).collect() };
+    let epoch: Vec<i64> = r.history.iter().map(|e| e.epoch as i64).collect();
+    h.set_item("epoch", PyArray1::from_vec(py, epoch))?;
+    h.set_item("loss", PyArray1::from_vec(py, col(&|e| e.loss)))?;
+    h.set_item(
+        "val_loss",
+        PyArray1::from_vec(py, col(&|e| e.val_loss.unwrap_or(f64::NAN))),
+    )?;
+    h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
+    h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
+    Ok((Network::wrap(r.net), r.report, h))
 }
 
 /// The exact controller network a trial runs.
@@ -646,6 +729,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_function(wrap_pyfunction!(trial, m)?)?;
     m.add_function(wrap_pyfunction!(experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(gradient, m)?)?;
+    m.add_function(wrap_pyfunction!(train_net_py, m)?)?;
     m.add_function(wrap_pyfunction!(controller_network, m)?)?;
     m.add_function(wrap_pyfunction!(random_network, m)?)?;
     m.add_function(wrap_pyfunction!(success_rule, m)?)?;

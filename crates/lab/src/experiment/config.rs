@@ -493,3 +493,85 @@ pub fn parse_single(s: &str, flag: &str) -> Result<(String, f64), LabError> {
 pub fn set_param(params: &mut ControllerParams, name: &str, value: f64) -> Result<(), LabError> {
     params.set(name, value).map_err(LabError::Pnp)
 }
+
+/// The options of `snsgrasp experiment` (and `snsgrasp.experiment` in
+/// Python): each one given overrides the config file's value.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ExperimentOptions {
+    /// `--config`: the TOML file over the defaults.
+    pub config: Option<std::path::PathBuf>,
+    /// `--controllers`, comma-separated.
+    pub controllers: Option<String>,
+    pub reps: Option<u32>,
+    pub objects: Option<u32>,
+    pub seed: Option<u64>,
+    /// `--noise` (m).
+    pub noise: Option<f64>,
+    /// `--threads` (0 = all cores); not part of the configuration.
+    pub threads: Option<usize>,
+    /// `--set NAME=VALUE` (one value sets, several sweep).
+    pub set: Vec<String>,
+    /// `--scene-set NAME=VALUE`.
+    pub scene_set: Vec<String>,
+    /// `--shard I/N`.
+    pub shard: Option<String>,
+    /// `--network VARIANT=FILE`.
+    pub network: Vec<String>,
+}
+
+/// Most worker threads an experiment takes.
+pub const MAX_THREADS: usize = 1024;
+
+impl ExperimentOptions {
+    /// The validated configuration: the config file (or the defaults) with
+    /// every given option applied, in the order above; also refuses a
+    /// `threads` above [`MAX_THREADS`].
+    pub fn resolve(&self) -> Result<ExperimentConfig, LabError> {
+        let mut cfg = match &self.config {
+            Some(p) => ExperimentConfig::from_toml_file(p)?,
+            None => ExperimentConfig::default(),
+        };
+        if let Some(c) = &self.controllers {
+            let names: Vec<&str> = c.split(',').collect();
+            cfg.controllers = parse_controllers(&names)?;
+        }
+        cfg.reps = self.reps.unwrap_or(cfg.reps);
+        cfg.objects = self.objects.unwrap_or(cfg.objects);
+        cfg.seed = self.seed.unwrap_or(cfg.seed);
+        cfg.noise_m = self.noise.unwrap_or(cfg.noise_m);
+        for s in &self.set {
+            let sweep: Sweep = s.parse()?;
+            if let [v] = sweep.values[..] {
+                set_param(&mut cfg.params, &sweep.name, v).map_err(|e| LabError::Flag {
+                    flag: format!("--set {s}"),
+                    source: Box::new(e),
+                })?;
+            } else {
+                cfg.sweeps.push(sweep);
+            }
+        }
+        for s in &self.scene_set {
+            let (name, value) = parse_single(s, "--scene-set")?;
+            crate::params::set_scene(&mut cfg.scene, &name, value)?;
+        }
+        cfg.shard = self.shard.as_deref().map(str::parse::<Shard>).transpose()?;
+        for arg in &self.network {
+            let file = NetworkFile::from_arg(arg)?;
+            if cfg.networks.iter().any(|n| n.variant == file.variant) {
+                return Err(LabError::Usage(format!(
+                    "--network {arg}: a second network for the same controller"
+                )));
+            }
+            cfg.networks.push(file);
+        }
+        cfg.validate()?;
+        if let Some(t) = self.threads {
+            if t > MAX_THREADS {
+                return Err(LabError::Usage(format!(
+                    "--threads = {t} must be at most {MAX_THREADS} (0 = all cores)"
+                )));
+            }
+        }
+        Ok(cfg)
+    }
+}
