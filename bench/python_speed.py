@@ -13,7 +13,9 @@ Prints one JSON object:
 - simulate: `Network.simulate` of 100,000 steps of the 60-neuron random
   network (density 0.1, seed 1; recording y every step) against
   `snsgrasp bench sns --neurons 60 --steps 100000`, which does not record
-  (simulate_norecord: the same call with record=(), which records nothing);
+  (simulate_norecord: the same call with record=(), which records nothing;
+  simulate_first: the first call of a fresh process, whose 48 MB recording
+  is new memory, not a buffer reused from an earlier call);
 - env_step: `GraspEnv.step` against the Rust `Env::step` (timed in Rust) with
   the same fixed command.
 """
@@ -69,6 +71,26 @@ def simulate(exe):
     return (py, rust), (bare, rust)
 
 
+FIRST = """
+import time, numpy as np, snsgrasp
+net = snsgrasp.random_network(60, 0.1, 1)
+x = np.tile((np.arange(len(net.input_names)) % 5) * 0.2, (100_000, 1))
+t0 = time.perf_counter()
+y = net.simulate(x)
+print(time.perf_counter() - t0)
+"""
+
+
+def simulate_first(exe):
+    out = subprocess.run([sys.executable, "-c", FIRST], capture_output=True, text=True, check=True)
+    py = float(out.stdout)
+    out = subprocess.run(
+        [exe, "bench", "sns", "--neurons", "60", "--density", "0.1", "--steps", "100000", "--seed", "1"],
+        capture_output=True, text=True, check=True,
+    )
+    return py, json.loads(out.stdout)["seconds"]
+
+
 def env_step(n):
     env = snsgrasp.GraspEnv(mass_kg=0.5)
     env.reset(seed=0)
@@ -88,12 +110,13 @@ def main():
     ap.add_argument("--env-steps", type=int, default=2000)
     ap.add_argument("--cli", default=os.environ.get("SNSGRASP_BIN", str(REPO / "target/release/snsgrasp")))
     a = ap.parse_args()
-    rows = {"sim_step": [], "simulate": [], "simulate_norecord": [], "env_step": []}
+    rows = {"sim_step": [], "simulate": [], "simulate_norecord": [], "simulate_first": [], "env_step": []}
     for r in range(a.rounds):
         rows["sim_step"].append(sim_step(a.calls))
         rec, bare = simulate(a.cli)
         rows["simulate"].append(rec)
         rows["simulate_norecord"].append(bare)
+        rows["simulate_first"].append(simulate_first(a.cli))
         rows["env_step"].append(env_step(a.env_steps))
         print(f"round {r + 1}/{a.rounds}", file=sys.stderr)
     res = {}

@@ -137,6 +137,26 @@ def test_batch_and_simulator_equal_single_runs(files):
     assert np.array_equal(sim.step(list(x[0])), yb[0, 0])
 
 
+def test_recording_buffers_are_reused_only_once_freed():
+    # 12,000 steps of 60 neurons: 5.8 MB per variable, above the reuse floor.
+    net = snsgrasp.random_network(60, 0.1, 1)
+    x = np.tile((np.arange(len(net.input_names)) % 5) * 0.2, (12_000, 1))
+    first = net.simulate(x)
+    want = first.copy()
+    view = first[::2]  # a view keeps the buffer alive after `first` goes
+    del first
+    held = net.simulate(x, record=("y", "h"))  # must not get the viewed buffer
+    assert held["y"].ctypes.data != view.ctypes.data
+    held["y"][:] = -1.0  # writing one array changes no other
+    assert np.array_equal(view, want[::2])
+    freed = {held["y"].ctypes.data, held["h"].ctypes.data, view.ctypes.data}
+    del held, view
+    again = net.simulate(x)
+    assert again.ctypes.data in freed  # a freed buffer is reused ...
+    assert np.array_equal(again, want)  # ... and holds only the new run
+    assert again.flags.writeable and again.flags.c_contiguous
+
+
 def test_builder_mirrors_the_file_and_round_trips(files):
     net_path, _, x = files
     b = (

@@ -74,7 +74,7 @@ pub fn simulate(
     let zeros = vec![0.0; nin];
     let mut out: Vec<Vec<f64>> = vars
         .iter()
-        .map(|_| Vec::with_capacity(batch * steps * n))
+        .map(|_| crate::rows::take(batch * steps * n))
         .collect();
     for b in 0..batch {
         let mut s = net.state();
@@ -124,39 +124,77 @@ pub fn new_env(p: SceneParams) -> Result<Env> {
     Ok(Env::new(p)?)
 }
 
-/// Values by name, in order.
-pub type Named<T> = Vec<(String, T)>;
-
 /// Per experiment line: label, trials, successes.
 pub type LineCounts = Vec<(String, usize, usize)>;
 
-/// The numeric fields of an observation flattened in field order (arrays
-/// as `name[i]`), and its flags (boolean fields).
-pub fn flatten_observation(obs: &Observation) -> (Named<f64>, Named<bool>) {
-    let mut nums = Vec::new();
-    let mut flags = Vec::new();
-    if let Ok(Value::Object(m)) = serde_json::to_value(obs) {
-        for (k, v) in m {
-            match v {
-                Value::Number(x) => nums.push((k, x.as_f64().unwrap_or(f64::NAN))),
-                Value::Bool(b) => flags.push((k, b)),
-                Value::Array(a) => {
-                    for (i, x) in a.iter().enumerate() {
-                        nums.push((format!("{k}[{i}]"), x.as_f64().unwrap_or(f64::NAN)));
-                    }
-                }
-                _ => {}
-            }
-        }
-    }
+/// Visits the fields of an observation in declaration order: every
+/// numeric one as a slice (a scalar is one value), every boolean as a flag.
+/// The destructuring names every field, so a field added to `Observation`
+/// does not compile here until it is placed.
+fn visit_observation(
+    obs: &Observation,
+    mut num: impl FnMut(&'static str, &[f64]),
+    mut flag: impl FnMut(&'static str, bool),
+) {
+    let Observation {
+        time_s,
+        gantry_m,
+        sensed_gantry_m,
+        jaw_contact_forces_n,
+        sensed_jaw_forces_n,
+        jaw_positions_m,
+        object_position_m,
+        object_rotation,
+        floor_push_n,
+        z_stalled,
+        diverged,
+    } = obs;
+    num("time_s", std::slice::from_ref(time_s));
+    num("gantry_m", gantry_m);
+    num("sensed_gantry_m", sensed_gantry_m);
+    num("jaw_contact_forces_n", jaw_contact_forces_n);
+    num("sensed_jaw_forces_n", sensed_jaw_forces_n);
+    num("jaw_positions_m", jaw_positions_m);
+    num("object_position_m", object_position_m);
+    num("object_rotation", object_rotation);
+    num("floor_push_n", std::slice::from_ref(floor_push_n));
+    flag("z_stalled", *z_stalled);
+    flag("diverged", *diverged);
+}
+
+/// The observation's numbers in field order (the vector of
+/// [`observation_names`]) and its flags.
+pub fn flatten_observation(obs: &Observation) -> (Vec<f64>, [(&'static str, bool); 2]) {
+    let mut nums = Vec::with_capacity(32);
+    let mut flags = [("", false); 2];
+    let mut k = 0;
+    visit_observation(
+        obs,
+        |_, v| nums.extend_from_slice(v),
+        |name, b| {
+            flags[k] = (name, b);
+            k += 1;
+        },
+    );
     (nums, flags)
 }
 
-/// Names of the entries of [`flatten_observation`]'s vector.
+/// Names of the entries of [`flatten_observation`]'s vector (arrays as `name[i]`).
 pub fn observation_names() -> Result<Vec<String>> {
-    let mut env = Env::new(SceneParams::default())?;
-    let (nums, _) = flatten_observation(&env.reset(0));
-    Ok(nums.into_iter().map(|(k, _)| k).collect())
+    let obs = Env::new(SceneParams::default())?.reset(0);
+    let mut names = Vec::new();
+    visit_observation(
+        &obs,
+        |name, v| {
+            if v.len() == 1 {
+                names.push(name.to_string());
+            } else {
+                names.extend((0..v.len()).map(|i| format!("{name}[{i}]")));
+            }
+        },
+        |_, _| {},
+    );
+    Ok(names)
 }
 
 /// Constants of the success test of a trial (lab::trial), for a per-step reward.

@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
 mod calls;
+mod rows;
 
 fn value_error(e: anyhow::Error) -> PyErr {
     PyValueError::new_err(calls::chain(&e))
@@ -195,7 +196,7 @@ impl Network {
         };
         let arrays = out
             .into_iter()
-            .map(|v| PyArray1::from_vec(py, v).reshape(shape.clone()))
+            .map(|v| Recording::array(py, v, &shape))
             .collect::<PyResult<Vec<Bound<'py, PyArrayDyn<f64>>>>>()?;
         if single {
             return Ok(arrays.into_iter().next().expect("one variable").into_any());
@@ -214,6 +215,37 @@ impl Network {
             net: Arc::clone(&self.net),
             x: vec![0.0; self.net.input_names().len()],
         }
+    }
+}
+
+/// The memory of one recorded variable of `Network.simulate`: the base
+/// object of its array, which hands the buffer back for reuse when Python
+/// frees it (see `rows`).
+#[pyclass(module = "snsgrasp._core", frozen)]
+struct Recording {
+    data: Vec<f64>,
+}
+
+impl Recording {
+    /// `data` as a numpy array of `shape` (row-major), without a copy.
+    fn array<'py>(
+        py: Python<'py>,
+        data: Vec<f64>,
+        shape: &[usize],
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let owner = Bound::new(py, Recording { data })?;
+        let view = numpy::ndarray::ArrayViewD::from_shape(shape, &owner.get().data[..])
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        // SAFETY: `owner` becomes the array's base object, so it outlives
+        // the array and every view of it; `data` is never touched again
+        // until `owner` is dropped (it is frozen: no method changes it).
+        Ok(unsafe { PyArrayDyn::borrow_from_array(&view, owner.clone().into_any()) })
+    }
+}
+
+impl Drop for Recording {
+    fn drop(&mut self) {
+        rows::give(std::mem::take(&mut self.data));
     }
 }
 
@@ -422,8 +454,7 @@ fn observation<'py>(
     py: Python<'py>,
     obs: &calls::Observation,
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-    let (nums, flags) = calls::flatten_observation(obs);
-    let v: Vec<f64> = nums.into_iter().map(|(_, v)| v).collect();
+    let (v, flags) = calls::flatten_observation(obs);
     let d = PyDict::new(py);
     for (k, b) in flags {
         d.set_item(k, b)?;
