@@ -87,3 +87,25 @@ def test_experiment_rows_and_files(tmp_path):
     assert df["mass_kg"].between(0.05, 1.0).all()
     with pytest.raises(ValueError, match="unknown controller"):
         snsgrasp.experiment(controllers="nobody", reps=1, objects=1)
+
+
+def test_experiment_options_raise_the_cli_message(cli, tmp_path):
+    # One reader of the options (lab's ExperimentOptions) for both: the same refusals.
+    net = tmp_path / "net.toml"
+    net.write_text('dt = 0.01\n[[neuron]]\nname = "a"\ntau = 0.1\n')
+    cases = [
+        (["--scene-set", "bogus=1.0"], dict(scene={"bogus": 1.0})),
+        (["--scene-set", "object_friction=-1.0"], dict(scene={"object_friction": -1.0})),
+        (["--set", "k=-5.0"], dict(params={"k": -5.0})),
+        (["--threads", "2000"], dict(threads=2000)),
+        (["--shard", "3/2"], dict(shard=(3, 2))),
+        (["--network", f"modulated={net}"], dict(networks={"modulated": net})),
+        (["--network", f"modulated={tmp_path / 'none.toml'}"], dict(networks={"modulated": tmp_path / "none.toml"})),
+    ]
+    for args, kwargs in cases:
+        code, _, err = cli("experiment", "--reps", "1", "--objects", "1", *args, "--out", tmp_path / "cli")
+        assert code == 2, err
+        with pytest.raises(ValueError) as e:
+            snsgrasp.experiment(tmp_path / "py", reps=1, objects=1, **kwargs)
+        assert str(e.value) == cli_error(err)
+    assert not (tmp_path / "py").exists()
