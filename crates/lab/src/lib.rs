@@ -168,3 +168,27 @@ pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
     }
     msg
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_chain_joins_causes_once_each() {
+        let inner = LabError::Usage("k = -5 is out of range".into());
+        let e = LabError::Flag {
+            flag: "--set k=-5".into(),
+            source: Box::new(inner),
+        };
+        assert_eq!(error_chain(&e), "--set k=-5: k = -5 is out of range");
+        // A cause its parent already quotes is not repeated.
+        let e = LabError::Interrupted {
+            source: Box::new(LabError::Usage("disk full".into())),
+            journal: "j.csv".into(),
+            done: 3,
+        };
+        let text = error_chain(&e);
+        assert_eq!(text.matches("disk full").count(), 1, "{text}");
+        assert_eq!(text, e.to_string());
+    }
+}

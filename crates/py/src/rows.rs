@@ -2,8 +2,9 @@
 //!
 //! A long recording is fresh memory from the kernel (100,000 steps of 60
 //! neurons are 48 MB), and on first touch every page is faulted in and
-//! zeroed: measured here that cost 0.8x the stepping itself, while writing
-//! into memory already mapped cost 0.2x. So the buffer of a recording whose
+//! zeroed: measured here (100,000 steps of the 60-neuron network) that
+//! cost 0.9x the stepping itself, while writing into memory already mapped
+//! cost 0.3x. So the buffer of a recording whose
 //! arrays Python has freed is kept (up to [`POOL_BYTES`] in all) and handed
 //! to the next `simulate` that fits in it; a new buffer of at least
 //! [`HUGE_MIN_BYTES`] asks the kernel for 2 MiB pages (fewer faults), a hint
