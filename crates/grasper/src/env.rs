@@ -1,7 +1,8 @@
 //! The grasper scene in Rapier and the environment that steps it.
 //!
 //! Construction (see the crate docs for why): a kinematic gantry body carries
-//! three dynamic jaw bodies on impulse prismatic joints. Each jaw's
+//! three dynamic, rotation-locked jaw bodies on impulse joints that lock the
+//! two linear axes across the jaw's travel. Each jaw's
 //! force-based position servo *is* the soft pad: its target is the jaw
 //! carrier position (rate-limited closure), its stiffness is re-set every
 //! step to the secant stiffness of the soft-jaw law at the current
@@ -183,9 +184,12 @@ fn add_jaw(
     let [pw, ph, pt] = p.pad_size_m.map(|v| v as f32);
     // The body keeps the gantry's orientation (so both joint frames agree);
     // only the collider is turned to face the axis.
+    // Rotations locked on the body itself (infinite angular inertia), so the
+    // joint needs only the two linear locks: see the crate docs.
     let (jaw, collider) = world.insert(
         RigidBodyBuilder::dynamic()
             .translation(home + rc * r)
+            .lock_rotations()
             .can_sleep(false),
         ColliderBuilder::cuboid(0.5 * pt, 0.5 * pw, 0.5 * ph)
             .rotation(Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32))
@@ -200,13 +204,18 @@ fn add_jaw(
     );
     let k0 = soft_jaw_secant_stiffness_n_m(p.pressure_psi, 0.0);
     // Free axis (LinX of the joint frame) points inward: coordinate = jaw travel.
-    let joint = PrismaticJointBuilder::new(-r)
+    // A prismatic joint without its three angular locks (the body's locked
+    // rotations stand in for them).
+    let free = JointAxis::LinX;
+    let joint = GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::LIN_Z)
+        .local_axis1(-r)
+        .local_axis2(-r)
         .local_anchor1(rc * r)
         .local_anchor2(Vec3::ZERO)
-        .limits([0.0, p.jaw_travel_m as f32])
-        .motor_model(MotorModel::ForceBased)
-        .motor_position(0.0, k0 as f32, servo_damping(p, k0) as f32)
-        .motor_max_force(p.jaw_max_force_n as f32)
+        .limits(free, [0.0, p.jaw_travel_m as f32])
+        .motor_model(free, MotorModel::ForceBased)
+        .motor_position(free, 0.0, k0 as f32, servo_damping(p, k0) as f32)
+        .motor_max_force(free, p.jaw_max_force_n as f32)
         .contacts_enabled(false);
     let handle = world.insert_impulse_joint(gantry, jaw, joint);
     (jaw, collider, handle)

@@ -9,11 +9,34 @@
 //!
 //! # Construction
 //! A kinematic gantry body, rate-limited per axis, carries three dynamic jaw
-//! bodies on impulse prismatic joints. The soft pad is the jaw's own
-//! force-based position servo: target = carrier position, stiffness =
-//! secant stiffness of the soft-jaw law [`soft_jaw_force_n`] at the current
-//! compression (re-set every step), force capped at `jaw_max_force_n`.
-//! Contacts are stiff (300 Hz) with recycling off.
+//! bodies on impulse joints that leave only the radial (jaw travel) axis
+//! free. The soft pad is the jaw's own force-based position servo: target =
+//! carrier position, stiffness = secant stiffness of the soft-jaw law
+//! [`soft_jaw_force_n`] at the current compression (re-set every step),
+//! force capped at `jaw_max_force_n`. Contacts are stiff (300 Hz) with
+//! recycling off.
+//!
+//! # Speed (issue 14)
+//! A trial is bound by the physics, and the physics was bound by the jaw
+//! joints: a profile of the scripted trial had Rapier's joint constraints at
+//! about half the time, most of it in the three angular locks of each
+//! prismatic joint (`lock_angular`, quaternion error terms, constraint
+//! finalisation, once per substep). The jaw bodies therefore lock their own
+//! rotations (`RigidBodyBuilder::lock_rotations`: infinite angular inertia,
+//! no constraint rows at all), and each joint keeps only its two linear
+//! locks plus the limit and the motor on the travel axis. Since the gantry is
+//! kinematic and never turns, this is the same constraint as the prismatic
+//! joint; it cut the scripted trial about 3.3x (`snsgrasp bench grasper
+//! --trials 5`, three interleaved rounds against the old build: medians
+//! 128-171 ms before, 38-55 ms after). Every physics test holds unchanged;
+//! the golden digest was re-recorded (different floats).
+//!
+//! Measured and not kept: fewer solver substeps (`solver_iterations` 1 or 2
+//! instead of 4: faster again, but the stalled vertical axis then oscillates
+//! between 0 and 2x its force limit, failing the stall test). Already in
+//! place before: one cuboid collider per pad, none on the gantry, and
+//! collision groups so the pads test only against the box (never each
+//! other or the floor).
 //!
 //! # Friction
 //! Every collider uses `CoefficientCombineRule::Multiply`: jaw-box friction

@@ -589,6 +589,11 @@ fn a_diverged_scene_is_reported_as_diverged() {
 /// To re-record deliberately: check that the physics tests above still
 /// pass, run `cargo test --release -p grasper --test grasper golden -- --nocapture`,
 /// and paste the printed digest here, saying why in the commit message.
+///
+/// Re-recorded (issue 14) when the jaws' rotations moved from the joint's
+/// three angular locks to the jaw bodies' locked rotations: the same
+/// constraint in exact arithmetic (the gantry never turns), a different
+/// float trajectory (every physics test above passes unchanged).
 #[test]
 fn golden_digest_of_a_fixed_scripted_scene() {
     let observations = record_with(0.0, 0);
@@ -596,7 +601,7 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0x160d_762a_f72d_4b33,
+        d, 0x9c62_a69b_f34e_ff25,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }
