@@ -85,10 +85,25 @@ struct Scene {
 }
 
 /// Stiffness (N/m) the stalled vertical axis assumes for the pads, box and
-/// floor in series when it yields to bring the push back to its limit. Set
-/// above the stiff contacts' real stiffness (about 2e5 N/m), so the yield
-/// never overshoots: the push settles at the limit within a few steps.
-const STALL_STIFFNESS_N_M: f64 = 1.0e7;
+/// floor in series when it yields to bring the push back to its limit
+/// (`solver_iterations` = Rapier substeps per step). It must sit above the
+/// chain's stiffness as the solver resolves it, else the yield overshoots
+/// and the axis hunts between losing the box and hitting it again, and not
+/// so far above that the first impact's overshoot bleeds off too slowly.
+/// That stiffness rises with the substep count. Measured (push within
+/// 1.5 N of the limit over the last second of the stall test's motion, boxes
+/// 0.05, 0.3, 0.5 and 1 kg at 1.5, 2.5 and 3.5 psi): with 2 substeps 1.5e5
+/// holds for all of them (2e5 hunts with 1 kg; the test's 0.5 kg box alone
+/// holds from 1e5 to 3e5); with 1 substep 1.5e5 holds except at 0.05 kg;
+/// with 3 or 4 substeps 1e7 (the value used before the default became 2)
+/// holds except at 0.05 kg, and at 1 kg with 3.
+fn stall_stiffness_n_m(solver_iterations: usize) -> f64 {
+    if solver_iterations <= 2 {
+        1.5e5
+    } else {
+        1.0e7
+    }
+}
 
 /// Collision groups: jaws touch only the object; object and floor touch everything.
 const JAW_GROUP: Group = Group::GROUP_1;
@@ -356,7 +371,8 @@ impl Env {
                     (self.z_stalled || self.floor_push_n > limit) && self.touching && err <= 0.0;
                 if self.z_stalled {
                     // Up (positive) while the push exceeds the limit, down below it.
-                    let give = (self.floor_push_n - limit) / STALL_STIFFNESS_N_M;
+                    let give =
+                        (self.floor_push_n - limit) / stall_stiffness_n_m(p.solver_iterations);
                     mv = give.clamp(-max_move, max_move).max(err);
                 }
             }

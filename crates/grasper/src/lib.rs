@@ -31,12 +31,35 @@
 //! 128-171 ms before, 38-55 ms after). Every physics test holds unchanged;
 //! the golden digest was re-recorded (different floats).
 //!
-//! Measured and not kept: fewer solver substeps (`solver_iterations` 1 or 2
-//! instead of 4: faster again, but the stalled vertical axis then oscillates
-//! between 0 and 2x its force limit, failing the stall test). Already in
-//! place before: one cuboid collider per pad, none on the gantry, and
-//! collision groups so the pads test only against the box (never each
-//! other or the floor).
+//! Second, the solver runs 2 substeps per 1/240 s step instead of 4
+//! (`SceneParams::solver_iterations`): every physics test holds, and the
+//! default experiment's CPU time fell from 60 s to 38 s (1,980 trials,
+//! `/usr/bin/time`, same window). What it costs: the stalled vertical axis
+//! sees a softer pads-box-floor chain, so its assumed stiffness went from
+//! 1e7 to 1.5e5 N/m (else it hunts between 0 and several times its limit; see
+//! `stall_stiffness_n_m` in `env.rs`), and the modulated controller drops a
+//! few more heavy boxes (Table 1: 88.3 % at 4 substeps, 86.2 % at 2).
+//!
+//! Measured and not kept:
+//! - 1 substep: 30 s of CPU for the experiment and the physics tests hold
+//!   (with the stall stiffness above), but the modulated controller then
+//!   drops twice as many of the heaviest boxes (82.0 %): a change of the
+//!   physics the static slip test does not see.
+//! - No stabilisation pass (`num_internal_stabilization_iterations = 0`, at 4 substeps):
+//!   about 10 % faster, fails the slip thresholds.
+//! - Multibody (reduced-coordinate) jaws: a kinematic multibody root does
+//!   not follow its kinematic target, and a fixed root with a kinematic
+//!   3-DOF gantry joint panics in rapier3d 0.36.1 as soon as a jaw joint has
+//!   a motor or limit (`LU solve matrix dimension mismatch` in
+//!   `unit_joint_motor_constraint`), so it cannot carry the servo pads.
+//! - Smaller contact prediction distance (0.002 m), CCD off
+//!   (`max_ccd_substeps = 0`), no joint limits: each within the noise
+//!   (< 10 %) of one interleaved A/B window, not worth a physics change.
+//!
+//! Already in place before: one cuboid collider per pad, none on the
+//! gantry, and collision groups so the pads test only against the box
+//! (never each other or the floor). Nothing sleeps: the jaws are jointed
+//! to a moving gantry, and the box rests only while the gantry travels to it.
 //!
 //! # Friction
 //! Every collider uses `CoefficientCombineRule::Multiply`: jaw-box friction

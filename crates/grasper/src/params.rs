@@ -65,7 +65,8 @@ pub struct SceneParams {
     pub jaw_mass_kg: f64,
     /// Damping ratio of each jaw's servo spring (1 = critical). Default 1.0.
     pub jaw_damping_ratio: f64,
-    /// Solver substeps per step (Rapier `num_solver_iterations`). Default 4.
+    /// Solver substeps per step (Rapier `num_solver_iterations`). Default 2
+    /// (was 4; see the crate docs, "Speed").
     pub solver_iterations: usize,
     /// Contact constraint natural frequency (Hz). Default 300 (Rapier's 30 Hz lets jaws sink in).
     pub contact_frequency_hz: f64,
@@ -101,7 +102,7 @@ impl Default for SceneParams {
             pad_size_m: [0.035, 0.033, 0.017],
             jaw_mass_kg: 0.05,
             jaw_damping_ratio: 1.0,
-            solver_iterations: 4,
+            solver_iterations: 2,
             contact_frequency_hz: 300.0,
             contact_damping_ratio: 5.0,
             gripper_noise_m: 0.0,

@@ -593,7 +593,10 @@ fn a_diverged_scene_is_reported_as_diverged() {
 /// Re-recorded (issue 14) when the jaws' rotations moved from the joint's
 /// three angular locks to the jaw bodies' locked rotations: the same
 /// constraint in exact arithmetic (the gantry never turns), a different
-/// float trajectory (every physics test above passes unchanged).
+/// float trajectory (every physics test above passes unchanged); and again
+/// when the default `solver_iterations` went from 4 to 2 substeps (and the
+/// stalled axis's assumed stiffness with it), again with every physics
+/// test unchanged.
 #[test]
 fn golden_digest_of_a_fixed_scripted_scene() {
     let observations = record_with(0.0, 0);
@@ -601,7 +604,7 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0x9c62_a69b_f34e_ff25,
+        d, 0xb4e5_64a2_3b7c_d2d1,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }
