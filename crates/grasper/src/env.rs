@@ -19,7 +19,7 @@ use rapier3d::prelude::*;
 
 use crate::error::GrasperError;
 use crate::params::{SceneParams, JAW_ANGLES_RAD};
-use crate::soft_jaw::soft_jaw_secant_stiffness_n_m;
+use crate::soft_jaw::{soft_jaw_secant_stiffness_n_m, SoftJawLaw};
 
 /// One step's command.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -266,6 +266,13 @@ pub struct Env {
     fault_after_steps: Option<u64>,
     rng: ChaCha8Rng,
     noise: Option<Normal<f64>>,
+    /// The soft-jaw law at `params.pressure_psi` (evaluated every step).
+    law: SoftJawLaw,
+    /// [`radial`] of each jaw (used every step).
+    radials: [Vec3; 3],
+    /// Pad-face travel of each jaw (m) as of the last observation: the
+    /// bodies have not moved since, so the next step reads it from here.
+    jaw_positions_m: [f64; 3],
 }
 
 impl Env {
@@ -284,7 +291,8 @@ impl Env {
             None
         };
         let scene = build_scene(&params);
-        Ok(Env {
+        let law = SoftJawLaw::new(params.pressure_psi);
+        let mut env = Env {
             params,
             scene,
             gantry_m: [0.0; 3],
@@ -300,7 +308,12 @@ impl Env {
             fault_after_steps: None,
             rng: ChaCha8Rng::seed_from_u64(0),
             noise,
-        })
+            law,
+            radials: [0, 1, 2].map(radial),
+            jaw_positions_m: [0.0; 3],
+        };
+        env.jaw_positions_m = env.read_jaw_positions_m();
+        Ok(env)
     }
 
     /// Fault injection for tests of the divergence path: after `steps`
@@ -391,14 +404,13 @@ impl Env {
             self.gantry_m[1] as f32,
             (home_z + self.gantry_m[2]) as f32,
         );
-        let positions = self.jaw_positions_m();
-        let (carrier, pressure) = (self.carrier_m, p.pressure_psi);
+        let (positions, carrier) = (self.jaw_positions_m, self.carrier_m);
         let world = &mut self.scene.world;
         if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
             gantry.set_next_kinematic_translation(target);
         }
         for (i, handle) in self.scene.joints.iter().enumerate() {
-            let k = soft_jaw_secant_stiffness_n_m(pressure, carrier - positions[i]);
+            let k = self.law.secant_stiffness_n_m(carrier - positions[i]);
             let c = servo_damping(&self.params, k);
             if let Some(joint) = world.impulse_joints.get_mut(*handle, false) {
                 joint
@@ -418,7 +430,7 @@ impl Env {
     }
 
     /// Pad-face travel of each jaw (m), from the body poses.
-    fn jaw_positions_m(&self) -> [f64; 3] {
+    fn read_jaw_positions_m(&self) -> [f64; 3] {
         let bodies = &self.scene.world.bodies;
         let rc = pad_centre_radius_m(&self.params);
         let g = bodies
@@ -430,7 +442,7 @@ impl Env {
                 .get(self.scene.jaws[i])
                 .map(|b| b.translation())
                 .unwrap_or(g);
-            rc - f64::from((j - g).dot(radial(i)))
+            rc - f64::from((j - g).dot(self.radials[i]))
         })
     }
 
@@ -451,7 +463,7 @@ impl Env {
             .zip(&mut contact)
             .enumerate()
         {
-            let axis = radial(i);
+            let axis = self.radials[i];
             let impulse: f32 = world
                 .narrow_phase
                 .contact_pair(c, self.scene.object_collider)
@@ -501,7 +513,8 @@ impl Env {
                         && b.angvel().is_finite()
                 })
             });
-        let jaw_positions_m = self.jaw_positions_m();
+        let jaw_positions_m = self.read_jaw_positions_m();
+        self.jaw_positions_m = jaw_positions_m;
         let finite = bodies_finite
             && self.gantry_m.iter().all(|v| v.is_finite())
             && self.carrier_m.is_finite()

@@ -8,25 +8,73 @@
 /// x in mm, F in N.
 const B: [f64; 6] = [0.0416, 0.1791, 0.8912, 5.4641, 1.0647, 0.5050];
 
-/// The fitted law itself: force (N) at abscissa `x_mm` (mm, not shifted) and
-/// pressure `p` (psi).
-fn law_n(p: f64, x_mm: f64) -> f64 {
-    (B[5] * p.powf(B[4]) + B[0]) * (B[1].powf(2.0 * p) * x_mm * x_mm + B[2].powf(p) * x_mm + B[3])
+/// The law at one pressure, its pressure terms evaluated once (the scene
+/// evaluates it for every jaw at every step). Every function of this module
+/// goes through it, so the cached and the direct forms are the same
+/// arithmetic, bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SoftJawLaw {
+    pressure_psi: f64,
+    /// Pressure gain `b5 P^b4 + b0`.
+    gain: f64,
+    /// Quadratic coefficients in x (mm): `b1^(2P)`, `b2^P`, `b3`.
+    a: f64,
+    b: f64,
+    c: f64,
+    /// The zero of the law nearest to the origin (mm).
+    zero_root_mm: f64,
 }
 
-/// Quadratic coefficients (a, b, c) of the law in x (mm) at pressure `p` (psi),
-/// with the pressure gain left out.
-fn quadratic(p: f64) -> (f64, f64, f64) {
-    (B[1].powf(2.0 * p), B[2].powf(p), B[3])
+impl SoftJawLaw {
+    pub(crate) fn new(pressure_psi: f64) -> SoftJawLaw {
+        let p = pressure_psi;
+        let (a, b, c) = (B[1].powf(2.0 * p), B[2].powf(p), B[3]);
+        let disc = (b * b - 4.0 * a * c).max(0.0);
+        SoftJawLaw {
+            pressure_psi,
+            gain: B[5] * p.powf(B[4]) + B[0],
+            a,
+            b,
+            c,
+            // Numerically stable form of the root with the smaller magnitude.
+            zero_root_mm: -2.0 * c / (b + disc.sqrt()),
+        }
+    }
+
+    /// The fitted law itself: force (N) at abscissa `x_mm` (mm, not shifted).
+    fn law_n(&self, x_mm: f64) -> f64 {
+        self.gain * (self.a * x_mm * x_mm + self.b * x_mm + self.c)
+    }
+
+    /// See [`soft_jaw_force_n`].
+    pub(crate) fn force_n(&self, compression_m: f64) -> f64 {
+        if !(compression_m.is_finite() && compression_m > 0.0 && self.pressure_psi.is_finite()) {
+            return 0.0;
+        }
+        let x_mm = self.zero_root_mm + compression_m * 1000.0;
+        self.law_n(x_mm).max(0.0)
+    }
+
+    /// See [`soft_jaw_stiffness_n_m`].
+    pub(crate) fn stiffness_n_m(&self) -> f64 {
+        self.gain * (2.0 * self.a * self.zero_root_mm + self.b) * 1000.0
+    }
+
+    /// See [`soft_jaw_secant_stiffness_n_m`].
+    pub(crate) fn secant_stiffness_n_m(&self, compression_m: f64) -> f64 {
+        let d = compression_m.abs();
+        if d < 1e-6 {
+            self.stiffness_n_m()
+        } else {
+            self.force_n(d) / d
+        }
+    }
 }
 
 /// The zero of the law nearest to the origin (mm): about -7.3 mm at 2.5 psi.
 /// Zero compression of the pad maps to this abscissa.
 pub fn zero_root_mm(pressure_psi: f64) -> f64 {
-    let (a, b, c) = quadratic(pressure_psi);
-    let disc = (b * b - 4.0 * a * c).max(0.0);
-    // Numerically stable form of the root with the smaller magnitude.
-    -2.0 * c / (b + disc.sqrt())
+    SoftJawLaw::new(pressure_psi).zero_root_mm
 }
 
 /// Pad contact force (N) at pressure `pressure_psi` (psi) and compression
@@ -35,30 +83,19 @@ pub fn zero_root_mm(pressure_psi: f64) -> f64 {
 ///
 /// At 2.5 psi the slope is about 1.03 N/mm; at 1.5 psi 0.63 N/mm, at 3.5 psi 1.31 N/mm.
 pub fn soft_jaw_force_n(pressure_psi: f64, compression_m: f64) -> f64 {
-    if !(compression_m.is_finite() && compression_m > 0.0 && pressure_psi.is_finite()) {
-        return 0.0;
-    }
-    let x_mm = zero_root_mm(pressure_psi) + compression_m * 1000.0;
-    law_n(pressure_psi, x_mm).max(0.0)
+    SoftJawLaw::new(pressure_psi).force_n(compression_m)
 }
 
 /// Pad stiffness at zero compression (N/m) at `pressure_psi` (psi).
 pub fn soft_jaw_stiffness_n_m(pressure_psi: f64) -> f64 {
-    let (a, b, _) = quadratic(pressure_psi);
-    let gain = B[5] * pressure_psi.powf(B[4]) + B[0];
-    gain * (2.0 * a * zero_root_mm(pressure_psi) + b) * 1000.0
+    SoftJawLaw::new(pressure_psi).stiffness_n_m()
 }
 
 /// Secant stiffness `F(d) / d` (N/m) at compression `compression_m` (m):
 /// the spring constant that gives exactly the law's force at this compression.
 /// Falls back to the zero-compression stiffness for |d| < 1 µm.
 pub fn soft_jaw_secant_stiffness_n_m(pressure_psi: f64, compression_m: f64) -> f64 {
-    let d = compression_m.abs();
-    if d < 1e-6 {
-        soft_jaw_stiffness_n_m(pressure_psi)
-    } else {
-        soft_jaw_force_n(pressure_psi, d) / d
-    }
+    SoftJawLaw::new(pressure_psi).secant_stiffness_n_m(compression_m)
 }
 
 /// Compression (m) at which the pad force equals `force_n` (N) at `pressure_psi`
@@ -67,11 +104,11 @@ pub fn soft_jaw_compression_m(pressure_psi: f64, force_n: f64) -> f64 {
     if !(force_n.is_finite() && force_n > 0.0) {
         return 0.0;
     }
-    let (a, b, c) = quadratic(pressure_psi);
-    let gain = B[5] * pressure_psi.powf(B[4]) + B[0];
+    let law = SoftJawLaw::new(pressure_psi);
+    let (a, b) = (law.a, law.b);
     // Solve a x^2 + b x + (c - F/gain) = 0 for the root on the rising branch.
-    let c2 = c - force_n / gain;
+    let c2 = law.c - force_n / law.gain;
     let disc = (b * b - 4.0 * a * c2).max(0.0);
     let x_mm = -2.0 * c2 / (b + disc.sqrt());
-    ((x_mm - zero_root_mm(pressure_psi)) / 1000.0).max(0.0)
+    ((x_mm - law.zero_root_mm) / 1000.0).max(0.0)
 }
