@@ -40,6 +40,12 @@
 //! `stall_stiffness_n_m` in `env.rs`), and the modulated controller drops a
 //! few more heavy boxes (Table 1: 88.3 % at 4 substeps, 86.2 % at 2).
 //!
+//! Both together, against the construction before (same window, load 7-8
+//! on the 2 cores): the default experiment took 152.9 s of CPU before and
+//! 37.9 s after (19 ms per trial), and the scripted trial runs about 3.9x
+//! faster than `bench/pybullet_pick_place.py` (`bench/grasper_vs_pybullet.py`,
+//! median of three runs of 3 rounds).
+//!
 //! Measured and not kept:
 //! - 1 substep: 30 s of CPU for the experiment and the physics tests hold
 //!   (with the stall stiffness above), but the modulated controller then
