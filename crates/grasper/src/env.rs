@@ -1,7 +1,8 @@
 //! The grasper scene in Rapier and the environment that steps it.
 //!
 //! Construction (see the crate docs for why): a kinematic gantry body carries
-//! three dynamic jaw bodies on impulse prismatic joints. Each jaw's
+//! three dynamic, rotation-locked jaw bodies on impulse joints that lock the
+//! two linear axes across the jaw's travel. Each jaw's
 //! force-based position servo *is* the soft pad: its target is the jaw
 //! carrier position (rate-limited closure), its stiffness is re-set every
 //! step to the secant stiffness of the soft-jaw law at the current
@@ -18,7 +19,7 @@ use rapier3d::prelude::*;
 
 use crate::error::GrasperError;
 use crate::params::{SceneParams, JAW_ANGLES_RAD};
-use crate::soft_jaw::soft_jaw_secant_stiffness_n_m;
+use crate::soft_jaw::{soft_jaw_secant_stiffness_n_m, SoftJawLaw};
 
 /// One step's command.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -84,10 +85,25 @@ struct Scene {
 }
 
 /// Stiffness (N/m) the stalled vertical axis assumes for the pads, box and
-/// floor in series when it yields to bring the push back to its limit. Set
-/// above the stiff contacts' real stiffness (about 2e5 N/m), so the yield
-/// never overshoots: the push settles at the limit within a few steps.
-const STALL_STIFFNESS_N_M: f64 = 1.0e7;
+/// floor in series when it yields to bring the push back to its limit
+/// (`solver_iterations` = Rapier substeps per step). It must sit above the
+/// chain's stiffness as the solver resolves it, else the yield overshoots
+/// and the axis hunts between losing the box and hitting it again, and not
+/// so far above that the first impact's overshoot bleeds off too slowly.
+/// That stiffness rises with the substep count. Measured (push within
+/// 1.5 N of the limit over the last second of the stall test's motion, boxes
+/// 0.05, 0.3, 0.5 and 1 kg at 1.5, 2.5 and 3.5 psi): with 2 substeps 1.5e5
+/// holds for all of them (2e5 hunts with 1 kg; the test's 0.5 kg box alone
+/// holds from 1e5 to 3e5); with 1 substep 1.5e5 holds except at 0.05 kg;
+/// with 3 or 4 substeps 1e7 (the value used before the default became 2)
+/// holds except at 0.05 kg, and at 1 kg with 3.
+fn stall_stiffness_n_m(solver_iterations: usize) -> f64 {
+    if solver_iterations <= 2 {
+        1.5e5
+    } else {
+        1.0e7
+    }
+}
 
 /// Collision groups: jaws touch only the object; object and floor touch everything.
 const JAW_GROUP: Group = Group::GROUP_1;
@@ -183,9 +199,12 @@ fn add_jaw(
     let [pw, ph, pt] = p.pad_size_m.map(|v| v as f32);
     // The body keeps the gantry's orientation (so both joint frames agree);
     // only the collider is turned to face the axis.
+    // Rotations locked on the body itself (infinite angular inertia), so the
+    // joint needs only the two linear locks: see the crate docs.
     let (jaw, collider) = world.insert(
         RigidBodyBuilder::dynamic()
             .translation(home + rc * r)
+            .lock_rotations()
             .can_sleep(false),
         ColliderBuilder::cuboid(0.5 * pt, 0.5 * pw, 0.5 * ph)
             .rotation(Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32))
@@ -200,13 +219,18 @@ fn add_jaw(
     );
     let k0 = soft_jaw_secant_stiffness_n_m(p.pressure_psi, 0.0);
     // Free axis (LinX of the joint frame) points inward: coordinate = jaw travel.
-    let joint = PrismaticJointBuilder::new(-r)
+    // A prismatic joint without its three angular locks (the body's locked
+    // rotations stand in for them).
+    let free = JointAxis::LinX;
+    let joint = GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::LIN_Z)
+        .local_axis1(-r)
+        .local_axis2(-r)
         .local_anchor1(rc * r)
         .local_anchor2(Vec3::ZERO)
-        .limits([0.0, p.jaw_travel_m as f32])
-        .motor_model(MotorModel::ForceBased)
-        .motor_position(0.0, k0 as f32, servo_damping(p, k0) as f32)
-        .motor_max_force(p.jaw_max_force_n as f32)
+        .limits(free, [0.0, p.jaw_travel_m as f32])
+        .motor_model(free, MotorModel::ForceBased)
+        .motor_position(free, 0.0, k0 as f32, servo_damping(p, k0) as f32)
+        .motor_max_force(free, p.jaw_max_force_n as f32)
         .contacts_enabled(false);
     let handle = world.insert_impulse_joint(gantry, jaw, joint);
     (jaw, collider, handle)
@@ -242,6 +266,13 @@ pub struct Env {
     fault_after_steps: Option<u64>,
     rng: ChaCha8Rng,
     noise: Option<Normal<f64>>,
+    /// The soft-jaw law at `params.pressure_psi` (evaluated every step).
+    law: SoftJawLaw,
+    /// [`radial`] of each jaw (used every step).
+    radials: [Vec3; 3],
+    /// Pad-face travel of each jaw (m) as of the last observation: the
+    /// bodies have not moved since, so the next step reads it from here.
+    jaw_positions_m: [f64; 3],
 }
 
 impl Env {
@@ -260,7 +291,8 @@ impl Env {
             None
         };
         let scene = build_scene(&params);
-        Ok(Env {
+        let law = SoftJawLaw::new(params.pressure_psi);
+        let mut env = Env {
             params,
             scene,
             gantry_m: [0.0; 3],
@@ -276,7 +308,12 @@ impl Env {
             fault_after_steps: None,
             rng: ChaCha8Rng::seed_from_u64(0),
             noise,
-        })
+            law,
+            radials: [0, 1, 2].map(radial),
+            jaw_positions_m: [0.0; 3],
+        };
+        env.jaw_positions_m = env.read_jaw_positions_m();
+        Ok(env)
     }
 
     /// Fault injection for tests of the divergence path: after `steps`
@@ -347,7 +384,8 @@ impl Env {
                     (self.z_stalled || self.floor_push_n > limit) && self.touching && err <= 0.0;
                 if self.z_stalled {
                     // Up (positive) while the push exceeds the limit, down below it.
-                    let give = (self.floor_push_n - limit) / STALL_STIFFNESS_N_M;
+                    let give =
+                        (self.floor_push_n - limit) / stall_stiffness_n_m(p.solver_iterations);
                     mv = give.clamp(-max_move, max_move).max(err);
                 }
             }
@@ -366,14 +404,13 @@ impl Env {
             self.gantry_m[1] as f32,
             (home_z + self.gantry_m[2]) as f32,
         );
-        let positions = self.jaw_positions_m();
-        let (carrier, pressure) = (self.carrier_m, p.pressure_psi);
+        let (positions, carrier) = (self.jaw_positions_m, self.carrier_m);
         let world = &mut self.scene.world;
         if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
             gantry.set_next_kinematic_translation(target);
         }
         for (i, handle) in self.scene.joints.iter().enumerate() {
-            let k = soft_jaw_secant_stiffness_n_m(pressure, carrier - positions[i]);
+            let k = self.law.secant_stiffness_n_m(carrier - positions[i]);
             let c = servo_damping(&self.params, k);
             if let Some(joint) = world.impulse_joints.get_mut(*handle, false) {
                 joint
@@ -393,7 +430,7 @@ impl Env {
     }
 
     /// Pad-face travel of each jaw (m), from the body poses.
-    fn jaw_positions_m(&self) -> [f64; 3] {
+    fn read_jaw_positions_m(&self) -> [f64; 3] {
         let bodies = &self.scene.world.bodies;
         let rc = pad_centre_radius_m(&self.params);
         let g = bodies
@@ -405,7 +442,7 @@ impl Env {
                 .get(self.scene.jaws[i])
                 .map(|b| b.translation())
                 .unwrap_or(g);
-            rc - f64::from((j - g).dot(radial(i)))
+            rc - f64::from((j - g).dot(self.radials[i]))
         })
     }
 
@@ -426,7 +463,7 @@ impl Env {
             .zip(&mut contact)
             .enumerate()
         {
-            let axis = radial(i);
+            let axis = self.radials[i];
             let impulse: f32 = world
                 .narrow_phase
                 .contact_pair(c, self.scene.object_collider)
@@ -476,7 +513,8 @@ impl Env {
                         && b.angvel().is_finite()
                 })
             });
-        let jaw_positions_m = self.jaw_positions_m();
+        let jaw_positions_m = self.read_jaw_positions_m();
+        self.jaw_positions_m = jaw_positions_m;
         let finite = bodies_finite
             && self.gantry_m.iter().all(|v| v.is_finite())
             && self.carrier_m.is_finite()
