@@ -32,12 +32,15 @@ impl Task {
 /// The network inputs (in [`INPUTS`] order) for one observation.
 pub fn inputs(obs: &Observation, task: &Task) -> [f64; 12] {
     // The sensors, never the physics truth.
-    let (g, o, t, f) = (
-        obs.sensed_gantry_m,
-        task.object_m,
-        task.target_m,
-        obs.sensed_jaw_forces_n,
-    );
+    sensed_inputs(obs.sensed_gantry_m, obs.sensed_jaw_forces_n, task)
+}
+
+/// The network inputs (in [`INPUTS`] order) from sensor values alone: the
+/// sensed gantry position (m, gantry frame) and the per-jaw contact forces
+/// (N, or the hardware's Eq 12 force units). [`inputs`] is this on an
+/// [`Observation`]; a hardware rig calls it with its own readings.
+pub fn sensed_inputs(gantry_m: [f64; 3], forces_n: [f64; 3], task: &Task) -> [f64; 12] {
+    let (g, o, t, f) = (gantry_m, task.object_m, task.target_m, forces_n);
     [
         g[0], g[1], g[2], o[0], o[1], o[2], t[0], t[1], t[2], f[0], f[1], f[2],
     ]
@@ -166,7 +169,13 @@ impl Controller {
 
     /// One control step: observation in, command out.
     pub fn step(&mut self, obs: &Observation) -> Command {
-        self.last_inputs = inputs(obs, &self.task);
+        self.step_sensed(obs.sensed_gantry_m, obs.sensed_jaw_forces_n)
+    }
+
+    /// One control step from sensor values alone (see [`sensed_inputs`]):
+    /// what [`Controller::step`] does, for a caller without an [`Observation`].
+    pub fn step_sensed(&mut self, gantry_m: [f64; 3], forces_n: [f64; 3]) -> Command {
+        self.last_inputs = sensed_inputs(gantry_m, forces_n, &self.task);
         for (&slot, &x) in self.input_idx.iter().zip(&self.last_inputs) {
             self.net_inputs[slot] = x;
         }

@@ -12,7 +12,7 @@ pub mod error;
 pub mod network;
 pub mod params;
 
-pub use controller::{check_network, inputs, Controller, Task};
+pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;
 pub use network::{build, FORCE_NEURONS, INPUTS, MOTORS, PHASES};
 pub use params::{ControllerParams, Variant, PARAM_NAMES};

@@ -1,0 +1,79 @@
+//! The rig crate's errors: each names the item and the value at fault.
+
+use std::path::PathBuf;
+
+/// Why a line is not a frame (counted as corrupt, never an error of the run).
+#[derive(thiserror::Error, Debug, Clone, PartialEq)]
+pub enum DecodeError {
+    #[error("bad framing: {0}")]
+    Framing(&'static str),
+    #[error("CRC mismatch: frame says {sent:08X}, payload has {got:08X}")]
+    Crc { sent: u32, got: u32 },
+    #[error("unknown frame type {0:?}")]
+    Kind(String),
+    #[error("{kind} frame: field {index} missing")]
+    Fields { kind: &'static str, index: usize },
+    #[error("{kind} frame: field {index} = {value:?} is not valid")]
+    Field {
+        kind: &'static str,
+        index: usize,
+        value: String,
+    },
+}
+
+/// Everything that can go wrong in `rig`.
+#[derive(thiserror::Error, Debug)]
+pub enum RigError {
+    /// A rig address that is not `udp:HOST:PORT`, `serial:PATH[@BAUD]` (or `virtual` where allowed).
+    #[error("rig address {value:?}: {rule}")]
+    Address { value: String, rule: String },
+    /// A parameter outside its range.
+    #[error("{name} = {value}: {rule}")]
+    Param {
+        name: String,
+        value: String,
+        rule: String,
+    },
+    /// Opening or using a link failed.
+    #[error("link {address}: {source}")]
+    Link {
+        address: String,
+        source: std::io::Error,
+    },
+    /// Opening a serial port failed.
+    #[error("serial port {path}: {message}")]
+    Serial { path: String, message: String },
+    /// The other side answered, but not as the protocol says.
+    #[error("rig {address}: {message}")]
+    Protocol { address: String, message: String },
+    /// No answer in time.
+    #[error("rig {address}: no valid {what} within {seconds} s")]
+    Timeout {
+        address: String,
+        what: &'static str,
+        seconds: f64,
+    },
+    /// A file could not be read or written.
+    #[error("{}: {message}", path.display())]
+    File { path: PathBuf, message: String },
+    /// A logged run that does not replay.
+    #[error("replay of {}: {message}", path.display())]
+    Replay { path: PathBuf, message: String },
+    #[error(transparent)]
+    Lab(#[from] lab::LabError),
+    #[error(transparent)]
+    Pnp(#[from] pnp::PnpError),
+    #[error(transparent)]
+    Grasper(#[from] grasper::GrasperError),
+}
+
+impl RigError {
+    /// A parameter error.
+    pub fn param(name: &str, value: impl std::fmt::Display, rule: &str) -> RigError {
+        RigError::Param {
+            name: name.to_string(),
+            value: value.to_string(),
+            rule: rule.to_string(),
+        }
+    }
+}
