@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 mod experiment_cmd;
 mod grip_test;
 mod layer2_cmd;
+mod rig_cmd;
 mod train_cmd;
 
 #[derive(Parser, Debug)]
@@ -53,6 +54,11 @@ enum Command {
     },
     /// Every controller and scene parameter: default, unit, range, the controllers it acts on, meaning.
     Params(ParamsArgs),
+    /// The hardware path: run a rig, serve a virtual rig, replay, the hardware trials.
+    Rig {
+        #[command(subcommand)]
+        which: rig_cmd::Rig,
+    },
     /// Speed measurements, printed as one JSON object.
     Bench {
         #[command(subcommand)]
@@ -228,6 +234,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Trial(a) => trial(a),
         Command::Gradient(a) => train_cmd::gradient(&a),
         Command::Layer2 { which } => layer2_cmd::run(&which),
+        Command::Rig { which } => rig_cmd::run(&which),
         Command::Train(a) => train_cmd::train(&a),
         Command::Params(a) => {
             let only = a

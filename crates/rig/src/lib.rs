@@ -11,9 +11,16 @@
 //! commands, through `pnp::Controller::step_sensed`.
 
 pub mod error;
+pub mod experiment;
 pub mod frame;
 pub mod link;
+pub mod runner;
+pub mod scene;
+pub mod virtual_rig;
 
 pub use error::{DecodeError, RigError};
 pub use frame::{decode, encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 pub use link::{Address, FaultLink, FaultParams, Link, MemoryLink, Received, SerialLink, UdpLink};
+pub use runner::{replay, run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
+pub use scene::RigScene;
+pub use virtual_rig::{VirtualParams, VirtualRig};

@@ -144,12 +144,53 @@ fn resolve(address: &str) -> Result<SocketAddr, RigError> {
 
 /// One frame per datagram. A client ([`UdpLink::connect`]) talks to one rig;
 /// a server ([`UdpLink::listen`]) answers whoever sent the last datagram.
+///
+/// A reader thread blocks on the socket and hands datagrams over a channel:
+/// a socket's own receive timeout is rounded to the kernel's scheduler tick
+/// (4 ms and more), too coarse for a fast virtual rig; a channel's is not.
 pub struct UdpLink {
     socket: UdpSocket,
     peer: Option<SocketAddr>,
     connected: bool,
+    rx: Receiver<io::Result<(Vec<u8>, SocketAddr)>>,
     pending: VecDeque<Vec<u8>>,
     name: String,
+}
+
+fn reader(socket: UdpSocket, connected: bool) -> Receiver<io::Result<(Vec<u8>, SocketAddr)>> {
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        let _ = socket.set_read_timeout(Some(Duration::from_millis(50)));
+        let mut buf = [0u8; 2048];
+        loop {
+            let got = if connected {
+                socket
+                    .recv(&mut buf)
+                    .and_then(|n| Ok((n, socket.peer_addr()?)))
+            } else {
+                socket.recv_from(&mut buf)
+            };
+            let msg = match got {
+                Ok((n, from)) => Ok((buf[..n].to_vec(), from)),
+                Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
+                    // Nothing: check that the link still exists.
+                    continue_or_stop(&tx)?;
+                    continue;
+                }
+                Err(e) => Err(e),
+            };
+            if tx.send(msg).is_err() {
+                return Some(());
+            }
+        }
+    });
+    rx
+}
+
+/// `None` (stop the reader) once the link's end is gone.
+fn continue_or_stop<T>(tx: &Sender<io::Result<T>>) -> Option<()> {
+    // Sending nothing is not possible; probe with a timed-out marker.
+    tx.send(Err(io::Error::from(io::ErrorKind::TimedOut))).ok()
 }
 
 impl UdpLink {
@@ -169,10 +210,12 @@ impl UdpLink {
         .map_err(|_| io_err(io::Error::other("no local address")))?;
         let socket = UdpSocket::bind(local).map_err(io_err)?;
         socket.connect(peer).map_err(io_err)?;
+        let rx = reader(socket.try_clone().map_err(io_err)?, true);
         Ok(UdpLink {
             socket,
             peer: Some(peer),
             connected: true,
+            rx,
             pending: VecDeque::new(),
             name: format!("udp:{address}"),
         })
@@ -181,14 +224,17 @@ impl UdpLink {
     /// A server socket bound to `HOST:PORT`.
     pub fn listen(address: &str) -> Result<UdpLink, RigError> {
         let at = resolve(address)?;
-        let socket = UdpSocket::bind(at).map_err(|source| RigError::Link {
+        let io_err = |source| RigError::Link {
             address: format!("udp:{address}"),
             source,
-        })?;
+        };
+        let socket = UdpSocket::bind(at).map_err(io_err)?;
+        let rx = reader(socket.try_clone().map_err(io_err)?, false);
         Ok(UdpLink {
             socket,
             peer: None,
             connected: false,
+            rx,
             pending: VecDeque::new(),
             name: format!("udp:{address}"),
         })
@@ -211,39 +257,36 @@ impl Link for UdpLink {
     }
 
     fn recv_line(&mut self, timeout: Duration) -> io::Result<Option<Vec<u8>>> {
-        if let Some(l) = self.pending.pop_front() {
-            return Ok(Some(l));
-        }
-        self.socket
-            .set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
-        let mut buf = [0u8; 2048];
-        let got = if self.connected {
-            self.socket.recv(&mut buf).map(|n| (n, None))
-        } else {
-            self.socket.recv_from(&mut buf).map(|(n, a)| (n, Some(a)))
-        };
-        match got {
-            Ok((n, from)) => {
-                if from.is_some() {
-                    self.peer = from;
-                }
-                // A datagram may hold several lines; a tail without a newline
-                // is passed on as it is (and fails to decode).
-                let mut rest = &buf[..n];
-                while !rest.is_empty() {
-                    let cut = rest
-                        .iter()
-                        .position(|&c| c == b'\n')
-                        .map_or(rest.len(), |i| i + 1);
-                    self.pending.push_back(rest[..cut].to_vec());
-                    rest = &rest[cut..];
-                }
-                Ok(self.pending.pop_front())
+        let until = Instant::now() + timeout;
+        loop {
+            if let Some(l) = self.pending.pop_front() {
+                return Ok(Some(l));
             }
-            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
-                Ok(None)
+            let left = until.saturating_duration_since(Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(Ok((bytes, from))) => {
+                    if !self.connected {
+                        self.peer = Some(from);
+                    }
+                    // A datagram may hold several lines; a tail without a
+                    // newline is passed on as it is (and fails to decode).
+                    let mut rest = &bytes[..];
+                    while !rest.is_empty() {
+                        let cut = rest
+                            .iter()
+                            .position(|&c| c == b'\n')
+                            .map_or(rest.len(), |i| i + 1);
+                        self.pending.push_back(rest[..cut].to_vec());
+                        rest = &rest[cut..];
+                    }
+                }
+                Ok(Err(e)) if e.kind() == io::ErrorKind::TimedOut => {}
+                Ok(Err(e)) => return Err(e),
+                Err(RecvTimeoutError::Timeout) => return Ok(None),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(io::Error::other("the UDP reader stopped"))
+                }
             }
-            Err(e) => Err(e),
         }
     }
 

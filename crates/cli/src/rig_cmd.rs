@@ -1,0 +1,263 @@
+//! `snsgrasp rig run|virtual|replay|experiment`: parse, call the rig crate,
+//! report. Ctrl-C sets a flag the loops watch (safe stop, logs flushed).
+
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::{bail, Result};
+use clap::Subcommand;
+
+#[derive(Subcommand, Debug)]
+pub enum Rig {
+    /// Run one trial on a rig at 16.7 Hz; write ticks.csv, summary.json, run.toml.
+    Run(RunArgs),
+    /// Serve the simulated grasper over the rig protocol (a virtual rig) until Ctrl-C.
+    Virtual(VirtualArgs),
+    /// Feed a trial's logged states back through its controller; check the commands bit for bit.
+    Replay {
+        /// A folder written by `rig run`.
+        dir: PathBuf,
+    },
+    /// The hardware rows of Table 1: conditions of k, blocked-random trials, table and plot.
+    Experiment(ExperimentArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// udp:HOST:PORT or serial:PATH[@BAUD].
+    #[arg(long)]
+    rig: String,
+    /// velocity or modulated (the paper's hardware runs: modulated).
+    #[arg(long, default_value = "modulated")]
+    controller: String,
+    /// A controller or host parameter, NAME=VALUE (repeatable): k, tau_grasp, k_p, p_th_1, max_time_s, ...
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    set: Vec<String>,
+    /// Network time step per tick: tick (default), SECONDS, or 1/240 (the authors' code).
+    #[arg(long, default_value = "tick")]
+    sns_dt: String,
+    /// The scene whose grasp and release points the network is given: hardware or sim.
+    #[arg(long, default_value = "hardware")]
+    scene: String,
+    /// Object mass for a virtual rig's reset (g) [default: the scene's].
+    #[arg(long, allow_hyphen_values = true)]
+    mass_g: Option<f64>,
+    /// Seed of a virtual rig's reset.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Run this many times faster than real time (virtual rigs only; both sides must agree).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
+    /// Inject faults on the host's link, e.g. drop=0.2,delay=0.1,delayed=0.1,corrupt=0.05,seed=1.
+    #[arg(long)]
+    faults: Option<String>,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct VirtualArgs {
+    /// udp:HOST:PORT to listen on.
+    #[arg(long)]
+    listen: String,
+    /// sim or hardware.
+    #[arg(long, default_value = "hardware")]
+    scene: String,
+    /// Object mass (g) [default: the scene's].
+    #[arg(long, allow_hyphen_values = true)]
+    mass_g: Option<f64>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Run this many times faster than real time (the host must use the same).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
+    /// Folder for events.csv and states.csv.
+    #[arg(long)]
+    log: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ExperimentArgs {
+    /// virtual, udp:HOST:PORT or serial:PATH[@BAUD].
+    #[arg(long)]
+    rig: String,
+    /// Conditions, e.g. k=29,k=0.
+    #[arg(long, default_value = "k=29,k=0")]
+    conditions: String,
+    /// Trials per condition.
+    #[arg(long, default_value_t = 10)]
+    trials: u32,
+    /// Object mass (g).
+    #[arg(long, default_value_t = 173.4, allow_hyphen_values = true)]
+    mass_g: f64,
+    /// Seed of the order and of the virtual rig.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// hardware or sim (a virtual rig's scene; the grasp points given to the network).
+    #[arg(long, default_value = "hardware")]
+    scene: String,
+    /// A controller or host parameter, NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    set: Vec<String>,
+    /// Network time step per tick: tick (default), SECONDS, or 1/240.
+    #[arg(long, default_value = "tick")]
+    sns_dt: String,
+    /// Run this many times faster than real time (virtual rigs only).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // A second handler cannot be installed; then Ctrl-C simply ends the process.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    stop
+}
+
+fn trial_of(
+    controller: &str,
+    scene: &str,
+    sets: &[String],
+    sns_dt: &str,
+    time_scale: f64,
+) -> Result<rig::RigTrial> {
+    let variant: pnp::Variant = controller.parse()?;
+    if variant == pnp::Variant::Position {
+        bail!("--controller position: the rig runs the velocity-control networks (velocity or modulated)");
+    }
+    let scene = rig::RigScene::parse(scene)?;
+    let mut t = rig::RigTrial::new(variant, scene);
+    t.host.set("time_scale", time_scale)?;
+    t.host.set("sns_dt_s", rig::runner::parse_sns_dt(sns_dt)?)?;
+    for s in sets {
+        rig::runner::apply_set(&mut t, s)?;
+    }
+    Ok(t)
+}
+
+pub fn run(cmd: &Rig) -> Result<()> {
+    match cmd {
+        Rig::Run(a) => {
+            let address = rig::Address::parse(&a.rig)?;
+            let mut t = trial_of(&a.controller, &a.scene, &a.set, &a.sns_dt, a.time_scale)?;
+            if let Some(m) = a.mass_g {
+                t.mass_g = m;
+            }
+            t.seed = a.seed;
+            t.validate()?;
+            let faults = a.faults.as_deref().map(rig::FaultParams::parse).transpose()?;
+            let stop = stop_flag();
+            let (s, _) = rig::runner::run_at(&address, faults, &t, &stop, &a.out)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+            eprintln!("wrote {}/: ticks.csv, summary.json, run.toml", a.out.display());
+            if let Some(why) = &s.aborted {
+                eprintln!("trial aborted: {why}");
+                std::process::exit(1);
+            }
+            Ok(())
+        }
+        Rig::Virtual(a) => {
+            let scene = rig::RigScene::parse(&a.scene)?;
+            let mass_g = a.mass_g.unwrap_or(scene.default_mass_g());
+            scene.scene_params(mass_g)?;
+            let stop = stop_flag();
+            eprintln!("virtual {} rig listening on {}", scene.name(), a.listen);
+            let c = rig::virtual_rig::serve_udp(
+                &a.listen,
+                rig::VirtualParams {
+                    scene,
+                    mass_g,
+                    seed: a.seed,
+                    time_scale: a.time_scale,
+                },
+                &a.log,
+                &stop,
+            )?;
+            eprintln!("stopped: {}", serde_json::to_string(&c)?);
+            Ok(())
+        }
+        Rig::Replay { dir } => {
+            let r = rig::replay(dir)?;
+            println!(
+                "replayed {} ticks ({} network steps): every command identical, bit for bit",
+                r.ticks, r.network_ticks
+            );
+            Ok(())
+        }
+        Rig::Experiment(a) => experiment(a),
+    }
+}
+
+struct Terminal;
+
+impl rig::experiment::Operator for Terminal {
+    fn prepare(&mut self, n: usize, label: &str) -> Result<(), rig::RigError> {
+        eprint!("trial {n} ({label}): place the object at its start, then press Enter ");
+        let _ = std::io::stderr().flush();
+        let mut line = String::new();
+        let _ = std::io::stdin().lock().read_line(&mut line);
+        Ok(())
+    }
+    fn outcome(&mut self, n: usize, label: &str) -> Option<bool> {
+        eprint!("trial {n} ({label}): was the object placed at the target? [y/n, Enter = unknown] ");
+        let _ = std::io::stderr().flush();
+        let mut line = String::new();
+        std::io::stdin().lock().read_line(&mut line).ok()?;
+        match line.trim() {
+            "y" | "Y" | "yes" => Some(true),
+            "n" | "N" | "no" => Some(false),
+            _ => None,
+        }
+    }
+}
+
+fn experiment(a: &ExperimentArgs) -> Result<()> {
+    use rig::experiment::{parse_conditions, ExperimentSpec, RigTarget};
+    let target = RigTarget::parse(&a.rig)?;
+    let conditions = parse_conditions(&a.conditions)?;
+    let t = trial_of("modulated", &a.scene, &a.set, &a.sns_dt, a.time_scale)?;
+    let spec = ExperimentSpec {
+        rig: target,
+        conditions,
+        trials: a.trials,
+        mass_g: a.mass_g,
+        seed: a.seed,
+        scene: t.scene,
+        host: t.host,
+        params: t.params,
+    };
+    spec.validate()?;
+    let stop = stop_flag();
+    let r = rig::experiment::run(&spec, &a.out, &mut Terminal, &stop, &mut |row| {
+        eprintln!(
+            "trial {:>3} {:<8} success {:<5} attempts {} ticks {} rate {:.2} Hz misses {}{}",
+            row.order,
+            row.condition,
+            row.success.map_or("?".into(), |v| v.to_string()),
+            row.attempts,
+            row.ticks,
+            row.rate_hz,
+            row.deadline_misses,
+            row.aborted
+                .as_deref()
+                .map_or(String::new(), |a| format!(" aborted: {a}"))
+        );
+    })?;
+    print!(
+        "{}",
+        std::fs::read_to_string(a.out.join("table_hw.md")).unwrap_or_default()
+    );
+    println!(
+        "loop rate {:.3} Hz (mean over trials), deadline misses {} in {} ticks",
+        r.mean_rate_hz, r.deadline_misses, r.ticks
+    );
+    eprintln!("wrote {}/: {}", a.out.display(), r.files.join(", "));
+    Ok(())
+}

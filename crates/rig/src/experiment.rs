@@ -1,0 +1,518 @@
+//! The hardware rows of the paper's Table 1 on a rig: conditions (values of
+//! the modulation gain k) run in blocked-random order from a seed, the
+//! pads re-zeroed before each trial, each trial scored from the object pose
+//! on a virtual rig or by the operator on a real one; `trials.csv`,
+//! `table_hw.md` (successes/n, percent with a 95 % Wilson interval, the
+//! paper's values, Fisher's exact p), the Fig. 6-style per-attempt plot
+//! (`fig6_hw.png`/`.svg`) and `manifest.json`, all written atomically.
+//!
+//! Not here: one trial ([`crate::runner`]), the operator's terminal (the binary).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use lab::plot::{Figure, Panel, Series, SeriesStyle};
+use pnp::Variant;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::error::RigError;
+use crate::link::{Address, Link};
+use crate::runner::{run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
+use crate::scene::RigScene;
+use crate::virtual_rig::{spawn_in_memory, VirtualParams};
+
+/// One condition: a value of the modulation gain k.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition {
+    /// As given, e.g. `k=29`.
+    pub label: String,
+    pub k: f64,
+}
+
+/// Parses `k=29,k=0`: at least one condition, each `k=VALUE` with VALUE >= 0, no repeats.
+pub fn parse_conditions(s: &str) -> Result<Vec<Condition>, RigError> {
+    let bad = |item: &str, rule: &str| RigError::param("--conditions", item, rule);
+    let mut out: Vec<Condition> = Vec::new();
+    for item in s.split(',') {
+        let item = item.trim();
+        let (name, value) = item
+            .split_once('=')
+            .ok_or_else(|| bad(item, "each condition is k=VALUE, e.g. k=29,k=0"))?;
+        if name.trim() != "k" {
+            return Err(bad(item, "only the modulation gain k can be varied (k=VALUE)"));
+        }
+        let k: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| bad(item, "the value of k is not a number"))?;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(bad(item, "k must be a finite number >= 0"));
+        }
+        if out.iter().any(|c| c.k.to_bits() == k.to_bits()) {
+            return Err(bad(item, "a condition is given twice"));
+        }
+        out.push(Condition {
+            label: format!("k={}", value.trim()),
+            k,
+        });
+    }
+    Ok(out)
+}
+
+/// Where the trials run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RigTarget {
+    /// An in-process virtual rig (scored from the object pose).
+    Virtual,
+    /// A rig at an address (scored by the operator unless it reports the object pose).
+    At(Address),
+}
+
+impl RigTarget {
+    /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`.
+    pub fn parse(s: &str) -> Result<RigTarget, RigError> {
+        if s == "virtual" {
+            Ok(RigTarget::Virtual)
+        } else {
+            Address::parse(s).map(RigTarget::At).map_err(|e| match e {
+                RigError::Address { value, .. } => RigError::Address {
+                    value,
+                    rule: "expected virtual, udp:HOST:PORT or serial:PATH[@BAUD]".into(),
+                },
+                e => e,
+            })
+        }
+    }
+}
+
+/// The whole experiment.
+#[derive(Debug, Clone)]
+pub struct ExperimentSpec {
+    pub rig: RigTarget,
+    pub conditions: Vec<Condition>,
+    /// Trials per condition.
+    pub trials: u32,
+    pub mass_g: f64,
+    pub seed: u64,
+    pub scene: RigScene,
+    pub host: HostParams,
+    /// The controller's parameters except k (the paper's hardware row by default).
+    pub params: pnp::ControllerParams,
+}
+
+impl ExperimentSpec {
+    /// Refuses an experiment that cannot run, naming the item and value.
+    pub fn validate(&self) -> Result<(), RigError> {
+        if self.conditions.is_empty() {
+            return Err(RigError::param("--conditions", "", "give at least one condition"));
+        }
+        if !(1..=1000).contains(&self.trials) {
+            return Err(RigError::param("--trials", self.trials, "must be in 1..=1000"));
+        }
+        if !(self.mass_g.is_finite() && self.mass_g > 0.0) {
+            return Err(RigError::param("--mass-g", self.mass_g, "must be > 0 g"));
+        }
+        self.host.validate()?;
+        self.params.validate()?;
+        self.scene.scene_params(self.mass_g)?;
+        Ok(())
+    }
+
+    /// The blocked-random order: per block, every condition once, shuffled
+    /// by a generator seeded with `seed`. Entries are condition indices.
+    pub fn order(&self) -> Vec<usize> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let mut order = Vec::new();
+        for _ in 0..self.trials {
+            let mut block: Vec<usize> = (0..self.conditions.len()).collect();
+            for i in (1..block.len()).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                block.swap(i, j);
+            }
+            order.extend(block);
+        }
+        order
+    }
+}
+
+/// Asked on a real rig before and after each trial.
+pub trait Operator {
+    /// Called before trial `n` (1-based) of condition `label`: place the object.
+    fn prepare(&mut self, n: usize, label: &str) -> Result<(), RigError>;
+    /// The trial's outcome as the operator saw it; `None` if unanswered.
+    fn outcome(&mut self, n: usize, label: &str) -> Option<bool>;
+}
+
+/// One row of `trials.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrialRow {
+    /// Position in the run (1-based).
+    pub order: usize,
+    pub block: usize,
+    pub condition: String,
+    pub k: f64,
+    pub seed: u64,
+    /// `true`/`false`, empty where unknown.
+    pub success: Option<bool>,
+    /// Who scored it: `pose` (the rig's object pose) or `operator`.
+    pub scored_by: String,
+    pub attempts: u32,
+    pub ticks: u64,
+    pub rate_hz: f64,
+    pub deadline_misses: u64,
+    pub frames_dropped: u64,
+    pub frames_corrupt: u64,
+    pub time_to_success_s: Option<f64>,
+    pub aborted: Option<String>,
+    pub folder: String,
+}
+
+/// Per condition: successes of the scored trials.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionResult {
+    pub condition: String,
+    pub successes: u32,
+    pub n: u32,
+    pub percent: f64,
+    /// 95 % Wilson interval (percent).
+    pub wilson_lo: f64,
+    pub wilson_hi: f64,
+    /// The paper's Table 1 value for this k (percent of 10), where it has one.
+    pub paper_percent: Option<f64>,
+}
+
+/// What [`run`] produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentReport {
+    pub results: Vec<ConditionResult>,
+    /// Fisher's exact two-sided p between the first two conditions.
+    pub fisher_p: Option<f64>,
+    /// Mean achieved loop rate over trials (Hz of rig time) and total deadline misses.
+    pub mean_rate_hz: f64,
+    pub deadline_misses: u64,
+    pub ticks: u64,
+    pub files: Vec<String>,
+}
+
+/// 95 % Wilson score interval of `s` successes in `n` (fractions).
+pub fn wilson(s: u32, n: u32) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (n, p, z) = (f64::from(n), f64::from(s) / f64::from(n), 1.959_963_984_540_054);
+    let d = 1.0 + z * z / n;
+    let c = (p + z * z / (2.0 * n)) / d;
+    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
+    ((c - h).max(0.0), (c + h).min(1.0))
+}
+
+fn ln_choose(n: u32, k: u32) -> f64 {
+    let lf = |m: u32| (1..=m).map(|i| f64::from(i).ln()).sum::<f64>();
+    lf(n) - lf(k) - lf(n - k)
+}
+
+/// Fisher's exact test, two-sided: successes `a` of `n1` against `b` of `n2`.
+/// The p-value sums the probabilities (hypergeometric) of every table with
+/// the same margins that is no more likely than the observed one.
+pub fn fisher_exact(a: u32, n1: u32, b: u32, n2: u32) -> f64 {
+    let s = a + b;
+    let n = n1 + n2;
+    let p = |x: u32| (ln_choose(n1, x) + ln_choose(n2, s - x) - ln_choose(n, s)).exp();
+    let lo = s.saturating_sub(n2);
+    let hi = s.min(n1);
+    let observed = p(a);
+    let total: f64 = (lo..=hi)
+        .map(p)
+        .filter(|&q| q <= observed * (1.0 + 1e-7))
+        .sum();
+    total.min(1.0)
+}
+
+/// The paper's hardware success rate for k (percent), where Table 1 has one.
+pub fn paper_percent(k: f64) -> Option<f64> {
+    if k == 29.0 {
+        Some(60.0)
+    } else if k == 0.0 {
+        Some(0.0)
+    } else {
+        None
+    }
+}
+
+/// `table_hw.md`.
+pub fn table(results: &[ConditionResult], fisher_p: Option<f64>, spec: &ExperimentSpec) -> String {
+    let mut t = format!(
+        "# Hardware rows of Table 1 ({} g object, {} trials per condition, scene {}, seed {})\n\n\
+         | condition | successes/n | success % (95 % Wilson) | paper (n = 10) |\n|---|---|---|---|\n",
+        spec.mass_g,
+        spec.trials,
+        spec.scene.name(),
+        spec.seed
+    );
+    for r in results {
+        t.push_str(&format!(
+            "| {} | {}/{} | {:.0} % ({:.0}-{:.0} %) | {} |\n",
+            r.condition,
+            r.successes,
+            r.n,
+            r.percent,
+            r.wilson_lo,
+            r.wilson_hi,
+            r.paper_percent
+                .map_or("-".to_string(), |p| format!("{p:.0} %"))
+        ));
+    }
+    if let Some(p) = fisher_p {
+        t.push_str(&format!(
+            "\nFisher's exact test (two-sided), {} against {}: p = {:.4} (paper: 6/10 against 0/10, p = 0.0108).\n",
+            results[0].condition, results[1].condition, p
+        ));
+    }
+    t
+}
+
+/// The Fig. 6-style figure: per condition, the max jaw pressure and the max
+/// commanded closure of each attempt, one line per trial.
+pub fn fig6(spec: &ExperimentSpec, rows: &[(TrialRow, RigSummary)]) -> Figure {
+    let mut panels = Vec::new();
+    for (what, unit) in [("max jaw pressure", "psi"), ("max commanded closure", "mm")] {
+        for c in &spec.conditions {
+            let mut p = Panel::new(
+                format!("{}: {what} per attempt", c.label),
+                "attempt",
+                format!("{what} ({unit})"),
+            );
+            p.x_integer = true;
+            for (r, s) in rows.iter().filter(|(r, _)| r.condition == c.label) {
+                let pts = s
+                    .per_attempt
+                    .iter()
+                    .map(|a| {
+                        (
+                            f64::from(a.attempt),
+                            if unit == "psi" {
+                                a.max_pressure_psi
+                            } else {
+                                a.max_closure_mm
+                            },
+                        )
+                    })
+                    .collect();
+                let tag = match r.success {
+                    Some(true) => "placed",
+                    Some(false) => "failed",
+                    None => "unscored",
+                };
+                p.series.push(Series::new(
+                    format!("trial {} ({tag})", r.order),
+                    pts,
+                    SeriesStyle::LineMarkers,
+                ));
+            }
+            panels.push(p);
+        }
+    }
+    Figure {
+        title: Some(format!(
+            "Per-attempt jaw pressure and closure ({} g, {} scene)",
+            spec.mass_g,
+            spec.scene.name()
+        )),
+        cols: spec.conditions.len(),
+        panels,
+        ..Figure::default()
+    }
+}
+
+#[derive(Serialize)]
+struct Manifest<'a> {
+    program: &'static str,
+    version: &'static str,
+    build: lab::experiment::BuildInfo,
+    rig: String,
+    conditions: &'a [Condition],
+    trials_per_condition: u32,
+    mass_g: f64,
+    seed: u64,
+    scene: RigScene,
+    host: &'a HostParams,
+    params: &'a pnp::ControllerParams,
+    order: Vec<String>,
+    files: Vec<String>,
+}
+
+/// Runs the experiment into `out` and writes its files.
+pub fn run(
+    spec: &ExperimentSpec,
+    out: &Path,
+    operator: &mut dyn Operator,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(&TrialRow),
+) -> Result<ExperimentReport, RigError> {
+    spec.validate()?;
+    std::fs::create_dir_all(out).map_err(|e| RigError::File {
+        path: out.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let scale = spec.host.time_scale;
+    let (mut session, handle): (Session<Box<dyn Link>>, _) = match &spec.rig {
+        RigTarget::Virtual => {
+            let (link, handle) = spawn_in_memory(
+                VirtualParams {
+                    scene: spec.scene,
+                    mass_g: spec.mass_g,
+                    seed: spec.seed,
+                    time_scale: scale,
+                },
+                Some(&out.join("rig")),
+            )?;
+            (Session::open(Box::new(link) as Box<dyn Link>, scale)?, Some(handle))
+        }
+        RigTarget::At(a) => (Session::open(a.open()?, scale)?, None),
+    };
+    let order = spec.order();
+    let n_cond = spec.conditions.len();
+    let mut rows: Vec<(TrialRow, RigSummary)> = Vec::new();
+    for (i, &c) in order.iter().enumerate() {
+        let cond = &spec.conditions[c];
+        let n = i + 1;
+        let virtual_rig = spec.rig == RigTarget::Virtual;
+        if !virtual_rig {
+            operator.prepare(n, &cond.label)?;
+        }
+        let mut params = spec.params.clone();
+        params.k = cond.k;
+        let trial = RigTrial {
+            variant: Variant::Modulated,
+            params,
+            host: spec.host.clone(),
+            scene: spec.scene,
+            mass_g: spec.mass_g,
+            seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
+            reset: virtual_rig,
+        };
+        let log = run_trial(&mut session, &trial, stop)?;
+        let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
+        write_trial(&out.join(&folder), &trial, &log)?;
+        let s = log.summary;
+        let (success, scored_by) = match s.success {
+            Some(v) if s.aborted.is_none() => (Some(v), "pose"),
+            _ if s.aborted.is_some() => (None, "aborted"),
+            _ => (operator.outcome(n, &cond.label), "operator"),
+        };
+        let row = TrialRow {
+            order: n,
+            block: i / n_cond + 1,
+            condition: cond.label.clone(),
+            k: cond.k,
+            seed: trial.seed,
+            success,
+            scored_by: scored_by.into(),
+            attempts: s.attempts,
+            ticks: s.ticks,
+            rate_hz: s.rate_hz,
+            deadline_misses: s.deadline_misses,
+            frames_dropped: s.frames_dropped,
+            frames_corrupt: s.frames_corrupt,
+            time_to_success_s: s.time_to_success_s,
+            aborted: s.aborted.clone(),
+            folder,
+        };
+        progress(&row);
+        let interrupted = s.aborted.as_deref().is_some_and(|a| a.starts_with("interrupted"));
+        rows.push((row, s));
+        if interrupted {
+            break;
+        }
+    }
+    if let Some(h) = handle {
+        h.stop()?;
+    }
+    let results: Vec<ConditionResult> = spec
+        .conditions
+        .iter()
+        .map(|c| {
+            let scored: Vec<bool> = rows
+                .iter()
+                .filter(|(r, _)| r.condition == c.label)
+                .filter_map(|(r, _)| r.success)
+                .collect();
+            let succ = scored.iter().filter(|&&v| v).count() as u32;
+            let n = scored.len() as u32;
+            let (lo, hi) = wilson(succ, n);
+            ConditionResult {
+                condition: c.label.clone(),
+                successes: succ,
+                n,
+                percent: if n > 0 {
+                    100.0 * f64::from(succ) / f64::from(n)
+                } else {
+                    f64::NAN
+                },
+                wilson_lo: 100.0 * lo,
+                wilson_hi: 100.0 * hi,
+                paper_percent: paper_percent(c.k),
+            }
+        })
+        .collect();
+    let fisher_p = (results.len() >= 2).then(|| {
+        fisher_exact(
+            results[0].successes,
+            results[0].n,
+            results[1].successes,
+            results[1].n,
+        )
+    });
+    let files = vec![
+        "trials.csv".to_string(),
+        "table_hw.md".into(),
+        "fig6_hw.png".into(),
+        "fig6_hw.svg".into(),
+        "manifest.json".into(),
+    ];
+    let trial_rows: Vec<TrialRow> = rows.iter().map(|(r, _)| r.clone()).collect();
+    lab::files::write_csv_atomic(&out.join("trials.csv"), &trial_rows)?;
+    lab::files::write_atomic(
+        &out.join("table_hw.md"),
+        table(&results, fisher_p, spec).as_bytes(),
+    )?;
+    fig6(spec, &rows).render(&out.join("fig6_hw"))?;
+    let manifest = Manifest {
+        program: "snsgrasp",
+        version: env!("CARGO_PKG_VERSION"),
+        build: lab::experiment::BuildInfo::current(),
+        rig: match &spec.rig {
+            RigTarget::Virtual => "virtual".into(),
+            RigTarget::At(a) => format!("{a:?}"),
+        },
+        conditions: &spec.conditions,
+        trials_per_condition: spec.trials,
+        mass_g: spec.mass_g,
+        seed: spec.seed,
+        scene: spec.scene,
+        host: &spec.host,
+        params: &spec.params,
+        order: order
+            .iter()
+            .map(|&c| spec.conditions[c].label.clone())
+            .collect(),
+        files: files.clone(),
+    };
+    lab::files::write_json_atomic(&out.join("manifest.json"), &manifest)?;
+    let ticks: u64 = rows.iter().map(|(_, s)| s.ticks).sum();
+    Ok(ExperimentReport {
+        mean_rate_hz: rows.iter().map(|(_, s)| s.rate_hz).sum::<f64>() / rows.len().max(1) as f64,
+        deadline_misses: rows.iter().map(|(_, s)| s.deadline_misses).sum(),
+        ticks,
+        results,
+        fisher_p,
+        files,
+    })
+}
+
+/// Paths of the experiment's files in `out`.
+pub fn files(out: &Path, report: &ExperimentReport) -> Vec<PathBuf> {
+    report.files.iter().map(|f| out.join(f)).collect()
+}

@@ -1,0 +1,1094 @@
+//! The host side: a [`Session`] with a rig (hello, arm, safe stop) and
+//! [`run_trial`], the 16.7 Hz loop on absolute deadlines that maps each
+//! state through Eq 12 into the pnp network and its motor neurons into a
+//! command, with the host's watchdog, per-tick logs and a scored summary.
+//! [`replay`] feeds a logged trial's states back through the controller and
+//! checks the commands bit for bit.
+//!
+//! Every decision of the trial comes from the network: this module only maps
+//! readings to inputs ([`Mapper::forces`], `pnp::sensed_inputs`) and outputs
+//! to commands ([`Mapper::command`]), limits the set-point's lead (a safety
+//! bound, not a decision), scores, and logs.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use pnp::{Controller, ControllerParams, Task, Variant};
+use serde::{Deserialize, Serialize};
+
+use crate::error::RigError;
+use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
+use crate::link::{Link, Received};
+use crate::scene::RigScene;
+
+/// The paper's hardware-row controller parameters (Table 1): k = 29,
+/// tau_grasp = 5 s, K_SNS = 10; the rest are the simulation's defaults.
+pub fn hardware_controller_params() -> ControllerParams {
+    ControllerParams {
+        k: 29.0,
+        tau_grasp: 5.0,
+        k_sns: 10.0,
+        ..ControllerParams::default()
+    }
+}
+
+/// Knobs of the host loop. Times in rig seconds (divided by `time_scale` on
+/// the wall clock), distances in mm, pressures in psi.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HostParams {
+    /// Eq 12 gain K_p (force units per psi; the paper's 1750).
+    pub k_p: f64,
+    /// Eq 12 thresholds P_th per jaw (psi; the paper's 0.010, 0.020, 0.029).
+    pub p_th_1: f64,
+    pub p_th_2: f64,
+    pub p_th_3: f64,
+    /// Control period (s): 0.06 s = 16.7 Hz.
+    pub tick_s: f64,
+    /// Network time step per tick (s); 0 = the tick (the authors' code: 1/240).
+    pub sns_dt_s: f64,
+    /// Gantry feed sent with every command (mm/s; the authors' F3000 = 50).
+    pub feed_mm_s: f64,
+    /// The set-point leads the reported position by at most this many ticks of travel at the feed.
+    pub lead_ticks: f64,
+    /// Jaw-pad pressure commanded (psi).
+    pub pad_psi: f64,
+    /// Ticks at the start of a trial, jaws open and gantry still, whose pad
+    /// pressures are averaged into the zero.
+    pub zero_ticks: f64,
+    /// Abort when no valid state has arrived for this long (s).
+    pub state_timeout_s: f64,
+    /// Trial time limit (s of rig time after zeroing).
+    pub max_time_s: f64,
+    /// Wall clock runs this many times slower than rig time (1 on hardware).
+    pub time_scale: f64,
+}
+
+impl Default for HostParams {
+    fn default() -> Self {
+        HostParams {
+            k_p: 1750.0,
+            p_th_1: 0.010,
+            p_th_2: 0.020,
+            p_th_3: 0.029,
+            tick_s: 0.06,
+            sns_dt_s: 0.0,
+            feed_mm_s: 50.0,
+            lead_ticks: 3.0,
+            pad_psi: 2.5,
+            zero_ticks: 10.0,
+            state_timeout_s: 0.5,
+            max_time_s: 60.0,
+            time_scale: 1.0,
+        }
+    }
+}
+
+/// Names accepted by [`HostParams::set`] with their rules.
+pub const HOST_PARAM_NAMES: &[(&str, &str)] = &[
+    ("k_p", "> 0"),
+    ("p_th_1", ">= 0 psi"),
+    ("p_th_2", ">= 0 psi"),
+    ("p_th_3", ">= 0 psi"),
+    ("tick_s", "in (0, 10] s"),
+    ("sns_dt_s", ">= 0 s (0 = the tick)"),
+    ("feed_mm_s", "> 0 mm/s"),
+    ("lead_ticks", ">= 1"),
+    ("pad_psi", ">= 0 psi"),
+    ("zero_ticks", "an integer in [1, 1000]"),
+    ("state_timeout_s", "> 0 s"),
+    ("max_time_s", "in (0, 3600] s"),
+    ("time_scale", "in [0.1, 100]"),
+];
+
+impl HostParams {
+    fn slot(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "k_p" => &mut self.k_p,
+            "p_th_1" => &mut self.p_th_1,
+            "p_th_2" => &mut self.p_th_2,
+            "p_th_3" => &mut self.p_th_3,
+            "tick_s" => &mut self.tick_s,
+            "sns_dt_s" => &mut self.sns_dt_s,
+            "feed_mm_s" => &mut self.feed_mm_s,
+            "lead_ticks" => &mut self.lead_ticks,
+            "pad_psi" => &mut self.pad_psi,
+            "zero_ticks" => &mut self.zero_ticks,
+            "state_timeout_s" => &mut self.state_timeout_s,
+            "max_time_s" => &mut self.max_time_s,
+            "time_scale" => &mut self.time_scale,
+            _ => return None,
+        })
+    }
+
+    /// Whether `name` is a host parameter.
+    pub fn has(name: &str) -> bool {
+        HOST_PARAM_NAMES.iter().any(|(n, _)| *n == name)
+    }
+
+    /// Sets one parameter by name, checking its rule; unchanged on error.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), RigError> {
+        let mut next = self.clone();
+        *next
+            .slot(name)
+            .ok_or_else(|| RigError::param(name, value, "not a host parameter"))? = value;
+        next.validate()?;
+        *self = next;
+        Ok(())
+    }
+
+    /// The thresholds P_th (psi).
+    pub fn p_th(&self) -> [f64; 3] {
+        [self.p_th_1, self.p_th_2, self.p_th_3]
+    }
+
+    /// The network's time step (s).
+    pub fn sns_dt(&self) -> f64 {
+        if self.sns_dt_s > 0.0 {
+            self.sns_dt_s
+        } else {
+            self.tick_s
+        }
+    }
+
+    /// A rig-time span on the wall clock.
+    pub fn wall(&self, rig_s: f64) -> Duration {
+        Duration::from_secs_f64((rig_s / self.time_scale).max(0.0))
+    }
+
+    /// Checks every parameter against its rule.
+    pub fn validate(&self) -> Result<(), RigError> {
+        for &(name, rule) in HOST_PARAM_NAMES {
+            let v = self.clone().slot(name).map_or(f64::NAN, |v| *v);
+            let ok = v.is_finite()
+                && match name {
+                    "k_p" | "feed_mm_s" | "state_timeout_s" => v > 0.0,
+                    "tick_s" => v > 0.0 && v <= 10.0,
+                    "lead_ticks" => v >= 1.0,
+                    "zero_ticks" => v.fract() == 0.0 && (1.0..=1000.0).contains(&v),
+                    "max_time_s" => v > 0.0 && v <= 3600.0,
+                    "time_scale" => (0.1..=100.0).contains(&v),
+                    _ => v >= 0.0,
+                };
+            if !ok {
+                return Err(RigError::param(name, v, rule));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Everything that defines one trial on a rig.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigTrial {
+    pub variant: Variant,
+    pub params: ControllerParams,
+    pub host: HostParams,
+    /// The scene whose grasp and release points the network is given (the
+    /// object is not tracked); also the virtual rig's scene on reset.
+    pub scene: RigScene,
+    /// Object mass (g), for a virtual rig's reset (a real rig ignores it).
+    pub mass_g: f64,
+    /// Seed of a virtual rig's reset.
+    pub seed: u64,
+    /// Ask a virtual rig to reset its scene before the trial.
+    pub reset: bool,
+}
+
+impl RigTrial {
+    /// The paper's hardware trial of `variant` with default host parameters.
+    pub fn new(variant: Variant, scene: RigScene) -> RigTrial {
+        RigTrial {
+            variant,
+            params: hardware_controller_params(),
+            host: HostParams::default(),
+            scene,
+            mass_g: scene.default_mass_g(),
+            seed: 0,
+            reset: true,
+        }
+    }
+
+    /// Refuses a trial that cannot run, naming the field and value.
+    pub fn validate(&self) -> Result<(), RigError> {
+        self.params.validate()?;
+        self.host.validate()?;
+        self.scene.scene_params(self.mass_g)?;
+        Ok(())
+    }
+
+    /// The nominal grasp and release points the network is given.
+    pub fn task(&self) -> Result<Task, RigError> {
+        Ok(Task::of_scene(&self.scene.scene_params(self.mass_g)?))
+    }
+
+    /// A fresh controller for this trial.
+    pub fn controller(&self) -> Result<Controller, RigError> {
+        Ok(Controller::new(
+            self.variant,
+            &self.params,
+            self.task()?,
+            self.host.sns_dt(),
+        )?)
+    }
+}
+
+/// A rig reading as the controller uses it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    pub gantry_mm: [f64; 3],
+    pub pressure_psi: [f64; 4],
+}
+
+/// A command's numbers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandOut {
+    pub gantry_mm: [f64; 3],
+    pub feed_mm_s: f64,
+    pub closure_mm: f64,
+    pub pad_psi: f64,
+}
+
+/// Sensors -> network inputs and network outputs -> commands, for one trial.
+#[derive(Debug, Clone)]
+pub struct Mapper {
+    host: HostParams,
+    /// Pad pressures at rest (psi), subtracted before Eq 12.
+    pub zero_psi: [f64; 3],
+    jaw_travel_mm: f64,
+}
+
+impl Mapper {
+    /// A mapper with the pads' zero `zero_psi`.
+    pub fn new(host: &HostParams, zero_psi: [f64; 3], jaw_travel_m: f64) -> Mapper {
+        Mapper {
+            host: host.clone(),
+            zero_psi,
+            jaw_travel_mm: 1000.0 * jaw_travel_m,
+        }
+    }
+
+    /// Eq 12: F_C = max(K_p (P_C - P_th), 0) per jaw, P_C the pad pressure less its zero.
+    pub fn forces(&self, p: &[f64; 4]) -> [f64; 3] {
+        let th = self.host.p_th();
+        std::array::from_fn(|i| (self.host.k_p * (p[i + 1] - self.zero_psi[i] - th[i])).max(0.0))
+    }
+
+    /// One network step on `r` and the command it encodes: the set-point
+    /// led by at most `lead_ticks` of travel from the reported position,
+    /// the closure clipped to the jaw travel.
+    pub fn command(&self, ctl: &mut Controller, r: &Reading) -> ([f64; 3], CommandOut) {
+        let f = self.forces(&r.pressure_psi);
+        let g = r.gantry_mm.map(|v| v / 1000.0);
+        let cmd = ctl.step_sensed(g, f);
+        let lead = self.host.lead_ticks * self.host.feed_mm_s * self.host.tick_s;
+        let gantry_mm =
+            std::array::from_fn(|i| (1000.0 * cmd.gantry_m[i]).clamp(r.gantry_mm[i] - lead, r.gantry_mm[i] + lead));
+        (
+            f,
+            CommandOut {
+                gantry_mm,
+                feed_mm_s: self.host.feed_mm_s,
+                closure_mm: (1000.0 * cmd.closure_m).clamp(0.0, self.jaw_travel_mm),
+                pad_psi: self.host.pad_psi,
+            },
+        )
+    }
+}
+
+/// Command flag bits.
+pub const FLAG_ZEROING: u32 = 1;
+pub const FLAG_LAST: u32 = 2;
+
+/// An open conversation with a rig.
+pub struct Session<L: Link> {
+    link: L,
+    tx_seq: u64,
+    /// The rig's frames, by sequence number.
+    pub rx: SeqTracker,
+    /// The rig's `HELLO`: name and firmware version.
+    pub rig_name: String,
+    pub rig_version: String,
+    time_scale: f64,
+    address: String,
+    /// Rig events received (`EVENT` frames): rig time unknown, so host order.
+    pub events: Vec<(String, String)>,
+}
+
+impl<L: Link> Session<L> {
+    /// Says hello until the rig answers (every 0.25 s, giving up after 5 s,
+    /// both divided by `time_scale`); refuses a rig at another time scale.
+    pub fn open(link: L, time_scale: f64) -> Result<Session<L>, RigError> {
+        let address = link.describe();
+        let mut s = Session {
+            tx_seq: 0,
+            rx: SeqTracker::default(),
+            rig_name: String::new(),
+            rig_version: String::new(),
+            time_scale,
+            address: address.clone(),
+            events: Vec::new(),
+            link,
+        };
+        let wall = |rig_s: f64| Duration::from_secs_f64(rig_s / time_scale);
+        let start = Instant::now();
+        let mut next_hello = start;
+        loop {
+            let now = Instant::now();
+            if now - start > wall(5.0) {
+                return Err(RigError::Timeout {
+                    address,
+                    what: "HELLO",
+                    seconds: 5.0,
+                });
+            }
+            if now >= next_hello {
+                s.send(Body::Hello {
+                    role: Role::Host,
+                    name: "snsgrasp".into(),
+                    version: env!("CARGO_PKG_VERSION").into(),
+                    time_scale,
+                })?;
+                next_hello = now + wall(0.25);
+            }
+            if let Some(f) = s.recv_fresh(next_hello.saturating_duration_since(Instant::now()))? {
+                if let Body::Hello {
+                    role: Role::Rig,
+                    name,
+                    version,
+                    time_scale: ts,
+                } = f.body
+                {
+                    if ts.to_bits() != time_scale.to_bits() {
+                        return Err(RigError::Protocol {
+                            address,
+                            message: format!(
+                                "the rig runs at time scale {ts}, this host at {time_scale}: give both the same --time-scale"
+                            ),
+                        });
+                    }
+                    s.rig_name = name;
+                    s.rig_version = version;
+                    return Ok(s);
+                }
+            }
+        }
+    }
+
+    /// The link's address.
+    pub fn address(&self) -> &str {
+        &self.address
+    }
+
+    /// Sends a frame with the next sequence number; returns that number.
+    pub fn send(&mut self, body: Body) -> Result<u64, RigError> {
+        self.tx_seq += 1;
+        let f = Frame {
+            seq: self.tx_seq,
+            body,
+        };
+        self.link.send(&f).map_err(|source| RigError::Link {
+            address: self.address.clone(),
+            source,
+        })?;
+        Ok(self.tx_seq)
+    }
+
+    /// The next fresh frame within `timeout` (stale, duplicate and corrupt
+    /// ones are counted and dropped; events are logged and returned).
+    fn recv_fresh(&mut self, timeout: Duration) -> Result<Option<Frame>, RigError> {
+        let got = self.link.recv(timeout).map_err(|source| RigError::Link {
+            address: self.address.clone(),
+            source,
+        })?;
+        Ok(match got {
+            Received::Timeout => None,
+            Received::Corrupt(_) => {
+                self.rx.corrupt += 1;
+                None
+            }
+            Received::Frame(f) => {
+                // A rig restarts its numbering with its HELLO.
+                if matches!(f.body, Body::Hello { role: Role::Rig, .. }) && f.seq == 1 {
+                    self.rx.restart();
+                }
+                match self.rx.check(f.seq) {
+                    SeqVerdict::Fresh => {
+                        if let Body::Event { name, detail } = &f.body {
+                            self.events.push((name.clone(), detail.clone()));
+                        }
+                        Some(f)
+                    }
+                    _ => None,
+                }
+            }
+        })
+    }
+
+    /// Arms the rig (zeroing requested; with `reset`, a virtual rig resets
+    /// its scene), retrying every 0.25 s for 5 s.
+    pub fn arm(&mut self, reset: Option<(u64, f64)>) -> Result<(), RigError> {
+        let wall = |s: &Self, rig_s: f64| Duration::from_secs_f64(rig_s / s.time_scale);
+        let start = Instant::now();
+        let mut next = start;
+        loop {
+            let now = Instant::now();
+            if now - start > wall(self, 5.0) {
+                return Err(RigError::Timeout {
+                    address: self.address.clone(),
+                    what: "answer to ARM",
+                    seconds: 5.0,
+                });
+            }
+            if now >= next {
+                self.send(Body::Rearm {
+                    zero: true,
+                    reset_seed: reset.map(|r| r.0),
+                    mass_g: reset.map(|r| r.1),
+                })?;
+                next = now + wall(self, 0.25);
+            }
+            if let Some(f) = self.recv_fresh(next.saturating_duration_since(Instant::now()))? {
+                if matches!(&f.body, Body::Event { name, .. } if name == "armed") {
+                    return Ok(());
+                }
+            }
+        }
+    }
+
+    /// Sends a safe stop (best effort: the rig's own watchdog backs it up).
+    pub fn safe_stop(&mut self, reason: &str) {
+        let _ = self.send(Body::SafeStop {
+            reason: reason.to_string(),
+        });
+    }
+}
+
+/// One row of `ticks.csv`: the state used (decoded), the network's force
+/// inputs, the command sent (decoded), timing and counters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TickRow {
+    pub tick: u64,
+    /// 1 while zeroing (no network step; the command holds still, jaws open).
+    pub zeroing: u8,
+    /// 1 when a new state arrived since the previous tick.
+    pub fresh: u8,
+    /// Wall-clock lateness of the tick past its deadline (ms).
+    pub late_ms: f64,
+    pub state_seq: u64,
+    pub state_ack: u64,
+    pub rig_time_s: f64,
+    pub gantry_x_mm: f64,
+    pub gantry_y_mm: f64,
+    pub gantry_z_mm: f64,
+    pub p0_psi: f64,
+    pub p1_psi: f64,
+    pub p2_psi: f64,
+    pub p3_psi: f64,
+    pub samples: u32,
+    pub object_x_mm: f64,
+    pub object_y_mm: f64,
+    pub object_z_mm: f64,
+    /// Eq 12 forces given to the network (force units).
+    pub force_1: f64,
+    pub force_2: f64,
+    pub force_3: f64,
+    pub cmd_seq: u64,
+    pub cmd_x_mm: f64,
+    pub cmd_y_mm: f64,
+    pub cmd_z_mm: f64,
+    pub cmd_feed_mm_s: f64,
+    pub cmd_closure_mm: f64,
+    pub cmd_pad_psi: f64,
+    pub cmd_flags: u32,
+    /// The most active command neuron (0..8) after the step.
+    pub phase: usize,
+    /// Output of the grasp neuron N2.
+    pub grasp: f64,
+    /// Modulation activity of force neuron 1.
+    pub mod_a_1: f64,
+    pub frames_fresh: u64,
+    pub frames_stale: u64,
+    pub frames_duplicate: u64,
+    pub frames_corrupt: u64,
+    pub frames_lost: u64,
+    pub deadline_misses: u64,
+}
+
+/// One grasp attempt (Fig. 6): from the grasp neuron rising through 1/2.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Attempt {
+    pub attempt: u32,
+    pub start_s: f64,
+    /// Largest zeroed jaw-pad pressure during the attempt (psi, max over jaws).
+    pub max_pressure_psi: f64,
+    /// Largest commanded closure during the attempt (mm).
+    pub max_closure_mm: f64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RigSummary {
+    /// Placed at the target (scored from the object pose); `null` where the
+    /// rig cannot tell and no operator answered.
+    pub success: Option<bool>,
+    pub attempts: u32,
+    pub ticks: u64,
+    /// Ticks per second of rig time.
+    pub rate_hz: f64,
+    pub deadline_misses: u64,
+    /// The rig's states that never arrived (sequence gaps).
+    pub frames_dropped: u64,
+    pub frames_corrupt: u64,
+    pub frames_stale: u64,
+    pub frames_duplicate: u64,
+    /// `null`, or why the trial was aborted (watchdog, rig safe, Ctrl-C).
+    pub aborted: Option<String>,
+    /// For a watchdog abort: rig seconds from the last valid state to the abort.
+    pub silent_s: Option<f64>,
+    /// Rig time of the success (start of the settled window), s.
+    pub time_to_success_s: Option<f64>,
+    pub per_attempt: Vec<Attempt>,
+    /// Pad zero (psi), from the zeroing ticks.
+    pub zero_psi: [f64; 3],
+    pub rig: String,
+    pub rig_version: String,
+    pub rig_events: Vec<String>,
+}
+
+/// A finished (or aborted) trial.
+#[derive(Debug, Clone)]
+pub struct TrialLog {
+    pub rows: Vec<TickRow>,
+    pub summary: RigSummary,
+}
+
+/// Success radius around the target (m, xy), settle time (s), resting
+/// tolerance (m): the lab's success test.
+const SETTLE_S: f64 = lab::trial::SETTLE_S;
+
+/// Scores a trial from the object pose, and counts attempts from the grasp neuron.
+struct Scorer {
+    target_m: [f64; 2],
+    rest_z_mm: Option<f64>,
+    ok_since: Option<f64>,
+    success_at: Option<f64>,
+    grasp_ticks: u32,
+    min_attempt_ticks: u32,
+    candidate: Option<Attempt>,
+    attempts: Vec<Attempt>,
+    current: Option<usize>,
+}
+
+impl Scorer {
+    fn tick(&mut self, t: f64, row: &TickRow, zero: &[f64; 3]) {
+        if row.object_x_mm.is_finite() {
+            let rest = *self.rest_z_mm.get_or_insert(row.object_z_mm);
+            let d = ((row.object_x_mm / 1000.0 - self.target_m[0]).powi(2)
+                + (row.object_y_mm / 1000.0 - self.target_m[1]).powi(2))
+            .sqrt();
+            let released = row.force_1 == 0.0 && row.force_2 == 0.0 && row.force_3 == 0.0;
+            let resting = (row.object_z_mm - rest).abs() < 1000.0 * lab::trial::RESTING_TOLERANCE_M;
+            if d < lab::trial::SUCCESS_RADIUS_M && resting && released {
+                let since = *self.ok_since.get_or_insert(t);
+                if self.success_at.is_none() && t - since >= SETTLE_S {
+                    self.success_at = Some(since);
+                }
+            } else {
+                self.ok_since = None;
+            }
+        }
+        let pressure = (0..3)
+            .map(|i| [row.p1_psi, row.p2_psi, row.p3_psi][i] - zero[i])
+            .fold(f64::NEG_INFINITY, f64::max);
+        if row.grasp > 0.5 {
+            self.grasp_ticks += 1;
+            if self.grasp_ticks == 1 {
+                self.current = None;
+                self.candidate = Some(Attempt {
+                    attempt: self.attempts.len() as u32 + 1,
+                    start_s: t,
+                    max_pressure_psi: f64::NEG_INFINITY,
+                    max_closure_mm: 0.0,
+                });
+            }
+            if self.grasp_ticks == self.min_attempt_ticks && self.success_at.is_none() {
+                if let Some(c) = self.candidate.take() {
+                    self.attempts.push(c);
+                    self.current = Some(self.attempts.len() - 1);
+                }
+            }
+        } else {
+            self.grasp_ticks = 0;
+        }
+        for a in self
+            .candidate
+            .iter_mut()
+            .chain(self.current.and_then(|i| self.attempts.get_mut(i)))
+        {
+            a.max_pressure_psi = a.max_pressure_psi.max(pressure);
+            a.max_closure_mm = a.max_closure_mm.max(row.cmd_closure_mm);
+        }
+    }
+}
+
+/// The latest state's numbers.
+#[derive(Debug, Clone, Copy)]
+struct StateSnap {
+    seq: u64,
+    ack: u64,
+    rig_time_s: f64,
+    reading: Reading,
+    samples: u32,
+    object_mm: Option<[f64; 3]>,
+}
+
+fn snap(f: &Frame) -> Option<(StateSnap, Status)> {
+    match &f.body {
+        Body::State {
+            ack,
+            rig_time_s,
+            gantry_mm,
+            pressure_psi,
+            samples,
+            status,
+            object_mm,
+        } => Some((
+            StateSnap {
+                seq: f.seq,
+                ack: *ack,
+                rig_time_s: *rig_time_s,
+                reading: Reading {
+                    gantry_mm: *gantry_mm,
+                    pressure_psi: *pressure_psi,
+                },
+                samples: *samples,
+                object_mm: *object_mm,
+            },
+            *status,
+        )),
+        _ => None,
+    }
+}
+
+/// Runs one trial: arm (and reset a virtual rig), zero the pads over
+/// `zero_ticks`, then tick at `tick_s` on absolute deadlines until the
+/// object is placed (plus 0.5 s), the time limit, a watchdog abort (no valid
+/// state for `state_timeout_s`), the rig going SAFE, or `stop` (Ctrl-C).
+/// Always ends with a safe stop.
+pub fn run_trial<L: Link>(
+    session: &mut Session<L>,
+    trial: &RigTrial,
+    stop: &AtomicBool,
+) -> Result<TrialLog, RigError> {
+    trial.validate()?;
+    let h = &trial.host;
+    let scene = trial.scene.scene_params(trial.mass_g)?;
+    let mut ctl = trial.controller()?;
+    session.arm(trial.reset.then_some((trial.seed, trial.mass_g)))?;
+    let rx0 = session.rx.clone();
+    let period = h.wall(h.tick_s);
+    let zero_ticks = h.zero_ticks as u64;
+    let max_ticks = zero_ticks + (h.max_time_s / h.tick_s).round() as u64;
+    let mut scorer = Scorer {
+        target_m: scene.target_m,
+        rest_z_mm: None,
+        ok_since: None,
+        success_at: None,
+        grasp_ticks: 0,
+        min_attempt_ticks: ((lab::trial::MIN_ATTEMPT_S / h.tick_s).round() as u32).max(1),
+        candidate: None,
+        attempts: Vec::new(),
+        current: None,
+    };
+    let mut rows: Vec<TickRow> = Vec::new();
+    let mut latest: Option<StateSnap> = None;
+    let mut fresh_since_tick = false;
+    let mut zero_sum = [0.0; 3];
+    let mut zero_n = 0u32;
+    let mut mapper = Mapper::new(h, [0.0; 3], scene.jaw_travel_m);
+    let mut zeroed = false;
+    let mut misses = 0u64;
+    let mut aborted: Option<String> = None;
+    let mut silent_s = None;
+    let start = Instant::now();
+    let mut last_valid = start;
+    let mut k: u64 = 0;
+    let mut done_at: Option<u64> = None;
+    let mut ticks_run = 0u64;
+    while k < max_ticks {
+        let deadline = start + period.mul_f64(k as f64);
+        // Receive until the deadline.
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            if let Some(f) = session.recv_fresh(deadline - now)? {
+                match (snap(&f), &f.body) {
+                    (Some((s, status)), _) => {
+                        if status == Status::Safe && !rows.is_empty() {
+                            aborted = Some("the rig went SAFE".into());
+                        }
+                        latest = Some(s);
+                        fresh_since_tick = true;
+                        last_valid = Instant::now();
+                    }
+                    (None, Body::SafeStop { reason }) => {
+                        aborted = Some(format!("the rig went SAFE ({reason})"));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let now = Instant::now();
+        if aborted.is_none() && now - last_valid > h.wall(h.state_timeout_s) {
+            let s = (now - last_valid).as_secs_f64() * h.time_scale;
+            silent_s = Some(s);
+            aborted = Some(format!(
+                "watchdog: no valid state for {s:.3} s (limit {} s)",
+                h.state_timeout_s
+            ));
+        }
+        if aborted.is_none() && stop.load(Ordering::SeqCst) {
+            aborted = Some("interrupted (Ctrl-C)".into());
+        }
+        if aborted.is_some() {
+            break;
+        }
+        // A late tick: count the deadlines passed and skip them, never catch up.
+        let late = now - deadline;
+        if late >= period {
+            let skipped = (late.as_secs_f64() / period.as_secs_f64()).floor() as u64;
+            misses += skipped;
+            k += skipped;
+        }
+        let late_ms = (now - (start + period.mul_f64(k as f64))).as_secs_f64() * 1000.0;
+        let zeroing = k < zero_ticks;
+        let s = match latest {
+            Some(s) => s,
+            None => {
+                // Nothing yet: ask for a state with a command that holds still.
+                if zeroing {
+                    session.send(Body::Command {
+                        gantry_mm: [0.0, 0.0, 0.0],
+                        feed_mm_s: 0.0,
+                        closure_mm: 0.0,
+                        pad_psi: h.pad_psi,
+                        flags: FLAG_ZEROING,
+                    })?;
+                }
+                k += 1;
+                continue;
+            }
+        };
+        let fresh = fresh_since_tick;
+        fresh_since_tick = false;
+        let (forces, out, flags) = if zeroing {
+            if fresh {
+                for (i, z) in zero_sum.iter_mut().enumerate() {
+                    *z += s.reading.pressure_psi[i + 1];
+                }
+                zero_n += 1;
+            }
+            let out = CommandOut {
+                gantry_mm: s.reading.gantry_mm,
+                feed_mm_s: h.feed_mm_s,
+                closure_mm: 0.0,
+                pad_psi: h.pad_psi,
+            };
+            ([0.0; 3], out, FLAG_ZEROING)
+        } else {
+            if zero_n == 0 {
+                return Err(RigError::Protocol {
+                    address: session.address().to_string(),
+                    message: "no state arrived while zeroing the pads".into(),
+                });
+            }
+            if !zeroed {
+                zeroed = true;
+                mapper = Mapper::new(h, zero_sum.map(|z| z / f64::from(zero_n)), scene.jaw_travel_m);
+            }
+            let (f, out) = mapper.command(&mut ctl, &s.reading);
+            (f, out, 0)
+        };
+        let cmd_seq = session.send(Body::Command {
+            gantry_mm: out.gantry_mm,
+            feed_mm_s: out.feed_mm_s,
+            closure_mm: out.closure_mm,
+            pad_psi: out.pad_psi,
+            flags,
+        })?;
+        let o = s.object_mm.unwrap_or([f64::NAN; 3]);
+        let rx = &session.rx;
+        let row = TickRow {
+            tick: k,
+            zeroing: u8::from(zeroing),
+            fresh: u8::from(fresh),
+            late_ms,
+            state_seq: s.seq,
+            state_ack: s.ack,
+            rig_time_s: s.rig_time_s,
+            gantry_x_mm: s.reading.gantry_mm[0],
+            gantry_y_mm: s.reading.gantry_mm[1],
+            gantry_z_mm: s.reading.gantry_mm[2],
+            p0_psi: s.reading.pressure_psi[0],
+            p1_psi: s.reading.pressure_psi[1],
+            p2_psi: s.reading.pressure_psi[2],
+            p3_psi: s.reading.pressure_psi[3],
+            samples: s.samples,
+            object_x_mm: o[0],
+            object_y_mm: o[1],
+            object_z_mm: o[2],
+            force_1: forces[0],
+            force_2: forces[1],
+            force_3: forces[2],
+            cmd_seq,
+            cmd_x_mm: out.gantry_mm[0],
+            cmd_y_mm: out.gantry_mm[1],
+            cmd_z_mm: out.gantry_mm[2],
+            cmd_feed_mm_s: out.feed_mm_s,
+            cmd_closure_mm: out.closure_mm,
+            cmd_pad_psi: out.pad_psi,
+            cmd_flags: flags,
+            phase: ctl.phase(),
+            grasp: ctl.phase_activity(2),
+            mod_a_1: ctl.modulation()[0],
+            frames_fresh: rx.fresh - rx0.fresh,
+            frames_stale: rx.stale - rx0.stale,
+            frames_duplicate: rx.duplicate - rx0.duplicate,
+            frames_corrupt: rx.corrupt - rx0.corrupt,
+            frames_lost: rx.lost().saturating_sub(rx0.lost()),
+            deadline_misses: misses,
+        };
+        if !zeroing {
+            let t = (k - zero_ticks) as f64 * h.tick_s;
+            scorer.tick(t, &row, &mapper.zero_psi);
+            if scorer.success_at.is_some() && done_at.is_none() {
+                done_at = Some(k + (0.5 / h.tick_s).round() as u64);
+            }
+        }
+        rows.push(row);
+        ticks_run += 1;
+        if done_at.is_some_and(|d| k >= d) {
+            break;
+        }
+        k += 1;
+    }
+    let elapsed = start.elapsed().as_secs_f64() * h.time_scale;
+    session.safe_stop(aborted.as_deref().unwrap_or("trial done"));
+    let rx = &session.rx;
+    let sees_object = rows.iter().any(|r| r.object_x_mm.is_finite());
+    let summary = RigSummary {
+        success: sees_object.then_some(scorer.success_at.is_some()),
+        attempts: scorer.attempts.len() as u32,
+        ticks: ticks_run,
+        rate_hz: if elapsed > 0.0 {
+            ticks_run as f64 / elapsed
+        } else {
+            0.0
+        },
+        deadline_misses: misses,
+        frames_dropped: rx.lost().saturating_sub(rx0.lost()),
+        frames_corrupt: rx.corrupt - rx0.corrupt,
+        frames_stale: rx.stale - rx0.stale,
+        frames_duplicate: rx.duplicate - rx0.duplicate,
+        aborted,
+        silent_s,
+        time_to_success_s: scorer.success_at,
+        per_attempt: scorer.attempts,
+        zero_psi: mapper.zero_psi,
+        rig: session.rig_name.clone(),
+        rig_version: session.rig_version.clone(),
+        rig_events: session
+            .events
+            .iter()
+            .map(|(n, d)| format!("{n}: {d}"))
+            .collect(),
+    };
+    Ok(TrialLog { rows, summary })
+}
+
+/// Files of a trial folder.
+pub const TRIAL_FILES: [&str; 3] = ["ticks.csv", "summary.json", "run.toml"];
+
+#[derive(Serialize, Deserialize)]
+struct RunFile {
+    program: String,
+    version: String,
+    trial: RigTrial,
+}
+
+/// Writes `ticks.csv`, `summary.json` and `run.toml` (the trial as run,
+/// read back by [`replay`]) into `dir`, each atomically.
+pub fn write_trial(dir: &Path, trial: &RigTrial, log: &TrialLog) -> Result<Vec<PathBuf>, RigError> {
+    std::fs::create_dir_all(dir).map_err(|e| RigError::File {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let paths: Vec<PathBuf> = TRIAL_FILES.iter().map(|f| dir.join(f)).collect();
+    lab::files::write_csv_atomic(&paths[0], &log.rows)?;
+    lab::files::write_json_atomic(&paths[1], &log.summary)?;
+    let run = RunFile {
+        program: "snsgrasp".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        trial: trial.clone(),
+    };
+    let text = toml::to_string(&run).map_err(|e| RigError::File {
+        path: paths[2].clone(),
+        message: e.to_string(),
+    })?;
+    lab::files::write_atomic(&paths[2], text.as_bytes())?;
+    Ok(paths)
+}
+
+/// What [`replay`] found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplayReport {
+    /// Ticks compared (zeroing ticks included).
+    pub ticks: usize,
+    /// Ticks that stepped the network.
+    pub network_ticks: usize,
+}
+
+/// Feeds the states logged in `dir/ticks.csv` back through the controller
+/// of `dir/run.toml` and checks every command and force, bit for bit.
+/// The first difference is an error naming the tick, the column and both values.
+pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
+    let run_path = dir.join("run.toml");
+    let text = std::fs::read_to_string(&run_path).map_err(|e| RigError::File {
+        path: run_path.clone(),
+        message: e.to_string(),
+    })?;
+    let run: RunFile = toml::from_str(&text).map_err(|e| RigError::File {
+        path: run_path.clone(),
+        message: e.to_string(),
+    })?;
+    let trial = run.trial;
+    trial.validate()?;
+    let ticks_path = dir.join("ticks.csv");
+    let mut rd = csv::Reader::from_path(&ticks_path).map_err(|e| RigError::File {
+        path: ticks_path.clone(),
+        message: e.to_string(),
+    })?;
+    let mut rows = Vec::new();
+    for (i, r) in rd.deserialize::<TickRow>().enumerate() {
+        rows.push(r.map_err(|e| RigError::File {
+            path: ticks_path.clone(),
+            message: format!("row {}: {e}", i + 1),
+        })?);
+    }
+    let scene = trial.scene.scene_params(trial.mass_g)?;
+    let mut ctl = trial.controller()?;
+    let (mut zero_sum, mut zero_n) = ([0.0; 3], 0u32);
+    for r in rows.iter().filter(|r| r.zeroing == 1 && r.fresh == 1) {
+        for (z, p) in zero_sum.iter_mut().zip([r.p1_psi, r.p2_psi, r.p3_psi]) {
+            *z += p;
+        }
+        zero_n += 1;
+    }
+    let mapper = Mapper::new(
+        &trial.host,
+        zero_sum.map(|z| z / f64::from(zero_n.max(1))),
+        scene.jaw_travel_m,
+    );
+    let mut network_ticks = 0;
+    for r in rows.iter().filter(|r| r.zeroing == 0) {
+        let reading = Reading {
+            gantry_mm: [r.gantry_x_mm, r.gantry_y_mm, r.gantry_z_mm],
+            pressure_psi: [r.p0_psi, r.p1_psi, r.p2_psi, r.p3_psi],
+        };
+        let (f, out) = mapper.command(&mut ctl, &reading);
+        let pairs = [
+            ("force_1", f[0], r.force_1),
+            ("force_2", f[1], r.force_2),
+            ("force_3", f[2], r.force_3),
+            ("cmd_x_mm", out.gantry_mm[0], r.cmd_x_mm),
+            ("cmd_y_mm", out.gantry_mm[1], r.cmd_y_mm),
+            ("cmd_z_mm", out.gantry_mm[2], r.cmd_z_mm),
+            ("cmd_feed_mm_s", out.feed_mm_s, r.cmd_feed_mm_s),
+            ("cmd_closure_mm", out.closure_mm, r.cmd_closure_mm),
+            ("cmd_pad_psi", out.pad_psi, r.cmd_pad_psi),
+        ];
+        for (name, got, logged) in pairs {
+            if got.to_bits() != logged.to_bits() {
+                return Err(RigError::Replay {
+                    path: ticks_path,
+                    message: format!("tick {}: {name} replays as {got:?}, logged {logged:?}", r.tick),
+                });
+            }
+        }
+        network_ticks += 1;
+    }
+    Ok(ReplayReport {
+        ticks: rows.len(),
+        network_ticks,
+    })
+}
+
+/// Parses `--sns-dt`: `tick` (the default: the network advances one tick
+/// per tick), a number of seconds, or a fraction such as `1/240`.
+pub fn parse_sns_dt(s: &str) -> Result<f64, RigError> {
+    let bad = || RigError::param("--sns-dt", s, "expected tick, SECONDS or N/M (e.g. 1/240), > 0");
+    let v = if s == "tick" {
+        return Ok(0.0);
+    } else if let Some((a, b)) = s.split_once('/') {
+        let (a, b): (f64, f64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+        a / b
+    } else {
+        s.parse::<f64>().map_err(|_| bad())?
+    };
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad())
+    }
+}
+
+/// Applies `NAME=VALUE` to a host parameter ([`HOST_PARAM_NAMES`]) or, for
+/// any other name, to the controller parameters.
+pub fn apply_set(trial: &mut RigTrial, assignment: &str) -> Result<(), RigError> {
+    let (name, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| RigError::param("--set", assignment, "expected NAME=VALUE"))?;
+    let name = name.trim();
+    if HostParams::has(name) {
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| RigError::param(&format!("--set {name}"), value, "not a number"))?;
+        trial.host.set(name, v)
+    } else {
+        Ok(trial.params.set_assignment(assignment)?)
+    }
+}
+
+/// Runs one trial on the rig at `address` (with `faults` injected on the
+/// host's link when given) and writes its folder `out`.
+pub fn run_at(
+    address: &crate::link::Address,
+    faults: Option<crate::link::FaultParams>,
+    trial: &RigTrial,
+    stop: &AtomicBool,
+    out: &Path,
+) -> Result<(RigSummary, Option<crate::link::FaultStats>), RigError> {
+    trial.validate()?;
+    let link = address.open()?;
+    let (link, stats): (Box<dyn Link>, _) = match faults {
+        Some(f) => {
+            let l = crate::link::FaultLink::new(link, f, trial.host.time_scale);
+            let s = l.stats();
+            (Box::new(l), Some(s))
+        }
+        None => (link, None),
+    };
+    let mut session = Session::open(link, trial.host.time_scale)?;
+    let log = run_trial(&mut session, trial, stop)?;
+    write_trial(out, trial, &log)?;
+    let stats = stats.map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).clone());
+    if let Some(s) = &stats {
+        lab::files::write_json_atomic(&out.join("faults.json"), s)?;
+    }
+    Ok((log.summary, stats))
+}

@@ -1,0 +1,562 @@
+//! A virtual rig: grasper's Rapier scene served over the rig protocol, as a
+//! firmware would serve the physical grasper. The scene advances in chunks
+//! of 4 physics steps (1/60 s of rig time) paced by the wall clock divided
+//! by the time scale; between chunks it answers frames. It adds what a real
+//! rig has and the scene lacks ([`crate::scene::SensorModel`]): a gantry
+//! servo limited to the commanded feed, the closure muscle as a first-order
+//! lag, pad and muscle pressure sensors in psi (offset, noise, 0.0023 psi
+//! counts, the mean of the samples since the last state), and the 300 ms
+//! command watchdog that makes it SAFE (jaws open, gantry stopped) until
+//! re-armed. It logs `events.csv` and every state it sent (`states.csv`).
+//!
+//! Not here: the physics (grasper) and the host (`crate::runner`).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use grasper::{Command, Env, Observation, SceneParams};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::Serialize;
+
+use crate::error::RigError;
+use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
+use crate::link::{unit, Link, Received};
+use crate::runner::FLAG_ZEROING;
+use crate::scene::{quantise, RigScene, SensorModel};
+
+/// The rig watchdog: SAFE when no valid command has arrived for this long (s).
+pub const COMMAND_TIMEOUT_S: f64 = 0.3;
+/// Physics steps per serving chunk.
+pub const CHUNK_STEPS: u64 = 4;
+
+/// How to run a virtual rig.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VirtualParams {
+    pub scene: RigScene,
+    /// Object mass until a host's `ARM` asks for another (g).
+    pub mass_g: f64,
+    /// Seed of the sensor noise and offsets until a host's reset gives another.
+    pub seed: u64,
+    /// Rig time runs this many times faster than the wall clock.
+    pub time_scale: f64,
+}
+
+/// One row of `events.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventRow {
+    /// Rig time (s).
+    pub time_s: f64,
+    pub event: String,
+    pub detail: String,
+}
+
+/// One row of `states.csv`: every state the rig sent, as sent.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StateRow {
+    pub seq: u64,
+    pub ack: u64,
+    pub rig_time_s: f64,
+    pub gantry_x_mm: f64,
+    pub gantry_y_mm: f64,
+    pub gantry_z_mm: f64,
+    pub p0_psi: f64,
+    pub p1_psi: f64,
+    pub p2_psi: f64,
+    pub p3_psi: f64,
+    pub samples: u32,
+    pub status: Status,
+}
+
+/// The rig's counters over its life (also in the `stopped` event).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RigCounters {
+    pub commands: u64,
+    pub frames_corrupt: u64,
+    pub frames_stale: u64,
+    pub frames_duplicate: u64,
+    /// Chunks that started later than one chunk period behind the wall clock.
+    pub overruns: u64,
+}
+
+/// A virtual rig.
+pub struct VirtualRig {
+    params: VirtualParams,
+    scene: SceneParams,
+    sensors: SensorModel,
+    env: Env,
+    obs: Observation,
+    rng: ChaCha8Rng,
+    noise: Normal<f64>,
+    offsets_psi: [f64; 3],
+    status: Status,
+    servo_mm: [f64; 3],
+    target_mm: [f64; 3],
+    feed_mm_s: f64,
+    closure_target_mm: f64,
+    closure_mm: f64,
+    pad_psi: f64,
+    hold: bool,
+    acc: [f64; 4],
+    n: u32,
+    ack: u64,
+    steps: u64,
+    tx_seq: u64,
+    rx: SeqTracker,
+    last_command: Instant,
+    last_command_s: f64,
+    log_dir: Option<PathBuf>,
+    events: Vec<EventRow>,
+    states: Vec<StateRow>,
+    pub counters: RigCounters,
+}
+
+impl VirtualRig {
+    /// Builds the scene; `log_dir` (created) receives `events.csv` and `states.csv`.
+    pub fn new(params: VirtualParams, log_dir: Option<&Path>) -> Result<VirtualRig, RigError> {
+        if !(params.time_scale.is_finite() && (0.1..=100.0).contains(&params.time_scale)) {
+            return Err(RigError::param("--time-scale", params.time_scale, "must be in [0.1, 100]"));
+        }
+        let scene = params.scene.scene_params(params.mass_g)?;
+        if let Some(d) = log_dir {
+            std::fs::create_dir_all(d).map_err(|e| RigError::File {
+                path: d.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        }
+        let sensors = params.scene.sensors();
+        let mut env = Env::new(scene.clone())?;
+        let obs = env.reset(params.seed);
+        let noise = Normal::new(0.0, sensors.noise_psi)
+            .map_err(|_| RigError::param("noise_psi", sensors.noise_psi, "must be >= 0"))?;
+        let mut rig = VirtualRig {
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+            noise,
+            offsets_psi: [0.0; 3],
+            status: Status::Safe,
+            servo_mm: [0.0; 3],
+            target_mm: [0.0; 3],
+            feed_mm_s: 0.0,
+            closure_target_mm: 0.0,
+            closure_mm: 0.0,
+            pad_psi: scene.pressure_psi,
+            hold: true,
+            acc: [0.0; 4],
+            n: 0,
+            ack: 0,
+            steps: 0,
+            tx_seq: 0,
+            rx: SeqTracker::default(),
+            last_command: Instant::now(),
+            last_command_s: 0.0,
+            log_dir: log_dir.map(Path::to_path_buf),
+            events: Vec::new(),
+            states: Vec::new(),
+            counters: RigCounters::default(),
+            params,
+            scene,
+            sensors,
+            env,
+            obs,
+        };
+        rig.reset_sensors(rig.params.seed);
+        rig.event("start", &format!("scene {}", rig.params.scene.name()))?;
+        Ok(rig)
+    }
+
+    fn reset_sensors(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0ff5_e75e_ed00);
+        let o = self.sensors.offset_psi;
+        self.offsets_psi = std::array::from_fn(|_| o * (2.0 * unit(&mut self.rng) - 1.0));
+        self.servo_mm = self.obs.gantry_m.map(|v| 1000.0 * v);
+        self.target_mm = self.servo_mm;
+        self.closure_mm = 0.0;
+        self.closure_target_mm = 0.0;
+        self.acc = [0.0; 4];
+        self.n = 0;
+    }
+
+    /// Rig time (s).
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.scene.dt_s
+    }
+
+    /// The events so far.
+    pub fn events(&self) -> &[EventRow] {
+        &self.events
+    }
+
+    fn event(&mut self, name: &str, detail: &str) -> Result<(), RigError> {
+        self.events.push(EventRow {
+            time_s: self.time_s(),
+            event: name.to_string(),
+            detail: detail.to_string(),
+        });
+        self.flush_events()
+    }
+
+    fn flush_events(&self) -> Result<(), RigError> {
+        if let Some(d) = &self.log_dir {
+            lab::files::write_csv_atomic(&d.join("events.csv"), &self.events)?;
+        }
+        Ok(())
+    }
+
+    /// Writes `states.csv` (and `events.csv`) now.
+    pub fn flush(&self) -> Result<(), RigError> {
+        if let Some(d) = &self.log_dir {
+            lab::files::write_csv_atomic(&d.join("states.csv"), &self.states)?;
+        }
+        self.flush_events()
+    }
+
+    fn send<L: Link>(&mut self, link: &mut L, body: Body) -> Result<(), RigError> {
+        self.tx_seq += 1;
+        let f = Frame {
+            seq: self.tx_seq,
+            body,
+        };
+        link.send(&f).map_err(|source| RigError::Link {
+            address: link.describe(),
+            source,
+        })
+    }
+
+    fn go_safe<L: Link>(&mut self, link: &mut L, reason: &str) -> Result<(), RigError> {
+        if self.status == Status::Safe {
+            return Ok(());
+        }
+        self.status = Status::Safe;
+        self.closure_target_mm = 0.0;
+        self.target_mm = self.servo_mm;
+        self.send(
+            link,
+            Body::SafeStop {
+                reason: reason.to_string(),
+            },
+        )?;
+        self.event("safe", reason)?;
+        self.flush()
+    }
+
+    fn sample(&mut self) -> [f64; 4] {
+        let s = self.sensors;
+        let f = self.obs.jaw_contact_forces_n;
+        let muscle = s.muscle_full_psi * self.closure_mm / (1000.0 * self.scene.jaw_travel_m);
+        let mut p = [muscle, 0.0, 0.0, 0.0];
+        for i in 0..3 {
+            // A pad cannot be pulled: contact force pushes only.
+            p[i + 1] = self.pad_psi + self.offsets_psi[i] + s.pad_psi_per_n * f[i].max(0.0);
+        }
+        p.map(|v| quantise(v + self.noise.sample(&mut self.rng)))
+    }
+
+    fn state_body(&mut self) -> Body {
+        if self.n == 0 {
+            self.acc = self.sample();
+            self.n = 1;
+        }
+        let n = f64::from(self.n);
+        let pressure_psi = self.acc.map(|a| a / n);
+        let body = Body::State {
+            ack: self.ack,
+            rig_time_s: self.time_s(),
+            gantry_mm: self.obs.gantry_m.map(|v| 1000.0 * v),
+            pressure_psi,
+            samples: self.n,
+            status: self.status,
+            object_mm: Some(self.obs.object_position_m.map(|v| 1000.0 * v)),
+        };
+        self.acc = [0.0; 4];
+        self.n = 0;
+        body
+    }
+
+    fn handle<L: Link>(&mut self, link: &mut L, f: Frame) -> Result<(), RigError> {
+        if let Body::Hello {
+            role: Role::Host, ..
+        } = &f.body
+        {
+            // A new host session numbers from 1 again.
+            if f.seq == 1 {
+                self.rx.restart();
+            }
+        }
+        match self.rx.check(f.seq) {
+            SeqVerdict::Fresh => {}
+            SeqVerdict::Stale => {
+                self.counters.frames_stale += 1;
+                return Ok(());
+            }
+            SeqVerdict::Duplicate => {
+                self.counters.frames_duplicate += 1;
+                return Ok(());
+            }
+        }
+        match f.body {
+            Body::Hello {
+                role: Role::Host,
+                name,
+                version,
+                time_scale,
+            } => {
+                self.event("hello", &format!("{name} {version} at time scale {time_scale}"))?;
+                self.tx_seq = 0;
+                self.send(
+                    link,
+                    Body::Hello {
+                        role: Role::Rig,
+                        name: format!("virtual-{}", self.params.scene.name()),
+                        version: env!("CARGO_PKG_VERSION").into(),
+                        time_scale: self.params.time_scale,
+                    },
+                )?;
+            }
+            Body::Rearm {
+                zero,
+                reset_seed,
+                mass_g,
+            } => {
+                if let Some(seed) = reset_seed {
+                    let mass = mass_g.unwrap_or(self.params.mass_g);
+                    if mass.to_bits() != (1000.0 * self.scene.object_mass_kg).to_bits() {
+                        self.scene = self.params.scene.scene_params(mass)?;
+                        self.env = Env::new(self.scene.clone())?;
+                    }
+                    self.obs = self.env.reset(seed);
+                    self.reset_sensors(seed);
+                    self.event("reset", &format!("seed {seed} mass {mass} g"))?;
+                }
+                self.status = Status::Armed;
+                self.hold = true;
+                self.last_command = Instant::now();
+                self.last_command_s = self.time_s();
+                self.event("armed", if zero { "zeroing" } else { "" })?;
+                self.send(
+                    link,
+                    Body::Event {
+                        name: "armed".into(),
+                        detail: String::new(),
+                    },
+                )?;
+            }
+            Body::Command {
+                gantry_mm,
+                feed_mm_s,
+                closure_mm,
+                pad_psi,
+                flags,
+            } => {
+                self.counters.commands += 1;
+                if self.status == Status::Armed {
+                    self.ack = f.seq;
+                    self.last_command = Instant::now();
+                    self.last_command_s = self.time_s();
+                    self.hold = flags & FLAG_ZEROING != 0;
+                    self.pad_psi = pad_psi;
+                    if self.hold {
+                        self.target_mm = self.servo_mm;
+                        self.closure_target_mm = 0.0;
+                    } else {
+                        self.target_mm = gantry_mm;
+                        self.feed_mm_s = feed_mm_s.clamp(0.0, self.sensors.feed_max_mm_s);
+                        self.closure_target_mm =
+                            closure_mm.clamp(0.0, 1000.0 * self.scene.jaw_travel_m);
+                    }
+                }
+                let body = self.state_body();
+                if let Body::State {
+                    ack,
+                    rig_time_s,
+                    gantry_mm: g,
+                    pressure_psi: p,
+                    samples,
+                    status,
+                    ..
+                } = &body
+                {
+                    self.states.push(StateRow {
+                        seq: self.tx_seq + 1,
+                        ack: *ack,
+                        rig_time_s: *rig_time_s,
+                        gantry_x_mm: g[0],
+                        gantry_y_mm: g[1],
+                        gantry_z_mm: g[2],
+                        p0_psi: p[0],
+                        p1_psi: p[1],
+                        p2_psi: p[2],
+                        p3_psi: p[3],
+                        samples: *samples,
+                        status: *status,
+                    });
+                }
+                self.send(link, body)?;
+            }
+            Body::SafeStop { reason } => self.go_safe(link, &format!("host: {reason}"))?,
+            Body::Event { name, detail } => self.event(&format!("host {name}"), &detail)?,
+            Body::Hello { .. } | Body::State { .. } => {}
+        }
+        Ok(())
+    }
+
+    /// Advances the scene by one chunk.
+    fn step_chunk(&mut self) {
+        let dt = self.scene.dt_s;
+        let lag = 1.0 - (-dt / self.sensors.muscle_tau_s.max(1e-9)).exp();
+        for _ in 0..CHUNK_STEPS {
+            let v = self.feed_mm_s * dt;
+            for i in 0..3 {
+                let d = (self.target_mm[i] - self.servo_mm[i]).clamp(-v, v);
+                self.servo_mm[i] += d;
+            }
+            self.closure_mm += (self.closure_target_mm - self.closure_mm) * lag;
+            let cmd = Command {
+                gantry_m: self.servo_mm.map(|v| v / 1000.0),
+                closure_m: self.closure_mm / 1000.0,
+            };
+            self.obs = self.env.step(&cmd);
+            self.steps += 1;
+            let s = self.sample();
+            for (a, v) in self.acc.iter_mut().zip(s) {
+                *a += v;
+            }
+            self.n += 1;
+        }
+    }
+
+    /// Serves `link` until `stop` is set: answers frames, keeps the watchdog,
+    /// advances the scene in real time divided by the time scale. On stop:
+    /// SAFE, then the logs are written.
+    pub fn serve<L: Link>(&mut self, link: &mut L, stop: &AtomicBool) -> Result<(), RigError> {
+        let scale = self.params.time_scale;
+        let chunk = Duration::from_secs_f64(CHUNK_STEPS as f64 * self.scene.dt_s / scale);
+        let watchdog = Duration::from_secs_f64(COMMAND_TIMEOUT_S / scale);
+        let mut next = Instant::now();
+        let mut diverged = false;
+        while !stop.load(Ordering::SeqCst) {
+            next += chunk;
+            loop {
+                let now = Instant::now();
+                if self.status == Status::Armed && now - self.last_command >= watchdog {
+                    let silent = (now - self.last_command).as_secs_f64() * scale;
+                    self.event(
+                        "disconnect",
+                        &format!(
+                            "no valid command for {silent:.3} s (last at rig time {:.3} s)",
+                            self.last_command_s
+                        ),
+                    )?;
+                    self.go_safe(link, &format!("watchdog silent_s={silent:.4}"))?;
+                }
+                if now >= next {
+                    break;
+                }
+                let mut wait = next - now;
+                if self.status == Status::Armed {
+                    wait = wait.min((self.last_command + watchdog).saturating_duration_since(now));
+                }
+                match link.recv(wait).map_err(|source| RigError::Link {
+                    address: link.describe(),
+                    source,
+                })? {
+                    Received::Frame(f) => self.handle(link, f)?,
+                    Received::Corrupt(_) => self.counters.frames_corrupt += 1,
+                    Received::Timeout => {}
+                }
+            }
+            if Instant::now() > next + chunk {
+                // Behind the wall clock: the scene runs slower; never burst to catch up.
+                self.counters.overruns += 1;
+                next = Instant::now();
+            }
+            if !diverged {
+                self.step_chunk();
+                if self.obs.diverged {
+                    diverged = true;
+                    self.event("diverged", "the physics produced a non-finite state")?;
+                    self.go_safe(link, "diverged")?;
+                }
+            }
+        }
+        self.go_safe(link, "rig stopped")?;
+        let c = serde_json::to_string(&self.counters).unwrap_or_default();
+        self.event("stopped", &c)?;
+        self.flush()
+    }
+}
+
+/// A virtual rig running on its own thread, reached through an in-memory link.
+pub struct VirtualHandle {
+    stop: std::sync::Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<Result<RigCounters, RigError>>>,
+}
+
+/// Starts a virtual rig on a thread; returns the host's end of its link.
+pub fn spawn_in_memory(
+    params: VirtualParams,
+    log_dir: Option<&Path>,
+) -> Result<(crate::link::MemoryLink, VirtualHandle), RigError> {
+    let mut rig = VirtualRig::new(params, log_dir)?;
+    let (host, mut end) = crate::link::memory_pair();
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let thread = std::thread::spawn(move || {
+        rig.serve(&mut end, &flag)?;
+        Ok(rig.counters.clone())
+    });
+    Ok((
+        host,
+        VirtualHandle {
+            stop,
+            thread: Some(thread),
+        },
+    ))
+}
+
+impl VirtualHandle {
+    /// Stops the rig and waits for it; returns its counters.
+    pub fn stop(mut self) -> Result<RigCounters, RigError> {
+        self.stop.store(true, Ordering::SeqCst);
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RigError::Protocol {
+                address: "virtual".into(),
+                message: "the virtual rig's thread panicked".into(),
+            }),
+            None => Ok(RigCounters::default()),
+        }
+    }
+}
+
+impl Drop for VirtualHandle {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Serves a virtual rig on `udp:HOST:PORT` until `stop`.
+pub fn serve_udp(
+    listen: &str,
+    params: VirtualParams,
+    log_dir: &Path,
+    stop: &AtomicBool,
+) -> Result<RigCounters, RigError> {
+    let at = match crate::link::Address::parse(listen)? {
+        crate::link::Address::Udp(a) => a,
+        crate::link::Address::Serial { .. } => {
+            return Err(RigError::Address {
+                value: listen.to_string(),
+                rule: "a virtual rig listens on udp:HOST:PORT".into(),
+            })
+        }
+    };
+    let mut rig = VirtualRig::new(params, Some(log_dir))?;
+    let mut link = crate::link::UdpLink::listen(&at)?;
+    rig.serve(&mut link, stop)?;
+    Ok(rig.counters.clone())
+}
