@@ -152,11 +152,18 @@ pub fn run(cmd: &Rig) -> Result<()> {
             }
             t.seed = a.seed;
             t.validate()?;
-            let faults = a.faults.as_deref().map(rig::FaultParams::parse).transpose()?;
+            let faults = a
+                .faults
+                .as_deref()
+                .map(rig::FaultParams::parse)
+                .transpose()?;
             let stop = stop_flag();
             let (s, _) = rig::runner::run_at(&address, faults, &t, &stop, &a.out)?;
             println!("{}", serde_json::to_string_pretty(&s)?);
-            eprintln!("wrote {}/: ticks.csv, summary.json, run.toml", a.out.display());
+            eprintln!(
+                "wrote {}/: ticks.csv, summary.json, run.toml",
+                a.out.display()
+            );
             if let Some(why) = &s.aborted {
                 eprintln!("trial aborted: {why}");
                 std::process::exit(1);
@@ -206,7 +213,9 @@ impl rig::experiment::Operator for Terminal {
         Ok(())
     }
     fn outcome(&mut self, n: usize, label: &str) -> Option<bool> {
-        eprint!("trial {n} ({label}): was the object placed at the target? [y/n, Enter = unknown] ");
+        eprint!(
+            "trial {n} ({label}): was the object placed at the target? [y/n, Enter = unknown] "
+        );
         let _ = std::io::stderr().flush();
         let mut line = String::new();
         std::io::stdin().lock().read_line(&mut line).ok()?;

@@ -41,7 +41,10 @@ pub fn parse_conditions(s: &str) -> Result<Vec<Condition>, RigError> {
             .split_once('=')
             .ok_or_else(|| bad(item, "each condition is k=VALUE, e.g. k=29,k=0"))?;
         if name.trim() != "k" {
-            return Err(bad(item, "only the modulation gain k can be varied (k=VALUE)"));
+            return Err(bad(
+                item,
+                "only the modulation gain k can be varied (k=VALUE)",
+            ));
         }
         let k: f64 = value
             .trim()
@@ -106,10 +109,18 @@ impl ExperimentSpec {
     /// Refuses an experiment that cannot run, naming the item and value.
     pub fn validate(&self) -> Result<(), RigError> {
         if self.conditions.is_empty() {
-            return Err(RigError::param("--conditions", "", "give at least one condition"));
+            return Err(RigError::param(
+                "--conditions",
+                "",
+                "give at least one condition",
+            ));
         }
         if !(1..=1000).contains(&self.trials) {
-            return Err(RigError::param("--trials", self.trials, "must be in 1..=1000"));
+            return Err(RigError::param(
+                "--trials",
+                self.trials,
+                "must be in 1..=1000",
+            ));
         }
         if !(self.mass_g.is_finite() && self.mass_g > 0.0) {
             return Err(RigError::param("--mass-g", self.mass_g, "must be > 0 g"));
@@ -201,7 +212,11 @@ pub fn wilson(s: u32, n: u32) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }
-    let (n, p, z) = (f64::from(n), f64::from(s) / f64::from(n), 1.959_963_984_540_054);
+    let (n, p, z) = (
+        f64::from(n),
+        f64::from(s) / f64::from(n),
+        1.959_963_984_540_054,
+    );
     let d = 1.0 + z * z / n;
     let c = (p + z * z / (2.0 * n)) / d;
     let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
@@ -368,7 +383,10 @@ pub fn run(
                 },
                 Some(&out.join("rig")),
             )?;
-            (Session::open(Box::new(link) as Box<dyn Link>, scale)?, Some(handle))
+            (
+                Session::open(Box::new(link) as Box<dyn Link>, scale)?,
+                Some(handle),
+            )
         }
         RigTarget::At(a) => (Session::open(a.open()?, scale)?, None),
     };
@@ -421,7 +439,10 @@ pub fn run(
             folder,
         };
         progress(&row);
-        let interrupted = s.aborted.as_deref().is_some_and(|a| a.starts_with("interrupted"));
+        let interrupted = s
+            .aborted
+            .as_deref()
+            .is_some_and(|a| a.starts_with("interrupted"));
         rows.push((row, s));
         if interrupted {
             break;

@@ -172,7 +172,12 @@ fn reader(socket: UdpSocket, connected: bool) -> Receiver<io::Result<(Vec<u8>, S
             };
             let msg = match got {
                 Ok((n, from)) => Ok((buf[..n].to_vec(), from)),
-                Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                    ) =>
+                {
                     // Nothing: check that the link still exists.
                     continue_or_stop(&tx)?;
                     continue;
@@ -463,7 +468,9 @@ impl FaultParams {
                 "corrupt" => p.corrupt = prob(x)?,
                 "delayed" => p.delayed = prob(x)?,
                 "delay" if x.is_finite() && (0.0..=10.0).contains(&x) => p.delay_s = x,
-                "delay" => return Err(RigError::param("--faults delay", x, "must be in [0, 10] s")),
+                "delay" => {
+                    return Err(RigError::param("--faults delay", x, "must be in [0, 10] s"))
+                }
                 "seed" if x >= 0.0 && x.fract() == 0.0 => p.seed = x as u64,
                 "seed" => {
                     return Err(RigError::param(
@@ -496,8 +503,8 @@ pub struct FaultCounts {
     pub corrupted_seqs: Vec<u64>,
     /// Sequence numbers of the frames delayed.
     pub delayed_seqs: Vec<u64>,
-    /// Delayed frames not yet delivered.
-    pub held: u64,
+    /// Sequence numbers of the delayed frames not yet delivered.
+    pub held_seqs: Vec<u64>,
 }
 
 /// Both directions' counts, shared so tests can read them while the link runs.
@@ -584,7 +591,7 @@ impl<L: Link> FaultLink<L> {
         }
         if delayed && !self.delay.is_zero() {
             c.delayed_seqs.push(seq);
-            c.held += 1;
+            c.held_seqs.push(seq);
             Fate::Hold(out)
         } else {
             Fate::Pass(out)
@@ -605,7 +612,12 @@ impl<L: Link> FaultLink<L> {
             } else {
                 &mut stats.received
             };
-            c.held -= 1;
+            if let Some(l) = &line {
+                let seq = seq_of(l);
+                if let Some(i) = c.held_seqs.iter().position(|&s| s == seq) {
+                    c.held_seqs.remove(i);
+                }
+            }
             line
         } else {
             None

@@ -283,8 +283,9 @@ impl Mapper {
         let g = r.gantry_mm.map(|v| v / 1000.0);
         let cmd = ctl.step_sensed(g, f);
         let lead = self.host.lead_ticks * self.host.feed_mm_s * self.host.tick_s;
-        let gantry_mm =
-            std::array::from_fn(|i| (1000.0 * cmd.gantry_m[i]).clamp(r.gantry_mm[i] - lead, r.gantry_mm[i] + lead));
+        let gantry_mm = std::array::from_fn(|i| {
+            (1000.0 * cmd.gantry_m[i]).clamp(r.gantry_mm[i] - lead, r.gantry_mm[i] + lead)
+        });
         (
             f,
             CommandOut {
@@ -314,6 +315,16 @@ pub struct Session<L: Link> {
     address: String,
     /// Rig events received (`EVENT` frames): rig time unknown, so host order.
     pub events: Vec<(String, String)>,
+    /// The rig has answered the hello.
+    open: bool,
+}
+
+/// An error that means the peer is not there (UDP's ICMP "port unreachable").
+fn gone(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::ConnectionRefused | std::io::ErrorKind::ConnectionReset
+    )
 }
 
 impl<L: Link> Session<L> {
@@ -329,6 +340,7 @@ impl<L: Link> Session<L> {
             time_scale,
             address: address.clone(),
             events: Vec::new(),
+            open: false,
             link,
         };
         let wall = |rig_s: f64| Duration::from_secs_f64(rig_s / time_scale);
@@ -370,6 +382,7 @@ impl<L: Link> Session<L> {
                     }
                     s.rig_name = name;
                     s.rig_version = version;
+                    s.open = true;
                     return Ok(s);
                 }
             }
@@ -388,20 +401,31 @@ impl<L: Link> Session<L> {
             seq: self.tx_seq,
             body,
         };
-        self.link.send(&f).map_err(|source| RigError::Link {
-            address: self.address.clone(),
-            source,
-        })?;
+        match self.link.send(&f) {
+            // Once open, a rig that went away is silence for the watchdog.
+            Err(e) if self.open && gone(&e) => {}
+            r => r.map_err(|source| RigError::Link {
+                address: self.address.clone(),
+                source,
+            })?,
+        }
         Ok(self.tx_seq)
     }
 
     /// The next fresh frame within `timeout` (stale, duplicate and corrupt
     /// ones are counted and dropped; events are logged and returned).
     fn recv_fresh(&mut self, timeout: Duration) -> Result<Option<Frame>, RigError> {
-        let got = self.link.recv(timeout).map_err(|source| RigError::Link {
-            address: self.address.clone(),
-            source,
-        })?;
+        let got = match self.link.recv(timeout) {
+            Err(e) if self.open && gone(&e) => {
+                // The error returns at once: wait out the timeout as silence.
+                std::thread::sleep(timeout);
+                Received::Timeout
+            }
+            r => r.map_err(|source| RigError::Link {
+                address: self.address.clone(),
+                source,
+            })?,
+        };
         Ok(match got {
             Received::Timeout => None,
             Received::Corrupt(_) => {
@@ -410,7 +434,14 @@ impl<L: Link> Session<L> {
             }
             Received::Frame(f) => {
                 // A rig restarts its numbering with its HELLO.
-                if matches!(f.body, Body::Hello { role: Role::Rig, .. }) && f.seq == 1 {
+                if matches!(
+                    f.body,
+                    Body::Hello {
+                        role: Role::Rig,
+                        ..
+                    }
+                ) && f.seq == 1
+                {
                     self.rx.restart();
                 }
                 match self.rx.check(f.seq) {
@@ -555,6 +586,34 @@ pub struct RigSummary {
     pub rig: String,
     pub rig_version: String,
     pub rig_events: Vec<String>,
+    /// The rig's frames since the session opened (hello and arm included).
+    pub session: SessionCounts,
+}
+
+/// Frame counts of a whole session.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SessionCounts {
+    /// Newest sequence number received from the rig.
+    pub newest: u64,
+    pub fresh: u64,
+    pub stale: u64,
+    pub duplicate: u64,
+    pub corrupt: u64,
+    /// Sequence numbers up to `newest` that never arrived.
+    pub lost: u64,
+}
+
+impl SessionCounts {
+    fn of(t: &SeqTracker) -> SessionCounts {
+        SessionCounts {
+            newest: t.newest,
+            fresh: t.fresh,
+            stale: t.stale,
+            duplicate: t.duplicate,
+            corrupt: t.corrupt,
+            lost: t.lost(),
+        }
+    }
 }
 
 /// A finished (or aborted) trial.
@@ -808,7 +867,11 @@ pub fn run_trial<L: Link>(
             }
             if !zeroed {
                 zeroed = true;
-                mapper = Mapper::new(h, zero_sum.map(|z| z / f64::from(zero_n)), scene.jaw_travel_m);
+                mapper = Mapper::new(
+                    h,
+                    zero_sum.map(|z| z / f64::from(zero_n)),
+                    scene.jaw_travel_m,
+                );
             }
             let (f, out) = mapper.command(&mut ctl, &s.reading);
             (f, out, 0)
@@ -906,6 +969,7 @@ pub fn run_trial<L: Link>(
             .iter()
             .map(|(n, d)| format!("{n}: {d}"))
             .collect(),
+        session: SessionCounts::of(&session.rx),
     };
     Ok(TrialLog { rows, summary })
 }
@@ -1015,7 +1079,10 @@ pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
             if got.to_bits() != logged.to_bits() {
                 return Err(RigError::Replay {
                     path: ticks_path,
-                    message: format!("tick {}: {name} replays as {got:?}, logged {logged:?}", r.tick),
+                    message: format!(
+                        "tick {}: {name} replays as {got:?}, logged {logged:?}",
+                        r.tick
+                    ),
                 });
             }
         }
@@ -1030,11 +1097,20 @@ pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
 /// Parses `--sns-dt`: `tick` (the default: the network advances one tick
 /// per tick), a number of seconds, or a fraction such as `1/240`.
 pub fn parse_sns_dt(s: &str) -> Result<f64, RigError> {
-    let bad = || RigError::param("--sns-dt", s, "expected tick, SECONDS or N/M (e.g. 1/240), > 0");
+    let bad = || {
+        RigError::param(
+            "--sns-dt",
+            s,
+            "expected tick, SECONDS or N/M (e.g. 1/240), > 0",
+        )
+    };
     let v = if s == "tick" {
         return Ok(0.0);
     } else if let Some((a, b)) = s.split_once('/') {
-        let (a, b): (f64, f64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+        let (a, b): (f64, f64) = (
+            a.trim().parse().map_err(|_| bad())?,
+            b.trim().parse().map_err(|_| bad())?,
+        );
         a / b
     } else {
         s.parse::<f64>().map_err(|_| bad())?

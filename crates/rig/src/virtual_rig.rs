@@ -117,7 +117,11 @@ impl VirtualRig {
     /// Builds the scene; `log_dir` (created) receives `events.csv` and `states.csv`.
     pub fn new(params: VirtualParams, log_dir: Option<&Path>) -> Result<VirtualRig, RigError> {
         if !(params.time_scale.is_finite() && (0.1..=100.0).contains(&params.time_scale)) {
-            return Err(RigError::param("--time-scale", params.time_scale, "must be in [0.1, 100]"));
+            return Err(RigError::param(
+                "--time-scale",
+                params.time_scale,
+                "must be in [0.1, 100]",
+            ));
         }
         let scene = params.scene.scene_params(params.mass_g)?;
         if let Some(d) = log_dir {
@@ -302,8 +306,14 @@ impl VirtualRig {
                 version,
                 time_scale,
             } => {
-                self.event("hello", &format!("{name} {version} at time scale {time_scale}"))?;
-                self.tx_seq = 0;
+                self.event(
+                    "hello",
+                    &format!("{name} {version} at time scale {time_scale}"),
+                )?;
+                // A new session (the host's first frame): number from 1 again.
+                if f.seq == 1 {
+                    self.tx_seq = 0;
+                }
                 self.send(
                     link,
                     Body::Hello {

@@ -27,14 +27,16 @@ fn text() -> impl Strategy<Value = String> {
 
 fn body() -> impl Strategy<Value = Body> {
     prop_oneof![
-        (text(), text(), 0.01f64..100.0, any::<bool>()).prop_map(|(name, version, time_scale, host)| {
-            Body::Hello {
-                role: if host { Role::Host } else { Role::Rig },
-                name,
-                version,
-                time_scale,
+        (text(), text(), 0.01f64..100.0, any::<bool>()).prop_map(
+            |(name, version, time_scale, host)| {
+                Body::Hello {
+                    role: if host { Role::Host } else { Role::Rig },
+                    name,
+                    version,
+                    time_scale,
+                }
             }
-        }),
+        ),
         (
             [finite(), finite(), finite()],
             finite(),
@@ -42,13 +44,15 @@ fn body() -> impl Strategy<Value = Body> {
             finite(),
             any::<u32>()
         )
-            .prop_map(|(gantry_mm, feed_mm_s, closure_mm, pad_psi, flags)| Body::Command {
-                gantry_mm,
-                feed_mm_s,
-                closure_mm,
-                pad_psi,
-                flags
-            }),
+            .prop_map(
+                |(gantry_mm, feed_mm_s, closure_mm, pad_psi, flags)| Body::Command {
+                    gantry_mm,
+                    feed_mm_s,
+                    closure_mm,
+                    pad_psi,
+                    flags
+                }
+            ),
         (
             any::<u64>(),
             finite(),
@@ -159,10 +163,14 @@ fn text_fields_are_sanitised_not_injected() {
 fn decoder_refuses_lowercase_crc_extra_fields_and_nonfinite_numbers() {
     let line = encode(&state(1, 0));
     let text = String::from_utf8(line.clone()).unwrap();
-    let lower = text.to_lowercase().replace("$state", "$STATE").replace("armed", "ARMED");
+    let lower = text
+        .to_lowercase()
+        .replace("$state", "$STATE")
+        .replace("armed", "ARMED");
     assert!(decode(lower.as_bytes()).is_err(), "{lower}");
     // A valid CRC over a payload with one more field.
-    let forge = |payload: &str| format!("${payload}*{:08X}\n", rig::frame::crc32(payload.as_bytes()));
+    let forge =
+        |payload: &str| format!("${payload}*{:08X}\n", rig::frame::crc32(payload.as_bytes()));
     assert!(decode(forge("SAFE,1,x").as_bytes()).is_ok());
     assert!(decode(forge("SAFE,1,x,y").as_bytes()).is_err());
     assert!(decode(forge("CMD,1,0,0,NaN,50,0,2.5,0").as_bytes()).is_err());
@@ -198,7 +206,10 @@ fn sequence_tracker_counts_stale_duplicate_and_lost() {
     let mut t = SeqTracker::default();
     let v: Vec<SeqVerdict> = [1, 2, 5, 5, 3, 6, 2].iter().map(|&s| t.check(s)).collect();
     use SeqVerdict::*;
-    assert_eq!(v, vec![Fresh, Fresh, Fresh, Duplicate, Stale, Fresh, Duplicate]);
+    assert_eq!(
+        v,
+        vec![Fresh, Fresh, Fresh, Duplicate, Stale, Fresh, Duplicate]
+    );
     // 4 never arrived; 3 arrived late (stale, not lost).
     assert_eq!(t.lost(), 1);
     assert_eq!((t.fresh, t.stale, t.duplicate), (4, 1, 2));
@@ -292,9 +303,13 @@ fn fault_link_counts_equal_what_the_receiver_sees() {
         }
     }
     let s = stats.lock().unwrap().clone().received;
-    assert_eq!(s.held, 0);
+    assert!(s.held_seqs.is_empty());
     let dropped = s.dropped_seqs.iter().filter(|&&q| q <= t.newest).count() as u64;
-    assert!(s.dropped_seqs.len() > 40, "{} drops of {n}", s.dropped_seqs.len());
+    assert!(
+        s.dropped_seqs.len() > 40,
+        "{} drops of {n}",
+        s.dropped_seqs.len()
+    );
     // A corrupted frame is refused, so its number also counts as lost.
     let corrupt_lost = s
         .corrupted_seqs

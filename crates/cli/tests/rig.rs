@@ -1,0 +1,414 @@
+//! The hardware path over real processes on the loopback address: a virtual
+//! rig and a host as two `snsgrasp` processes complete a trial (and replay
+//! it bit for bit); with 20 % dropped, 10 % delayed (100 ms) and 5 %
+//! corrupted frames the trial still completes, the host's counts equal the
+//! injected faults and every state the network saw is one the rig sent;
+//! killing the host puts the rig SAFE within its 300 ms watchdog; killing
+//! the rig makes the host abort within 500 ms plus one tick. Bad input exits 2.
+//!
+//! All run at `--time-scale 5` (every period and watchdog divided by 5 on
+//! the wall clock, both sides alike), so a 30 s trial takes about 6 s.
+
+use std::net::UdpSocket;
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SCALE: &str = "5";
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+}
+
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// A virtual rig process on a free loopback port, logging into `log`.
+fn virtual_rig(log: &Path) -> (Child, String) {
+    let addr = format!("udp:127.0.0.1:{}", free_port());
+    let child = bin()
+        .args([
+            "rig",
+            "virtual",
+            "--listen",
+            &addr,
+            "--time-scale",
+            SCALE,
+            "--log",
+        ])
+        .arg(log)
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the virtual rig starts");
+    // Until its first event is on disk, it is not listening yet.
+    let t0 = Instant::now();
+    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    (child, addr)
+}
+
+fn host(addr: &str, out: &Path, extra: &[&str]) -> Command {
+    let mut c = bin();
+    c.args(["rig", "run", "--rig", addr, "--time-scale", SCALE])
+        .args(["--set", "max_time_s=45", "--seed", "2", "--out"])
+        .arg(out)
+        .args(extra);
+    c
+}
+
+fn interrupt(child: &mut Child) {
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(5) {
+        if child.try_wait().unwrap().is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn csv_rows(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (head, rows)
+}
+
+fn col(head: &[String], name: &str) -> usize {
+    head.iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn two_processes_complete_a_trial_that_replays_bit_for_bit() {
+    let d = tempfile::tempdir().unwrap();
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
+    let out = host(&addr, &d.path().join("host"), &[]).output().unwrap();
+    interrupt(&mut rig);
+    ok(&out);
+    let s = json(&d.path().join("host/summary.json"));
+    assert_eq!(s["success"], true, "{s}");
+    assert!(s["aborted"].is_null());
+    assert!(s["attempts"].as_u64().unwrap() >= 1);
+    assert_eq!(s["frames_corrupt"], 0);
+    let rate = s["rate_hz"].as_f64().unwrap();
+    assert!((rate - 1.0 / 0.06).abs() < 1.0, "rate {rate} Hz");
+    for k in ["ticks", "deadline_misses", "frames_dropped"] {
+        assert!(s[k].is_u64(), "{k}");
+    }
+    let rep = bin()
+        .args(["rig", "replay"])
+        .arg(d.path().join("host"))
+        .output()
+        .unwrap();
+    ok(&rep);
+    assert!(String::from_utf8_lossy(&rep.stdout).contains("bit for bit"));
+    // The rig's log: hello, armed, and SAFE at the host's request.
+    let events = std::fs::read_to_string(d.path().join("rig/events.csv")).unwrap();
+    for e in [",hello,", ",armed,", ",safe,host: trial done"] {
+        assert!(events.contains(e), "{e} missing from\n{events}");
+    }
+}
+
+#[test]
+fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
+    let d = tempfile::tempdir().unwrap();
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
+    let faults = "drop=0.2,delay=0.1,delayed=0.1,corrupt=0.05,seed=7";
+    let out = host(&addr, &d.path().join("host"), &["--faults", faults])
+        .output()
+        .unwrap();
+    interrupt(&mut rig);
+    ok(&out);
+    let s = json(&d.path().join("host/summary.json"));
+    assert_eq!(s["success"], true, "{s}");
+    let f = json(&d.path().join("host/faults.json"));
+    let seqs = |k: &str| -> Vec<u64> {
+        f["received"][k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect()
+    };
+    let (dropped, corrupted, held) = (
+        seqs("dropped_seqs"),
+        seqs("corrupted_seqs"),
+        seqs("held_seqs"),
+    );
+    assert!(dropped.len() > 20 && corrupted.len() >= 3, "{f}");
+    assert!(!seqs("delayed_seqs").is_empty());
+    let sess = &s["session"];
+    let newest = sess["newest"].as_u64().unwrap();
+    // Lost = numbers up to the newest that never decoded: dropped,
+    // corrupted (every single-bit flip is refused) or still held back.
+    let mut unseen: Vec<u64> = dropped
+        .iter()
+        .chain(&corrupted)
+        .chain(&held)
+        .copied()
+        .filter(|&q| q <= newest)
+        .collect();
+    unseen.sort_unstable();
+    unseen.dedup();
+    assert_eq!(
+        sess["lost"].as_u64().unwrap(),
+        unseen.len() as u64,
+        "{sess}"
+    );
+    let corrupt_seen = corrupted.iter().filter(|q| !held.contains(q)).count() as u64;
+    assert_eq!(sess["corrupt"].as_u64().unwrap(), corrupt_seen, "{sess}");
+    assert!(
+        sess["stale"].as_u64().unwrap() > 0,
+        "delayed frames arrive late: {sess}"
+    );
+    // Every state the network used is, field for field, one the rig sent.
+    let (rh, rrows) = csv_rows(&d.path().join("rig/states.csv"));
+    let (th, trows) = csv_rows(&d.path().join("host/ticks.csv"));
+    let sent: std::collections::HashMap<String, &Vec<String>> = rrows
+        .iter()
+        .map(|r| (r[col(&rh, "seq")].clone(), r))
+        .collect();
+    let fields = [
+        "gantry_x_mm",
+        "gantry_y_mm",
+        "gantry_z_mm",
+        "p0_psi",
+        "p1_psi",
+        "p2_psi",
+        "p3_psi",
+    ];
+    for t in &trows {
+        let r = sent
+            .get(&t[col(&th, "state_seq")])
+            .unwrap_or_else(|| panic!("state {} was never sent", t[col(&th, "state_seq")]));
+        for name in fields {
+            let a: f64 = t[col(&th, name)].parse().unwrap();
+            let b: f64 = r[col(&rh, name)].parse().unwrap();
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "{name} of state {}",
+                t[col(&th, "state_seq")]
+            );
+        }
+    }
+}
+
+/// Waits until `path` contains `needle` (or `limit` passes); returns the text.
+fn wait_for(path: &Path, needle: &str, limit: Duration) -> String {
+    let t0 = Instant::now();
+    loop {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        if text.contains(needle) || t0.elapsed() > limit {
+            return text;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn killing_the_host_puts_the_rig_safe_within_its_watchdog() {
+    let d = tempfile::tempdir().unwrap();
+    let events = d.path().join("rig/events.csv");
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
+    let mut h = host(&addr, &d.path().join("host"), &[])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for(&events, ",armed,", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(1500));
+    h.kill().unwrap();
+    let _ = h.wait();
+    let text = wait_for(&events, "watchdog", Duration::from_secs(3));
+    interrupt(&mut rig);
+    let line = text
+        .lines()
+        .find(|l| l.contains(",safe,watchdog"))
+        .unwrap_or_else(|| panic!("no watchdog SAFE in\n{text}"));
+    // SAFE came this long (rig s) after the last valid command, which was
+    // before the kill: the watchdog's 300 ms, plus at most one 1/60 s chunk.
+    let silent: f64 = line.rsplit("silent_s=").next().unwrap().parse().unwrap();
+    assert!((0.3..=0.3 + 1.0 / 60.0).contains(&silent), "{line}");
+    assert!(text.contains(",disconnect,"), "{text}");
+}
+
+#[test]
+fn killing_the_rig_makes_the_host_abort_within_500_ms_and_a_tick() {
+    let d = tempfile::tempdir().unwrap();
+    let events = d.path().join("rig/events.csv");
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
+    let mut h = host(&addr, &d.path().join("host"), &[])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for(&events, ",armed,", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(1500));
+    rig.kill().unwrap();
+    let killed = Instant::now();
+    let _ = rig.wait();
+    let status = h.wait().unwrap();
+    let wall = killed.elapsed().as_secs_f64();
+    assert_eq!(status.code(), Some(1), "an aborted trial exits 1");
+    let s = json(&d.path().join("host/summary.json"));
+    let why = s["aborted"].as_str().unwrap();
+    assert!(why.starts_with("watchdog"), "{why}");
+    let silent = s["silent_s"].as_f64().unwrap();
+    assert!((0.5..=0.5 + 0.06 + 0.01).contains(&silent), "{s}");
+    // On the wall clock: (500 ms + one tick) / 5, plus writing the logs and exiting.
+    assert!(wall < 0.56 / 5.0 + 1.0, "{wall} s");
+}
+
+fn refused(args: &[&str], needles: &[&str]) {
+    let out = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "one message: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: {err:?} lacks {n:?}");
+    }
+}
+
+#[test]
+fn bad_rig_input_is_one_clear_error_with_exit_2() {
+    let d = tempfile::tempdir().unwrap();
+    let o = d.path().join("o");
+    let o = o.to_str().unwrap();
+    refused(
+        &["rig", "run", "--rig", "tcp:1.2.3.4:5", "--out", o],
+        &["tcp:1.2.3.4:5", "udp:HOST:PORT"],
+    );
+    refused(
+        &["rig", "run", "--rig", "udp:localhost:99999", "--out", o],
+        &["udp:localhost:99999", "port"],
+    );
+    refused(
+        &["rig", "run", "--rig", "serial:/dev/no-such-rig", "--out", o],
+        &["/dev/no-such-rig"],
+    );
+    // A UDP port nobody listens on: the host's hello is refused.
+    let port = free_port();
+    refused(
+        &[
+            "rig",
+            "run",
+            "--rig",
+            &format!("udp:127.0.0.1:{port}"),
+            "--out",
+            o,
+        ],
+        &[&format!("127.0.0.1:{port}")],
+    );
+    refused(
+        &[
+            "rig",
+            "experiment",
+            "--rig",
+            "virtual",
+            "--conditions",
+            "k=29,q=1",
+            "--out",
+            o,
+        ],
+        &["q=1", "--conditions"],
+    );
+    refused(
+        &[
+            "rig",
+            "experiment",
+            "--rig",
+            "virtual",
+            "--conditions",
+            "k=abc",
+            "--out",
+            o,
+        ],
+        &["k=abc"],
+    );
+    refused(
+        &[
+            "rig",
+            "experiment",
+            "--rig",
+            "virtual",
+            "--mass-g",
+            "-5",
+            "--out",
+            o,
+        ],
+        &["--mass-g", "-5"],
+    );
+    refused(
+        &["rig", "experiment", "--rig", "bogus", "--out", o],
+        &["bogus", "virtual"],
+    );
+    refused(
+        &[
+            "rig",
+            "virtual",
+            "--listen",
+            "udp:127.0.0.1:1",
+            "--mass-g",
+            "-1",
+            "--log",
+            o,
+        ],
+        &["-1"],
+    );
+    refused(
+        &[
+            "rig",
+            "run",
+            "--rig",
+            "udp:127.0.0.1:1",
+            "--sns-dt",
+            "fast",
+            "--out",
+            o,
+        ],
+        &["--sns-dt", "fast"],
+    );
+    refused(
+        &[
+            "rig",
+            "run",
+            "--rig",
+            "udp:127.0.0.1:1",
+            "--set",
+            "k_p=-3",
+            "--out",
+            o,
+        ],
+        &["k_p", "-3"],
+    );
+    refused(&["rig", "replay", o], &[o]);
+}
