@@ -768,6 +768,7 @@ pub fn run_trial<L: Link>(
     let mut zero_n = 0u32;
     let mut mapper = Mapper::new(h, [0.0; 3], scene.jaw_travel_m);
     let mut zeroed = false;
+    let mut first_cmd: Option<u64> = None;
     let mut misses = 0u64;
     let mut aborted: Option<String> = None;
     let mut silent_s = None;
@@ -787,14 +788,17 @@ pub fn run_trial<L: Link>(
             if let Some(f) = session.recv_fresh(deadline - now)? {
                 match (snap(&f), &f.body) {
                     (Some((s, status)), _) => {
-                        if status == Status::Safe && !rows.is_empty() {
+                        // SAFE while answering one of this trial's commands.
+                        if status == Status::Safe && first_cmd.is_some_and(|c| s.ack >= c) {
                             aborted = Some("the rig went SAFE".into());
                         }
                         latest = Some(s);
                         fresh_since_tick = true;
                         last_valid = Instant::now();
                     }
-                    (None, Body::SafeStop { reason }) => {
+                    // "host: ..." confirms a safe stop this host asked for
+                    // (the previous trial's); anything else is the rig's own.
+                    (None, Body::SafeStop { reason }) if !reason.starts_with("host:") => {
                         aborted = Some(format!("the rig went SAFE ({reason})"));
                     }
                     _ => {}
@@ -883,6 +887,7 @@ pub fn run_trial<L: Link>(
             pad_psi: out.pad_psi,
             flags,
         })?;
+        first_cmd.get_or_insert(cmd_seq);
         let o = s.object_mm.unwrap_or([f64::NAN; 3]);
         let rx = &session.rx;
         let row = TickRow {

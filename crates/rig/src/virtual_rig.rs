@@ -201,9 +201,12 @@ impl VirtualRig {
         self.flush_events()
     }
 
+    /// Rewrites `events.csv` while serving: a temporary file renamed over
+    /// the log (atomic for readers) without the fsync of `lab::files`,
+    /// which can stall the serving loop past the watchdogs on a busy disk.
     fn flush_events(&self) -> Result<(), RigError> {
         if let Some(d) = &self.log_dir {
-            lab::files::write_csv_atomic(&d.join("events.csv"), &self.events)?;
+            write_live(&d.join("events.csv"), &self.events)?;
         }
         Ok(())
     }
@@ -211,9 +214,18 @@ impl VirtualRig {
     /// Writes `states.csv` (and `events.csv`) now.
     pub fn flush(&self) -> Result<(), RigError> {
         if let Some(d) = &self.log_dir {
-            lab::files::write_csv_atomic(&d.join("states.csv"), &self.states)?;
+            write_live(&d.join("states.csv"), &self.states)?;
         }
         self.flush_events()
+    }
+
+    /// Writes the logs durably (`lab::files`, fsynced), at the end of serving.
+    fn flush_durable(&self) -> Result<(), RigError> {
+        if let Some(d) = &self.log_dir {
+            lab::files::write_csv_atomic(&d.join("states.csv"), &self.states)?;
+            lab::files::write_csv_atomic(&d.join("events.csv"), &self.events)?;
+        }
+        Ok(())
     }
 
     fn send<L: Link>(&mut self, link: &mut L, body: Body) -> Result<(), RigError> {
@@ -493,7 +505,7 @@ impl VirtualRig {
         self.go_safe(link, "rig stopped")?;
         let c = serde_json::to_string(&self.counters).unwrap_or_default();
         self.event("stopped", &c)?;
-        self.flush()
+        self.flush_durable()
     }
 }
 
@@ -569,4 +581,24 @@ pub fn serve_udp(
     let mut link = crate::link::UdpLink::listen(&at)?;
     rig.serve(&mut link, stop)?;
     Ok(rig.counters.clone())
+}
+
+/// CSV rows to `path` through a temporary name and a rename (no fsync).
+fn write_live<S: Serialize>(path: &Path, rows: &[S]) -> Result<(), RigError> {
+    let err = |e: String| RigError::File {
+        path: path.to_path_buf(),
+        message: e,
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| err(e.to_string()))?;
+    }
+    let bytes = w.into_inner().map_err(|e| err(e.to_string()))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.live", std::process::id()));
+    std::fs::write(&tmp, &bytes).map_err(|e| err(e.to_string()))?;
+    std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
 }
