@@ -26,11 +26,31 @@ fn a_hardware_trial_runs_logs_and_replays() {
     trial.host.time_scale = scale;
     trial.seed = 3;
     let log = run_trial(&mut s, &trial, &AtomicBool::new(false)).unwrap();
-    eprintln!("{}", serde_json::to_string_pretty(&log.summary).unwrap());
     write_trial(&dir.path().join("host"), &trial, &log).unwrap();
     let rep = replay(&dir.path().join("host")).unwrap();
     assert!(rep.network_ticks > 100);
     handle.stop().unwrap();
     assert!(log.summary.aborted.is_none());
-    std::fs::copy(dir.path().join("host/ticks.csv"), "/tmp/rig_ticks.csv").ok();
+    assert_eq!(log.summary.success, Some(true), "{:?}", log.summary);
+    // Zeroing took the pads' offsets (drawn within +-0.05 psi of 2.5 psi).
+    for z in log.summary.zero_psi {
+        assert!((z - 2.5).abs() < 0.06, "{z}");
+    }
+}
+
+#[test]
+fn a_host_at_another_time_scale_is_refused() {
+    let (link, handle) = spawn_in_memory(
+        VirtualParams {
+            scene: RigScene::Sim,
+            mass_g: 500.0,
+            seed: 1,
+            time_scale: 10.0,
+        },
+        None,
+    )
+    .unwrap();
+    let e = Session::open(link, 5.0).err().expect("refused");
+    assert!(e.to_string().contains("time scale 10"), "{e}");
+    handle.stop().unwrap();
 }
