@@ -6,15 +6,24 @@
 //! killing the host puts the rig SAFE within its 300 ms watchdog; killing
 //! the rig makes the host abort within 500 ms plus one tick. Bad input exits 2.
 //!
-//! All run at `--time-scale 5` (every period and watchdog divided by 5 on
-//! the wall clock, both sides alike), so a 30 s trial takes about 6 s.
+//! All run at `--time-scale 4` (every period and watchdog divided by 4 on
+//! the wall clock, both sides alike), so a 30 s trial takes about 8 s, one
+//! test at a time (the watchdogs are 75 and 125 ms of wall clock: running
+//! four rig-host pairs at once on a busy 2-core machine would trip them).
 
 use std::net::UdpSocket;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const SCALE: &str = "5";
+const SCALE: &str = "4";
+
+/// One process test at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
@@ -107,6 +116,7 @@ fn ok(out: &Output) {
 
 #[test]
 fn two_processes_complete_a_trial_that_replays_bit_for_bit() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
     let out = host(&addr, &d.path().join("host"), &[]).output().unwrap();
@@ -138,6 +148,7 @@ fn two_processes_complete_a_trial_that_replays_bit_for_bit() {
 
 #[test]
 fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
     let faults = "drop=0.2,delay=0.1,delayed=0.1,corrupt=0.05,seed=7";
@@ -235,6 +246,7 @@ fn wait_for(path: &Path, needle: &str, limit: Duration) -> String {
 
 #[test]
 fn killing_the_host_puts_the_rig_safe_within_its_watchdog() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let events = d.path().join("rig/events.csv");
     let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
@@ -262,6 +274,7 @@ fn killing_the_host_puts_the_rig_safe_within_its_watchdog() {
 
 #[test]
 fn killing_the_rig_makes_the_host_abort_within_500_ms_and_a_tick() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let events = d.path().join("rig/events.csv");
     let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
@@ -283,8 +296,8 @@ fn killing_the_rig_makes_the_host_abort_within_500_ms_and_a_tick() {
     assert!(why.starts_with("watchdog"), "{why}");
     let silent = s["silent_s"].as_f64().unwrap();
     assert!((0.5..=0.5 + 0.06 + 0.01).contains(&silent), "{s}");
-    // On the wall clock: (500 ms + one tick) / 5, plus writing the logs and exiting.
-    assert!(wall < 0.56 / 5.0 + 1.0, "{wall} s");
+    // On the wall clock: (500 ms + one tick) / 4, plus writing the logs and exiting.
+    assert!(wall < 0.56 / 4.0 + 1.0, "{wall} s");
 }
 
 fn refused(args: &[&str], needles: &[&str]) {
