@@ -14,18 +14,26 @@ perturbed; both learners fit `synapse.*.w,neuron.*.bias` with Adam
 """
 
 import argparse
+import ctypes
 import csv
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
 import time
 
-import numpy as np
-import torch
+# glibc raises its mmap threshold after large frees, then keeps the freed
+# (B, 64, 64) autograd buffers on the heap: RSS grows without bound over
+# long BPTT runs. A fixed threshold (M_MMAP_THRESHOLD = -3) returns them.
+ctypes.CDLL("libc.so.6").mallopt(-3, 128 * 1024)
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 DT = 0.01
+CKPT = 20  # LTC checkpoint segment (steps)
 
 
 def make_teacher(rng, n=64, n_in=4, p=0.1):
@@ -186,22 +194,45 @@ def main():
     sns_sec = [float(r["seconds"]) for r in hist]
     sns_loss = [float(r["loss"]) for r in hist]
 
-    ltc_sec = None
+    ltc_sec, ltc_loss = None, None
     if not a.skip_ncps:
         from ncps.torch import LTC
+        from torch.utils.checkpoint import checkpoint
+
         ltc = LTC(n_in, 64, batch_first=False).double()
         head = torch.nn.Linear(64, len(targets)).double()
         opt2 = torch.optim.Adam(list(ltc.parameters()) + list(head.parameters()), lr=a.lr)
-        ltc_sec = []
+
+        def segment(h, xs):
+            outs = []
+            for t in range(xs.shape[0]):
+                out, h = ltc.rnn_cell(xs[t], h, 1.0)
+                outs.append(out)
+            return torch.stack(outs), h
+
+        def run_ltc(xb):
+            # One LTC step keeps ~32 MB for backward at batch 32 (6 ODE unfolds
+            # of (B, 64, 64) tensors): plain BPTT over 1000 steps needs ~32 GB.
+            # Exact BPTT with checkpointed segments of CKPT steps bounds it.
+            h = torch.zeros(xb.shape[1], 64, dtype=torch.float64)
+            outs = []
+            for s0 in range(0, xb.shape[0], CKPT):
+                o, h = checkpoint(segment, h, xb[s0:s0 + CKPT], use_reentrant=False)
+                outs.append(o)
+            return torch.cat(outs)
+
+        ltc_sec, ltc_loss = [], []
         for e in range(min(a.epochs, 2)):
             t0 = time.perf_counter()
+            losses = []
             for idx in np.array_split(perm_rng.permutation(S), S // a.batch):
                 opt2.zero_grad()
-                yy, _ = ltc(X[:, idx])
-                loss = ((head(yy) - Y[:, idx]) ** 2).mean()
+                loss = ((head(run_ltc(X[:, idx])) - Y[:, idx]) ** 2).mean()
                 loss.backward()
                 opt2.step()
+                losses.append(loss.item())
             ltc_sec.append(time.perf_counter() - t0)
+            ltc_loss.append(float(np.mean(losses)))
 
     med = lambda v: float(np.median(v)) if v else None
     print(json.dumps(dict(
@@ -209,7 +240,9 @@ def main():
         epochs=a.epochs, torch_vs_engine_max_abs_diff=parity,
         torch_s_per_epoch=med(torch_sec), snsgrasp_s_per_epoch=med(sns_sec),
         speedup=med(torch_sec) / med(sns_sec), torch_loss=torch_loss, snsgrasp_loss=sns_loss,
-        ncps_ltc_s_per_epoch=med(ltc_sec),
+        ncps_ltc_s_per_epoch=med(ltc_sec), ncps_ltc_loss=ltc_loss,
+        peak_rss_mb_python=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        peak_rss_mb_children=resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
     )))
 
 

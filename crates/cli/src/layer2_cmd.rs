@@ -18,6 +18,11 @@ pub enum Layer2 {
         steps: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// `step`: the authors' labels (1 above the threshold); `ramp`: the
+        /// hand-set layer's output clip(steepness (x - theta), 0, 1), what the
+        /// controller's later layers expect.
+        #[arg(long, default_value = "ramp")]
+        labels: layer2::Labels,
         #[arg(long)]
         out: PathBuf,
     },
@@ -47,9 +52,10 @@ pub fn run(cmd: &Layer2) -> Result<()> {
             sequences,
             steps,
             seed,
+            labels,
             out,
         } => {
-            layer2::write_data(out, *sequences, *steps, *seed, &p)?;
+            layer2::write_data_labelled(out, *sequences, *steps, *seed, &p, *labels)?;
             eprintln!(
                 "wrote {} ({sequences} sequences x {steps} steps)",
                 out.display()
@@ -85,18 +91,19 @@ pub fn run(cmd: &Layer2) -> Result<()> {
                 None => None,
             };
             lab::files::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
-            println!("| neuron | source | unit | hand-set theta | hand-set 1/2 crossing | trained 1/2 crossing | vs theta % | vs crossing % |");
-            println!("|---|---|---|---|---|---|---|---|");
+            println!("| neuron | source | unit | ramp start: hand-set theta | trained | vs theta % | 1/2 crossing: hand-set | trained | vs hand-set % |");
+            println!("|---|---|---|---|---|---|---|---|---|");
             for r in layer2::thresholds(&hand, &t, &p) {
                 println!(
-                    "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:+.1} | {:+.1} |",
+                    "| {} | {} | {} | {:.4} | {:.4} | {:+.1} | {:.4} | {:.4} | {:+.1} |",
                     r.neuron,
                     r.source,
                     r.unit,
                     r.theta,
+                    r.trained_start,
+                    r.start_error_pct,
                     r.hand,
                     r.trained,
-                    r.error_pct,
                     r.error_vs_crossing_pct
                 );
             }

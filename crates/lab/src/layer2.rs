@@ -55,8 +55,41 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-/// One sequence's constant inputs ([`INPUTS`] order) and labels s0..s7.
+/// How the synthetic data labels a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Labels {
+    /// The authors' labels: 1 above the threshold, else 0.
+    Step,
+    /// The hand-set layer's steady-state output: clip(steepness (x -
+    /// theta), 0, 1), a ramp that starts at the threshold (0 at theta, 1/2 at
+    /// theta + 0.5 / steepness), which is what the controller's later layers
+    /// were built for.
+    Ramp,
+}
+
+impl std::str::FromStr for Labels {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "step" => Ok(Labels::Step),
+            "ramp" => Ok(Labels::Ramp),
+            _ => Err(format!("{s:?} is not a label kind (step or ramp)")),
+        }
+    }
+}
+
+/// One sequence's constant inputs ([`INPUTS`] order) and step labels s0..s7.
 pub fn sample(rng: &mut ChaCha8Rng, p: &ControllerParams) -> ([f64; 12], [f64; 8]) {
+    sample_labelled(rng, p, Labels::Step)
+}
+
+/// One sequence's constant inputs ([`INPUTS`] order) and labels s0..s7 of
+/// kind `labels`.
+pub fn sample_labelled(
+    rng: &mut ChaCha8Rng,
+    p: &ControllerParams,
+    labels: Labels,
+) -> ([f64; 12], [f64; 8]) {
     let g: [f64; 3] = std::array::from_fn(|a| uniform(rng, RANGE[a][0], RANGE[a][1]));
     // Object and target: uniform with p = 0.4, else the gripper position
     // plus noise of std 0.04 or 0.005 x range per axis.
@@ -91,16 +124,26 @@ pub fn sample(rng: &mut ChaCha8Rng, p: &ControllerParams) -> ([f64; 12], [f64; 8
     });
     let l1 = |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|i| (a[i] - b[i]).abs()).sum::<f64>();
     let (d_o, d_t) = (l1(&g, &o), l1(&g, &t));
-    let step = |c: bool| if c { 1.0 } else { 0.0 };
+    let label = |x: f64, theta: f64, steepness: f64| match labels {
+        Labels::Step => {
+            if x > theta {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        Labels::Ramp => (steepness * (x - theta)).clamp(0.0, 1.0),
+    };
+    let (m, n) = (p.steep_per_m, p.steep_per_n);
     let labels = [
-        step(d_o > p.far_m),
-        step(d_o > p.near_m),
-        step(d_t > p.far_m),
-        step(d_t > p.near_m),
-        step(f[0] > jaw),
-        step(f[1] > jaw),
-        step(f[2] > jaw),
-        step(f[0] + f[1] + f[2] > p.contact_threshold_n),
+        label(d_o, p.far_m, m),
+        label(d_o, p.near_m, m),
+        label(d_t, p.far_m, m),
+        label(d_t, p.near_m, m),
+        label(f[0], jaw, n),
+        label(f[1], jaw, n),
+        label(f[2], jaw, n),
+        label(f[0] + f[1] + f[2], p.contact_threshold_n, n),
     ];
     (
         [
@@ -112,13 +155,26 @@ pub fn sample(rng: &mut ChaCha8Rng, p: &ControllerParams) -> ([f64; 12], [f64; 8
 
 /// Writes `sequences` sequences of `steps` constant rows to `path` in the
 /// training CSV format (`sequence`, the 12 inputs, `y:s0..` targets; the
-/// first row of a sequence has empty targets).
+/// first row of a sequence has empty targets), with step labels.
 pub fn write_data(
     path: &Path,
     sequences: usize,
     steps: usize,
     seed: u64,
     p: &ControllerParams,
+) -> Result<(), LabError> {
+    write_data_labelled(path, sequences, steps, seed, p, Labels::Step)
+}
+
+/// [`write_data`] with labels of kind `labels` (the same inputs for a seed
+/// whatever the kind).
+pub fn write_data_labelled(
+    path: &Path,
+    sequences: usize,
+    steps: usize,
+    seed: u64,
+    p: &ControllerParams,
+    labels: Labels,
 ) -> Result<(), LabError> {
     if sequences == 0 || steps < 2 {
         return Err(LabError::Config {
@@ -139,7 +195,7 @@ pub fn write_data(
     }
     s.push('\n');
     for q in 0..sequences {
-        let (x, y) = sample(&mut rng, p);
+        let (x, y) = sample_labelled(&mut rng, p, labels);
         // The first step has no targets: sensory layer 2 reads layer 1's
         // y_0 then (one synaptic step), not the inputs.
         let mut row = format!("{q}");
@@ -239,16 +295,23 @@ pub struct ThresholdRow {
     pub theta: f64,
     /// The hand-set network's 1/2 crossing (theta + 0.5 / steepness).
     pub hand: f64,
+    /// The trained layer's 1/2 crossing.
     pub trained: f64,
+    /// Where the trained layer's output leaves 0 (its ramp's start; theta
+    /// for the hand-set layer).
+    pub trained_start: f64,
+    /// (trained_start - theta) / theta, percent.
+    pub start_error_pct: f64,
     /// (trained - theta) / theta, percent.
     pub error_pct: f64,
     /// (trained - hand) / hand, percent.
     pub error_vs_crossing_pct: f64,
 }
 
-/// The 1/2-crossing of `neuron` driven by `source` alone: with
-/// y_src = x / scale, h = (b + w y)/(1 + v y) = 1/2 at x = scale (1/2 - b)/(w - v/2).
-fn crossing(spec: &NetworkSpec, neuron: &str, source: &str, scale: f64) -> f64 {
+/// Where the steady state of `neuron` driven by `source` alone reaches
+/// `level`: with y_src = x / scale, h = (b + w y)/(1 + v y) = c at
+/// x = scale (c - b)/(w - c v).
+fn crossing(spec: &NetworkSpec, neuron: &str, source: &str, scale: f64, level: f64) -> f64 {
     let b = spec
         .neurons
         .iter()
@@ -270,7 +333,7 @@ fn crossing(spec: &NetworkSpec, neuron: &str, source: &str, scale: f64) -> f64 {
     {
         w += i.gain;
     }
-    scale * (0.5 - b) / (w - 0.5 * v)
+    scale * (level - b) / (w - level * v)
 }
 
 /// Thresholds of the hand-set and the trained layer, source by source:
@@ -290,9 +353,10 @@ pub fn thresholds(
     };
     let mut push = |neuron: &str, source: String, unit, scale| {
         let (h, t) = (
-            crossing(hand, neuron, &source, scale),
-            crossing(trained, neuron, &source, scale),
+            crossing(hand, neuron, &source, scale, 0.5),
+            crossing(trained, neuron, &source, scale, 0.5),
         );
+        let t0 = crossing(trained, neuron, &source, scale, 0.0);
         let theta = theta_of(neuron);
         rows.push(ThresholdRow {
             neuron: neuron.to_string(),
@@ -301,6 +365,8 @@ pub fn thresholds(
             theta,
             hand: h,
             trained: t,
+            trained_start: t0,
+            start_error_pct: 100.0 * (t0 - theta) / theta,
             error_pct: 100.0 * (t - theta) / theta,
             error_vs_crossing_pct: 100.0 * (t - h) / h,
         });

@@ -43,6 +43,29 @@ fn the_hand_set_layer_classifies_the_synthetic_data() {
             .count();
         assert!(ones > 5 && ones < 399, "{name}: {ones} of 400");
     }
+    // Ramp labels (same seed, same inputs) are the hand-set layer's own
+    // steady-state outputs: it matches them to rounding, and some labels
+    // lie strictly inside the ramps (the far ramps, 2 mm wide at 0.08 m,
+    // are rarely hit by 400 samples: not asked).
+    let ramp = dir.path().join("r.csv");
+    layer2::write_data_labelled(&ramp, 400, 3, 5, &p, layer2::Labels::Ramp).unwrap();
+    let rdata = train::Dataset::load(&ramp, &model).unwrap();
+    assert_eq!(rdata.sequences[7].x, data.sequences[7].x);
+    for e in layer2::label_errors(&net, DT, &rdata).unwrap() {
+        assert!(e.mean_abs_error < 1e-9, "{e:?}");
+    }
+    for (c, name) in LAYER2
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| !n.ends_with("_far"))
+    {
+        let inside = rdata
+            .sequences
+            .iter()
+            .filter(|s| (0.01..0.99).contains(&s.y[(s.steps - 1) * 8 + c]))
+            .count();
+        assert!(inside > 0, "{name}: no label inside the ramp");
+    }
 }
 
 #[test]
@@ -92,5 +115,7 @@ fn untrained_layer_is_the_authors_initialisation_and_installs_back() {
             r.error_vs_crossing_pct.abs() < 1e-9 && r.theta < r.hand,
             "{r:?}"
         );
+        // The hand-set ramp starts at theta.
+        assert!(r.start_error_pct.abs() < 1e-9, "{r:?}");
     }
 }

@@ -8,6 +8,8 @@
 
 use sns::{BatchState, Network, NetworkSpec, SpecError};
 
+use crate::model::Model;
+
 /// A compiled network for one `dt`.
 #[derive(Debug, Clone)]
 pub struct Engine {
@@ -29,13 +31,43 @@ impl Engine {
         })
     }
 
+    /// The engine of an already compiled network.
+    pub fn from_network(net: Network) -> Self {
+        Engine { net }
+    }
+
+    /// The compiled network.
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
     /// Makes the compiled network follow `spec` after a parameter update
-    /// (same neurons, links and delays; new values). Today the engine has no
-    /// in-place refresh, so this recompiles, which re-derives every cached
-    /// value (z0, "row has no V", "neuron is modulated").
+    /// (same neurons, links and delays; new values), by recompiling.
     pub fn refresh(&mut self, spec: &NetworkSpec) -> Result<(), SpecError> {
         self.net = sns::compile(spec, self.net.dt())?;
         Ok(())
+    }
+
+    /// Makes the compiled network follow `model`'s values (a view of this
+    /// network, [`Model::from_network`]) in place: the parameters are
+    /// written at their entries and the engine re-derives its cached values
+    /// (`Network::refresh`); nothing is recompiled or reallocated.
+    pub fn update(&mut self, model: &Model) -> Result<(), SpecError> {
+        let p = self.net.params_mut();
+        p.tau.copy_from_slice(&model.tau);
+        p.bias.copy_from_slice(&model.bias);
+        p.k.copy_from_slice(&model.k);
+        p.tau_m.copy_from_slice(&model.tau_m);
+        p.beta.copy_from_slice(&model.beta);
+        for (k, &e) in model.syn_entry.iter().enumerate() {
+            p.w[e] = model.syn_w[k];
+            p.v[e] = model.syn_v[k];
+        }
+        for (k, &e) in model.in_entry.iter().enumerate() {
+            p.w[e] = model.in_gain[k];
+        }
+        p.wm.copy_from_slice(&model.mod_w);
+        self.net.refresh()
     }
 
     /// Number of neurons.
@@ -63,6 +95,11 @@ impl Engine {
     /// One step of every state; `x[k * inputs + m]` is input m of state k.
     pub fn step(&self, b: &mut Batch, x: &[f64]) {
         self.net.step_batch(&mut b.state, x);
+    }
+
+    /// `y` of every state, neuron-major (`y[i * b.len() + k]`).
+    pub fn y<'a>(&self, b: &'a Batch) -> &'a [f64] {
+        b.state.y()
     }
 
     /// Copies `h`, `y`, `a` of every state into neuron-major slices of

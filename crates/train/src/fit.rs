@@ -101,8 +101,9 @@ pub fn train(
     mut on_epoch: impl FnMut(&Epoch),
 ) -> Result<Vec<Epoch>, TrainError> {
     params.validate()?;
-    let mut model = Model::new(spec, dt)?;
-    let mut engine = Engine::build(spec, dt)?;
+    let net = sns::compile(spec, dt)?;
+    let mut model = Model::from_network(&net, spec);
+    let mut engine = Engine::from_network(net);
     let mut values = learn.values(&model);
     let mut opt = Optimizer::new(params.optimizer, learn.len());
     let mut rng = SplitMix64(params.seed);
@@ -127,7 +128,7 @@ pub fn train(
             }
             opt.step(&mut values, &grad, lr);
             learn.assign(&mut model, spec, &mut values);
-            engine.refresh(spec)?;
+            engine.update(&model)?;
             sum += l;
             batches += 1;
         }

@@ -152,7 +152,6 @@ pub fn accumulate(
     let mut b = engine.batch(nb);
     let mut checkpoints = Vec::with_capacity(steps / seg + 1);
     let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
-    let (mut h, mut y, mut a) = (vec![0.0; n * nb], vec![0.0; n * nb], vec![0.0; n * nb]);
     let mut x = vec![0.0; nb * nin];
     for t in 1..=steps {
         if backward && (t - 1) % seg == 0 {
@@ -160,7 +159,7 @@ pub fn accumulate(
         }
         fill_x(t, &mut x);
         engine.step(&mut b, &x);
-        engine.read(&b, &mut h, &mut y, &mut a);
+        let y = engine.y(&b);
         for (kb, &s) in seqs.iter().enumerate() {
             if t <= lens[kb] {
                 let tg = &data.sequences[s].y[(t - 1) * nt..t * nt];

@@ -1,14 +1,18 @@
 //! A sparse, row-by-target view of a [`NetworkSpec`]'s parameters: what the
 //! backward pass differentiates and the optimiser updates.
 //!
-//! Rows are by target neuron, entries are the file's synapses, input links
-//! and modulatory links (duplicates summed, as `sns::compile` does), so a
-//! gradient exists only for a link that is in the file. The view is not a
-//! simulator: the forward pass is the engine's ([`crate::engine`]).
+//! The rows are the engine's own ([`sns::Network::row`],
+//! [`sns::Network::mod_row`]): a row's columns are sorted, duplicates of a
+//! pair summed, neurons first and inputs after, so a gradient exists only
+//! for a link that is in the file, and every entry knows its place in the
+//! engine's [`sns::Params`] (`syn_entry`, `in_entry`, `mod_entry`), which is
+//! how [`crate::engine::Engine::update`] writes trained values back without
+//! recompiling. The view is not a simulator: the forward pass is the
+//! engine's ([`crate::engine`]).
 
 use std::collections::HashMap;
 
-use sns::{delay_steps, NetworkSpec, SpecError};
+use sns::{Network, NetworkSpec, SpecError};
 
 /// Parameter values of one network, laid out for the adjoint.
 #[derive(Debug, Clone)]
@@ -30,19 +34,25 @@ pub struct Model {
     pub delay: Vec<usize>,
     /// Initial outputs y_0 = clip(init, 0, 1).
     pub y0: Vec<f64>,
-    /// Synapse rows: neuron i owns `syn_ptr[i]..syn_ptr[i+1]`.
+    /// Synapse rows: neuron i owns `syn_ptr[i]..syn_ptr[i+1]`, sorted by
+    /// presynaptic neuron (the engine's order).
     pub syn_ptr: Vec<usize>,
     pub syn_from: Vec<usize>,
     pub syn_w: Vec<f64>,
     pub syn_v: Vec<f64>,
+    /// Per synapse entry: its index in the engine's `Params::w` / `v`.
+    pub syn_entry: Vec<usize>,
     /// Per synapse entry: the `[[synapse]]` items (file indices) it sums.
     pub syn_items: Vec<Vec<usize>>,
     /// Input rows: neuron i owns `in_ptr[i]..in_ptr[i+1]`.
     pub in_ptr: Vec<usize>,
     pub in_idx: Vec<usize>,
     pub in_gain: Vec<f64>,
+    /// Per input entry: its index in the engine's `Params::w`.
+    pub in_entry: Vec<usize>,
     pub in_items: Vec<Vec<usize>>,
-    /// Modulatory rows: neuron i owns `mod_ptr[i]..mod_ptr[i+1]`.
+    /// Modulatory rows: neuron i owns `mod_ptr[i]..mod_ptr[i+1]` (these
+    /// are the engine's `Params::wm` indices too).
     pub mod_ptr: Vec<usize>,
     pub mod_from: Vec<usize>,
     pub mod_w: Vec<f64>,
@@ -53,78 +63,53 @@ pub struct Model {
 }
 
 impl Model {
-    /// Validates `spec` (as `sns::compile` does) and builds its view at `dt` (s).
+    /// Validates and compiles `spec` (`sns::compile`) and builds its view at
+    /// `dt` (s).
     pub fn new(spec: &NetworkSpec, dt: f64) -> Result<Self, SpecError> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(SpecError::BadDt(dt));
-        }
-        spec.validate()?;
-        let n = spec.neurons.len();
-        let index: HashMap<&str, usize> = spec
-            .neurons
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (s.name.as_str(), i))
-            .collect();
-        let input_names: Vec<String> = spec.input_names().iter().map(|s| s.to_string()).collect();
-        let input_index: HashMap<String, usize> = input_names
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (s.clone(), i))
-            .collect();
-        let m = &spec.modulation;
+        Ok(Self::from_network(&sns::compile(spec, dt)?, spec))
+    }
 
-        // Synapses: one entry per (to, from), duplicates summed.
-        // Per target: (from, w, v, the items summed).
-        type Entry = (usize, f64, f64, Vec<usize>);
-        let mut rows: Vec<Vec<Entry>> = vec![Vec::new(); n];
+    /// The view of `net`, compiled from `spec` (which gives the file items
+    /// each entry sums).
+    pub fn from_network(net: &Network, spec: &NetworkSpec) -> Self {
+        let n = net.len();
+        let p = net.params();
+        // File items of each (from, to) pair and (input, to) pair.
+        let mut syn_items: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
         for (e, s) in spec.synapses.iter().enumerate() {
-            let (to, from) = (index[s.to.as_str()], index[s.from.as_str()]);
-            match rows[to].iter_mut().find(|r| r.0 == from) {
-                Some(r) => {
-                    r.1 += s.w;
-                    r.2 += s.v;
-                    r.3.push(e);
-                }
-                None => rows[to].push((from, s.w, s.v, vec![e])),
+            let (from, to) = (net.index_of(&s.from), net.index_of(&s.to));
+            if let (Some(from), Some(to)) = (from, to) {
+                syn_items.entry((from, to)).or_default().push(e);
+            }
+        }
+        let mut in_items: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+        for (e, s) in spec.inputs.iter().enumerate() {
+            if let (Some(m), Some(to)) = (net.input_index(&s.name), net.index_of(&s.to)) {
+                in_items.entry((m, to)).or_default().push(e);
             }
         }
         let mut model = Model {
-            dt,
-            names: spec.neurons.iter().map(|s| s.name.clone()).collect(),
-            input_names,
-            tau: spec.neurons.iter().map(|s| s.tau).collect(),
-            bias: spec.neurons.iter().map(|s| s.bias).collect(),
-            k: spec.neurons.iter().map(|s| s.k).collect(),
-            alpha: spec.neurons.iter().map(|s| s.alpha as f64).collect(),
-            tau_m: spec
-                .neurons
-                .iter()
-                .map(|s| s.tau_m.unwrap_or(m.tau_m))
-                .collect(),
-            beta: spec
-                .neurons
-                .iter()
-                .map(|s| s.beta.unwrap_or(m.beta))
-                .collect(),
-            delay: spec
-                .neurons
-                .iter()
-                .map(|s| delay_steps(s.delay.unwrap_or(m.delay), dt))
-                .collect(),
-            y0: spec
-                .neurons
-                .iter()
-                .map(|s| s.init.clamp(0.0, 1.0))
-                .collect(),
+            dt: net.dt(),
+            names: net.names().to_vec(),
+            input_names: net.input_names().to_vec(),
+            tau: p.tau.clone(),
+            bias: p.bias.clone(),
+            k: p.k.clone(),
+            alpha: p.alpha.iter().map(|&a| a as f64).collect(),
+            tau_m: p.tau_m.clone(),
+            beta: p.beta.clone(),
+            delay: (0..n).map(|i| net.mod_row(i).delay).collect(),
+            y0: p.init.iter().map(|v| v.clamp(0.0, 1.0)).collect(),
             syn_ptr: vec![0],
             syn_from: Vec::new(),
             syn_w: Vec::new(),
             syn_v: Vec::new(),
+            syn_entry: Vec::new(),
             syn_items: Vec::new(),
             in_ptr: vec![0],
             in_idx: Vec::new(),
             in_gain: Vec::new(),
+            in_entry: Vec::new(),
             in_items: Vec::new(),
             mod_ptr: vec![0],
             mod_from: Vec::new(),
@@ -132,56 +117,42 @@ impl Model {
             slot_of: vec![None; n],
             slots: Vec::new(),
         };
-        for row in rows {
-            for (from, w, v, items) in row {
-                model.syn_from.push(from);
-                model.syn_w.push(w);
-                model.syn_v.push(v);
-                model.syn_items.push(items);
+        for i in 0..n {
+            let row = net.row(i);
+            for (&c, e) in row.cols.iter().zip(row.entries) {
+                let c = c as usize;
+                if c < n {
+                    model.syn_from.push(c);
+                    model.syn_w.push(p.w[e]);
+                    model.syn_v.push(p.v[e]);
+                    model.syn_entry.push(e);
+                    model
+                        .syn_items
+                        .push(syn_items.remove(&(c, i)).unwrap_or_default());
+                } else {
+                    model.in_idx.push(c - n);
+                    model.in_gain.push(p.w[e]);
+                    model.in_entry.push(e);
+                    model
+                        .in_items
+                        .push(in_items.remove(&(c - n, i)).unwrap_or_default());
+                }
             }
             model.syn_ptr.push(model.syn_from.len());
-        }
-
-        let mut in_rows: Vec<Vec<(usize, f64, Vec<usize>)>> = vec![Vec::new(); n];
-        for (e, s) in spec.inputs.iter().enumerate() {
-            let (to, idx) = (index[s.to.as_str()], input_index[s.name.as_str()]);
-            match in_rows[to].iter_mut().find(|r| r.0 == idx) {
-                Some(r) => {
-                    r.1 += s.gain;
-                    r.2.push(e);
-                }
-                None => in_rows[to].push((idx, s.gain, vec![e])),
-            }
-        }
-        for row in in_rows {
-            for (idx, gain, items) in row {
-                model.in_idx.push(idx);
-                model.in_gain.push(gain);
-                model.in_items.push(items);
-            }
             model.in_ptr.push(model.in_idx.len());
-        }
-
-        let mut mod_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-        for l in &spec.modulatory {
-            let (to, from) = (index[l.to.as_str()], index[l.from.as_str()]);
-            match mod_rows[to].iter_mut().find(|r| r.0 == from) {
-                Some(r) => r.1 += l.weight,
-                None => mod_rows[to].push((from, l.weight)),
-            }
-        }
-        for row in mod_rows {
-            for (from, w) in row {
+            let m = net.mod_row(i);
+            for (&from, e) in m.from.iter().zip(m.entries) {
+                let from = from as usize;
                 if model.slot_of[from].is_none() {
                     model.slot_of[from] = Some(model.slots.len());
                     model.slots.push(from);
                 }
                 model.mod_from.push(from);
-                model.mod_w.push(w);
+                model.mod_w.push(p.wm[e]);
             }
             model.mod_ptr.push(model.mod_from.len());
         }
-        Ok(model)
+        model
     }
 
     /// Number of neurons.
