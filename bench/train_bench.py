@@ -133,6 +133,7 @@ def main():
     ap.add_argument("--lr", type=float, default=0.01)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--skip-ncps", action="store_true")
+    ap.add_argument("--ncps-epochs", type=int, default=2, help="epochs of the LTC reference (at most --epochs)")
     a = ap.parse_args()
     torch.set_num_threads(1)
     rng = np.random.default_rng(a.seed)
@@ -222,7 +223,7 @@ def main():
             return torch.cat(outs)
 
         ltc_sec, ltc_loss = [], []
-        for e in range(min(a.epochs, 2)):
+        for e in range(min(a.epochs, a.ncps_epochs)):
             t0 = time.perf_counter()
             losses = []
             for idx in np.array_split(perm_rng.permutation(S), S // a.batch):

@@ -102,6 +102,11 @@ impl Engine {
         b.state.y()
     }
 
+    /// `h`, `y`, `a` of every state, neuron-major, in place.
+    pub fn views<'a>(&self, b: &'a Batch) -> (&'a [f64], &'a [f64], &'a [f64]) {
+        (b.state.h(), b.state.y(), b.state.a())
+    }
+
     /// Copies `h`, `y`, `a` of every state into neuron-major slices of
     /// length `len() * b.len()`.
     pub fn read(&self, b: &Batch, h: &mut [f64], y: &mut [f64], a: &mut [f64]) {

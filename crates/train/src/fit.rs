@@ -14,7 +14,7 @@ use sns::NetworkSpec;
 use crate::data::Dataset;
 use crate::engine::Engine;
 use crate::error::TrainError;
-use crate::grad::{accumulate, loss, Gradient};
+use crate::grad::{accumulate_needed, loss, Gradient, Need};
 use crate::model::Model;
 use crate::optim::{Optimizer, OptimizerKind};
 use crate::params::ParamSet;
@@ -106,6 +106,7 @@ pub fn train(
     let mut engine = Engine::from_network(net);
     let mut values = learn.values(&model);
     let mut opt = Optimizer::new(params.optimizer, learn.len());
+    let need = Need::of(&learn.ids);
     let mut rng = SplitMix64(params.seed);
     let mut order: Vec<usize> = (0..data.sequences.len()).collect();
     let mut history = Vec::with_capacity(params.epochs);
@@ -116,7 +117,7 @@ pub fn train(
         let (mut sum, mut batches) = (0.0, 0usize);
         for chunk in order.chunks(params.batch) {
             let mut g = Gradient::zeros(&model);
-            accumulate(&engine, &model, data, chunk, &mut g, true);
+            accumulate_needed(&engine, &model, data, chunk, &mut g, Some(need));
             let (l, mut grad) = g.mean(&learn.ids);
             if !l.is_finite() || grad.iter().any(|v| !v.is_finite()) {
                 return Err(TrainError::NonFinite { epoch: e + 1 });

@@ -82,6 +82,16 @@ impl Gradient {
     }
 }
 
+/// Largest tape (h, y, a and x of every step of a batch, bytes) the
+/// forward pass keeps whole; longer batches are checkpointed. Small on
+/// purpose: a recomputed segment's tape stays in cache, and the second
+/// forward pass costs less than reading a tape from memory (64 neurons x
+/// 32 sequences x 1000 steps: 0.25 s per epoch whole, 0.14 s checkpointed).
+pub const TAPE_BYTES: usize = 1 << 20;
+
+/// Tape bytes a recomputed segment aims to stay within (cache-sized).
+pub const SEGMENT_BYTES: usize = 512 << 10;
+
 /// Sequences per batch when the whole data set is evaluated at once.
 pub const EVAL_BATCH: usize = 64;
 
@@ -95,8 +105,9 @@ pub fn gradient(
 ) -> (f64, Vec<f64>) {
     let mut g = Gradient::zeros(model);
     let all: Vec<usize> = (0..data.sequences.len()).collect();
+    let need = Need::of(ids);
     for chunk in all.chunks(EVAL_BATCH) {
-        accumulate(engine, model, data, chunk, &mut g, true);
+        accumulate_needed(engine, model, data, chunk, &mut g, Some(need));
     }
     g.mean(ids)
 }
@@ -111,10 +122,51 @@ pub fn loss(engine: &Engine, model: &Model, data: &Dataset) -> f64 {
     g.sse / g.cells.max(1) as f64
 }
 
+/// Which kinds of gradient sums to form (the adjoint passes through every
+/// parameter regardless; a kind not needed is left at 0 in [`Gradient`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Need {
+    pub tau: bool,
+    pub bias: bool,
+    pub k: bool,
+    pub tau_m: bool,
+    pub beta: bool,
+    pub w: bool,
+    pub v: bool,
+    pub gain: bool,
+}
+
+impl Need {
+    /// Every kind.
+    pub const ALL: Need = Need {
+        tau: true,
+        bias: true,
+        k: true,
+        tau_m: true,
+        beta: true,
+        w: true,
+        v: true,
+        gain: true,
+    };
+
+    /// The kinds of `ids`.
+    pub fn of(ids: &[ParamId]) -> Self {
+        let has = |k: ParamKind| ids.iter().any(|id| id.kind == k);
+        Need {
+            tau: has(ParamKind::Tau),
+            bias: has(ParamKind::Bias),
+            k: has(ParamKind::K),
+            tau_m: has(ParamKind::TauM),
+            beta: has(ParamKind::Beta),
+            w: has(ParamKind::W),
+            v: has(ParamKind::V),
+            gain: has(ParamKind::Gain),
+        }
+    }
+}
+
 /// Adds the squared errors of sequences `seqs` (run as one batch) to `g`,
-/// and, with `backward`, their gradient.
-// Index loops over neurons and batch lanes read like the equations here.
-#[allow(clippy::needless_range_loop)]
+/// and, with `backward`, their gradient (every kind).
 pub fn accumulate(
     engine: &Engine,
     model: &Model,
@@ -123,6 +175,38 @@ pub fn accumulate(
     g: &mut Gradient,
     backward: bool,
 ) {
+    accumulate_needed(engine, model, data, seqs, g, backward.then_some(Need::ALL));
+}
+
+/// [`accumulate`] forming only the gradient sums of `need` (None: the
+/// forward pass and the squared errors only).
+pub fn accumulate_needed(
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+    seqs: &[usize],
+    g: &mut Gradient,
+    need: Option<Need>,
+) {
+    accumulate_tape(engine, model, data, seqs, g, need, TAPE_BYTES);
+}
+
+/// [`accumulate_needed`] keeping the whole tape only when it fits in
+/// `tape_bytes` (0: always checkpointed). The result is the same bits
+/// either way: a recomputed segment is the forward pass again.
+// Index loops over neurons and batch lanes read like the equations here.
+#[allow(clippy::needless_range_loop)]
+pub fn accumulate_tape(
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+    seqs: &[usize],
+    g: &mut Gradient,
+    need: Option<Need>,
+    tape_bytes: usize,
+) {
+    let backward = need.is_some();
+    let need = need.unwrap_or(Need::ALL);
     let (nb, n, nin, ns) = (
         seqs.len(),
         model.len(),
@@ -135,7 +219,26 @@ pub fn accumulate(
     let nt = data.targets.len();
     let lens: Vec<usize> = seqs.iter().map(|&s| data.sequences[s].steps).collect();
     let steps = lens.iter().copied().max().unwrap_or(0);
-    let seg = ((steps as f64).sqrt().ceil() as usize).max(1);
+    let nn = n * nb;
+    // One segment (the whole tape kept by the forward pass, nothing
+    // recomputed) when it fits in TAPE_BYTES, else ~sqrt(T) segments.
+    let full = backward && (steps + 1) * (3 * nn + nb * nin) * 8 <= tape_bytes;
+    // Checkpointed: segments of ~sqrt(T) steps, shorter when that keeps a
+    // segment's tape in cache (SEGMENT_BYTES), with at most ~sqrt(T) + 1000
+    // checkpoints.
+    let step_bytes = (3 * nn + nb * nin) * 8;
+    let seg = if full {
+        steps.max(1)
+    } else {
+        let sqrt = ((steps as f64).sqrt().ceil() as usize).max(1);
+        sqrt.min(SEGMENT_BYTES / step_bytes)
+            .max(steps.div_ceil(1000))
+            .max(1)
+    };
+    let mut tape_h = vec![0.0; if backward { (seg + 1) * nn } else { 0 }];
+    let mut tape_y = vec![0.0; tape_h.len()];
+    let mut tape_a = vec![0.0; tape_h.len()];
+    let mut tape_x = vec![0.0; if backward { (seg + 1) * nb * nin } else { 0 }];
     let fill_x = |t: usize, x: &mut [f64]| {
         for (kb, &s) in seqs.iter().enumerate() {
             let sq = &data.sequences[s];
@@ -153,12 +256,25 @@ pub fn accumulate(
     let mut checkpoints = Vec::with_capacity(steps / seg + 1);
     let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
     let mut x = vec![0.0; nb * nin];
+    if full {
+        engine.read(&b, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
+    }
     for t in 1..=steps {
-        if backward && (t - 1) % seg == 0 {
+        if backward && !full && (t - 1) % seg == 0 {
             checkpoints.push(b.clone());
         }
         fill_x(t, &mut x);
         engine.step(&mut b, &x);
+        if full {
+            let r = t * nn..(t + 1) * nn;
+            engine.read(
+                &b,
+                &mut tape_h[r.clone()],
+                &mut tape_y[r.clone()],
+                &mut tape_a[r],
+            );
+            tape_x[t * nb * nin..(t + 1) * nb * nin].copy_from_slice(&x);
+        }
         let y = engine.y(&b);
         for (kb, &s) in seqs.iter().enumerate() {
             if t <= lens[kb] {
@@ -193,31 +309,33 @@ pub fn accumulate(
         }
         v
     };
-    let nn = n * nb;
-    let mut tape_h = vec![0.0; (seg + 1) * nn];
-    let mut tape_y = vec![0.0; (seg + 1) * nn];
-    let mut tape_a = vec![0.0; (seg + 1) * nn];
-    let mut tape_x = vec![0.0; (seg + 1) * nb * nin];
     let mut lam_ymod = vec![0.0; (steps + 1) * ns * nb];
     let (mut lh_next, mut ly_next, mut la_next) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
     let (mut lh_prev, mut ly_prev, mut la_prev) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
     let mut s = Scratch::new(nb);
     let dt = model.dt;
-    for (c, cp) in checkpoints.iter().enumerate().rev() {
+    let modulated: Vec<usize> = (0..n).filter(|&i| model.has_mod(i)).collect();
+    let segments = if full { 1 } else { checkpoints.len() };
+    for c in (0..segments).rev() {
         let t0 = c * seg;
         let t1 = (t0 + seg).min(steps);
-        let mut bb = cp.clone();
-        engine.read(&bb, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
-        for t in t0 + 1..=t1 {
-            let r = t - t0;
-            fill_x(t, &mut tape_x[r * nb * nin..(r + 1) * nb * nin]);
-            engine.step(&mut bb, &tape_x[r * nb * nin..(r + 1) * nb * nin]);
-            let (hh, yy, aa) = (
-                &mut tape_h[r * nn..(r + 1) * nn],
-                &mut tape_y[r * nn..(r + 1) * nn],
-                &mut tape_a[r * nn..(r + 1) * nn],
-            );
-            engine.read(&bb, hh, yy, aa);
+        if !full {
+            // Recompute the segment from its checkpoint.
+            let mut bb = checkpoints[c].clone();
+            engine.read(&bb, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
+            for t in t0 + 1..=t1 {
+                let r = t - t0;
+                fill_x(t, &mut tape_x[r * nb * nin..(r + 1) * nb * nin]);
+                engine.step(&mut bb, &tape_x[r * nb * nin..(r + 1) * nb * nin]);
+                // `a` moves only in neurons with a modulatory row.
+                let (h, y, a) = engine.views(&bb);
+                tape_h[r * nn..(r + 1) * nn].copy_from_slice(h);
+                tape_y[r * nn..(r + 1) * nn].copy_from_slice(y);
+                for &i in &modulated {
+                    let k = i * nb..(i + 1) * nb;
+                    tape_a[r * nn + k.start..r * nn + k.end].copy_from_slice(&a[k]);
+                }
+            }
         }
         for t in (t0 + 1..=t1).rev() {
             let r = t - t0;
@@ -254,13 +372,13 @@ pub fn accumulate(
                     }
                 }
                 // Eqs 1, 6: y = f(a) clip(h).
-                for kb in 0..nb {
-                    let hv = hc[idx + kb];
-                    s.lh[kb] = lh_next[idx + kb];
-                    s.m[kb] = if hv > 0.0 && hv < 1.0 { 1.0 } else { 0.0 };
-                    s.clip[kb] = hv.clamp(0.0, 1.0);
-                }
                 if model.has_mod(i) {
+                    for kb in 0..nb {
+                        let hv = hc[idx + kb];
+                        s.lh[kb] = lh_next[idx + kb];
+                        s.m[kb] = if hv > 0.0 && hv < 1.0 { 1.0 } else { 0.0 };
+                        s.clip[kb] = hv.clamp(0.0, 1.0);
+                    }
                     let (kk, divide) = (model.k[i], model.alpha[i] < 0.0);
                     let (tau_m, beta) = (model.tau_m[i], model.beta[i]);
                     let d = model.delay[i];
@@ -312,56 +430,84 @@ pub fn accumulate(
                     g.tau_m[i] += dtm;
                     g.beta[i] += dbeta;
                 } else {
+                    let (hci, lhn) = (&hc[idx..idx + nb], &lh_next[idx..idx + nb]);
                     for kb in 0..nb {
-                        s.lh[kb] += s.ly[kb] * s.m[kb];
+                        let hv = hci[kb];
+                        let pass = if hv > 0.0 && hv < 1.0 { s.ly[kb] } else { 0.0 };
+                        s.lh[kb] = lhn[kb] + pass;
                     }
                 }
                 // Eqs 2-5: h_t = (tau h_{t-1} + dt num) / (tau + dt g).
                 let (start, end) = (model.syn_ptr[i], model.syn_ptr[i + 1]);
-                s.g.fill(1.0);
-                for e in start..end {
-                    let v = model.syn_v[e];
-                    if v != 0.0 {
-                        let yj = &yp[model.syn_from[e] * nb..][..nb];
-                        for kb in 0..nb {
-                            s.g[kb] += v * yj[kb];
+                let tau = model.tau[i];
+                if model.syn_v[start..end].iter().any(|&v| v != 0.0) {
+                    s.g.fill(1.0);
+                    for e in start..end {
+                        let v = model.syn_v[e];
+                        if v != 0.0 {
+                            let yj = &yp[model.syn_from[e] * nb..][..nb];
+                            for (g, &y) in s.g.iter_mut().zip(yj) {
+                                *g += v * y;
+                            }
                         }
                     }
+                    for (inv, &g) in s.inv.iter_mut().zip(&s.g) {
+                        *inv = 1.0 / (tau + dt * g);
+                    }
+                } else {
+                    s.inv.fill(1.0 / (tau + dt));
                 }
-                let tau = model.tau[i];
-                let (mut dtau, mut dbias) = (0.0, 0.0);
+                // lh / (tau + dt g), then the adjoints of num, g and h_{t-1}.
+                let hci = &hc[idx..idx + nb];
                 for kb in 0..nb {
-                    let dd = tau + dt * s.g[kb];
-                    let lh = s.lh[kb];
-                    s.lnum[kb] = lh * dt / dd;
-                    s.lg[kb] = -lh * dt * hc[idx + kb] / dd;
-                    lh_prev[idx + kb] = lh * tau / dd;
-                    dtau += lh * (hp[idx + kb] - hc[idx + kb]) / dd;
-                    dbias += s.lnum[kb];
+                    let lh = s.lh[kb] * s.inv[kb];
+                    s.lh[kb] = lh;
+                    s.lnum[kb] = lh * dt;
+                    s.lg[kb] = -lh * dt * hci[kb];
                 }
-                g.tau[i] += dtau;
-                g.bias[i] += dbias;
+                for (p, &lh) in lh_prev[idx..idx + nb].iter_mut().zip(&s.lh) {
+                    *p = lh * tau;
+                }
+                if need.tau {
+                    let hpi = &hp[idx..idx + nb];
+                    for ((m, &a), &b) in s.m.iter_mut().zip(hpi).zip(hci) {
+                        *m = a - b;
+                    }
+                    g.tau[i] += dot(&s.lh, &s.m);
+                }
+                if need.bias {
+                    g.bias[i] += sum(&s.lnum);
+                }
                 for e in start..end {
                     let j = model.syn_from[e];
                     let (w, v) = (model.syn_w[e], model.syn_v[e]);
                     let yj = &yp[j * nb..][..nb];
+                    if need.w {
+                        g.w[e] += dot(&s.lnum, yj);
+                    }
+                    if need.v {
+                        g.v[e] += dot(&s.lg, yj);
+                    }
                     let lyj = &mut ly_prev[j * nb..][..nb];
-                    let (mut dw, mut dv) = (0.0, 0.0);
-                    for kb in 0..nb {
-                        dw += s.lnum[kb] * yj[kb];
-                        dv += s.lg[kb] * yj[kb];
-                        lyj[kb] += w * s.lnum[kb] + v * s.lg[kb];
+                    if v != 0.0 {
+                        for ((l, &a), &b) in lyj.iter_mut().zip(&s.lnum).zip(&s.lg) {
+                            *l += w * a + v * b;
+                        }
+                    } else {
+                        for (l, &a) in lyj.iter_mut().zip(&s.lnum) {
+                            *l += w * a;
+                        }
                     }
-                    g.w[e] += dw;
-                    g.v[e] += dv;
                 }
-                for e in model.in_ptr[i]..model.in_ptr[i + 1] {
-                    let m = model.in_idx[e];
-                    let mut dg = 0.0;
-                    for kb in 0..nb {
-                        dg += s.lnum[kb] * xt[kb * nin + m];
+                if need.gain {
+                    for e in model.in_ptr[i]..model.in_ptr[i + 1] {
+                        let m = model.in_idx[e];
+                        let mut dg = 0.0;
+                        for kb in 0..nb {
+                            dg += s.lnum[kb] * xt[kb * nin + m];
+                        }
+                        g.gain[e] += dg;
                     }
-                    g.gain[e] += dg;
                 }
             }
             std::mem::swap(&mut lh_next, &mut lh_prev);
@@ -371,6 +517,41 @@ pub fn accumulate(
     }
 }
 
+/// sum a_k b_k in four interleaved partial sums (lane k to sum k % 4,
+/// combined as `(s0 + s1) + (s2 + s3)`, then the tail in order).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// sum a_k in four interleaved partial sums, as [`dot`].
+fn sum(a: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let ra = ca.remainder();
+    let mut acc = [0.0; 4];
+    for x in ca {
+        for l in 0..4 {
+            acc[l] += x[l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for x in ra {
+        s += x;
+    }
+    s
+}
+
 /// Per-neuron work vectors over the batch.
 struct Scratch {
     ly: Vec<f64>,
@@ -378,6 +559,7 @@ struct Scratch {
     m: Vec<f64>,
     clip: Vec<f64>,
     g: Vec<f64>,
+    inv: Vec<f64>,
     lnum: Vec<f64>,
     lg: Vec<f64>,
 }
@@ -391,6 +573,7 @@ impl Scratch {
             m: z(),
             clip: z(),
             g: z(),
+            inv: z(),
             lnum: z(),
             lg: z(),
         }

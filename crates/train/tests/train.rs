@@ -6,7 +6,7 @@ use std::path::Path;
 
 use sns::{NetworkSpec, NeuronSpec};
 use train::engine::Engine;
-use train::grad::{gradient, loss};
+use train::grad::{accumulate_tape, gradient, loss, Gradient, Need};
 use train::params::{all_params, glob_match, project, set, ParamKind};
 use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, Sequence, TrainError};
 
@@ -133,6 +133,14 @@ fn every_gradient_matches_central_finite_differences() {
         let ids: Vec<_> = all.iter().map(|p| p.0).collect();
         let (l0, grad) = gradient(&engine, &model, &data, &ids);
         assert!((l0 - loss_at(&spec, &data)).abs() <= 1e-15 * l0.max(1.0));
+        // Checkpointed (6 recomputed segments) and whole-tape backward
+        // passes give the same bits.
+        let seqs: Vec<usize> = (0..data.sequences.len()).collect();
+        let (mut whole, mut ckpt) = (Gradient::zeros(&model), Gradient::zeros(&model));
+        let need = Some(Need::ALL);
+        accumulate_tape(&engine, &model, &data, &seqs, &mut whole, need, usize::MAX);
+        accumulate_tape(&engine, &model, &data, &seqs, &mut ckpt, need, 0);
+        assert_eq!(whole, ckpt);
         for ((id, name), &g) in all.iter().zip(&grad) {
             let p0 = train::params::get(&model, *id);
             let at = |d: f64| {
