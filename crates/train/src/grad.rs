@@ -524,8 +524,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     let (ra, rb) = (ca.remainder(), cb.remainder());
     let mut acc = [0.0; 4];
     for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
+        for ((s, &p), &q) in acc.iter_mut().zip(x).zip(y) {
+            *s += p * q;
         }
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
@@ -541,8 +541,8 @@ fn sum(a: &[f64]) -> f64 {
     let ra = ca.remainder();
     let mut acc = [0.0; 4];
     for x in ca {
-        for l in 0..4 {
-            acc[l] += x[l];
+        for (s, &p) in acc.iter_mut().zip(x) {
+            *s += p;
         }
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
