@@ -2,7 +2,9 @@
 //!
 //! - [`write_data`]: their synthetic data set (constant inputs per
 //!   sequence, labels from the closed-form threshold rules with the
-//!   thresholds our controller uses);
+//!   thresholds our controller uses); [`write_data_labelled`] with
+//!   [`Labels::Ramp`] labels the same inputs with the hand-set layer's own
+//!   ramps instead (what `snsgrasp layer2 data` writes by default);
 //! - [`untrained`]: the controller network with sensory layer 2 at the
 //!   authors' initialisation (every synapse W = 1, V = 0, b = 0, the 3 x 3
 //!   jaw-force synapses and the contact neuron's force inputs, 36 links as

@@ -6,11 +6,14 @@
 //! cell (an empty cell, NaN here, is not scored);
 //! [`Gradient::mean`] divides by the number of cells (the mean squared
 //! error). Memory: the forward pass keeps a clone of the batch state every
-//! `K = ceil(sqrt(T))` steps and the outputs of the presynaptic modulators
-//! at every step; the backward pass recomputes one segment of `K` steps at a
-//! time with the engine and walks it backwards. For 4000 neurons, 10,000
-//! steps and a batch of 1 that is about 100 checkpoints and a 100-step tape
-//! (tens of MB), plus the engine's own delay history per checkpoint.
+//! `K` steps and the outputs of the presynaptic modulators at every step;
+//! the backward pass recomputes one segment of `K` steps at a time with the
+//! engine and walks it backwards. `K` is `ceil(sqrt(T))`, shortened so that
+//! a segment's tape stays near [`SEGMENT_BYTES`] (in cache), but never below
+//! `T / 1000`; a batch whose whole tape fits in [`TAPE_BYTES`] keeps it and
+//! recomputes nothing. For 4000 neurons, 10,000 steps and a batch of 1 that
+//! is 1000 checkpoints of ~100 kB and a 10-step tape: 127 MB peak RSS for
+//! `snsgrasp gradient` (bench/train_memory.py).
 //!
 //! Conventions at the kinks: the clip's derivative is 1 for 0 < h < 1 and
 //! 0 elsewhere (h exactly at 0 or 1 gets 0); with beta = 0 and u = 0, `a`
@@ -255,6 +258,8 @@ pub fn accumulate_tape(
     let mut b = engine.batch(nb);
     let mut checkpoints = Vec::with_capacity(steps / seg + 1);
     let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
+    // dL/dy of each target at each step, [t][target][lane] (0 where unscored).
+    let mut dy_loss = vec![0.0; if backward { (steps + 1) * nt * nb } else { 0 }];
     let mut x = vec![0.0; nb * nin];
     if full {
         engine.read(&b, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
@@ -284,6 +289,9 @@ pub fn accumulate_tape(
                         let e = y[i * nb + kb] - tg[c];
                         g.sse += e * e;
                         g.cells += 1;
+                        if backward {
+                            dy_loss[(t * nt + c) * nb + kb] = 2.0 * e;
+                        }
                     }
                 }
             }
@@ -339,11 +347,7 @@ pub fn accumulate_tape(
         }
         for t in (t0 + 1..=t1).rev() {
             let r = t - t0;
-            let (hc, yc, ac) = (
-                &tape_h[r * nn..(r + 1) * nn],
-                &tape_y[r * nn..(r + 1) * nn],
-                &tape_a[r * nn..(r + 1) * nn],
-            );
+            let (hc, ac) = (&tape_h[r * nn..(r + 1) * nn], &tape_a[r * nn..(r + 1) * nn]);
             let (hp, yp, ap) = (
                 &tape_h[(r - 1) * nn..r * nn],
                 &tape_y[(r - 1) * nn..r * nn],
@@ -362,13 +366,9 @@ pub fn accumulate_tape(
                     }
                 }
                 if let Some(col) = target_col[i] {
-                    for (kb, &sq) in seqs.iter().enumerate() {
-                        if t <= lens[kb] {
-                            let tg = data.sequences[sq].y[(t - 1) * nt + col];
-                            if !tg.is_nan() {
-                                s.ly[kb] += 2.0 * (yc[idx + kb] - tg);
-                            }
-                        }
+                    let d = &dy_loss[(t * nt + col) * nb..][..nb];
+                    for (l, &d) in s.ly.iter_mut().zip(d) {
+                        *l += d;
                     }
                 }
                 // Eqs 1, 6: y = f(a) clip(h).
