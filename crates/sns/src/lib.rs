@@ -44,6 +44,6 @@ pub mod subnet;
 
 pub use error::{CsvError, FileError, ItemRef, SpecError, StateError};
 pub use network::{
-    compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Var,
+    compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,
 };
 pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};

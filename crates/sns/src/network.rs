@@ -40,11 +40,37 @@ use std::ops::Range;
 use crate::error::{ItemRef, SpecError, StateError};
 use crate::spec::NetworkSpec;
 
-/// Rows with more entries than this sum in four interleaved partial sums
-/// (entry e to partial sum e % 4, combined as `(s0 + s1) + (s2 + s3)`),
-/// which breaks the add dependency chain of long rows; shorter rows sum in
-/// entry order.
+/// Rows with more entries than this sum in eight interleaved partial sums
+/// (entry e to partial sum e % 8, combined as
+/// `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`), which breaks the
+/// add dependency chain of long rows and fills one 8-lane register; shorter
+/// rows sum in entry order.
 pub const LONG_ROW: usize = 16;
+
+/// Partial sums of a long row.
+const PARTS: usize = 8;
+
+/// `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`.
+#[inline(always)]
+fn combine(s: &[f64; PARTS]) -> f64 {
+    ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
+}
+
+/// How the kernel stores the entries' `w` and `v` (see
+/// [`Network::set_storage`]). The arithmetic is f64 in both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Storage {
+    /// The parameters as they are (the arithmetic of record).
+    #[default]
+    F64,
+    /// Every entry's `w` and `v` rounded to the nearest f32 when
+    /// [`Network::refresh`] runs, and read as f32 by the step: half the
+    /// bytes per entry for large networks, whose step is bound by memory
+    /// bandwidth. The step is then exactly the f64 step of the network
+    /// with those rounded values (relative change of each value at most
+    /// 2^-24, about 6e-8).
+    F32,
+}
 
 /// Most delayed output values a state keeps (presynaptic modulators x
 /// delay steps): 50 M values, 400 MB.
@@ -194,6 +220,13 @@ pub struct Network {
     group_w: Vec<f64>,
     group_v: Vec<f64>,
     mods: Vec<ModRow>,
+    /// The columns again as u16 when every column (and the zero column)
+    /// fits, else empty: what one state's long rows read with AVX2.
+    col16: Vec<u16>,
+    storage: Storage,
+    /// `w` and `v` rounded to f32 (all entries) when `storage` is F32, else empty.
+    w32: Vec<f32>,
+    v32: Vec<f32>,
 }
 
 /// Validates `spec` and compiles it for time step `dt` (s).
@@ -360,7 +393,14 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         group_w: Vec::new(),
         group_v: Vec::new(),
         mods: Vec::new(),
+        col16: Vec::new(),
+        storage: Storage::F64,
+        w32: Vec::new(),
+        v32: Vec::new(),
     };
+    if n + nin <= u16::MAX as usize {
+        net.col16 = net.col.iter().map(|&c| c as u16).collect();
+    }
     net.validate_layout();
     #[cfg(target_arch = "x86_64")]
     {
@@ -432,25 +472,30 @@ fn flush(x: f64) -> f64 {
 }
 
 /// Row sums `(b + sum w u, sum v u)` for states `k0..k0 + C` of a batch of
-/// `nb`, `u` neuron-major over the columns. Short rows sum in entry order
-/// from `b`; long rows (`LONG`) in four partial sums from 0 (entry e to sum
-/// e % 4), `b + ((s0 + s1) + (s2 + s3))`, the same order for every `C`.
+/// `nb`, `u` neuron-major over the columns, `w` and `v` read as f64 from
+/// `W` (f64 or f32, see [`Storage`]). Short rows sum in entry order from
+/// `b`; long rows (`LONG`) in eight partial sums from 0 (entry e to sum
+/// e % 8), `b + combine(s)`, the same order for every `C`.
 #[inline(always)]
-fn row_sums<const X86: bool, const NB: usize, const C: usize, const V: bool, const LONG: bool>(
+fn row_sums<const NB: usize, const C: usize, const V: bool, const LONG: bool, W>(
     cols: &[u32],
-    w: &[f64],
-    v: &[f64],
+    w: &[W],
+    v: &[W],
     u: &[f64],
     nb: usize,
     k0: usize,
     bias: f64,
-) -> ([f64; C], [f64; C]) {
+) -> ([f64; C], [f64; C])
+where
+    W: Copy + Into<f64>,
+{
     let nb = if NB > 0 { NB } else { nb };
     let at = |j: u32| &u[j as usize * nb + k0..][..C];
     if !LONG {
         let mut num = [bias; C];
         let mut vy = [0.0; C];
         for ((&j, &wj), &vj) in cols.iter().zip(w).zip(v) {
+            let (wj, vj): (f64, f64) = (wj.into(), vj.into());
             let y = at(j);
             for c in 0..C {
                 num[c] += wj * y[c];
@@ -461,47 +506,35 @@ fn row_sums<const X86: bool, const NB: usize, const C: usize, const V: bool, con
         }
         return (num, vy);
     }
-    #[cfg(target_arch = "x86_64")]
-    if X86 && NB == 1 && C == 1 {
-        // SAFETY: `X86` is set only when the CPU has AVX2 (see
-        // `Network::step_batch`); with one state `u` holds exactly the
-        // columns, and `compile` checked every column index `< u.len()`
-        // (`validate_layout`), which `step_batch` asserts for this state.
-        let (sw, sv) = unsafe { simd::long_row::<V>(cols, w, v, u) };
-        let mut num = [0.0; C];
-        let mut vy = [0.0; C];
-        num[0] = bias + sw;
-        vy[0] = sv;
-        return (num, vy);
-    }
-    let mut wl = [[0.0; C]; 4];
-    let mut vl = [[0.0; C]; 4];
+    let mut wl = [[0.0; C]; PARTS];
+    let mut vl = [[0.0; C]; PARTS];
     if C == 1 {
-        // One state: the four partial sums interleaved, for instruction-level parallelism.
+        // One state: the partial sums interleaved, for instruction-level parallelism.
         let mut e = 0;
         let len = cols.len();
-        while e + 4 <= len {
-            for l in 0..4 {
+        while e + PARTS <= len {
+            for l in 0..PARTS {
                 let y = at(cols[e + l]);
-                wl[l][0] += w[e + l] * y[0];
+                wl[l][0] += w[e + l].into() * y[0];
                 if V {
-                    vl[l][0] += v[e + l] * y[0];
+                    vl[l][0] += v[e + l].into() * y[0];
                 }
             }
-            e += 4;
+            e += PARTS;
         }
         for l in 0..len - e {
             let y = at(cols[e + l]);
-            wl[l][0] += w[e + l] * y[0];
+            wl[l][0] += w[e + l].into() * y[0];
             if V {
-                vl[l][0] += v[e + l] * y[0];
+                vl[l][0] += v[e + l].into() * y[0];
             }
         }
     } else {
         // Several states: one partial sum at a time, the states in lanes.
-        for l in 0..4 {
+        for l in 0..PARTS {
             let (wl, vl) = (&mut wl[l], &mut vl[l]);
-            for ((&j, &wj), &vj) in cols.iter().zip(w).zip(v).skip(l).step_by(4) {
+            for ((&j, &wj), &vj) in cols.iter().zip(w).zip(v).skip(l).step_by(PARTS) {
+                let (wj, vj): (f64, f64) = (wj.into(), vj.into());
                 let y = at(j);
                 for c in 0..C {
                     wl[c] += wj * y[c];
@@ -515,8 +548,8 @@ fn row_sums<const X86: bool, const NB: usize, const C: usize, const V: bool, con
     let mut num = [0.0; C];
     let mut vy = [0.0; C];
     for c in 0..C {
-        num[c] = bias + ((wl[0][c] + wl[1][c]) + (wl[2][c] + wl[3][c]));
-        vy[c] = (vl[0][c] + vl[1][c]) + (vl[2][c] + vl[3][c]);
+        num[c] = bias + combine(&std::array::from_fn(|l| wl[l][c]));
+        vy[c] = combine(&std::array::from_fn(|l| vl[l][c]));
     }
     (num, vy)
 }
@@ -524,31 +557,28 @@ fn row_sums<const X86: bool, const NB: usize, const C: usize, const V: bool, con
 /// States per chunk of the batch kernel (held in vector registers).
 const CHUNK: usize = 16;
 
-/// Eqs 2-5 for every row of one class, every state of the batch.
+/// Eqs 2-5 for every row of one class, every state of the batch; `w` and
+/// `v` are the entries' values as stored (see [`Storage`]).
 #[inline(always)]
-fn class_rows<
-    const X86: bool,
-    const NB: usize,
-    const V: bool,
-    const INSTANT: bool,
-    const LONG: bool,
->(
+fn class_rows<const NB: usize, const V: bool, const INSTANT: bool, const LONG: bool, W>(
     rows: &[Row],
     col: &[u32],
-    p: &Params,
+    (w, v): (&[W], &[W]),
     u: &[f64],
     h: &mut [f64],
     nb: usize,
     dt: f64,
-) {
+) where
+    W: Copy + Into<f64>,
+{
     let nb = if NB > 0 { NB } else { nb };
     for r in rows {
         let (s, e) = (r.start as usize, r.end as usize);
-        let (cols, w, v) = (&col[s..e], &p.w[s..e], &p.v[s..e]);
+        let (cols, w, v) = (&col[s..e], &w[s..e], &v[s..e]);
         let h = &mut h[r.neuron as usize * nb..][..nb];
         let mut k0 = 0;
         while k0 + CHUNK <= nb {
-            let (num, vy) = row_sums::<X86, NB, CHUNK, V, LONG>(cols, w, v, u, nb, k0, r.bias);
+            let (num, vy) = row_sums::<NB, CHUNK, V, LONG, W>(cols, w, v, u, nb, k0, r.bias);
             let hc: &mut [f64; CHUNK] = (&mut h[k0..k0 + CHUNK]).try_into().expect("a chunk");
             for ((h, &num), &vy) in hc.iter_mut().zip(&num).zip(&vy) {
                 *h = eq5::<V, INSTANT>(*h, num, vy, r, dt);
@@ -556,11 +586,57 @@ fn class_rows<
             k0 += CHUNK;
         }
         while k0 < nb {
-            let (num, vy) = row_sums::<X86, NB, 1, V, LONG>(cols, w, v, u, nb, k0, r.bias);
+            let (num, vy) = row_sums::<NB, 1, V, LONG, W>(cols, w, v, u, nb, k0, r.bias);
             h[k0] = eq5::<V, INSTANT>(h[k0], num[0], vy[0], r, dt);
             k0 += 1;
         }
     }
+}
+
+/// Eqs 2-5 for every row class. With `X86` and one state, the short
+/// classes step as groups of four rows and the long ones with gathers
+/// (`mod simd`); otherwise every class is [`class_rows`].
+#[inline(always)]
+fn all_rows<const X86: bool, const NB: usize, W>(
+    net: &Network,
+    wv: (&[W], &[W]),
+    u: &[f64],
+    h: &mut [f64],
+    nb: usize,
+) where
+    W: Copy + Into<f64> + WideLoad,
+{
+    let (c, col, dt) = (&net.classes, &net.col[..], net.dt);
+    #[cfg(target_arch = "x86_64")]
+    if X86 && NB == 1 {
+        // SAFETY: `X86` only with AVX2 (`step_batch`); one state, whose `u`
+        // has `n + inputs + 1` values (asserted by `step_batch`) and `h` has
+        // `n`; `build_groups` checked every group column `<= n + inputs` and
+        // every group's neurons and entries in range; `validate_layout`
+        // checked every column `< n + inputs` (also in `col16`) and every
+        // row's entries within `col`; `refresh` made `w32`, `v32` as long
+        // as `col` when they are used.
+        unsafe {
+            let g = &net.groups;
+            simd::groups::<false, false>(&g[0], net, u, h, dt);
+            simd::groups::<true, false>(&g[1], net, u, h, dt);
+            simd::groups::<false, true>(&g[2], net, u, h, dt);
+            simd::groups::<true, true>(&g[3], net, u, h, dt);
+            simd::long_rows::<false, false, W>(&c[class_of(false, false, true)], net, wv, u, h);
+            simd::long_rows::<true, false, W>(&c[class_of(true, false, true)], net, wv, u, h);
+            simd::long_rows::<false, true, W>(&c[class_of(false, true, true)], net, wv, u, h);
+            simd::long_rows::<true, true, W>(&c[class_of(true, true, true)], net, wv, u, h);
+        }
+        return;
+    }
+    class_rows::<NB, false, false, false, W>(&c[0], col, wv, u, h, nb, dt);
+    class_rows::<NB, true, false, false, W>(&c[1], col, wv, u, h, nb, dt);
+    class_rows::<NB, false, true, false, W>(&c[2], col, wv, u, h, nb, dt);
+    class_rows::<NB, true, true, false, W>(&c[3], col, wv, u, h, nb, dt);
+    class_rows::<NB, false, false, true, W>(&c[4], col, wv, u, h, nb, dt);
+    class_rows::<NB, true, false, true, W>(&c[5], col, wv, u, h, nb, dt);
+    class_rows::<NB, false, true, true, W>(&c[6], col, wv, u, h, nb, dt);
+    class_rows::<NB, true, true, true, W>(&c[7], col, wv, u, h, nb, dt);
 }
 
 /// Eqs 7-11 for one modulated neuron, states `k0..k0 + C`.
@@ -594,7 +670,6 @@ fn mod_chunk<const NB: usize, const C: usize>(
 fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x: &[f64]) {
     let (n, nin) = (net.len(), net.input_names.len());
     let nb = if NB > 0 { NB } else { b.len };
-    let dt = net.dt;
     // x_t into the input columns, neuron-major.
     for m in 0..nin {
         let dst = &mut b.u[(n + m) * nb..][..nb];
@@ -603,72 +678,11 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
         }
     }
     // Eqs 2-5 from y_{t-1}: every row class, one loop each.
-    let (u, h, p, col) = (&b.u[..], &mut b.h[..], &net.params, &net.col[..]);
-    let c = &net.classes;
-    let grouped = cfg!(target_arch = "x86_64") && X86 && NB == 1;
-    if grouped {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `X86` only with AVX2 (`step_batch`); one state, whose `u`
-        // has `n + inputs + 1` values (asserted by `step_batch`) and `h` has
-        // `n`; `build_groups` checked every group column `<= n + inputs` and
-        // every group's neurons and entries in range.
-        unsafe {
-            let g = &net.groups;
-            simd::groups::<false, false>(&g[0], net, u, h, dt);
-            simd::groups::<true, false>(&g[1], net, u, h, dt);
-            simd::groups::<false, true>(&g[2], net, u, h, dt);
-            simd::groups::<true, true>(&g[3], net, u, h, dt);
-        }
-    } else {
-        class_rows::<X86, NB, false, false, false>(
-            &c[class_of(false, false, false)],
-            col,
-            p,
-            u,
-            h,
-            nb,
-            dt,
-        );
-        class_rows::<X86, NB, true, false, false>(
-            &c[class_of(true, false, false)],
-            col,
-            p,
-            u,
-            h,
-            nb,
-            dt,
-        );
-        class_rows::<X86, NB, false, true, false>(
-            &c[class_of(false, true, false)],
-            col,
-            p,
-            u,
-            h,
-            nb,
-            dt,
-        );
-        class_rows::<X86, NB, true, true, false>(
-            &c[class_of(true, true, false)],
-            col,
-            p,
-            u,
-            h,
-            nb,
-            dt,
-        );
+    let (u, h, p) = (&b.u[..], &mut b.h[..], &net.params);
+    match net.storage {
+        Storage::F64 => all_rows::<X86, NB, f64>(net, (&p.w, &p.v), u, h, nb),
+        Storage::F32 => all_rows::<X86, NB, f32>(net, (&net.w32, &net.v32), u, h, nb),
     }
-    class_rows::<X86, NB, false, false, true>(
-        &c[class_of(false, false, true)],
-        col,
-        p,
-        u,
-        h,
-        nb,
-        dt,
-    );
-    class_rows::<X86, NB, true, false, true>(&c[class_of(true, false, true)], col, p, u, h, nb, dt);
-    class_rows::<X86, NB, false, true, true>(&c[class_of(false, true, true)], col, p, u, h, nb, dt);
-    class_rows::<X86, NB, true, true, true>(&c[class_of(true, true, true)], col, p, u, h, nb, dt);
     // Eqs 7-11: u_t from y_{t-d}, kept at slot (t - d) mod depth.
     let depth = net.hist_depth;
     for r in &net.mods {
@@ -712,7 +726,7 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
 /// portable code, so the results are bit-identical to it.
 #[cfg(target_arch = "x86_64")]
 mod simd {
-    use super::{BatchState, Network};
+    use super::{BatchState, Network, Row, WideLoad};
     use std::arch::x86_64::*;
 
     /// [`super::kernel`] compiled with AVX2.
@@ -803,56 +817,250 @@ mod simd {
         }
     }
 
-    /// `(sum w u[col], sum v u[col])` over one row in four partial sums
-    /// (entry e to sum e % 4, combined `(s0 + s1) + (s2 + s3)`): the four
-    /// sums are the four lanes of one register, the `u` values gathered.
+    /// Eqs 2-5 for the long rows of one class, one state: each row's sums
+    /// with gathers ([`long_row8`] with AVX-512F, else [`long_row4`]; the
+    /// u16 columns when they exist), then the class's update
+    /// ([`super::eq5`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 (AVX-512F if `net.avx512`); every row's
+    /// entries lie within `net.col` (and `net.col16` when not empty), `w`
+    /// and `v`; every column `< u.len() <= i32::MAX`, every neuron `< h.len()`
+    /// (checked by `validate_layout` and `step_batch`).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn long_rows<const V: bool, const INSTANT: bool, W: WideLoad>(
+        rows: &[Row],
+        net: &Network,
+        (w, v): (&[W], &[W]),
+        u: &[f64],
+        h: &mut [f64],
+    ) {
+        for r in rows {
+            let (s, e) = (r.start as usize, r.end as usize);
+            let (w, v) = (&w[s..e], &v[s..e]);
+            // SAFETY: the CPU features and the columns' bounds are the
+            // caller's contract; the slices have the row's length.
+            let (sw, sv) = unsafe {
+                match (net.col16.is_empty(), net.avx512) {
+                    (false, true) => long_row8::<V, u16, W>(&net.col16[s..e], w, v, u),
+                    (false, false) => long_row4::<V, u16, W>(&net.col16[s..e], w, v, u),
+                    (true, true) => long_row8::<V, u32, W>(&net.col[s..e], w, v, u),
+                    (true, false) => long_row4::<V, u32, W>(&net.col[s..e], w, v, u),
+                }
+            };
+            let hi = &mut h[r.neuron as usize];
+            *hi = super::eq5::<V, INSTANT>(*hi, r.bias + sw, sv, r, net.dt);
+        }
+    }
+
+    /// A column index type of the layout: u32, or u16 when every column fits.
+    pub(super) trait Column: Copy {
+        /// The index as usize.
+        fn ix(self) -> usize;
+        /// Four indices from `p` as i32 lanes.
+        ///
+        /// # Safety
+        /// AVX2; four values readable from `p`.
+        unsafe fn load4(p: *const Self) -> __m128i;
+        /// Eight indices from `p` as i32 lanes.
+        ///
+        /// # Safety
+        /// AVX2; eight values readable from `p`.
+        unsafe fn load8(p: *const Self) -> __m256i;
+    }
+
+    impl Column for u32 {
+        #[inline(always)]
+        fn ix(self) -> usize {
+            self as usize
+        }
+        #[inline(always)]
+        unsafe fn load4(p: *const u32) -> __m128i {
+            // SAFETY: the caller's contract (16 bytes readable).
+            unsafe { _mm_loadu_si128(p as *const __m128i) }
+        }
+        #[inline(always)]
+        unsafe fn load8(p: *const u32) -> __m256i {
+            // SAFETY: the caller's contract (32 bytes readable).
+            unsafe { _mm256_loadu_si256(p as *const __m256i) }
+        }
+    }
+
+    impl Column for u16 {
+        #[inline(always)]
+        fn ix(self) -> usize {
+            self as usize
+        }
+        #[inline(always)]
+        unsafe fn load4(p: *const u16) -> __m128i {
+            // SAFETY: the caller's contract (8 bytes readable).
+            unsafe { _mm_cvtepu16_epi32(_mm_loadl_epi64(p as *const __m128i)) }
+        }
+        #[inline(always)]
+        unsafe fn load8(p: *const u16) -> __m256i {
+            // SAFETY: the caller's contract (16 bytes readable).
+            unsafe { _mm256_cvtepu16_epi32(_mm_loadu_si128(p as *const __m128i)) }
+        }
+    }
+
+    /// `(sum w u[col], sum v u[col])` over one row in eight partial sums
+    /// ([`super::combine`]), as two registers of four lanes filled by
+    /// gathers: lanes 0-3 hold partial sums 0-3, lanes 4-7 sums 4-7.
     ///
     /// # Safety
     /// The CPU must support AVX2; `cols`, `w` and `v` have one length and
     /// every `cols[e] < u.len()`, with `u.len() <= i32::MAX`.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn long_row<const V: bool>(
-        cols: &[u32],
-        w: &[f64],
-        v: &[f64],
+    unsafe fn long_row4<const V: bool, C: Column, W: WideLoad>(
+        cols: &[C],
+        w: &[W],
+        v: &[W],
         u: &[f64],
     ) -> (f64, f64) {
         let len = cols.len();
         debug_assert!(w.len() == len && v.len() == len);
-        debug_assert!(cols.iter().all(|&j| (j as usize) < u.len()));
-        let (mut aw, mut av) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        debug_assert!(cols.iter().all(|&j| j.ix() < u.len()));
+        let z = _mm256_setzero_pd();
+        let (mut aw, mut bw, mut av, mut bv) = (z, z, z, z);
         let mut e = 0;
-        while e + 4 <= len {
-            // SAFETY: e + 4 <= len bounds the loads of cols, w and v; the
+        while e + 8 <= len {
+            // SAFETY: e + 8 <= len bounds the loads of cols, w and v; the
             // gathered indices are < u.len() (the caller's contract) and
             // fit an i32.
             unsafe {
-                let idx = _mm_loadu_si128(cols.as_ptr().add(e) as *const __m128i);
-                let y = _mm256_i32gather_pd::<8>(u.as_ptr(), idx);
-                aw = _mm256_add_pd(aw, _mm256_mul_pd(_mm256_loadu_pd(w.as_ptr().add(e)), y));
+                let (c, wp, vp) = (cols.as_ptr().add(e), w.as_ptr().add(e), v.as_ptr().add(e));
+                let y0 = _mm256_i32gather_pd::<8>(u.as_ptr(), C::load4(c));
+                let y1 = _mm256_i32gather_pd::<8>(u.as_ptr(), C::load4(c.add(4)));
+                aw = _mm256_add_pd(aw, _mm256_mul_pd(W::load4(wp), y0));
+                bw = _mm256_add_pd(bw, _mm256_mul_pd(W::load4(wp.add(4)), y1));
                 if V {
-                    av = _mm256_add_pd(av, _mm256_mul_pd(_mm256_loadu_pd(v.as_ptr().add(e)), y));
+                    av = _mm256_add_pd(av, _mm256_mul_pd(W::load4(vp), y0));
+                    bv = _mm256_add_pd(bv, _mm256_mul_pd(W::load4(vp.add(4)), y1));
                 }
             }
-            e += 4;
+            e += 8;
         }
-        let (mut lw, mut lv) = ([0.0; 4], [0.0; 4]);
-        // SAFETY: four f64 into arrays of four.
+        let (mut lw, mut lv) = ([0.0; 8], [0.0; 8]);
+        // SAFETY: 2 x 4 f64 into arrays of eight.
         unsafe {
             _mm256_storeu_pd(lw.as_mut_ptr(), aw);
+            _mm256_storeu_pd(lw.as_mut_ptr().add(4), bw);
             _mm256_storeu_pd(lv.as_mut_ptr(), av);
+            _mm256_storeu_pd(lv.as_mut_ptr().add(4), bv);
         }
-        for l in 0..len - e {
-            let y = u[cols[e + l] as usize];
-            lw[l] += w[e + l] * y;
+        tail::<V, C, W>(cols, w, v, u, e, &mut lw, &mut lv)
+    }
+
+    /// [`long_row4`] with one 8-lane register per sum (AVX-512F gathers):
+    /// the same operations per partial sum, so the same result.
+    ///
+    /// # Safety
+    /// As [`long_row4`], and the CPU must support AVX-512F.
+    #[target_feature(enable = "avx2,avx512f")]
+    unsafe fn long_row8<const V: bool, C: Column, W: WideLoad>(
+        cols: &[C],
+        w: &[W],
+        v: &[W],
+        u: &[f64],
+    ) -> (f64, f64) {
+        let len = cols.len();
+        debug_assert!(w.len() == len && v.len() == len);
+        debug_assert!(cols.iter().all(|&j| j.ix() < u.len()));
+        let (mut aw, mut av) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let mut e = 0;
+        while e + 8 <= len {
+            // SAFETY: e + 8 <= len bounds the loads of cols, w and v; the
+            // gathered indices are < u.len() (the caller's contract) and
+            // fit an i32.
+            unsafe {
+                let c = cols.as_ptr().add(e);
+                let y = _mm512_i32gather_pd::<8>(C::load8(c), u.as_ptr());
+                aw = _mm512_add_pd(aw, _mm512_mul_pd(W::load8(w.as_ptr().add(e)), y));
+                if V {
+                    av = _mm512_add_pd(av, _mm512_mul_pd(W::load8(v.as_ptr().add(e)), y));
+                }
+            }
+            e += 8;
+        }
+        let (mut lw, mut lv) = ([0.0; 8], [0.0; 8]);
+        // SAFETY: 8 f64 into arrays of eight.
+        unsafe {
+            _mm512_storeu_pd(lw.as_mut_ptr(), aw);
+            _mm512_storeu_pd(lv.as_mut_ptr(), av);
+        }
+        tail::<V, C, W>(cols, w, v, u, e, &mut lw, &mut lv)
+    }
+
+    /// The last `len - e < 8` entries into partial sums `0..len - e`, then
+    /// the combined sums (as the portable [`super::row_sums`]).
+    #[inline(always)]
+    fn tail<const V: bool, C: Column, W: WideLoad>(
+        cols: &[C],
+        w: &[W],
+        v: &[W],
+        u: &[f64],
+        e: usize,
+        lw: &mut [f64; 8],
+        lv: &mut [f64; 8],
+    ) -> (f64, f64) {
+        for l in 0..cols.len() - e {
+            let y = u[cols[e + l].ix()];
+            lw[l] += w[e + l].into() * y;
             if V {
-                lv[l] += v[e + l] * y;
+                lv[l] += v[e + l].into() * y;
             }
         }
-        (
-            (lw[0] + lw[1]) + (lw[2] + lw[3]),
-            (lv[0] + lv[1]) + (lv[2] + lv[3]),
-        )
+        (super::combine(lw), super::combine(lv))
+    }
+}
+
+/// A stored entry value: f64, or f32 read as f64 (see [`Storage`]).
+trait WideLoad: Copy + Into<f64> {
+    /// Four values from `p` as f64 lanes.
+    ///
+    /// # Safety
+    /// AVX2; four values readable from `p`.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn load4(p: *const Self) -> std::arch::x86_64::__m256d;
+    /// Eight values from `p` as f64 lanes.
+    ///
+    /// # Safety
+    /// AVX-512F; eight values readable from `p`.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn load8(p: *const Self) -> std::arch::x86_64::__m512d;
+}
+
+impl WideLoad for f64 {
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn load4(p: *const f64) -> std::arch::x86_64::__m256d {
+        // SAFETY: the caller's contract (32 bytes readable, AVX2).
+        unsafe { std::arch::x86_64::_mm256_loadu_pd(p) }
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn load8(p: *const f64) -> std::arch::x86_64::__m512d {
+        // SAFETY: the caller's contract (64 bytes readable, AVX-512F).
+        unsafe { std::arch::x86_64::_mm512_loadu_pd(p) }
+    }
+}
+
+impl WideLoad for f32 {
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn load4(p: *const f32) -> std::arch::x86_64::__m256d {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's contract (16 bytes readable, AVX2); the
+        // conversion f32 -> f64 is exact.
+        unsafe { _mm256_cvtps_pd(_mm_loadu_ps(p)) }
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn load8(p: *const f32) -> std::arch::x86_64::__m512d {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's contract (32 bytes readable, AVX-512F); the
+        // conversion f32 -> f64 is exact.
+        unsafe { _mm512_cvtps_pd(_mm256_loadu_ps(p)) }
     }
 }
 
@@ -898,6 +1106,31 @@ impl Network {
     /// (the step reads the values `refresh` derived).
     pub fn params_mut(&mut self) -> &mut Params {
         &mut self.params
+    }
+
+    /// How the step stores `w` and `v` (default [`Storage::F64`]).
+    pub fn storage(&self) -> Storage {
+        self.storage
+    }
+    /// Chooses how the step stores `w` and `v` and refreshes (see
+    /// [`Storage`]). [`Storage::F32`] is an opt-in approximation for large
+    /// networks; [`Network::params`] keep their f64 values either way.
+    pub fn set_storage(&mut self, storage: Storage) -> Result<(), SpecError> {
+        self.storage = storage;
+        self.refresh()
+    }
+
+    /// For tests and benchmarks of the `unsafe` paths: turns off AVX-512F,
+    /// AVX2 (every SIMD path; the portable kernel) or the u16 columns.
+    /// It cannot turn on what the CPU or the layout lacks. Results are the
+    /// same bit for bit in every combination.
+    #[doc(hidden)]
+    pub fn limit_simd(&mut self, avx2: bool, avx512: bool, u16_columns: bool) {
+        self.avx2 &= avx2;
+        self.avx512 &= avx512 && self.avx2;
+        if !u16_columns {
+            self.col16 = Vec::new();
+        }
     }
 
     /// Row `i` of the matrix (the columns feeding neuron i).
@@ -968,6 +1201,14 @@ impl Network {
                 q: 1.0 - z0,
             });
         }
+        if self.storage == Storage::F32 {
+            let round = |x: &[f64]| x.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+            self.w32 = round(&self.params.w);
+            self.v32 = round(&self.params.v);
+        } else {
+            self.w32 = Vec::new();
+            self.v32 = Vec::new();
+        }
         self.build_groups();
         let p = &self.params;
         self.mods.clear();
@@ -1027,8 +1268,17 @@ impl Network {
                             Some(r) => {
                                 let e = (r.start + k) as usize;
                                 gc.push(self.col[e]);
-                                gw.push(self.params.w[e]);
-                                gv.push(self.params.v[e]);
+                                let (w, v) = (self.params.w[e], self.params.v[e]);
+                                match self.storage {
+                                    Storage::F64 => {
+                                        gw.push(w);
+                                        gv.push(v);
+                                    }
+                                    Storage::F32 => {
+                                        gw.push(w as f32 as f64);
+                                        gv.push(v as f32 as f64);
+                                    }
+                                }
                             }
                             None => {
                                 gc.push(zero);
@@ -1066,6 +1316,16 @@ impl Network {
         assert!(
             self.col.iter().all(|&c| (c as usize) < n + nin),
             "compile: a column out of range"
+        );
+        assert!(
+            self.col16.is_empty()
+                || (self.col16.len() == self.col.len()
+                    && self
+                        .col16
+                        .iter()
+                        .zip(&self.col)
+                        .all(|(&a, &b)| a as u32 == b)),
+            "compile: the u16 columns differ"
         );
     }
 

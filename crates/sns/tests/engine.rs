@@ -289,6 +289,118 @@ fn batch_equals_single_bit_for_bit() {
 }
 
 #[test]
+fn every_simd_path_steps_like_the_portable_kernel() {
+    // AVX-512F and AVX2 gathers, u16 and u32 columns, groups of short rows,
+    // and the portable kernel: the same operations in the same order, so
+    // the same bits (paths the CPU lacks fall back to one tested here).
+    // Rows of 0-40 entries: short and long classes, tails of every length.
+    let spec = sns::bench::random_spec(90, 0.2, 5).unwrap();
+    let paths = [
+        (true, true, true),
+        (true, true, false),
+        (true, false, true),
+        (true, false, false),
+        (false, false, false),
+    ];
+    let mut traces = Vec::new();
+    for (avx2, avx512, u16_columns) in paths {
+        let mut net = compile(&spec, DT).unwrap();
+        net.limit_simd(avx2, avx512, u16_columns);
+        let nin = net.input_names().len();
+        let mut s = net.state();
+        let mut trace = Vec::new();
+        for t in 0..300 {
+            let x: Vec<f64> = (0..nin)
+                .map(|m| ((t * 7 + m * 3) % 11) as f64 / 11.0)
+                .collect();
+            net.step(&mut s, &x);
+            trace.extend_from_slice(s.h());
+        }
+        traces.push(trace);
+    }
+    for (k, t) in traces.iter().enumerate().skip(1) {
+        assert!(t == &traces[0], "path {:?} differs", paths[k]);
+    }
+}
+
+#[test]
+fn f32_storage_is_the_f64_step_of_the_rounded_values() {
+    // Storage::F32 reads every w and v rounded to f32 and keeps the f64
+    // arithmetic: exactly the f64 step of a network holding those values,
+    // alone and in a batch; back to F64 it is the f64 network again.
+    let spec = sns::bench::random_spec(90, 0.2, 5).unwrap();
+    let exact = compile(&spec, DT).unwrap();
+    let mut f32 = compile(&spec, DT).unwrap();
+    f32.set_storage(sns::Storage::F32).unwrap();
+    assert_eq!(f32.params(), exact.params(), "the parameters stay f64");
+    let mut rounded = compile(&spec, DT).unwrap();
+    let p = rounded.params_mut();
+    for (w, v) in p.w.iter_mut().zip(p.v.iter_mut()) {
+        (*w, *v) = (*w as f32 as f64, *v as f32 as f64);
+    }
+    rounded.refresh().unwrap();
+    let nin = exact.input_names().len();
+    let (mut s32, mut sr) = (f32.state(), rounded.state());
+    let (mut b32, mut br) = (f32.batch_state(3), rounded.batch_state(3));
+    for t in 0..300 {
+        let x: Vec<f64> = (0..3 * nin).map(|i| ((t + i) % 7) as f64 / 7.0).collect();
+        f32.step(&mut s32, &x[..nin]);
+        rounded.step(&mut sr, &x[..nin]);
+        f32.step_batch(&mut b32, &x);
+        rounded.step_batch(&mut br, &x);
+    }
+    assert_eq!(s32, sr);
+    assert_eq!(b32, br);
+    assert_ne!(
+        s32.h(),
+        run_fresh(&exact, 300, nin).h(),
+        "the rounding shows"
+    );
+    f32.set_storage(sns::Storage::F64).unwrap();
+    assert_eq!(run_fresh(&f32, 300, nin), run_fresh(&exact, 300, nin));
+}
+
+fn run_fresh(net: &Network, steps: usize, nin: usize) -> State {
+    let mut s = net.state();
+    for t in 0..steps {
+        let x: Vec<f64> = (0..nin).map(|i| ((t + i) % 7) as f64 / 7.0).collect();
+        net.step(&mut s, &x);
+    }
+    s
+}
+
+/// The bound `f32_storage_stays_close_to_f64` asserts (README, model section).
+const F32_TOLERANCE: f64 = 1e-6;
+
+#[test]
+fn f32_storage_stays_close_to_f64() {
+    // The random benchmark network (400 neurons, 10 %: rows of ~40
+    // entries), 4000 steps of changing inputs: every h, y and a of the f32
+    // storage within F32_TOLERANCE of the f64 step.
+    let spec = sns::bench::random_spec(400, 0.1, 3).unwrap();
+    let exact = compile(&spec, DT).unwrap();
+    let mut f32 = compile(&spec, DT).unwrap();
+    f32.set_storage(sns::Storage::F32).unwrap();
+    let nin = exact.input_names().len();
+    let (mut a, mut b) = (exact.state(), f32.state());
+    let mut worst: f64 = 0.0;
+    for t in 0..4000 {
+        let x: Vec<f64> = (0..nin)
+            .map(|m| (t as f64 * 0.01 + m as f64).sin().abs())
+            .collect();
+        exact.step(&mut a, &x);
+        f32.step(&mut b, &x);
+        for (p, q) in [(a.h(), b.h()), (a.y(), b.y()), (a.a(), b.a())] {
+            for (p, q) in p.iter().zip(q) {
+                worst = worst.max((p - q).abs());
+            }
+        }
+    }
+    eprintln!("f32 storage: largest difference {worst:e}");
+    assert!(worst > 0.0 && worst <= F32_TOLERANCE, "{worst:e}");
+}
+
+#[test]
 fn batch_get_and_set_refuse_bad_indices_and_other_networks() {
     let net = compile(&golden_network(), DT).unwrap();
     let mut b = net.batch_state(3);
