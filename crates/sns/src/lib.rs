@@ -12,7 +12,8 @@
 //! - [`Network::step_batch`] advances a [`BatchState`] (states stored
 //!   neuron-major, `h[i * len + k]`) by one time step, infallibly and
 //!   without allocating; [`Network::step`] is the same kernel on a
-//!   [`State`], a batch of one;
+//!   [`State`], a batch of one; f64 throughout, with an opt-in
+//!   [`Storage::F32`] of the entries' `w` and `v` for large networks;
 //! - [`subnet`]: functional subnetworks built from the function they perform;
 //! - [`io`]: the input and recording CSV formats;
 //! - `bench` (cargo feature `bench`): random networks for benchmarks.

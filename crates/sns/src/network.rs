@@ -28,9 +28,19 @@
 //! for AVX2 (batches: AVX-512F when present); one state then steps the
 //! short rows of a class four at a time, one row per vector lane (entries
 //! interleaved and padded with zeros that read a column of zeros), and
-//! long rows with gathers. Those gathers are the only `unsafe` code; the
+//! long rows with gathers (one 8-lane register per sum with AVX-512F, two
+//! of four lanes with AVX2), reading the columns as u16 when every column
+//! fits (`col16`: 18 instead of 20 bytes per entry, what bounds a large
+//! network's step). Those gathers are the only `unsafe` code; the
 //! indices they rely on are checked once when the layout is built
 //! (`validate_layout`, `build_groups`), and the lengths at each step.
+//! Every path gives the bits of the portable kernel
+//! ([`Network::limit_simd`] lets the tests compare them).
+//!
+//! [`Storage::F32`] (opt-in, [`Network::set_storage`]) makes `refresh`
+//! keep every `w` and `v` rounded to f32 (`w32`, `v32`, and the rounded
+//! values in the row groups), which the step reads with f64 arithmetic:
+//! 10 bytes per entry, exactly the f64 step of the rounded network.
 //! Magnitudes of h and a below `f64::MIN_POSITIVE` are set to +0 (see
 //! `flush`).
 
@@ -1115,7 +1125,9 @@ impl Network {
     /// Chooses how the step stores `w` and `v` and refreshes (see
     /// [`Storage`]). [`Storage::F32`] is an opt-in approximation for large
     /// networks; [`Network::params`] keep their f64 values either way.
+    /// Refuses (and keeps the storage) while the parameters are invalid.
     pub fn set_storage(&mut self, storage: Storage) -> Result<(), SpecError> {
+        self.check_params()?;
         self.storage = storage;
         self.refresh()
     }
@@ -1174,9 +1186,10 @@ impl Network {
 
     /// Checks the parameters and recomputes every value the step derives
     /// from them: `z0 = dt/(tau + dt)` and `1 - z0`, the row classes
-    /// (conductances or not, tau = 0 or not), and the packed rows of
-    /// modulated neurons. O(neurons + entries); allocates only when a class
-    /// grows. Training calls it after each parameter update.
+    /// (conductances or not, tau = 0 or not), the packed rows of
+    /// modulated neurons, and with [`Storage::F32`] the rounded `w`, `v`.
+    /// O(neurons + entries); allocates only when a class grows. Training
+    /// calls it after each parameter update.
     ///
     /// Errors name the neuron or entry and the value that breaks a rule of
     /// the network format; the network is then left unchanged for stepping
@@ -1201,13 +1214,11 @@ impl Network {
                 q: 1.0 - z0,
             });
         }
+        self.w32.clear();
+        self.v32.clear();
         if self.storage == Storage::F32 {
-            let round = |x: &[f64]| x.iter().map(|&x| x as f32).collect::<Vec<f32>>();
-            self.w32 = round(&self.params.w);
-            self.v32 = round(&self.params.v);
-        } else {
-            self.w32 = Vec::new();
-            self.v32 = Vec::new();
+            self.w32.extend(self.params.w.iter().map(|&w| w as f32));
+            self.v32.extend(self.params.v.iter().map(|&v| v as f32));
         }
         self.build_groups();
         let p = &self.params;
