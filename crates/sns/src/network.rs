@@ -28,8 +28,8 @@
 //! for AVX2 (batches: AVX-512F when present); one state then steps the
 //! short rows of a class four at a time, one row per vector lane (entries
 //! interleaved and padded with zeros that read a column of zeros), and
-//! long rows with gathers (one 8-lane register per sum with AVX-512F, two
-//! of four lanes with AVX2), reading the columns as u16 when every column
+//! long rows with gathers (eight partial sums in two registers of four
+//! lanes), reading the columns as u16 when every column
 //! fits (`col16`: 18 instead of 20 bytes per entry, what bounds a large
 //! network's step). Those gathers are the only `unsafe` code; the
 //! indices they rely on are checked once when the layout is built
@@ -53,7 +53,7 @@ use crate::spec::NetworkSpec;
 /// Rows with more entries than this sum in eight interleaved partial sums
 /// (entry e to partial sum e % 8, combined as
 /// `((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))`), which breaks the
-/// add dependency chain of long rows and fills one 8-lane register; shorter
+/// add dependency chain of long rows (two 4-lane registers); shorter
 /// rows sum in entry order.
 pub const LONG_ROW: usize = 16;
 
@@ -828,12 +828,11 @@ mod simd {
     }
 
     /// Eqs 2-5 for the long rows of one class, one state: each row's sums
-    /// with gathers ([`long_row8`] with AVX-512F, else [`long_row4`]; the
-    /// u16 columns when they exist), then the class's update
-    /// ([`super::eq5`]).
+    /// with gathers ([`long_row`], the u16 columns when they exist), then
+    /// the class's update ([`super::eq5`]).
     ///
     /// # Safety
-    /// The CPU must support AVX2 (AVX-512F if `net.avx512`); every row's
+    /// The CPU must support AVX2; every row's
     /// entries lie within `net.col` (and `net.col16` when not empty), `w`
     /// and `v`; every column `< u.len() <= i32::MAX`, every neuron `< h.len()`
     /// (checked by `validate_layout` and `step_batch`).
@@ -851,11 +850,10 @@ mod simd {
             // SAFETY: the CPU features and the columns' bounds are the
             // caller's contract; the slices have the row's length.
             let (sw, sv) = unsafe {
-                match (net.col16.is_empty(), net.avx512) {
-                    (false, true) => long_row8::<V, u16, W>(&net.col16[s..e], w, v, u),
-                    (false, false) => long_row4::<V, u16, W>(&net.col16[s..e], w, v, u),
-                    (true, true) => long_row8::<V, u32, W>(&net.col[s..e], w, v, u),
-                    (true, false) => long_row4::<V, u32, W>(&net.col[s..e], w, v, u),
+                if net.col16.is_empty() {
+                    long_row::<V, u32, W>(&net.col[s..e], w, v, u)
+                } else {
+                    long_row::<V, u16, W>(&net.col16[s..e], w, v, u)
                 }
             };
             let hi = &mut h[r.neuron as usize];
@@ -872,11 +870,6 @@ mod simd {
         /// # Safety
         /// AVX2; four values readable from `p`.
         unsafe fn load4(p: *const Self) -> __m128i;
-        /// Eight indices from `p` as i32 lanes.
-        ///
-        /// # Safety
-        /// AVX2; eight values readable from `p`.
-        unsafe fn load8(p: *const Self) -> __m256i;
     }
 
     impl Column for u32 {
@@ -888,11 +881,6 @@ mod simd {
         unsafe fn load4(p: *const u32) -> __m128i {
             // SAFETY: the caller's contract (16 bytes readable).
             unsafe { _mm_loadu_si128(p as *const __m128i) }
-        }
-        #[inline(always)]
-        unsafe fn load8(p: *const u32) -> __m256i {
-            // SAFETY: the caller's contract (32 bytes readable).
-            unsafe { _mm256_loadu_si256(p as *const __m256i) }
         }
     }
 
@@ -906,11 +894,6 @@ mod simd {
             // SAFETY: the caller's contract (8 bytes readable).
             unsafe { _mm_cvtepu16_epi32(_mm_loadl_epi64(p as *const __m128i)) }
         }
-        #[inline(always)]
-        unsafe fn load8(p: *const u16) -> __m256i {
-            // SAFETY: the caller's contract (16 bytes readable).
-            unsafe { _mm256_cvtepu16_epi32(_mm_loadu_si128(p as *const __m128i)) }
-        }
     }
 
     /// `(sum w u[col], sum v u[col])` over one row in eight partial sums
@@ -921,7 +904,7 @@ mod simd {
     /// The CPU must support AVX2; `cols`, `w` and `v` have one length and
     /// every `cols[e] < u.len()`, with `u.len() <= i32::MAX`.
     #[target_feature(enable = "avx2")]
-    unsafe fn long_row4<const V: bool, C: Column, W: WideLoad>(
+    unsafe fn long_row<const V: bool, C: Column, W: WideLoad>(
         cols: &[C],
         w: &[W],
         v: &[W],
@@ -961,46 +944,6 @@ mod simd {
         tail::<V, C, W>(cols, w, v, u, e, &mut lw, &mut lv)
     }
 
-    /// [`long_row4`] with one 8-lane register per sum (AVX-512F gathers):
-    /// the same operations per partial sum, so the same result.
-    ///
-    /// # Safety
-    /// As [`long_row4`], and the CPU must support AVX-512F.
-    #[target_feature(enable = "avx2,avx512f")]
-    unsafe fn long_row8<const V: bool, C: Column, W: WideLoad>(
-        cols: &[C],
-        w: &[W],
-        v: &[W],
-        u: &[f64],
-    ) -> (f64, f64) {
-        let len = cols.len();
-        debug_assert!(w.len() == len && v.len() == len);
-        debug_assert!(cols.iter().all(|&j| j.ix() < u.len()));
-        let (mut aw, mut av) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-        let mut e = 0;
-        while e + 8 <= len {
-            // SAFETY: e + 8 <= len bounds the loads of cols, w and v; the
-            // gathered indices are < u.len() (the caller's contract) and
-            // fit an i32.
-            unsafe {
-                let c = cols.as_ptr().add(e);
-                let y = _mm512_i32gather_pd::<8>(C::load8(c), u.as_ptr());
-                aw = _mm512_add_pd(aw, _mm512_mul_pd(W::load8(w.as_ptr().add(e)), y));
-                if V {
-                    av = _mm512_add_pd(av, _mm512_mul_pd(W::load8(v.as_ptr().add(e)), y));
-                }
-            }
-            e += 8;
-        }
-        let (mut lw, mut lv) = ([0.0; 8], [0.0; 8]);
-        // SAFETY: 8 f64 into arrays of eight.
-        unsafe {
-            _mm512_storeu_pd(lw.as_mut_ptr(), aw);
-            _mm512_storeu_pd(lv.as_mut_ptr(), av);
-        }
-        tail::<V, C, W>(cols, w, v, u, e, &mut lw, &mut lv)
-    }
-
     /// The last `len - e < 8` entries into partial sums `0..len - e`, then
     /// the combined sums (as the portable [`super::row_sums`]).
     #[inline(always)]
@@ -1032,12 +975,6 @@ trait WideLoad: Copy + Into<f64> {
     /// AVX2; four values readable from `p`.
     #[cfg(target_arch = "x86_64")]
     unsafe fn load4(p: *const Self) -> std::arch::x86_64::__m256d;
-    /// Eight values from `p` as f64 lanes.
-    ///
-    /// # Safety
-    /// AVX-512F; eight values readable from `p`.
-    #[cfg(target_arch = "x86_64")]
-    unsafe fn load8(p: *const Self) -> std::arch::x86_64::__m512d;
 }
 
 impl WideLoad for f64 {
@@ -1046,12 +983,6 @@ impl WideLoad for f64 {
     unsafe fn load4(p: *const f64) -> std::arch::x86_64::__m256d {
         // SAFETY: the caller's contract (32 bytes readable, AVX2).
         unsafe { std::arch::x86_64::_mm256_loadu_pd(p) }
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    unsafe fn load8(p: *const f64) -> std::arch::x86_64::__m512d {
-        // SAFETY: the caller's contract (64 bytes readable, AVX-512F).
-        unsafe { std::arch::x86_64::_mm512_loadu_pd(p) }
     }
 }
 
@@ -1063,14 +994,6 @@ impl WideLoad for f32 {
         // SAFETY: the caller's contract (16 bytes readable, AVX2); the
         // conversion f32 -> f64 is exact.
         unsafe { _mm256_cvtps_pd(_mm_loadu_ps(p)) }
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    unsafe fn load8(p: *const f32) -> std::arch::x86_64::__m512d {
-        use std::arch::x86_64::*;
-        // SAFETY: the caller's contract (32 bytes readable, AVX-512F); the
-        // conversion f32 -> f64 is exact.
-        unsafe { _mm512_cvtps_pd(_mm256_loadu_ps(p)) }
     }
 }
 

@@ -290,9 +290,10 @@ fn batch_equals_single_bit_for_bit() {
 
 #[test]
 fn every_simd_path_steps_like_the_portable_kernel() {
-    // AVX-512F and AVX2 gathers, u16 and u32 columns, groups of short rows,
-    // and the portable kernel: the same operations in the same order, so
-    // the same bits (paths the CPU lacks fall back to one tested here).
+    // AVX2 gathers of u16 and u32 columns, groups of short rows (AVX-512F
+    // only changes batches), and the portable kernel: the same operations
+    // in the same order, so the same bits (paths the CPU lacks fall back
+    // to one tested here).
     // Rows of 0-40 entries: short and long classes, tails of every length.
     let spec = sns::bench::random_spec(90, 0.2, 5).unwrap();
     let paths = [
