@@ -14,7 +14,7 @@
 //! [`Network::refresh`], which sorts the rows into classes so that each class
 //! is one branch-free loop: current-only rows (`g = 1`), rows with
 //! conductances, tau = 0 rows of either kind; rows longer than
-//! [`LONG_ROW`] entries sum in four interleaved partial sums. Modulated
+//! [`LONG_ROW`] entries sum in eight interleaved partial sums. Modulated
 //! neurons (Eqs 7-11) are a further list.
 //!
 //! There is one kernel. A [`BatchState`] holds `len` independent states
