@@ -78,7 +78,8 @@ pub enum Storage {
     /// bytes per entry for large networks, whose step is bound by memory
     /// bandwidth. The step is then exactly the f64 step of the network
     /// with those rounded values (relative change of each value at most
-    /// 2^-24, about 6e-8).
+    /// 2^-24, about 6e-8, for magnitudes in f32's normal range 1.2e-38 to
+    /// 3.4e38; larger values become infinite, smaller ones lose precision).
     F32,
 }
 
