@@ -12,7 +12,8 @@
 //! - [`Network::step_batch`] advances a [`BatchState`] (states stored
 //!   neuron-major, `h[i * len + k]`) by one time step, infallibly and
 //!   without allocating; [`Network::step`] is the same kernel on a
-//!   [`State`], a batch of one;
+//!   [`State`], a batch of one; f64 throughout, with an opt-in
+//!   [`Storage::F32`] of the entries' `w` and `v` for large networks;
 //! - [`subnet`]: functional subnetworks built from the function they perform;
 //! - [`io`]: the input and recording CSV formats;
 //! - `bench` (cargo feature `bench`): random networks for benchmarks.
@@ -44,6 +45,6 @@ pub mod subnet;
 
 pub use error::{CsvError, FileError, ItemRef, SpecError, StateError};
 pub use network::{
-    compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Var,
+    compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,
 };
 pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};
