@@ -190,6 +190,10 @@ enum Bench {
         batch: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Weight storage: f64 (the arithmetic of record) or f32 (rounded
+        /// to f32, f64 arithmetic; half the bytes per synapse).
+        #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+        storage: String,
     },
     /// Wall time of the scripted 15 s pick-and-place (median over trials).
     Grasper {
@@ -264,9 +268,14 @@ fn run(cli: Cli) -> Result<()> {
                     steps,
                     batch,
                     seed,
+                    storage,
                 },
         } => {
-            let r = lab::bench::sns_step(neurons, density, steps, batch, seed)?;
+            let storage = match storage.as_str() {
+                "f32" => sns::Storage::F32,
+                _ => sns::Storage::F64,
+            };
+            let r = lab::bench::sns_step(neurons, density, steps, batch, seed, storage)?;
             println!("{}", serde_json::to_string(&r)?);
             Ok(())
         }

@@ -15,6 +15,9 @@ pub struct SnsBench {
     pub neurons: usize,
     pub synapses: usize,
     pub batch: usize,
+    /// How the weights are stored: `f64` (the arithmetic of record) or
+    /// `f32` ([`sns::Storage::F32`]: rounded to f32, f64 arithmetic).
+    pub storage: &'static str,
     pub steps: usize,
     pub seconds: f64,
     /// Network steps per second (a batch step counts once).
@@ -25,7 +28,8 @@ pub struct SnsBench {
 
 /// Times `steps` steps of [`sns::bench::random_spec`]`(neurons, density, seed)`
 /// at dt = 1/240 s, one state (`batch` = 1, [`sns::Network::step`]) or a batch
-/// ([`sns::Network::step_batch`]). Inputs are a fixed pattern.
+/// ([`sns::Network::step_batch`]), with the weights stored as `storage`.
+/// Inputs are a fixed pattern.
 ///
 /// Refuses `neurons`, `steps` or `batch` of 0 and a density outside [0, 1],
 /// naming the value.
@@ -35,6 +39,7 @@ pub fn sns_step(
     steps: usize,
     batch: usize,
     seed: u64,
+    storage: sns::Storage,
 ) -> Result<SnsBench, LabError> {
     for (field, value) in [("neurons", neurons), ("steps", steps), ("batch", batch)] {
         if value == 0 {
@@ -56,7 +61,8 @@ pub fn sns_step(
         other => LabError::Network(other),
     };
     let spec = sns::bench::random_spec(neurons, density, seed).map_err(bad)?;
-    let net = sns::compile(&spec, 1.0 / 240.0).map_err(bad)?;
+    let mut net = sns::compile(&spec, 1.0 / 240.0).map_err(bad)?;
+    net.set_storage(storage).map_err(bad)?;
     let nin = net.input_names().len();
     let x: Vec<f64> = (0..nin * batch).map(|i| (i % 5) as f64 * 0.2).collect();
     let warm = (steps / 10).max(1);
@@ -89,6 +95,10 @@ pub fn sns_step(
         neurons,
         synapses: net.synapse_count(),
         batch,
+        storage: match storage {
+            sns::Storage::F64 => "f64",
+            sns::Storage::F32 => "f32",
+        },
         steps,
         seconds,
         steps_per_s: steps as f64 / seconds,
