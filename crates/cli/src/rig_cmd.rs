@@ -102,8 +102,9 @@ pub struct ExperimentArgs {
     /// A controller or host parameter, NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
-    /// Network time step per tick: tick (default), SECONDS, or 1/240.
-    #[arg(long, default_value = "tick")]
+    /// Network time step per tick: 1/240 (default: the authors' stepping,
+    /// with which the paper's hardware parameters were tuned), tick, or SECONDS.
+    #[arg(long, default_value = "1/240")]
     sns_dt: String,
     /// Run this many times faster than real time (virtual rigs only).
     #[arg(long, default_value_t = 1.0)]
@@ -127,6 +128,7 @@ fn trial_of(
     sets: &[String],
     sns_dt: &str,
     time_scale: f64,
+    defaults: &[(&str, f64)],
 ) -> Result<rig::RigTrial> {
     let variant: pnp::Variant = controller.parse()?;
     if variant == pnp::Variant::Position {
@@ -136,6 +138,9 @@ fn trial_of(
     let mut t = rig::RigTrial::new(variant, scene);
     t.host.set("time_scale", time_scale)?;
     t.host.set("sns_dt_s", rig::runner::parse_sns_dt(sns_dt)?)?;
+    for &(name, value) in defaults {
+        t.host.set(name, value)?;
+    }
     for s in sets {
         rig::runner::apply_set(&mut t, s)?;
     }
@@ -146,7 +151,14 @@ pub fn run(cmd: &Rig) -> Result<()> {
     match cmd {
         Rig::Run(a) => {
             let address = rig::Address::parse(&a.rig)?;
-            let mut t = trial_of(&a.controller, &a.scene, &a.set, &a.sns_dt, a.time_scale)?;
+            let mut t = trial_of(
+                &a.controller,
+                &a.scene,
+                &a.set,
+                &a.sns_dt,
+                a.time_scale,
+                &[],
+            )?;
             if let Some(m) = a.mass_g {
                 t.mass_g = m;
             }
@@ -231,7 +243,18 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
     use rig::experiment::{parse_conditions, ExperimentSpec, RigTarget};
     let target = RigTarget::parse(&a.rig)?;
     let conditions = parse_conditions(&a.conditions)?;
-    let t = trial_of("modulated", &a.scene, &a.set, &a.sns_dt, a.time_scale)?;
+    // With the authors' stepping the network runs about 14x slower than real
+    // time and one grasp attempt takes about 30 s of rig time: 240 s leaves
+    // room for the repeated attempts that the modulation acts on.
+    let defaults = [("max_time_s", rig::experiment::EXPERIMENT_MAX_TIME_S)];
+    let t = trial_of(
+        "modulated",
+        &a.scene,
+        &a.set,
+        &a.sns_dt,
+        a.time_scale,
+        &defaults,
+    )?;
     let spec = ExperimentSpec {
         rig: target,
         conditions,

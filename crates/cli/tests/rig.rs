@@ -3,10 +3,10 @@
 //! it bit for bit); with 20 % dropped, 10 % delayed (100 ms) and 5 %
 //! corrupted frames the trial still completes, the host's counts equal the
 //! injected faults and every state the network saw is one the rig sent;
-//! killing the host puts the rig SAFE within its 300 ms watchdog; killing
+//! killing the host puts the rig SAFE within 300 ms of the kill; killing
 //! the rig makes the host abort within 500 ms plus one tick. Bad input exits 2.
 //!
-//! All run at `--time-scale 4` (every period and watchdog divided by 4 on
+//! All but the kill test run at `--time-scale 4` (every period and watchdog divided by 4 on
 //! the wall clock, both sides alike), so a 30 s trial takes about 8 s, one
 //! test at a time (the watchdogs are 75 and 125 ms of wall clock: running
 //! four rig-host pairs at once on a busy 2-core machine would trip them).
@@ -39,6 +39,10 @@ fn free_port() -> u16 {
 
 /// A virtual rig process on a free loopback port, logging into `log`.
 fn virtual_rig(log: &Path) -> (Child, String) {
+    virtual_rig_at(log, SCALE)
+}
+
+fn virtual_rig_at(log: &Path, scale: &str) -> (Child, String) {
     let addr = format!("udp:127.0.0.1:{}", free_port());
     let child = bin()
         .args([
@@ -47,7 +51,7 @@ fn virtual_rig(log: &Path) -> (Child, String) {
             "--listen",
             &addr,
             "--time-scale",
-            SCALE,
+            scale,
             "--log",
         ])
         .arg(log)
@@ -63,8 +67,12 @@ fn virtual_rig(log: &Path) -> (Child, String) {
 }
 
 fn host(addr: &str, out: &Path, extra: &[&str]) -> Command {
+    host_at(addr, out, extra, SCALE)
+}
+
+fn host_at(addr: &str, out: &Path, extra: &[&str], scale: &str) -> Command {
     let mut c = bin();
-    c.args(["rig", "run", "--rig", addr, "--time-scale", SCALE])
+    c.args(["rig", "run", "--rig", addr, "--time-scale", scale])
         .args(["--set", "max_time_s=45", "--seed", "2", "--out"])
         .arg(out)
         .args(extra);
@@ -244,20 +252,73 @@ fn wait_for(path: &Path, needle: &str, limit: Duration) -> String {
     }
 }
 
+/// A UDP relay between a host and a rig (`rig_addr` = `udp:IP:PORT`): it
+/// forwards every datagram and notes when it last passed one of the host's
+/// commands. Returns the address the host should use.
+fn relay(rig_addr: &str) -> (String, std::sync::Arc<std::sync::Mutex<Option<Instant>>>) {
+    let rig: std::net::SocketAddr = rig_addr.trim_start_matches("udp:").parse().unwrap();
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let addr = format!("udp:{}", sock.local_addr().unwrap());
+    let last_cmd = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let noted = last_cmd.clone();
+    std::thread::spawn(move || {
+        let (mut host, mut buf) = (None, [0u8; 2048]);
+        // Ends with the test process (the host and rig die first).
+        loop {
+            let Ok((n, from)) = sock.recv_from(&mut buf) else {
+                continue;
+            };
+            if from == rig {
+                if let Some(h) = host {
+                    let _ = sock.send_to(&buf[..n], h);
+                }
+            } else {
+                host = Some(from);
+                let _ = sock.send_to(&buf[..n], rig);
+                if buf[..n].starts_with(b"$CMD,") {
+                    *noted.lock().unwrap() = Some(Instant::now());
+                }
+            }
+        }
+    });
+    (addr, last_cmd)
+}
+
 #[test]
-fn killing_the_host_puts_the_rig_safe_within_its_watchdog() {
+fn killing_the_host_puts_the_rig_safe_within_300_ms_of_the_kill() {
     let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let events = d.path().join("rig/events.csv");
-    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
-    let mut h = host(&addr, &d.path().join("host"), &[])
+    // At time scale 1, so that the 300 ms are 300 ms of the wall clock on
+    // which the kill and the SAFE are compared.
+    let (mut rig, rig_addr) = virtual_rig_at(&d.path().join("rig"), "1");
+    let (addr, last_cmd) = relay(&rig_addr);
+    let mut h = host_at(&addr, &d.path().join("host"), &[], "1")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     wait_for(&events, ",armed,", Duration::from_secs(10));
-    std::thread::sleep(Duration::from_millis(1500));
+    std::thread::sleep(Duration::from_millis(600));
+    // Kill 20 ms after a command has passed (a third of a tick): a rig can
+    // only promise SAFE within 300 ms of a death that is not at the very
+    // instant of a send, since it times the silence from the last command.
+    let t0 = Instant::now();
+    loop {
+        let c = last_cmd.lock().unwrap().expect("commands pass the relay");
+        if c.elapsed() >= Duration::from_millis(20) && c.elapsed() < Duration::from_millis(30) {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "no command phase found"
+        );
+        std::thread::sleep(Duration::from_micros(500));
+    }
     h.kill().unwrap();
+    let killed = unix_now();
     let _ = h.wait();
     let text = wait_for(&events, "watchdog", Duration::from_secs(3));
     interrupt(&mut rig);
@@ -265,11 +326,28 @@ fn killing_the_host_puts_the_rig_safe_within_its_watchdog() {
         .lines()
         .find(|l| l.contains(",safe,watchdog"))
         .unwrap_or_else(|| panic!("no watchdog SAFE in\n{text}"));
-    // SAFE came this long (rig s) after the last valid command, which was
-    // before the kill: the watchdog's 300 ms, plus at most one 1/60 s chunk.
-    let silent: f64 = line.rsplit("silent_s=").next().unwrap().parse().unwrap();
-    assert!((0.3..=0.3 + 1.0 / 60.0).contains(&silent), "{line}");
+    // The rig stamps its SAFE with the system clock, the test's clock too.
+    let field = |name: &str| -> f64 {
+        let v = line.split(name).nth(1).unwrap_or_else(|| panic!("{line}"));
+        v.split(' ').next().unwrap().parse().unwrap()
+    };
+    let kill_to_safe = field("unix_s=") - killed;
+    assert!(
+        (0.2..=0.300).contains(&kill_to_safe),
+        "SAFE {kill_to_safe:.4} s after the kill: {line}"
+    );
+    // The watchdog tripped after 300 ms of silence, within its 2 ms polling
+    // (and a loaded machine's scheduling).
+    let silent = field("silent_s=");
+    assert!((0.300..=0.315).contains(&silent), "{line}");
     assert!(text.contains(",disconnect,"), "{text}");
+}
+
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
 }
 
 #[test]

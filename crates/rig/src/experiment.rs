@@ -23,6 +23,12 @@ use crate::runner::{run_trial, write_trial, HostParams, RigSummary, RigTrial, Se
 use crate::scene::RigScene;
 use crate::virtual_rig::{spawn_in_memory, VirtualParams};
 
+/// Trial time limit of the experiment (s of rig time; `rig run` keeps
+/// [`HostParams`]' 60 s). With the authors' stepping (the network advances
+/// 1/240 s per 60 ms tick) one grasp attempt takes about 30 s, so 240 s
+/// leaves room for the repeated attempts the modulation acts on.
+pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
+
 /// One condition: a value of the modulation gain k.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Condition {

@@ -202,7 +202,11 @@ impl RigTrial {
         RigTrial {
             variant,
             params: hardware_controller_params(),
-            host: HostParams::default(),
+            // The pads are commanded to the scene's pad pressure.
+            host: HostParams {
+                pad_psi: scene.pad_psi(),
+                ..HostParams::default()
+            },
             scene,
             mass_g: scene.default_mass_g(),
             seed: 0,

@@ -29,6 +29,10 @@ use crate::scene::{quantise, RigScene, SensorModel};
 
 /// The rig watchdog: SAFE when no valid command has arrived for this long (s).
 pub const COMMAND_TIMEOUT_S: f64 = 0.3;
+/// The serving loop checks the watchdog at least this often (s of rig
+/// time), besides waking at its exact deadline, so SAFE follows the 300 ms
+/// of silence by no more than the loop's wake-up latency.
+pub const WATCHDOG_POLL_S: f64 = 0.002;
 /// Physics steps per serving chunk.
 pub const CHUNK_STEPS: u64 = 4;
 
@@ -93,6 +97,8 @@ pub struct VirtualRig {
     offsets_psi: [f64; 3],
     status: Status,
     servo_mm: [f64; 3],
+    /// Servo velocity per axis (mm/s).
+    servo_v_mm_s: [f64; 3],
     target_mm: [f64; 3],
     feed_mm_s: f64,
     closure_target_mm: f64,
@@ -141,6 +147,7 @@ impl VirtualRig {
             offsets_psi: [0.0; 3],
             status: Status::Safe,
             servo_mm: [0.0; 3],
+            servo_v_mm_s: [0.0; 3],
             target_mm: [0.0; 3],
             feed_mm_s: 0.0,
             closure_target_mm: 0.0,
@@ -176,6 +183,7 @@ impl VirtualRig {
         self.offsets_psi = std::array::from_fn(|_| o * (2.0 * unit(&mut self.rng) - 1.0));
         self.servo_mm = self.obs.gantry_m.map(|v| 1000.0 * v);
         self.target_mm = self.servo_mm;
+        self.servo_v_mm_s = [0.0; 3];
         self.closure_mm = 0.0;
         self.closure_target_mm = 0.0;
         self.acc = [0.0; 4];
@@ -247,6 +255,7 @@ impl VirtualRig {
         self.status = Status::Safe;
         self.closure_target_mm = 0.0;
         self.target_mm = self.servo_mm;
+        self.servo_v_mm_s = [0.0; 3];
         self.send(
             link,
             Body::SafeStop {
@@ -380,6 +389,7 @@ impl VirtualRig {
                     self.pad_psi = pad_psi;
                     if self.hold {
                         self.target_mm = self.servo_mm;
+                        self.servo_v_mm_s = [0.0; 3];
                         self.closure_target_mm = 0.0;
                     } else {
                         self.target_mm = gantry_mm;
@@ -423,16 +433,27 @@ impl VirtualRig {
         Ok(())
     }
 
+    /// Moves the gantry servo one physics step toward its set-point.
+    fn servo_step(&mut self, dt: f64) {
+        let a = self.sensors.accel_mm_s2;
+        for i in 0..3 {
+            (self.servo_mm[i], self.servo_v_mm_s[i]) = servo_axis_step(
+                self.servo_mm[i],
+                self.servo_v_mm_s[i],
+                self.target_mm[i],
+                self.feed_mm_s,
+                a,
+                dt,
+            );
+        }
+    }
+
     /// Advances the scene by one chunk.
     fn step_chunk(&mut self) {
         let dt = self.scene.dt_s;
         let lag = 1.0 - (-dt / self.sensors.muscle_tau_s.max(1e-9)).exp();
         for _ in 0..CHUNK_STEPS {
-            let v = self.feed_mm_s * dt;
-            for i in 0..3 {
-                let d = (self.target_mm[i] - self.servo_mm[i]).clamp(-v, v);
-                self.servo_mm[i] += d;
-            }
+            self.servo_step(dt);
             self.closure_mm += (self.closure_target_mm - self.closure_mm) * lag;
             let cmd = Command {
                 gantry_m: self.servo_mm.map(|v| v / 1000.0),
@@ -455,6 +476,7 @@ impl VirtualRig {
         let scale = self.params.time_scale;
         let chunk = Duration::from_secs_f64(CHUNK_STEPS as f64 * self.scene.dt_s / scale);
         let watchdog = Duration::from_secs_f64(COMMAND_TIMEOUT_S / scale);
+        let poll = Duration::from_secs_f64(WATCHDOG_POLL_S / scale);
         let mut next = Instant::now();
         let mut diverged = false;
         while !stop.load(Ordering::SeqCst) {
@@ -470,14 +492,22 @@ impl VirtualRig {
                             self.last_command_s
                         ),
                     )?;
-                    self.go_safe(link, &format!("watchdog silent_s={silent:.4}"))?;
+                    // The wall clock of the SAFE, for a test that kills the host.
+                    let unix_s = std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map_or(0.0, |d| d.as_secs_f64());
+                    self.go_safe(
+                        link,
+                        &format!("watchdog silent_s={silent:.4} unix_s={unix_s:.6}"),
+                    )?;
                 }
                 if now >= next {
                     break;
                 }
                 let mut wait = next - now;
                 if self.status == Status::Armed {
-                    wait = wait.min((self.last_command + watchdog).saturating_duration_since(now));
+                    let due = (self.last_command + watchdog).saturating_duration_since(now);
+                    wait = wait.min(due).min(poll);
                 }
                 match link.recv(wait).map_err(|source| RigError::Link {
                     address: link.describe(),
@@ -506,6 +536,34 @@ impl VirtualRig {
         let c = serde_json::to_string(&self.counters).unwrap_or_default();
         self.event("stopped", &c)?;
         self.flush_durable()
+    }
+}
+
+/// One servo axis over one step of `dt` s: position (mm) and velocity
+/// (mm/s) toward `target_mm` at most at `feed_mm_s`, changing speed by at
+/// most `accel_mm_s2` (a trapezoidal move, as a G-code planner makes it) and
+/// slowing down along v = sqrt(2 a d) to arrive without overshoot; it snaps to
+/// the target when the step would reach it. In the last steps the braking
+/// cannot follow the square root, so the final stop is an instant change of
+/// up to about 12 mm/s at 500 mm/s^2 (a G-code planner's "jerk", which
+/// Marlin sets to 10-20 mm/s, is of that size).
+pub fn servo_axis_step(
+    pos_mm: f64,
+    v_mm_s: f64,
+    target_mm: f64,
+    feed_mm_s: f64,
+    accel_mm_s2: f64,
+    dt: f64,
+) -> (f64, f64) {
+    let d = target_mm - pos_mm;
+    let v_want = d.signum() * feed_mm_s.min((2.0 * accel_mm_s2 * d.abs()).sqrt());
+    let dv = accel_mm_s2 * dt;
+    let v = v_mm_s + (v_want - v_mm_s).clamp(-dv, dv);
+    let step = v * dt;
+    if (d >= 0.0 && step >= d) || (d <= 0.0 && step <= d) {
+        (target_mm, 0.0)
+    } else {
+        (pos_mm + step, v)
     }
 }
 

@@ -32,9 +32,11 @@ fn a_hardware_trial_runs_logs_and_replays() {
     handle.stop().unwrap();
     assert!(log.summary.aborted.is_none());
     assert_eq!(log.summary.success, Some(true), "{:?}", log.summary);
-    // Zeroing took the pads' offsets (drawn within +-0.05 psi of 2.5 psi).
+    // Zeroing took the pads' offsets (drawn within +-0.05 psi of the
+    // scene's pad pressure, which the host commands).
+    assert_eq!(trial.host.pad_psi, RigScene::Hardware.pad_psi());
     for z in log.summary.zero_psi {
-        assert!((z - 2.5).abs() < 0.06, "{z}");
+        assert!((z - RigScene::Hardware.pad_psi()).abs() < 0.06, "{z}");
     }
 }
 
@@ -53,4 +55,39 @@ fn a_host_at_another_time_scale_is_refused() {
     let e = Session::open(link, 5.0).err().expect("refused");
     assert!(e.to_string().contains("time scale 10"), "{e}");
     handle.stop().unwrap();
+}
+
+#[test]
+fn the_gantry_servo_keeps_feed_and_acceleration_and_arrives_without_overshoot() {
+    use rig::virtual_rig::servo_axis_step;
+    let (dt, feed, accel) = (1.0 / 240.0, 50.0, 500.0);
+    for target in [100.0, -37.5, 0.4] {
+        let (mut x, mut v) = (0.0_f64, 0.0_f64);
+        let mut steps = 0;
+        while x != target {
+            let (x1, v1) = servo_axis_step(x, v, target, feed, accel, dt);
+            assert!(v1.abs() <= feed + 1e-12, "speed {v1} above the feed");
+            // The only larger change of speed is the final stop, a jerk of
+            // a G-code planner's size (Marlin: 10-20 mm/s).
+            if x1 != target {
+                assert!((v1 - v).abs() <= accel * dt + 1e-9, "{v} -> {v1}");
+            } else {
+                assert!(v.abs() <= 15.0, "stop from {v} mm/s");
+            }
+            // Never beyond the target.
+            assert!(
+                (target - x1) * target.signum() >= -1e-12,
+                "{x1} past {target}"
+            );
+            (x, v) = (x1, v1);
+            steps += 1;
+            assert!(steps < 10_000);
+        }
+        // A long move takes its distance at the feed plus one ramp's time.
+        if target.abs() > 10.0 {
+            let t = steps as f64 * dt;
+            let ideal = target.abs() / feed + feed / accel;
+            assert!((t - ideal).abs() < 0.02, "{t} s against {ideal} s");
+        }
+    }
 }
