@@ -22,6 +22,14 @@ use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{Link, Received};
 use crate::scene::RigScene;
 
+/// How many times the host sends each `CMD` (same sequence number; the rig
+/// drops the later copies as duplicates). The rig's watchdog trips after
+/// 300 ms, five ticks, without a valid command: on a link that loses a
+/// fraction p of frames independently, five lost ticks in a row happen with
+/// probability p^5 per tick with one copy (p = 0.3: 1 in 400 ticks, about
+/// once a trial) and p^10 with two (1 in 170,000 ticks).
+pub const COMMAND_COPIES: usize = 2;
+
 /// The paper's hardware-row controller parameters (Table 1): k = 29,
 /// tau_grasp = 5 s, K_SNS = 10; the rest are the simulation's defaults.
 pub fn hardware_controller_params() -> ControllerParams {
@@ -399,19 +407,27 @@ impl<L: Link> Session<L> {
     }
 
     /// Sends a frame with the next sequence number; returns that number.
+    /// A `CMD` goes out [`COMMAND_COPIES`] times with the same number.
     pub fn send(&mut self, body: Body) -> Result<u64, RigError> {
         self.tx_seq += 1;
+        let copies = if matches!(body, Body::Command { .. }) {
+            COMMAND_COPIES
+        } else {
+            1
+        };
         let f = Frame {
             seq: self.tx_seq,
             body,
         };
-        match self.link.send(&f) {
-            // Once open, a rig that went away is silence for the watchdog.
-            Err(e) if self.open && gone(&e) => {}
-            r => r.map_err(|source| RigError::Link {
-                address: self.address.clone(),
-                source,
-            })?,
+        for _ in 0..copies {
+            match self.link.send(&f) {
+                // Once open, a rig that went away is silence for the watchdog.
+                Err(e) if self.open && gone(&e) => {}
+                r => r.map_err(|source| RigError::Link {
+                    address: self.address.clone(),
+                    source,
+                })?,
+            }
         }
         Ok(self.tx_seq)
     }
