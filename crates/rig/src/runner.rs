@@ -18,7 +18,7 @@ use pnp::{Controller, ControllerParams, Task, Variant};
 use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
-use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
+use crate::frame::{encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{Link, Received};
 use crate::scene::RigScene;
 
@@ -415,12 +415,12 @@ impl<L: Link> Session<L> {
         } else {
             1
         };
-        let f = Frame {
+        let line = encode(&Frame {
             seq: self.tx_seq,
             body,
-        };
+        });
         for _ in 0..copies {
-            match self.link.send(&f) {
+            match self.link.send_line(&line) {
                 // Once open, a rig that went away is silence for the watchdog.
                 Err(e) if self.open && gone(&e) => {}
                 r => r.map_err(|source| RigError::Link {
