@@ -1,8 +1,10 @@
 //! The hardware path over real processes on the loopback address: a virtual
 //! rig and a host as two `snsgrasp` processes complete a trial (and replay
 //! it bit for bit); with 20 % dropped, 10 % delayed (100 ms) and 5 %
-//! corrupted frames the trial still completes, the host's counts equal the
-//! injected faults and every state the network saw is one the rig sent;
+//! corrupted frames, in a pattern fixed by the seed and checked to leave
+//! both watchdogs room, the trial still completes, the faults recorded are
+//! the pattern's, the host's counts equal them and every state the network
+//! saw is one the rig sent;
 //! killing the host puts the rig SAFE within 300 ms of the kill; killing
 //! the rig makes the host abort within 500 ms plus one tick. Bad input exits 2.
 //!
@@ -154,13 +156,137 @@ fn two_processes_complete_a_trial_that_replays_bit_for_bit() {
     }
 }
 
+/// The fault test's faults on both directions of the host's link: 20 % of
+/// frames dropped, 10 % delayed by 100 ms, 5 % corrupted. Each frame's fate
+/// is a pure function of the seed and the frame (`rig::FaultParams::fate`),
+/// so the pattern is fixed by the seed; this one was picked, among seeds
+/// 0-80,000, for the margins [`FaultMargins`] asserts.
+const FAULTS: &str = "drop=0.2,delay=0.1,delayed=0.1,corrupt=0.05,seed=13703";
+
+/// Ticks of the longest trial `host` runs: 10 zeroing ticks and 45 s at 60 ms.
+const MAX_TICKS: usize = 10 + 750;
+
+fn fate(p: &rig::FaultParams, dir: rig::Direction, kind: &str, seq: u64, copy: u64) -> rig::Fate {
+    // The length only bounds the flipped bit.
+    p.fate(dir, &rig::FrameKey::new(kind, seq).unwrap(), copy, 100)
+}
+
+/// What a fault pattern leaves of the two watchdogs, over `ticks` ticks of
+/// a trial whose handshake is clean (hello and arm, and the rig's answers,
+/// each get through at once, so the host's commands are numbered 3, 4, ...
+/// one per tick and the rig's states 3, 4, ... one per command it accepts).
+/// Gaps in ticks (60 ms); frames arrive at once or 100 ms (1.67 ticks) late.
+#[derive(Debug)]
+struct FaultMargins {
+    handshake_clean: bool,
+    /// Longest run of commands with no copy through clean.
+    commands_lost_in_a_row: usize,
+    /// Longest time between commands the rig accepts (the rig's 300 ms
+    /// watchdog is 5 ticks). A command whose only intact copy is late is
+    /// accepted when no newer one came first.
+    rig_gap: f64,
+    /// Longest time between valid states at the host (its 500 ms watchdog
+    /// is 8.33 ticks). A late state counts when it arrives; so does one
+    /// answering a late command. Where a late command may or may not be
+    /// accepted (a clean one two ticks on arrives 20 ms after it), which
+    /// shifts the rig's numbering of every later state, both are tried.
+    host_gap: f64,
+}
+
+fn fault_margins(p: &rig::FaultParams, ticks: usize) -> FaultMargins {
+    use rig::Direction::{Received, Sent};
+    let late_by = p.delay_s / 0.06;
+    let handshake_clean = [
+        (Sent, "HELLO", 1),
+        (Sent, "ARM", 2),
+        (Received, "HELLO", 1),
+        (Received, "EVENT", 2),
+    ]
+    .iter()
+    .all(|&(dir, kind, seq)| !fate(p, dir, kind, seq, 0).faulty());
+    // Per tick k (command 3 + k): a copy through clean; else one only late.
+    let (mut clean, mut late) = (Vec::new(), Vec::new());
+    for k in 0..ticks + 2 {
+        let copies = [0, 1].map(|c| fate(p, Sent, "CMD", 3 + k as u64, c));
+        let through = copies.iter().any(|f| !f.faulty());
+        clean.push(through);
+        late.push(!through && copies.iter().any(|f| f.delayed && f.corrupt_bit.is_none()));
+    }
+    let mut run = 0;
+    let mut commands_lost_in_a_row = 0;
+    for &c in &clean[..ticks] {
+        run = if c { 0 } else { run + 1 };
+        commands_lost_in_a_row = commands_lost_in_a_row.max(run);
+    }
+    let maybe: Vec<usize> = (0..ticks)
+        .filter(|&k| late[k] && !clean[k + 1] && clean[k + 2])
+        .collect();
+    assert!(maybe.len() <= 12, "{} undecided late commands", maybe.len());
+    let gap = |t: &[f64]| t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+    let (mut rig_gap, mut host_gap) = (0.0_f64, 0.0_f64);
+    for choice in 0..1u32 << maybe.len() {
+        // When the rig accepts a command (the arm at 0).
+        let mut accepted = vec![0.0];
+        for k in 0..ticks {
+            if clean[k] {
+                accepted.push(k as f64);
+            } else if late[k] && !clean[k + 1] {
+                let undecided = maybe.iter().position(|&m| m == k);
+                if undecided.is_none_or(|i| choice & (1 << i) != 0) {
+                    accepted.push(k as f64 + late_by);
+                }
+            }
+        }
+        accepted.sort_by(f64::total_cmp);
+        rig_gap = rig_gap.max(gap(&accepted));
+        // When valid states reach the host (the start at 0).
+        let mut valid = vec![0.0];
+        for (i, &t) in accepted[1..].iter().enumerate() {
+            let f = fate(p, Received, "STATE", 3 + i as u64, 0);
+            if !f.faulty() {
+                valid.push(t);
+            } else if !f.dropped && f.corrupt_bit.is_none() {
+                valid.push(t + late_by);
+            }
+        }
+        valid.sort_by(f64::total_cmp);
+        host_gap = host_gap.max(gap(&valid));
+    }
+    FaultMargins {
+        handshake_clean,
+        commands_lost_in_a_row,
+        rig_gap,
+        host_gap,
+    }
+}
+
+/// The longest run of consecutive numbers in `seqs` (sorted, distinct).
+fn longest_run(seqs: &[u64]) -> usize {
+    let (mut best, mut run) = (0, 0);
+    for (i, &q) in seqs.iter().enumerate() {
+        run = if i > 0 && seqs[i - 1] + 1 == q {
+            run + 1
+        } else {
+            1
+        };
+        best = best.max(run);
+    }
+    best
+}
+
 #[test]
 fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
     let _one = one_at_a_time();
+    // By construction: this seed's pattern never starves either watchdog,
+    // with room for late ticks. The rig's is 5 ticks, the host's 8.33.
+    let params = rig::FaultParams::parse(FAULTS).unwrap();
+    let m = fault_margins(&params, MAX_TICKS);
+    assert!(m.handshake_clean, "{m:?}");
+    assert!(m.commands_lost_in_a_row <= 1 && m.rig_gap <= 2.0, "{m:?}");
+    assert!(m.host_gap <= 5.0, "{m:?}");
     let d = tempfile::tempdir().unwrap();
     let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
-    let faults = "drop=0.2,delay=0.1,delayed=0.1,corrupt=0.05,seed=7";
-    let out = host(&addr, &d.path().join("host"), &["--faults", faults])
+    let out = host(&addr, &d.path().join("host"), &["--faults", FAULTS])
         .output()
         .unwrap();
     interrupt(&mut rig);
@@ -168,6 +294,58 @@ fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
     let s = json(&d.path().join("host/summary.json"));
     assert_eq!(s["success"], true, "{s}");
     let f = json(&d.path().join("host/faults.json"));
+    // The faults recorded are the pattern's, frame for frame: every frame
+    // the host sent (hello 1, arm 2, two copies of commands 3.., the safe
+    // stop) and every frame of the rig's up to the newest it received
+    // (hello 1, the armed event 2, states 3..).
+    let recorded = |dir: &str| -> Vec<(String, u64, u64)> {
+        let mut v: Vec<_> = f[dir]["frames"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                (
+                    r["kind"].as_str().unwrap().to_string(),
+                    r["seq"].as_u64().unwrap(),
+                    r["copy"].as_u64().unwrap(),
+                )
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let (th, trows) = csv_rows(&d.path().join("host/ticks.csv"));
+    let last_cmd: u64 = trows
+        .iter()
+        .map(|t| t[col(&th, "cmd_seq")].parse::<u64>().unwrap())
+        .max()
+        .unwrap();
+    let newest_state = s["session"]["newest"].as_u64().unwrap();
+    let predicted = |frames: Vec<(&str, u64, u64)>, dir| -> Vec<(String, u64, u64)> {
+        let mut v: Vec<_> = frames
+            .into_iter()
+            .filter(|&(k, q, c)| fate(&params, dir, k, q, c).faulty())
+            .map(|(k, q, c)| (k.to_string(), q, c))
+            .collect();
+        v.sort();
+        v
+    };
+    let mut sent = vec![("HELLO", 1, 0), ("ARM", 2, 0), ("SAFE", last_cmd + 1, 0)];
+    sent.extend((3..=last_cmd).flat_map(|q| [("CMD", q, 0), ("CMD", q, 1)]));
+    assert_eq!(recorded("sent"), predicted(sent, rig::Direction::Sent));
+    let mut got = vec![("HELLO", 1, 0), ("EVENT", 2, 0)];
+    got.extend((3..=newest_state).map(|q| ("STATE", q, 0)));
+    let received: Vec<_> = recorded("received")
+        .into_iter()
+        .filter(|r| r.1 <= newest_state)
+        .collect();
+    assert_eq!(received, predicted(got, rig::Direction::Received));
+    // And from the records: no two commands in a row lost every copy.
+    let cmds = recorded("sent");
+    let lost: Vec<u64> = (3..=last_cmd)
+        .filter(|&q| (0..2).all(|c| cmds.contains(&("CMD".to_string(), q, c))))
+        .collect();
+    assert!(!lost.is_empty() && longest_run(&lost) <= 1, "{lost:?}");
     let seqs = |k: &str| -> Vec<u64> {
         f["received"][k]
             .as_array()
@@ -209,7 +387,6 @@ fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
     );
     // Every state the network used is, field for field, one the rig sent.
     let (rh, rrows) = csv_rows(&d.path().join("rig/states.csv"));
-    let (th, trows) = csv_rows(&d.path().join("host/ticks.csv"));
     let sent: std::collections::HashMap<String, &Vec<String>> = rrows
         .iter()
         .map(|r| (r[col(&rh, "seq")].clone(), r))

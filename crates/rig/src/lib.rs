@@ -20,7 +20,10 @@ pub mod virtual_rig;
 
 pub use error::{DecodeError, RigError};
 pub use frame::{decode, encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
-pub use link::{Address, FaultLink, FaultParams, Link, MemoryLink, Received, SerialLink, UdpLink};
+pub use link::{
+    Address, Direction, Fate, FaultLink, FaultParams, FrameKey, Link, MemoryLink, Received,
+    SerialLink, UdpLink,
+};
 pub use runner::{replay, run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
 pub use scene::RigScene;
 pub use virtual_rig::{VirtualParams, VirtualRig};

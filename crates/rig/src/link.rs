@@ -3,7 +3,9 @@
 //! decode frames over it. Links: [`UdpLink`] (one frame per datagram),
 //! [`SerialLink`] (the `serialport` crate, a byte stream cut at newlines),
 //! [`MemoryLink`] (an in-process pair) and [`FaultLink`], a seeded wrapper
-//! that drops, delays and corrupts frames and counts what it did.
+//! that drops, delays and corrupts frames and counts what it did; each
+//! frame's fate is [`FaultParams::fate`], a pure function of the seed and
+//! the frame's direction, type, number and copy index.
 //!
 //! Not here: sequence numbers and what frames mean (the two sides do that).
 
@@ -492,12 +494,166 @@ impl FaultParams {
     }
 }
 
+/// Which way a frame crosses a [`FaultLink`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Sent by the wrapped side (the host's commands).
+    Sent,
+    /// Received by the wrapped side (the rig's states).
+    Received,
+}
+
+/// What identifies a frame for fault injection: the type and sequence
+/// number at the head of its line (`$TYPE,SEQ,`), as sent, before any fault.
+/// A line without both (garbage, which neither side sends) has the type `?`
+/// and, as its number, the FNV-1a hash of the whole line: a deterministic
+/// key, so that its fate too depends on nothing but the seed and its bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct FrameKey {
+    /// The type's ASCII bytes, zero-padded (`?` for a line without one).
+    kind: [u8; 7],
+    /// The sequence number (the line's hash for a line without one).
+    pub seq: u64,
+    /// Whether the line had a type and a number.
+    parsed: bool,
+}
+
+impl FrameKey {
+    /// The key of a `kind` frame (1-7 upper-case letters, as on the line)
+    /// numbered `seq`; `None` for another `kind`.
+    pub fn new(kind: &str, seq: u64) -> Option<FrameKey> {
+        let b = kind.as_bytes();
+        if b.is_empty() || b.len() > 7 || !b.iter().all(u8::is_ascii_uppercase) {
+            return None;
+        }
+        let mut k = [0u8; 7];
+        k[..b.len()].copy_from_slice(b);
+        Some(FrameKey {
+            kind: k,
+            seq,
+            parsed: true,
+        })
+    }
+
+    /// The key of a line (newline included or not).
+    pub fn of_line(line: &[u8]) -> FrameKey {
+        let parsed = (|| {
+            let rest = line.strip_prefix(b"$")?;
+            let comma = rest.iter().position(|&c| c == b',')?;
+            let digits = &rest[comma + 1..];
+            let end = digits
+                .iter()
+                .position(|c| !c.is_ascii_digit())
+                .unwrap_or(digits.len());
+            if end == 0 || !matches!(digits.get(end), Some(b',' | b'*')) {
+                return None;
+            }
+            let seq = std::str::from_utf8(&digits[..end]).ok()?.parse().ok()?;
+            FrameKey::new(std::str::from_utf8(&rest[..comma]).ok()?, seq)
+        })();
+        parsed.unwrap_or_else(|| {
+            // FNV-1a, 64 bits.
+            let hash = line.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &c| {
+                (h ^ u64::from(c)).wrapping_mul(0x0100_0000_01b3)
+            });
+            FrameKey {
+                kind: *b"?\0\0\0\0\0\0",
+                seq: hash,
+                parsed: false,
+            }
+        })
+    }
+
+    /// The type (`?` for a line without one).
+    pub fn kind(&self) -> &str {
+        let n = self.kind.iter().position(|&c| c == 0).unwrap_or(7);
+        std::str::from_utf8(&self.kind[..n]).unwrap_or("?")
+    }
+
+    /// The sequence number as the records by number list it: 0 for a line without one.
+    pub fn record_seq(&self) -> u64 {
+        if self.parsed {
+            self.seq
+        } else {
+            0
+        }
+    }
+}
+
+/// What happens to one frame in a [`FaultLink`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fate {
+    /// Never delivered.
+    pub dropped: bool,
+    /// Delivered with this bit flipped (bit `b % 8` of byte `b / 8`); never
+    /// for a dropped frame.
+    pub corrupt_bit: Option<usize>,
+    /// Held back by the delay; never for a dropped frame, nor with no delay.
+    pub delayed: bool,
+}
+
+impl Fate {
+    /// Dropped, corrupted or delayed.
+    pub fn faulty(&self) -> bool {
+        self.dropped || self.corrupt_bit.is_some() || self.delayed
+    }
+}
+
+impl FaultParams {
+    /// The fate of a frame: a pure function of the seed, the direction, the
+    /// frame's type and number ([`FrameKey`]) and its copy index (0 for the
+    /// first frame with that key, 1 for the next: the host sends every
+    /// `CMD` twice), so the fault pattern is fixed by the seed whatever the
+    /// threads' timing. `line_len` (bytes) only bounds the flipped bit.
+    ///
+    /// ChaCha8 keyed by all five (the seed, a direction byte, the type's 7
+    /// bytes, the number, the copy index: 32 bytes, one key per frame)
+    /// gives the draws in this order: drop, corrupt, delay (each uniform in
+    /// [0, 1) against its probability), then the bit.
+    pub fn fate(&self, direction: Direction, key: &FrameKey, copy: u64, line_len: usize) -> Fate {
+        let mut k = [0u8; 32];
+        k[..8].copy_from_slice(&self.seed.to_le_bytes());
+        k[8] = match direction {
+            Direction::Sent => 0,
+            Direction::Received => 1,
+        };
+        k[9..16].copy_from_slice(&key.kind);
+        k[16..24].copy_from_slice(&key.seq.to_le_bytes());
+        k[24..].copy_from_slice(&copy.to_le_bytes());
+        let mut rng = ChaCha8Rng::from_seed(k);
+        let dropped = unit(&mut rng) < self.drop;
+        let corrupt = unit(&mut rng) < self.corrupt;
+        let delayed = unit(&mut rng) < self.delayed;
+        let bit = (rng.next_u64() % (line_len.max(1) * 8) as u64) as usize;
+        Fate {
+            dropped,
+            corrupt_bit: (!dropped && corrupt && line_len > 0).then_some(bit),
+            delayed: !dropped && delayed && self.delay_s > 0.0,
+        }
+    }
+}
+
+/// One faulty frame, as [`FaultLink`] recorded it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct FrameFault {
+    /// The frame's type (`?` for a line without one).
+    pub kind: String,
+    /// Its sequence number (the line's hash for a line without one).
+    pub seq: u64,
+    /// Its copy index (see [`FaultParams::fate`]).
+    pub copy: u64,
+    pub dropped: bool,
+    pub corrupt_bit: Option<usize>,
+    pub delayed: bool,
+}
+
 /// What a [`FaultLink`] did in one direction.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct FaultCounts {
     /// Frames passed through (including corrupted and delayed ones).
     pub passed: u64,
-    /// Sequence numbers of the frames dropped.
+    /// Sequence numbers of the frames dropped (0 for a line without one).
     pub dropped_seqs: Vec<u64>,
     /// Sequence numbers of the frames corrupted.
     pub corrupted_seqs: Vec<u64>,
@@ -505,6 +661,9 @@ pub struct FaultCounts {
     pub delayed_seqs: Vec<u64>,
     /// Sequence numbers of the delayed frames not yet delivered.
     pub held_seqs: Vec<u64>,
+    /// Every faulty frame with its type, number, copy index and fate, in
+    /// the order the link saw them.
+    pub frames: Vec<FrameFault>,
 }
 
 /// Both directions' counts, shared so tests can read them while the link runs.
@@ -514,15 +673,27 @@ pub struct FaultStats {
     pub received: FaultCounts,
 }
 
-/// A link that drops, delays and corrupts frames on both directions with a
-/// seeded generator, and records each fault by the frame's sequence number.
+/// How many earlier frames of one direction a [`FaultLink`] searches for
+/// an earlier copy of a frame (the copy index): copies are sent back to
+/// back, and both sides number their frames afresh each time, so a key
+/// seen again further back than this is a new session's frame (copy 0 again).
+pub const COPY_WINDOW: usize = 64;
+
+/// A link that drops, delays and corrupts frames on both directions, each
+/// frame's fate drawn by [`FaultParams::fate`] from the seed and the frame's
+/// direction, type, number and copy index (so the pattern does not depend
+/// on the order in which the two directions' frames interleave), and that
+/// records each fault by the frame's sequence number.
 pub struct FaultLink<L: Link> {
     inner: L,
     params: FaultParams,
     delay: Duration,
-    rng: ChaCha8Rng,
-    send_held: VecDeque<(Instant, Vec<u8>)>,
-    recv_held: VecDeque<(Instant, Vec<u8>)>,
+    /// The last [`COPY_WINDOW`] keys per direction with their copy index.
+    recent_sent: VecDeque<(FrameKey, u64)>,
+    recent_received: VecDeque<(FrameKey, u64)>,
+    /// Delayed lines: when they fall due, the number recorded, the line.
+    send_held: VecDeque<(Instant, u64, Vec<u8>)>,
+    recv_held: VecDeque<(Instant, u64, Vec<u8>)>,
     stats: Arc<Mutex<FaultStats>>,
 }
 
@@ -531,18 +702,24 @@ pub(crate) fn unit(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// The sequence number field of a line (0 when it has none).
-fn seq_of(line: &[u8]) -> u64 {
-    std::str::from_utf8(line)
-        .ok()
-        .and_then(|s| s.split(',').nth(1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0)
+/// The copy index of `key` given the keys before it, which it joins.
+fn copy_index(recent: &mut VecDeque<(FrameKey, u64)>, key: FrameKey) -> u64 {
+    let copy = recent
+        .iter()
+        .rev()
+        .find(|(k, _)| *k == key)
+        .map_or(0, |(_, c)| c + 1);
+    if recent.len() == COPY_WINDOW {
+        recent.pop_front();
+    }
+    recent.push_back((key, copy));
+    copy
 }
 
-enum Fate {
+enum Outcome {
     Drop,
-    Hold(Vec<u8>),
+    /// Held back: the number recorded and the line.
+    Hold(u64, Vec<u8>),
     Pass(Vec<u8>),
 }
 
@@ -552,8 +729,9 @@ impl<L: Link> FaultLink<L> {
         FaultLink {
             inner,
             delay: Duration::from_secs_f64(params.delay_s / time_scale.max(1e-9)),
-            rng: ChaCha8Rng::seed_from_u64(params.seed),
             params,
+            recent_sent: VecDeque::new(),
+            recent_received: VecDeque::new(),
             send_held: VecDeque::new(),
             recv_held: VecDeque::new(),
             stats: Arc::new(Mutex::new(FaultStats::default())),
@@ -565,36 +743,48 @@ impl<L: Link> FaultLink<L> {
         self.stats.clone()
     }
 
-    fn fate(&mut self, line: &[u8], sending: bool) -> Fate {
-        let seq = seq_of(line);
-        let (drop, corrupt, delayed) = (
-            unit(&mut self.rng) < self.params.drop,
-            unit(&mut self.rng) < self.params.corrupt,
-            unit(&mut self.rng) < self.params.delayed,
-        );
-        let bit = (self.rng.next_u64() % (line.len().max(1) * 8) as u64) as usize;
+    fn fate(&mut self, line: &[u8], sending: bool) -> Outcome {
+        let key = FrameKey::of_line(line);
+        let (direction, recent) = if sending {
+            (Direction::Sent, &mut self.recent_sent)
+        } else {
+            (Direction::Received, &mut self.recent_received)
+        };
+        let copy = copy_index(recent, key);
+        let fate = self.params.fate(direction, &key, copy, line.len());
+        let seq = key.record_seq();
         let mut stats = self.stats.lock().unwrap_or_else(|e| e.into_inner());
         let c = if sending {
             &mut stats.sent
         } else {
             &mut stats.received
         };
-        if drop {
+        if fate.faulty() {
+            c.frames.push(FrameFault {
+                kind: key.kind().to_string(),
+                seq: key.seq,
+                copy,
+                dropped: fate.dropped,
+                corrupt_bit: fate.corrupt_bit,
+                delayed: fate.delayed,
+            });
+        }
+        if fate.dropped {
             c.dropped_seqs.push(seq);
-            return Fate::Drop;
+            return Outcome::Drop;
         }
         c.passed += 1;
         let mut out = line.to_vec();
-        if corrupt && !out.is_empty() {
+        if let Some(bit) = fate.corrupt_bit {
             out[bit / 8] ^= 1 << (bit % 8);
             c.corrupted_seqs.push(seq);
         }
-        if delayed && !self.delay.is_zero() {
+        if fate.delayed {
             c.delayed_seqs.push(seq);
             c.held_seqs.push(seq);
-            Fate::Hold(out)
+            Outcome::Hold(seq, out)
         } else {
-            Fate::Pass(out)
+            Outcome::Pass(out)
         }
     }
 
@@ -604,24 +794,22 @@ impl<L: Link> FaultLink<L> {
         } else {
             &mut self.recv_held
         };
-        if q.front().is_some_and(|(t, _)| *t <= Instant::now()) {
-            let line = q.pop_front().map(|(_, l)| l);
-            let mut stats = self.stats.lock().unwrap_or_else(|e| e.into_inner());
-            let c = if sending {
-                &mut stats.sent
-            } else {
-                &mut stats.received
-            };
-            if let Some(l) = &line {
-                let seq = seq_of(l);
-                if let Some(i) = c.held_seqs.iter().position(|&s| s == seq) {
-                    c.held_seqs.remove(i);
-                }
-            }
-            line
-        } else {
-            None
+        if q.front().is_none_or(|(t, _, _)| *t > Instant::now()) {
+            return None;
         }
+        let (_, seq, line) = q.pop_front()?;
+        let mut stats = self.stats.lock().unwrap_or_else(|e| e.into_inner());
+        let c = if sending {
+            &mut stats.sent
+        } else {
+            &mut stats.received
+        };
+        // By the number recorded when it was held, not one parsed from the
+        // line: a corrupted line may carry another.
+        if let Some(i) = c.held_seqs.iter().position(|&s| s == seq) {
+            c.held_seqs.remove(i);
+        }
+        Some(line)
     }
 
     fn flush_sends(&mut self) -> io::Result<()> {
@@ -636,12 +824,13 @@ impl<L: Link> Link for FaultLink<L> {
     fn send_line(&mut self, line: &[u8]) -> io::Result<()> {
         self.flush_sends()?;
         match self.fate(line, true) {
-            Fate::Drop => Ok(()),
-            Fate::Hold(l) => {
-                self.send_held.push_back((Instant::now() + self.delay, l));
+            Outcome::Drop => Ok(()),
+            Outcome::Hold(seq, l) => {
+                self.send_held
+                    .push_back((Instant::now() + self.delay, seq, l));
                 Ok(())
             }
-            Fate::Pass(l) => self.inner.send_line(&l),
+            Outcome::Pass(l) => self.inner.send_line(&l),
         }
     }
 
@@ -658,15 +847,18 @@ impl<L: Link> Link for FaultLink<L> {
             }
             // Wake for the first held frame that falls due before the timeout.
             let mut wait = until - now;
-            for (t, _) in self.recv_held.iter().chain(&self.send_held) {
+            for (t, _, _) in self.recv_held.iter().chain(&self.send_held) {
                 wait = wait.min(t.saturating_duration_since(now));
             }
             match self.inner.recv_line(wait.max(Duration::from_micros(200)))? {
                 None => {}
                 Some(l) => match self.fate(&l, false) {
-                    Fate::Drop => {}
-                    Fate::Hold(l) => self.recv_held.push_back((Instant::now() + self.delay, l)),
-                    Fate::Pass(l) => return Ok(Some(l)),
+                    Outcome::Drop => {}
+                    Outcome::Hold(seq, l) => {
+                        self.recv_held
+                            .push_back((Instant::now() + self.delay, seq, l))
+                    }
+                    Outcome::Pass(l) => return Ok(Some(l)),
                 },
             }
         }

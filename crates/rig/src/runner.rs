@@ -24,10 +24,12 @@ use crate::scene::RigScene;
 
 /// How many times the host sends each `CMD` (same sequence number; the rig
 /// drops the later copies as duplicates). The rig's watchdog trips after
-/// 300 ms, five ticks, without a valid command: on a link that loses a
-/// fraction p of frames independently, five lost ticks in a row happen with
-/// probability p^5 per tick with one copy (p = 0.3: 1 in 400 ticks, about
-/// once a trial) and p^10 with two (1 in 170,000 ticks).
+/// 300 ms, five ticks, without a valid command: when the commands of four
+/// ticks in a row are all lost, the next one arrives just as the 300 ms
+/// run out (a race); after five, it is too late. On a link that loses a
+/// fraction p of frames independently, four lost ticks in a row start with
+/// probability about p^4 per tick with one copy (p = 0.24: 1 in 300 ticks,
+/// about one a trial) and p^8 with two (1 in 90,000 ticks).
 pub const COMMAND_COPIES: usize = 2;
 
 /// The paper's hardware-row controller parameters (Table 1): k = 29,
