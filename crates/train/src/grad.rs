@@ -10,17 +10,35 @@
 //! the backward pass recomputes one segment of `K` steps at a time with the
 //! engine and walks it backwards. `K` is `ceil(sqrt(T))`, shortened so that
 //! a segment's tape stays near [`SEGMENT_BYTES`] (in cache), but never below
-//! `T / 1000`; a batch whose whole tape fits in [`TAPE_BYTES`] keeps it and
-//! recomputes nothing. For 4000 neurons, 10,000 steps and a batch of 1 that
-//! is 1000 checkpoints of ~100 kB and a 10-step tape: 127 MB peak RSS for
-//! `snsgrasp gradient` (bench/train_memory.py).
+//! `T / 1000`, in whole blocks of [`BLOCK`] steps; a batch whose whole tape
+//! fits in [`TAPE_BYTES`] keeps it and recomputes nothing. For 4000
+//! neurons, 10,000 steps and a batch of 1 that is 625 checkpoints of ~100
+//! kB and a 16-step tape (bench/train_memory.py measures the peak RSS).
+//!
+//! Layout: the engine's, neuron-major across the batch (`v[i * nb + k]` is
+//! neuron i of lane k), so every pass runs across the lanes in vector
+//! registers. One backward step is a few elementwise passes over every
+//! neuron and lane, then `lambda_y(t-1)` pulled presynaptic neuron by
+//! presynaptic neuron (its outgoing synapses in the order of their targets,
+//! summed in registers, the order of the equations). The parameter sums
+//! (w, v, bias, tau, gains) are formed per block of [`BLOCK`] steps from
+//! the tape of `lnum = lambda_h dt / (tau + dt g)`: per lane over the
+//! block's steps, then over the lanes, then added block after block
+//! (latest first); k, tau_m and beta per lane over every step, then over the
+//! lanes. None of these orders depend on the segments, the CPU or the
+//! vector width ([`Kernel`]), so every path gives the same bits.
 //!
 //! Conventions at the kinks: the clip's derivative is 1 for 0 < h < 1 and
 //! 0 elsewhere (h exactly at 0 or 1 gets 0); with beta = 0 and u = 0, `a`
 //! holds and only `lambda_a` passes. `y_0` (from `init`) is constant.
 
+// Index loops over neurons, lanes and steps read like the equations here.
+#![allow(clippy::needless_range_loop)]
+
+use std::ops::Range;
+
 use crate::data::Dataset;
-use crate::engine::Engine;
+use crate::engine::{Batch, Engine};
 use crate::model::Model;
 use crate::params::{ParamId, ParamKind};
 
@@ -85,15 +103,17 @@ impl Gradient {
     }
 }
 
-/// Largest tape (h, y, a and x of every step of a batch, bytes) the
-/// forward pass keeps whole; longer batches are checkpointed. Small on
-/// purpose: a recomputed segment's tape stays in cache, and the second
-/// forward pass costs less than reading a tape from memory (64 neurons x
-/// 32 sequences x 1000 steps: 0.25 s per epoch whole, 0.14 s checkpointed).
+/// Largest tape (h, y, lnum, x and the modulated neurons' a of every step
+/// of a batch, bytes) the forward pass keeps whole; longer batches are
+/// checkpointed. Small on purpose: a recomputed segment's tape stays in
+/// cache, and the second forward pass costs less than reading a tape from
+/// memory (64 neurons x 32 sequences x 1000 steps: 0.25 s per epoch whole,
+/// 0.14 s checkpointed, measured with the first adjoint).
 pub const TAPE_BYTES: usize = 1 << 20;
 
-/// Tape bytes a recomputed segment aims to stay within (cache-sized).
-pub const SEGMENT_BYTES: usize = 512 << 10;
+/// Tape bytes a recomputed segment aims to stay within (cache-sized: 16
+/// steps of 64 neurons x 32 sequences).
+pub const SEGMENT_BYTES: usize = 1 << 20;
 
 /// Sequences per batch when the whole data set is evaluated at once.
 pub const EVAL_BATCH: usize = 64;
@@ -196,9 +216,9 @@ pub fn accumulate_needed(
 
 /// [`accumulate_needed`] keeping the whole tape only when it fits in
 /// `tape_bytes` (0: always checkpointed). The result is the same bits
-/// either way: a recomputed segment is the forward pass again.
-// Index loops over neurons and batch lanes read like the equations here.
-#[allow(clippy::needless_range_loop)]
+/// either way: a recomputed segment is the forward pass again, and the
+/// gradient sums run over blocks of [`BLOCK`] steps counted from the first
+/// step, which do not depend on where the segments begin.
 pub fn accumulate_tape(
     engine: &Engine,
     model: &Model,
@@ -208,81 +228,341 @@ pub fn accumulate_tape(
     need: Option<Need>,
     tape_bytes: usize,
 ) {
-    let backward = need.is_some();
-    let need = need.unwrap_or(Need::ALL);
-    let (nb, n, nin, ns) = (
-        seqs.len(),
-        model.len(),
-        model.input_names.len(),
-        model.slots.len(),
-    );
+    let k = Kernel::detect();
+    accumulate_with(k, engine, model, data, seqs, g, need, tape_bytes);
+}
+
+/// Which compilation of the backward pass runs. Each is the same code in
+/// the same order (no fused multiply-add), so all give the same bits; the
+/// vector ones are compiled for wider registers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// The baseline target's instructions.
+    Portable,
+    /// x86-64 with AVX2.
+    Avx2,
+    /// x86-64 with AVX-512F.
+    Avx512,
+}
+
+impl Kernel {
+    /// The widest kernel this CPU runs.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Kernel::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Portable
+    }
+
+    /// True when this CPU runs `self`.
+    pub fn is_supported(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// `self` if this CPU runs it, else [`Kernel::Portable`].
+    pub fn or_portable(self) -> Self {
+        if self.is_supported() {
+            self
+        } else {
+            Kernel::Portable
+        }
+    }
+}
+
+/// [`accumulate_tape`] with the backward pass of `kernel` (the portable one
+/// when this CPU does not run `kernel`): for tests and benchmarks.
+#[allow(clippy::too_many_arguments)]
+pub fn accumulate_with(
+    kernel: Kernel,
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+    seqs: &[usize],
+    g: &mut Gradient,
+    need: Option<Need>,
+    tape_bytes: usize,
+) {
+    let nb = seqs.len();
     if nb == 0 {
         return;
     }
-    let nt = data.targets.len();
-    let lens: Vec<usize> = seqs.iter().map(|&s| data.sequences[s].steps).collect();
-    let steps = lens.iter().copied().max().unwrap_or(0);
-    let nn = n * nb;
-    // One segment (the whole tape kept by the forward pass, nothing
-    // recomputed) when it fits in TAPE_BYTES, else ~sqrt(T) segments.
-    let full = backward && (steps + 1) * (3 * nn + nb * nin) * 8 <= tape_bytes;
-    // Checkpointed: segments of ~sqrt(T) steps, shorter when that keeps a
-    // segment's tape in cache (SEGMENT_BYTES), with at most ~sqrt(T) + 1000
-    // checkpoints.
-    let step_bytes = (3 * nn + nb * nin) * 8;
-    let seg = if full {
-        steps.max(1)
-    } else {
-        let sqrt = ((steps as f64).sqrt().ceil() as usize).max(1);
-        sqrt.min(SEGMENT_BYTES / step_bytes)
-            .max(steps.div_ceil(1000))
-            .max(1)
-    };
-    let mut tape_h = vec![0.0; if backward { (seg + 1) * nn } else { 0 }];
-    let mut tape_y = vec![0.0; tape_h.len()];
-    let mut tape_a = vec![0.0; tape_h.len()];
-    let mut tape_x = vec![0.0; if backward { (seg + 1) * nb * nin } else { 0 }];
-    let fill_x = |t: usize, x: &mut [f64]| {
-        for (kb, &s) in seqs.iter().enumerate() {
-            let sq = &data.sequences[s];
-            let row = &mut x[kb * nin..(kb + 1) * nin];
-            if t <= sq.steps {
-                row.copy_from_slice(&sq.x[(t - 1) * nin..t * nin]);
-            } else {
-                row.fill(0.0);
-            }
+    let lay = Layout::new(model, data, seqs, need.is_some(), tape_bytes);
+    let mut tape = Tape::new(&lay, need.is_some());
+    let fwd = forward(
+        engine,
+        model,
+        data,
+        seqs,
+        &lay,
+        &mut tape,
+        g,
+        need.is_some(),
+    );
+    if let Some(need) = need {
+        let args = BackArgs {
+            engine,
+            model,
+            data,
+            seqs,
+            lay: &lay,
+        };
+        match kernel.or_portable() {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `or_portable` keeps Avx512 only on a CPU with AVX-512F.
+            Kernel::Avx512 => unsafe { simd::backward512(&args, &mut tape, fwd, g, need) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `or_portable` keeps Avx2 only on a CPU with AVX2.
+            Kernel::Avx2 => unsafe { simd::backward2(&args, &mut tape, fwd, g, need) },
+            _ => backward::<16>(&args, &mut tape, fwd, g, need),
         }
-    };
+    }
+}
 
-    // Forward: checkpoints, modulator outputs, squared errors.
+/// Steps per block of the gradient sums: each sum over a block runs per
+/// batch lane over the block's steps (in vector registers), then over the
+/// lanes ([`sum`]), and the block sums are added to [`Gradient`] latest
+/// block first.
+pub const BLOCK: usize = 8;
+
+/// Lanes of the batch stepped (and summed) together in vector registers.
+const CHUNK: usize = 16;
+
+const SUM_CHUNK: usize = 16;
+
+/// Sizes of one batch's forward and backward passes.
+struct Layout {
+    /// Sequences (lanes), neurons, inputs, presynaptic modulators, targets.
+    nb: usize,
+    n: usize,
+    nin: usize,
+    ns: usize,
+    nt: usize,
+    /// Steps of each lane's sequence, and the longest.
+    lens: Vec<usize>,
+    steps: usize,
+    /// The modulated neurons.
+    modulated: Vec<usize>,
+    /// Synapse entries.
+    ne: usize,
+    /// Per neuron, its synapses with v != 0 (row order): `vrow_ptr[i]..vrow_ptr[i + 1]`.
+    vrow_ptr: Vec<usize>,
+    vrow_from: Vec<usize>,
+    vrow_v: Vec<f64>,
+    /// Per presynaptic neuron j, its outgoing synapses, targets ascending:
+    /// `col_ptr[j]..col_ptr[j + 1]`, target, w and v of each.
+    col_ptr: Vec<usize>,
+    col_row: Vec<usize>,
+    col_w: Vec<f64>,
+    col_v: Vec<f64>,
+    /// Per synapse entry (row order), its column entry.
+    col_of: Vec<usize>,
+    /// One segment holding every step (nothing recomputed).
+    full: bool,
+    /// Steps per segment (a multiple of BLOCK unless `full`).
+    seg: usize,
+}
+
+impl Layout {
+    fn new(
+        model: &Model,
+        data: &Dataset,
+        seqs: &[usize],
+        backward: bool,
+        tape_bytes: usize,
+    ) -> Self {
+        let (nb, n, nin) = (seqs.len(), model.len(), model.input_names.len());
+        let lens: Vec<usize> = seqs.iter().map(|&s| data.sequences[s].steps).collect();
+        let steps = lens.iter().copied().max().unwrap_or(0);
+        let modulated: Vec<usize> = (0..n).filter(|&i| model.has_mod(i)).collect();
+        let (mut vrow_ptr, mut vrow_from, mut vrow_v) = (vec![0], Vec::new(), Vec::new());
+        let mut col_ptr = vec![0; n + 1];
+        for &j in &model.syn_from {
+            col_ptr[j + 1] += 1;
+        }
+        for j in 0..n {
+            col_ptr[j + 1] += col_ptr[j];
+        }
+        let ne = model.syn_from.len();
+        let (mut col_row, mut col_w, mut col_v) = (vec![0; ne], vec![0.0; ne], vec![0.0; ne]);
+        let mut fill = col_ptr.clone();
+        let mut col_of = vec![0; ne];
+        for i in 0..n {
+            for e in model.syn_ptr[i]..model.syn_ptr[i + 1] {
+                let (j, v) = (model.syn_from[e], model.syn_v[e]);
+                if v != 0.0 {
+                    vrow_from.push(j);
+                    vrow_v.push(v);
+                }
+                let f = &mut fill[j];
+                (col_row[*f], col_w[*f], col_v[*f]) = (i, model.syn_w[e], v);
+                col_of[e] = *f;
+                *f += 1;
+            }
+            vrow_ptr.push(vrow_from.len());
+        }
+        // Tape bytes per step: h, y, lnum; a of the modulated neurons; x
+        // as the engine reads it and transposed.
+        let step_bytes = (3 * n * nb + modulated.len() * nb + 2 * nb * nin) * 8;
+        // One segment when the whole tape fits in `tape_bytes`; else
+        // segments of ~sqrt(T) steps, shorter when that keeps a segment's
+        // tape in cache (SEGMENT_BYTES), with at most ~sqrt(T) + 1000
+        // checkpoints, in whole blocks.
+        let full = backward && (steps + 1) * step_bytes <= tape_bytes;
+        let seg = if full {
+            steps.max(1)
+        } else {
+            let sqrt = (steps as f64).sqrt().ceil() as usize;
+            let s = sqrt.min(SEGMENT_BYTES / step_bytes);
+            (s / BLOCK).max(steps.div_ceil(1000).div_ceil(BLOCK)).max(1) * BLOCK
+        };
+        Layout {
+            nb,
+            n,
+            nin,
+            ns: model.slots.len(),
+            nt: data.targets.len(),
+            lens,
+            steps,
+            modulated,
+            ne,
+            vrow_ptr,
+            vrow_from,
+            vrow_v,
+            col_ptr,
+            col_row,
+            col_w,
+            col_v,
+            col_of,
+            full,
+            seg,
+        }
+    }
+
+    fn nn(&self) -> usize {
+        self.n * self.nb
+    }
+}
+
+/// One segment's record, row r for step t0 + r (row 0: the state at t0):
+/// neuron-major like the engine's batch (`h[r * nn + i * nb + k]`).
+struct Tape {
+    h: Vec<f64>,
+    y: Vec<f64>,
+    /// `a` of the modulated neurons only (`a` of the others stays 0).
+    a: Vec<f64>,
+    /// Inputs as the engine reads them, `x[r * nb * nin + k * nin + m]`.
+    x: Vec<f64>,
+    /// Inputs transposed, `xt[(r * nin + m) * nb + k]`.
+    xt: Vec<f64>,
+    /// dL/d(numerator) of each neuron, `lnum = lambda_h dt / (tau + dt g)`.
+    lnum: Vec<f64>,
+}
+
+impl Tape {
+    fn new(lay: &Layout, backward: bool) -> Self {
+        let rows = if backward { lay.seg + 1 } else { 0 };
+        let (nn, nb) = (lay.nn(), lay.nb);
+        Tape {
+            h: vec![0.0; rows * nn],
+            y: vec![0.0; rows * nn],
+            a: vec![0.0; rows * lay.modulated.len() * nb],
+            x: vec![0.0; rows * nb * lay.nin],
+            xt: vec![0.0; rows * nb * lay.nin],
+            lnum: vec![0.0; rows * nn],
+        }
+    }
+
+    /// The state of `b` as row `r`.
+    fn record(&mut self, engine: &Engine, lay: &Layout, b: &Batch, r: usize) {
+        let (nn, nb) = (lay.nn(), lay.nb);
+        let (h, y, a) = engine.views(b);
+        self.h[r * nn..(r + 1) * nn].copy_from_slice(h);
+        self.y[r * nn..(r + 1) * nn].copy_from_slice(y);
+        let nm = lay.modulated.len();
+        for (p, &i) in lay.modulated.iter().enumerate() {
+            self.a[(r * nm + p) * nb..][..nb].copy_from_slice(&a[i * nb..][..nb]);
+        }
+    }
+}
+
+/// Inputs of step `t` (1-based) for every lane, `x[k * nin + m]`; 0 past
+/// the end of a lane's sequence.
+fn fill_x(data: &Dataset, seqs: &[usize], nin: usize, t: usize, x: &mut [f64]) {
+    for (kb, &s) in seqs.iter().enumerate() {
+        let sq = &data.sequences[s];
+        let row = &mut x[kb * nin..(kb + 1) * nin];
+        if t <= sq.steps {
+            row.copy_from_slice(&sq.x[(t - 1) * nin..t * nin]);
+        } else {
+            row.fill(0.0);
+        }
+    }
+}
+
+/// What the backward pass needs of the forward pass.
+struct Forward {
+    /// Batch states at the start of each segment (checkpointed only).
+    checkpoints: Vec<Batch>,
+    /// Outputs of the presynaptic modulators, `ymod[(t * ns + slot) * nb + k]`.
+    ymod: Vec<f64>,
+    /// dL/dy of each target at each step, `dy[(t * nt + c) * nb + k]` (0
+    /// where not scored).
+    dy: Vec<f64>,
+}
+
+/// The forward pass: squared errors into `g`; with `backward`, the
+/// checkpoints (or the whole tape) and the modulators' outputs.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn forward(
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+    seqs: &[usize],
+    lay: &Layout,
+    tape: &mut Tape,
+    g: &mut Gradient,
+    backward: bool,
+) -> Forward {
+    let (nb, nin, ns, nt, steps) = (lay.nb, lay.nin, lay.ns, lay.nt, lay.steps);
     let mut b = engine.batch(nb);
-    let mut checkpoints = Vec::with_capacity(steps / seg + 1);
+    let mut checkpoints = Vec::with_capacity(steps / lay.seg + 1);
     let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
-    // dL/dy of each target at each step, [t][target][lane] (0 where unscored).
-    let mut dy_loss = vec![0.0; if backward { (steps + 1) * nt * nb } else { 0 }];
+    let mut dy = vec![0.0; if backward { (steps + 1) * nt * nb } else { 0 }];
     let mut x = vec![0.0; nb * nin];
-    if full {
-        engine.read(&b, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
+    if lay.full {
+        tape.record(engine, lay, &b, 0);
     }
     for t in 1..=steps {
-        if backward && !full && (t - 1) % seg == 0 {
+        if backward && !lay.full && (t - 1) % lay.seg == 0 {
             checkpoints.push(b.clone());
         }
-        fill_x(t, &mut x);
-        engine.step(&mut b, &x);
-        if full {
-            let r = t * nn..(t + 1) * nn;
-            engine.read(
-                &b,
-                &mut tape_h[r.clone()],
-                &mut tape_y[r.clone()],
-                &mut tape_a[r],
-            );
-            tape_x[t * nb * nin..(t + 1) * nb * nin].copy_from_slice(&x);
+        if lay.full {
+            let xr = &mut tape.x[t * nb * nin..(t + 1) * nb * nin];
+            fill_x(data, seqs, nin, t, xr);
+            engine.step(&mut b, xr);
+            tape.record(engine, lay, &b, t);
+        } else {
+            fill_x(data, seqs, nin, t, &mut x);
+            engine.step(&mut b, &x);
         }
         let y = engine.y(&b);
         for (kb, &s) in seqs.iter().enumerate() {
-            if t <= lens[kb] {
+            if t <= lay.lens[kb] {
                 let tg = &data.sequences[s].y[(t - 1) * nt..t * nt];
                 for (c, &i) in data.targets.iter().enumerate() {
                     if !tg[c].is_nan() {
@@ -290,7 +570,7 @@ pub fn accumulate_tape(
                         g.sse += e * e;
                         g.cells += 1;
                         if backward {
-                            dy_loss[(t * nt + c) * nb + kb] = 2.0 * e;
+                            dy[(t * nt + c) * nb + kb] = 2.0 * e;
                         }
                     }
                 }
@@ -302,240 +582,599 @@ pub fn accumulate_tape(
             }
         }
     }
-    if !backward {
-        return;
+    if backward {
+        for (slot, &j) in model.slots.iter().enumerate() {
+            ymod[slot * nb..][..nb].fill(model.y0[j]);
+        }
     }
-    for (slot, &j) in model.slots.iter().enumerate() {
-        ymod[slot * nb..][..nb].fill(model.y0[j]);
+    Forward {
+        checkpoints,
+        ymod,
+        dy,
+    }
+}
+
+/// Adjoint state of one step: lambda of h, y and a of every neuron and lane.
+struct Adjoint {
+    h: Vec<f64>,
+    y: Vec<f64>,
+    a: Vec<f64>,
+}
+
+impl Adjoint {
+    fn zeros(nn: usize) -> Self {
+        Adjoint {
+            h: vec![0.0; nn],
+            y: vec![0.0; nn],
+            a: vec![0.0; nn],
+        }
+    }
+}
+
+/// What the backward pass reads.
+struct BackArgs<'a> {
+    engine: &'a Engine,
+    model: &'a Model,
+    data: &'a Dataset,
+    seqs: &'a [usize],
+    lay: &'a Layout,
+}
+
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{BackArgs, Forward, Gradient, Need, Tape};
+
+    /// [`super::backward`] compiled with AVX-512F.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn backward512(
+        a: &BackArgs,
+        tape: &mut Tape,
+        fwd: Forward,
+        g: &mut Gradient,
+        need: Need,
+    ) {
+        super::backward::<32>(a, tape, fwd, g, need)
     }
 
-    // Backward, one recomputed segment at a time.
-    let target_col: Vec<Option<usize>> = {
-        let mut v = vec![None; n];
-        for (c, &i) in data.targets.iter().enumerate() {
-            v[i] = Some(c);
-        }
-        v
-    };
+    /// [`super::backward`] compiled with AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn backward2(
+        a: &BackArgs,
+        tape: &mut Tape,
+        fwd: Forward,
+        g: &mut Gradient,
+        need: Need,
+    ) {
+        super::backward::<16>(a, tape, fwd, g, need)
+    }
+}
+
+/// The backward pass, one recomputed segment at a time, latest first.
+#[inline(always)]
+fn backward<const W: usize>(
+    a: &BackArgs,
+    tape: &mut Tape,
+    fwd: Forward,
+    g: &mut Gradient,
+    need: Need,
+) {
+    let BackArgs {
+        engine,
+        model,
+        data,
+        seqs,
+        lay,
+    } = *a;
+    let (nb, nin, ns, steps) = (lay.nb, lay.nin, lay.ns, lay.steps);
+    let Forward {
+        mut checkpoints,
+        ymod,
+        dy,
+    } = fwd;
     let mut lam_ymod = vec![0.0; (steps + 1) * ns * nb];
-    let (mut lh_next, mut ly_next, mut la_next) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
-    let (mut lh_prev, mut ly_prev, mut la_prev) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
-    let mut s = Scratch::new(nb);
-    let dt = model.dt;
-    let modulated: Vec<usize> = (0..n).filter(|&i| model.has_mod(i)).collect();
-    let segments = if full { 1 } else { checkpoints.len() };
+    let (mut next, mut prev) = (Adjoint::zeros(lay.nn()), Adjoint::zeros(lay.nn()));
+    let mut s = Scratch::new(lay);
+    let segments = if lay.full { 1 } else { checkpoints.len() };
     for c in (0..segments).rev() {
-        let t0 = c * seg;
-        let t1 = (t0 + seg).min(steps);
-        if !full {
+        let t0 = c * lay.seg;
+        let t1 = (t0 + lay.seg).min(steps);
+        if !lay.full {
             // Recompute the segment from its checkpoint.
-            let mut bb = checkpoints[c].clone();
-            engine.read(&bb, &mut tape_h[..nn], &mut tape_y[..nn], &mut tape_a[..nn]);
+            let mut bb = checkpoints.pop().expect("one checkpoint per segment");
+            tape.record(engine, lay, &bb, 0);
             for t in t0 + 1..=t1 {
                 let r = t - t0;
-                fill_x(t, &mut tape_x[r * nb * nin..(r + 1) * nb * nin]);
-                engine.step(&mut bb, &tape_x[r * nb * nin..(r + 1) * nb * nin]);
-                // `a` moves only in neurons with a modulatory row.
-                let (h, y, a) = engine.views(&bb);
-                tape_h[r * nn..(r + 1) * nn].copy_from_slice(h);
-                tape_y[r * nn..(r + 1) * nn].copy_from_slice(y);
-                for &i in &modulated {
-                    let k = i * nb..(i + 1) * nb;
-                    tape_a[r * nn + k.start..r * nn + k.end].copy_from_slice(&a[k]);
+                let xr = &mut tape.x[r * nb * nin..(r + 1) * nb * nin];
+                fill_x(data, seqs, nin, t, xr);
+                engine.step(&mut bb, xr);
+                tape.record(engine, lay, &bb, r);
+            }
+        }
+        if need.gain {
+            for r in 1..=t1 - t0 {
+                for k in 0..nb {
+                    for m in 0..nin {
+                        tape.xt[(r * nin + m) * nb + k] = tape.x[(r * nb + k) * nin + m];
+                    }
                 }
             }
         }
+        let ctx = StepCtx {
+            model,
+            lay,
+            targets_of: &data.targets,
+            ymod: &ymod,
+            dy: &dy,
+        };
         for t in (t0 + 1..=t1).rev() {
-            let r = t - t0;
-            let (hc, ac) = (&tape_h[r * nn..(r + 1) * nn], &tape_a[r * nn..(r + 1) * nn]);
-            let (hp, yp, ap) = (
-                &tape_h[(r - 1) * nn..r * nn],
-                &tape_y[(r - 1) * nn..r * nn],
-                &tape_a[(r - 1) * nn..r * nn],
+            back_step::<W>(
+                &ctx,
+                tape,
+                t,
+                t0,
+                &mut lam_ymod,
+                &mut next,
+                &mut prev,
+                &mut s,
             );
-            let xt = &tape_x[r * nb * nin..(r + 1) * nb * nin];
-            ly_prev.fill(0.0);
-            for i in 0..n {
-                let idx = i * nb;
-                // dL/dy_t: from step t+1's synapses, later modulation, the loss.
-                s.ly.copy_from_slice(&ly_next[idx..idx + nb]);
-                if let Some(slot) = model.slot_of[i] {
-                    let l = &lam_ymod[(t * ns + slot) * nb..][..nb];
-                    for kb in 0..nb {
-                        s.ly[kb] += l[kb];
-                    }
-                }
-                if let Some(col) = target_col[i] {
-                    let d = &dy_loss[(t * nt + col) * nb..][..nb];
-                    for (l, &d) in s.ly.iter_mut().zip(d) {
-                        *l += d;
-                    }
-                }
-                // Eqs 1, 6: y = f(a) clip(h).
-                if model.has_mod(i) {
-                    for kb in 0..nb {
-                        let hv = hc[idx + kb];
-                        s.lh[kb] = lh_next[idx + kb];
-                        s.m[kb] = if hv > 0.0 && hv < 1.0 { 1.0 } else { 0.0 };
-                        s.clip[kb] = hv.clamp(0.0, 1.0);
-                    }
-                    let (kk, divide) = (model.k[i], model.alpha[i] < 0.0);
-                    let (tau_m, beta) = (model.tau_m[i], model.beta[i]);
-                    let d = model.delay[i];
-                    let (mut dk, mut dtm, mut dbeta) = (0.0, 0.0, 0.0);
-                    for kb in 0..nb {
-                        let av = ac[idx + kb];
-                        let base = 1.0 + kk * av;
-                        // f = base^alpha and df/dbase.
-                        let (f, df) = if divide {
-                            (1.0 / base, -1.0 / (base * base))
-                        } else {
-                            (base, 1.0)
-                        };
-                        let ly = s.ly[kb];
-                        s.lh[kb] += ly * f * s.m[kb];
-                        let mut la = la_next[idx + kb] + ly * s.clip[kb] * df * kk;
-                        dk += ly * s.clip[kb] * df * av;
-                        // Eq 11 with u = Wm y_{t-d} (y_s = y_0 for s <= 0).
-                        let mut u = 0.0;
-                        for e in model.mod_ptr[i]..model.mod_ptr[i + 1] {
-                            let j = model.mod_from[e];
-                            let yd = if t > d {
-                                let slot = model.slot_of[j].expect("a modulator has a slot");
-                                ymod[((t - d) * ns + slot) * nb + kb]
-                            } else {
-                                model.y0[j]
-                            };
-                            u += model.mod_w[e] * yd;
-                        }
-                        let cc = beta + (1.0 - beta) * u;
-                        if cc == 0.0 {
-                            la_prev[idx + kb] = la; // a holds
-                            continue;
-                        }
-                        let big_e = tau_m + dt * cc;
-                        let lu = la * dt * (1.0 - (1.0 - beta) * av) / big_e;
-                        dtm += la * (ap[idx + kb] - av) / big_e;
-                        dbeta -= la * av * dt * (1.0 - u) / big_e;
-                        la = la * tau_m / big_e;
-                        la_prev[idx + kb] = la;
-                        if t > d {
-                            for e in model.mod_ptr[i]..model.mod_ptr[i + 1] {
-                                let slot = model.slot_of[model.mod_from[e]].expect("slot");
-                                lam_ymod[((t - d) * ns + slot) * nb + kb] += model.mod_w[e] * lu;
-                            }
-                        }
-                    }
-                    g.k[i] += dk;
-                    g.tau_m[i] += dtm;
-                    g.beta[i] += dbeta;
-                } else {
-                    let (hci, lhn) = (&hc[idx..idx + nb], &lh_next[idx..idx + nb]);
-                    for kb in 0..nb {
-                        let hv = hci[kb];
-                        let pass = if hv > 0.0 && hv < 1.0 { s.ly[kb] } else { 0.0 };
-                        s.lh[kb] = lhn[kb] + pass;
-                    }
-                }
-                // Eqs 2-5: h_t = (tau h_{t-1} + dt num) / (tau + dt g).
-                let (start, end) = (model.syn_ptr[i], model.syn_ptr[i + 1]);
-                let tau = model.tau[i];
-                if model.syn_v[start..end].iter().any(|&v| v != 0.0) {
-                    s.g.fill(1.0);
-                    for e in start..end {
-                        let v = model.syn_v[e];
-                        if v != 0.0 {
-                            let yj = &yp[model.syn_from[e] * nb..][..nb];
-                            for (g, &y) in s.g.iter_mut().zip(yj) {
-                                *g += v * y;
-                            }
-                        }
-                    }
-                    for (inv, &g) in s.inv.iter_mut().zip(&s.g) {
-                        *inv = 1.0 / (tau + dt * g);
-                    }
-                } else {
-                    s.inv.fill(1.0 / (tau + dt));
-                }
-                // lh / (tau + dt g), then the adjoints of num, g and h_{t-1}.
-                let hci = &hc[idx..idx + nb];
-                for kb in 0..nb {
-                    let lh = s.lh[kb] * s.inv[kb];
-                    s.lh[kb] = lh;
-                    s.lnum[kb] = lh * dt;
-                    s.lg[kb] = -lh * dt * hci[kb];
-                }
-                for (p, &lh) in lh_prev[idx..idx + nb].iter_mut().zip(&s.lh) {
-                    *p = lh * tau;
-                }
-                if need.tau {
-                    let hpi = &hp[idx..idx + nb];
-                    for ((m, &a), &b) in s.m.iter_mut().zip(hpi).zip(hci) {
-                        *m = a - b;
-                    }
-                    g.tau[i] += dot(&s.lh, &s.m);
-                }
-                if need.bias {
-                    g.bias[i] += sum(&s.lnum);
-                }
-                for e in start..end {
-                    let j = model.syn_from[e];
-                    let (w, v) = (model.syn_w[e], model.syn_v[e]);
-                    let yj = &yp[j * nb..][..nb];
-                    if need.w {
-                        g.w[e] += dot(&s.lnum, yj);
-                    }
-                    if need.v {
-                        g.v[e] += dot(&s.lg, yj);
-                    }
-                    let lyj = &mut ly_prev[j * nb..][..nb];
-                    if v != 0.0 {
-                        for ((l, &a), &b) in lyj.iter_mut().zip(&s.lnum).zip(&s.lg) {
-                            *l += w * a + v * b;
-                        }
-                    } else {
-                        for (l, &a) in lyj.iter_mut().zip(&s.lnum) {
-                            *l += w * a;
-                        }
-                    }
-                }
-                if need.gain {
-                    for e in model.in_ptr[i]..model.in_ptr[i + 1] {
-                        let m = model.in_idx[e];
-                        let mut dg = 0.0;
-                        for kb in 0..nb {
-                            dg += s.lnum[kb] * xt[kb * nin + m];
-                        }
-                        g.gain[e] += dg;
-                    }
+            std::mem::swap(&mut next, &mut prev);
+        }
+        // The gradient sums of the segment's blocks, latest first.
+        let blocks = (t1 - t0).div_ceil(BLOCK);
+        for q in (0..blocks).rev() {
+            let ra = q * BLOCK + 1;
+            let rb = (ra + BLOCK - 1).min(t1 - t0);
+            block_sums(model, lay, tape, ra..rb + 1, need, &mut s, g);
+        }
+    }
+    // k, tau_m, beta: per lane over every step, then over the lanes.
+    for (p, &i) in lay.modulated.iter().enumerate() {
+        let l = p * nb..(p + 1) * nb;
+        g.k[i] += sum(&s.dk[l.clone()]);
+        g.tau_m[i] += sum(&s.dtm[l.clone()]);
+        g.beta[i] += sum(&s.dbeta[l]);
+    }
+}
+
+/// What every backward step reads besides the tape.
+struct StepCtx<'a> {
+    model: &'a Model,
+    lay: &'a Layout,
+    /// The target neurons, by column.
+    targets_of: &'a [usize],
+    ymod: &'a [f64],
+    dy: &'a [f64],
+}
+
+/// One step t (tape row t - t0) backwards: `prev` (the adjoint at t - 1)
+/// from `next` (at t), the modulators' adjoints into `lam_ymod`, the
+/// per-lane sums of k, tau_m and beta into `s`, and `lnum` of step t into
+/// the tape (the other sums are formed per block, [`block_sums`]). Like the
+/// engine's step: elementwise passes over every neuron and lane, then
+/// `lambda_y(t-1)` pulled column by column (each presynaptic neuron's
+/// outgoing synapses, in the order of their targets) in vector registers.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn back_step<const W: usize>(
+    ctx: &StepCtx,
+    tape: &mut Tape,
+    t: usize,
+    t0: usize,
+    lam_ymod: &mut [f64],
+    next: &mut Adjoint,
+    prev: &mut Adjoint,
+    s: &mut Scratch,
+) {
+    let (model, lay) = (ctx.model, ctx.lay);
+    let (nb, ns, nt, nn) = (lay.nb, lay.ns, lay.nt, lay.nn());
+    let dt = model.dt;
+    let r = t - t0;
+    // dL/dy_t: from step t+1's synapses (`next.y`, completed in place:
+    // `next` is not read after this step), later modulation, the loss.
+    for (slot, &j) in model.slots.iter().enumerate() {
+        let l = &lam_ymod[(t * ns + slot) * nb..][..nb];
+        for (y, &l) in next.y[j * nb..(j + 1) * nb].iter_mut().zip(l) {
+            *y += l;
+        }
+    }
+    for (c, &i) in ctx.targets_of.iter().enumerate() {
+        let d = &ctx.dy[(t * nt + c) * nb..][..nb];
+        for (y, &d) in next.y[i * nb..(i + 1) * nb].iter_mut().zip(d) {
+            *y += d;
+        }
+    }
+    // Eqs 1, 6 without modulation: y = clip(h).
+    let hc = &tape.h[r * nn..(r + 1) * nn];
+    for (((lh, &ln), &h), &ly) in s.lh.iter_mut().zip(&next.h).zip(hc).zip(&next.y) {
+        *lh = ln + if h > 0.0 && h < 1.0 { ly } else { 0.0 };
+    }
+    // Eqs 1, 6-11 for the modulated neurons (their rows of `lh` again).
+    for p in 0..lay.modulated.len() {
+        let mut k0 = 0;
+        while k0 + CHUNK <= nb {
+            mod_lanes::<CHUNK>(ctx, tape, t, t0, p, k0, lam_ymod, next, prev, s);
+            k0 += CHUNK;
+        }
+        while k0 < nb {
+            mod_lanes::<1>(ctx, tape, t, t0, p, k0, lam_ymod, next, prev, s);
+            k0 += 1;
+        }
+    }
+    // Eqs 2-5: h_t = (tau h_{t-1} + dt num) / (tau + dt g); lh / (tau +
+    // dt g), then the adjoints of num, g and h_{t-1}.
+    let yp = &tape.y[(r - 1) * nn..r * nn];
+    let lnum_t = &mut tape.lnum[r * nn..(r + 1) * nn];
+    for i in 0..lay.n {
+        let x = i * nb..(i + 1) * nb;
+        let tau = model.tau[i];
+        let (lh, h) = (&s.lh[x.clone()], &hc[x.clone()]);
+        let (lnum, lhp) = (&mut lnum_t[x.clone()], &mut prev.h[x.clone()]);
+        let (vs, ve) = (lay.vrow_ptr[i], lay.vrow_ptr[i + 1]);
+        if vs < ve {
+            s.g.fill(1.0);
+            for e in vs..ve {
+                let (v, yj) = (lay.vrow_v[e], &yp[lay.vrow_from[e] * nb..][..nb]);
+                for (g, &y) in s.g.iter_mut().zip(yj) {
+                    *g += v * y;
                 }
             }
-            std::mem::swap(&mut lh_next, &mut lh_prev);
-            std::mem::swap(&mut ly_next, &mut ly_prev);
-            std::mem::swap(&mut la_next, &mut la_prev);
+            let lg = &mut s.lg[x];
+            for k in 0..nb {
+                let l = lh[k] * (1.0 / (tau + dt * s.g[k]));
+                lnum[k] = l * dt;
+                lg[k] = -l * dt * h[k];
+                lhp[k] = l * tau;
+            }
+        } else {
+            let inv = 1.0 / (tau + dt);
+            for k in 0..nb {
+                let l = lh[k] * inv;
+                lnum[k] = l * dt;
+                lhp[k] = l * tau;
+            }
+        }
+    }
+    // lambda_y(t-1)_j = sum over synapses j -> i of w lnum_i + v lg_i.
+    let lnum_t = &tape.lnum[r * nn..(r + 1) * nn];
+    for j in 0..lay.n {
+        let out = &mut prev.y[j * nb..(j + 1) * nb];
+        let mut k0 = 0;
+        while k0 + W <= nb {
+            *lanes_mut::<W>(out, k0) = pull::<W>(lay, j, lnum_t, &s.lg, k0);
+            k0 += W;
+        }
+        while k0 + CHUNK <= nb {
+            *lanes_mut::<CHUNK>(out, k0) = pull::<CHUNK>(lay, j, lnum_t, &s.lg, k0);
+            k0 += CHUNK;
+        }
+        while k0 < nb {
+            out[k0] = pull::<1>(lay, j, lnum_t, &s.lg, k0)[0];
+            k0 += 1;
         }
     }
 }
 
-/// sum a_k b_k in four interleaved partial sums (lane k to sum k % 4,
+/// Lanes `k0..k0 + C` of `lambda_y(t-1)` of neuron j: the sum over its
+/// outgoing synapses (targets ascending) of `w lnum_i + v lg_i`, from 0.
+#[inline(always)]
+fn pull<const C: usize>(lay: &Layout, j: usize, lnum: &[f64], lg: &[f64], k0: usize) -> [f64; C] {
+    let nb = lay.nb;
+    let mut acc = [0.0; C];
+    for e in lay.col_ptr[j]..lay.col_ptr[j + 1] {
+        let (at, w, v) = (lay.col_row[e] * nb + k0, lay.col_w[e], lay.col_v[e]);
+        let a = lanes::<C>(lnum, at);
+        if v != 0.0 {
+            let b = lanes::<C>(lg, at);
+            for c in 0..C {
+                acc[c] += w * a[c] + v * b[c];
+            }
+        } else {
+            for c in 0..C {
+                acc[c] += w * a[c];
+            }
+        }
+    }
+    acc
+}
+
+/// Lanes `k0..k0 + C` of modulated neuron `modulated[p]` in [`back_step`]:
+/// its `lh` (Eqs 1, 6), `lambda_a(t-1)` (Eq 11), the adjoints of its
+/// modulators' delayed outputs (Eq 7) and its k, tau_m, beta terms.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mod_lanes<const C: usize>(
+    ctx: &StepCtx,
+    tape: &Tape,
+    t: usize,
+    t0: usize,
+    p: usize,
+    k0: usize,
+    lam_ymod: &mut [f64],
+    next: &Adjoint,
+    prev: &mut Adjoint,
+    s: &mut Scratch,
+) {
+    let (model, lay) = (ctx.model, ctx.lay);
+    let (nb, ns, nm, nn) = (lay.nb, lay.ns, lay.modulated.len(), lay.nn());
+    let dt = model.dt;
+    let (r, i) = (t - t0, lay.modulated[p]);
+    let at = i * nb + k0;
+    let ly = *lanes::<C>(&next.y, at);
+    let hv = *lanes::<C>(&tape.h, r * nn + at);
+    let ac = *lanes::<C>(&tape.a, (r * nm + p) * nb + k0);
+    let ap = *lanes::<C>(&tape.a, ((r - 1) * nm + p) * nb + k0);
+    let (kk, divide) = (model.k[i], model.alpha[i] < 0.0);
+    let (tau_m, beta) = (model.tau_m[i], model.beta[i]);
+    let d = model.delay[i];
+    let (ms, me) = (model.mod_ptr[i], model.mod_ptr[i + 1]);
+    // Eq 7: u = Wm y_{t-d} (y_s = y_0 for s <= 0).
+    let mut u = [0.0; C];
+    for e in ms..me {
+        let (j, w) = (model.mod_from[e], model.mod_w[e]);
+        if t > d {
+            let slot = model.slot_of[j].expect("a modulator has a slot");
+            let yd = lanes::<C>(ctx.ymod, ((t - d) * ns + slot) * nb + k0);
+            for c in 0..C {
+                u[c] += w * yd[c];
+            }
+        } else {
+            for c in 0..C {
+                u[c] += w * model.y0[j];
+            }
+        }
+    }
+    let la_next = *lanes::<C>(&next.a, at);
+    let mut lh = *lanes::<C>(&next.h, at);
+    let (mut la_prev, mut lu) = ([0.0; C], [0.0; C]);
+    let (mut dk, mut dtm, mut dbeta) = ([0.0; C], [0.0; C], [0.0; C]);
+    for c in 0..C {
+        let av = ac[c];
+        let base = 1.0 + kk * av;
+        // f = base^alpha and df/dbase (-1/base^2 = -f^2 for alpha = -1).
+        let (f, df) = if divide {
+            let f = 1.0 / base;
+            (f, -(f * f))
+        } else {
+            (base, 1.0)
+        };
+        let m = if hv[c] > 0.0 && hv[c] < 1.0 { 1.0 } else { 0.0 };
+        let clip = hv[c].clamp(0.0, 1.0);
+        lh[c] += ly[c] * f * m;
+        let la = la_next[c] + ly[c] * clip * df * kk;
+        dk[c] = ly[c] * clip * df * av;
+        // Eq 11; with c = 0 (beta = 0, u = 0) `a` holds.
+        let cc = beta + (1.0 - beta) * u[c];
+        let hold = cc == 0.0;
+        let le = la / (tau_m + dt * cc);
+        lu[c] = if hold {
+            0.0
+        } else {
+            le * dt * (1.0 - (1.0 - beta) * av)
+        };
+        dtm[c] = if hold { 0.0 } else { le * (ap[c] - av) };
+        dbeta[c] = if hold {
+            0.0
+        } else {
+            le * av * dt * (1.0 - u[c])
+        };
+        la_prev[c] = if hold { la } else { le * tau_m };
+    }
+    *lanes_mut::<C>(&mut s.lh, at) = lh;
+    *lanes_mut::<C>(&mut prev.a, at) = la_prev;
+    let q = p * nb + k0;
+    let (sk, stm, sbeta) = (
+        lanes_mut::<C>(&mut s.dk, q),
+        lanes_mut::<C>(&mut s.dtm, q),
+        lanes_mut::<C>(&mut s.dbeta, q),
+    );
+    for c in 0..C {
+        sk[c] += dk[c];
+        stm[c] += dtm[c];
+        sbeta[c] -= dbeta[c];
+    }
+    if t > d {
+        for e in ms..me {
+            let slot = model.slot_of[model.mod_from[e]].expect("slot");
+            let w = model.mod_w[e];
+            let l = lanes_mut::<C>(lam_ymod, ((t - d) * ns + slot) * nb + k0);
+            for c in 0..C {
+                l[c] += w * lu[c];
+            }
+        }
+    }
+}
+
+/// Lanes `at..at + C` of `v`.
+#[inline(always)]
+fn lanes<const C: usize>(v: &[f64], at: usize) -> &[f64; C] {
+    v[at..at + C].try_into().expect("C lanes")
+}
+
+/// Lanes `at..at + C` of `v`, mutable.
+#[inline(always)]
+fn lanes_mut<const C: usize>(v: &mut [f64], at: usize) -> &mut [f64; C] {
+    (&mut v[at..at + C]).try_into().expect("C lanes")
+}
+
+/// The gradient sums of the block of tape rows `rows` (one block of
+/// [`BLOCK`] steps): bias, tau, w, v and gain of every neuron's row.
+#[inline(always)]
+fn block_sums(
+    model: &Model,
+    lay: &Layout,
+    tape: &Tape,
+    rows: Range<usize>,
+    need: Need,
+    s: &mut Scratch,
+    g: &mut Gradient,
+) {
+    let (nb, nin, nn) = (lay.nb, lay.nin, lay.nn());
+    let len = rows.len();
+    let ra = rows.start;
+    let dt = model.dt;
+    // w: per presynaptic neuron j and chunk of lanes, the block's rows of
+    // y_j in registers, then every synapse j -> i: per-lane block sums
+    // into `wsum`, then over the lanes.
+    if need.w {
+        let mut k0 = 0;
+        while k0 + SUM_CHUNK <= nb {
+            w_lanes::<SUM_CHUNK>(lay, tape, rows.clone(), &mut s.wsum, k0);
+            k0 += SUM_CHUNK;
+        }
+        while k0 < nb {
+            w_lanes::<1>(lay, tape, rows.clone(), &mut s.wsum, k0);
+            k0 += 1;
+        }
+        for (e, &c) in lay.col_of.iter().enumerate() {
+            g.w[e] += sum(&s.wsum[c * nb..(c + 1) * nb]);
+        }
+    }
+    for i in 0..lay.n {
+        let idx = i * nb;
+        let l = Rows::new(&tape.lnum, ra * nn + idx, nn);
+        if need.bias {
+            g.bias[i] += block_dot(l, None, len, &mut s.lane_sums);
+        }
+        // dL/dtau = sum lambda_h (h_{t-1} - h_t) / (tau + dt g) = sum lnum (h_{t-1} - h_t) / dt.
+        if need.tau {
+            for q in 0..len {
+                let at = (ra + q) * nn + idx;
+                for k in 0..nb {
+                    let (hc, hp) = (tape.h[at + k], tape.h[at - nn + k]);
+                    s.blk[q * nb + k] = tape.lnum[at + k] * (hp - hc);
+                }
+            }
+            g.tau[i] += block_dot(Rows::new(&s.blk, 0, nb), None, len, &mut s.lane_sums) / dt;
+        }
+        // lambda_g = -lnum h_t, kept as lnum h_t (the sums' signs flipped).
+        if need.v {
+            for q in 0..len {
+                let at = (ra + q) * nn + idx;
+                for k in 0..nb {
+                    s.blk[q * nb + k] = tape.lnum[at + k] * tape.h[at + k];
+                }
+            }
+        }
+        let (start, end) = (model.syn_ptr[i], model.syn_ptr[i + 1]);
+        for e in start..end {
+            let yj = Rows::new(&tape.y, (ra - 1) * nn + model.syn_from[e] * nb, nn);
+            if need.v {
+                g.v[e] -= block_dot(Rows::new(&s.blk, 0, nb), Some(yj), len, &mut s.lane_sums);
+            }
+        }
+        if need.gain {
+            for e in model.in_ptr[i]..model.in_ptr[i + 1] {
+                let xm = Rows::new(&tape.xt, (ra * nin + model.in_idx[e]) * nb, nin * nb);
+                g.gain[e] += block_dot(l, Some(xm), len, &mut s.lane_sums);
+            }
+        }
+    }
+}
+
+/// Lanes `k0..k0 + C` of the per-lane block sums of w over rows `rows`,
+/// `wsum[c * nb + k]` for column entry c (see [`Layout`]).
+#[inline(always)]
+fn w_lanes<const C: usize>(
+    lay: &Layout,
+    tape: &Tape,
+    rows: Range<usize>,
+    wsum: &mut [f64],
+    k0: usize,
+) {
+    let (nb, nn) = (lay.nb, lay.nn());
+    let (len, ra) = (rows.len(), rows.start);
+    let mut yb = [[0.0; C]; BLOCK];
+    for j in 0..lay.n {
+        for (q, y) in yb.iter_mut().enumerate().take(len) {
+            *y = *lanes::<C>(&tape.y, (ra - 1 + q) * nn + j * nb + k0);
+        }
+        for c in lay.col_ptr[j]..lay.col_ptr[j + 1] {
+            let at = ra * nn + lay.col_row[c] * nb + k0;
+            let mut acc = [0.0; C];
+            for (q, y) in yb.iter().enumerate().take(len) {
+                let l = lanes::<C>(&tape.lnum, at + q * nn);
+                for k in 0..C {
+                    acc[k] += l[k] * y[k];
+                }
+            }
+            *lanes_mut::<C>(wsum, c * nb + k0) = acc;
+        }
+    }
+}
+
+/// Rows of `nb` lanes in a tape: row q starts at `at + q * stride`.
+#[derive(Clone, Copy)]
+struct Rows<'a> {
+    v: &'a [f64],
+    at: usize,
+    stride: usize,
+}
+
+impl<'a> Rows<'a> {
+    fn new(v: &'a [f64], at: usize, stride: usize) -> Self {
+        Rows { v, at, stride }
+    }
+
+    /// Lanes `k0..k0 + C` of row `q`.
+    #[inline(always)]
+    fn chunk<const C: usize>(&self, q: usize, k0: usize) -> &'a [f64; C] {
+        self.v[self.at + q * self.stride + k0..][..C]
+            .try_into()
+            .expect("C lanes")
+    }
+}
+
+/// The sum over rows q < len and lanes k of `a[q][k] * b[q][k]` (b = 1
+/// when None): per lane over the rows ([`lane_block`]), then over the
+/// lanes (`lanes.len()` of them) with [`sum`].
+#[inline(always)]
+fn block_dot(a: Rows, b: Option<Rows>, len: usize, lanes: &mut [f64]) -> f64 {
+    let nb = lanes.len();
+    let mut k0 = 0;
+    while k0 + SUM_CHUNK <= nb {
+        *lanes_mut::<SUM_CHUNK>(lanes, k0) = lane_block::<SUM_CHUNK>(a, b, len, k0);
+        k0 += SUM_CHUNK;
+    }
+    while k0 < nb {
+        lanes[k0] = lane_block::<1>(a, b, len, k0)[0];
+        k0 += 1;
+    }
+    sum(lanes)
+}
+
+/// Lanes `k0..k0 + C` of the sum over rows q < len of `a[q] * b[q]`, in
+/// row order.
+#[inline(always)]
+fn lane_block<const C: usize>(a: Rows, b: Option<Rows>, len: usize, k0: usize) -> [f64; C] {
+    let mut acc = [0.0; C];
+    for q in 0..len {
+        let x = a.chunk::<C>(q, k0);
+        match b {
+            Some(b) => {
+                let y = b.chunk::<C>(q, k0);
+                for c in 0..C {
+                    acc[c] += x[c] * y[c];
+                }
+            }
+            None => {
+                for c in 0..C {
+                    acc[c] += x[c];
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// sum a_k in four interleaved partial sums (lane k to sum k % 4,
 /// combined as `(s0 + s1) + (s2 + s3)`, then the tail in order).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    let mut acc = [0.0; 4];
-    for (x, y) in ca.zip(cb) {
-        for ((s, &p), &q) in acc.iter_mut().zip(x).zip(y) {
-            *s += p * q;
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
-    }
-    s
-}
-
-/// sum a_k in four interleaved partial sums, as [`dot`].
+#[inline(always)]
 fn sum(a: &[f64]) -> f64 {
     let ca = a.chunks_exact(4);
     let ra = ca.remainder();
@@ -554,28 +1193,40 @@ fn sum(a: &[f64]) -> f64 {
 
 /// Per-neuron work vectors over the batch.
 struct Scratch {
-    ly: Vec<f64>,
+    /// lambda_h (before the division) and lambda_g of every neuron and
+    /// lane at one step.
     lh: Vec<f64>,
-    m: Vec<f64>,
-    clip: Vec<f64>,
-    g: Vec<f64>,
-    inv: Vec<f64>,
-    lnum: Vec<f64>,
     lg: Vec<f64>,
+    /// g = 1 + V y of one neuron, per lane.
+    g: Vec<f64>,
+    /// Per modulated neuron and lane, the sums of k, tau_m and beta.
+    dk: Vec<f64>,
+    dtm: Vec<f64>,
+    dbeta: Vec<f64>,
+    /// One lane sum each ([`block_dot`]).
+    lane_sums: Vec<f64>,
+    /// Per-lane block sums of w, `wsum[c * nb + k]` for column entry c.
+    wsum: Vec<f64>,
+
+    /// A block of per-step terms, `blk[q * nb + k]`.
+    blk: Vec<f64>,
 }
 
 impl Scratch {
-    fn new(nb: usize) -> Self {
-        let z = || vec![0.0; nb];
+    fn new(lay: &Layout) -> Self {
+        let nb = lay.nb;
+        let nm = lay.modulated.len() * nb;
         Scratch {
-            ly: z(),
-            lh: z(),
-            m: z(),
-            clip: z(),
-            g: z(),
-            inv: z(),
-            lnum: z(),
-            lg: z(),
+            lh: vec![0.0; lay.nn()],
+            lg: vec![0.0; lay.nn()],
+            g: vec![0.0; nb],
+            dk: vec![0.0; nm],
+            dtm: vec![0.0; nm],
+            dbeta: vec![0.0; nm],
+            lane_sums: vec![0.0; nb],
+            wsum: vec![0.0; lay.ne * nb],
+
+            blk: vec![0.0; BLOCK * nb],
         }
     }
 }

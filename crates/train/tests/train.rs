@@ -6,7 +6,7 @@ use std::path::Path;
 
 use sns::{NetworkSpec, NeuronSpec};
 use train::engine::Engine;
-use train::grad::{accumulate_tape, gradient, loss, Gradient, Need};
+use train::grad::{accumulate_tape, accumulate_with, gradient, loss, Gradient, Kernel, Need};
 use train::params::{all_params, glob_match, project, set, ParamKind};
 use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, Sequence, TrainError};
 
@@ -127,13 +127,14 @@ fn every_gradient_matches_central_finite_differences() {
         let spec = random_net(seed, 6);
         let model = Model::new(&spec, DT).unwrap();
         let engine = Engine::build(&spec, DT).unwrap();
-        // Lengths 30 > 5 steps of delay, unequal (padding), 30 = 6 segments of 6.
+        // Lengths 30 > 5 steps of delay, unequal (padding), 30 = 4 segments
+        // of 8 checkpointed (the last of 6).
         let data = random_data(100 + seed, &spec, &[1, 2, 3, 5], &[30, 23, 11]);
         let all = all_params(&model);
         let ids: Vec<_> = all.iter().map(|p| p.0).collect();
         let (l0, grad) = gradient(&engine, &model, &data, &ids);
         assert!((l0 - loss_at(&spec, &data)).abs() <= 1e-15 * l0.max(1.0));
-        // Checkpointed (6 recomputed segments) and whole-tape backward
+        // Checkpointed (4 recomputed segments) and whole-tape backward
         // passes give the same bits.
         let seqs: Vec<usize> = (0..data.sequences.len()).collect();
         let (mut whole, mut ckpt) = (Gradient::zeros(&model), Gradient::zeros(&model));
@@ -188,6 +189,44 @@ fn every_gradient_matches_central_finite_differences() {
         checked > 200 && skipped * 20 < checked,
         "checked {checked}, skipped {skipped}"
     );
+}
+
+#[test]
+fn every_kernel_and_tape_gives_the_same_bits() {
+    // 37 sequences: the lanes run in chunks of 32, 16 and one at a time;
+    // unequal lengths (padding), 5-step delays across segments of 8.
+    let spec = random_net(3, 10);
+    let model = Model::new(&spec, DT).unwrap();
+    let engine = Engine::build(&spec, DT).unwrap();
+    let lens: Vec<usize> = (0..37).map(|s| 20 + (s * 7) % 23).collect();
+    let data = random_data(41, &spec, &[0, 2, 3, 7], &lens);
+    let seqs: Vec<usize> = (0..lens.len()).collect();
+    let need = Some(Need::ALL);
+    let mut whole = Gradient::zeros(&model);
+    accumulate_with(
+        Kernel::Portable,
+        &engine,
+        &model,
+        &data,
+        &seqs,
+        &mut whole,
+        need,
+        usize::MAX,
+    );
+    assert!(whole.w.iter().chain(&whole.v).any(|&g| g != 0.0));
+    let mut ran = 0;
+    for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+        if !k.is_supported() {
+            continue;
+        }
+        for tape in [0, usize::MAX] {
+            let mut g = Gradient::zeros(&model);
+            accumulate_with(k, &engine, &model, &data, &seqs, &mut g, need, tape);
+            assert_eq!(g, whole, "{k:?}, tape {tape}");
+            ran += 1;
+        }
+    }
+    eprintln!("{ran} kernel and tape combinations agree");
 }
 
 #[test]
