@@ -317,7 +317,6 @@ pub fn accumulate_with(
             engine,
             model,
             data,
-            seqs,
             lay: &lay,
         };
         match kernel.or_portable() {
@@ -415,8 +414,8 @@ impl Layout {
             vrow_ptr.push(vrow_from.len());
         }
         // Tape bytes per step: h, y, lnum; a of the modulated neurons; x
-        // as the engine reads it and transposed.
-        let step_bytes = (3 * n * nb + modulated.len() * nb + 2 * nb * nin) * 8;
+        // transposed.
+        let step_bytes = (3 * n * nb + modulated.len() * nb + nb * nin) * 8;
         // One segment when the whole tape fits in `tape_bytes`; else
         // segments of ~sqrt(T) steps, shorter when that keeps a segment's
         // tape in cache (SEGMENT_BYTES), with at most ~sqrt(T) + 1000
@@ -464,8 +463,6 @@ struct Tape {
     y: Vec<f64>,
     /// `a` of the modulated neurons only (`a` of the others stays 0).
     a: Vec<f64>,
-    /// Inputs as the engine reads them, `x[r * nb * nin + k * nin + m]`.
-    x: Vec<f64>,
     /// Inputs transposed, `xt[(r * nin + m) * nb + k]`.
     xt: Vec<f64>,
     /// dL/d(numerator) of each neuron, `lnum = lambda_h dt / (tau + dt g)`.
@@ -480,7 +477,6 @@ impl Tape {
             h: vec![0.0; rows * nn],
             y: vec![0.0; rows * nn],
             a: vec![0.0; rows * lay.modulated.len() * nb],
-            x: vec![0.0; rows * nb * lay.nin],
             xt: vec![0.0; rows * nb * lay.nin],
             lnum: vec![0.0; rows * nn],
         }
@@ -499,17 +495,33 @@ impl Tape {
     }
 }
 
-/// Inputs of step `t` (1-based) for every lane, `x[k * nin + m]`; 0 past
-/// the end of a lane's sequence.
-fn fill_x(data: &Dataset, seqs: &[usize], nin: usize, t: usize, x: &mut [f64]) {
-    for (kb, &s) in seqs.iter().enumerate() {
+/// Inputs of every step (1-based t) and lane as the engine reads them,
+/// `xs[((t - 1) * nb + k) * nin + m]`; 0 past the end of a lane's sequence.
+/// Gathered once per batch, sequence by sequence.
+fn batch_inputs(data: &Dataset, seqs: &[usize], nin: usize, steps: usize) -> Vec<f64> {
+    let nb = seqs.len();
+    let mut xs = vec![0.0; steps * nb * nin];
+    for (k, &s) in seqs.iter().enumerate() {
         let sq = &data.sequences[s];
-        let row = &mut x[kb * nin..(kb + 1) * nin];
-        if t <= sq.steps {
-            row.copy_from_slice(&sq.x[(t - 1) * nin..t * nin]);
-        } else {
-            row.fill(0.0);
+        for (t, x) in sq.x.chunks_exact(nin.max(1)).take(sq.steps).enumerate() {
+            copy_small(&mut xs[(t * nb + k) * nin..][..nin], x);
         }
+    }
+    xs
+}
+
+/// `dst.copy_from_slice(src)` for a few values (a lane's inputs), in
+/// blocks of four: no call to `memcpy` per lane.
+#[inline(always)]
+fn copy_small(dst: &mut [f64], src: &[f64]) {
+    let (mut d, mut s) = (dst.chunks_exact_mut(4), src.chunks_exact(4));
+    for (d, s) in (&mut d).zip(&mut s) {
+        let s: &[f64; 4] = s.try_into().expect("four values");
+        let d: &mut [f64; 4] = d.try_into().expect("four values");
+        *d = *s;
+    }
+    for (d, &s) in d.into_remainder().iter_mut().zip(s.remainder()) {
+        *d = s;
     }
 }
 
@@ -522,12 +534,13 @@ struct Forward {
     /// dL/dy of each target at each step, `dy[(t * nt + c) * nb + k]` (0
     /// where not scored).
     dy: Vec<f64>,
+    /// The batch's inputs ([`batch_inputs`]).
+    xs: Vec<f64>,
 }
 
 /// The forward pass: squared errors into `g`; with `backward`, the
 /// checkpoints (or the whole tape) and the modulators' outputs.
 #[allow(clippy::too_many_arguments)]
-#[inline(never)]
 fn forward(
     engine: &Engine,
     model: &Model,
@@ -543,7 +556,7 @@ fn forward(
     let mut checkpoints = Vec::with_capacity(steps / lay.seg + 1);
     let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
     let mut dy = vec![0.0; if backward { (steps + 1) * nt * nb } else { 0 }];
-    let mut x = vec![0.0; nb * nin];
+    let xs = batch_inputs(data, seqs, nin, steps);
     if lay.full {
         tape.record(engine, lay, &b, 0);
     }
@@ -551,14 +564,9 @@ fn forward(
         if backward && !lay.full && (t - 1) % lay.seg == 0 {
             checkpoints.push(b.clone());
         }
+        engine.step(&mut b, &xs[(t - 1) * nb * nin..t * nb * nin]);
         if lay.full {
-            let xr = &mut tape.x[t * nb * nin..(t + 1) * nb * nin];
-            fill_x(data, seqs, nin, t, xr);
-            engine.step(&mut b, xr);
             tape.record(engine, lay, &b, t);
-        } else {
-            fill_x(data, seqs, nin, t, &mut x);
-            engine.step(&mut b, &x);
         }
         let y = engine.y(&b);
         for (kb, &s) in seqs.iter().enumerate() {
@@ -591,6 +599,7 @@ fn forward(
         checkpoints,
         ymod,
         dy,
+        xs,
     }
 }
 
@@ -616,7 +625,6 @@ struct BackArgs<'a> {
     engine: &'a Engine,
     model: &'a Model,
     data: &'a Dataset,
-    seqs: &'a [usize],
     lay: &'a Layout,
 }
 
@@ -668,7 +676,6 @@ fn backward<const W: usize>(
         engine,
         model,
         data,
-        seqs,
         lay,
     } = *a;
     let (nb, nin, ns, steps) = (lay.nb, lay.nin, lay.ns, lay.steps);
@@ -676,6 +683,7 @@ fn backward<const W: usize>(
         mut checkpoints,
         ymod,
         dy,
+        xs,
     } = fwd;
     let mut lam_ymod = vec![0.0; (steps + 1) * ns * nb];
     let (mut next, mut prev) = (Adjoint::zeros(lay.nn()), Adjoint::zeros(lay.nn()));
@@ -689,18 +697,16 @@ fn backward<const W: usize>(
             let mut bb = checkpoints.pop().expect("one checkpoint per segment");
             tape.record(engine, lay, &bb, 0);
             for t in t0 + 1..=t1 {
-                let r = t - t0;
-                let xr = &mut tape.x[r * nb * nin..(r + 1) * nb * nin];
-                fill_x(data, seqs, nin, t, xr);
-                engine.step(&mut bb, xr);
-                tape.record(engine, lay, &bb, r);
+                engine.step(&mut bb, &xs[(t - 1) * nb * nin..t * nb * nin]);
+                tape.record(engine, lay, &bb, t - t0);
             }
         }
         if need.gain {
             for r in 1..=t1 - t0 {
+                let x = &xs[(t0 + r - 1) * nb * nin..(t0 + r) * nb * nin];
                 for k in 0..nb {
                     for m in 0..nin {
-                        tape.xt[(r * nin + m) * nb + k] = tape.x[(r * nb + k) * nin + m];
+                        tape.xt[(r * nin + m) * nb + k] = x[k * nin + m];
                     }
                 }
             }
