@@ -37,7 +37,7 @@
 
 use std::ops::Range;
 
-use crate::data::Dataset;
+use crate::data::{Dataset, Sequence};
 use crate::engine::{Batch, Engine};
 use crate::model::Model;
 use crate::params::{ParamId, ParamKind};
@@ -350,8 +350,7 @@ struct Layout {
     nin: usize,
     ns: usize,
     nt: usize,
-    /// Steps of each lane's sequence, and the longest.
-    lens: Vec<usize>,
+    /// Steps of the longest sequence.
     steps: usize,
     /// The modulated neurons.
     modulated: Vec<usize>,
@@ -384,8 +383,11 @@ impl Layout {
         tape_bytes: usize,
     ) -> Self {
         let (nb, n, nin) = (seqs.len(), model.len(), model.input_names.len());
-        let lens: Vec<usize> = seqs.iter().map(|&s| data.sequences[s].steps).collect();
-        let steps = lens.iter().copied().max().unwrap_or(0);
+        let steps = seqs
+            .iter()
+            .map(|&s| data.sequences[s].steps)
+            .max()
+            .unwrap_or(0);
         let modulated: Vec<usize> = (0..n).filter(|&i| model.has_mod(i)).collect();
         let (mut vrow_ptr, mut vrow_from, mut vrow_v) = (vec![0], Vec::new(), Vec::new());
         let mut col_ptr = vec![0; n + 1];
@@ -434,7 +436,6 @@ impl Layout {
             nin,
             ns: model.slots.len(),
             nt: data.targets.len(),
-            lens,
             steps,
             modulated,
             ne,
@@ -495,19 +496,31 @@ impl Tape {
     }
 }
 
-/// Inputs of every step (1-based t) and lane as the engine reads them,
-/// `xs[((t - 1) * nb + k) * nin + m]`; 0 past the end of a lane's sequence.
-/// Gathered once per batch, sequence by sequence.
-fn batch_inputs(data: &Dataset, seqs: &[usize], nin: usize, steps: usize) -> Vec<f64> {
+/// Rows of `width` values of every step (1-based t) and lane, laid out as
+/// the engine reads inputs: `v[((t - 1) * nb + k) * width + m]` is value m
+/// of step t of lane k (`row(sequence)`, `width` values per step), `fill`
+/// past the end of a lane's sequence. Gathered once per batch, sequence by
+/// sequence.
+fn gather(
+    data: &Dataset,
+    seqs: &[usize],
+    steps: usize,
+    width: usize,
+    fill: f64,
+    row: impl Fn(&Sequence) -> &[f64],
+) -> Vec<f64> {
     let nb = seqs.len();
-    let mut xs = vec![0.0; steps * nb * nin];
+    let mut v = vec![fill; steps * nb * width];
+    if width == 0 {
+        return v;
+    }
     for (k, &s) in seqs.iter().enumerate() {
         let sq = &data.sequences[s];
-        for (t, x) in sq.x.chunks_exact(nin.max(1)).take(sq.steps).enumerate() {
-            copy_small(&mut xs[(t * nb + k) * nin..][..nin], x);
+        for (t, x) in row(sq).chunks_exact(width).take(sq.steps).enumerate() {
+            copy_small(&mut v[(t * nb + k) * width..][..width], x);
         }
     }
-    xs
+    v
 }
 
 /// `dst.copy_from_slice(src)` for a few values (a lane's inputs), in
@@ -534,7 +547,7 @@ struct Forward {
     /// dL/dy of each target at each step, `dy[(t * nt + c) * nb + k]` (0
     /// where not scored).
     dy: Vec<f64>,
-    /// The batch's inputs ([`batch_inputs`]).
+    /// The batch's inputs ([`gather`]).
     xs: Vec<f64>,
 }
 
@@ -556,7 +569,9 @@ fn forward(
     let mut checkpoints = Vec::with_capacity(steps / lay.seg + 1);
     let mut ymod = vec![0.0; if backward { (steps + 1) * ns * nb } else { 0 }];
     let mut dy = vec![0.0; if backward { (steps + 1) * nt * nb } else { 0 }];
-    let xs = batch_inputs(data, seqs, nin, steps);
+    let xs = gather(data, seqs, steps, nin, 0.0, |sq| &sq.x);
+    // Targets, NaN (not scored) past the end of a lane's sequence.
+    let ts = gather(data, seqs, steps, nt, f64::NAN, |sq| &sq.y);
     if lay.full {
         tape.record(engine, lay, &b, 0);
     }
@@ -569,17 +584,15 @@ fn forward(
             tape.record(engine, lay, &b, t);
         }
         let y = engine.y(&b);
-        for (kb, &s) in seqs.iter().enumerate() {
-            if t <= lay.lens[kb] {
-                let tg = &data.sequences[s].y[(t - 1) * nt..t * nt];
-                for (c, &i) in data.targets.iter().enumerate() {
-                    if !tg[c].is_nan() {
-                        let e = y[i * nb + kb] - tg[c];
-                        g.sse += e * e;
-                        g.cells += 1;
-                        if backward {
-                            dy[(t * nt + c) * nb + kb] = 2.0 * e;
-                        }
+        for kb in 0..nb {
+            let tg = &ts[((t - 1) * nb + kb) * nt..][..nt];
+            for (c, &i) in data.targets.iter().enumerate() {
+                if !tg[c].is_nan() {
+                    let e = y[i * nb + kb] - tg[c];
+                    g.sse += e * e;
+                    g.cells += 1;
+                    if backward {
+                        dy[(t * nt + c) * nb + kb] = 2.0 * e;
                     }
                 }
             }
