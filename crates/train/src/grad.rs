@@ -334,12 +334,17 @@ pub fn accumulate_with(
 /// Steps per block of the gradient sums: each sum over a block runs per
 /// batch lane over the block's steps (in vector registers), then over the
 /// lanes ([`sum`]), and the block sums are added to [`Gradient`] latest
-/// block first.
+/// block first. A block's per-lane sums of w take `8 * synapses * lanes`
+/// bytes (20 MB for 40,000 synapses and [`EVAL_BATCH`] lanes).
 pub const BLOCK: usize = 8;
 
-/// Lanes of the batch stepped (and summed) together in vector registers.
+/// Lanes of the batch held together in vector registers (a modulated
+/// neuron's step, `lambda_y` of one neuron; `W` lanes first where the
+/// kernel is wider); the rest run one at a time.
 const CHUNK: usize = 16;
 
+/// Lanes of the batch summed together in vector registers (the w sums of
+/// a block).
 const SUM_CHUNK: usize = 16;
 
 /// Sizes of one batch's forward and backward passes.
