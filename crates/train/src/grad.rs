@@ -232,15 +232,16 @@ pub fn accumulate_tape(
     accumulate_with(k, engine, model, data, seqs, g, need, tape_bytes);
 }
 
-/// Which compilation of the backward pass runs. Each is the same code in
-/// the same order (no fused multiply-add), so all give the same bits; the
-/// vector ones are compiled for wider registers.
+/// Which compilation of the backward pass runs. Both are the same code in
+/// the same order (no fused multiply-add), so both give the same bits.
+/// AVX-512 (512-bit registers, `lambda_y` 32 lanes at a time) runs the
+/// adjoint's arithmetic 1.24x faster than the portable build on the bench
+/// network of `bench/train_bench.py` (8.8 against 10.9 ms per batch of 32
+/// sequences x 1000 steps; an AVX2 build gained 6 %, so there is none).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernel {
     /// The baseline target's instructions.
     Portable,
-    /// x86-64 with AVX2.
-    Avx2,
     /// x86-64 with AVX-512F.
     Avx512,
 }
@@ -253,9 +254,6 @@ impl Kernel {
             if std::is_x86_feature_detected!("avx512f") {
                 return Kernel::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
-                return Kernel::Avx2;
-            }
         }
         Kernel::Portable
     }
@@ -264,8 +262,6 @@ impl Kernel {
     pub fn is_supported(self) -> bool {
         match self {
             Kernel::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => std::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx512 => std::is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]
@@ -323,9 +319,6 @@ pub fn accumulate_with(
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `or_portable` keeps Avx512 only on a CPU with AVX-512F.
             Kernel::Avx512 => unsafe { simd::backward512(&args, &mut tape, fwd, g, need) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `or_portable` keeps Avx2 only on a CPU with AVX2.
-            Kernel::Avx2 => unsafe { simd::backward2(&args, &mut tape, fwd, g, need) },
             _ => backward::<16>(&args, &mut tape, fwd, g, need),
         }
     }
@@ -664,24 +657,10 @@ mod simd {
     ) {
         super::backward::<32>(a, tape, fwd, g, need)
     }
-
-    /// [`super::backward`] compiled with AVX2.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn backward2(
-        a: &BackArgs,
-        tape: &mut Tape,
-        fwd: Forward,
-        g: &mut Gradient,
-        need: Need,
-    ) {
-        super::backward::<16>(a, tape, fwd, g, need)
-    }
 }
 
-/// The backward pass, one recomputed segment at a time, latest first.
+/// The backward pass, one recomputed segment at a time, latest first;
+/// `lambda_y` is pulled `W` lanes at a time where the batch allows.
 #[inline(always)]
 fn backward<const W: usize>(
     a: &BackArgs,

@@ -215,7 +215,7 @@ fn every_kernel_and_tape_gives_the_same_bits() {
     );
     assert!(whole.w.iter().chain(&whole.v).any(|&g| g != 0.0));
     let mut ran = 0;
-    for k in [Kernel::Portable, Kernel::Avx2, Kernel::Avx512] {
+    for k in [Kernel::Portable, Kernel::Avx512] {
         if !k.is_supported() {
             continue;
         }
