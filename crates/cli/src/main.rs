@@ -194,6 +194,10 @@ enum Bench {
         /// to f32, f64 arithmetic; half the bytes per synapse).
         #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
         storage: String,
+        /// Threads stepping the network in parallel (parts of its rows):
+        /// 0 = automatic (one per 2^17 synapses, at most one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
     },
     /// Wall time of the scripted 15 s pick-and-place (median over trials).
     Grasper {
@@ -269,13 +273,14 @@ fn run(cli: Cli) -> Result<()> {
                     batch,
                     seed,
                     storage,
+                    threads,
                 },
         } => {
             let storage = match storage.as_str() {
                 "f32" => sns::Storage::F32,
                 _ => sns::Storage::F64,
             };
-            let r = lab::bench::sns_step(neurons, density, steps, batch, seed, storage)?;
+            let r = lab::bench::sns_step(neurons, density, steps, batch, seed, storage, threads)?;
             println!("{}", serde_json::to_string(&r)?);
             Ok(())
         }

@@ -18,6 +18,8 @@ pub struct SnsBench {
     /// How the weights are stored: `f64` (the arithmetic of record) or
     /// `f32` ([`sns::Storage::F32`]: rounded to f32, f64 arithmetic).
     pub storage: &'static str,
+    /// Threads that stepped the network ([`sns::Network::threads`]).
+    pub threads: usize,
     pub steps: usize,
     pub seconds: f64,
     /// Network steps per second (a batch step counts once).
@@ -28,7 +30,8 @@ pub struct SnsBench {
 
 /// Times `steps` steps of [`sns::bench::random_spec`]`(neurons, density, seed)`
 /// at dt = 1/240 s, one state (`batch` = 1, [`sns::Network::step`]) or a batch
-/// ([`sns::Network::step_batch`]), with the weights stored as `storage`.
+/// ([`sns::Network::step_batch`]), with the weights stored as `storage`,
+/// on `threads` threads ([`sns::Network::set_threads`]; 0 = automatic).
 /// Inputs are a fixed pattern.
 ///
 /// Refuses `neurons`, `steps` or `batch` of 0 and a density outside [0, 1],
@@ -40,6 +43,7 @@ pub fn sns_step(
     batch: usize,
     seed: u64,
     storage: sns::Storage,
+    threads: usize,
 ) -> Result<SnsBench, LabError> {
     for (field, value) in [("neurons", neurons), ("steps", steps), ("batch", batch)] {
         if value == 0 {
@@ -63,6 +67,7 @@ pub fn sns_step(
     let spec = sns::bench::random_spec(neurons, density, seed).map_err(bad)?;
     let mut net = sns::compile(&spec, 1.0 / 240.0).map_err(bad)?;
     net.set_storage(storage).map_err(bad)?;
+    net.set_threads(threads).map_err(bad)?;
     let nin = net.input_names().len();
     let x: Vec<f64> = (0..nin * batch).map(|i| (i % 5) as f64 * 0.2).collect();
     let warm = (steps / 10).max(1);
@@ -99,6 +104,7 @@ pub fn sns_step(
             sns::Storage::F64 => "f64",
             sns::Storage::F32 => "f32",
         },
+        threads: net.threads(),
         steps,
         seconds,
         steps_per_s: steps as f64 / seconds,

@@ -314,14 +314,14 @@ fn the_benchmark_refuses_empty_networks_and_bad_densities() {
         (10, 0.1, 0, 1, "steps = 0"),
         (10, 0.1, 10, 0, "batch = 0"),
     ] {
-        let e =
-            lab::bench::sns_step(neurons, density, steps, batch, 1, sns::Storage::F64).unwrap_err();
+        let e = lab::bench::sns_step(neurons, density, steps, batch, 1, sns::Storage::F64, 0)
+            .unwrap_err();
         assert!(e.to_string().contains(named), "{e}");
     }
-    let ok = lab::bench::sns_step(10, 0.2, 20, 3, 1, sns::Storage::F32).unwrap();
+    let ok = lab::bench::sns_step(10, 0.2, 20, 3, 1, sns::Storage::F32, 2).unwrap();
     assert_eq!(
-        (ok.neurons, ok.batch, ok.steps, ok.storage),
-        (10, 3, 20, "f32")
+        (ok.neurons, ok.batch, ok.steps, ok.storage, ok.threads),
+        (10, 3, 20, "f32", 2)
     );
 }
 

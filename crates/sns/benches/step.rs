@@ -1,7 +1,8 @@
 //! `cargo bench -p sns`: ns per step of random networks (10 % dense), from
 //! the pick-and-place size (60 neurons, with modulation) to 4000 neurons,
-//! the 4000-neuron network with the f32 storage of w and v
-//! (`neurons_f32/4000`), and a batch of 32 states of the 60-neuron network.
+//! the 4000-neuron network on one thread (`neurons_1thread/4000`; the
+//! automatic setting steps it on one thread per core) and with the f32
+//! storage of w and v (`neurons_f32/4000`), and a batch of 32 states of the 60-neuron network.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sns::bench::random_spec;
@@ -23,17 +24,24 @@ fn steps(c: &mut Criterion) {
             b.iter(|| net.step(&mut s, &x))
         });
     }
-    // The opt-in f32 storage of w and v (f64 arithmetic) on the large network.
-    let mut net =
-        sns::compile(&random_spec(4000, 0.1, 1).expect("valid"), 1.0 / 240.0).expect("valid");
-    net.set_storage(sns::Storage::F32).expect("valid");
-    let x: Vec<f64> = (0..net.input_names().len())
-        .map(|i| i as f64 * 0.1)
-        .collect();
-    let mut s = net.state();
-    group.throughput(Throughput::Elements(4000));
-    group.sample_size(10);
-    group.bench_function("neurons_f32/4000", |b| b.iter(|| net.step(&mut s, &x)));
+    // The large network on one thread (`neurons/4000` uses one per core),
+    // and with the opt-in f32 storage of w and v (f64 arithmetic).
+    for (name, threads, storage) in [
+        ("neurons_1thread/4000", 1, sns::Storage::F64),
+        ("neurons_f32/4000", 0, sns::Storage::F32),
+    ] {
+        let mut net =
+            sns::compile(&random_spec(4000, 0.1, 1).expect("valid"), 1.0 / 240.0).expect("valid");
+        net.set_threads(threads).expect("valid");
+        net.set_storage(storage).expect("valid");
+        let x: Vec<f64> = (0..net.input_names().len())
+            .map(|i| i as f64 * 0.1)
+            .collect();
+        let mut s = net.state();
+        group.throughput(Throughput::Elements(4000));
+        group.sample_size(10);
+        group.bench_function(name, |b| b.iter(|| net.step(&mut s, &x)));
+    }
     let net = sns::compile(&random_spec(60, 0.1, 1).expect("valid"), 1.0 / 240.0).expect("valid");
     let batch = 32;
     let x = vec![0.3; net.input_names().len() * batch];

@@ -37,6 +37,15 @@
 //! Every path gives the bits of the portable kernel
 //! ([`Network::limit_simd`] lets the tests compare them).
 //!
+//! The rows are cut into parts of consecutive neurons (`Part`), each with
+//! its own classes and groups; a network of at least 2^18 entries steps
+//! its parts in parallel on rayon's pool ([`Network::set_threads`]), each
+//! part writing its own slice of `h`, so no `unsafe` is needed for it. A
+//! large network's step is bound by memory bandwidth (18 bytes per entry
+//! streamed from cache), which a second core doubles. A batch's values sit
+//! on 64-byte boundaries (`Lanes`), so a neuron's states load in whole
+//! cache lines.
+//!
 //! [`Storage::F32`] (opt-in, [`Network::set_storage`]) makes `refresh`
 //! keep every `w` and `v` rounded to f32 (`w32`, `v32`, and the rounded
 //! values in the row groups), which the step reads with f64 arithmetic:
@@ -46,6 +55,8 @@
 
 use std::collections::HashMap;
 use std::ops::Range;
+
+use rayon::prelude::*;
 
 use crate::error::{ItemRef, SpecError, StateError};
 use crate::spec::NetworkSpec;
@@ -175,6 +186,23 @@ struct Group {
     q: [f64; 4],
 }
 
+/// The rows of neurons `first..end`, which one thread steps: their row
+/// classes and groups, with `Row::neuron` and `Group::neuron` counted from
+/// `first` (so a part writes only its own slice of the state).
+#[derive(Debug, Clone, Default)]
+struct Part {
+    first: u32,
+    end: u32,
+    classes: [Vec<Row>; CLASSES],
+    /// The short classes (0..4) again as groups of four rows, for one state with AVX2.
+    groups: [Vec<Group>; 4],
+}
+
+/// Entries per part when the number of parts is automatic: a part of
+/// this size takes about 0.1 ms per step, far more than handing it to
+/// another thread costs.
+pub const PART_ENTRIES: usize = 1 << 17;
+
 /// What the kernel needs of one modulated neuron, packed.
 #[derive(Debug, Clone, Copy)]
 struct ModRow {
@@ -223,10 +251,11 @@ pub struct Network {
     avx2: bool,
     /// The CPU has AVX-512F (used for batches).
     avx512: bool,
+    /// Parts the step runs in parallel: 0 = automatic (see [`Network::set_threads`]).
+    threads: usize,
     // Derived by `refresh`:
-    classes: [Vec<Row>; CLASSES],
-    /// The short classes (0..4) again as groups of four rows, for one state with AVX2.
-    groups: [Vec<Group>; 4],
+    /// The rows in parts of consecutive neurons, each stepped by one thread.
+    parts: Vec<Part>,
     group_col: Vec<u32>,
     group_w: Vec<f64>,
     group_v: Vec<f64>,
@@ -398,8 +427,8 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         hist_depth,
         avx2: false,
         avx512: false,
-        classes: Default::default(),
-        groups: Default::default(),
+        threads: 0,
+        parts: Vec::new(),
         group_col: Vec::new(),
         group_w: Vec::new(),
         group_v: Vec::new(),
@@ -420,6 +449,33 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     }
     net.refresh()?;
     Ok(net)
+}
+
+/// Where the parts of a network with rows `row_ptr` begin and end
+/// (neuron indices, first 0, last n): `threads` parts (at most one per
+/// neuron), or with 0 one per [`PART_ENTRIES`] entries and at most one per
+/// thread of rayon's pool; consecutive neurons of about equal cost (a
+/// row's entries plus 8).
+fn part_bounds(row_ptr: &[u32], threads: usize) -> Vec<u32> {
+    let n = row_ptr.len() - 1;
+    let parts = match threads {
+        0 => (row_ptr[n] as usize / PART_ENTRIES).clamp(1, rayon::current_num_threads()),
+        t => t,
+    }
+    .min(n)
+    .max(1);
+    let cost = |i: usize| row_ptr[i] as usize + 8 * i;
+    let mut bounds = vec![0u32];
+    let mut i = 0;
+    for k in 1..parts {
+        let target = cost(n) * k / parts;
+        while i < n && cost(i) < target {
+            i += 1;
+        }
+        bounds.push(i as u32);
+    }
+    bounds.push(n as u32);
+    bounds
 }
 
 #[inline]
@@ -566,7 +622,7 @@ where
 }
 
 /// States per chunk of the batch kernel (held in vector registers).
-const CHUNK: usize = 16;
+const CHUNK: usize = 32;
 
 /// Eqs 2-5 for every row of one class, every state of the batch; `w` and
 /// `v` are the entries' values as stored (see [`Storage`]).
@@ -610,6 +666,7 @@ fn class_rows<const NB: usize, const V: bool, const INSTANT: bool, const LONG: b
 #[inline(always)]
 fn all_rows<const X86: bool, const NB: usize, W>(
     net: &Network,
+    part: &Part,
     wv: (&[W], &[W]),
     u: &[f64],
     h: &mut [f64],
@@ -617,18 +674,19 @@ fn all_rows<const X86: bool, const NB: usize, W>(
 ) where
     W: Copy + Into<f64> + WideLoad,
 {
-    let (c, col, dt) = (&net.classes, &net.col[..], net.dt);
+    let (c, col, dt) = (&part.classes, &net.col[..], net.dt);
     #[cfg(target_arch = "x86_64")]
     if X86 && NB == 1 {
         // SAFETY: `X86` only with AVX2 (`step_batch`); one state, whose `u`
         // has `n + inputs + 1` values (asserted by `step_batch`) and `h` has
-        // `n`; `build_groups` checked every group column `<= n + inputs` and
-        // every group's neurons and entries in range; `validate_layout`
+        // the part's `end - first` neurons (`rows`); `build_groups` checked
+        // every group column `<= n + inputs` and every group's neurons
+        // (counted from `first`) and entries in range; `validate_layout`
         // checked every column `< n + inputs` (also in `col16`) and every
         // row's entries within `col`; `refresh` made `w32`, `v32` as long
         // as `col` when they are used.
         unsafe {
-            let g = &net.groups;
+            let g = &part.groups;
             simd::groups::<false, false>(&g[0], net, u, h, dt);
             simd::groups::<true, false>(&g[1], net, u, h, dt);
             simd::groups::<false, true>(&g[2], net, u, h, dt);
@@ -648,6 +706,68 @@ fn all_rows<const X86: bool, const NB: usize, W>(
     class_rows::<NB, true, false, true, W>(&c[5], col, wv, u, h, nb, dt);
     class_rows::<NB, false, true, true, W>(&c[6], col, wv, u, h, nb, dt);
     class_rows::<NB, true, true, true, W>(&c[7], col, wv, u, h, nb, dt);
+}
+
+/// Eqs 2-5 for every part of the network: one part in this thread,
+/// several in parallel on rayon's pool, each writing its own slice of `h`
+/// (its neurons are consecutive). A row's arithmetic does not depend on
+/// its part, so the bits do not depend on the number of parts.
+#[inline(always)]
+fn rows<const X86: bool, const NB: usize, W>(
+    net: &Network,
+    wv: (&[W], &[W]),
+    u: &[f64],
+    h: &mut [f64],
+    nb: usize,
+) where
+    W: Copy + Into<f64> + WideLoad + Sync,
+{
+    if let [part] = &net.parts[..] {
+        return all_rows::<X86, NB, W>(net, part, wv, u, h, nb);
+    }
+    let per = if NB > 0 { NB } else { nb };
+    let mut slices = Vec::with_capacity(net.parts.len());
+    let mut rest = h;
+    for p in &net.parts {
+        let (mine, tail) = rest.split_at_mut((p.end - p.first) as usize * per);
+        slices.push(mine);
+        rest = tail;
+    }
+    net.parts
+        .par_iter()
+        .zip(slices)
+        .for_each(|(part, h)| part_rows::<X86, NB, W>(net, part, wv, u, h, nb));
+}
+
+/// [`all_rows`] of one part in a thread of the pool, compiled for the
+/// instruction set the calling kernel was compiled for.
+#[inline(always)]
+fn part_rows<const X86: bool, const NB: usize, W>(
+    net: &Network,
+    part: &Part,
+    wv: (&[W], &[W]),
+    u: &[f64],
+    h: &mut [f64],
+    nb: usize,
+) where
+    W: Copy + Into<f64> + WideLoad,
+{
+    #[cfg(target_arch = "x86_64")]
+    if X86 {
+        // SAFETY: `X86` only with AVX2, and batches (`NB = 0`) only with
+        // AVX-512F when `avx512` is set (`step_batch`); `h` is the part's
+        // slice (`rows`), the rest is `all_rows`'s contract, which
+        // `step_batch` and `refresh` established.
+        unsafe {
+            if NB == 0 && net.avx512 {
+                simd::part_rows512::<W>(net, part, wv, u, h, nb)
+            } else {
+                simd::part_rows::<NB, W>(net, part, wv, u, h, nb)
+            }
+        }
+        return;
+    }
+    all_rows::<false, NB, W>(net, part, wv, u, h, nb)
 }
 
 /// Eqs 7-11 for one modulated neuron, states `k0..k0 + C`.
@@ -691,8 +811,8 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
     // Eqs 2-5 from y_{t-1}: every row class, one loop each.
     let (u, h, p) = (&b.u[..], &mut b.h[..], &net.params);
     match net.storage {
-        Storage::F64 => all_rows::<X86, NB, f64>(net, (&p.w, &p.v), u, h, nb),
-        Storage::F32 => all_rows::<X86, NB, f32>(net, (&net.w32, &net.v32), u, h, nb),
+        Storage::F64 => rows::<X86, NB, f64>(net, (&p.w, &p.v), u, h, nb),
+        Storage::F32 => rows::<X86, NB, f32>(net, (&net.w32, &net.v32), u, h, nb),
     }
     // Eqs 7-11: u_t from y_{t-d}, kept at slot (t - d) mod depth.
     let depth = net.hist_depth;
@@ -711,7 +831,7 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
     }
     // Eqs 1 and 6.
     let y = &mut b.u[..n * nb];
-    for (y, &h) in y.iter_mut().zip(&b.h) {
+    for (y, &h) in y.iter_mut().zip(b.h.iter()) {
         *y = clip01(h);
     }
     for r in net.mods.iter().filter(|r| r.scaled) {
@@ -737,7 +857,7 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
 /// portable code, so the results are bit-identical to it.
 #[cfg(target_arch = "x86_64")]
 mod simd {
-    use super::{BatchState, Network, Row, WideLoad};
+    use super::{BatchState, Network, Part, Row, WideLoad};
     use std::arch::x86_64::*;
 
     /// [`super::kernel`] compiled with AVX2.
@@ -756,6 +876,40 @@ mod simd {
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn kernel512(net: &Network, b: &mut BatchState, x: &[f64]) {
         super::kernel::<true, 0>(net, b, x)
+    }
+
+    /// [`super::all_rows`] of one part compiled with AVX2 (a thread of a
+    /// parallel step of [`kernel`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2; `all_rows`'s contract.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn part_rows<const NB: usize, W: WideLoad>(
+        net: &Network,
+        part: &Part,
+        wv: (&[W], &[W]),
+        u: &[f64],
+        h: &mut [f64],
+        nb: usize,
+    ) {
+        super::all_rows::<true, NB, W>(net, part, wv, u, h, nb)
+    }
+
+    /// [`super::all_rows`] of one part compiled with AVX-512 (a thread of
+    /// a parallel step of [`kernel512`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F; `all_rows`'s contract.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn part_rows512<W: WideLoad>(
+        net: &Network,
+        part: &Part,
+        wv: (&[W], &[W]),
+        u: &[f64],
+        h: &mut [f64],
+        nb: usize,
+    ) {
+        super::all_rows::<true, 0, W>(net, part, wv, u, h, nb)
     }
 
     /// Eqs 2-5 for groups of four short rows of one class, one state: each
@@ -1056,6 +1210,24 @@ impl Network {
         self.refresh()
     }
 
+    /// How many threads step this network. `0` (the default): one part
+    /// of consecutive neurons per [`PART_ENTRIES`] row entries, at most
+    /// one per thread of rayon's pool, so a network of fewer than 2^18
+    /// entries steps in the calling thread; `t > 0`: `min(t, neurons)`
+    /// parts. Parts have about equal entries and step in parallel; a row's
+    /// arithmetic is the same in any part, so every setting gives the same
+    /// bits. Refreshes; refuses (and keeps the setting) while the
+    /// parameters are invalid.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), SpecError> {
+        self.check_params()?;
+        self.threads = threads;
+        self.refresh()
+    }
+    /// The number of parts the step runs in parallel (see [`Network::set_threads`]).
+    pub fn threads(&self) -> usize {
+        self.parts.len()
+    }
+
     /// For tests and benchmarks of the `unsafe` paths: turns off AVX-512F,
     /// AVX2 (every SIMD path; the portable kernel) or the u16 columns.
     /// It cannot turn on what the CPU or the layout lacks. Results are the
@@ -1120,23 +1292,28 @@ impl Network {
     /// (its parameters hold the refused values until fixed).
     pub fn refresh(&mut self) -> Result<(), SpecError> {
         self.check_params()?;
-        let (p, dt, n) = (&self.params, self.dt, self.names.len());
-        for c in &mut self.classes {
-            c.clear();
-        }
-        for i in 0..n {
-            let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
-            let has_v = p.v[s..e].iter().any(|&v| v != 0.0);
-            let (tau, instant) = (p.tau[i], p.tau[i] == 0.0);
-            let z0 = dt / (tau + dt);
-            self.classes[class_of(has_v, instant, e - s > LONG_ROW)].push(Row {
-                neuron: i as u32,
-                start: s as u32,
-                end: e as u32,
-                bias: p.bias[i] + 0.0, // -0 to +0: see `Group`
-                p: if has_v { tau } else { z0 },
-                q: 1.0 - z0,
-            });
+        let (p, dt) = (&self.params, self.dt);
+        let bounds = part_bounds(&self.row_ptr, self.threads);
+        self.parts.resize_with(bounds.len() - 1, Part::default);
+        for (part, b) in self.parts.iter_mut().zip(bounds.windows(2)) {
+            (part.first, part.end) = (b[0], b[1]);
+            for c in &mut part.classes {
+                c.clear();
+            }
+            for i in b[0] as usize..b[1] as usize {
+                let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
+                let has_v = p.v[s..e].iter().any(|&v| v != 0.0);
+                let (tau, instant) = (p.tau[i], p.tau[i] == 0.0);
+                let z0 = dt / (tau + dt);
+                part.classes[class_of(has_v, instant, e - s > LONG_ROW)].push(Row {
+                    neuron: i as u32 - b[0],
+                    start: s as u32,
+                    end: e as u32,
+                    bias: p.bias[i] + 0.0, // -0 to +0: see `Group`
+                    p: if has_v { tau } else { z0 },
+                    q: 1.0 - z0,
+                });
+            }
         }
         self.w32.clear();
         self.v32.clear();
@@ -1147,7 +1324,7 @@ impl Network {
         self.build_groups();
         let p = &self.params;
         self.mods.clear();
-        for i in 0..n {
+        for i in 0..self.names.len() {
             let (s, e) = (self.mod_ptr[i], self.mod_ptr[i + 1]);
             if s == e {
                 continue;
@@ -1175,63 +1352,66 @@ impl Network {
         gc.clear();
         gw.clear();
         gv.clear();
-        for class in 0..4 {
-            let mut rows = self.classes[class].clone();
-            rows.sort_by_key(|r| std::cmp::Reverse(r.end - r.start));
-            let groups = &mut self.groups[class];
-            groups.clear();
-            for chunk in rows.chunks(4) {
-                let len = chunk.iter().map(|r| r.end - r.start).max().unwrap_or(0);
-                let mut g = Group {
-                    neuron: [0; 4],
-                    count: chunk.len() as u32,
-                    start: gc.len() as u32,
-                    len,
-                    bias: [0.0; 4],
-                    p: [0.0; 4],
-                    q: [0.0; 4],
-                };
-                for (l, r) in chunk.iter().enumerate() {
-                    g.neuron[l] = r.neuron;
-                    g.bias[l] = r.bias;
-                    g.p[l] = r.p;
-                    g.q[l] = r.q;
-                }
-                for k in 0..len {
-                    for l in 0..4 {
-                        match chunk.get(l).filter(|r| r.start + k < r.end) {
-                            Some(r) => {
-                                let e = (r.start + k) as usize;
-                                gc.push(self.col[e]);
-                                let (w, v) = (self.params.w[e], self.params.v[e]);
-                                match self.storage {
-                                    Storage::F64 => {
-                                        gw.push(w);
-                                        gv.push(v);
-                                    }
-                                    Storage::F32 => {
-                                        gw.push(w as f32 as f64);
-                                        gv.push(v as f32 as f64);
+        for part in &mut self.parts {
+            for class in 0..4 {
+                let mut rows = part.classes[class].clone();
+                rows.sort_by_key(|r| std::cmp::Reverse(r.end - r.start));
+                let groups = &mut part.groups[class];
+                groups.clear();
+                for chunk in rows.chunks(4) {
+                    let len = chunk.iter().map(|r| r.end - r.start).max().unwrap_or(0);
+                    let mut g = Group {
+                        neuron: [0; 4],
+                        count: chunk.len() as u32,
+                        start: gc.len() as u32,
+                        len,
+                        bias: [0.0; 4],
+                        p: [0.0; 4],
+                        q: [0.0; 4],
+                    };
+                    for (l, r) in chunk.iter().enumerate() {
+                        g.neuron[l] = r.neuron;
+                        g.bias[l] = r.bias;
+                        g.p[l] = r.p;
+                        g.q[l] = r.q;
+                    }
+                    for k in 0..len {
+                        for l in 0..4 {
+                            match chunk.get(l).filter(|r| r.start + k < r.end) {
+                                Some(r) => {
+                                    let e = (r.start + k) as usize;
+                                    gc.push(self.col[e]);
+                                    let (w, v) = (self.params.w[e], self.params.v[e]);
+                                    match self.storage {
+                                        Storage::F64 => {
+                                            gw.push(w);
+                                            gv.push(v);
+                                        }
+                                        Storage::F32 => {
+                                            gw.push(w as f32 as f64);
+                                            gv.push(v as f32 as f64);
+                                        }
                                     }
                                 }
-                            }
-                            None => {
-                                gc.push(zero);
-                                gw.push(0.0);
-                                gv.push(0.0);
+                                None => {
+                                    gc.push(zero);
+                                    gw.push(0.0);
+                                    gv.push(0.0);
+                                }
                             }
                         }
                     }
+                    groups.push(g);
                 }
-                groups.push(g);
             }
         }
-        let n = self.len() as u32;
         assert!(
             self.group_col.iter().all(|&c| c <= zero)
-                && self.groups.iter().flatten().all(|g| {
-                    g.neuron.iter().all(|&i| i < n)
-                        && (g.start + 4 * g.len) as usize <= self.group_col.len()
+                && self.parts.iter().all(|p| {
+                    p.groups.iter().flatten().all(|g| {
+                        g.neuron.iter().all(|&i| i < p.end - p.first)
+                            && (g.start + 4 * g.len) as usize <= self.group_col.len()
+                    })
                 }),
             "refresh: a row group out of range"
         );
@@ -1369,10 +1549,10 @@ impl Network {
         let mut b = BatchState {
             len,
             n,
-            h: vec![0.0; n * len],
-            u: vec![0.0; (n + nin + 1) * len],
-            a: vec![0.0; n * len],
-            hist: vec![0.0; self.hist_neuron.len() * self.hist_depth * len],
+            h: Lanes::new(n * len, 0.0),
+            u: Lanes::new((n + nin + 1) * len, 0.0),
+            a: Lanes::new(n * len, 0.0),
+            hist: Lanes::new(self.hist_neuron.len() * self.hist_depth * len, 0.0),
             t: 0,
         };
         for (i, &h0) in self.params.init.iter().enumerate() {
@@ -1460,15 +1640,69 @@ pub enum Var {
 pub struct BatchState {
     len: usize,
     n: usize,
-    h: Vec<f64>,
+    h: Lanes,
     /// Neuron-major over the columns `[y; x; 0]`: the outputs, the inputs
     /// of the last step (scratch, not part of the state) and a column of
     /// zeros (what the padding entries of row groups read).
-    u: Vec<f64>,
-    a: Vec<f64>,
+    u: Lanes,
+    a: Lanes,
     /// Past outputs of presynaptic modulators: `hist[(slot * depth + s) * len + k]`.
-    hist: Vec<f64>,
+    hist: Lanes,
     t: u64,
+}
+
+/// f64 values whose first one sits on a 64-byte boundary, so that the
+/// batch kernel's vector loads of a neuron's states (a multiple of eight
+/// values when the batch is) never straddle two cache lines. A `Vec` with
+/// up to seven values of slack in front; derefs to the values.
+#[derive(Debug)]
+struct Lanes {
+    buf: Vec<f64>,
+    off: usize,
+    len: usize,
+}
+
+impl Lanes {
+    fn new(len: usize, value: f64) -> Lanes {
+        let buf = vec![value; len + 7];
+        // Values (8 bytes each) up to the next multiple of 64 bytes.
+        let off = (8 - (buf.as_ptr() as usize / 8) % 8) % 8;
+        Lanes { buf, off, len }
+    }
+}
+
+impl std::ops::Deref for Lanes {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.buf[self.off..self.off + self.len]
+    }
+}
+
+impl std::ops::DerefMut for Lanes {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        &mut self.buf[self.off..self.off + self.len]
+    }
+}
+
+impl Clone for Lanes {
+    fn clone(&self) -> Lanes {
+        self.iter().copied().collect()
+    }
+}
+
+impl PartialEq for Lanes {
+    fn eq(&self, o: &Lanes) -> bool {
+        self[..] == o[..]
+    }
+}
+
+impl FromIterator<f64> for Lanes {
+    fn from_iter<I: IntoIterator<Item = f64>>(values: I) -> Lanes {
+        let values: Vec<f64> = values.into_iter().collect();
+        let mut l = Lanes::new(values.len(), 0.0);
+        l.copy_from_slice(&values);
+        l
+    }
 }
 
 impl PartialEq for BatchState {
@@ -1532,7 +1766,7 @@ impl BatchState {
         self.h
             .iter()
             .chain(self.y())
-            .chain(&self.a)
+            .chain(self.a.iter())
             .all(|v| v.is_finite())
     }
     /// A copy of state `k` as a single [`State`].

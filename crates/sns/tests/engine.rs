@@ -325,6 +325,47 @@ fn every_simd_path_steps_like_the_portable_kernel() {
 }
 
 #[test]
+fn threads_change_nothing_but_speed() {
+    // Parts of consecutive neurons step in parallel, each row with the
+    // arithmetic it has in one part: the same bits for any number of parts,
+    // one state or a batch, every SIMD path. 1000 parts of 90 neurons are
+    // 90 parts of one row each.
+    let spec = sns::bench::random_spec(90, 0.2, 5).unwrap();
+    for (avx2, avx512) in [(true, true), (true, false), (false, false)] {
+        for b in [1, 21] {
+            let mut traces = Vec::new();
+            for threads in [1, 2, 3, 1000] {
+                let mut net = compile(&spec, DT).unwrap();
+                net.limit_simd(avx2, avx512, true);
+                net.set_threads(threads).unwrap();
+                assert_eq!(net.threads(), threads.min(90));
+                let nin = net.input_names().len();
+                let mut s = net.batch_state(b);
+                let mut trace = Vec::new();
+                for t in 0..200 {
+                    let x: Vec<f64> = (0..b * nin)
+                        .map(|m| ((t * 7 + m * 3) % 11) as f64 / 11.0)
+                        .collect();
+                    net.step_batch(&mut s, &x);
+                    trace.extend_from_slice(s.h());
+                    trace.extend_from_slice(s.a());
+                }
+                traces.push(trace);
+            }
+            for (k, t) in traces.iter().enumerate().skip(1) {
+                assert!(
+                    t == &traces[0],
+                    "{k}: avx2 {avx2}, avx512 {avx512}, batch {b}"
+                );
+            }
+        }
+    }
+    // Automatic: below 2^18 entries one part, whatever the pool.
+    let net = compile(&spec, DT).unwrap();
+    assert_eq!(net.threads(), 1);
+}
+
+#[test]
 fn f32_storage_is_the_f64_step_of_the_rounded_values() {
     // Storage::F32 reads every w and v rounded to f32 and keeps the f64
     // arithmetic: exactly the f64 step of a network holding those values,
