@@ -561,9 +561,9 @@ where
     if !LONG {
         let mut num = [bias; C];
         let mut vy = [0.0; C];
-        for ((&j, &wj), &vj) in cols.iter().zip(w).zip(v) {
-            let (wj, vj): (f64, f64) = (wj.into(), vj.into());
+        for ((&j, wj), vj) in cols.iter().zip(w).zip(v) {
             let y = at(j);
+            let (wj, vj): (f64, f64) = ((*wj).into(), (*vj).into());
             for c in 0..C {
                 num[c] += wj * y[c];
                 if V {
