@@ -623,6 +623,9 @@ where
 
 /// States per chunk of the batch kernel (held in vector registers).
 const CHUNK: usize = 32;
+/// States per chunk of what is left of a batch after its chunks of
+/// [`CHUNK`] (one AVX-512 register); the last `nb % 8` states go one by one.
+const SMALL_CHUNK: usize = 8;
 
 /// Eqs 2-5 for every row of one class, every state of the batch; `w` and
 /// `v` are the entries' values as stored (see [`Storage`]).
@@ -645,18 +648,47 @@ fn class_rows<const NB: usize, const V: bool, const INSTANT: bool, const LONG: b
         let h = &mut h[r.neuron as usize * nb..][..nb];
         let mut k0 = 0;
         while k0 + CHUNK <= nb {
-            let (num, vy) = row_sums::<NB, CHUNK, V, LONG, W>(cols, w, v, u, nb, k0, r.bias);
-            let hc: &mut [f64; CHUNK] = (&mut h[k0..k0 + CHUNK]).try_into().expect("a chunk");
-            for ((h, &num), &vy) in hc.iter_mut().zip(&num).zip(&vy) {
-                *h = eq5::<V, INSTANT>(*h, num, vy, r, dt);
-            }
+            chunk_update::<NB, CHUNK, V, INSTANT, LONG, W>(r, (cols, w, v), u, h, nb, k0, dt);
             k0 += CHUNK;
+        }
+        while k0 + SMALL_CHUNK <= nb {
+            chunk_update::<NB, SMALL_CHUNK, V, INSTANT, LONG, W>(r, (cols, w, v), u, h, nb, k0, dt);
+            k0 += SMALL_CHUNK;
         }
         while k0 < nb {
             let (num, vy) = row_sums::<NB, 1, V, LONG, W>(cols, w, v, u, nb, k0, r.bias);
             h[k0] = eq5::<V, INSTANT>(h[k0], num[0], vy[0], r, dt);
             k0 += 1;
         }
+    }
+}
+
+/// Eqs 2-5 for one row, states `k0..k0 + C` of a batch of `nb` (`h` is
+/// the row's neuron's states).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn chunk_update<
+    const NB: usize,
+    const C: usize,
+    const V: bool,
+    const INSTANT: bool,
+    const LONG: bool,
+    W,
+>(
+    r: &Row,
+    (cols, w, v): (&[u32], &[W], &[W]),
+    u: &[f64],
+    h: &mut [f64],
+    nb: usize,
+    k0: usize,
+    dt: f64,
+) where
+    W: Copy + Into<f64>,
+{
+    let (num, vy) = row_sums::<NB, C, V, LONG, W>(cols, w, v, u, nb, k0, r.bias);
+    let hc: &mut [f64; C] = (&mut h[k0..k0 + C]).try_into().expect("a chunk");
+    for ((h, &num), &vy) in hc.iter_mut().zip(&num).zip(&vy) {
+        *h = eq5::<V, INSTANT>(*h, num, vy, r, dt);
     }
 }
 
@@ -823,6 +855,10 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
         while k0 + CHUNK <= nb {
             mod_chunk::<NB, CHUNK>(net, r, &b.hist, a, at, nb, k0);
             k0 += CHUNK;
+        }
+        while k0 + SMALL_CHUNK <= nb {
+            mod_chunk::<NB, SMALL_CHUNK>(net, r, &b.hist, a, at, nb, k0);
+            k0 += SMALL_CHUNK;
         }
         while k0 < nb {
             mod_chunk::<NB, 1>(net, r, &b.hist, a, at, nb, k0);

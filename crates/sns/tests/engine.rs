@@ -268,10 +268,10 @@ fn golden_digest_of_a_fixed_trace() {
 fn batch_equals_single_bit_for_bit() {
     // One kernel serves both, so this guards the batch layout (neuron-major
     // indexing, chunks of states, the long-row partial sums) rather than a
-    // second copy of the equations. 21 states: two chunks and a remainder.
+    // second copy of the equations. 45 states: a chunk of 32, one of 8 and five alone.
     let spec = sns::bench::random_spec(60, 0.3, 7).unwrap();
     let net = compile(&spec, DT).unwrap();
-    let (b, nin) = (21, net.input_names().len());
+    let (b, nin) = (45, net.input_names().len());
     let mut batch = net.batch_state(b);
     let mut singles: Vec<State> = (0..b).map(|_| net.state()).collect();
     for t in 0..600 {
@@ -332,7 +332,7 @@ fn threads_change_nothing_but_speed() {
     // 90 parts of one row each.
     let spec = sns::bench::random_spec(90, 0.2, 5).unwrap();
     for (avx2, avx512) in [(true, true), (true, false), (false, false)] {
-        for b in [1, 21] {
+        for b in [1, 45] {
             let mut traces = Vec::new();
             for threads in [1, 2, 3, 1000] {
                 let mut net = compile(&spec, DT).unwrap();
