@@ -622,7 +622,7 @@ where
 }
 
 /// States per chunk of the batch kernel (held in vector registers).
-const CHUNK: usize = 32;
+const CHUNK: usize = 16;
 /// States per chunk of what is left of a batch after its chunks of
 /// [`CHUNK`] (one AVX-512 register); the last `nb % 8` states go one by one.
 const SMALL_CHUNK: usize = 8;

@@ -268,7 +268,7 @@ fn golden_digest_of_a_fixed_trace() {
 fn batch_equals_single_bit_for_bit() {
     // One kernel serves both, so this guards the batch layout (neuron-major
     // indexing, chunks of states, the long-row partial sums) rather than a
-    // second copy of the equations. 45 states: a chunk of 32, one of 8 and five alone.
+    // second copy of the equations. 45 states: two chunks of 16, one of 8 and five alone.
     let spec = sns::bench::random_spec(60, 0.3, 7).unwrap();
     let net = compile(&spec, DT).unwrap();
     let (b, nin) = (45, net.input_names().len());
