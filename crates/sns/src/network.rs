@@ -1380,67 +1380,20 @@ impl Network {
         Ok(())
     }
 
-    /// Groups the rows of each short class by four, longest first (so the
-    /// padding is small), and lays out their entries row-interleaved.
+    /// Groups the rows of each short class of every part by four (see
+    /// [`Network::class_groups`]).
     fn build_groups(&mut self) {
-        let zero = (self.len() + self.input_names.len()) as u32;
-        let (gc, gw, gv) = (&mut self.group_col, &mut self.group_w, &mut self.group_v);
-        gc.clear();
-        gw.clear();
-        gv.clear();
-        for part in &mut self.parts {
+        self.group_col.clear();
+        self.group_w.clear();
+        self.group_v.clear();
+        let mut parts = std::mem::take(&mut self.parts);
+        for part in &mut parts {
             for class in 0..4 {
-                let mut rows = part.classes[class].clone();
-                rows.sort_by_key(|r| std::cmp::Reverse(r.end - r.start));
-                let groups = &mut part.groups[class];
-                groups.clear();
-                for chunk in rows.chunks(4) {
-                    let len = chunk.iter().map(|r| r.end - r.start).max().unwrap_or(0);
-                    let mut g = Group {
-                        neuron: [0; 4],
-                        count: chunk.len() as u32,
-                        start: gc.len() as u32,
-                        len,
-                        bias: [0.0; 4],
-                        p: [0.0; 4],
-                        q: [0.0; 4],
-                    };
-                    for (l, r) in chunk.iter().enumerate() {
-                        g.neuron[l] = r.neuron;
-                        g.bias[l] = r.bias;
-                        g.p[l] = r.p;
-                        g.q[l] = r.q;
-                    }
-                    for k in 0..len {
-                        for l in 0..4 {
-                            match chunk.get(l).filter(|r| r.start + k < r.end) {
-                                Some(r) => {
-                                    let e = (r.start + k) as usize;
-                                    gc.push(self.col[e]);
-                                    let (w, v) = (self.params.w[e], self.params.v[e]);
-                                    match self.storage {
-                                        Storage::F64 => {
-                                            gw.push(w);
-                                            gv.push(v);
-                                        }
-                                        Storage::F32 => {
-                                            gw.push(w as f32 as f64);
-                                            gv.push(v as f32 as f64);
-                                        }
-                                    }
-                                }
-                                None => {
-                                    gc.push(zero);
-                                    gw.push(0.0);
-                                    gv.push(0.0);
-                                }
-                            }
-                        }
-                    }
-                    groups.push(g);
-                }
+                part.groups[class] = self.class_groups(&part.classes[class]);
             }
         }
+        self.parts = parts;
+        let zero = (self.len() + self.input_names.len()) as u32;
         assert!(
             self.group_col.iter().all(|&c| c <= zero)
                 && self.parts.iter().all(|p| {
@@ -1451,6 +1404,54 @@ impl Network {
                 }),
             "refresh: a row group out of range"
         );
+    }
+
+    /// The groups of four of one class's `rows`, longest first (so the
+    /// padding is small), their entries appended row-interleaved to
+    /// `group_col`, `group_w`, `group_v` (padding reads the zero column).
+    fn class_groups(&mut self, rows: &[Row]) -> Vec<Group> {
+        let zero = (self.len() + self.input_names.len()) as u32;
+        let mut rows = rows.to_vec();
+        rows.sort_by_key(|r| std::cmp::Reverse(r.end - r.start));
+        let mut groups = Vec::with_capacity(rows.len().div_ceil(4));
+        for chunk in rows.chunks(4) {
+            let len = chunk.iter().map(|r| r.end - r.start).max().unwrap_or(0);
+            let mut g = Group {
+                neuron: [0; 4],
+                count: chunk.len() as u32,
+                start: self.group_col.len() as u32,
+                len,
+                bias: [0.0; 4],
+                p: [0.0; 4],
+                q: [0.0; 4],
+            };
+            for (l, r) in chunk.iter().enumerate() {
+                g.neuron[l] = r.neuron;
+                g.bias[l] = r.bias;
+                g.p[l] = r.p;
+                g.q[l] = r.q;
+            }
+            for k in 0..len {
+                for l in 0..4 {
+                    let (c, w, v) = match chunk.get(l).filter(|r| r.start + k < r.end) {
+                        Some(r) => {
+                            let e = (r.start + k) as usize;
+                            let (w, v) = (self.params.w[e], self.params.v[e]);
+                            match self.storage {
+                                Storage::F64 => (self.col[e], w, v),
+                                Storage::F32 => (self.col[e], w as f32 as f64, v as f32 as f64),
+                            }
+                        }
+                        None => (zero, 0.0, 0.0),
+                    };
+                    self.group_col.push(c);
+                    self.group_w.push(w);
+                    self.group_v.push(v);
+                }
+            }
+            groups.push(g);
+        }
+        groups
     }
 
     /// The invariants the `unsafe` gathers rely on, checked once, O(entries):
@@ -1705,6 +1706,12 @@ impl Lanes {
         let off = (8 - (buf.as_ptr() as usize / 8) % 8) % 8;
         Lanes { buf, off, len }
     }
+
+    fn from_slice(values: &[f64]) -> Lanes {
+        let mut l = Lanes::new(values.len(), 0.0);
+        l.copy_from_slice(values);
+        l
+    }
 }
 
 impl std::ops::Deref for Lanes {
@@ -1722,7 +1729,7 @@ impl std::ops::DerefMut for Lanes {
 
 impl Clone for Lanes {
     fn clone(&self) -> Lanes {
-        self.iter().copied().collect()
+        Lanes::from_slice(self)
     }
 }
 
@@ -1734,10 +1741,7 @@ impl PartialEq for Lanes {
 
 impl FromIterator<f64> for Lanes {
     fn from_iter<I: IntoIterator<Item = f64>>(values: I) -> Lanes {
-        let values: Vec<f64> = values.into_iter().collect();
-        let mut l = Lanes::new(values.len(), 0.0);
-        l.copy_from_slice(&values);
-        l
+        Lanes::from_slice(&values.into_iter().collect::<Vec<f64>>())
     }
 }
 
