@@ -15,7 +15,11 @@
 //! is one branch-free loop: current-only rows (`g = 1`), rows with
 //! conductances, tau = 0 rows of either kind; rows longer than
 //! [`LONG_ROW`] entries sum in eight interleaved partial sums. Modulated
-//! neurons (Eqs 7-11) are a further list.
+//! neurons (Eqs 7-11) are a further list. Every sum of products (`W y`,
+//! `V y`, `G x`, `Wm y`) adds each term with one rounding, a fused
+//! multiply-add (`f64::mul_add`): the FMA instruction where the CPU has
+//! it, a correctly rounded library call otherwise, so the bits do not
+//! depend on the CPU. It halves the floating-point operations of a row.
 //!
 //! There is one kernel. A [`BatchState`] holds `len` independent states
 //! neuron-major (`v[i * len + k]` is neuron i of state k), so a row's sum
@@ -24,8 +28,8 @@
 //! [`Network::step_batch`] on it. Every state's arithmetic is the same in
 //! any batch size, so a state stepped alone and in a batch agree bit for bit.
 //!
-//! On x86-64 with AVX2 (detected at run time) the same kernel is compiled
-//! for AVX2 (batches: AVX-512F when present); one state then steps the
+//! On x86-64 with AVX2 and FMA (detected at run time) the same kernel is
+//! compiled for them (batches: AVX-512F when present); one state then steps the
 //! short rows of a class four at a time, one row per vector lane (entries
 //! interleaved and padded with zeros that read a column of zeros), and
 //! long rows with gathers (eight partial sums in two registers of four
@@ -247,7 +251,7 @@ pub struct Network {
     hist_neuron: Vec<u32>,
     /// Depth of the output history (the largest delay in steps, 0 without modulation).
     hist_depth: usize,
-    /// The CPU has AVX2 and the columns fit its gathers' 32-bit indices.
+    /// The CPU has AVX2 and FMA, and the columns fit its gathers' 32-bit indices.
     avx2: bool,
     /// The CPU has AVX-512F (used for batches).
     avx512: bool,
@@ -444,7 +448,9 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     net.validate_layout();
     #[cfg(target_arch = "x86_64")]
     {
-        net.avx2 = std::arch::is_x86_feature_detected!("avx2") && n + nin < i32::MAX as usize;
+        net.avx2 = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && n + nin < i32::MAX as usize;
         net.avx512 = net.avx2 && std::arch::is_x86_feature_detected!("avx512f");
     }
     net.refresh()?;
@@ -565,9 +571,9 @@ where
             let y = at(j);
             let (wj, vj): (f64, f64) = ((*wj).into(), (*vj).into());
             for c in 0..C {
-                num[c] += wj * y[c];
+                num[c] = wj.mul_add(y[c], num[c]);
                 if V {
-                    vy[c] += vj * y[c];
+                    vy[c] = vj.mul_add(y[c], vy[c]);
                 }
             }
         }
@@ -582,18 +588,18 @@ where
         while e + PARTS <= len {
             for l in 0..PARTS {
                 let y = at(cols[e + l]);
-                wl[l][0] += w[e + l].into() * y[0];
+                wl[l][0] = w[e + l].into().mul_add(y[0], wl[l][0]);
                 if V {
-                    vl[l][0] += v[e + l].into() * y[0];
+                    vl[l][0] = v[e + l].into().mul_add(y[0], vl[l][0]);
                 }
             }
             e += PARTS;
         }
         for l in 0..len - e {
             let y = at(cols[e + l]);
-            wl[l][0] += w[e + l].into() * y[0];
+            wl[l][0] = w[e + l].into().mul_add(y[0], wl[l][0]);
             if V {
-                vl[l][0] += v[e + l].into() * y[0];
+                vl[l][0] = v[e + l].into().mul_add(y[0], vl[l][0]);
             }
         }
     } else {
@@ -604,9 +610,9 @@ where
                 let (wj, vj): (f64, f64) = (wj.into(), vj.into());
                 let y = at(j);
                 for c in 0..C {
-                    wl[c] += wj * y[c];
+                    wl[c] = wj.mul_add(y[c], wl[c]);
                     if V {
-                        vl[c] += vj * y[c];
+                        vl[c] = vj.mul_add(y[c], vl[c]);
                     }
                 }
             }
@@ -820,7 +826,7 @@ fn mod_chunk<const NB: usize, const C: usize>(
     for (&slot, &wm) in net.mod_slot[s..e].iter().zip(&net.params.wm[s..e]) {
         let past = &hist[(slot as usize * depth + at) * nb + k0..][..C];
         for c in 0..C {
-            u[c] += wm * past[c];
+            u[c] = wm.mul_add(past[c], u[c]);
         }
     }
     for (a, &u) in a[k0..k0 + C].iter_mut().zip(&u) {
@@ -900,7 +906,7 @@ mod simd {
     ///
     /// # Safety
     /// The CPU must support AVX2.
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn kernel<const NB: usize>(net: &Network, b: &mut BatchState, x: &[f64]) {
         super::kernel::<true, NB>(net, b, x)
     }
@@ -909,7 +915,7 @@ mod simd {
     ///
     /// # Safety
     /// The CPU must support AVX-512F.
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,fma")]
     pub(super) unsafe fn kernel512(net: &Network, b: &mut BatchState, x: &[f64]) {
         super::kernel::<true, 0>(net, b, x)
     }
@@ -919,7 +925,7 @@ mod simd {
     ///
     /// # Safety
     /// The CPU must support AVX2; `all_rows`'s contract.
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn part_rows<const NB: usize, W: WideLoad>(
         net: &Network,
         part: &Part,
@@ -936,7 +942,7 @@ mod simd {
     ///
     /// # Safety
     /// The CPU must support AVX-512F; `all_rows`'s contract.
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,fma")]
     pub(super) unsafe fn part_rows512<W: WideLoad>(
         net: &Network,
         part: &Part,
@@ -957,7 +963,7 @@ mod simd {
     /// The CPU must support AVX2; `u.len() > ` every group column,
     /// `h.len() >` every group neuron, and every group's entries lie within
     /// `net.group_*` (all checked by `build_groups` and `step_batch`).
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn groups<const V: bool, const INSTANT: bool>(
         groups: &[super::Group],
         net: &Network,
@@ -977,12 +983,9 @@ mod simd {
                 for _ in 0..g.len {
                     let idx = _mm_loadu_si128(gc.as_ptr().add(e) as *const __m128i);
                     let y = _mm256_i32gather_pd::<8>(u.as_ptr(), idx);
-                    num = _mm256_add_pd(num, _mm256_mul_pd(_mm256_loadu_pd(gw.as_ptr().add(e)), y));
+                    num = _mm256_fmadd_pd(_mm256_loadu_pd(gw.as_ptr().add(e)), y, num);
                     if V {
-                        vy = _mm256_add_pd(
-                            vy,
-                            _mm256_mul_pd(_mm256_loadu_pd(gv.as_ptr().add(e)), y),
-                        );
+                        vy = _mm256_fmadd_pd(_mm256_loadu_pd(gv.as_ptr().add(e)), y, vy);
                     }
                     e += 4;
                 }
@@ -1027,7 +1030,7 @@ mod simd {
     /// entries lie within `net.col` (and `net.col16` when not empty), `w`
     /// and `v`; every column `< u.len() <= i32::MAX`, every neuron `< h.len()`
     /// (checked by `validate_layout` and `step_batch`).
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn long_rows<const V: bool, const INSTANT: bool, W: WideLoad>(
         rows: &[Row],
         net: &Network,
@@ -1094,7 +1097,7 @@ mod simd {
     /// # Safety
     /// The CPU must support AVX2; `cols`, `w` and `v` have one length and
     /// every `cols[e] < u.len()`, with `u.len() <= i32::MAX`.
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn long_row<const V: bool, C: Column, W: WideLoad>(
         cols: &[C],
         w: &[W],
@@ -1115,11 +1118,11 @@ mod simd {
                 let (c, wp, vp) = (cols.as_ptr().add(e), w.as_ptr().add(e), v.as_ptr().add(e));
                 let y0 = _mm256_i32gather_pd::<8>(u.as_ptr(), C::load4(c));
                 let y1 = _mm256_i32gather_pd::<8>(u.as_ptr(), C::load4(c.add(4)));
-                aw = _mm256_add_pd(aw, _mm256_mul_pd(W::load4(wp), y0));
-                bw = _mm256_add_pd(bw, _mm256_mul_pd(W::load4(wp.add(4)), y1));
+                aw = _mm256_fmadd_pd(W::load4(wp), y0, aw);
+                bw = _mm256_fmadd_pd(W::load4(wp.add(4)), y1, bw);
                 if V {
-                    av = _mm256_add_pd(av, _mm256_mul_pd(W::load4(vp), y0));
-                    bv = _mm256_add_pd(bv, _mm256_mul_pd(W::load4(vp.add(4)), y1));
+                    av = _mm256_fmadd_pd(W::load4(vp), y0, av);
+                    bv = _mm256_fmadd_pd(W::load4(vp.add(4)), y1, bv);
                 }
             }
             e += 8;
@@ -1149,9 +1152,9 @@ mod simd {
     ) -> (f64, f64) {
         for l in 0..cols.len() - e {
             let y = u[cols[e + l].ix()];
-            lw[l] += w[e + l].into() * y;
+            lw[l] = w[e + l].into().mul_add(y, lw[l]);
             if V {
-                lv[l] += v[e + l].into() * y;
+                lv[l] = v[e + l].into().mul_add(y, lv[l]);
             }
         }
         (super::combine(lw), super::combine(lv))

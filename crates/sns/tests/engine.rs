@@ -260,8 +260,11 @@ fn golden_digest_of_a_fixed_trace() {
     }
     // Re-recorded for the one-kernel layout (inputs summed as row entries,
     // tau = 0 with conductances as num/g): the largest difference against
-    // the previous trace (069c2a565effa3d8) was 4.4e-16.
-    assert_eq!(format!("{:016x}", fnv(trace)), "d2cdfb578cdf7e37");
+    // the previous trace (069c2a565effa3d8) was 4.4e-16. Re-recorded for
+    // fused multiply-adds in the row sums: 280 of the 18,000 values
+    // changed, the largest by 1.1e-15 (6.6e-16 relative) against
+    // d2cdfb578cdf7e37.
+    assert_eq!(format!("{:016x}", fnv(trace)), "58fc922481e9d19c");
 }
 
 #[test]
