@@ -328,6 +328,52 @@ fn every_simd_path_steps_like_the_portable_kernel() {
 }
 
 #[test]
+fn every_term_of_a_sum_is_rounded_once() {
+    // Sums of products are fused multiply-adds. With w = 1 + 2^-30 and
+    // x = 1 - 2^-30, w x = 1 - 2^-60 exactly: added to -1 in one rounding
+    // it gives -2^-60, rounded first it gives 1 and then 0. A short row
+    // (the bias -1 plus one input) and a long one (21 entries: -1 and w x
+    // both in partial sum 0), on every path and in chunks of 16, 8 and 1.
+    let (w, x) = (1.0 + 2f64.powi(-30), 1.0 - 2f64.powi(-30));
+    let expected = -(2f64.powi(-60));
+    assert_eq!(w * x - 1.0, 0.0, "the unfused sum loses the term");
+    let mut spec = NetworkSpec::default();
+    spec.add_neuron(NeuronSpec::new("short", 0.0).bias(-1.0));
+    spec.add_neuron(NeuronSpec::new("long", 0.0));
+    spec.add_input("x0", "short", w);
+    let mut inputs = vec![x];
+    for m in 1..=21 {
+        let gain = match m {
+            1 => -1.0,
+            9 => w,
+            _ => 1.0,
+        };
+        spec.add_input(&format!("x{m}"), "long", gain);
+        inputs.push(match m {
+            1 => 1.0,
+            9 => x,
+            _ => 0.0,
+        });
+    }
+    for (avx2, avx512) in [(true, true), (true, false), (false, false)] {
+        let mut net = compile(&spec, DT).unwrap();
+        net.limit_simd(avx2, avx512, true);
+        for len in [1, 45] {
+            let mut b = net.batch_state(len);
+            net.step_batch(&mut b, &inputs.repeat(len));
+            for (i, name) in ["short", "long"].iter().enumerate() {
+                for (k, &h) in b.neuron(sns::Var::H, i).iter().enumerate() {
+                    assert_eq!(
+                        h, expected,
+                        "{name}, state {k} of {len}, avx2 {avx2}, avx512 {avx512}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn threads_change_nothing_but_speed() {
     // Parts of consecutive neurons step in parallel, each row with the
     // arithmetic it has in one part: the same bits for any number of parts,
