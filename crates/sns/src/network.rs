@@ -715,7 +715,7 @@ fn all_rows<const X86: bool, const NB: usize, W>(
     let (c, col, dt) = (&part.classes, &net.col[..], net.dt);
     #[cfg(target_arch = "x86_64")]
     if X86 && NB == 1 {
-        // SAFETY: `X86` only with AVX2 (`step_batch`); one state, whose `u`
+        // SAFETY: `X86` only with AVX2 and FMA (`step_batch`); one state, whose `u`
         // has `n + inputs + 1` values (asserted by `step_batch`) and `h` has
         // the part's `end - first` neurons (`rows`); `build_groups` checked
         // every group column `<= n + inputs` and every group's neurons
@@ -792,7 +792,7 @@ fn part_rows<const X86: bool, const NB: usize, W>(
 {
     #[cfg(target_arch = "x86_64")]
     if X86 {
-        // SAFETY: `X86` only with AVX2, and batches (`NB = 0`) only with
+        // SAFETY: `X86` only with AVX2 and FMA, and batches (`NB = 0`) only with
         // AVX-512F when `avx512` is set (`step_batch`); `h` is the part's
         // slice (`rows`), the rest is `all_rows`'s contract, which
         // `step_batch` and `refresh` established.
@@ -893,7 +893,7 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
     }
 }
 
-/// The AVX2 versions: the same kernel compiled with AVX2 enabled (so the
+/// The AVX2 versions: the same kernel compiled with AVX2 and FMA enabled (so the
 /// batch chunks run in 256-bit registers), and the long-row sums of one
 /// state with AVX2 gathers. Same operations in the same order as the
 /// portable code, so the results are bit-identical to it.
@@ -905,7 +905,7 @@ mod simd {
     /// [`super::kernel`] compiled with AVX2.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn kernel<const NB: usize>(net: &Network, b: &mut BatchState, x: &[f64]) {
         super::kernel::<true, NB>(net, b, x)
@@ -914,7 +914,7 @@ mod simd {
     /// [`super::kernel`] compiled with AVX-512, for batches.
     ///
     /// # Safety
-    /// The CPU must support AVX-512F.
+    /// The CPU must support AVX-512F and FMA.
     #[target_feature(enable = "avx512f,fma")]
     pub(super) unsafe fn kernel512(net: &Network, b: &mut BatchState, x: &[f64]) {
         super::kernel::<true, 0>(net, b, x)
@@ -924,7 +924,7 @@ mod simd {
     /// parallel step of [`kernel`]).
     ///
     /// # Safety
-    /// The CPU must support AVX2; `all_rows`'s contract.
+    /// The CPU must support AVX2 and FMA; `all_rows`'s contract.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn part_rows<const NB: usize, W: WideLoad>(
         net: &Network,
@@ -941,7 +941,7 @@ mod simd {
     /// a parallel step of [`kernel512`]).
     ///
     /// # Safety
-    /// The CPU must support AVX-512F; `all_rows`'s contract.
+    /// The CPU must support AVX-512F and FMA; `all_rows`'s contract.
     #[target_feature(enable = "avx512f,fma")]
     pub(super) unsafe fn part_rows512<W: WideLoad>(
         net: &Network,
@@ -960,7 +960,7 @@ mod simd {
     /// the same operations, lane by lane.
     ///
     /// # Safety
-    /// The CPU must support AVX2; `u.len() > ` every group column,
+    /// The CPU must support AVX2 and FMA; `u.len() > ` every group column,
     /// `h.len() >` every group neuron, and every group's entries lie within
     /// `net.group_*` (all checked by `build_groups` and `step_batch`).
     #[target_feature(enable = "avx2,fma")]
@@ -1026,7 +1026,7 @@ mod simd {
     /// the class's update ([`super::eq5`]).
     ///
     /// # Safety
-    /// The CPU must support AVX2; every row's
+    /// The CPU must support AVX2 and FMA; every row's
     /// entries lie within `net.col` (and `net.col16` when not empty), `w`
     /// and `v`; every column `< u.len() <= i32::MAX`, every neuron `< h.len()`
     /// (checked by `validate_layout` and `step_batch`).
@@ -1095,7 +1095,7 @@ mod simd {
     /// gathers: lanes 0-3 hold partial sums 0-3, lanes 4-7 sums 4-7.
     ///
     /// # Safety
-    /// The CPU must support AVX2; `cols`, `w` and `v` have one length and
+    /// The CPU must support AVX2 and FMA; `cols`, `w` and `v` have one length and
     /// every `cols[e] < u.len()`, with `u.len() <= i32::MAX`.
     #[target_feature(enable = "avx2,fma")]
     unsafe fn long_row<const V: bool, C: Column, W: WideLoad>(
@@ -1642,7 +1642,8 @@ impl Network {
         // with AVX2 the whole kernel is compiled for it.
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
-            // SAFETY: `avx2` is set only when the CPU reports AVX2 (`compile`).
+            // SAFETY: `avx2` is set only when the CPU reports AVX2 and FMA, `avx512`
+            // only with `avx2` and AVX-512F (`compile`).
             unsafe {
                 if nb == 1 {
                     simd::kernel::<1>(self, b, x)
