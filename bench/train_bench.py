@@ -123,6 +123,61 @@ class Cell:
         return torch.stack(ys)
 
 
+def task(seed, seqs, steps):
+    """The teacher, the perturbed student, inputs x (T, S, n_in), the target
+    neurons and the teacher's outputs on them (T, S, targets)."""
+    rng = np.random.default_rng(seed)
+    teacher = make_teacher(rng)
+    student = json.loads(json.dumps(teacher))
+    student["syn"] = [(fr, to, w + float(rng.uniform(-0.1, 0.1)), v) for fr, to, w, v in teacher["syn"]]
+    for nr in student["neurons"]:
+        nr["bias"] += float(rng.uniform(-0.1, 0.1))
+    x = np.repeat(rng.uniform(0, 1, (steps // 50, seqs, teacher["n_in"])), 50, axis=0)
+    targets = list(range(0, 64, 8))
+    with torch.no_grad():
+        yt = Cell(teacher).run(torch.tensor(x)).numpy()[:, :, targets]
+    return dict(teacher=teacher, student=student, x=x, targets=targets, yt=yt)
+
+
+def write_task(tmp, tk):
+    """teacher.toml, student.toml and data.csv (the training data) in tmp."""
+    x, yt, targets, n_in = tk["x"], tk["yt"], tk["targets"], tk["teacher"]["n_in"]
+    open(os.path.join(tmp, "teacher.toml"), "w").write(toml(tk["teacher"]))
+    open(os.path.join(tmp, "student.toml"), "w").write(toml(tk["student"]))
+    with open(os.path.join(tmp, "data.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["sequence"] + [f"x{m}" for m in range(n_in)] + [f"y:n{i}" for i in targets])
+        for s in range(x.shape[1]):
+            for t in range(x.shape[0]):
+                w.writerow([s] + [repr(float(v)) for v in x[t, s]] + [repr(float(v)) for v in yt[t, s]])
+
+
+def engine_parity(exe, tmp, tk):
+    """Max |torch teacher - `snsgrasp simulate`| on the targets of sequence 0."""
+    x, n_in = tk["x"], tk["teacher"]["n_in"]
+    with open(os.path.join(tmp, "in0.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow([f"x{m}" for m in range(n_in)])
+        for t in range(x.shape[0]):
+            w.writerow([repr(float(v)) for v in x[t, 0]])
+    subprocess.run([exe, "simulate", os.path.join(tmp, "teacher.toml"), "--input",
+                    os.path.join(tmp, "in0.csv"), "--out", os.path.join(tmp, "sim0.csv")], check=True,
+                   stderr=subprocess.DEVNULL)
+    sim = np.loadtxt(os.path.join(tmp, "sim0.csv"), delimiter=",", skiprows=1)[:, 1:]
+    return float(np.abs(sim[:, tk["targets"]] - tk["yt"][:, 0, :]).max())
+
+
+def train_snsgrasp(exe, tmp, epochs, batch, lr, seed):
+    """`snsgrasp train` of the student on data.csv: seconds and loss per epoch."""
+    out = os.path.join(tmp, "out")
+    subprocess.run([exe, "train", os.path.join(tmp, "student.toml"), "--data",
+                    os.path.join(tmp, "data.csv"), "--learn", "synapse.*.w,neuron.*.bias", "--epochs",
+                    str(epochs), "--batch", str(batch), "--lr", str(lr), "--seed", str(seed), "--out", out],
+                   check=True, stderr=subprocess.DEVNULL)
+    hist = list(csv.DictReader(open(os.path.join(out, "history.csv"))))
+    return [float(r["seconds"]) for r in hist], [float(r["loss"]) for r in hist]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--snsgrasp", required=True)
@@ -136,37 +191,13 @@ def main():
     ap.add_argument("--ncps-epochs", type=int, default=2, help="epochs of the LTC reference (at most --epochs)")
     a = ap.parse_args()
     torch.set_num_threads(1)
-    rng = np.random.default_rng(a.seed)
-    teacher = make_teacher(rng)
-    student = json.loads(json.dumps(teacher))
-    student["syn"] = [(fr, to, w + float(rng.uniform(-0.1, 0.1)), v) for fr, to, w, v in teacher["syn"]]
-    for nr in student["neurons"]:
-        nr["bias"] += float(rng.uniform(-0.1, 0.1))
+    tk = task(a.seed, a.seqs, a.steps)
+    teacher, student, x, targets, yt = (tk[k] for k in ("teacher", "student", "x", "targets", "yt"))
     n_in, T, S = teacher["n_in"], a.steps, a.seqs
-    x = np.repeat(rng.uniform(0, 1, (T // 50, S, n_in)), 50, axis=0)
-    targets = list(range(0, 64, 8))
-    with torch.no_grad():
-        yt = Cell(teacher).run(torch.tensor(x)).numpy()[:, :, targets]
     tmp = tempfile.mkdtemp()
-    open(os.path.join(tmp, "teacher.toml"), "w").write(toml(teacher))
-    open(os.path.join(tmp, "student.toml"), "w").write(toml(student))
-    with open(os.path.join(tmp, "data.csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["sequence"] + [f"x{m}" for m in range(n_in)] + [f"y:n{i}" for i in targets])
-        for s in range(S):
-            for t in range(T):
-                w.writerow([s] + [repr(float(v)) for v in x[t, s]] + [repr(float(v)) for v in yt[t, s]])
+    write_task(tmp, tk)
     # Sanity: the torch cell is the engine's (teacher outputs vs `snsgrasp simulate`).
-    with open(os.path.join(tmp, "in0.csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow([f"x{m}" for m in range(n_in)])
-        for t in range(T):
-            w.writerow([repr(float(v)) for v in x[t, 0]])
-    subprocess.run([a.snsgrasp, "simulate", os.path.join(tmp, "teacher.toml"), "--input",
-                    os.path.join(tmp, "in0.csv"), "--out", os.path.join(tmp, "sim0.csv")], check=True,
-                   stderr=subprocess.DEVNULL)
-    sim = np.loadtxt(os.path.join(tmp, "sim0.csv"), delimiter=",", skiprows=1)[:, 1:]
-    parity = float(np.abs(sim[:, targets] - yt[:, 0, :]).max())
+    parity = engine_parity(a.snsgrasp, tmp, tk)
 
     # PyTorch: autograd BPTT, Adam, the same batches sizes (own shuffle).
     cell = Cell(student)
@@ -186,14 +217,7 @@ def main():
         torch_sec.append(time.perf_counter() - t0)
         torch_loss.append(float(np.mean(losses)))
 
-    out = os.path.join(tmp, "out")
-    subprocess.run([a.snsgrasp, "train", os.path.join(tmp, "student.toml"), "--data",
-                    os.path.join(tmp, "data.csv"), "--learn", "synapse.*.w,neuron.*.bias", "--epochs",
-                    str(a.epochs), "--batch", str(a.batch), "--lr", str(a.lr), "--seed", str(a.seed), "--out", out],
-                   check=True, stderr=subprocess.DEVNULL)
-    hist = list(csv.DictReader(open(os.path.join(out, "history.csv"))))
-    sns_sec = [float(r["seconds"]) for r in hist]
-    sns_loss = [float(r["loss"]) for r in hist]
+    sns_sec, sns_loss = train_snsgrasp(a.snsgrasp, tmp, a.epochs, a.batch, a.lr, a.seed)
 
     ltc_sec, ltc_loss = None, None
     if not a.skip_ncps:
