@@ -30,6 +30,7 @@ ap.add_argument("--batch", type=int, default=32)
 ap.add_argument("--lr", type=float, default=0.01)
 ap.add_argument("--seed", type=int, default=1)
 ap.add_argument("--threads", type=int, default=1, choices=[0, 1])
+ap.add_argument("--unroll", type=int, default=1, help="steps per iteration of jax.lax.scan's loop")
 A = ap.parse_args()
 if A.threads == 1:  # must precede importing jax
     os.environ["XLA_FLAGS"] = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
@@ -74,7 +75,7 @@ def run(p, c, x):
         return (h, a, y, jnp.concatenate([hist[1:], y[None]])), y
 
     z = jnp.zeros((B, n))
-    _, ys = jax.lax.scan(step, (z, z, z, jnp.zeros((c["d"], B, n))), x)
+    _, ys = jax.lax.scan(step, (z, z, z, jnp.zeros((c["d"], B, n))), x, unroll=A.unroll)
     return ys
 
 
@@ -132,8 +133,8 @@ def main():
     sns_sec, sns_loss = tb.train_snsgrasp(a.snsgrasp, tmp, a.epochs, a.batch, a.lr, a.seed)
     med = lambda v: float(np.median(v))
     print(json.dumps(dict(
-        jax=jax.__version__, xla_threads="1" if a.threads == 1 else "default", sequences=S, steps=a.steps,
-        batch=a.batch, epochs=a.epochs, jax_vs_torch_forward_max_abs_diff=forward_diff,
+        jax=jax.__version__, xla_threads="1" if a.threads == 1 else "default", unroll=a.unroll, sequences=S,
+        steps=a.steps, batch=a.batch, epochs=a.epochs, jax_vs_torch_forward_max_abs_diff=forward_diff,
         jax_vs_torch_loss_diff=abs(float(loss_j) - loss_t.item()), jax_vs_torch_grad_max_rel_diff=grad_rel,
         jax_compile_s=compile_s, jax_s_per_epoch=med(jax_sec), snsgrasp_s_per_epoch=med(sns_sec),
         speedup=med(jax_sec) / med(sns_sec), jax_s=jax_sec, snsgrasp_s=sns_sec, jax_loss=jax_loss,
