@@ -117,7 +117,7 @@ def canon(text):
 def build_brian(net, steps, directory, threads, record=False, unmodulated=False, order="pre"):
     """Compile the network into a standalone project; returns (device, monitor, compile seconds).
     The synapses in `order`: "pre" grouped by presynaptic neuron (the order
-    of Brian2's own `connect(p=...)`; 2.6 times faster at 4000 neurons:
+    of Brian2's own `connect(p=...)`; 2-2.6 times faster at 4000 neurons:
     consecutive `+=` go to different targets), "post" as generated (the
     engine's rows)."""
     import brian2 as b2
