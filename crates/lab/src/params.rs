@@ -159,17 +159,15 @@ pub fn check_acting(names: &[&str], controllers: &[Variant]) -> Result<Vec<Strin
             .collect();
         let list = on.iter().map(|v| v.name()).collect::<Vec<_>>().join(", ");
         if used.is_empty() {
-            return Err(LabError::Config {
-                field: name.to_string(),
-                value: controllers
-                    .iter()
-                    .map(|v| v.name())
-                    .collect::<Vec<_>>()
-                    .join(","),
-                rule: format!(
-                    "does not act on this controller (it acts on {list}); it would be ignored"
-                ),
-            });
+            let chosen = controllers
+                .iter()
+                .map(|v| v.name())
+                .collect::<Vec<_>>()
+                .join(", ");
+            let s = if controllers.len() == 1 { "" } else { "s" };
+            return Err(LabError::Usage(format!(
+                "parameter {name} does not act on the {chosen} controller{s} (it acts on {list}); it would be ignored"
+            )));
         }
         if used.len() < controllers.len() {
             notes.push(format!(
@@ -280,7 +278,16 @@ mod tests {
     #[test]
     fn a_parameter_acting_on_none_of_the_controllers_is_refused() {
         let e = check_acting(&["k"], &[Variant::Velocity]).unwrap_err();
-        assert!(e.to_string().contains("acts on modulated"), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "parameter k does not act on the velocity controller (it acts on modulated); it would be ignored"
+        );
+        let e = check_acting(&["k"], &[Variant::Position, Variant::Velocity]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("parameter k does not act on the position, velocity controllers"),
+            "{e}"
+        );
         let notes = check_acting(&["k", "k_sns"], &Variant::ALL).unwrap();
         assert_eq!(notes.len(), 1);
         assert!(notes[0].starts_with("k acts on modulated only"));
