@@ -587,3 +587,25 @@ fn a_zero_shard_count_and_a_bad_sweep_point_are_errors_naming_the_value() {
     let e = cfg.params_at(&[1.0]).unwrap_err();
     assert!(e.to_string().contains("nope"), "{e}");
 }
+
+#[test]
+fn a_network_file_for_a_controller_not_run_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("velocity.toml");
+    let spec = pnp::build(Variant::Velocity, &pnp::ControllerParams::default());
+    fs::write(&path, spec.to_toml_string().unwrap()).unwrap();
+    let arg = format!("velocity={}", path.display());
+    let opts = |controllers: &str| experiment::ExperimentOptions {
+        controllers: Some(controllers.into()),
+        network: vec![arg.clone()],
+        ..Default::default()
+    };
+    let msg = opts("modulated").resolve().unwrap_err().to_string();
+    assert!(
+        msg.contains(&format!("--network {arg}"))
+            && msg.contains("not among the controllers run (modulated)"),
+        "{msg}"
+    );
+    let cfg = opts("velocity,modulated").resolve().unwrap();
+    assert_eq!(cfg.networks.len(), 1);
+}

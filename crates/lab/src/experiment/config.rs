@@ -342,6 +342,21 @@ impl ExperimentConfig {
         self.params.validate()?;
         self.scene.validate()?;
         crate::params::check_acting(&self.set_names(), &self.controllers)?;
+        for n in &self.networks {
+            if !self.controllers.contains(&n.variant) {
+                return Err(LabError::Usage(format!(
+                    "--network {}={}: the {} controller is not among the controllers run ({}); it would be ignored",
+                    n.variant.name(),
+                    n.path,
+                    n.variant.name(),
+                    self.controllers
+                        .iter()
+                        .map(|v| v.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+        }
         for (i, s) in self.sweeps.iter().enumerate() {
             let field = format!("--set {}", s.name);
             if self.sweeps[..i].iter().any(|o| o.name == s.name) {
