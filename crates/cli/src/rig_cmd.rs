@@ -170,11 +170,12 @@ pub fn run(cmd: &Rig) -> Result<()> {
                 .map(rig::FaultParams::parse)
                 .transpose()?;
             let stop = stop_flag();
-            let (s, _) = rig::runner::run_at(&address, faults, &t, &stop, &a.out)?;
+            let (s, stats) = rig::runner::run_at(&address, faults, &t, &stop, &a.out)?;
             println!("{}", serde_json::to_string_pretty(&s)?);
             eprintln!(
-                "wrote {}/: ticks.csv, summary.json, run.toml",
-                a.out.display()
+                "wrote {}/: ticks.csv, summary.json, run.toml{}",
+                a.out.display(),
+                if stats.is_some() { ", faults.json" } else { "" }
             );
             if let Some(why) = &s.aborted {
                 eprintln!("trial aborted: {why}");

@@ -291,6 +291,8 @@ fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
         .unwrap();
     interrupt(&mut rig);
     ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("summary.json, run.toml, faults.json"), "{err}");
     let s = json(&d.path().join("host/summary.json"));
     assert_eq!(s["success"], true, "{s}");
     let f = json(&d.path().join("host/faults.json"));
