@@ -77,6 +77,16 @@ fn simulate_refuses_bad_files_with_exit_2() {
         &["simulate", &good, "--steps", "3", "--dt", "0", "--out", &out],
         "dt"
     );
+    // A negative value reaches its check (it is not taken for a flag).
+    refused!(
+        &["simulate", &good, "--steps", "3", "--dt", "-1", "--out", &out],
+        "good.toml",
+        "dt = -1 s"
+    );
+    refused!(
+        &["simulate", &good, "--steps", "-3", "--out", &out],
+        "invalid value '-3' for '--steps"
+    );
     refused!(
         &[
             "simulate",
