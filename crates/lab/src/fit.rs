@@ -280,12 +280,13 @@ pub fn write_trained(t: &Trained, dir: &Path) -> Result<(), LabError> {
 }
 
 /// `epoch,loss,val_loss,seconds`, losses in shortest round-trip form,
-/// seconds to the millisecond (the only column that varies between runs).
+/// seconds to the microsecond (the only column that varies between runs;
+/// a small network's epoch takes a few milliseconds).
 pub fn history_csv(history: &[Epoch]) -> String {
     let mut s = String::from("epoch,loss,val_loss,seconds\n");
     for e in history {
         let val = e.val_loss.map(|v| v.to_string()).unwrap_or_default();
-        s.push_str(&format!("{},{},{val},{:.3}\n", e.epoch, e.loss, e.seconds));
+        s.push_str(&format!("{},{},{val},{:.6}\n", e.epoch, e.loss, e.seconds));
     }
     s
 }
