@@ -112,11 +112,7 @@ pub fn markdown(only: Option<Variant>) -> String {
         let acts = if r.acts_on.len() == Variant::ALL.len() {
             "all".to_string()
         } else {
-            r.acts_on
-                .iter()
-                .map(|v| v.name())
-                .collect::<Vec<_>>()
-                .join(", ")
+            controller_names(&r.acts_on)
         };
         let with = if r.kind == "scene" {
             "`--scene-set`, `[scene]`"
@@ -145,6 +141,15 @@ pub fn readme_section() -> String {
     format!("{README_BEGIN}\n{}{README_END}\n", markdown(None))
 }
 
+/// The controllers' names, comma-separated.
+pub(crate) fn controller_names(controllers: &[Variant]) -> String {
+    controllers
+        .iter()
+        .map(|v| v.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Refuses a controller parameter that changes none of `controllers`, naming
 /// the ones it acts on; returns the notes for parameters that act on only
 /// some of them (to be reported).
@@ -157,13 +162,8 @@ pub fn check_acting(names: &[&str], controllers: &[Variant]) -> Result<Vec<Strin
             .filter(|v| on.contains(v))
             .map(|v| v.name())
             .collect();
-        let list = on.iter().map(|v| v.name()).collect::<Vec<_>>().join(", ");
         if used.is_empty() {
-            let chosen = controllers
-                .iter()
-                .map(|v| v.name())
-                .collect::<Vec<_>>()
-                .join(", ");
+            let (chosen, list) = (controller_names(controllers), controller_names(on));
             let s = if controllers.len() == 1 { "" } else { "s" };
             return Err(LabError::Usage(format!(
                 "parameter {name} does not act on the {chosen} controller{s} (it acts on {list}); it would be ignored"

@@ -349,11 +349,7 @@ impl ExperimentConfig {
                     n.variant.name(),
                     n.path,
                     n.variant.name(),
-                    self.controllers
-                        .iter()
-                        .map(|v| v.name())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    crate::params::controller_names(&self.controllers)
                 )));
             }
         }
