@@ -249,13 +249,7 @@ pub enum Kernel {
 impl Kernel {
     /// The widest kernel this CPU runs.
     pub fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                return Kernel::Avx512;
-            }
-        }
-        Kernel::Portable
+        Kernel::Avx512.or_portable()
     }
 
     /// True when this CPU runs `self`.
