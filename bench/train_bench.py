@@ -178,7 +178,8 @@ def train_snsgrasp(exe, tmp, epochs, batch, lr, seed):
     return [float(r["seconds"]) for r in hist], [float(r["loss"]) for r in hist]
 
 
-def main():
+def task_args():
+    """The options of the task and of `snsgrasp train` (train_jax.py shares them)."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--snsgrasp", required=True)
     ap.add_argument("--epochs", type=int, default=5)
@@ -187,6 +188,11 @@ def main():
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=0.01)
     ap.add_argument("--seed", type=int, default=1)
+    return ap
+
+
+def main():
+    ap = task_args()
     ap.add_argument("--skip-ncps", action="store_true")
     ap.add_argument("--ncps-epochs", type=int, default=2, help="epochs of the LTC reference (at most --epochs)")
     a = ap.parse_args()

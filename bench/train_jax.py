@@ -17,18 +17,12 @@ Prints one JSON object.
 XLA its default thread pool.
 """
 
-import argparse
 import os
 import sys
 
-ap = argparse.ArgumentParser()
-ap.add_argument("--snsgrasp", required=True)
-ap.add_argument("--epochs", type=int, default=5)
-ap.add_argument("--seqs", type=int, default=64)
-ap.add_argument("--steps", type=int, default=1000)
-ap.add_argument("--batch", type=int, default=32)
-ap.add_argument("--lr", type=float, default=0.01)
-ap.add_argument("--seed", type=int, default=1)
+import train_bench as tb  # torch and numpy; jax comes after XLA_FLAGS
+
+ap = tb.task_args()
 ap.add_argument("--threads", type=int, default=1, choices=[0, 1])
 ap.add_argument("--unroll", type=int, default=1, help="steps per iteration of jax.lax.scan's loop")
 A = ap.parse_args()
@@ -43,8 +37,6 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-
-import train_bench as tb  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
