@@ -63,7 +63,7 @@ pub fn run(cmd: &Layer2) -> Result<()> {
         }
         Layer2::Untrained { out } => {
             let spec = layer2::untrained(&p, dt);
-            lab::files::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
+            report::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
             eprintln!(
                 "wrote {}; train it with --learn '{}'",
                 out.display(),
@@ -90,7 +90,7 @@ pub fn run(cmd: &Layer2) -> Result<()> {
                 }
                 None => None,
             };
-            lab::files::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
+            report::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
             println!("| neuron | source | unit | ramp start: hand-set theta | trained | vs theta % | 1/2 crossing: hand-set | trained | vs hand-set % |");
             println!("|---|---|---|---|---|---|---|---|---|");
             for r in layer2::thresholds(&hand, &t, &p) {

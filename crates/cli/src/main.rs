@@ -104,7 +104,7 @@ struct ControllerArgs {
 impl ControllerArgs {
     fn resolve(&self, scene_sets: &[String]) -> Result<lab::trial::TrialSpec> {
         let variant: pnp::Variant = self.controller.parse()?;
-        Ok(lab::trial::configure(
+        Ok(lab::experiment::configure_trial(
             variant,
             self.config.as_deref(),
             &self.set,
@@ -254,7 +254,7 @@ fn run(cli: Cli) -> Result<()> {
             let mut spec = pnp::build(t.variant, &t.params);
             spec.dt = Some(t.scene.dt_s);
             let text = lab::network_doc::annotate(&spec.to_toml_string()?);
-            lab::files::write_atomic(&a.out, text.as_bytes())?;
+            report::write_atomic(&a.out, text.as_bytes())?;
             eprintln!("wrote {} ({} neurons)", a.out.display(), spec.neurons.len());
             Ok(())
         }
@@ -373,7 +373,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         Record::H => sns::Var::H,
         Record::A => sns::Var::A,
     };
-    lab::files::simulate_to_csv(&net, inputs.as_ref(), steps, var, &a.out)?;
+    lab::simulate::simulate_to_csv(&net, inputs.as_ref(), steps, var, &a.out)?;
     eprintln!(
         "simulated {steps} steps of {} neurons -> {}",
         net.len(),

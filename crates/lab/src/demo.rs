@@ -11,9 +11,9 @@ use std::path::Path;
 use serde::Serialize;
 use sns::{compile, Network, NetworkSpec, NeuronSpec};
 
-use crate::files::{write_csv_atomic, write_json_atomic};
-use crate::plot::{Figure, Panel, Series, SeriesStyle};
 use crate::LabError;
+use report::files::{write_csv_atomic, write_json_atomic};
+use report::plot::{Figure, Panel, Series, SeriesStyle};
 
 /// Time step of the demo (s).
 pub const DT: f64 = 0.01;

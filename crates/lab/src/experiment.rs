@@ -23,8 +23,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::files::write_json_atomic;
 use crate::LabError;
+use report::files::write_json_atomic;
+pub use report::BuildInfo;
 
 mod config;
 mod lock;
@@ -33,10 +34,10 @@ mod plan;
 mod records;
 
 pub use config::{
-    heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig,
+    configure_trial, heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig,
     ExperimentOptions, NetworkFile, Shard, Sweep, GROUPS, MAX_THREADS,
 };
-pub use lock::FolderLock;
+pub use lock::{FolderLock, LOCK};
 pub use outputs::{
     fig5, fig6, force_norms, label, mean_sem, summarize, sweep_figure, table1, ForceUnits,
     SummaryRow,
@@ -48,44 +49,6 @@ pub use records::{header, Outcome};
 pub const JOURNAL: &str = "trials.journal.csv";
 /// The manifest: configuration, program version, shard.
 pub const MANIFEST: &str = "manifest.json";
-
-/// The lock file of an experiment folder: the process id of the holder.
-pub const LOCK: &str = "experiment.lock";
-
-/// The build that ran an experiment (`manifest.json`'s `build`): a resume or
-/// merge with a different build is refused, naming the differing field.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BuildInfo {
-    /// The package version (`CARGO_PKG_VERSION`).
-    pub version: String,
-    /// The git commit the program was built from, `null` when unknown.
-    pub commit: Option<String>,
-    /// FNV-1a 64 digest (hex) of the default scene and controller
-    /// parameters as JSON: changes with any default of the physics or the controller.
-    pub defaults_digest: String,
-}
-
-impl BuildInfo {
-    /// The build of this program.
-    pub fn current() -> BuildInfo {
-        let commit = env!("SNSGRASP_GIT_COMMIT");
-        // Plain structs of numbers: serializing cannot fail.
-        let defaults = serde_json::to_string(&(
-            grasper::SceneParams::default(),
-            pnp::ControllerParams::default(),
-        ))
-        .unwrap_or_default();
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in defaults.bytes() {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-        BuildInfo {
-            version: env!("CARGO_PKG_VERSION").into(),
-            commit: (!commit.is_empty()).then(|| commit.to_string()),
-            defaults_digest: format!("{h:016x}"),
-        }
-    }
-}
 
 /// `manifest.json`: what produced the outputs of a folder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -125,7 +88,7 @@ impl Manifest {
         Manifest {
             program: "snsgrasp".into(),
             version: env!("CARGO_PKG_VERSION").into(),
-            build: BuildInfo::current(),
+            build: BuildInfo::current(&pnp::defaults()),
             config: cfg.clone(),
             trials,
             trials_total: total,
@@ -369,10 +332,10 @@ pub fn run(
             Err(full_disk(&out.join("trials.csv")))
         } else {
             outputs::write_outputs(cfg, &done, out, opts.force_units).and_then(|()| {
-                write_json_atomic(
+                Ok(write_json_atomic(
                     &out.join(MANIFEST),
                     &manifest.clone().with_outputs(&done, opts.force_units),
-                )
+                )?)
             })
         };
         // Outputs are written before the journal goes: a failed write keeps it.
@@ -410,13 +373,11 @@ fn full_disk(path: &Path) -> LabError {
 /// finished trials for a resume; other errors pass unchanged.
 fn interrupted(e: LabError, journal: &Path, done: usize) -> LabError {
     match e {
-        LabError::Io { .. } | LabError::Csv { .. } | LabError::Plot { .. } => {
-            LabError::Interrupted {
-                source: Box::new(e),
-                journal: journal.to_path_buf(),
-                done,
-            }
-        }
+        LabError::Io { .. } | LabError::Csv { .. } | LabError::Report(_) => LabError::Interrupted {
+            source: Box::new(e),
+            journal: journal.to_path_buf(),
+            done,
+        },
         other => other,
     }
 }
@@ -440,7 +401,7 @@ fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineRe
                 successes: of.iter().filter(|o| o.success).count(),
                 diverged: of
                     .iter()
-                    .filter(|o| o.outcome == crate::trial::Outcome::Diverged)
+                    .filter(|o| o.outcome == pnp::Outcome::Diverged)
                     .count(),
             });
         }

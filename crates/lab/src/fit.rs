@@ -14,9 +14,9 @@ use sns::NetworkSpec;
 use train::engine::Engine;
 use train::{Dataset, Epoch, FitParams, Model, ParamSet};
 
-use crate::files::{write_atomic, write_json_atomic};
-use crate::plot::{Figure, Panel, Series, SeriesStyle};
 use crate::LabError;
+use report::files::{write_atomic, write_json_atomic};
+use report::plot::{Figure, Panel, Series, SeriesStyle};
 
 /// A validated training request.
 #[derive(Debug, Clone)]

@@ -23,8 +23,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use sns::NetworkSpec;
 
-use crate::files::write_atomic;
 use crate::LabError;
+use report::files::write_atomic;
 
 /// The eight neurons of sensory layer 2, s0..s7.
 pub const LAYER2: [&str; 8] = [
@@ -217,7 +217,7 @@ pub fn write_data_labelled(
             s.push_str(&row);
         }
     }
-    write_atomic(path, s.as_bytes())
+    Ok(write_atomic(path, s.as_bytes())?)
 }
 
 fn is_layer1(name: &str) -> bool {

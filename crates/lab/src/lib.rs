@@ -10,13 +10,11 @@ use std::path::PathBuf;
 pub mod bench;
 pub mod demo;
 pub mod experiment;
-pub mod files;
 pub mod fit;
 pub mod layer2;
 pub mod network_doc;
 pub mod params;
-pub mod plot;
-pub mod snapshots;
+pub mod simulate;
 pub mod trial;
 
 pub use trial::Outcome;
@@ -43,9 +41,9 @@ pub enum LabError {
     /// A network run refused its inputs (the table's width or length).
     #[error(transparent)]
     Simulate(sns::CsvError),
-    /// Drawing a figure failed (a plotters backend or font error).
-    #[error("cannot draw figure {}: {message}", path.display())]
-    Plot { path: PathBuf, message: String },
+    /// Writing a result file or drawing a figure failed.
+    #[error(transparent)]
+    Report(#[from] report::ReportError),
     /// The grasper scene refused its parameters.
     #[error(transparent)]
     Grasper(#[from] grasper::GrasperError),

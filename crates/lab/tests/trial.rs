@@ -177,7 +177,7 @@ fn replaying_inputs_through_the_exported_network_reproduces_neurons_exactly() {
     let net = sns::compile(&reread, reread.dt.unwrap()).unwrap();
     let inputs = sns::io::read_inputs(&dir.path().join("inputs.csv"), net.input_names()).unwrap();
     let out = dir.path().join("replay.csv");
-    lab::files::simulate_to_csv(&net, Some(&inputs), inputs.rows(), sns::Var::Y, &out).unwrap();
+    lab::simulate::simulate_to_csv(&net, Some(&inputs), inputs.rows(), sns::Var::Y, &out).unwrap();
     let a = std::fs::read(dir.path().join("neurons.csv")).unwrap();
     let b = std::fs::read(&out).unwrap();
     assert!(a == b, "replay differs from the trial's neurons.csv");

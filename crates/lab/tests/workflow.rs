@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
+use lab::experiment::configure_trial as configure;
 use lab::experiment::{self, plan, trial_spec, ExperimentConfig, RunOptions};
-use lab::trial::{configure, run, write_trial, TrialSpec, TRIAL_FILES};
+use lab::trial::{run, write_trial, TrialSpec, TRIAL_FILES};
 use lab::Outcome;
 use pnp::Variant;
 

@@ -5,14 +5,24 @@
 //! with modulation of the force neurons by the lift neuron. [`Controller`]
 //! only maps an observation to the network's named inputs and its motor
 //! neurons to a gantry/closure command: every phase decision is made by
-//! neuron dynamics. Trials, metrics and files live in the `lab` crate.
+//! neuron dynamics. What a trial's success, attempts and outcome are is
+//! [`score`], for the simulated trial and the rig alike; running trials and
+//! experiments is the `lab` crate's.
 
 pub mod controller;
 pub mod error;
 pub mod network;
 pub mod params;
+pub mod score;
 
 pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;
 pub use network::{build, FORCE_NEURONS, INPUTS, MOTORS, PHASES};
 pub use params::{ControllerParams, Variant, PARAM_NAMES};
+pub use score::{Outcome, Score, Scorer};
+
+/// The default scene and controller parameters: what every result depends
+/// on unless a run sets them (digested into a folder's build info).
+pub fn defaults() -> (grasper::SceneParams, ControllerParams) {
+    (grasper::SceneParams::default(), ControllerParams::default())
+}

@@ -216,7 +216,7 @@ pub fn resolve_controller(
     set: &[String],
 ) -> Result<(pnp::Variant, pnp::ControllerParams)> {
     let variant: pnp::Variant = controller.parse()?;
-    let spec = lab::trial::configure(variant, config, set, &[])?;
+    let spec = lab::experiment::configure_trial(variant, config, set, &[])?;
     Ok((variant, spec.params))
 }
 
@@ -266,7 +266,7 @@ pub struct TrialArgs {
 /// `snsgrasp trial --out` (from the same run).
 pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
     let variant: pnp::Variant = a.controller.parse()?;
-    let mut spec = lab::trial::configure(variant, a.config.as_deref(), &a.set, &[])?;
+    let mut spec = lab::experiment::configure_trial(variant, a.config.as_deref(), &a.set, &[])?;
     if !(a.mass_kg.is_finite() && a.mass_kg > 0.0) {
         bail!("--mass = {} must be a positive number of kg", a.mass_kg);
     }

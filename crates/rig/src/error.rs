@@ -60,7 +60,7 @@ pub enum RigError {
     #[error("replay of {}: {message}", path.display())]
     Replay { path: PathBuf, message: String },
     #[error(transparent)]
-    Lab(#[from] lab::LabError),
+    Report(#[from] report::ReportError),
     #[error(transparent)]
     Pnp(#[from] pnp::PnpError),
     #[error(transparent)]

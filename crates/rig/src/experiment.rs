@@ -11,10 +11,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use lab::plot::{Figure, Panel, Series, SeriesStyle};
 use pnp::Variant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use report::plot::{Figure, Panel, Series, SeriesStyle};
 use serde::Serialize;
 
 use crate::error::RigError;
@@ -351,7 +351,7 @@ pub fn fig6(spec: &ExperimentSpec, rows: &[(TrialRow, RigSummary)]) -> Figure {
 struct Manifest<'a> {
     program: &'static str,
     version: &'static str,
-    build: lab::experiment::BuildInfo,
+    build: report::BuildInfo,
     rig: String,
     conditions: &'a [Condition],
     trials_per_condition: u32,
@@ -500,8 +500,8 @@ pub fn run(
         "manifest.json".into(),
     ];
     let trial_rows: Vec<TrialRow> = rows.iter().map(|(r, _)| r.clone()).collect();
-    lab::files::write_csv_atomic(&out.join("trials.csv"), &trial_rows)?;
-    lab::files::write_atomic(
+    report::files::write_csv_atomic(&out.join("trials.csv"), &trial_rows)?;
+    report::files::write_atomic(
         &out.join("table_hw.md"),
         table(&results, fisher_p, spec).as_bytes(),
     )?;
@@ -509,7 +509,7 @@ pub fn run(
     let manifest = Manifest {
         program: "snsgrasp",
         version: env!("CARGO_PKG_VERSION"),
-        build: lab::experiment::BuildInfo::current(),
+        build: report::BuildInfo::current(&pnp::defaults()),
         rig: match &spec.rig {
             RigTarget::Virtual => "virtual".into(),
             RigTarget::At(a) => format!("{a:?}"),
@@ -527,7 +527,7 @@ pub fn run(
             .collect(),
         files: files.clone(),
     };
-    lab::files::write_json_atomic(&out.join("manifest.json"), &manifest)?;
+    report::files::write_json_atomic(&out.join("manifest.json"), &manifest)?;
     let ticks: u64 = rows.iter().map(|(_, s)| s.ticks).sum();
     Ok(ExperimentReport {
         mean_rate_hz: rows.iter().map(|(_, s)| s.rate_hz).sum::<f64>() / rows.len().max(1) as f64,

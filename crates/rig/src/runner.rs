@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use pnp::score::{Sample, Scorer};
 use pnp::{Controller, ControllerParams, Task, Variant};
 use serde::{Deserialize, Serialize};
 
@@ -645,72 +646,25 @@ pub struct TrialLog {
     pub summary: RigSummary,
 }
 
-/// Success radius around the target (m, xy), settle time (s), resting
-/// tolerance (m): the lab's success test.
-const SETTLE_S: f64 = lab::trial::SETTLE_S;
-
-/// Scores a trial from the object pose, and counts attempts from the grasp neuron.
-struct Scorer {
-    target_m: [f64; 2],
-    rest_z_mm: Option<f64>,
-    ok_since: Option<f64>,
-    success_at: Option<f64>,
-    grasp_ticks: u32,
-    min_attempt_ticks: u32,
-    candidate: Option<Attempt>,
-    attempts: Vec<Attempt>,
-    current: Option<usize>,
-}
-
-impl Scorer {
-    fn tick(&mut self, t: f64, row: &TickRow, zero: &[f64; 3]) {
-        if row.object_x_mm.is_finite() {
-            let rest = *self.rest_z_mm.get_or_insert(row.object_z_mm);
-            let d = ((row.object_x_mm / 1000.0 - self.target_m[0]).powi(2)
-                + (row.object_y_mm / 1000.0 - self.target_m[1]).powi(2))
-            .sqrt();
-            let released = row.force_1 == 0.0 && row.force_2 == 0.0 && row.force_3 == 0.0;
-            let resting = (row.object_z_mm - rest).abs() < 1000.0 * lab::trial::RESTING_TOLERANCE_M;
-            if d < lab::trial::SUCCESS_RADIUS_M && resting && released {
-                let since = *self.ok_since.get_or_insert(t);
-                if self.success_at.is_none() && t - since >= SETTLE_S {
-                    self.success_at = Some(since);
-                }
-            } else {
-                self.ok_since = None;
-            }
-        }
-        let pressure = (0..3)
-            .map(|i| [row.p1_psi, row.p2_psi, row.p3_psi][i] - zero[i])
-            .fold(f64::NEG_INFINITY, f64::max);
-        if row.grasp > 0.5 {
-            self.grasp_ticks += 1;
-            if self.grasp_ticks == 1 {
-                self.current = None;
-                self.candidate = Some(Attempt {
-                    attempt: self.attempts.len() as u32 + 1,
-                    start_s: t,
-                    max_pressure_psi: f64::NEG_INFINITY,
-                    max_closure_mm: 0.0,
-                });
-            }
-            if self.grasp_ticks == self.min_attempt_ticks && self.success_at.is_none() {
-                if let Some(c) = self.candidate.take() {
-                    self.attempts.push(c);
-                    self.current = Some(self.attempts.len() - 1);
-                }
-            }
-        } else {
-            self.grasp_ticks = 0;
-        }
-        for a in self
-            .candidate
-            .iter_mut()
-            .chain(self.current.and_then(|i| self.attempts.get_mut(i)))
-        {
-            a.max_pressure_psi = a.max_pressure_psi.max(pressure);
-            a.max_closure_mm = a.max_closure_mm.max(row.cmd_closure_mm);
-        }
+/// The rig's samples for the trial's scorer: the object pose where the rig
+/// reports one (a virtual rig), the zeroed pad pressure as the attempts' load.
+fn sample(t: f64, row: &TickRow, zero: &[f64; 3]) -> Sample {
+    let pressure = [row.p1_psi, row.p2_psi, row.p3_psi]
+        .iter()
+        .zip(zero)
+        .map(|(p, z)| p - z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    Sample {
+        time_s: t,
+        phase: row.phase,
+        grasp: row.grasp,
+        load: pressure,
+        closure_mm: row.cmd_closure_mm,
+        object_m: row
+            .object_x_mm
+            .is_finite()
+            .then(|| [row.object_x_mm, row.object_y_mm, row.object_z_mm].map(|v| v / 1000.0)),
+        released: row.force_1 == 0.0 && row.force_2 == 0.0 && row.force_3 == 0.0,
     }
 }
 
@@ -772,17 +726,7 @@ pub fn run_trial<L: Link>(
     let period = h.wall(h.tick_s);
     let zero_ticks = h.zero_ticks as u64;
     let max_ticks = zero_ticks + (h.max_time_s / h.tick_s).round() as u64;
-    let mut scorer = Scorer {
-        target_m: scene.target_m,
-        rest_z_mm: None,
-        ok_since: None,
-        success_at: None,
-        grasp_ticks: 0,
-        min_attempt_ticks: ((lab::trial::MIN_ATTEMPT_S / h.tick_s).round() as u32).max(1),
-        candidate: None,
-        attempts: Vec::new(),
-        current: None,
-    };
+    let mut scorer = Scorer::new(h.tick_s, scene.target_m, None, f64::NEG_INFINITY);
     let mut rows: Vec<TickRow> = Vec::new();
     let mut latest: Option<StateSnap> = None;
     let mut fresh_since_tick = false;
@@ -954,8 +898,8 @@ pub fn run_trial<L: Link>(
         };
         if !zeroing {
             let t = (k - zero_ticks) as f64 * h.tick_s;
-            scorer.tick(t, &row, &mapper.zero_psi);
-            if scorer.success_at.is_some() && done_at.is_none() {
+            scorer.sample(&sample(t, &row, &mapper.zero_psi));
+            if scorer.success_at().is_some() && done_at.is_none() {
                 done_at = Some(k + (0.5 / h.tick_s).round() as u64);
             }
         }
@@ -971,8 +915,8 @@ pub fn run_trial<L: Link>(
     let rx = &session.rx;
     let sees_object = rows.iter().any(|r| r.object_x_mm.is_finite());
     let summary = RigSummary {
-        success: sees_object.then_some(scorer.success_at.is_some()),
-        attempts: scorer.attempts.len() as u32,
+        success: sees_object.then_some(scorer.success_at().is_some()),
+        attempts: scorer.attempts().len() as u32,
         ticks: ticks_run,
         rate_hz: if elapsed > 0.0 {
             ticks_run as f64 / elapsed
@@ -986,8 +930,17 @@ pub fn run_trial<L: Link>(
         frames_duplicate: rx.duplicate - rx0.duplicate,
         aborted,
         silent_s,
-        time_to_success_s: scorer.success_at,
-        per_attempt: scorer.attempts,
+        time_to_success_s: scorer.success_at(),
+        per_attempt: scorer
+            .attempts()
+            .iter()
+            .map(|a| Attempt {
+                attempt: a.attempt,
+                start_s: a.start_s,
+                max_pressure_psi: a.max_load,
+                max_closure_mm: a.max_closure_mm,
+            })
+            .collect(),
         zero_psi: mapper.zero_psi,
         rig: session.rig_name.clone(),
         rig_version: session.rig_version.clone(),
@@ -1019,8 +972,8 @@ pub fn write_trial(dir: &Path, trial: &RigTrial, log: &TrialLog) -> Result<Vec<P
         message: e.to_string(),
     })?;
     let paths: Vec<PathBuf> = TRIAL_FILES.iter().map(|f| dir.join(f)).collect();
-    lab::files::write_csv_atomic(&paths[0], &log.rows)?;
-    lab::files::write_json_atomic(&paths[1], &log.summary)?;
+    report::files::write_csv_atomic(&paths[0], &log.rows)?;
+    report::files::write_json_atomic(&paths[1], &log.summary)?;
     let run = RunFile {
         program: "snsgrasp".into(),
         version: env!("CARGO_PKG_VERSION").into(),
@@ -1030,7 +983,7 @@ pub fn write_trial(dir: &Path, trial: &RigTrial, log: &TrialLog) -> Result<Vec<P
         path: paths[2].clone(),
         message: e.to_string(),
     })?;
-    lab::files::write_atomic(&paths[2], text.as_bytes())?;
+    report::files::write_atomic(&paths[2], text.as_bytes())?;
     Ok(paths)
 }
 
@@ -1191,7 +1144,7 @@ pub fn run_at(
     write_trial(out, trial, &log)?;
     let stats = stats.map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).clone());
     if let Some(s) = &stats {
-        lab::files::write_json_atomic(&out.join("faults.json"), s)?;
+        report::files::write_json_atomic(&out.join("faults.json"), s)?;
     }
     Ok((log.summary, stats))
 }

@@ -210,7 +210,7 @@ impl VirtualRig {
     }
 
     /// Rewrites `events.csv` while serving: a temporary file renamed over
-    /// the log (atomic for readers) without the fsync of `lab::files`,
+    /// the log (atomic for readers) without the fsync of `report::files`,
     /// which can stall the serving loop past the watchdogs on a busy disk.
     fn flush_events(&self) -> Result<(), RigError> {
         if let Some(d) = &self.log_dir {
@@ -227,11 +227,11 @@ impl VirtualRig {
         self.flush_events()
     }
 
-    /// Writes the logs durably (`lab::files`, fsynced), at the end of serving.
+    /// Writes the logs durably (`report::files`, fsynced), at the end of serving.
     fn flush_durable(&self) -> Result<(), RigError> {
         if let Some(d) = &self.log_dir {
-            lab::files::write_csv_atomic(&d.join("states.csv"), &self.states)?;
-            lab::files::write_csv_atomic(&d.join("events.csv"), &self.events)?;
+            report::files::write_csv_atomic(&d.join("states.csv"), &self.states)?;
+            report::files::write_csv_atomic(&d.join("events.csv"), &self.events)?;
         }
         Ok(())
     }

@@ -505,6 +505,44 @@ pub fn set_param(params: &mut ControllerParams, name: &str, value: f64) -> Resul
     params.set(name, value).map_err(LabError::Pnp)
 }
 
+/// Builds a trial's spec from the same sources as an experiment: an optional
+/// experiment config file (its `[params]` and `[scene]` tables and `noise`;
+/// sweeps are refused), then `--set NAME=VALUE` and `--scene-set NAME=VALUE`
+/// assignments, with the experiment's messages. A controller parameter that
+/// does not act on `variant` is refused.
+pub fn configure_trial(
+    variant: Variant,
+    config: Option<&Path>,
+    sets: &[String],
+    scene_sets: &[String],
+) -> Result<crate::trial::TrialSpec, LabError> {
+    let mut cfg = match config {
+        Some(p) => ExperimentConfig::from_toml_file(p)?,
+        None => ExperimentConfig::default(),
+    };
+    if let Some(s) = cfg.sweeps.first() {
+        return Err(LabError::Config {
+            field: format!("[params] {}", s.name),
+            value: format!("{:?}", s.values),
+            rule: "a trial runs one value; sweeps are for `snsgrasp experiment`".into(),
+        });
+    }
+    for s in sets {
+        let (name, value) = parse_single(s, "--set")?;
+        set_param(&mut cfg.params, &name, value)?;
+    }
+    for s in scene_sets {
+        let (name, value) = parse_single(s, "--scene-set")?;
+        crate::params::set_scene(&mut cfg.scene, &name, value)?;
+    }
+    crate::params::check_acting(&cfg.set_names(), &[variant])?;
+    let mut spec = crate::trial::TrialSpec::new(variant, SceneParams::default().object_mass_kg);
+    spec.params = cfg.params;
+    spec.scene = cfg.scene;
+    spec.noise_m = cfg.noise_m;
+    Ok(spec)
+}
+
 /// The options of `snsgrasp experiment` (and `snsgrasp.experiment` in
 /// Python): each one given overrides the config file's value.
 #[derive(Debug, Clone, Default, PartialEq)]

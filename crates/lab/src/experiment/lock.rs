@@ -10,8 +10,10 @@ use std::fs::OpenOptions;
 use std::io::{ErrorKind, Write};
 use std::path::{Path, PathBuf};
 
-use super::LOCK;
 use crate::LabError;
+
+/// The lock file of an experiment folder: the process id of the holder.
+pub const LOCK: &str = "experiment.lock";
 
 /// A held folder lock; the file is removed on drop.
 #[derive(Debug)]

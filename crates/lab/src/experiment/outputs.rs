@@ -11,9 +11,9 @@ use pnp::Variant;
 use super::config::{heavy_fraction, ExperimentConfig, GROUPS};
 use super::plan::PlannedTrial;
 use super::records::{cells, header, to_csv, Outcome};
-use crate::files::write_atomic;
-use crate::plot::{Figure, Panel, Series, SeriesStyle};
 use crate::LabError;
+use report::files::write_atomic;
+use report::plot::{Figure, Panel, Series, SeriesStyle};
 
 /// Mean and standard error of the mean of `values`: SEM = sample standard
 /// deviation (n - 1) / sqrt(n). Where every value is the same, the mean is
@@ -81,7 +81,7 @@ pub struct SummaryRow {
     /// The same for the raw max force (N).
     pub force_n_mean: f64,
     pub force_n_sem: Option<f64>,
-    /// Trials of each outcome, in [`crate::trial::Outcome::ALL`] order.
+    /// Trials of each outcome, in [`pnp::Outcome::ALL`] order.
     pub outcomes: [usize; 6],
 }
 
@@ -124,7 +124,7 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
                             t.controller == c && t.point == p && t.group == g && t.repetition == r
                         })
                         .map(|((_, o), &f)| {
-                            let k = crate::trial::Outcome::ALL
+                            let k = pnp::Outcome::ALL
                                 .iter()
                                 .position(|x| *x == o.outcome)
                                 .unwrap_or(0);
@@ -248,11 +248,7 @@ pub fn write_outputs(
         ]
         .map(String::from),
     );
-    h.extend(
-        crate::trial::Outcome::ALL
-            .iter()
-            .map(|o| o.name().to_string()),
-    );
+    h.extend(pnp::Outcome::ALL.iter().map(|o| o.name().to_string()));
     let rows: Vec<Vec<String>> = summary
         .iter()
         .map(|r| {
@@ -326,7 +322,7 @@ pub fn table1(
     }
     let diverged = trials
         .iter()
-        .filter(|(_, o)| o.outcome == crate::trial::Outcome::Diverged)
+        .filter(|(_, o)| o.outcome == pnp::Outcome::Diverged)
         .count();
     s.push_str(&format!(
         "\nDiverged trials (physics went non-finite; stopped and counted as failures): \

@@ -22,7 +22,7 @@ pub struct Outcome {
     /// Max over time of the summed jaw forces (N).
     pub max_force_n: f64,
     /// Why the trial ended as it did.
-    pub outcome: crate::trial::Outcome,
+    pub outcome: pnp::Outcome,
     /// Per attempt: max summed jaw force (N) and max commanded closure (mm).
     pub per_attempt: Vec<(f64, f64)>,
 }

@@ -9,13 +9,17 @@
 use std::path::Path;
 
 use grasper::SceneParams;
-use plotters::style::RGBColor;
 use pnp::PHASES;
+use report::plot::RGBColor;
 use serde::Serialize;
 
-use crate::files::write_csv_atomic;
-use crate::plot::{Figure, Panel, Polygon};
-use crate::trial::{phase_runs, Pose, Recording, TrialSpec, SUCCESS_RADIUS_M};
+use pnp::score::SUCCESS_RADIUS_M;
+use report::files::write_csv_atomic;
+use report::plot::{Figure, Panel, Polygon};
+
+use super::figures::phase_runs;
+use super::record::{Pose, Recording};
+use super::spec::TrialSpec;
 use crate::LabError;
 
 /// Most snapshots in a strip (the first ones and the last are kept).
@@ -332,7 +336,7 @@ pub fn write_snapshots(
     let mut csv = stem.as_os_str().to_owned();
     csv.push(".csv");
     write_csv_atomic(Path::new(&csv), &rows)?;
-    snapshot_figure(spec, rec, steps).render(stem)
+    Ok(snapshot_figure(spec, rec, steps).render(stem)?)
 }
 
 #[cfg(test)]

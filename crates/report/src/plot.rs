@@ -24,9 +24,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::register_font;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+/// The colour type of [`Polygon`] fills and strokes and of [`PALETTE`].
+pub use plotters::style::RGBColor;
 
 use crate::files::write_atomic;
-use crate::LabError;
+use crate::ReportError;
 
 mod raster;
 
@@ -254,8 +256,8 @@ impl Figure {
     }
 
     /// Renders to a PNG file at `path`, written atomically.
-    pub fn render_png(&self, path: &Path) -> Result<(), LabError> {
-        let err = |message: String| LabError::Plot {
+    pub fn render_png(&self, path: &Path) -> Result<(), ReportError> {
+        let err = |message: String| ReportError::Plot {
             path: path.to_path_buf(),
             message,
         };
@@ -274,8 +276,8 @@ impl Figure {
 
     /// Renders to an SVG file at `path`, written atomically. Text stays text
     /// (`<text font-family="sans-serif">`).
-    pub fn render_svg(&self, path: &Path) -> Result<(), LabError> {
-        let err = |message: String| LabError::Plot {
+    pub fn render_svg(&self, path: &Path) -> Result<(), ReportError> {
+        let err = |message: String| ReportError::Plot {
             path: path.to_path_buf(),
             message,
         };
@@ -290,7 +292,7 @@ impl Figure {
 
     /// Renders `<stem>.png` and `<stem>.svg` (the suffixes are appended, so a
     /// stem like `fig3.v2` keeps its dot).
-    pub fn render(&self, stem: &Path) -> Result<(), LabError> {
+    pub fn render(&self, stem: &Path) -> Result<(), ReportError> {
         self.render_png(&with_suffix(stem, ".png"))?;
         self.render_svg(&with_suffix(stem, ".svg"))
     }

@@ -1,5 +1,5 @@
 //! Atomic result-file writers: raw bytes, CSV rows and pretty JSON, the
-//! [`AtomicFile`] under them, and the recording of a network run.
+//! [`AtomicFile`] under them.
 //!
 //! Every writer renders the whole file in memory, writes it to a hidden
 //! temporary file in the destination's directory, fsyncs it and renames it
@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
-use crate::LabError;
+use crate::ReportError;
 
 /// A file written under a temporary name in the same folder and renamed to
 /// its final name by [`AtomicFile::commit`]; dropped uncommitted, the
@@ -99,8 +99,8 @@ impl Drop for AtomicFile {
     }
 }
 
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> LabError + '_ {
-    move |source| LabError::Io {
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    move |source| ReportError::Io {
         path: path.to_path_buf(),
         source,
     }
@@ -109,7 +109,7 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> LabError + '_ {
 /// Writes `bytes` to `path` atomically (temp file, fsync, rename; see
 /// [`AtomicFile`]), replacing any existing file. On error the
 /// temporary file is removed and the error names `path`.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
     let write = || {
         let mut f = AtomicFile::create(path)?;
         f.write_all(bytes)?;
@@ -118,32 +118,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
     write().map_err(io_error(path))
 }
 
-/// Runs `net` from its initial state through `steps` steps and writes the
-/// recording ([`sns::io::simulate_csv`]) to `path` atomically. Returns the
-/// final state; on any error nothing is left at `path`.
-pub fn simulate_to_csv(
-    net: &sns::Network,
-    inputs: Option<&sns::io::InputTable>,
-    steps: usize,
-    var: sns::Var,
-    path: &Path,
-) -> Result<sns::State, LabError> {
-    let mut out = AtomicFile::create(path).map_err(io_error(path))?;
-    let state = sns::io::simulate_csv(net, inputs, steps, var, &mut out).map_err(|e| match e {
-        sns::CsvError::Write(source) => LabError::Io {
-            path: path.to_path_buf(),
-            source,
-        },
-        other => LabError::Simulate(other),
-    })?;
-    out.commit().map_err(io_error(path))?;
-    Ok(state)
-}
-
 /// Writes `rows` as CSV (a header from the first row's field names, then one
 /// line per row) to `path` atomically. An empty slice writes an empty file.
-pub fn write_csv_atomic<S: Serialize>(path: &Path, rows: &[S]) -> Result<(), LabError> {
-    let csv_error = |source| LabError::Csv {
+pub fn write_csv_atomic<S: Serialize>(path: &Path, rows: &[S]) -> Result<(), ReportError> {
+    let csv_error = |source| ReportError::Csv {
         path: path.to_path_buf(),
         source,
     };
@@ -157,8 +135,8 @@ pub fn write_csv_atomic<S: Serialize>(path: &Path, rows: &[S]) -> Result<(), Lab
 
 /// Writes `value` as pretty-printed JSON, with a trailing newline, to `path`
 /// atomically.
-pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), LabError> {
-    let mut bytes = serde_json::to_vec_pretty(value).map_err(|source| LabError::Json {
+pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), ReportError> {
+    let mut bytes = serde_json::to_vec_pretty(value).map_err(|source| ReportError::Json {
         path: path.to_path_buf(),
         source,
     })?;

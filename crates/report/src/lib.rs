@@ -1,0 +1,70 @@
+//! What `lab` and `rig` both write: result files written atomically
+//! ([`files`]), the declarative chart layer that draws every figure
+//! ([`plot`]), and the build that produced a folder ([`BuildInfo`]).
+//!
+//! It knows nothing of networks, scenes or trials: rows and values bring
+//! their own format through `serde`, figures are plain data.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+pub mod files;
+pub mod plot;
+
+pub use files::{write_atomic, write_csv_atomic, write_json_atomic, AtomicFile};
+
+/// Everything that can go wrong writing a result; each variant names the file.
+#[derive(thiserror::Error, Debug)]
+pub enum ReportError {
+    /// Reading, writing, syncing or renaming a file failed.
+    #[error("I/O error on {}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// Serializing rows to CSV failed.
+    #[error("cannot write CSV {}: {source}", path.display())]
+    Csv { path: PathBuf, source: csv::Error },
+    /// Serializing a value to JSON failed.
+    #[error("cannot write JSON {}: {source}", path.display())]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    /// Drawing a figure failed (a plotters backend or font error).
+    #[error("cannot draw figure {}: {message}", path.display())]
+    Plot { path: PathBuf, message: String },
+}
+
+/// The build of the program that wrote a folder (`manifest.json`'s `build`):
+/// a resume or merge by another build is refused naming the field.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BuildInfo {
+    /// The package version (`CARGO_PKG_VERSION`).
+    pub version: String,
+    /// The git commit the program was built from, `null` when unknown.
+    pub commit: Option<String>,
+    /// FNV-1a 64 digest (hex) of the default scene and controller
+    /// parameters as JSON: changes with any default of the physics or the controller.
+    pub defaults_digest: String,
+}
+
+impl BuildInfo {
+    /// This build, with `defaults` (the default parameters its results
+    /// depend on, serialized to JSON) digested into `defaults_digest`.
+    pub fn current<D: Serialize>(defaults: &D) -> BuildInfo {
+        let commit = env!("SNSGRASP_GIT_COMMIT");
+        // Plain structs of numbers: serializing cannot fail.
+        let defaults = serde_json::to_string(defaults).unwrap_or_default();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in defaults.bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        BuildInfo {
+            version: env!("CARGO_PKG_VERSION").into(),
+            commit: (!commit.is_empty()).then(|| commit.to_string()),
+            defaults_digest: format!("{h:016x}"),
+        }
+    }
+}
