@@ -18,8 +18,8 @@
 //! per-jaw force of the centred, three-jaw equilibrium; measured holding
 //! thresholds sit at 1.10-1.20 x m g / (3 mu) of it.
 
-use crate::error::{check, GrasperError};
-use crate::{soft_jaw_compression_m, Command, Env, Observation, SceneParams};
+use crate::{soft_jaw_compression_m, Command, Env, GrasperError, Observation, SceneParams};
+use scene::check;
 
 /// Lift height (m) and its duration (s) at the 0.1 m/s gantry limit.
 pub const LIFT_M: f64 = 0.1;

@@ -81,23 +81,20 @@
 //! ```
 
 mod env;
-mod error;
 pub mod grip;
-mod params;
 pub mod scripted;
-mod soft_jaw;
 
-pub use env::{Command, Env, Observation};
-pub use error::GrasperError;
-pub use params::{SceneParamInfo, SceneParams, SCENE_PARAMS};
-pub use soft_jaw::{
+pub use env::Env;
+pub use scene::{
     soft_jaw_compression_m, soft_jaw_force_n, soft_jaw_secant_stiffness_n_m,
-    soft_jaw_stiffness_n_m, zero_root_mm,
+    soft_jaw_stiffness_n_m, zero_root_mm, Command, GrasperError, Observation, SceneParamInfo,
+    SceneParams, SCENE_PARAMS,
 };
 
 /// The commonly used names in one import.
 pub mod prelude {
     pub use crate::grip::{GripReport, GripTest};
     pub use crate::scripted::ScriptedOutcome;
-    pub use crate::{soft_jaw_force_n, Command, Env, GrasperError, Observation, SceneParams};
+    pub use crate::Env;
+    pub use scene::prelude::*;
 }

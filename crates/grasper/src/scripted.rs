@@ -5,9 +5,9 @@
 //! It is open-loop on time (each move lasts its distance over the speed limit
 //! plus a settle time), not a controller and not the paper's SNS.
 
-use crate::error::{check, GrasperError};
 use crate::grip::squeeze_closure_m;
-use crate::{Command, Env, SceneParams};
+use crate::{Command, Env, GrasperError, SceneParams};
+use scene::check;
 
 /// Simulated duration of one trial (s).
 pub const TRIAL_S: f64 = 15.0;

@@ -1,7 +1,7 @@
 //! The soft-jaw force law of DESIGN.md §3: pad contact force (N) versus pad
 //! compression (m) at pad pressure P (psi), fitted to the real jaw.
 //!
-//! This module is pure math (no physics engine). The scene in [`crate::Env`]
+//! This module is pure math (no physics engine). The scene in `grasper::Env`
 //! makes each jaw's position servo follow this law.
 
 /// Fit coefficients `b0..b5` of `F(P, x) = (b5 P^b4 + b0)(b1^(2P) x^2 + b2^P x + b3)`,
@@ -13,7 +13,7 @@ const B: [f64; 6] = [0.0416, 0.1791, 0.8912, 5.4641, 1.0647, 0.5050];
 /// goes through it, so the cached and the direct forms are the same
 /// arithmetic, bit for bit.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct SoftJawLaw {
+pub struct SoftJawLaw {
     pressure_psi: f64,
     /// Pressure gain `b5 P^b4 + b0`.
     gain: f64,
@@ -26,7 +26,7 @@ pub(crate) struct SoftJawLaw {
 }
 
 impl SoftJawLaw {
-    pub(crate) fn new(pressure_psi: f64) -> SoftJawLaw {
+    pub fn new(pressure_psi: f64) -> SoftJawLaw {
         let p = pressure_psi;
         let (a, b, c) = (B[1].powf(2.0 * p), B[2].powf(p), B[3]);
         let disc = (b * b - 4.0 * a * c).max(0.0);
@@ -47,7 +47,7 @@ impl SoftJawLaw {
     }
 
     /// See [`soft_jaw_force_n`].
-    pub(crate) fn force_n(&self, compression_m: f64) -> f64 {
+    pub fn force_n(&self, compression_m: f64) -> f64 {
         if !(compression_m.is_finite() && compression_m > 0.0 && self.pressure_psi.is_finite()) {
             return 0.0;
         }
@@ -56,12 +56,12 @@ impl SoftJawLaw {
     }
 
     /// See [`soft_jaw_stiffness_n_m`].
-    pub(crate) fn stiffness_n_m(&self) -> f64 {
+    pub fn stiffness_n_m(&self) -> f64 {
         self.gain * (2.0 * self.a * self.zero_root_mm + self.b) * 1000.0
     }
 
     /// See [`soft_jaw_secant_stiffness_n_m`].
-    pub(crate) fn secant_stiffness_n_m(&self, compression_m: f64) -> f64 {
+    pub fn secant_stiffness_n_m(&self, compression_m: f64) -> f64 {
         let d = compression_m.abs();
         if d < 1e-6 {
             self.stiffness_n_m()

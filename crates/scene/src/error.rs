@@ -31,7 +31,7 @@ pub enum GrasperError {
 }
 
 /// Refuses `value` for `name` unless it is finite and `ok(value)` holds.
-pub(crate) fn check(
+pub fn check(
     name: &'static str,
     value: f64,
     ok: impl Fn(f64) -> bool,

@@ -1,7 +1,7 @@
 //! Scene parameters: every numeric knob of the grasper scene, in SI units,
 //! with documented defaults from DESIGN.md §3.
 //!
-//! This is plain data. [`crate::Env::new`] validates it and builds the scene;
+//! This is plain data. `grasper::Env::new` validates it and builds the scene;
 //! nothing here touches the physics engine.
 
 use crate::error::{check, GrasperError};
@@ -42,7 +42,7 @@ pub struct SceneParams {
     /// Gantry speed limit per axis (m/s). Default 0.1.
     pub gantry_max_speed_m_s: f64,
     /// Force limit (N) of the gantry's vertical axis: pushing the box onto
-    /// the floor harder than this stalls it (see [`crate::Env::step`]). Default 30.
+    /// the floor harder than this stalls it (see `grasper::Env::step`). Default 30.
     pub gantry_z_max_force_n: f64,
     /// Gantry x travel [min, max] (m). Default [-0.2, 0.2].
     pub travel_x_m: [f64; 2],
@@ -111,7 +111,7 @@ impl Default for SceneParams {
 }
 
 /// Jaw directions (rad) about the vertical grasper axis.
-pub(crate) const JAW_ANGLES_RAD: [f64; 3] = [
+pub const JAW_ANGLES_RAD: [f64; 3] = [
     0.0,
     2.0 * std::f64::consts::PI / 3.0,
     4.0 * std::f64::consts::PI / 3.0,
@@ -299,12 +299,12 @@ impl SceneParams {
     }
 
     /// World height (m) of the gantry body (the pad centres) when the gantry z is 0.
-    pub(crate) fn home_height_m(&self) -> f64 {
+    pub fn home_height_m(&self) -> f64 {
         0.5 * self.object_size_m[2] - self.grasp_z_m
     }
 
     /// Lowest gantry z (m): the travel minimum or where the pad bottoms touch the floor.
-    pub(crate) fn min_gantry_z_m(&self) -> f64 {
+    pub fn min_gantry_z_m(&self) -> f64 {
         self.travel_z_m[0].max(0.5 * self.pad_size_m[1] - self.home_height_m())
     }
 

@@ -1,0 +1,35 @@
+//! The grasper's world as plain data: the scene parameters of the paper's
+//! Fig. 1C ([`SceneParams`], with their defaults, validation and the table
+//! of parameters settable by name), the soft-jaw force law of the pads
+//! ([`soft_jaw_force_n`] and its relatives), and the controller's interface
+//! to the grasper ([`Command`] in, [`Observation`] out).
+//!
+//! Nothing here touches a physics engine: a controller or a hardware rig
+//! depends on this crate alone, and only the simulated scene (`grasper`,
+//! which re-exports everything here) brings in Rapier. See docs/scene.md
+//! for the scene itself.
+//!
+//! ```
+//! use scene::{soft_jaw_force_n, SceneParams};
+//! let p = SceneParams::default();
+//! assert!(p.validate().is_ok());
+//! assert!(soft_jaw_force_n(p.pressure_psi, 0.005) > 5.0);
+//! ```
+
+mod error;
+mod interface;
+mod params;
+mod soft_jaw;
+
+pub use error::{check, GrasperError};
+pub use interface::{Command, Observation};
+pub use params::{SceneParamInfo, SceneParams, JAW_ANGLES_RAD, SCENE_PARAMS};
+pub use soft_jaw::{
+    soft_jaw_compression_m, soft_jaw_force_n, soft_jaw_secant_stiffness_n_m,
+    soft_jaw_stiffness_n_m, zero_root_mm, SoftJawLaw,
+};
+
+/// The commonly used names in one import.
+pub mod prelude {
+    pub use crate::{soft_jaw_force_n, Command, GrasperError, Observation, SceneParams};
+}
