@@ -19,7 +19,7 @@
 //! thresholds sit at 1.10-1.20 x m g / (3 mu) of it.
 
 use crate::{soft_jaw_compression_m, Command, Env, GrasperError, Observation, SceneParams};
-use scene::check;
+use scene::{check, Rule};
 
 /// Lift height (m) and its duration (s) at the 0.1 m/s gantry limit.
 pub const LIFT_M: f64 = 0.1;
@@ -56,7 +56,7 @@ pub struct GripReport {
 impl GripTest {
     /// Refuses bad requests, naming the parameter and value.
     pub fn validate(&self, params: &SceneParams) -> Result<(), GrasperError> {
-        check("mass_kg", self.mass_kg, |v| v > 0.0, "must be > 0 kg")?;
+        Rule::POSITIVE_KG.check("mass_kg", self.mass_kg)?;
         let limit = params.jaw_max_force_n;
         check(
             "squeeze_n",
@@ -65,14 +65,9 @@ impl GripTest {
             "must be > 0 N and <= the jaw force limit jaw_max_force_n (20 N by default)",
         )?;
         if let Some(mu) = self.friction {
-            check("friction", mu, |v| v >= 0.0, "must be >= 0")?;
+            Rule::NON_NEGATIVE.check("friction", mu)?;
         }
-        check(
-            "pressure_psi",
-            self.pressure_psi,
-            |v| v > 0.0 && v <= 10.0,
-            "must be in (0, 10] psi",
-        )
+        Rule::PRESSURE_PSI.check("pressure_psi", self.pressure_psi)
     }
 
     /// The scene of this test: `params` with its mass, pressure and friction, no sensor noise.

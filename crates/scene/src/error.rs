@@ -47,3 +47,44 @@ pub fn check(
         })
     }
 }
+
+/// A rule one number must satisfy: its test and the reason an error gives
+/// when the test fails. A non-finite value never passes.
+#[derive(Debug, Clone, Copy)]
+pub struct Rule {
+    ok: fn(f64) -> bool,
+    reason: &'static str,
+}
+
+impl Rule {
+    /// Any finite value.
+    pub const FINITE: Rule = Rule::new(|_| true, "must be finite");
+    /// `>= 0`, a dimensionless coefficient.
+    pub const NON_NEGATIVE: Rule = Rule::new(|v| v >= 0.0, "must be >= 0");
+    /// `>= 0`, a length (m).
+    pub const NON_NEGATIVE_M: Rule = Rule::new(|v| v >= 0.0, "must be >= 0 m");
+    /// `> 0`, a dimensionless ratio.
+    pub const POSITIVE: Rule = Rule::new(|v| v > 0.0, "must be > 0");
+    /// `> 0`, a length (m).
+    pub const POSITIVE_M: Rule = Rule::new(|v| v > 0.0, "must be > 0 m");
+    /// `> 0`, a mass (kg).
+    pub const POSITIVE_KG: Rule = Rule::new(|v| v > 0.0, "must be > 0 kg");
+    /// `> 0`, a speed (m/s).
+    pub const POSITIVE_M_S: Rule = Rule::new(|v| v > 0.0, "must be > 0 m/s");
+    /// `> 0`, a force (N).
+    pub const POSITIVE_N: Rule = Rule::new(|v| v > 0.0, "must be > 0 N");
+    /// `> 0`, a frequency (Hz).
+    pub const POSITIVE_HZ: Rule = Rule::new(|v| v > 0.0, "must be > 0 Hz");
+    /// A pad pressure in (0, 10] psi, the range the soft-jaw law was fitted for.
+    pub const PRESSURE_PSI: Rule = Rule::new(|v| v > 0.0 && v <= 10.0, "must be in (0, 10] psi");
+
+    /// The rule `ok`, refused with `reason`.
+    pub const fn new(ok: fn(f64) -> bool, reason: &'static str) -> Rule {
+        Rule { ok, reason }
+    }
+
+    /// Refuses `value` for the parameter `name` unless it is finite and passes this rule.
+    pub fn check(self, name: &'static str, value: f64) -> Result<(), GrasperError> {
+        check(name, value, self.ok, self.reason)
+    }
+}

@@ -21,7 +21,7 @@ mod interface;
 mod params;
 mod soft_jaw;
 
-pub use error::{check, GrasperError};
+pub use error::{check, GrasperError, Rule};
 pub use interface::{Command, Observation};
 pub use params::{SceneParamInfo, SceneParams, JAW_ANGLES_RAD, SCENE_PARAMS};
 pub use soft_jaw::{

@@ -4,7 +4,7 @@
 //! This is plain data. `grasper::Env::new` validates it and builds the scene;
 //! nothing here touches the physics engine.
 
-use crate::error::{check, GrasperError};
+use crate::error::{check, GrasperError, Rule};
 
 /// The grasper scene: geometry, jaw pressure, friction, object, gantry
 /// limits, time step and solver settings. All lengths in m, forces in N,
@@ -110,6 +110,22 @@ impl Default for SceneParams {
     }
 }
 
+/// The time step: in (0, 0.1] s.
+const TIME_STEP_S: Rule = Rule::new(|v| v > 0.0 && v <= 0.1, "must be in (0, 0.1] s");
+/// A travel minimum (m): home (0) is inside the travel.
+const TRAVEL_MIN: Rule = Rule::new(|v| v <= 0.0, "minimum must be <= 0 (home is 0)");
+/// A travel maximum (m): home (0) is inside the travel.
+const TRAVEL_MAX: Rule = Rule::new(|v| v >= 0.0, "maximum must be >= 0 (home is 0)");
+/// A gantry z (m) below home.
+const BELOW_HOME: Rule = Rule::new(|v| v < 0.0, "must be < 0 m (below home)");
+
+/// Applies each rule to its parameter in order; the first failure is the error.
+fn check_each<const N: usize>(checks: [(&'static str, f64, Rule); N]) -> Result<(), GrasperError> {
+    checks
+        .into_iter()
+        .try_for_each(|(name, value, rule)| rule.check(name, value))
+}
+
 /// Jaw directions (rad) about the vertical grasper axis.
 pub const JAW_ANGLES_RAD: [f64; 3] = [
     0.0,
@@ -119,98 +135,86 @@ pub const JAW_ANGLES_RAD: [f64; 3] = [
 
 impl SceneParams {
     /// Refuses non-finite values and values outside their ranges, naming the
-    /// parameter and the value.
+    /// parameter and the value: the first failing check, in a fixed order.
     pub fn validate(&self) -> Result<(), GrasperError> {
-        let pos = |v: f64| v > 0.0;
-        let nonneg = |v: f64| v >= 0.0;
-        check(
-            "dt_s",
-            self.dt_s,
-            |v| v > 0.0 && v <= 0.1,
-            "must be in (0, 0.1] s",
-        )?;
-        check("gravity_m_s2", self.gravity_m_s2, nonneg, "must be >= 0")?;
-        check(
-            "pressure_psi",
-            self.pressure_psi,
-            |v| v > 0.0 && v <= 10.0,
-            "must be in (0, 10] psi",
-        )?;
-        check("jaw_friction", self.jaw_friction, nonneg, "must be >= 0")?;
-        check(
-            "object_friction",
-            self.object_friction,
-            nonneg,
-            "must be >= 0",
-        )?;
-        check(
-            "floor_friction",
-            self.floor_friction,
-            nonneg,
-            "must be >= 0",
-        )?;
-        for (name, v) in [
-            ("object_size_m[0]", self.object_size_m[0]),
-            ("object_size_m[1]", self.object_size_m[1]),
-            ("object_size_m[2]", self.object_size_m[2]),
-        ] {
-            check(name, v, pos, "must be > 0 m")?;
-        }
-        check("object_mass_kg", self.object_mass_kg, pos, "must be > 0 kg")?;
-        for (name, v) in [
-            ("object_start_m[0]", self.object_start_m[0]),
-            ("object_start_m[1]", self.object_start_m[1]),
-            ("target_m[0]", self.target_m[0]),
-            ("target_m[1]", self.target_m[1]),
-            ("grasp_z_m", self.grasp_z_m),
-        ] {
-            check(name, v, |_| true, "must be finite")?;
-        }
-        check(
-            "gantry_max_speed_m_s",
-            self.gantry_max_speed_m_s,
-            pos,
-            "must be > 0 m/s",
-        )?;
-        check(
-            "gantry_z_max_force_n",
-            self.gantry_z_max_force_n,
-            pos,
-            "must be > 0 N",
-        )?;
-        for (name, t) in [
-            ("travel_x_m", self.travel_x_m),
-            ("travel_y_m", self.travel_y_m),
-            ("travel_z_m", self.travel_z_m),
-        ] {
-            check(name, t[0], |v| v <= 0.0, "minimum must be <= 0 (home is 0)")?;
-            check(name, t[1], |v| v >= 0.0, "maximum must be >= 0 (home is 0)")?;
-        }
-        check(
-            "grasp_z_m",
-            self.grasp_z_m,
-            |v| v < 0.0,
-            "must be < 0 m (below home)",
-        )?;
-        check("jaw_travel_m", self.jaw_travel_m, pos, "must be > 0 m")?;
-        check(
-            "jaw_max_force_n",
-            self.jaw_max_force_n,
-            pos,
-            "must be > 0 N",
-        )?;
-        check(
-            "jaw_max_speed_m_s",
-            self.jaw_max_speed_m_s,
-            pos,
-            "must be > 0 m/s",
-        )?;
-        check(
-            "jaw_open_radius_m",
-            self.jaw_open_radius_m,
-            pos,
-            "must be > 0 m",
-        )?;
+        self.check_world()?;
+        self.check_object()?;
+        self.check_gantry()?;
+        self.check_jaws()?;
+        self.check_solver_and_sensor()?;
+        self.check_box_fits_open_jaws()
+    }
+
+    /// Time step, gravity, pad pressure and the friction coefficients.
+    fn check_world(&self) -> Result<(), GrasperError> {
+        check_each([
+            ("dt_s", self.dt_s, TIME_STEP_S),
+            ("gravity_m_s2", self.gravity_m_s2, Rule::NON_NEGATIVE),
+            ("pressure_psi", self.pressure_psi, Rule::PRESSURE_PSI),
+            ("jaw_friction", self.jaw_friction, Rule::NON_NEGATIVE),
+            ("object_friction", self.object_friction, Rule::NON_NEGATIVE),
+            ("floor_friction", self.floor_friction, Rule::NON_NEGATIVE),
+        ])
+    }
+
+    /// The box's size and mass; finite start, target and grasp height.
+    fn check_object(&self) -> Result<(), GrasperError> {
+        let [sx, sy, sz] = self.object_size_m;
+        let ([x0, y0], [xt, yt]) = (self.object_start_m, self.target_m);
+        check_each([
+            ("object_size_m[0]", sx, Rule::POSITIVE_M),
+            ("object_size_m[1]", sy, Rule::POSITIVE_M),
+            ("object_size_m[2]", sz, Rule::POSITIVE_M),
+            ("object_mass_kg", self.object_mass_kg, Rule::POSITIVE_KG),
+            ("object_start_m[0]", x0, Rule::FINITE),
+            ("object_start_m[1]", y0, Rule::FINITE),
+            ("target_m[0]", xt, Rule::FINITE),
+            ("target_m[1]", yt, Rule::FINITE),
+            ("grasp_z_m", self.grasp_z_m, Rule::FINITE),
+        ])
+    }
+
+    /// The gantry's speed and force limits, travel ranges that contain home,
+    /// and a grasp height below home.
+    fn check_gantry(&self) -> Result<(), GrasperError> {
+        let [x, y, z] = [self.travel_x_m, self.travel_y_m, self.travel_z_m];
+        check_each([
+            (
+                "gantry_max_speed_m_s",
+                self.gantry_max_speed_m_s,
+                Rule::POSITIVE_M_S,
+            ),
+            (
+                "gantry_z_max_force_n",
+                self.gantry_z_max_force_n,
+                Rule::POSITIVE_N,
+            ),
+            ("travel_x_m", x[0], TRAVEL_MIN),
+            ("travel_x_m", x[1], TRAVEL_MAX),
+            ("travel_y_m", y[0], TRAVEL_MIN),
+            ("travel_y_m", y[1], TRAVEL_MAX),
+            ("travel_z_m", z[0], TRAVEL_MIN),
+            ("travel_z_m", z[1], TRAVEL_MAX),
+            ("grasp_z_m", self.grasp_z_m, BELOW_HOME),
+        ])
+    }
+
+    /// The jaws' travel (less than the open radius), limits, pads, mass and damping.
+    fn check_jaws(&self) -> Result<(), GrasperError> {
+        check_each([
+            ("jaw_travel_m", self.jaw_travel_m, Rule::POSITIVE_M),
+            ("jaw_max_force_n", self.jaw_max_force_n, Rule::POSITIVE_N),
+            (
+                "jaw_max_speed_m_s",
+                self.jaw_max_speed_m_s,
+                Rule::POSITIVE_M_S,
+            ),
+            (
+                "jaw_open_radius_m",
+                self.jaw_open_radius_m,
+                Rule::POSITIVE_M,
+            ),
+        ])?;
         let r = self.jaw_open_radius_m;
         check(
             "jaw_travel_m",
@@ -218,20 +222,22 @@ impl SceneParams {
             |v| v < r,
             "must be < jaw_open_radius_m",
         )?;
-        for (name, v) in [
-            ("pad_size_m[0]", self.pad_size_m[0]),
-            ("pad_size_m[1]", self.pad_size_m[1]),
-            ("pad_size_m[2]", self.pad_size_m[2]),
-        ] {
-            check(name, v, pos, "must be > 0 m")?;
-        }
-        check("jaw_mass_kg", self.jaw_mass_kg, pos, "must be > 0 kg")?;
-        check(
-            "jaw_damping_ratio",
-            self.jaw_damping_ratio,
-            nonneg,
-            "must be >= 0",
-        )?;
+        let [pw, ph, pt] = self.pad_size_m;
+        check_each([
+            ("pad_size_m[0]", pw, Rule::POSITIVE_M),
+            ("pad_size_m[1]", ph, Rule::POSITIVE_M),
+            ("pad_size_m[2]", pt, Rule::POSITIVE_M),
+            ("jaw_mass_kg", self.jaw_mass_kg, Rule::POSITIVE_KG),
+            (
+                "jaw_damping_ratio",
+                self.jaw_damping_ratio,
+                Rule::NON_NEGATIVE,
+            ),
+        ])
+    }
+
+    /// Solver substeps, contact softness and sensor noise.
+    fn check_solver_and_sensor(&self) -> Result<(), GrasperError> {
         if !(1..=64).contains(&self.solver_iterations) {
             return Err(GrasperError::InvalidCount {
                 name: "solver_iterations",
@@ -239,32 +245,36 @@ impl SceneParams {
                 reason: "must be in 1..=64",
             });
         }
-        check(
-            "contact_frequency_hz",
-            self.contact_frequency_hz,
-            pos,
-            "must be > 0 Hz",
-        )?;
-        check(
-            "contact_damping_ratio",
-            self.contact_damping_ratio,
-            pos,
-            "must be > 0",
-        )?;
-        check(
-            "gripper_noise_m",
-            self.gripper_noise_m,
-            nonneg,
-            "must be >= 0 m",
-        )?;
+        check_each([
+            (
+                "contact_frequency_hz",
+                self.contact_frequency_hz,
+                Rule::POSITIVE_HZ,
+            ),
+            (
+                "contact_damping_ratio",
+                self.contact_damping_ratio,
+                Rule::POSITIVE,
+            ),
+            (
+                "gripper_noise_m",
+                self.gripper_noise_m,
+                Rule::NON_NEGATIVE_M,
+            ),
+        ])
+    }
+
+    /// The box fits between the open jaws: its extent along every jaw is
+    /// less than the open radius.
+    fn check_box_fits_open_jaws(&self) -> Result<(), GrasperError> {
         let reach = self.object_support_m().into_iter().fold(0.0, f64::max);
+        let r = self.jaw_open_radius_m;
         check(
             "object_size_m",
             reach,
             |v| v < r,
             "the box must fit between the open jaws (its extent along a jaw < jaw_open_radius_m)",
-        )?;
-        Ok(())
+        )
     }
 
     /// Offset (m, gantry x) of the box centre from the grasper axis once
