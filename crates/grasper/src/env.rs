@@ -45,8 +45,7 @@ struct Scene {
 /// 0.05, 0.3, 0.5 and 1 kg at 1.5, 2.5 and 3.5 psi): with 2 substeps 1.5e5
 /// holds for all of them (2e5 hunts with 1 kg; the test's 0.5 kg box alone
 /// holds from 1e5 to 3e5); with 1 substep 1.5e5 holds except at 0.05 kg;
-/// with 3 or 4 substeps 1e7 (the value used before the default became 2)
-/// holds except at 0.05 kg, and at 1 kg with 3.
+/// with 3 or 4 substeps 1e7 holds except at 0.05 kg, and at 1 kg with 3.
 fn stall_stiffness_n_m(solver_iterations: usize) -> f64 {
     if solver_iterations <= 2 {
         1.5e5

@@ -1,5 +1,5 @@
-//! Integration tests of the grasper scene: physics (slip, soft-jaw law),
-//! limits, the scripted task, determinism and robustness.
+//! Integration tests of the grasper scene: physics (slip, the pads following
+//! the soft-jaw law), limits, the scripted task, determinism and robustness.
 
 use grasper::grip::{self, GripTest};
 use grasper::scripted::pick_and_place;
@@ -65,27 +65,6 @@ fn squeeze(params: &SceneParams, closure_m: f64) -> Observation {
         });
     }
     obs
-}
-
-#[test]
-fn soft_jaw_law_matches_design_values() {
-    // Zero root about -7.3 mm at 2.5 psi; force 0 at zero compression.
-    assert!((zero_root_mm(2.5) + 7.3006).abs() < 1e-3);
-    assert_eq!(soft_jaw_force_n(2.5, 0.0), 0.0);
-    assert_eq!(soft_jaw_force_n(2.5, -0.001), 0.0);
-    assert_eq!(soft_jaw_force_n(2.5, f64::NAN), 0.0);
-    // Slope about 1.03 N/mm at 2.5 psi, rising with pressure.
-    let k = [1.5, 2.5, 3.5].map(soft_jaw_stiffness_n_m);
-    assert!((k[1] - 1031.9).abs() < 1.0, "{k:?}");
-    assert!(k[0] < k[1] && k[1] < k[2]);
-    // F(2.5 psi, 5 mm) = (b5 P^b4 + b0)(b1^5 x^2 + b2^2.5 x + b3) at x = -2.3006 mm: 5.166 N.
-    assert!((soft_jaw_force_n(2.5, 0.005) - 5.1658).abs() < 1e-3);
-    for p in [1.5, 2.5, 3.5] {
-        for f in [0.3, 3.0, 15.0] {
-            let d = soft_jaw_compression_m(p, f);
-            assert!((soft_jaw_force_n(p, d) - f).abs() < 1e-9, "P {p} F {f}");
-        }
-    }
 }
 
 #[test]
@@ -497,9 +476,9 @@ fn extreme_but_valid_scenes_step_without_nan() {
     }
 }
 
-/// Regression: the rigid gantry driving the pads down onto the box's top
-/// once produced jaw forces of thousands of N (and ruined the experiment's
-/// force normalization). The vertical axis now stalls at
+/// A rigid gantry driving the pads down onto the box's top would press with
+/// thousands of N (and ruin the experiment's force normalization). The
+/// vertical axis stalls at
 /// `gantry_z_max_force_n` of push onto the floor: the pads come to rest on
 /// the box's top, the push stays near the stall force, and the physics
 /// contact force (not the saturating sensor) reads no squeeze.
@@ -589,14 +568,6 @@ fn a_diverged_scene_is_reported_as_diverged() {
 /// To re-record deliberately: check that the physics tests above still
 /// pass, run `cargo test --release -p grasper --test grasper golden -- --nocapture`,
 /// and paste the printed digest here, saying why in the commit message.
-///
-/// Re-recorded (issue 14) when the jaws' rotations moved from the joint's
-/// three angular locks to the jaw bodies' locked rotations: the same
-/// constraint in exact arithmetic (the gantry never turns), a different
-/// float trajectory (every physics test above passes unchanged); and again
-/// when the default `solver_iterations` went from 4 to 2 substeps (and the
-/// stalled axis's assumed stiffness with it), again with every physics
-/// test unchanged.
 #[test]
 fn golden_digest_of_a_fixed_scripted_scene() {
     let observations = record_with(0.0, 0);

@@ -1,11 +1,13 @@
-//! The one error type of the `grasper` crate.
+//! The one error type of the grasper's world, shared by this crate and
+//! `grasper` (which re-exports it), and the rules it reports.
 //!
-//! Errors are raised only while validating inputs (scene parameters, grip-test
-//! requests). Stepping a valid scene never fails: non-finite commands are
-//! treated as "hold" and out-of-range commands are clamped.
+//! Errors are raised only while validating inputs (scene parameters here,
+//! grip-test and scripted-trial requests in `grasper`). Stepping a valid
+//! scene never fails: non-finite commands are treated as "hold" and
+//! out-of-range commands are clamped.
 
-/// Everything that can be refused by this crate. Each variant names the
-/// offending parameter and its value.
+/// Everything that can be refused by this crate or `grasper`. Each variant
+/// names the offending parameter and its value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GrasperError {
     /// A numeric parameter is non-finite or outside its allowed range.

@@ -1,5 +1,5 @@
 //! Scene parameters: every numeric knob of the grasper scene, in SI units,
-//! with documented defaults from DESIGN.md §3.
+//! with documented defaults (docs/scene.md describes the scene).
 //!
 //! This is plain data. `grasper::Env::new` validates it and builds the scene;
 //! nothing here touches the physics engine.
@@ -66,7 +66,7 @@ pub struct SceneParams {
     /// Damping ratio of each jaw's servo spring (1 = critical). Default 1.0.
     pub jaw_damping_ratio: f64,
     /// Solver substeps per step (Rapier `num_solver_iterations`). Default 2
-    /// (was 4; see the crate docs, "Speed").
+    /// (why: the `grasper` crate docs, "Speed").
     pub solver_iterations: usize,
     /// Contact constraint natural frequency (Hz). Default 300 (Rapier's 30 Hz lets jaws sink in).
     pub contact_frequency_hz: f64,

@@ -1,4 +1,4 @@
-//! The soft-jaw force law of DESIGN.md §3: pad contact force (N) versus pad
+//! The soft-jaw force law (docs/scene.md): pad contact force (N) versus pad
 //! compression (m) at pad pressure P (psi), fitted to the real jaw.
 //!
 //! This module is pure math (no physics engine). The scene in `grasper::Env`
