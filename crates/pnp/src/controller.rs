@@ -2,7 +2,7 @@
 //! step, motor neurons -> gantry set-points and closure. No decision is
 //! made here; every phase change comes from the network's dynamics.
 
-use grasper::{Command, Observation};
+use scene::{Command, Observation};
 use sns::{compile, Network, NetworkSpec, State};
 
 use crate::error::PnpError;
@@ -21,7 +21,7 @@ pub struct Task {
 
 impl Task {
     /// The task of a scene: its grasp and release points.
-    pub fn of_scene(p: &grasper::SceneParams) -> Task {
+    pub fn of_scene(p: &scene::SceneParams) -> Task {
         Task {
             object_m: p.object_grasp_point(),
             target_m: p.target_release_point(),

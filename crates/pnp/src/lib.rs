@@ -23,6 +23,6 @@ pub use score::{Outcome, Score, Scorer};
 
 /// The default scene and controller parameters: what every result depends
 /// on unless a run sets them (digested into a folder's build info).
-pub fn defaults() -> (grasper::SceneParams, ControllerParams) {
-    (grasper::SceneParams::default(), ControllerParams::default())
+pub fn defaults() -> (scene::SceneParams, ControllerParams) {
+    (scene::SceneParams::default(), ControllerParams::default())
 }
