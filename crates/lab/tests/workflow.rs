@@ -215,20 +215,21 @@ fn sweeps_run_each_distinct_trial_once_and_summaries_carry_raw_forces() {
 }
 
 #[test]
-fn the_readme_parameters_section_is_the_generated_table() {
-    let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md"))
-            .unwrap();
-    let start = readme
+fn the_parameters_doc_is_the_generated_table() {
+    let doc = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/parameters.md"),
+    )
+    .unwrap();
+    let start = doc
         .find(lab::params::README_BEGIN)
-        .expect("README has the PARAMETERS markers");
-    let end = readme[start..]
+        .expect("docs/parameters.md has the PARAMETERS markers");
+    let end = doc[start..]
         .find(lab::params::README_END)
         .map(|e| start + e + lab::params::README_END.len() + 1)
-        .expect("end marker");
+        .expect("end marker in docs/parameters.md");
     assert_eq!(
-        &readme[start..end],
+        &doc[start..end],
         lab::params::readme_section(),
-        "regenerate: README_BEGIN, `snsgrasp params`, README_END"
+        "regenerate docs/parameters.md: README_BEGIN, `snsgrasp params`, README_END"
     );
 }
