@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use crate::stdio::outln;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lab::experiment::{self, ExperimentOptions, ExperimentReport, RunOptions};
@@ -102,16 +103,20 @@ fn progress_bar(total: u64) -> ProgressBar {
     pb
 }
 
-fn print_report(r: &ExperimentReport, merged: bool) {
+fn print_report(r: &ExperimentReport, merged: bool) -> Result<()> {
     for l in &r.lines {
         let pct = if l.trials > 0 {
             100.0 * l.successes as f64 / l.trials as f64
         } else {
             f64::NAN
         };
-        println!(
+        outln!(
             "{:<28} success {:>5.1} % ({}/{}), diverged {}",
-            l.label, pct, l.successes, l.trials, l.diverged
+            l.label,
+            pct,
+            l.successes,
+            l.trials,
+            l.diverged
         );
     }
     let rate = if r.wall_s > 0.0 {
@@ -120,18 +125,23 @@ fn print_report(r: &ExperimentReport, merged: bool) {
         0.0
     };
     if merged {
-        println!("{} trials merged in {:.1} s", r.trials, r.wall_s);
+        outln!("{} trials merged in {:.1} s", r.trials, r.wall_s);
     } else if r.ran == 0 {
-        println!(
+        outln!(
             "{} trials, all resumed from the folder (none run now)",
             r.trials
         );
     } else {
-        println!(
+        outln!(
             "{} trials ({} run now, {} resumed) in {:.1} s, {:.1} trials/s",
-            r.trials, r.ran, r.resumed, r.wall_s, rate
+            r.trials,
+            r.ran,
+            r.resumed,
+            r.wall_s,
+            rate
         );
     }
+    Ok(())
 }
 
 /// `snsgrasp experiment`.
@@ -167,7 +177,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
     )
     .with_context(|| format!("experiment into {}", a.out.display()))?;
     pb.finish_and_clear();
-    print_report(&report, false);
+    print_report(&report, false)?;
     eprintln!(
         "wrote {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, fig6.png, fig6.svg,{} manifest.json",
         a.out.display(),
@@ -179,7 +189,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
 /// `snsgrasp merge`.
 pub fn merge(a: &MergeArgs) -> Result<()> {
     let report = experiment::merge(&a.dirs, &a.out, a.force_units.parse()?)?;
-    print_report(&report, true);
+    print_report(&report, true)?;
     eprintln!(
         "merged {} folders into {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, fig6.png, fig6.svg, manifest.json",
         a.dirs.len(),

@@ -5,6 +5,7 @@
 //! its errors are returned as [`grasper::GrasperError`] inside the
 //! `anyhow::Error`, so `main` can downcast them to exit code 2.
 
+use crate::stdio::outln;
 use anyhow::Context;
 use grasper::grip::{self, GripTest};
 use grasper::SceneParams;
@@ -64,23 +65,25 @@ pub fn run(args: &GripTestArgs) -> anyhow::Result<()> {
             "slip_mm": report.slip_mm,
             "jaw_forces_n": report.jaw_forces_n,
         });
-        println!(
+        outln!(
             "{}",
             serde_json::to_string(&json).context("serializing the grip report")?
         );
     } else {
         let mu = params.jaw_friction * args.friction.unwrap_or(params.object_friction);
-        println!(
+        outln!(
             "grip test: {} kg box, squeeze {} N per jaw, mu_eff {mu}, {} psi",
-            args.mass, args.squeeze, args.pressure
+            args.mass,
+            args.squeeze,
+            args.pressure
         );
-        println!(
+        outln!(
             "  result:     {}",
             if report.held { "held" } else { "slipped" }
         );
-        println!("  slip:       {:.2} mm", report.slip_mm);
+        outln!("  slip:       {:.2} mm", report.slip_mm);
         let [a, b, c] = report.jaw_forces_n;
-        println!("  jaw forces: {a:.3} N, {b:.3} N, {c:.3} N (settled, before the lift)");
+        outln!("  jaw forces: {a:.3} N, {b:.3} N, {c:.3} N (settled, before the lift)");
     }
     Ok(())
 }

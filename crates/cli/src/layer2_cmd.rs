@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use crate::stdio::outln;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use lab::layer2;
@@ -63,7 +64,7 @@ pub fn run(cmd: &Layer2) -> Result<()> {
         }
         Layer2::Untrained { out } => {
             let spec = layer2::untrained(&p, dt);
-            report::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
+            crate::stdio::write_file(out, spec.to_toml_string()?.as_bytes())?;
             eprintln!(
                 "wrote {}; train it with --learn '{}'",
                 out.display(),
@@ -90,11 +91,11 @@ pub fn run(cmd: &Layer2) -> Result<()> {
                 }
                 None => None,
             };
-            report::write_atomic(out, spec.to_toml_string()?.as_bytes())?;
-            println!("| neuron | source | unit | ramp start: hand-set theta | trained | vs theta % | 1/2 crossing: hand-set | trained | vs hand-set % |");
-            println!("|---|---|---|---|---|---|---|---|---|");
+            crate::stdio::write_file(out, spec.to_toml_string()?.as_bytes())?;
+            outln!("| neuron | source | unit | ramp start: hand-set theta | trained | vs theta % | 1/2 crossing: hand-set | trained | vs hand-set % |");
+            outln!("|---|---|---|---|---|---|---|---|---|");
             for r in layer2::thresholds(&hand, &t, &p) {
-                println!(
+                outln!(
                     "| {} | {} | {} | {:.4} | {:.4} | {:+.1} | {:.4} | {:.4} | {:+.1} |",
                     r.neuron,
                     r.source,
@@ -108,13 +109,15 @@ pub fn run(cmd: &Layer2) -> Result<()> {
                 );
             }
             if let Some(errors) = errors {
-                println!();
-                println!("| neuron | held-out misclassified % | mean abs error |");
-                println!("|---|---|---|");
+                outln!();
+                outln!("| neuron | held-out misclassified % | mean abs error |");
+                outln!("|---|---|---|");
                 for e in errors {
-                    println!(
+                    outln!(
                         "| {} | {:.2} | {:.4} |",
-                        e.neuron, e.misclassified_pct, e.mean_abs_error
+                        e.neuron,
+                        e.misclassified_pct,
+                        e.mean_abs_error
                     );
                 }
             }

@@ -7,10 +7,13 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
+use crate::stdio::outln;
+
 mod experiment_cmd;
 mod grip_test;
 mod layer2_cmd;
 mod rig_cmd;
+mod stdio;
 mod train_cmd;
 
 #[derive(Parser, Debug)]
@@ -221,7 +224,9 @@ fn main() -> ExitCode {
     let matches = negative_numbers(Cli::command()).get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
+        // The reader of stdout went away (`| head`): nothing more to say.
+        Err(e) if stdio::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", lab::error_chain(e.as_ref()));
             ExitCode::from(2)
@@ -229,7 +234,16 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Runs a command; its exit code is success unless it says otherwise (a
+/// rig trial that aborted exits 1); an error exits 2.
+fn run(cli: Cli) -> Result<ExitCode> {
+    if let Command::Rig { which } = &cli.command {
+        return rig_cmd::run(which);
+    }
+    run_command(cli).map(|()| ExitCode::SUCCESS)
+}
+
+fn run_command(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate(a),
         Command::GripTest(a) => grip_test::run(&a),
@@ -238,7 +252,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Trial(a) => trial(a),
         Command::Gradient(a) => train_cmd::gradient(&a),
         Command::Layer2 { which } => layer2_cmd::run(&which),
-        Command::Rig { which } => rig_cmd::run(&which),
+        Command::Rig { .. } => unreachable!("run handles the rig commands"),
         Command::Train(a) => train_cmd::train(&a),
         Command::Params(a) => {
             let only = a
@@ -246,16 +260,20 @@ fn run(cli: Cli) -> Result<()> {
                 .as_deref()
                 .map(str::parse::<pnp::Variant>)
                 .transpose()?;
-            print!("{}", lab::params::markdown(only));
-            Ok(())
+            stdio::write_file(
+                std::path::Path::new("-"),
+                lab::params::markdown(only).as_bytes(),
+            )
         }
         Command::ExportNetwork(a) => {
             let t = a.controller.resolve(&[])?;
             let mut spec = pnp::build(t.variant, &t.params);
             spec.dt = Some(t.scene.dt_s);
             let text = lab::network_doc::annotate(&spec.to_toml_string()?);
-            report::write_atomic(&a.out, text.as_bytes())?;
-            eprintln!("wrote {} ({} neurons)", a.out.display(), spec.neurons.len());
+            stdio::write_file(&a.out, text.as_bytes())?;
+            if !stdio::is_dash(&a.out) {
+                eprintln!("wrote {} ({} neurons)", a.out.display(), spec.neurons.len());
+            }
             Ok(())
         }
         Command::Demo {
@@ -263,14 +281,15 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let s = lab::demo::write_modulation_demo(&out)?;
             let peaks: Vec<String> = s.pattern_peaks.iter().map(|p| format!("{p:.4}")).collect();
-            println!("Fig. 2C peak response per pattern: {}", peaks.join(", "));
+            outln!("Fig. 2C peak response per pattern: {}", peaks.join(", "));
             for r in &s.enhancement {
-                println!(
+                outln!(
                     "Fig. 2E interval {:>5.1} s: enhancement {:>7.1} %",
-                    r.interval_s, r.enhancement_pct
+                    r.interval_s,
+                    r.enhancement_pct
                 );
             }
-            println!(
+            outln!(
                 "wrote {}/fig2.png, fig2.svg, fig2c_trace.csv, fig2e_enhancement.csv, fig2.json",
                 out.display()
             );
@@ -293,14 +312,14 @@ fn run(cli: Cli) -> Result<()> {
                 _ => sns::Storage::F64,
             };
             let r = lab::bench::sns_step(neurons, density, steps, batch, seed, storage, threads)?;
-            println!("{}", serde_json::to_string(&r)?);
+            outln!("{}", serde_json::to_string(&r)?);
             Ok(())
         }
         Command::Bench {
             which: Bench::Grasper { trials },
         } => {
             let r = lab::bench::grasper_scripted(trials)?;
-            println!("{}", serde_json::to_string(&r)?);
+            outln!("{}", serde_json::to_string(&r)?);
             Ok(())
         }
     }
@@ -330,7 +349,7 @@ fn trial(a: TrialArgs) -> Result<()> {
         spec.network = Some(std::sync::Arc::new(file.spec));
     }
     let (s, files) = lab::trial::write_trial(&spec, &a.out)?;
-    println!("{}", serde_json::to_string_pretty(&s)?);
+    outln!("{}", serde_json::to_string_pretty(&s)?);
     let names: Vec<String> = files
         .iter()
         .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
@@ -340,7 +359,7 @@ fn trial(a: TrialArgs) -> Result<()> {
 }
 
 fn simulate(a: SimulateArgs) -> Result<()> {
-    let spec = sns::NetworkSpec::load(&a.net)?;
+    let spec = stdio::load_network(&a.net)?;
     let dt = match (a.dt, spec.dt) {
         (Some(dt), _) | (None, Some(dt)) => dt,
         (None, None) => bail!(
@@ -351,6 +370,11 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let net =
         sns::compile(&spec, dt).with_context(|| format!("{} at dt = {dt} s", a.net.display()))?;
     let inputs = match &a.input {
+        Some(p) if stdio::is_dash(p) => Some(sns::io::read_inputs_from(
+            std::io::stdin().lock(),
+            p,
+            net.input_names(),
+        )?),
         Some(p) => Some(sns::io::read_inputs(p, net.input_names())?),
         None => None,
     };
@@ -373,6 +397,16 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         Record::H => sns::Var::H,
         Record::A => sns::Var::A,
     };
+    if stdio::is_dash(&a.out) {
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        sns::io::simulate_csv(&net, inputs.as_ref(), steps, var, &mut out)
+            .and_then(|_| std::io::Write::flush(&mut out).map_err(sns::CsvError::Write))
+            .map_err(|e| match e {
+                sns::CsvError::Write(io) => anyhow::Error::new(stdio::Stdout(io)),
+                other => other.into(),
+            })?;
+        return Ok(());
+    }
     lab::simulate::simulate_to_csv(&net, inputs.as_ref(), steps, var, &a.out)?;
     eprintln!(
         "simulated {steps} steps of {} neurons -> {}",

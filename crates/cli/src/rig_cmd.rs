@@ -3,9 +3,11 @@
 
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
+use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use crate::stdio::outln;
 use anyhow::{bail, Result};
 use clap::Subcommand;
 
@@ -147,7 +149,8 @@ fn trial_of(
     Ok(t)
 }
 
-pub fn run(cmd: &Rig) -> Result<()> {
+/// Runs a rig command; a trial that aborted exits 1.
+pub fn run(cmd: &Rig) -> Result<ExitCode> {
     match cmd {
         Rig::Run(a) => {
             let address = rig::Address::parse(&a.rig)?;
@@ -171,7 +174,7 @@ pub fn run(cmd: &Rig) -> Result<()> {
                 .transpose()?;
             let stop = stop_flag();
             let (s, stats) = rig::runner::run_at(&address, faults, &t, &stop, &a.out)?;
-            println!("{}", serde_json::to_string_pretty(&s)?);
+            outln!("{}", serde_json::to_string_pretty(&s)?);
             eprintln!(
                 "wrote {}/: ticks.csv, summary.json, run.toml{}",
                 a.out.display(),
@@ -179,9 +182,9 @@ pub fn run(cmd: &Rig) -> Result<()> {
             );
             if let Some(why) = &s.aborted {
                 eprintln!("trial aborted: {why}");
-                std::process::exit(1);
+                return Ok(ExitCode::from(1));
             }
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Rig::Virtual(a) => {
             let scene = rig::RigScene::parse(&a.scene)?;
@@ -201,17 +204,18 @@ pub fn run(cmd: &Rig) -> Result<()> {
                 &stop,
             )?;
             eprintln!("stopped: {}", serde_json::to_string(&c)?);
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
         Rig::Replay { dir } => {
             let r = rig::replay(dir)?;
-            println!(
+            outln!(
                 "replayed {} ticks ({} network steps): every command identical, bit for bit",
-                r.ticks, r.network_ticks
+                r.ticks,
+                r.network_ticks
             );
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
-        Rig::Experiment(a) => experiment(a),
+        Rig::Experiment(a) => experiment(a).map(|()| ExitCode::SUCCESS),
     }
 }
 
@@ -287,9 +291,11 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
         "{}",
         std::fs::read_to_string(a.out.join("table_hw.md")).unwrap_or_default()
     );
-    println!(
+    outln!(
         "loop rate {:.3} Hz (mean over trials), deadline misses {} in {} ticks",
-        r.mean_rate_hz, r.deadline_misses, r.ticks
+        r.mean_rate_hz,
+        r.deadline_misses,
+        r.ticks
     );
     eprintln!("wrote {}/: {}", a.out.display(), r.files.join(", "));
     Ok(())

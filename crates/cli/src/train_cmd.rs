@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::stdio::outln;
 use anyhow::Result;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -64,7 +65,7 @@ pub struct TrainArgs {
 
 pub fn gradient(a: &GradientArgs) -> Result<()> {
     let plan = lab::fit::TrainPlan::new(&a.net, &a.data, None, &a.learn, FitParams::default())?;
-    println!("{}", plan.gradient_json()?);
+    outln!("{}", plan.gradient_json()?);
     Ok(())
 }
 

@@ -307,3 +307,121 @@ fn params_lists_the_parameters_acting_on_a_controller() {
         "{text}"
     );
 }
+
+/// A controller network file with one input more than the controller
+/// drives: refused naming it, before any output folder is made, from
+/// `trial` and `experiment` (the engine used to panic on the input count).
+#[test]
+fn a_network_with_an_extra_input_is_refused_before_any_output() {
+    let d = tempfile::tempdir().unwrap();
+    let net = d.path().join("velocity.toml");
+    let out = snsgrasp(&[
+        "export-network",
+        "--controller",
+        "velocity",
+        "--out",
+        &net.to_string_lossy(),
+    ]);
+    assert!(out.status.success());
+    let mut text = std::fs::read_to_string(&net).unwrap();
+    text.push_str("\n[[input]]\nname = \"light\"\nto = \"d_go_x\"\ngain = 1.0\n");
+    std::fs::write(&net, text).unwrap();
+    let arg = format!("velocity={}", net.display());
+    let trial_out = d.path().join("trial");
+    refused!(
+        &[
+            "trial",
+            "--controller",
+            "velocity",
+            "--mass",
+            "0.5",
+            "--network",
+            &arg,
+            "--out",
+            &trial_out.to_string_lossy()
+        ],
+        "velocity.toml",
+        "light",
+        "does not drive"
+    );
+    let exp_out = d.path().join("exp");
+    refused!(
+        &[
+            "experiment",
+            "--controllers",
+            "velocity",
+            "--network",
+            &arg,
+            "--out",
+            &exp_out.to_string_lossy()
+        ],
+        "light"
+    );
+    assert!(!trial_out.exists() && !exp_out.exists());
+}
+
+/// A reader that goes away (`snsgrasp params | head -1`) ends the program
+/// quietly with success, not a broken-pipe panic.
+#[test]
+fn a_closed_stdout_ends_quietly_with_success() {
+    for args in [
+        &["params"][..],
+        &["export-network", "--controller", "modulated", "--out", "-"],
+    ] {
+        // A pipe whose read end is closed before the program starts.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+            .args(args)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
+/// `-` is standard output for a single output file and standard input for
+/// a network or input file: no file named `-` is made.
+#[test]
+fn dash_is_stdout_and_stdin() {
+    let d = tempfile::tempdir().unwrap();
+    let run = |args: &[&str], stdin: &[u8]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+            .current_dir(d.path())
+            .args(args)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        use std::io::Write as _;
+        child.stdin.take().unwrap().write_all(stdin).unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let net = run(
+        &["export-network", "--controller", "position", "--out", "-"],
+        b"",
+    );
+    assert!(net.contains("[[neuron]]"), "{net}");
+    let csv = run(
+        &["simulate", "-", "--steps", "3", "--out", "-"],
+        NET.as_bytes(),
+    );
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert!(csv.starts_with("step,a\n"), "{csv}");
+    let file = write(d.path(), "net.toml", NET);
+    let csv = run(
+        &["simulate", &file, "--input", "-", "--out", "-"],
+        b"x\n0.1\n0.2\n",
+    );
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(!d.path().join("-").exists());
+}

@@ -30,7 +30,7 @@ impl Task {
 }
 
 /// The network inputs (in [`INPUTS`] order) for one observation.
-pub fn inputs(obs: &Observation, task: &Task) -> [f64; 12] {
+pub fn inputs(obs: &Observation, task: &Task) -> [f64; INPUTS.len()] {
     // The sensors, never the physics truth.
     sensed_inputs(obs.sensed_gantry_m, obs.sensed_jaw_forces_n, task)
 }
@@ -39,12 +39,20 @@ pub fn inputs(obs: &Observation, task: &Task) -> [f64; 12] {
 /// sensed gantry position (m, gantry frame) and the per-jaw contact forces
 /// (N, or the hardware's Eq 12 force units). [`inputs`] is this on an
 /// [`Observation`]; a hardware rig calls it with its own readings.
-pub fn sensed_inputs(gantry_m: [f64; 3], forces_n: [f64; 3], task: &Task) -> [f64; 12] {
+pub fn sensed_inputs(gantry_m: [f64; 3], forces_n: [f64; 3], task: &Task) -> [f64; INPUTS.len()] {
     let (g, o, t, f) = (gantry_m, task.object_m, task.target_m, forces_n);
     [
         g[0], g[1], g[2], o[0], o[1], o[2], t[0], t[1], t[2], f[0], f[1], f[2],
     ]
 }
+
+/// A neuron of the compiled controller network (its index in the state).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NeuronId(usize);
+
+/// An input of the compiled controller network (its index in the input vector).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputId(usize);
 
 /// A compiled controller and its state.
 #[derive(Debug, Clone)]
@@ -54,18 +62,21 @@ pub struct Controller {
     net: Network,
     state: State,
     task: Task,
-    phase_idx: [usize; 8],
-    motor_idx: [usize; 4],
-    force_idx: [usize; 3],
-    /// Position of each [`INPUTS`] entry in the network's input order.
-    input_idx: [usize; 12],
-    last_inputs: [f64; 12],
-    net_inputs: [f64; 12],
+    phases: [NeuronId; PHASES.len()],
+    motors: [NeuronId; MOTORS.len()],
+    forces: [NeuronId; FORCE_NEURONS.len()],
+    /// Where each [`INPUTS`] entry goes in the network's input vector.
+    input_slots: [InputId; INPUTS.len()],
+    /// The sensor values of the last step, in [`INPUTS`] order.
+    last_inputs: [f64; INPUTS.len()],
+    /// The network's input vector, as long as the network has inputs.
+    net_inputs: Vec<f64>,
 }
 
 /// Refuses a network that lacks an input or neuron the controller reads or
 /// drives ([`INPUTS`], [`PHASES`], [`MOTORS`], [`FORCE_NEURONS`]), naming
-/// every one that is missing.
+/// every one that is missing, or that has inputs the controller does not
+/// drive (they would stay at 0 unseen), naming them.
 pub fn check_network(spec: &NetworkSpec) -> Result<(), PnpError> {
     let inputs = spec.input_names();
     let neurons = spec.neuron_names();
@@ -82,20 +93,30 @@ pub fn check_network(spec: &NetworkSpec) -> Result<(), PnpError> {
             .filter(|n| !neurons.contains(n))
             .map(|n| format!("neuron {n}")),
     );
-    if missing.is_empty() {
+    if !missing.is_empty() {
+        return Err(PnpError::MissingNames(missing.join(", ")));
+    }
+    let mut extra: Vec<&str> = Vec::new();
+    for n in inputs {
+        if !INPUTS.contains(&n) && !extra.contains(&n) {
+            extra.push(n);
+        }
+    }
+    if extra.is_empty() {
         Ok(())
     } else {
-        Err(PnpError::MissingNames(missing.join(", ")))
+        Err(PnpError::UnknownInputs(extra.join(", ")))
     }
 }
 
-/// Indices of neurons by name (the builder creates them all).
-fn index_all<const N: usize>(net: &Network, names: [&str; N]) -> Result<[usize; N], PnpError> {
-    let mut out = [0; N];
+/// The neurons named `names` (the builder creates them all).
+fn neurons<const N: usize>(net: &Network, names: [&str; N]) -> Result<[NeuronId; N], PnpError> {
+    let mut out = [NeuronId(0); N];
     for (o, n) in out.iter_mut().zip(names) {
-        *o = net
-            .index_of(n)
-            .ok_or_else(|| PnpError::MissingNeuron(n.to_string()))?;
+        *o = NeuronId(
+            net.index_of(n)
+                .ok_or_else(|| PnpError::MissingNeuron(n.to_string()))?,
+        );
     }
     Ok(out)
 }
@@ -125,24 +146,25 @@ impl Controller {
         check_network(&spec)?;
         spec.dt = Some(dt);
         let net = compile(&spec, dt)?;
-        let mut input_idx = [0; 12];
-        for (slot, name) in input_idx.iter_mut().zip(INPUTS) {
-            *slot = net
-                .input_index(name)
-                .ok_or_else(|| PnpError::MissingNeuron(format!("input {name}")))?;
+        let mut input_slots = [InputId(0); INPUTS.len()];
+        for (slot, name) in input_slots.iter_mut().zip(INPUTS) {
+            *slot = InputId(
+                net.input_index(name)
+                    .ok_or_else(|| PnpError::MissingNeuron(format!("input {name}")))?,
+            );
         }
         Ok(Controller {
-            input_idx,
-            net_inputs: [0.0; 12],
+            input_slots,
+            net_inputs: vec![0.0; net.input_names().len()],
             variant,
-            phase_idx: index_all(&net, PHASES)?,
-            motor_idx: index_all(&net, MOTORS)?,
-            force_idx: index_all(&net, FORCE_NEURONS)?,
+            phases: neurons(&net, PHASES)?,
+            motors: neurons(&net, MOTORS)?,
+            forces: neurons(&net, FORCE_NEURONS)?,
             state: net.state(),
             spec,
             net,
             task,
-            last_inputs: [0.0; 12],
+            last_inputs: [0.0; INPUTS.len()],
         })
     }
 
@@ -163,7 +185,7 @@ impl Controller {
         &self.state
     }
     /// The inputs of the last step, in [`INPUTS`] order.
-    pub fn last_inputs(&self) -> &[f64; 12] {
+    pub fn last_inputs(&self) -> &[f64; INPUTS.len()] {
         &self.last_inputs
     }
 
@@ -176,7 +198,7 @@ impl Controller {
     /// what [`Controller::step`] does, for a caller without an [`Observation`].
     pub fn step_sensed(&mut self, gantry_m: [f64; 3], forces_n: [f64; 3]) -> Command {
         self.last_inputs = sensed_inputs(gantry_m, forces_n, &self.task);
-        for (&slot, &x) in self.input_idx.iter().zip(&self.last_inputs) {
+        for (&InputId(slot), &x) in self.input_slots.iter().zip(&self.last_inputs) {
             self.net_inputs[slot] = x;
         }
         self.net.step(&mut self.state, &self.net_inputs);
@@ -186,7 +208,7 @@ impl Controller {
     /// The command encoded by the motor neurons now.
     pub fn command(&self) -> Command {
         let y = self.state.y();
-        let [mx, my, mz, mj] = self.motor_idx.map(|i| y[i]);
+        let [mx, my, mz, mj] = self.motors.map(|NeuronId(i)| y[i]);
         Command {
             gantry_m: [0.4 * mx - 0.2, 0.4 * my - 0.2, -mz],
             closure_m: JAW_SCALE_M * mj,
@@ -197,8 +219,8 @@ impl Controller {
     pub fn phase(&self) -> usize {
         let y = self.state.y();
         let mut best = 0;
-        for (k, &i) in self.phase_idx.iter().enumerate() {
-            if y[i] > y[self.phase_idx[best]] {
+        for (k, &NeuronId(i)) in self.phases.iter().enumerate() {
+            if y[i] > y[self.phases[best].0] {
                 best = k;
             }
         }
@@ -207,11 +229,11 @@ impl Controller {
 
     /// Output of command neuron `k` (0..8).
     pub fn phase_activity(&self, k: usize) -> f64 {
-        self.state.y()[self.phase_idx[k]]
+        self.state.y()[self.phases[k].0]
     }
 
     /// Modulation activity `a` of the three force neurons.
     pub fn modulation(&self) -> [f64; 3] {
-        self.force_idx.map(|i| self.state.a()[i])
+        self.forces.map(|NeuronId(i)| self.state.a()[i])
     }
 }

@@ -19,6 +19,11 @@ pub enum PnpError {
     },
     #[error("the network lacks what the controller needs: {0}")]
     MissingNames(String),
+    #[error(
+        "the network has inputs the controller does not drive: {0} (it drives {drives})",
+        drives = crate::network::INPUTS.join(", ")
+    )]
+    UnknownInputs(String),
     #[error("cannot read the controller configuration: {0}")]
     Config(String),
     #[error("the controller network has no neuron {0:?}")]
