@@ -151,7 +151,7 @@ fn sensory_layer_2(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParam
 }
 
 fn command_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
-    // Drives of DESIGN.md §4: bias + sum w s.
+    // Drives (docs/controller.md): bias + sum w s.
     let drives: [(f64, &[(&str, f64)]); 8] = [
         (
             -1.0,
@@ -216,9 +216,9 @@ fn command_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams)
         }
     }
     // Position control: lift waits for the grasp to end (N2 inhibits N3).
-    // (The authors' code has this synapse in the velocity networks too;
-    // DESIGN.md lists it for position control only, and velocity control
-    // works without it: its grasp ends when the force neurons fire.)
+    // (The authors' code has this synapse in the velocity networks too; it
+    // belongs to position control only: velocity control's grasp ends when
+    // the force neurons fire. See docs/controller.md.)
     if variant == Variant::Position {
         subnet::transmission(spec, PHASES[2], PHASES[3], -1.0);
     }
