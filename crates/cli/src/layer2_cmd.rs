@@ -1,7 +1,7 @@
 //! `snsgrasp layer2 ...`: the authors' training of sensory layer 2 (data,
 //! untrained network, installing a trained layer, the report tables).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::stdio::outln;
 use anyhow::{Context, Result};
@@ -75,54 +75,65 @@ pub fn run(cmd: &Layer2) -> Result<()> {
             trained,
             heldout,
             out,
-        } => {
-            let t = sns::NetworkSpec::load(trained)?;
-            let mut hand = pnp::build(pnp::Variant::Modulated, &p);
-            hand.dt = Some(dt);
-            let spec = layer2::install(&t, hand.clone());
-            pnp::check_network(&spec).with_context(|| format!("{}", trained.display()))?;
-            sns::compile(&spec, dt).with_context(|| format!("{}", trained.display()))?;
-            let errors = match heldout {
-                Some(h) => {
-                    let model = train::Model::new(&t, dt)
-                        .with_context(|| format!("{}", trained.display()))?;
-                    let data = train::Dataset::load(h, &model)?;
-                    Some(layer2::label_errors(&t, dt, &data)?)
-                }
-                None => None,
-            };
-            crate::stdio::write_file(out, spec.to_toml_string()?.as_bytes())?;
-            outln!("| neuron | source | unit | ramp start: hand-set theta | trained | vs theta % | 1/2 crossing: hand-set | trained | vs hand-set % |");
-            outln!("|---|---|---|---|---|---|---|---|---|");
-            for r in layer2::thresholds(&hand, &t, &p) {
-                outln!(
-                    "| {} | {} | {} | {:.4} | {:.4} | {:+.1} | {:.4} | {:.4} | {:+.1} |",
-                    r.neuron,
-                    r.source,
-                    r.unit,
-                    r.theta,
-                    r.trained_start,
-                    r.start_error_pct,
-                    r.hand,
-                    r.trained,
-                    r.error_vs_crossing_pct
-                );
-            }
-            if let Some(errors) = errors {
-                outln!();
-                outln!("| neuron | held-out misclassified % | mean abs error |");
-                outln!("|---|---|---|");
-                for e in errors {
-                    outln!(
-                        "| {} | {:.2} | {:.4} |",
-                        e.neuron,
-                        e.misclassified_pct,
-                        e.mean_abs_error
-                    );
-                }
-            }
-            eprintln!("wrote {}", out.display());
+        } => install(trained, heldout.as_deref(), out, &p, dt)?,
+    }
+    Ok(())
+}
+
+/// `snsgrasp layer2 install`: the trained layer 2 put into the modulated
+/// controller, with its thresholds against the hand-set ones.
+fn install(
+    trained: &Path,
+    heldout: Option<&Path>,
+    out: &Path,
+    p: &pnp::ControllerParams,
+    dt: f64,
+) -> Result<()> {
+    let t = sns::NetworkSpec::load(trained)?;
+    let mut hand = pnp::build(pnp::Variant::Modulated, p);
+    hand.dt = Some(dt);
+    let spec = layer2::install(&t, hand.clone());
+    pnp::check_network(&spec).with_context(|| format!("{}", trained.display()))?;
+    sns::compile(&spec, dt).with_context(|| format!("{}", trained.display()))?;
+    let errors = match heldout {
+        Some(h) => {
+            let model =
+                train::Model::new(&t, dt).with_context(|| format!("{}", trained.display()))?;
+            let data = train::Dataset::load(h, &model)?;
+            Some(layer2::label_errors(&t, dt, &data)?)
+        }
+        None => None,
+    };
+    crate::stdio::write_file(out, spec.to_toml_string()?.as_bytes())?;
+    outln!("| neuron | source | unit | ramp start: hand-set theta | trained | vs theta % | 1/2 crossing: hand-set | trained | vs hand-set % |");
+    outln!("|---|---|---|---|---|---|---|---|---|");
+    for r in layer2::thresholds(&hand, &t, p) {
+        outln!(
+            "| {} | {} | {} | {:.4} | {:.4} | {:+.1} | {:.4} | {:.4} | {:+.1} |",
+            r.neuron,
+            r.source,
+            r.unit,
+            r.theta,
+            r.trained_start,
+            r.start_error_pct,
+            r.hand,
+            r.trained,
+            r.error_vs_crossing_pct
+        );
+    }
+    if let Some(errors) = errors {
+        outln!();
+        outln!("| neuron | held-out misclassified % | mean abs error |");
+        outln!("|---|---|---|");
+        for e in errors {
+            outln!(
+                "| {} | {:.2} | {:.4} |",
+                e.neuron,
+                e.misclassified_pct,
+                e.mean_abs_error
+            );
         }
     }
+    eprintln!("wrote {}", out.display());
     Ok(())
 }

@@ -278,34 +278,41 @@ fn run_command(cli: Cli) -> Result<()> {
         }
         Command::Demo {
             which: Demo::Modulation { out },
-        } => {
-            let s = lab::demo::write_modulation_demo(&out)?;
-            let peaks: Vec<String> = s.pattern_peaks.iter().map(|p| format!("{p:.4}")).collect();
-            outln!("Fig. 2C peak response per pattern: {}", peaks.join(", "));
-            for r in &s.enhancement {
-                outln!(
-                    "Fig. 2E interval {:>5.1} s: enhancement {:>7.1} %",
-                    r.interval_s,
-                    r.enhancement_pct
-                );
-            }
-            outln!(
-                "wrote {}/fig2.png, fig2.svg, fig2c_trace.csv, fig2e_enhancement.csv, fig2.json",
-                out.display()
-            );
-            Ok(())
-        }
-        Command::Bench {
-            which:
-                Bench::Sns {
-                    neurons,
-                    density,
-                    steps,
-                    batch,
-                    seed,
-                    storage,
-                    threads,
-                },
+        } => demo_modulation(&out),
+        Command::Bench { which } => bench(which),
+    }
+}
+
+/// `snsgrasp demo modulation`: Fig. 2C and 2E.
+fn demo_modulation(out: &std::path::Path) -> Result<()> {
+    let s = lab::demo::write_modulation_demo(out)?;
+    let peaks: Vec<String> = s.pattern_peaks.iter().map(|p| format!("{p:.4}")).collect();
+    outln!("Fig. 2C peak response per pattern: {}", peaks.join(", "));
+    for r in &s.enhancement {
+        outln!(
+            "Fig. 2E interval {:>5.1} s: enhancement {:>7.1} %",
+            r.interval_s,
+            r.enhancement_pct
+        );
+    }
+    outln!(
+        "wrote {}/fig2.png, fig2.svg, fig2c_trace.csv, fig2e_enhancement.csv, fig2.json",
+        out.display()
+    );
+    Ok(())
+}
+
+/// `snsgrasp bench sns|grasper`: one JSON object.
+fn bench(which: Bench) -> Result<()> {
+    match which {
+        Bench::Sns {
+            neurons,
+            density,
+            steps,
+            batch,
+            seed,
+            storage,
+            threads,
         } => {
             let storage = match storage.as_str() {
                 "f32" => sns::Storage::F32,
@@ -315,9 +322,7 @@ fn run_command(cli: Cli) -> Result<()> {
             outln!("{}", serde_json::to_string(&r)?);
             Ok(())
         }
-        Command::Bench {
-            which: Bench::Grasper { trials },
-        } => {
+        Bench::Grasper { trials } => {
             let r = lab::bench::grasper_scripted(trials)?;
             outln!("{}", serde_json::to_string(&r)?);
             Ok(())
