@@ -395,14 +395,13 @@ impl Env {
         })
     }
 
-    /// Reads the physics state and the sensors; sets `diverged` on any
-    /// non-finite physics value.
-    fn observe(&mut self) -> Observation {
+    /// Each jaw's contact force on the box along its radial axis (N), and
+    /// whether any pad touches the box at all. The soft jaw senses pressure
+    /// from its radial compression: a pad pressed onto the top of the box (a
+    /// vertical normal) therefore reads ~0.
+    fn jaw_contacts(&self) -> ([f64; 3], bool) {
         let world = &self.scene.world;
         let inv_dt = 1.0 / self.params.dt_s;
-        // The soft jaw senses pressure from its radial compression: the
-        // component of the contact force along the jaw's axis. A pad pressed
-        // onto the top of the box (a vertical normal) therefore reads ~0.
         let mut contact = [0.0; 3];
         let mut touched = false;
         for (i, (&c, f)) in self
@@ -428,6 +427,14 @@ impl Env {
                 });
             *f = f64::from(impulse) * inv_dt;
         }
+        (contact, touched)
+    }
+
+    /// The push of the box onto the floor beyond its weight (N): only a box
+    /// the pads touch (in any direction) can be pushed by the grasper.
+    fn floor_push_n(&self, touched: bool) -> f64 {
+        let world = &self.scene.world;
+        let inv_dt = 1.0 / self.params.dt_s;
         let floor_impulse: f32 = world
             .narrow_phase
             .contact_pair(self.scene.floor_collider, self.scene.object_collider)
@@ -438,20 +445,23 @@ impl Env {
                     .sum()
             });
         let weight = self.params.object_mass_kg * self.params.gravity_m_s2;
-        // Only a box the pads touch (in any direction) can be pushed by the grasper.
         let floor_n = f64::from(floor_impulse) * inv_dt;
         let push = if touched {
             (floor_n - weight).max(0.0)
         } else {
             0.0
         };
-        let push = if floor_n.is_finite() { push } else { floor_n };
-        let (pos, rot) = world
-            .bodies
-            .get(self.scene.object)
-            .map(|b| (b.translation(), *b.rotation()))
-            .unwrap_or((Vec3::NAN, Rotation::from_xyzw(f32::NAN, 0.0, 0.0, 0.0)));
-        let bodies_finite = std::iter::once(self.scene.gantry)
+        if floor_n.is_finite() {
+            push
+        } else {
+            floor_n
+        }
+    }
+
+    /// Whether every body's position, rotation and velocities are finite.
+    fn bodies_finite(&self) -> bool {
+        let world = &self.scene.world;
+        std::iter::once(self.scene.gantry)
             .chain(self.scene.jaws)
             .chain([self.scene.object])
             .all(|h| {
@@ -461,7 +471,21 @@ impl Env {
                         && b.linvel().is_finite()
                         && b.angvel().is_finite()
                 })
-            });
+            })
+    }
+
+    /// Reads the physics state and the sensors; sets `diverged` on any
+    /// non-finite physics value.
+    fn observe(&mut self) -> Observation {
+        let (contact, touched) = self.jaw_contacts();
+        let push = self.floor_push_n(touched);
+        let world = &self.scene.world;
+        let (pos, rot) = world
+            .bodies
+            .get(self.scene.object)
+            .map(|b| (b.translation(), *b.rotation()))
+            .unwrap_or((Vec3::NAN, Rotation::from_xyzw(f32::NAN, 0.0, 0.0, 0.0)));
+        let bodies_finite = self.bodies_finite();
         let jaw_positions_m = self.read_jaw_positions_m();
         self.jaw_positions_m = jaw_positions_m;
         let finite = bodies_finite
