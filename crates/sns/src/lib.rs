@@ -40,6 +40,7 @@ pub mod bench;
 pub mod error;
 pub mod io;
 pub mod network;
+mod rules;
 pub mod spec;
 pub mod subnet;
 

@@ -12,6 +12,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FileError, ItemRef, SpecError};
+use crate::rules;
 
 /// Network-wide defaults of the modulation dynamics (Eqs 7-11); each neuron
 /// may override every field.
@@ -255,9 +256,7 @@ impl NetworkSpec {
     /// Checks every rule of the format; the first violation is returned.
     pub fn validate(&self) -> Result<(), SpecError> {
         if let Some(dt) = self.dt {
-            if !(dt.is_finite() && dt > 0.0) {
-                return Err(SpecError::BadDt(dt));
-            }
+            rules::dt(dt)?;
         }
         let m = &self.modulation;
         let net = ItemRef {
@@ -269,6 +268,14 @@ impl NetworkSpec {
         if self.neurons.is_empty() {
             return Err(SpecError::NoNeurons);
         }
+        let index = self.check_neurons()?;
+        self.check_links(&index)
+    }
+
+    /// The rules of each neuron, in file order; returns the index of the
+    /// names.
+    fn check_neurons(&self) -> Result<HashMap<&str, usize>, SpecError> {
+        let m = &self.modulation;
         let mut index: HashMap<&str, usize> = HashMap::new();
         for (i, n) in self.neurons.iter().enumerate() {
             let item = ItemRef {
@@ -283,18 +290,11 @@ impl NetworkSpec {
                     name: n.name.clone(),
                 });
             }
-            check(&item, "tau", n.tau, n.tau >= 0.0, "must be >= 0 s")?;
-            check(&item, "bias", n.bias, true, "must be finite")?;
-            check(&item, "init", n.init, true, "must be finite")?;
-            check(&item, "k", n.k, n.k >= 0.0, "must be >= 0")?;
-            if n.alpha != 1 && n.alpha != -1 {
-                return Err(SpecError::InvalidValue {
-                    item,
-                    field: "alpha",
-                    value: n.alpha as f64,
-                    rule: "must be +1 or -1",
-                });
-            }
+            rules::TAU.check(n.tau, || item.clone())?;
+            rules::BIAS.check(n.bias, || item.clone())?;
+            rules::INIT.check(n.init, || item.clone())?;
+            rules::K.check(n.k, || item.clone())?;
+            rules::alpha(n.alpha, || item.clone())?;
             check_modulation(
                 &item,
                 n.tau_m.unwrap_or(m.tau_m),
@@ -302,47 +302,35 @@ impl NetworkSpec {
                 n.beta.unwrap_or(m.beta),
             )?;
         }
-        let known = |item: &ItemRef, field: &'static str, name: &str| {
-            if index.contains_key(name) {
-                Ok(())
-            } else {
-                Err(SpecError::UnknownNeuron {
-                    item: item.clone(),
-                    field,
-                    name: name.to_string(),
-                })
-            }
+        Ok(index)
+    }
+
+    /// The rules of the synapses, modulatory links and inputs, which must
+    /// name neurons of `index`.
+    fn check_links(&self, index: &HashMap<&str, usize>) -> Result<(), SpecError> {
+        let link = |kind, i, from: &str, to: &str| ItemRef {
+            kind,
+            index: i,
+            label: format!("{from} -> {to}"),
         };
         for (i, s) in self.synapses.iter().enumerate() {
-            let item = ItemRef {
-                kind: "synapse",
-                index: i,
-                label: format!("{} -> {}", s.from, s.to),
-            };
-            known(&item, "from", &s.from)?;
-            known(&item, "to", &s.to)?;
-            check(&item, "w", s.w, true, "must be finite")?;
-            check(&item, "v", s.v, s.v >= 0.0, "must be >= 0")?;
+            let item = link("synapse", i, &s.from, &s.to);
+            known(index, &item, "from", &s.from)?;
+            known(index, &item, "to", &s.to)?;
+            rules::W.check(s.w, || item.clone())?;
+            rules::V.check(s.v, || item.clone())?;
         }
         for (i, s) in self.modulatory.iter().enumerate() {
-            let item = ItemRef {
-                kind: "modulatory",
-                index: i,
-                label: format!("{} -> {}", s.from, s.to),
-            };
-            known(&item, "from", &s.from)?;
-            known(&item, "to", &s.to)?;
-            check(&item, "weight", s.weight, s.weight >= 0.0, "must be >= 0")?;
+            let item = link("modulatory", i, &s.from, &s.to);
+            known(index, &item, "from", &s.from)?;
+            known(index, &item, "to", &s.to)?;
+            rules::WEIGHT.check(s.weight, || item.clone())?;
         }
         for (i, s) in self.inputs.iter().enumerate() {
-            let item = ItemRef {
-                kind: "input",
-                index: i,
-                label: format!("{} -> {}", s.name, s.to),
-            };
+            let item = link("input", i, &s.name, &s.to);
             check_name(&item, "name", &s.name)?;
-            known(&item, "to", &s.to)?;
-            check(&item, "gain", s.gain, true, "must be finite")?;
+            known(index, &item, "to", &s.to)?;
+            rules::GAIN.check(s.gain, || item.clone())?;
         }
         Ok(())
     }
@@ -404,39 +392,28 @@ impl NetworkSpec {
     }
 }
 
-fn check(
-    item: &ItemRef,
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    rule: &'static str,
-) -> Result<(), SpecError> {
-    if value.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(SpecError::InvalidValue {
-            item: item.clone(),
-            field,
-            value,
-            rule: if value.is_finite() {
-                rule
-            } else {
-                "must be finite"
-            },
-        })
-    }
+fn check_modulation(item: &ItemRef, tau_m: f64, delay: f64, beta: f64) -> Result<(), SpecError> {
+    rules::TAU_M.check(tau_m, || item.clone())?;
+    rules::DELAY.check(delay, || item.clone())?;
+    rules::BETA.check(beta, || item.clone())
 }
 
-fn check_modulation(item: &ItemRef, tau_m: f64, delay: f64, beta: f64) -> Result<(), SpecError> {
-    check(item, "tau_m", tau_m, tau_m > 0.0, "must be > 0 s")?;
-    check(item, "delay", delay, delay >= 0.0, "must be >= 0 s")?;
-    check(
-        item,
-        "beta",
-        beta,
-        (0.0..=1.0).contains(&beta),
-        "must be in [0, 1]",
-    )
+/// `Ok` when `name` (the `field` of `item`) is a neuron of `index`.
+fn known(
+    index: &HashMap<&str, usize>,
+    item: &ItemRef,
+    field: &'static str,
+    name: &str,
+) -> Result<(), SpecError> {
+    if index.contains_key(name) {
+        Ok(())
+    } else {
+        Err(SpecError::UnknownNeuron {
+            item: item.clone(),
+            field,
+            name: name.to_string(),
+        })
+    }
 }
 
 fn check_name(item: &ItemRef, field: &'static str, name: &str) -> Result<(), SpecError> {
