@@ -341,13 +341,9 @@ fn trial(a: TrialArgs) -> Result<()> {
 
 fn simulate(a: SimulateArgs) -> Result<()> {
     let spec = sns::NetworkSpec::load(&a.net)?;
-    let dt = match (a.dt, spec.dt) {
-        (Some(dt), _) | (None, Some(dt)) => dt,
-        (None, None) => bail!(
-            "{}: no time step: the file has no `dt` and --dt was not given",
-            a.net.display()
-        ),
-    };
+    let dt = spec
+        .resolve_dt(a.dt)
+        .with_context(|| a.net.display().to_string())?;
     let net =
         sns::compile(&spec, dt).with_context(|| format!("{} at dt = {dt} s", a.net.display()))?;
     let inputs = match &a.input {

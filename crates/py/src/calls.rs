@@ -40,10 +40,7 @@ pub fn parse_network(text: &str, dt: Option<f64>, label: &str) -> Result<Compile
 
 /// Validates and compiles a spec at `dt` (or the spec's own), with the CLI's messages.
 pub fn compile(mut spec: NetworkSpec, dt: Option<f64>, label: &str) -> Result<Compiled> {
-    let dt = match (dt, spec.dt) {
-        (Some(dt), _) | (None, Some(dt)) => dt,
-        (None, None) => bail!("{label}: no time step: the file has no `dt` and --dt was not given"),
-    };
+    let dt = spec.resolve_dt(dt).with_context(|| label.to_string())?;
     let net = sns::compile(&spec, dt).with_context(|| format!("{label} at dt = {dt} s"))?;
     spec.dt = Some(dt);
     Ok(Compiled { spec, net })

@@ -59,6 +59,9 @@ pub enum SpecError {
     /// The time step is not a positive finite number.
     #[error("dt = {0} s is not allowed (must be finite and > 0)")]
     BadDt(f64),
+    /// Neither the run nor the network file gives a time step.
+    #[error("no time step: the file has no `dt` and --dt was not given")]
+    NoDt,
     /// A modulation delay too long to keep the history of delayed outputs.
     #[error("{item}: delay = {delay} s at dt = {dt} s is {steps} steps; the history of delayed outputs would need more than {max} values")]
     DelayTooLong {

@@ -272,6 +272,13 @@ impl NetworkSpec {
         self.check_links(&index)
     }
 
+    /// The time step of a run: `given` (the run's own, such as `--dt`)
+    /// wins over the file's `dt`; a network with neither cannot run. The
+    /// value itself is checked by [`crate::compile`].
+    pub fn resolve_dt(&self, given: Option<f64>) -> Result<f64, SpecError> {
+        given.or(self.dt).ok_or(SpecError::NoDt)
+    }
+
     /// The rules of each neuron, in file order; returns the index of the
     /// names.
     fn check_neurons(&self) -> Result<HashMap<&str, usize>, SpecError> {

@@ -125,6 +125,19 @@ fn bad_values_are_named_with_item_field_value_and_line() {
 }
 
 #[test]
+fn a_given_time_step_wins_over_the_files_and_neither_is_refused() {
+    let mut spec = NetworkSpec::from_toml_str(GOOD).unwrap();
+    assert_eq!(spec.resolve_dt(Some(0.002)), Ok(0.002));
+    assert_eq!(spec.resolve_dt(None), Ok(0.004166667));
+    spec.dt = None;
+    assert_eq!(spec.resolve_dt(Some(0.002)), Ok(0.002));
+    assert_eq!(
+        spec.resolve_dt(None).unwrap_err().to_string(),
+        "no time step: the file has no `dt` and --dt was not given"
+    );
+}
+
+#[test]
 fn empty_files_and_missing_files_are_refused() {
     assert!(load_err("").contains("empty"));
     assert!(load_err("# only a comment\n\n").contains("empty"));
