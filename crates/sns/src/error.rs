@@ -204,3 +204,30 @@ pub enum CsvError {
     #[error("{path}: {message}")]
     Syntax { path: PathBuf, message: String },
 }
+
+/// A rule of the CSV tables broken ([`crate::io::CsvTable`]), without the
+/// file: each reader turns it into its own error, naming the file and the
+/// row (the input files count data rows) or the line (the training data).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CsvFault {
+    /// The CSV reader failed (bad UTF-8, quoting); its message says where.
+    Syntax(String),
+    /// The header names this column twice.
+    DuplicateColumn(String),
+    /// The header lacks this column.
+    MissingColumn(String),
+    /// A row with another number of cells than the header.
+    Ragged {
+        row: usize,
+        line: u64,
+        found: usize,
+        expected: usize,
+    },
+    /// A cell that is not a finite number.
+    BadCell {
+        row: usize,
+        line: u64,
+        column: String,
+        value: String,
+    },
+}

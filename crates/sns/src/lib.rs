@@ -44,7 +44,7 @@ mod rules;
 pub mod spec;
 pub mod subnet;
 
-pub use error::{CsvError, FileError, ItemRef, SpecError, StateError};
+pub use error::{CsvError, CsvFault, FileError, ItemRef, SpecError, StateError};
 pub use network::{
     compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,
 };
