@@ -72,23 +72,19 @@ impl Model {
     /// The view of `net`, compiled from `spec` (which gives the file items
     /// each entry sums).
     pub fn from_network(net: &Network, spec: &NetworkSpec) -> Self {
+        let mut items = FileItems::of(net, spec);
+        let mut model = Model::values_of(net);
+        for i in 0..net.len() {
+            model.push_rows(net, i, &mut items);
+        }
+        model
+    }
+
+    /// The per-neuron values of `net`, with no rows yet.
+    fn values_of(net: &Network) -> Self {
         let n = net.len();
         let p = net.params();
-        // File items of each (from, to) pair and (input, to) pair.
-        let mut syn_items: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
-        for (e, s) in spec.synapses.iter().enumerate() {
-            let (from, to) = (net.index_of(&s.from), net.index_of(&s.to));
-            if let (Some(from), Some(to)) = (from, to) {
-                syn_items.entry((from, to)).or_default().push(e);
-            }
-        }
-        let mut in_items: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
-        for (e, s) in spec.inputs.iter().enumerate() {
-            if let (Some(m), Some(to)) = (net.input_index(&s.name), net.index_of(&s.to)) {
-                in_items.entry((m, to)).or_default().push(e);
-            }
-        }
-        let mut model = Model {
+        Model {
             dt: net.dt(),
             names: net.names().to_vec(),
             input_names: net.input_names().to_vec(),
@@ -116,43 +112,44 @@ impl Model {
             mod_w: Vec::new(),
             slot_of: vec![None; n],
             slots: Vec::new(),
-        };
-        for i in 0..n {
-            let row = net.row(i);
-            for (&c, e) in row.cols.iter().zip(row.entries) {
-                let c = c as usize;
-                if c < n {
-                    model.syn_from.push(c);
-                    model.syn_w.push(p.w[e]);
-                    model.syn_v.push(p.v[e]);
-                    model.syn_entry.push(e);
-                    model
-                        .syn_items
-                        .push(syn_items.remove(&(c, i)).unwrap_or_default());
-                } else {
-                    model.in_idx.push(c - n);
-                    model.in_gain.push(p.w[e]);
-                    model.in_entry.push(e);
-                    model
-                        .in_items
-                        .push(in_items.remove(&(c - n, i)).unwrap_or_default());
-                }
-            }
-            model.syn_ptr.push(model.syn_from.len());
-            model.in_ptr.push(model.in_idx.len());
-            let m = net.mod_row(i);
-            for (&from, e) in m.from.iter().zip(m.entries) {
-                let from = from as usize;
-                if model.slot_of[from].is_none() {
-                    model.slot_of[from] = Some(model.slots.len());
-                    model.slots.push(from);
-                }
-                model.mod_from.push(from);
-                model.mod_w.push(p.wm[e]);
-            }
-            model.mod_ptr.push(model.mod_from.len());
         }
-        model
+    }
+
+    /// Appends neuron `i`'s synapses, inputs and modulatory links (in the
+    /// compiled row order), giving presynaptic modulators their slots.
+    fn push_rows(&mut self, net: &Network, i: usize, items: &mut FileItems) {
+        let (n, p) = (net.len(), net.params());
+        let row = net.row(i);
+        for (&c, e) in row.cols.iter().zip(row.entries) {
+            let c = c as usize;
+            if c < n {
+                self.syn_from.push(c);
+                self.syn_w.push(p.w[e]);
+                self.syn_v.push(p.v[e]);
+                self.syn_entry.push(e);
+                self.syn_items
+                    .push(items.synapses.remove(&(c, i)).unwrap_or_default());
+            } else {
+                self.in_idx.push(c - n);
+                self.in_gain.push(p.w[e]);
+                self.in_entry.push(e);
+                self.in_items
+                    .push(items.inputs.remove(&(c - n, i)).unwrap_or_default());
+            }
+        }
+        self.syn_ptr.push(self.syn_from.len());
+        self.in_ptr.push(self.in_idx.len());
+        let m = net.mod_row(i);
+        for (&from, e) in m.from.iter().zip(m.entries) {
+            let from = from as usize;
+            if self.slot_of[from].is_none() {
+                self.slot_of[from] = Some(self.slots.len());
+                self.slots.push(from);
+            }
+            self.mod_from.push(from);
+            self.mod_w.push(p.wm[e]);
+        }
+        self.mod_ptr.push(self.mod_from.len());
     }
 
     /// Number of neurons.
@@ -177,5 +174,31 @@ impl Model {
             .map(|i| self.delay[i])
             .max()
             .unwrap_or(0)
+    }
+}
+
+/// The file items (indices into the spec's synapses and inputs) that each
+/// compiled entry sums, by (from, to) and (input, to) pair.
+struct FileItems {
+    synapses: HashMap<(usize, usize), Vec<usize>>,
+    inputs: HashMap<(usize, usize), Vec<usize>>,
+}
+
+impl FileItems {
+    fn of(net: &Network, spec: &NetworkSpec) -> Self {
+        let mut synapses: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+        for (e, s) in spec.synapses.iter().enumerate() {
+            let (from, to) = (net.index_of(&s.from), net.index_of(&s.to));
+            if let (Some(from), Some(to)) = (from, to) {
+                synapses.entry((from, to)).or_default().push(e);
+            }
+        }
+        let mut inputs: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+        for (e, s) in spec.inputs.iter().enumerate() {
+            if let (Some(m), Some(to)) = (net.input_index(&s.name), net.index_of(&s.to)) {
+                inputs.entry((m, to)).or_default().push(e);
+            }
+        }
+        FileItems { synapses, inputs }
     }
 }
