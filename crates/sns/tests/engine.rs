@@ -293,38 +293,59 @@ fn batch_equals_single_bit_for_bit() {
 
 #[test]
 fn every_simd_path_steps_like_the_portable_kernel() {
-    // AVX2 gathers of u16 and u32 columns, groups of short rows (AVX-512F
-    // only changes batches), and the portable kernel: the same operations
-    // in the same order, so the same bits (paths the CPU lacks fall back
-    // to one tested here).
+    // AVX2 gathers of u16 and u32 columns, groups of short rows, AVX-512F
+    // (batches), and the portable kernel: the same operations in the same
+    // order, so the same bits. One state and a batch of 27 (chunks of 16,
+    // 8 and 1) step side by side. A path the CPU lacks is skipped (and
+    // reported), not run again as another path.
     // Rows of 0-40 entries: short and long classes, tails of every length.
     let spec = sns::bench::random_spec(90, 0.2, 5).unwrap();
+    let portable = (false, false, false);
     let paths = [
+        portable,
         (true, true, true),
         (true, true, false),
         (true, false, true),
         (true, false, false),
-        (false, false, false),
     ];
-    let mut traces = Vec::new();
-    for (avx2, avx512, u16_columns) in paths {
+    let (mut ran, mut skipped) = (Vec::new(), Vec::new());
+    let mut reference = None;
+    for path in paths {
+        let (avx2, avx512, u16_columns) = path;
         let mut net = compile(&spec, DT).unwrap();
         net.limit_simd(avx2, avx512, u16_columns);
+        if net.simd_paths() != path {
+            skipped.push(path);
+            continue;
+        }
         let nin = net.input_names().len();
-        let mut s = net.state();
+        let (mut s, mut b) = (net.state(), net.batch_state(27));
         let mut trace = Vec::new();
         for t in 0..300 {
-            let x: Vec<f64> = (0..nin)
+            let x: Vec<f64> = (0..27 * nin)
                 .map(|m| ((t * 7 + m * 3) % 11) as f64 / 11.0)
                 .collect();
-            net.step(&mut s, &x);
+            net.step(&mut s, &x[..nin]);
+            net.step_batch(&mut b, &x);
             trace.extend_from_slice(s.h());
+            trace.extend_from_slice(b.h());
+            trace.extend_from_slice(b.a());
         }
-        traces.push(trace);
+        let reference = reference.get_or_insert(trace.clone());
+        assert!(
+            &trace == reference,
+            "path {path:?} differs from the portable kernel"
+        );
+        ran.push(path);
     }
-    for (k, t) in traces.iter().enumerate().skip(1) {
-        assert!(t == &traces[0], "path {:?} differs", paths[k]);
-    }
+    eprintln!(
+        "(avx2, avx512, u16 columns) paths that ran and agree: {ran:?}; skipped (not on this CPU): {skipped:?}"
+    );
+    assert_eq!(
+        ran.first(),
+        Some(&portable),
+        "the portable kernel did not run"
+    );
 }
 
 #[test]
