@@ -258,12 +258,9 @@ fn golden_digest_of_a_fixed_trace() {
         trace.extend_from_slice(s.y());
         trace.extend_from_slice(s.a());
     }
-    // Re-recorded for the one-kernel layout (inputs summed as row entries,
-    // tau = 0 with conductances as num/g): the largest difference against
-    // the previous trace (069c2a565effa3d8) was 4.4e-16. Re-recorded for
-    // fused multiply-adds in the row sums: 280 of the 18,000 values
-    // changed, the largest by 1.1e-15 (6.6e-16 relative) against
-    // d2cdfb578cdf7e37.
+    // The digest of h, y and a of every step, with every sum of products
+    // a fused multiply-add and inputs summed as row entries: any changed
+    // bit of the 18,000 values changes it.
     assert_eq!(format!("{:016x}", fnv(trace)), "58fc922481e9d19c");
 }
 
@@ -784,7 +781,8 @@ fn arb_spec() -> impl Strategy<Value = (NetworkSpec, f64)> {
     })
 }
 
-/// A plain dense re-implementation of DESIGN.md §2, for comparison.
+/// A plain dense re-implementation of the equations of docs/model.md, for
+/// comparison.
 struct Reference {
     n: usize,
     w: Vec<Vec<f64>>,

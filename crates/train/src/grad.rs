@@ -1,6 +1,6 @@
 //! The loss and its exact gradient: the engine's forward pass, then the
-//! hand-written reverse-mode adjoint of Eqs 1-11 (DESIGN §6, "Gradients of
-//! one step"), checkpointed.
+//! hand-written reverse-mode adjoint of Eqs 1-11 (docs/training.md derives
+//! the gradients of one step), checkpointed.
 //!
 //! Loss: the sum of squared errors (y - target)^2 over every scored target
 //! cell (an empty cell, NaN here, is not scored);
@@ -107,8 +107,7 @@ impl Gradient {
 /// of a batch, bytes) the forward pass keeps whole; longer batches are
 /// checkpointed. Small on purpose: a recomputed segment's tape stays in
 /// cache, and the second forward pass costs less than reading a tape from
-/// memory (64 neurons x 32 sequences x 1000 steps: 0.25 s per epoch whole,
-/// 0.14 s checkpointed, measured with the first adjoint).
+/// memory.
 pub const TAPE_BYTES: usize = 1 << 20;
 
 /// Tape bytes a recomputed segment aims to stay within (cache-sized: 16
@@ -234,10 +233,9 @@ pub fn accumulate_tape(
 
 /// Which compilation of the backward pass runs. Both are the same code in
 /// the same order (no fused multiply-add), so both give the same bits.
-/// AVX-512 (512-bit registers, `lambda_y` 32 lanes at a time) runs the
-/// adjoint's arithmetic 1.24x faster than the portable build on the bench
-/// network of `bench/train_bench.py` (8.8 against 10.9 ms per batch of 32
-/// sequences x 1000 steps; an AVX2 build gained 6 %, so there is none).
+/// AVX-512 (512-bit registers, `lambda_y` 32 lanes at a time) speeds up
+/// the adjoint's arithmetic enough to be worth a second build; AVX2 does
+/// not, so there is no AVX2 build.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernel {
     /// The baseline target's instructions.

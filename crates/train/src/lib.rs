@@ -2,8 +2,9 @@
 //!
 //! The forward pass is the engine's own kernel ([`sns::compile`],
 //! `Network::step_batch`), reached through one adapter ([`engine`]); the
-//! backward pass is the exact, hand-written f64 adjoint of Eqs 1-11 (DESIGN
-//! §2, §6) over a sparse view of the [`sns::NetworkSpec`] ([`model`]), so
+//! backward pass is the exact, hand-written f64 adjoint of Eqs 1-11
+//! (docs/model.md states the equations, docs/training.md the adjoint) over
+//! a sparse view of the [`sns::NetworkSpec`] ([`model`]), so
 //! gradients exist only for the synapses, inputs and modulatory links that
 //! are in the file. Long sequences are checkpointed: the forward pass keeps
 //! the batch state every `K ~ sqrt(T)` steps and the backward pass recomputes
