@@ -19,6 +19,7 @@ use super::layout::{Group, Network, Row};
 /// `h.len() >` every group neuron, and every group's entries lie within
 /// `net.group_*` (all checked by `build_groups` and `step_batch`).
 #[target_feature(enable = "avx2,fma")]
+#[inline] // into the kernel of one state, which is in another module (codegen unit)
 pub(super) unsafe fn groups<const V: bool, const INSTANT: bool>(
     groups: &[Group],
     net: &Network,
