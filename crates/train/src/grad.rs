@@ -318,7 +318,7 @@ pub fn accumulate_with(
 
 /// Steps per block of the gradient sums: each sum over a block runs per
 /// batch lane over the block's steps (in vector registers), then over the
-/// lanes ([`sum`]), and the block sums are added to [`Gradient`] latest
+/// lanes (`sum`), and the block sums are added to [`Gradient`] latest
 /// block first. A block's per-lane sums of w take `8 * synapses * lanes`
 /// bytes (20 MB for 40,000 synapses and [`EVAL_BATCH`] lanes).
 pub const BLOCK: usize = 8;
