@@ -59,6 +59,9 @@ pub enum SpecError {
     /// The time step is not a positive finite number.
     #[error("dt = {0} s is not allowed (must be finite and > 0)")]
     BadDt(f64),
+    /// Neither the run nor the network file gives a time step.
+    #[error("no time step: the file has no `dt` and --dt was not given")]
+    NoDt,
     /// A modulation delay too long to keep the history of delayed outputs.
     #[error("{item}: delay = {delay} s at dt = {dt} s is {steps} steps; the history of delayed outputs would need more than {max} values")]
     DelayTooLong {
@@ -200,4 +203,31 @@ pub enum CsvError {
     /// Any other CSV syntax problem.
     #[error("{path}: {message}")]
     Syntax { path: PathBuf, message: String },
+}
+
+/// A rule of the CSV tables broken ([`crate::io::CsvTable`]), without the
+/// file: each reader turns it into its own error, naming the file and the
+/// row (the input files count data rows) or the line (the training data).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CsvFault {
+    /// The CSV reader failed (bad UTF-8, quoting); its message says where.
+    Syntax(String),
+    /// The header names this column twice.
+    DuplicateColumn(String),
+    /// The header lacks this column.
+    MissingColumn(String),
+    /// A row with another number of cells than the header.
+    Ragged {
+        row: usize,
+        line: u64,
+        found: usize,
+        expected: usize,
+    },
+    /// A cell that is not a finite number.
+    BadCell {
+        row: usize,
+        line: u64,
+        column: String,
+        value: String,
+    },
 }

@@ -40,10 +40,11 @@ pub mod bench;
 pub mod error;
 pub mod io;
 pub mod network;
+mod rules;
 pub mod spec;
 pub mod subnet;
 
-pub use error::{CsvError, FileError, ItemRef, SpecError, StateError};
+pub use error::{CsvError, CsvFault, FileError, ItemRef, SpecError, StateError};
 pub use network::{
     compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,
 };
