@@ -3,7 +3,7 @@
 //! A [`NetworkSpec`] lists neurons, synapses, modulatory links and named
 //! inputs by *name*. It cannot be stepped: [`crate::compile`] turns it into a
 //! [`crate::Network`]. This module also reads and writes the TOML network
-//! format (see the README) and refuses bad input with an error that names
+//! format (see docs/model.md) and refuses bad input with an error that names
 //! the item, the field and the value.
 
 use std::collections::HashMap;

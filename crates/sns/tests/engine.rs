@@ -478,7 +478,7 @@ fn run_fresh(net: &Network, steps: usize, nin: usize) -> State {
     s
 }
 
-/// The bound `f32_storage_stays_close_to_f64` asserts (README, model section).
+/// The bound `f32_storage_stays_close_to_f64` asserts (docs/model.md).
 const F32_TOLERANCE: f64 = 1e-6;
 
 #[test]

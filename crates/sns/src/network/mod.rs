@@ -1,5 +1,5 @@
-//! The compiled network and its step: the paper's Eqs 1-11 exactly as the
-//! README states them (the backward-Euler form that never divides by zero).
+//! The compiled network and its step: the paper's Eqs 1-11 exactly as
+//! `docs/model.md` states them (the backward-Euler form that never divides by zero).
 //!
 //! # Layout
 //!
