@@ -17,7 +17,7 @@ pub mod params;
 pub mod simulate;
 pub mod trial;
 
-pub use trial::Outcome;
+pub use pnp::Outcome;
 
 /// Everything that can go wrong in `lab`; each variant names the culprit.
 #[derive(thiserror::Error, Debug)]

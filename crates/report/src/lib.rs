@@ -5,37 +5,14 @@
 //! It knows nothing of networks, scenes or trials: rows and values bring
 //! their own format through `serde`, figures are plain data.
 
-use std::path::PathBuf;
-
 use serde::{Deserialize, Serialize};
 
+mod error;
 pub mod files;
 pub mod plot;
 
+pub use error::ReportError;
 pub use files::{write_atomic, write_csv_atomic, write_json_atomic, AtomicFile};
-
-/// Everything that can go wrong writing a result; each variant names the file.
-#[derive(thiserror::Error, Debug)]
-pub enum ReportError {
-    /// Reading, writing, syncing or renaming a file failed.
-    #[error("I/O error on {}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    /// Serializing rows to CSV failed.
-    #[error("cannot write CSV {}: {source}", path.display())]
-    Csv { path: PathBuf, source: csv::Error },
-    /// Serializing a value to JSON failed.
-    #[error("cannot write JSON {}: {source}", path.display())]
-    Json {
-        path: PathBuf,
-        source: serde_json::Error,
-    },
-    /// Drawing a figure failed (a plotters backend or font error).
-    #[error("cannot draw figure {}: {message}", path.display())]
-    Plot { path: PathBuf, message: String },
-}
 
 /// The build of the program that wrote a folder (`manifest.json`'s `build`):
 /// a resume or merge by another build is refused naming the field.
