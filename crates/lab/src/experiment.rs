@@ -191,78 +191,214 @@ pub fn run(
     let start = Instant::now();
     cfg.validate()?;
     check_networks(cfg)?;
-    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_dir(out)?;
     let _lock = FolderLock::acquire(out)?;
     let manifest = Manifest::of(cfg);
     check_manifest(out, &manifest)?;
     write_json_atomic(&out.join(MANIFEST), &manifest)?;
 
     let full = plan(cfg);
-    let mine: Vec<PlannedTrial> = full
-        .iter()
-        .filter(|t| cfg.shard.is_none_or(|s| s.holds(t.index)))
-        .cloned()
-        .collect();
     let points = cfg.sweep_points();
-    let index = records::Index::new(cfg, &points, &mine);
-    // Position in `mine` by canonical index.
-    let slot: HashMap<usize, usize> = mine.iter().enumerate().map(|(i, t)| (t.index, i)).collect();
-    // The trial each one repeats (itself, unless a swept parameter does not
-    // act on its controller): by (controller, point, repetition, group, object).
-    let key = |t: &PlannedTrial, p: usize| (t.controller, p, t.repetition, t.group, t.object);
-    let by_key: HashMap<_, usize> = full.iter().map(|t| (key(t, t.point), t.index)).collect();
-    let source: Vec<usize> = mine
-        .iter()
-        .map(|t| by_key[&key(t, cfg.representative(t.controller, t.point))])
-        .collect();
-    let mut outcomes: Vec<Option<Outcome>> = vec![None; mine.len()];
-    for (file, norm) in [("trials.csv", true), (JOURNAL, false)] {
-        let path = out.join(file);
-        if path.exists() {
-            for (t, o) in index.read(&path, norm)? {
-                outcomes[slot[&t.index]].get_or_insert(o);
+    let mut share = Share::new(cfg, &full);
+    share.resume(cfg, &points, out)?;
+    let mut tally = share.tally();
+    progress(tally.progress());
+    let todo = share.todo();
+    if !todo.is_empty() {
+        let batch = Batch {
+            cfg,
+            points: &points,
+            mine: &share.mine,
+            opts,
+            progress,
+        };
+        batch.run(&todo, out, &mut tally, &mut share.outcomes)?;
+    }
+    share.copy_representatives();
+    let done = share.done();
+    let finished = done.len() == share.mine.len();
+    if finished {
+        finish(cfg, out, opts, &manifest, &done)?;
+    }
+    Ok(ExperimentReport {
+        trials: share.mine.len(),
+        ran: tally.ran,
+        resumed: tally.resumed,
+        finished,
+        lines: lines(cfg, &done),
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Creates the output folder `out` (and its parents).
+fn create_dir(out: &Path) -> Result<(), LabError> {
+    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
+        path: out.to_path_buf(),
+        source,
+    })
+}
+
+/// The trials of a run (the shard's share) and what is known of them.
+struct Share {
+    mine: Vec<PlannedTrial>,
+    /// Position in `mine` by canonical index.
+    slot: HashMap<usize, usize>,
+    /// The canonical index of the trial each one repeats (itself, unless a
+    /// swept parameter does not act on its controller).
+    source: Vec<usize>,
+    /// Whether each is run: a representative, or a copy whose source is in
+    /// another shard.
+    runs: Vec<bool>,
+    outcomes: Vec<Option<Outcome>>,
+}
+
+impl Share {
+    /// The share of `cfg`'s shard in the plan `full`, with no outcomes yet.
+    fn new(cfg: &ExperimentConfig, full: &[PlannedTrial]) -> Share {
+        let mine: Vec<PlannedTrial> = full
+            .iter()
+            .filter(|t| cfg.shard.is_none_or(|s| s.holds(t.index)))
+            .cloned()
+            .collect();
+        let slot: HashMap<usize, usize> =
+            mine.iter().enumerate().map(|(i, t)| (t.index, i)).collect();
+        // By (controller, point, repetition, group, object).
+        let key = |t: &PlannedTrial, p: usize| (t.controller, p, t.repetition, t.group, t.object);
+        let by_key: HashMap<_, usize> = full.iter().map(|t| (key(t, t.point), t.index)).collect();
+        let source: Vec<usize> = mine
+            .iter()
+            .map(|t| by_key[&key(t, cfg.representative(t.controller, t.point))])
+            .collect();
+        let runs: Vec<bool> = mine
+            .iter()
+            .zip(&source)
+            .map(|(t, &s)| s == t.index || !slot.contains_key(&s))
+            .collect();
+        let outcomes = vec![None; mine.len()];
+        Share {
+            mine,
+            slot,
+            source,
+            runs,
+            outcomes,
+        }
+    }
+
+    /// Takes the outcomes already in `out`'s `trials.csv` and journal.
+    fn resume(
+        &mut self,
+        cfg: &ExperimentConfig,
+        points: &[Vec<f64>],
+        out: &Path,
+    ) -> Result<(), LabError> {
+        let index = records::Index::new(cfg, points, &self.mine);
+        for (file, norm) in [("trials.csv", true), (JOURNAL, false)] {
+            let path = out.join(file);
+            if path.exists() {
+                for (t, o) in index.read(&path, norm)? {
+                    self.outcomes[self.slot[&t.index]].get_or_insert(o);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The counts before any trial runs.
+    fn tally(&self) -> Tally {
+        let run = |i: &usize| self.runs[*i];
+        let resumed = (0..self.mine.len())
+            .filter(|&i| run(&i) && self.outcomes[i].is_some())
+            .count();
+        let successes = (0..self.mine.len())
+            .filter(|&i| run(&i) && self.outcomes[i].as_ref().is_some_and(|o| o.success))
+            .count();
+        Tally {
+            total: self.runs.iter().filter(|&&r| r).count(),
+            resumed,
+            successes,
+            ran: 0,
+        }
+    }
+
+    /// Positions of the trials still to run.
+    fn todo(&self) -> Vec<usize> {
+        (0..self.mine.len())
+            .filter(|&i| self.runs[i] && self.outcomes[i].is_none())
+            .collect()
+    }
+
+    /// Copies take their representative's outcome.
+    fn copy_representatives(&mut self) {
+        for i in 0..self.mine.len() {
+            if self.outcomes[i].is_none() && !self.runs[i] {
+                self.outcomes[i] = self.outcomes[self.slot[&self.source[i]]].clone();
             }
         }
     }
-    // Trials to run: the representatives (a copy's source may be in another shard).
-    let runs: Vec<bool> = mine
-        .iter()
-        .zip(&source)
-        .map(|(t, &s)| s == t.index || !slot.contains_key(&s))
-        .collect();
-    let resumed = (0..mine.len())
-        .filter(|&i| runs[i] && outcomes[i].is_some())
-        .count();
-    let mut successes = (0..mine.len())
-        .filter(|&i| runs[i] && outcomes[i].as_ref().is_some_and(|o| o.success))
-        .count();
-    let total = runs.iter().filter(|&&r| r).count();
-    progress(Progress {
-        done: resumed,
-        total,
-        successes,
-        resumed,
-    });
 
-    let todo: Vec<usize> = (0..mine.len())
-        .filter(|&i| runs[i] && outcomes[i].is_none())
-        .collect();
-    let mut ran = 0usize;
-    if !todo.is_empty() {
+    /// The trials with an outcome, in plan order.
+    fn done(&self) -> Vec<(PlannedTrial, Outcome)> {
+        self.mine
+            .iter()
+            .zip(&self.outcomes)
+            .filter_map(|(t, o)| o.clone().map(|o| (t.clone(), o)))
+            .collect()
+    }
+}
+
+/// The counts [`Progress`] reports.
+struct Tally {
+    /// Trials to run, including those resumed.
+    total: usize,
+    resumed: usize,
+    successes: usize,
+    /// Trials run by this call.
+    ran: usize,
+}
+
+impl Tally {
+    fn progress(&self) -> Progress {
+        Progress {
+            done: self.resumed + self.ran,
+            total: self.total,
+            successes: self.successes,
+            resumed: self.resumed,
+        }
+    }
+}
+
+/// What the trials of one run share.
+struct Batch<'a> {
+    cfg: &'a ExperimentConfig,
+    points: &'a [Vec<f64>],
+    mine: &'a [PlannedTrial],
+    opts: &'a RunOptions,
+    progress: &'a dyn Fn(Progress),
+}
+
+impl Batch<'_> {
+    /// Runs the trials at positions `todo` of `mine` on a rayon pool and
+    /// journals each as it ends, into `outcomes`; stops at the first failure
+    /// or after [`RunOptions::stop_after`] trials.
+    fn run(
+        &self,
+        todo: &[usize],
+        out: &Path,
+        tally: &mut Tally,
+        outcomes: &mut [Option<Outcome>],
+    ) -> Result<(), LabError> {
         let journal_path = out.join(JOURNAL);
-        let mut journal = records::Journal::open(&journal_path, &header(cfg, false))?;
+        let mut journal = records::Journal::open(&journal_path, &header(self.cfg, false))?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(opts.threads.unwrap_or(0))
+            .num_threads(self.opts.threads.unwrap_or(0))
             .build()
             .map_err(|e| LabError::ThreadPool(e.to_string()))?;
         let cancel = AtomicBool::new(false);
         let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<Outcome, LabError>)>();
-        let mut failure: Option<LabError> = None;
+        let mut result = Ok(());
         std::thread::scope(|s| {
-            let (pool, todo, mine, points, cancel) = (&pool, &todo, &mine, &points, &cancel);
+            let (cfg, points, mine, pool, cancel) =
+                (self.cfg, self.points, self.mine, &pool, &cancel);
             s.spawn(move || {
                 pool.install(|| {
                     todo.par_iter().for_each_with(tx, |tx, &i| {
@@ -277,85 +413,70 @@ pub fn run(
                     })
                 })
             });
-            for (i, r) in rx {
-                let o = match r {
-                    Ok(o) => o,
-                    Err(e) => {
-                        failure = Some(e);
-                        break;
-                    }
-                };
-                let row = records::cells(cfg, points, &mine[i], &o, None);
-                let appended = if opts.full_disk_after.is_some_and(|k| ran >= k) {
-                    Err(full_disk(&journal_path))
-                } else {
-                    journal.append(&row)
-                };
-                if let Err(e) = appended {
-                    failure = Some(e);
-                    break;
-                }
-                ran += 1;
-                successes += usize::from(o.success);
-                outcomes[i] = Some(o);
-                progress(Progress {
-                    done: resumed + ran,
-                    total,
-                    successes,
-                    resumed,
-                });
-                if opts.stop_after.is_some_and(|k| ran >= k) {
-                    break;
-                }
-            }
+            result = self.record(rx, &mut journal, &journal_path, tally, outcomes);
             cancel.store(true, Ordering::Relaxed);
         });
-        if let Some(e) = failure {
-            return Err(interrupted(e, &journal_path, resumed + ran));
-        }
+        result.map_err(|e| interrupted(e, &journal_path, tally.resumed + tally.ran))
     }
 
-    // Copies take their representative's outcome.
-    for i in 0..mine.len() {
-        if outcomes[i].is_none() && !runs[i] {
-            outcomes[i] = outcomes[slot[&source[i]]].clone();
+    /// Journals the trials `rx` delivers as they end, until it runs dry, a
+    /// trial or a journal write fails, or the run is to stop.
+    fn record(
+        &self,
+        rx: std::sync::mpsc::Receiver<(usize, Result<Outcome, LabError>)>,
+        journal: &mut records::Journal,
+        journal_path: &Path,
+        tally: &mut Tally,
+        outcomes: &mut [Option<Outcome>],
+    ) -> Result<(), LabError> {
+        for (i, r) in rx {
+            let o = r?;
+            let row = records::cells(self.cfg, self.points, &self.mine[i], &o, None);
+            if self.opts.full_disk_after.is_some_and(|k| tally.ran >= k) {
+                return Err(full_disk(journal_path));
+            }
+            journal.append(&row)?;
+            tally.ran += 1;
+            tally.successes += usize::from(o.success);
+            outcomes[i] = Some(o);
+            (self.progress)(tally.progress());
+            if self.opts.stop_after.is_some_and(|k| tally.ran >= k) {
+                break;
+            }
         }
+        Ok(())
     }
-    let done: Vec<(PlannedTrial, Outcome)> = mine
-        .iter()
-        .zip(&outcomes)
-        .filter_map(|(t, o)| o.clone().map(|o| (t.clone(), o)))
-        .collect();
-    let finished = done.len() == mine.len();
-    if finished {
-        let written = if opts.full_disk_after.is_some() {
-            Err(full_disk(&out.join("trials.csv")))
-        } else {
-            outputs::write_outputs(cfg, &done, out, opts.force_units).and_then(|()| {
-                Ok(write_json_atomic(
-                    &out.join(MANIFEST),
-                    &manifest.clone().with_outputs(&done, opts.force_units),
-                )?)
-            })
-        };
-        // Outputs are written before the journal goes: a failed write keeps it.
-        written.map_err(|e| interrupted(e, &out.join(JOURNAL), done.len()))?;
-        let journal = out.join(JOURNAL);
-        if journal.exists() {
-            std::fs::remove_file(&journal).map_err(|source| LabError::Io {
-                path: journal,
-                source,
-            })?;
-        }
+}
+
+/// Writes the final outputs of a finished run and the manifest that records
+/// them, then removes the journal (only once the outputs are written: a
+/// failed write keeps it).
+fn finish(
+    cfg: &ExperimentConfig,
+    out: &Path,
+    opts: &RunOptions,
+    manifest: &Manifest,
+    done: &[(PlannedTrial, Outcome)],
+) -> Result<(), LabError> {
+    let written = if opts.full_disk_after.is_some() {
+        Err(full_disk(&out.join("trials.csv")))
+    } else {
+        outputs::write_outputs(cfg, done, out, opts.force_units).and_then(|()| {
+            Ok(write_json_atomic(
+                &out.join(MANIFEST),
+                &manifest.clone().with_outputs(done, opts.force_units),
+            )?)
+        })
+    };
+    written.map_err(|e| interrupted(e, &out.join(JOURNAL), done.len()))?;
+    let journal = out.join(JOURNAL);
+    if journal.exists() {
+        std::fs::remove_file(&journal).map_err(|source| LabError::Io {
+            path: journal,
+            source,
+        })?;
     }
-    Ok(ExperimentReport {
-        trials: mine.len(),
-        ran,
-        resumed,
-        finished,
-        lines: lines(cfg, &done),
-        wall_s: start.elapsed().as_secs_f64(),
-    })
+    Ok(())
 }
 
 /// The error a full disk gives (see [`RunOptions::full_disk_after`]).
@@ -424,65 +545,13 @@ pub fn merge(
     let first = dirs
         .first()
         .ok_or_else(|| LabError::Merge("no input folders given".into()))?;
-    let read = |dir: &Path| -> Result<(Manifest, serde_json::Value), LabError> {
-        let path = dir.join(MANIFEST);
-        let value = read_json(&path)?;
-        let m: Manifest =
-            serde_json::from_value(value.clone()).map_err(|source| LabError::JsonRead {
-                path: path.clone(),
-                source,
-            })?;
-        Ok((m, value))
-    };
-    let (m0, v0) = read(first)?;
+    let (m0, v0) = read_manifest(first)?;
     let mut cfg = m0.config.clone();
     cfg.shard = None;
     cfg.validate()?;
     let full = plan(&cfg);
     let points = cfg.sweep_points();
-    let index = records::Index::new(&cfg, &points, &full);
-    let mut owner: Vec<Option<(usize, Outcome)>> = vec![None; full.len()];
-    for (d, dir) in dirs.iter().enumerate() {
-        let (_, v) = read(dir)?;
-        let mut a = v0.clone();
-        let mut b = v;
-        for x in [&mut a, &mut b] {
-            if let Some(c) = x.get_mut("config").and_then(|c| c.as_object_mut()) {
-                c.remove("shard");
-            }
-            if let Some(o) = x.as_object_mut() {
-                o.remove("trials");
-                for k in OUTPUT_KEYS {
-                    o.remove(k);
-                }
-            }
-        }
-        if let Some((field, va, vb)) = first_difference(&a, &b, "") {
-            return Err(LabError::Merge(format!(
-                "{} and {} are different experiments: {field} is {va} in the first and {vb} in the second",
-                first.join(MANIFEST).display(),
-                dir.join(MANIFEST).display()
-            )));
-        }
-        let path = dir.join("trials.csv");
-        if !path.exists() {
-            return Err(LabError::Merge(format!(
-                "{} is missing: is that shard finished?",
-                path.display()
-            )));
-        }
-        for (t, o) in index.read(&path, true)? {
-            if let Some((other, _)) = &owner[t.index] {
-                return Err(LabError::Merge(format!(
-                    "trial {} is in both {} and {}",
-                    describe(&cfg, &points, t),
-                    dirs[*other].display(),
-                    dir.display()
-                )));
-            }
-            owner[t.index] = Some((d, o));
-        }
-    }
+    let owner = shard_outcomes(dirs, &v0, &cfg, &points, &full)?;
     let missing: Vec<usize> = (0..full.len()).filter(|&i| owner[i].is_none()).collect();
     if let Some(&i) = missing.first() {
         return Err(LabError::Merge(format!(
@@ -492,10 +561,7 @@ pub fn merge(
             describe(&cfg, &points, &full[i])
         )));
     }
-    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_dir(out)?;
     let _lock = FolderLock::acquire(out)?;
     let manifest = Manifest::of(&cfg);
     check_manifest(out, &manifest)?;
@@ -519,6 +585,78 @@ pub fn merge(
     })
 }
 
+/// The manifest of folder `dir`, typed and as JSON.
+fn read_manifest(dir: &Path) -> Result<(Manifest, serde_json::Value), LabError> {
+    let path = dir.join(MANIFEST);
+    let value = read_json(&path)?;
+    let m: Manifest =
+        serde_json::from_value(value.clone()).map_err(|source| LabError::JsonRead {
+            path: path.clone(),
+            source,
+        })?;
+    Ok((m, value))
+}
+
+/// Every trial of the plan `full` with the folder of `dirs` (its position)
+/// that holds it and its outcome, `None` for a trial in none of them.
+/// Refuses a folder of another experiment than the first (`v0` is its
+/// manifest), without a `trials.csv`, or holding a trial another holds.
+fn shard_outcomes(
+    dirs: &[PathBuf],
+    v0: &serde_json::Value,
+    cfg: &ExperimentConfig,
+    points: &[Vec<f64>],
+    full: &[PlannedTrial],
+) -> Result<Vec<Option<(usize, Outcome)>>, LabError> {
+    let index = records::Index::new(cfg, points, full);
+    let mut owner: Vec<Option<(usize, Outcome)>> = vec![None; full.len()];
+    for (d, dir) in dirs.iter().enumerate() {
+        let (_, v) = read_manifest(dir)?;
+        if let Some((field, va, vb)) = first_difference(&experiment(v0), &experiment(&v), "") {
+            return Err(LabError::Merge(format!(
+                "{} and {} are different experiments: {field} is {va} in the first and {vb} in the second",
+                dirs[0].join(MANIFEST).display(),
+                dir.join(MANIFEST).display()
+            )));
+        }
+        let path = dir.join("trials.csv");
+        if !path.exists() {
+            return Err(LabError::Merge(format!(
+                "{} is missing: is that shard finished?",
+                path.display()
+            )));
+        }
+        for (t, o) in index.read(&path, true)? {
+            if let Some((other, _)) = &owner[t.index] {
+                return Err(LabError::Merge(format!(
+                    "trial {} is in both {} and {}",
+                    describe(cfg, points, t),
+                    dirs[*other].display(),
+                    dir.display()
+                )));
+            }
+            owner[t.index] = Some((d, o));
+        }
+    }
+    Ok(owner)
+}
+
+/// What of a shard's manifest names the experiment: all but the shard, the
+/// shard's trial count and the output keys.
+fn experiment(manifest: &serde_json::Value) -> serde_json::Value {
+    let mut x = manifest.clone();
+    if let Some(c) = x.get_mut("config").and_then(|c| c.as_object_mut()) {
+        c.remove("shard");
+    }
+    if let Some(o) = x.as_object_mut() {
+        o.remove("trials");
+        for k in OUTPUT_KEYS {
+            o.remove(k);
+        }
+    }
+    x
+}
+
 fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> String {
     format!(
         "#{} ({}, repetition {}, heavy_fraction {}, object {})",
@@ -530,8 +668,6 @@ fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> St
     )
 }
 
-/// Refuses a folder whose existing manifest differs from `manifest`, or that
-/// holds trial files without a manifest.
 /// Reads and parses a JSON file (a manifest); errors name the path.
 fn read_json(path: &Path) -> Result<serde_json::Value, LabError> {
     let text = std::fs::read_to_string(path).map_err(|source| LabError::Io {
@@ -544,6 +680,8 @@ fn read_json(path: &Path) -> Result<serde_json::Value, LabError> {
     })
 }
 
+/// Refuses a folder whose existing manifest differs from `manifest`, or that
+/// holds trial files without a manifest.
 fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
     let path = out.join(MANIFEST);
     if !path.exists() {

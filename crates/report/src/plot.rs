@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use image::ImageEncoder;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::register_font;
@@ -516,11 +517,16 @@ fn legend_corner(panel: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> S
 const CAP_HALF_WIDTH_PX: i32 = 4;
 const MARKER_RADIUS_PX: i32 = 4;
 
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    panel: &Panel,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let ((x0, x1), (y0, y1)) = panel_ranges(panel);
+/// A panel's chart: linear `f64` axes on both sides.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// What drawing on a backend `DB` returns.
+type Drawn<T, DB> = Result<T, DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Draws `panel` into `area`: bands first, so the grid and the data are
+/// drawn over them, then polygons, axes, series and the legend.
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> Drawn<(), DB> {
+    let (x, y) = panel_ranges(panel);
     let mut builder = ChartBuilder::on(area);
     let (xa, ya) = if panel.hide_axes { (0, 0) } else { (52, 72) };
     builder
@@ -530,11 +536,40 @@ fn draw_panel<DB: DrawingBackend>(
     if !panel.title.is_empty() {
         builder.caption(&panel.title, (FONT_FAMILY, 22));
     }
-    let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+    let mut chart = builder.build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    let band_labels = draw_bands(&mut chart, panel, x, y)?;
+    draw_polygons(&mut chart, panel)?;
+    if !panel.hide_axes {
+        draw_mesh(&mut chart, panel, x)?;
+    }
+    for (i, s) in panel.series.iter().enumerate() {
+        draw_series(&mut chart, series_color(i), s)?;
+    }
+    let labelled = panel.series.iter().filter(|s| !s.label.is_empty()).count();
+    if labelled > 1 || !band_labels.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(legend_corner(panel, x, y))
+            .background_style(WHITE.mix(0.9))
+            .border_style(RGBColor(0xAA, 0xAA, 0xAA))
+            .label_font((FONT_FAMILY, 15))
+            .legend_area_size(28)
+            .margin(8)
+            .draw()?;
+    }
+    Ok(())
+}
 
-    // Bands first, so the grid and the data are drawn over them.
+/// Shades the bands of `panel` clipped to the x range, in colour order (so
+/// the legend lists them in, e.g., phase order), and gives each label one
+/// legend entry; returns those labels.
+fn draw_bands<'a, 'p, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    panel: &'p Panel,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Drawn<Vec<&'p str>, DB> {
     let mut band_labels: Vec<&str> = Vec::new();
-    // Drawn (and so listed in the legend) in colour order, e.g. phase order.
     let mut bands: Vec<&Band> = panel.bands.iter().collect();
     bands.sort_by_key(|b| b.color);
     for band in bands {
@@ -554,7 +589,11 @@ fn draw_panel<DB: DrawingBackend>(
             });
         }
     }
+    Ok(band_labels)
+}
 
+/// Fills the polygons of `panel` in order, each with its outline if any.
+fn draw_polygons<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, panel: &Panel) -> Drawn<(), DB> {
     for poly in &panel.polygons {
         chart.draw_series(std::iter::once(plotters::element::Polygon::new(
             poly.points.clone(),
@@ -566,121 +605,131 @@ fn draw_panel<DB: DrawingBackend>(
             chart.draw_series(std::iter::once(PathElement::new(ring, c.stroke_width(1))))?;
         }
     }
+    Ok(())
+}
 
-    if !panel.hide_axes {
-        let whole = |v: &f64| {
-            if (v - v.round()).abs() < 1e-9 {
-                format!("{}", v.round())
-            } else {
-                String::new()
-            }
-        };
-        let mut mesh = chart.configure_mesh();
-        if panel.x_integer {
-            mesh.x_label_formatter(&whole)
-                .x_labels(((x1 - x0).ceil() as usize + 1).clamp(2, 12));
+/// The axes, their labels and the grid; over x range `(x0, x1)`.
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    panel: &Panel,
+    (x0, x1): (f64, f64),
+) -> Drawn<(), DB> {
+    let whole = |v: &f64| {
+        if (v - v.round()).abs() < 1e-9 {
+            format!("{}", v.round())
         } else {
-            mesh.x_labels(7);
+            String::new()
         }
-        mesh.x_desc(&panel.x_label)
-            .y_desc(&panel.y_label)
-            .axis_desc_style((FONT_FAMILY, 18))
-            .label_style((FONT_FAMILY, 15))
-            .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
-            .light_line_style(TRANSPARENT)
-            .y_labels(6)
-            .draw()?;
+    };
+    let mut mesh = chart.configure_mesh();
+    if panel.x_integer {
+        mesh.x_label_formatter(&whole)
+            .x_labels(((x1 - x0).ceil() as usize + 1).clamp(2, 12));
+    } else {
+        mesh.x_labels(7);
     }
+    mesh.x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .axis_desc_style((FONT_FAMILY, 18))
+        .label_style((FONT_FAMILY, 15))
+        .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
+        .light_line_style(TRANSPARENT)
+        .y_labels(6)
+        .draw()
+}
 
-    for (i, s) in panel.series.iter().enumerate() {
-        let color = series_color(i);
-        let stroke = color.stroke_width(2);
-        let bar = color.stroke_width(1);
+/// Dash pattern `(on, off)` in px of a style; `None` for a solid line.
+fn dash(style: SeriesStyle) -> Option<(u32, u32)> {
+    match style {
+        SeriesStyle::Dashed => Some((10, 6)),
+        SeriesStyle::Dotted => Some((3, 4)),
+        _ => None,
+    }
+}
 
-        chart.draw_series(
-            error_bars(s).map(|(x, y, e)| PathElement::new(vec![(x, y - e), (x, y + e)], bar)),
-        )?;
-        for end in [-1.0, 1.0] {
-            chart.draw_series(error_bars(s).map(|(x, y, e)| {
-                EmptyElement::at((x, y + end * e))
-                    + PathElement::new(vec![(-CAP_HALF_WIDTH_PX, 0), (CAP_HALF_WIDTH_PX, 0)], bar)
-            }))?;
-        }
-
-        let (line, markers) = match s.style {
-            SeriesStyle::Line | SeriesStyle::Dashed | SeriesStyle::Dotted => (true, false),
-            SeriesStyle::LineMarkers => (true, true),
-            SeriesStyle::Markers => (false, true),
-        };
-        let dash = match s.style {
-            SeriesStyle::Dashed => Some((10, 6)),
-            SeriesStyle::Dotted => Some((3, 4)),
-            _ => None,
-        };
-        if line {
-            for run in finite_runs(&s.points) {
-                match dash {
-                    Some((on, off)) => {
-                        chart.draw_series(DashedLineSeries::new(run, on, off, stroke))?;
-                    }
-                    None => {
-                        chart.draw_series(LineSeries::new(run, stroke))?;
-                    }
+/// Draws series `s` in `color`: error bars with caps, the line (broken at
+/// non-finite points), the markers, then its legend entry.
+fn draw_series<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    color: RGBColor,
+    s: &Series,
+) -> Drawn<(), DB> {
+    let stroke = color.stroke_width(2);
+    let bar = color.stroke_width(1);
+    chart.draw_series(
+        error_bars(s).map(|(x, y, e)| PathElement::new(vec![(x, y - e), (x, y + e)], bar)),
+    )?;
+    for end in [-1.0, 1.0] {
+        chart.draw_series(error_bars(s).map(|(x, y, e)| {
+            EmptyElement::at((x, y + end * e))
+                + PathElement::new(vec![(-CAP_HALF_WIDTH_PX, 0), (CAP_HALF_WIDTH_PX, 0)], bar)
+        }))?;
+    }
+    let (line, markers) = match s.style {
+        SeriesStyle::Line | SeriesStyle::Dashed | SeriesStyle::Dotted => (true, false),
+        SeriesStyle::LineMarkers => (true, true),
+        SeriesStyle::Markers => (false, true),
+    };
+    if line {
+        for run in finite_runs(&s.points) {
+            match dash(s.style) {
+                Some((on, off)) => {
+                    chart.draw_series(DashedLineSeries::new(run, on, off, stroke))?;
+                }
+                None => {
+                    chart.draw_series(LineSeries::new(run, stroke))?;
                 }
             }
         }
-        if markers {
-            chart.draw_series(
-                s.points
-                    .iter()
-                    .filter(|p| finite(p))
-                    .map(|&p| Circle::new(p, MARKER_RADIUS_PX, color.filled())),
-            )?;
-        }
+    }
+    if markers {
+        chart.draw_series(
+            s.points
+                .iter()
+                .filter(|p| finite(p))
+                .map(|&p| Circle::new(p, MARKER_RADIUS_PX, color.filled())),
+        )?;
+    }
+    if !s.label.is_empty() {
+        let line_style = if line { stroke } else { TRANSPARENT.into() };
+        let dot_style = if markers {
+            color.filled()
+        } else {
+            TRANSPARENT.filled()
+        };
+        legend_entry(chart, &s.label, line_style, dot_style, dash(s.style))?;
+    }
+    Ok(())
+}
 
-        if !s.label.is_empty() {
-            // An empty series carries the legend entry, so a series with no
-            // drawable point still appears in the legend.
-            let line_style = if line { stroke } else { TRANSPARENT.into() };
-            let dot_style = if markers {
-                color.filled()
-            } else {
-                TRANSPARENT.filled()
+/// A legend entry `label` drawn like its series: a dot in `dot_style` over
+/// four segments of `line_style`, solid, dashed or dotted as `dash` says.
+/// An empty series carries it, so a series with no drawable point still
+/// appears in the legend.
+fn legend_entry<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    label: &str,
+    line_style: ShapeStyle,
+    dot_style: ShapeStyle,
+    dash: Option<(u32, u32)>,
+) -> Drawn<(), DB> {
+    chart
+        .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
+        .label(label)
+        .legend(move |(x, y)| {
+            let seg: [(i32, i32); 4] = match dash {
+                Some((10, _)) => [(0, 9), (15, 24), (15, 24), (15, 24)],
+                Some(_) => [(0, 3), (7, 10), (14, 17), (21, 24)],
+                None => [(0, 6), (6, 12), (12, 18), (18, 24)],
             };
-            chart
-                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
-                .label(&s.label)
-                .legend(move |(x, y)| {
-                    // Four segments: solid, dashed or dotted like the line.
-                    let seg: [(i32, i32); 4] = match dash {
-                        Some((10, _)) => [(0, 9), (15, 24), (15, 24), (15, 24)],
-                        Some(_) => [(0, 3), (7, 10), (14, 17), (21, 24)],
-                        None => [(0, 6), (6, 12), (12, 18), (18, 24)],
-                    };
-                    let path =
-                        |(a, b): (i32, i32)| PathElement::new(vec![(a, 0), (b, 0)], line_style);
-                    EmptyElement::at((x, y))
-                        + Circle::new((12, 0), MARKER_RADIUS_PX, dot_style)
-                        + path(seg[0])
-                        + path(seg[1])
-                        + path(seg[2])
-                        + path(seg[3])
-                });
-        }
-    }
-
-    let labelled = panel.series.iter().filter(|s| !s.label.is_empty()).count();
-    if labelled > 1 || !band_labels.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(legend_corner(panel, (x0, x1), (y0, y1)))
-            .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(0xAA, 0xAA, 0xAA))
-            .label_font((FONT_FAMILY, 15))
-            .legend_area_size(28)
-            .margin(8)
-            .draw()?;
-    }
+            let path = |(a, b): (i32, i32)| PathElement::new(vec![(a, 0), (b, 0)], line_style);
+            EmptyElement::at((x, y))
+                + Circle::new((12, 0), MARKER_RADIUS_PX, dot_style)
+                + path(seg[0])
+                + path(seg[1])
+                + path(seg[2])
+                + path(seg[3])
+        });
     Ok(())
 }
 

@@ -457,26 +457,8 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
                 .filter(|(t, _)| t.controller == c && t.point == p)
                 .map(|(_, o)| o)
                 .collect();
-            let (mut fp, mut fe, mut cp, mut ce) = (vec![], vec![], vec![], vec![]);
-            for k in 0..FIG6_MAX_ATTEMPTS {
-                // The last attempt of a failed trial was cut by the time limit.
-                let at: Vec<(f64, f64)> = of
-                    .iter()
-                    .filter(|o| o.success || k + 1 < o.per_attempt.len())
-                    .filter_map(|o| o.per_attempt.get(k).copied())
-                    .collect();
-                if at.is_empty() {
-                    break;
-                }
-                most = most.max(k + 1);
-                let x = (k + 1) as f64;
-                let (m, e) = mean_sem(&at.iter().map(|a| a.0).collect::<Vec<_>>());
-                fp.push((x, m));
-                fe.push(e.unwrap_or(0.0));
-                let (m, e) = mean_sem(&at.iter().map(|a| a.1).collect::<Vec<_>>());
-                cp.push((x, m));
-                ce.push(e.unwrap_or(0.0));
-            }
+            let [(fp, fe), (cp, ce)] = per_attempt(&of);
+            most = most.max(fp.len());
             let name = label(cfg, variant, point);
             force
                 .series
@@ -513,6 +495,36 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
         panel_size: (640, 420),
         legend: Vec::new(),
     }
+}
+
+/// Points `(x, mean)` of a series and the SEM of each.
+type PointsSem = (Vec<(f64, f64)>, Vec<f64>);
+
+/// Per attempt k = 1, 2, ... while a trial of `of` has one (at most
+/// [`FIG6_MAX_ATTEMPTS`]): the points `(k, mean)` and the SEMs over those
+/// trials of the max summed jaw force (N) and of the max commanded closure
+/// (mm). The last attempt of a failed trial, cut by the time limit, is left
+/// out.
+fn per_attempt(of: &[&Outcome]) -> [PointsSem; 2] {
+    let (mut fp, mut fe, mut cp, mut ce) = (vec![], vec![], vec![], vec![]);
+    for k in 0..FIG6_MAX_ATTEMPTS {
+        let at: Vec<(f64, f64)> = of
+            .iter()
+            .filter(|o| o.success || k + 1 < o.per_attempt.len())
+            .filter_map(|o| o.per_attempt.get(k).copied())
+            .collect();
+        if at.is_empty() {
+            break;
+        }
+        let x = (k + 1) as f64;
+        let (m, e) = mean_sem(&at.iter().map(|a| a.0).collect::<Vec<_>>());
+        fp.push((x, m));
+        fe.push(e.unwrap_or(0.0));
+        let (m, e) = mean_sem(&at.iter().map(|a| a.1).collect::<Vec<_>>());
+        cp.push((x, m));
+        ce.push(e.unwrap_or(0.0));
+    }
+    [(fp, fe), (cp, ce)]
 }
 
 /// For sweeps: success rate and mean max force (N) over all groups against

@@ -170,141 +170,185 @@ impl<'a> Index<'a> {
             .from_reader(&bytes[..complete]);
         let mut out = Vec::new();
         for (line, rec) in r.records().enumerate() {
-            let line = line + 1;
             let rec = rec.map_err(|source| LabError::CsvRead {
                 path: path.to_path_buf(),
                 source,
             })?;
-            let bad = |message: String| LabError::Journal {
-                path: path.to_path_buf(),
-                line,
-                message,
+            let row = Row {
+                rec: &rec,
+                header: &expected,
+                path,
+                line: line + 1,
             };
-            if line == 1 {
-                if rec.iter().ne(expected.iter().map(String::as_str)) {
-                    return Err(bad(format!(
-                        "header is {:?}, expected {:?}",
-                        rec.iter().collect::<Vec<_>>().join(","),
-                        expected.join(",")
-                    )));
-                }
+            if row.line == 1 {
+                row.check_header()?;
                 continue;
             }
             if rec.len() != expected.len() {
-                return Err(bad(format!(
-                    "{} cells, expected {}",
-                    rec.len(),
-                    expected.len()
-                )));
+                return Err(row.bad(format!("{} cells, expected {}", rec.len(), expected.len())));
             }
-            let cell = |name: &str| -> &str {
-                let i = expected.iter().position(|h| h == name).unwrap_or(0);
-                rec.get(i).unwrap_or("")
-            };
-            let num = |name: &str| -> Result<f64, LabError> {
-                cell(name)
-                    .parse::<f64>()
-                    .map_err(|_| bad(format!("{name} = {:?} is not a number", cell(name))))
-            };
-            let int = |name: &str| -> Result<u64, LabError> {
-                cell(name)
-                    .parse::<u64>()
-                    .map_err(|_| bad(format!("{name} = {:?} is not a whole number", cell(name))))
-            };
-            let controller = self
-                .cfg
-                .controllers
-                .iter()
-                .position(|c| c.name() == cell("controller"))
-                .ok_or_else(|| {
-                    bad(format!(
-                        "controller {:?} is not in the configuration",
-                        cell("controller")
-                    ))
-                })?;
-            let mut values = Vec::with_capacity(self.cfg.sweeps.len());
-            for s in &self.cfg.sweeps {
-                values.push(num(&s.name)?);
-            }
-            let point = self
-                .points
-                .iter()
-                .position(|p| *p == values)
-                .ok_or_else(|| {
-                    bad(format!(
-                        "sweep values {values:?} are not in the configuration"
-                    ))
-                })?;
-            let hf = num("heavy_fraction")?;
-            let group = (hf * 10.0).round();
-            if !(0.0..=10.0).contains(&group) || heavy_fraction(group as u32) != hf {
-                return Err(bad(format!("heavy_fraction = {hf} is not a group")));
-            }
-            let key = (
-                controller,
-                point,
-                int("repetition")? as u32,
-                group as u32,
-                int("object")? as u32,
-            );
-            let t = *self
-                .by_key
-                .get(&key)
-                .ok_or_else(|| bad("repetition or object outside the configuration".into()))?;
-            if num("mass_kg")? != t.mass_kg || int("seed")? != t.seed {
-                return Err(bad(format!(
-                    "mass_kg = {}, seed = {} differ from the plan's {}, {} \
-                     (written by another configuration or program version?)",
-                    cell("mass_kg"),
-                    cell("seed"),
-                    t.mass_kg,
-                    t.seed
-                )));
-            }
-            let flag = |name: &str| match cell(name) {
-                "0" => Ok(false),
-                "1" => Ok(true),
-                s => Err(bad(format!("{name} = {s:?} is not 0 or 1"))),
-            };
-            let success = flag("success")?;
-            let time_to_success_s = match cell("time_to_success_s") {
-                "" => None,
-                _ => Some(num("time_to_success_s")?),
-            };
-            let list = |name: &str| -> Result<Vec<f64>, LabError> {
-                let c = cell(name);
-                if c.is_empty() {
-                    return Ok(Vec::new());
-                }
-                c.split(';')
-                    .map(|v| {
-                        v.parse::<f64>()
-                            .map_err(|_| bad(format!("{name} = {c:?} is not a list of numbers")))
-                    })
-                    .collect()
-            };
-            let (forces, closures) = (
-                list("attempt_max_force_n")?,
-                list("attempt_max_closure_mm")?,
-            );
-            if forces.len() != closures.len() {
-                return Err(bad(format!(
-                    "attempt_max_force_n has {} values but attempt_max_closure_mm {}",
-                    forces.len(),
-                    closures.len()
-                )));
-            }
-            let outcome = Outcome {
-                success,
-                time_to_success_s,
-                attempts: int("attempts")? as u32,
-                max_force_n: num("max_force_n")?,
-                outcome: cell("outcome").parse().map_err(bad)?,
-                per_attempt: forces.into_iter().zip(closures).collect(),
-            };
-            out.push((t, outcome));
+            let t = self.trial(&row)?;
+            out.push((t, row.outcome()?));
         }
         Ok(out)
+    }
+
+    /// The planned trial a row is of, with the planned mass and seed.
+    fn trial(&self, row: &Row) -> Result<&'a PlannedTrial, LabError> {
+        let controller = self
+            .cfg
+            .controllers
+            .iter()
+            .position(|c| c.name() == row.cell("controller"))
+            .ok_or_else(|| {
+                row.bad(format!(
+                    "controller {:?} is not in the configuration",
+                    row.cell("controller")
+                ))
+            })?;
+        let mut values = Vec::with_capacity(self.cfg.sweeps.len());
+        for s in &self.cfg.sweeps {
+            values.push(row.num(&s.name)?);
+        }
+        let point = self
+            .points
+            .iter()
+            .position(|p| *p == values)
+            .ok_or_else(|| {
+                row.bad(format!(
+                    "sweep values {values:?} are not in the configuration"
+                ))
+            })?;
+        let hf = row.num("heavy_fraction")?;
+        let group = (hf * 10.0).round();
+        if !(0.0..=10.0).contains(&group) || heavy_fraction(group as u32) != hf {
+            return Err(row.bad(format!("heavy_fraction = {hf} is not a group")));
+        }
+        let key = (
+            controller,
+            point,
+            row.int("repetition")? as u32,
+            group as u32,
+            row.int("object")? as u32,
+        );
+        let t = *self
+            .by_key
+            .get(&key)
+            .ok_or_else(|| row.bad("repetition or object outside the configuration".into()))?;
+        if row.num("mass_kg")? != t.mass_kg || row.int("seed")? != t.seed {
+            return Err(row.bad(format!(
+                "mass_kg = {}, seed = {} differ from the plan's {}, {} \
+                 (written by another configuration or program version?)",
+                row.cell("mass_kg"),
+                row.cell("seed"),
+                t.mass_kg,
+                t.seed
+            )));
+        }
+        Ok(t)
+    }
+}
+
+/// One record of a trials file or journal, read by column name.
+struct Row<'r> {
+    rec: &'r csv::StringRecord,
+    /// The expected column names.
+    header: &'r [String],
+    path: &'r Path,
+    /// 1 for the header.
+    line: usize,
+}
+
+impl<'r> Row<'r> {
+    /// The error for this row.
+    fn bad(&self, message: String) -> LabError {
+        LabError::Journal {
+            path: self.path.to_path_buf(),
+            line: self.line,
+            message,
+        }
+    }
+
+    /// Refuses a header other than the expected one.
+    fn check_header(&self) -> Result<(), LabError> {
+        if self.rec.iter().ne(self.header.iter().map(String::as_str)) {
+            return Err(self.bad(format!(
+                "header is {:?}, expected {:?}",
+                self.rec.iter().collect::<Vec<_>>().join(","),
+                self.header.join(",")
+            )));
+        }
+        Ok(())
+    }
+
+    fn cell(&self, name: &str) -> &'r str {
+        let i = self.header.iter().position(|h| h == name).unwrap_or(0);
+        self.rec.get(i).unwrap_or("")
+    }
+
+    fn num(&self, name: &str) -> Result<f64, LabError> {
+        self.cell(name)
+            .parse::<f64>()
+            .map_err(|_| self.bad(format!("{name} = {:?} is not a number", self.cell(name))))
+    }
+
+    fn int(&self, name: &str) -> Result<u64, LabError> {
+        self.cell(name).parse::<u64>().map_err(|_| {
+            self.bad(format!(
+                "{name} = {:?} is not a whole number",
+                self.cell(name)
+            ))
+        })
+    }
+
+    fn flag(&self, name: &str) -> Result<bool, LabError> {
+        match self.cell(name) {
+            "0" => Ok(false),
+            "1" => Ok(true),
+            s => Err(self.bad(format!("{name} = {s:?} is not 0 or 1"))),
+        }
+    }
+
+    /// A `;`-separated list of numbers (empty for none).
+    fn list(&self, name: &str) -> Result<Vec<f64>, LabError> {
+        let c = self.cell(name);
+        if c.is_empty() {
+            return Ok(Vec::new());
+        }
+        c.split(';')
+            .map(|v| {
+                v.parse::<f64>()
+                    .map_err(|_| self.bad(format!("{name} = {c:?} is not a list of numbers")))
+            })
+            .collect()
+    }
+
+    /// The outcome columns.
+    fn outcome(&self) -> Result<Outcome, LabError> {
+        let success = self.flag("success")?;
+        let time_to_success_s = match self.cell("time_to_success_s") {
+            "" => None,
+            _ => Some(self.num("time_to_success_s")?),
+        };
+        let (forces, closures) = (
+            self.list("attempt_max_force_n")?,
+            self.list("attempt_max_closure_mm")?,
+        );
+        if forces.len() != closures.len() {
+            return Err(self.bad(format!(
+                "attempt_max_force_n has {} values but attempt_max_closure_mm {}",
+                forces.len(),
+                closures.len()
+            )));
+        }
+        Ok(Outcome {
+            success,
+            time_to_success_s,
+            attempts: self.int("attempts")? as u32,
+            max_force_n: self.num("max_force_n")?,
+            outcome: self.cell("outcome").parse().map_err(|m| self.bad(m))?,
+            per_attempt: forces.into_iter().zip(closures).collect(),
+        })
     }
 }
 
