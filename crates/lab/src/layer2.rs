@@ -1,4 +1,5 @@
-//! The authors' training of sensory layer 2, reproduced (DESIGN §6).
+//! The authors' training of sensory layer 2, reproduced (see
+//! `docs/training.md`).
 //!
 //! - [`write_data`]: their synthetic data set (constant inputs per
 //!   sequence, labels from the closed-form threshold rules with the

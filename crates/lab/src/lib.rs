@@ -1,9 +1,16 @@
-//! Trials, protocols, metrics, result files and plots for snsgrasp.
+//! Trials, experiments, training workflows, demos and benchmarks for snsgrasp.
 //!
-//! The result-file writers ([`files`]), the declarative chart layer that
-//! draws the paper's figures ([`plot`]), the Fig. 2 modulation demo
-//! ([`demo`]), the SNS speed measurement ([`bench`]), single trials
-//! ([`trial`]) and the Fig. 5 / Table 1 experiment ([`experiment`]).
+//! Single closed-loop trials ([`trial`]) and the Fig. 5 / Table 1
+//! experiment ([`experiment`]); the table of every settable parameter
+//! ([`params`]); training runs as files ([`fit`]) and the authors' training
+//! of sensory layer 2 ([`layer2`]); the Fig. 2 modulation demo ([`demo`]),
+//! the SNS speed measurement ([`bench`](mod@bench)), network runs recorded to CSV
+//! ([`simulate`]) and the commented network files of `export-network`
+//! ([`network_doc`]).
+//!
+//! Not here: writing result files and drawing figures (crate `report`), the
+//! network, scene and controller themselves (crates `sns`, `scene` and
+//! `grasper`, `pnp`).
 
 use std::path::PathBuf;
 

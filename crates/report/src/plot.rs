@@ -13,7 +13,8 @@
 //! plotters 0.3.7 drops glyph side bearings.
 //!
 //! This is not a general plotting library: there is one axis type (linear
-//! `f64`), one legend position (upper right) and a fixed visual style.
+//! `f64`), one legend per panel (in the corner with the fewest data points)
+//! and a fixed visual style.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
