@@ -195,17 +195,13 @@ impl<'a> Index<'a> {
 
     /// The planned trial a row is of, with the planned mass and seed.
     fn trial(&self, row: &Row) -> Result<&'a PlannedTrial, LabError> {
+        let name = row.cell("controller")?;
         let controller = self
             .cfg
             .controllers
             .iter()
-            .position(|c| c.name() == row.cell("controller"))
-            .ok_or_else(|| {
-                row.bad(format!(
-                    "controller {:?} is not in the configuration",
-                    row.cell("controller")
-                ))
-            })?;
+            .position(|c| c.name() == name)
+            .ok_or_else(|| row.bad(format!("controller {name:?} is not in the configuration")))?;
         let mut values = Vec::with_capacity(self.cfg.sweeps.len());
         for s in &self.cfg.sweeps {
             values.push(row.num(&s.name)?);
@@ -239,8 +235,8 @@ impl<'a> Index<'a> {
             return Err(row.bad(format!(
                 "mass_kg = {}, seed = {} differ from the plan's {}, {} \
                  (written by another configuration or program version?)",
-                row.cell("mass_kg"),
-                row.cell("seed"),
+                row.cell("mass_kg")?,
+                row.cell("seed")?,
                 t.mass_kg,
                 t.seed
             )));
@@ -281,28 +277,31 @@ impl<'r> Row<'r> {
         Ok(())
     }
 
-    fn cell(&self, name: &str) -> &'r str {
-        let i = self.header.iter().position(|h| h == name).unwrap_or(0);
-        self.rec.get(i).unwrap_or("")
+    /// The cell of column `name`; a column the file's header lacks is an
+    /// error naming it (the header was checked, so this means a reader
+    /// asked for a column the format does not have).
+    fn cell(&self, name: &str) -> Result<&'r str, LabError> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .and_then(|i| self.rec.get(i))
+            .ok_or_else(|| self.bad(format!("no column {name:?}")))
     }
 
     fn num(&self, name: &str) -> Result<f64, LabError> {
-        self.cell(name)
-            .parse::<f64>()
-            .map_err(|_| self.bad(format!("{name} = {:?} is not a number", self.cell(name))))
+        let cell = self.cell(name)?;
+        cell.parse::<f64>()
+            .map_err(|_| self.bad(format!("{name} = {cell:?} is not a number")))
     }
 
     fn int(&self, name: &str) -> Result<u64, LabError> {
-        self.cell(name).parse::<u64>().map_err(|_| {
-            self.bad(format!(
-                "{name} = {:?} is not a whole number",
-                self.cell(name)
-            ))
-        })
+        let cell = self.cell(name)?;
+        cell.parse::<u64>()
+            .map_err(|_| self.bad(format!("{name} = {cell:?} is not a whole number")))
     }
 
     fn flag(&self, name: &str) -> Result<bool, LabError> {
-        match self.cell(name) {
+        match self.cell(name)? {
             "0" => Ok(false),
             "1" => Ok(true),
             s => Err(self.bad(format!("{name} = {s:?} is not 0 or 1"))),
@@ -311,7 +310,7 @@ impl<'r> Row<'r> {
 
     /// A `;`-separated list of numbers (empty for none).
     fn list(&self, name: &str) -> Result<Vec<f64>, LabError> {
-        let c = self.cell(name);
+        let c = self.cell(name)?;
         if c.is_empty() {
             return Ok(Vec::new());
         }
@@ -326,7 +325,7 @@ impl<'r> Row<'r> {
     /// The outcome columns.
     fn outcome(&self) -> Result<Outcome, LabError> {
         let success = self.flag("success")?;
-        let time_to_success_s = match self.cell("time_to_success_s") {
+        let time_to_success_s = match self.cell("time_to_success_s")? {
             "" => None,
             _ => Some(self.num("time_to_success_s")?),
         };
@@ -346,7 +345,7 @@ impl<'r> Row<'r> {
             time_to_success_s,
             attempts: self.int("attempts")? as u32,
             max_force_n: self.num("max_force_n")?,
-            outcome: self.cell("outcome").parse().map_err(|m| self.bad(m))?,
+            outcome: self.cell("outcome")?.parse().map_err(|m| self.bad(m))?,
             per_attempt: forces.into_iter().zip(closures).collect(),
         })
     }
@@ -410,5 +409,26 @@ impl Journal {
         };
         self.file.write_all(&bytes).map_err(io)?;
         self.file.flush().map_err(io)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_column_the_header_lacks_is_an_error_naming_it() {
+        let rec = csv::StringRecord::from(vec!["modulated", "1"]);
+        let header = vec!["controller".to_string(), "repetition".to_string()];
+        let row = Row {
+            rec: &rec,
+            header: &header,
+            path: Path::new("trials.csv"),
+            line: 2,
+        };
+        assert_eq!(row.cell("repetition").unwrap(), "1");
+        let e = row.cell("seed").unwrap_err().to_string();
+        assert_eq!(e, "trials.csv, line 2: no column \"seed\"");
+        assert!(row.int("seed").is_err(), "not the first column's value");
     }
 }
