@@ -30,7 +30,7 @@ fn a_hardware_trial_runs_logs_and_replays() {
     let rep = replay(&dir.path().join("host")).unwrap();
     assert!(rep.network_ticks > 100);
     handle.stop().unwrap();
-    assert!(log.summary.aborted.is_none());
+    assert!(log.summary.aborted.is_none(), "{:?}", log.summary.aborted);
     assert_eq!(log.summary.success, Some(true), "{:?}", log.summary);
     // Zeroing took the pads' offsets (drawn within +-0.05 psi of the
     // scene's pad pressure, which the host commands).
