@@ -63,8 +63,15 @@ pub enum RigError {
     Report(#[from] report::ReportError),
     #[error(transparent)]
     Pnp(#[from] pnp::PnpError),
+    /// Something this build was compiled without (a cargo feature of rig).
+    #[error("{what} needs the rig crate's cargo feature `{feature}`, which this build was compiled without ({why})")]
+    Feature {
+        what: &'static str,
+        feature: &'static str,
+        why: &'static str,
+    },
     #[error(transparent)]
-    Grasper(#[from] grasper::GrasperError),
+    Grasper(#[from] scene::GrasperError),
 }
 
 impl RigError {
@@ -74,6 +81,15 @@ impl RigError {
             name: name.to_string(),
             value: value.to_string(),
             rule: rule.to_string(),
+        }
+    }
+
+    /// A virtual rig asked of a build without the `virtual` feature.
+    pub fn no_virtual_rig() -> RigError {
+        RigError::Feature {
+            what: "a virtual rig",
+            feature: "virtual",
+            why: "it serves grasper's Rapier scene; this build drives physical rigs only",
         }
     }
 }

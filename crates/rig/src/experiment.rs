@@ -19,9 +19,8 @@ use serde::Serialize;
 
 use crate::error::RigError;
 use crate::link::{Address, Link};
+use crate::rig_scene::RigScene;
 use crate::runner::{run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
-use crate::scene::RigScene;
-use crate::virtual_rig::{spawn_in_memory, VirtualParams};
 
 /// Trial time limit of the experiment (s of rig time; `rig run` keeps
 /// [`HostParams`]' 60 s). With the authors' stepping (the network advances
@@ -80,10 +79,15 @@ pub enum RigTarget {
 }
 
 impl RigTarget {
-    /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`.
+    /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`;
+    /// `virtual` only in a build with the `virtual` feature.
     pub fn parse(s: &str) -> Result<RigTarget, RigError> {
         if s == "virtual" {
-            Ok(RigTarget::Virtual)
+            if cfg!(feature = "virtual") {
+                Ok(RigTarget::Virtual)
+            } else {
+                Err(RigError::no_virtual_rig())
+            }
         } else {
             Address::parse(s).map(RigTarget::At).map_err(|e| match e {
                 RigError::Address { value, .. } => RigError::Address {
@@ -114,6 +118,9 @@ pub struct ExperimentSpec {
 impl ExperimentSpec {
     /// Refuses an experiment that cannot run, naming the item and value.
     pub fn validate(&self) -> Result<(), RigError> {
+        if self.rig == RigTarget::Virtual && !cfg!(feature = "virtual") {
+            return Err(RigError::no_virtual_rig());
+        }
         if self.conditions.is_empty() {
             return Err(RigError::param(
                 "--conditions",
@@ -364,6 +371,63 @@ struct Manifest<'a> {
     files: Vec<String>,
 }
 
+/// The session an experiment runs on and, for `--rig virtual`, the
+/// in-process virtual rig behind it (stopped by [`Connected::close`], or on
+/// drop when a trial fails).
+struct Connected {
+    session: Session<Box<dyn Link>>,
+    #[cfg(feature = "virtual")]
+    virtual_rig: Option<crate::virtual_rig::VirtualHandle>,
+}
+
+impl Connected {
+    /// Opens a session with the experiment's rig (starting it first if virtual).
+    fn open(spec: &ExperimentSpec, out: &Path) -> Result<Connected, RigError> {
+        match &spec.rig {
+            RigTarget::Virtual => Connected::open_virtual(spec, out),
+            RigTarget::At(a) => Ok(Connected {
+                session: Session::open(a.open()?, spec.host.time_scale)?,
+                #[cfg(feature = "virtual")]
+                virtual_rig: None,
+            }),
+        }
+    }
+
+    /// Starts a virtual rig of the experiment's scene, logging into `out/rig`.
+    #[cfg(feature = "virtual")]
+    fn open_virtual(spec: &ExperimentSpec, out: &Path) -> Result<Connected, RigError> {
+        use crate::virtual_rig::{spawn_in_memory, VirtualParams};
+        let scale = spec.host.time_scale;
+        let (link, handle) = spawn_in_memory(
+            VirtualParams {
+                scene: spec.scene,
+                mass_g: spec.mass_g,
+                seed: spec.seed,
+                time_scale: scale,
+            },
+            Some(&out.join("rig")),
+        )?;
+        Ok(Connected {
+            session: Session::open(Box::new(link) as Box<dyn Link>, scale)?,
+            virtual_rig: Some(handle),
+        })
+    }
+
+    #[cfg(not(feature = "virtual"))]
+    fn open_virtual(_: &ExperimentSpec, _: &Path) -> Result<Connected, RigError> {
+        Err(RigError::no_virtual_rig())
+    }
+
+    /// Stops the virtual rig, if any, and waits for it.
+    fn close(self) -> Result<(), RigError> {
+        #[cfg(feature = "virtual")]
+        if let Some(h) = self.virtual_rig {
+            h.stop()?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs the experiment into `out` and writes its files.
 pub fn run(
     spec: &ExperimentSpec,
@@ -377,88 +441,109 @@ pub fn run(
         path: out.to_path_buf(),
         message: e.to_string(),
     })?;
-    let scale = spec.host.time_scale;
-    let (mut session, handle): (Session<Box<dyn Link>>, _) = match &spec.rig {
-        RigTarget::Virtual => {
-            let (link, handle) = spawn_in_memory(
-                VirtualParams {
-                    scene: spec.scene,
-                    mass_g: spec.mass_g,
-                    seed: spec.seed,
-                    time_scale: scale,
-                },
-                Some(&out.join("rig")),
-            )?;
-            (
-                Session::open(Box::new(link) as Box<dyn Link>, scale)?,
-                Some(handle),
-            )
-        }
-        RigTarget::At(a) => (Session::open(a.open()?, scale)?, None),
-    };
+    let mut rig = Connected::open(spec, out)?;
     let order = spec.order();
-    let n_cond = spec.conditions.len();
     let mut rows: Vec<(TrialRow, RigSummary)> = Vec::new();
     for (i, &c) in order.iter().enumerate() {
-        let cond = &spec.conditions[c];
-        let n = i + 1;
-        let virtual_rig = spec.rig == RigTarget::Virtual;
-        if !virtual_rig {
-            operator.prepare(n, &cond.label)?;
-        }
-        let mut params = spec.params.clone();
-        params.k = cond.k;
-        let trial = RigTrial {
-            variant: Variant::Modulated,
-            params,
-            host: spec.host.clone(),
-            scene: spec.scene,
-            mass_g: spec.mass_g,
-            seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
-            reset: virtual_rig,
-        };
-        let log = run_trial(&mut session, &trial, stop)?;
-        let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
-        write_trial(&out.join(&folder), &trial, &log)?;
-        let s = log.summary;
-        let (success, scored_by) = match s.success {
-            Some(v) if s.aborted.is_none() => (Some(v), "pose"),
-            _ if s.aborted.is_some() => (None, "aborted"),
-            _ => (operator.outcome(n, &cond.label), "operator"),
-        };
-        let row = TrialRow {
-            order: n,
-            block: i / n_cond + 1,
-            condition: cond.label.clone(),
-            k: cond.k,
-            seed: trial.seed,
-            success,
-            scored_by: scored_by.into(),
-            attempts: s.attempts,
-            ticks: s.ticks,
-            rate_hz: s.rate_hz,
-            deadline_misses: s.deadline_misses,
-            frames_dropped: s.frames_dropped,
-            frames_corrupt: s.frames_corrupt,
-            time_to_success_s: s.time_to_success_s,
-            aborted: s.aborted.clone(),
-            folder,
-        };
+        let (row, summary) = run_one(spec, i, c, &mut rig.session, out, operator, stop)?;
         progress(&row);
-        let interrupted = s
+        let interrupted = summary
             .aborted
             .as_deref()
             .is_some_and(|a| a.starts_with("interrupted"));
-        rows.push((row, s));
+        rows.push((row, summary));
         if interrupted {
             break;
         }
     }
-    if let Some(h) = handle {
-        h.stop()?;
+    rig.close()?;
+    let results = condition_results(spec, &rows);
+    let fisher_p = (results.len() >= 2).then(|| {
+        fisher_exact(
+            results[0].successes,
+            results[0].n,
+            results[1].successes,
+            results[1].n,
+        )
+    });
+    let files = write_files(spec, out, &order, &rows, &results, fisher_p)?;
+    Ok(ExperimentReport {
+        mean_rate_hz: rows.iter().map(|(_, s)| s.rate_hz).sum::<f64>() / rows.len().max(1) as f64,
+        deadline_misses: rows.iter().map(|(_, s)| s.deadline_misses).sum(),
+        ticks: rows.iter().map(|(_, s)| s.ticks).sum(),
+        results,
+        fisher_p,
+        files,
+    })
+}
+
+/// Trial `i` of the run (condition index `c`): the operator places the
+/// object on a real rig, the trial runs and its folder is written, and the
+/// trial is scored from the object pose, or by the operator where the rig
+/// cannot tell; an aborted trial is not scored.
+fn run_one(
+    spec: &ExperimentSpec,
+    i: usize,
+    c: usize,
+    session: &mut Session<Box<dyn Link>>,
+    out: &Path,
+    operator: &mut dyn Operator,
+    stop: &AtomicBool,
+) -> Result<(TrialRow, RigSummary), RigError> {
+    let cond = &spec.conditions[c];
+    let n = i + 1;
+    let virtual_rig = spec.rig == RigTarget::Virtual;
+    if !virtual_rig {
+        operator.prepare(n, &cond.label)?;
     }
-    let results: Vec<ConditionResult> = spec
-        .conditions
+    let mut params = spec.params.clone();
+    params.k = cond.k;
+    let trial = RigTrial {
+        variant: Variant::Modulated,
+        params,
+        host: spec.host.clone(),
+        scene: spec.scene,
+        mass_g: spec.mass_g,
+        seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
+        reset: virtual_rig,
+    };
+    let log = run_trial(session, &trial, stop)?;
+    let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
+    write_trial(&out.join(&folder), &trial, &log)?;
+    let s = log.summary;
+    let (success, scored_by) = match s.success {
+        Some(v) if s.aborted.is_none() => (Some(v), "pose"),
+        _ if s.aborted.is_some() => (None, "aborted"),
+        _ => (operator.outcome(n, &cond.label), "operator"),
+    };
+    let row = TrialRow {
+        order: n,
+        block: i / spec.conditions.len() + 1,
+        condition: cond.label.clone(),
+        k: cond.k,
+        seed: trial.seed,
+        success,
+        scored_by: scored_by.into(),
+        attempts: s.attempts,
+        ticks: s.ticks,
+        rate_hz: s.rate_hz,
+        deadline_misses: s.deadline_misses,
+        frames_dropped: s.frames_dropped,
+        frames_corrupt: s.frames_corrupt,
+        time_to_success_s: s.time_to_success_s,
+        aborted: s.aborted.clone(),
+        folder,
+    };
+    Ok((row, s))
+}
+
+/// Per condition: the successes among its scored trials, with the Wilson
+/// interval and the paper's value.
+fn condition_results(
+    spec: &ExperimentSpec,
+    rows: &[(TrialRow, RigSummary)],
+) -> Vec<ConditionResult> {
+    spec.conditions
         .iter()
         .map(|c| {
             let scored: Vec<bool> = rows
@@ -483,15 +568,19 @@ pub fn run(
                 paper_percent: paper_percent(c.k),
             }
         })
-        .collect();
-    let fisher_p = (results.len() >= 2).then(|| {
-        fisher_exact(
-            results[0].successes,
-            results[0].n,
-            results[1].successes,
-            results[1].n,
-        )
-    });
+        .collect()
+}
+
+/// Writes `trials.csv`, `table_hw.md`, the figure and `manifest.json` into
+/// `out`; returns their names.
+fn write_files(
+    spec: &ExperimentSpec,
+    out: &Path,
+    order: &[usize],
+    rows: &[(TrialRow, RigSummary)],
+    results: &[ConditionResult],
+    fisher_p: Option<f64>,
+) -> Result<Vec<String>, RigError> {
     let files = vec![
         "trials.csv".to_string(),
         "table_hw.md".into(),
@@ -503,9 +592,9 @@ pub fn run(
     report::files::write_csv_atomic(&out.join("trials.csv"), &trial_rows)?;
     report::files::write_atomic(
         &out.join("table_hw.md"),
-        table(&results, fisher_p, spec).as_bytes(),
+        table(results, fisher_p, spec).as_bytes(),
     )?;
-    fig6(spec, &rows).render(&out.join("fig6_hw"))?;
+    fig6(spec, rows).render(&out.join("fig6_hw"))?;
     let manifest = Manifest {
         program: "snsgrasp",
         version: env!("CARGO_PKG_VERSION"),
@@ -528,15 +617,7 @@ pub fn run(
         files: files.clone(),
     };
     report::files::write_json_atomic(&out.join("manifest.json"), &manifest)?;
-    let ticks: u64 = rows.iter().map(|(_, s)| s.ticks).sum();
-    Ok(ExperimentReport {
-        mean_rate_hz: rows.iter().map(|(_, s)| s.rate_hz).sum::<f64>() / rows.len().max(1) as f64,
-        deadline_misses: rows.iter().map(|(_, s)| s.deadline_misses).sum(),
-        ticks,
-        results,
-        fisher_p,
-        files,
-    })
+    Ok(files)
 }
 
 /// Paths of the experiment's files in `out`.

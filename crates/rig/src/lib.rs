@@ -2,20 +2,27 @@
 //!
 //! The controller of the paper on a physical (or virtual) grasper: the rig
 //! protocol ([`frame`], `docs/rig-protocol.md`), its transports ([`link`]),
-//! the host's fixed-rate loop with Eq 12 and watchdogs ([`runner`]), a
-//! virtual rig serving the Rapier scene over the protocol ([`virtual_rig`]),
-//! and the paper's hardware trials ([`experiment`]).
+//! the host's fixed-rate loop with Eq 12 and watchdogs ([`runner`]), the
+//! scenes a rig stands for and its sensor model ([`rig_scene`]), a virtual
+//! rig serving the Rapier scene over the protocol (`virtual_rig`), and the
+//! paper's hardware trials ([`experiment`]); `docs/rig.md` describes them.
 //!
 //! The controller is the `pnp` network: this crate only maps the rig's
 //! readings to the network's inputs (Eq 12) and its motor neurons to
 //! commands, through `pnp::Controller::step_sensed`.
+//!
+//! The virtual rig is the only part that needs a physics engine: it is
+//! behind the default cargo feature `virtual` (grasper and Rapier). Without
+//! it the crate drives physical rigs only, and asking for a virtual rig
+//! (`RigTarget::Virtual`) is a [`RigError::Feature`].
 
 pub mod error;
 pub mod experiment;
 pub mod frame;
 pub mod link;
+pub mod rig_scene;
 pub mod runner;
-pub mod scene;
+#[cfg(feature = "virtual")]
 pub mod virtual_rig;
 
 pub use error::{DecodeError, RigError};
@@ -24,6 +31,7 @@ pub use link::{
     Address, Direction, Fate, FaultLink, FaultParams, FrameKey, Link, MemoryLink, Received,
     SerialLink, UdpLink,
 };
+pub use rig_scene::RigScene;
 pub use runner::{replay, run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
-pub use scene::RigScene;
+#[cfg(feature = "virtual")]
 pub use virtual_rig::{VirtualParams, VirtualRig};

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::RigError;
 use crate::frame::{encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{Link, Received};
-use crate::scene::RigScene;
+use crate::rig_scene::RigScene;
 
 /// How many times the host sends each `CMD` (same sequence number; the rig
 /// drops the later copies as duplicates). The rig's watchdog trips after

@@ -2,7 +2,7 @@
 //! firmware would serve the physical grasper. The scene advances in chunks
 //! of 4 physics steps (1/60 s of rig time) paced by the wall clock divided
 //! by the time scale; between chunks it answers frames. It adds what a real
-//! rig has and the scene lacks ([`crate::scene::SensorModel`]): a gantry
+//! rig has and the scene lacks ([`crate::rig_scene::SensorModel`]): a gantry
 //! servo limited to the commanded feed, the closure muscle as a first-order
 //! lag, pad and muscle pressure sensors in psi (offset, noise, 0.0023 psi
 //! counts, the mean of the samples since the last state), and the 300 ms
@@ -24,8 +24,8 @@ use serde::Serialize;
 use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{unit, Link, Received};
+use crate::rig_scene::{quantise, RigScene, SensorModel};
 use crate::runner::FLAG_ZEROING;
-use crate::scene::{quantise, RigScene, SensorModel};
 
 /// The rig watchdog: SAFE when no valid command has arrived for this long (s).
 pub const COMMAND_TIMEOUT_S: f64 = 0.3;

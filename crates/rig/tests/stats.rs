@@ -71,3 +71,53 @@ fn conditions_parse_strictly_and_the_order_is_blocked() {
         "shuffled"
     );
 }
+
+#[cfg(feature = "virtual")]
+#[test]
+fn virtual_names_the_in_process_virtual_rig() {
+    assert_eq!(RigTarget::parse("virtual").unwrap(), RigTarget::Virtual);
+}
+
+/// A hardware-only build (`--no-default-features`) refuses a virtual rig
+/// with an error naming the feature, before it writes anything.
+#[cfg(not(feature = "virtual"))]
+#[test]
+fn without_the_virtual_feature_a_virtual_rig_is_refused_by_name() {
+    struct Nobody;
+    impl rig::experiment::Operator for Nobody {
+        fn prepare(&mut self, _: usize, _: &str) -> Result<(), rig::RigError> {
+            Ok(())
+        }
+        fn outcome(&mut self, _: usize, _: &str) -> Option<bool> {
+            None
+        }
+    }
+    let e = RigTarget::parse("virtual").unwrap_err();
+    assert!(
+        matches!(
+            e,
+            rig::RigError::Feature {
+                feature: "virtual",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("cargo feature `virtual`"), "{e}");
+    let spec = ExperimentSpec {
+        rig: RigTarget::Virtual,
+        conditions: parse_conditions("k=29").unwrap(),
+        trials: 1,
+        mass_g: 173.4,
+        seed: 1,
+        scene: rig::RigScene::Hardware,
+        host: HostParams::default(),
+        params: rig::runner::hardware_controller_params(),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("exp");
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let e = rig::experiment::run(&spec, &out, &mut Nobody, &stop, &mut |_| {}).unwrap_err();
+    assert!(matches!(e, rig::RigError::Feature { .. }), "{e:?}");
+    assert!(!out.exists(), "nothing is written");
+}

@@ -1,14 +1,15 @@
-//! The two scenes a virtual rig serves and the parts of a physical rig that
-//! the Rapier scene does not model: the gantry servo's feed, the closure
+//! The two scenes a rig stands for and the parts of a physical rig that
+//! the scene parameters do not model: the gantry servo's feed, the closure
 //! muscle's lag and the pressure sensors. `sim` is the lab's simulated
 //! grasper; `hardware` models the weaker physical grasper of the paper's
 //! hardware trials (its parameters and where they come from are on
-//! [`RigScene::Hardware`]).
+//! [`RigScene::Hardware`] and in `docs/rig.md`). The host uses a scene's
+//! grasp and release points and pad pressure; a virtual rig also serves it.
 //!
-//! Not here: the physics (grasper's `Env`), the serving loop
-//! ([`crate::virtual_rig`]).
+//! Plain data (no physics engine): the physics is grasper's `Env`, the
+//! serving loop the `virtual_rig` module (feature `virtual`).
 
-use grasper::SceneParams;
+use scene::SceneParams;
 use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
@@ -22,7 +23,8 @@ pub const HARDWARE_PAD_PSI: f64 = 1.5;
 /// jaw-object friction 0.33; see [`RigScene::Hardware`].
 pub const HARDWARE_JAW_FRICTION: f64 = 0.66;
 
-/// Which grasper a virtual rig simulates.
+/// Which grasper a rig stands for: the grasp points and pad pressure the
+/// host uses, and the scene a virtual rig simulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RigScene {
@@ -33,15 +35,15 @@ pub enum RigScene {
     /// simulated one ("the heaviest objects the physical soft grasper could
     /// manipulate were generally lighter than those in the simulation"; the
     /// 173.4 g prism was chosen near that limit). Each value is an
-    /// assumption from the paper, DESIGN §8 or the authors' code, or a
-    /// calibration against the paper's hardware facts; none is a
-    /// measurement here:
+    /// assumption from the paper or the authors' code, or a calibration
+    /// against the paper's hardware facts; none is a measurement here
+    /// (`docs/rig.md` tabulates them against `sim`):
     /// - a 35 x 35 mm prism (the paper's), 34.5 mm tall like the sim box;
     /// - pads at 1.5 psi (sim: 2.5): the authors ran the pads at a fixed
-    ///   0-2 psi (DESIGN §8), and 1.5 psi is the lowest pressure at which
-    ///   the soft-jaw law still has its usual shape (grasper quotes its slope
-    ///   at 1.5-3.5 psi; at 1 psi the full 28 mm travel gives only about
-    ///   1 N, and below about 0.9 psi the law has no zero). The softer pads
+    ///   0-2 psi (their code), and 1.5 psi is the lowest pressure at which
+    ///   the soft-jaw law (`docs/scene.md`) still has its usual shape (its
+    ///   slope is given for 1.5-3.5 psi; at 1 psi the full 28 mm travel
+    ///   gives only about 1 N, and below about 0.9 psi the law has no zero). The softer pads
     ///   give 0.63 N/mm at first touch instead of 1.03 N/mm, so the closure
     ///   that lag and latency add after the Eq 12 threshold is crossed costs
     ///   less force;
@@ -51,9 +53,8 @@ pub enum RigScene {
     ///   heaviest the real grasper could handle: the grip at which the
     ///   unmodulated controller stops (the P_th thresholds plus the
     ///   overshoot, about 0.040 psi, 1 N per jaw) cannot hold the prism,
-    ///   the grip a few modulated attempts reach (about 0.053 psi) can. The
-    ///   value was found by trials (issue 10's note lists them); with 0.5
-    ///   the unmodulated grip already holds 173.4 g;
+    ///   the grip a few modulated attempts reach (about 0.053 psi) can;
+    ///   with 0.5 the unmodulated grip already holds 173.4 g;
     /// - jaw force cap 2.5 N (sim: 20 N): with the friction above, even at
     ///   the cap the heaviest holdable box is about 1.15^-1 x 3 x 0.33 x
     ///   2.5 N / g = 0.22 kg, so 173.4 g is near the limit, 500 g is out;
@@ -99,7 +100,8 @@ impl RigScene {
         }
     }
 
-    /// The Rapier scene with an object of `mass_g` (validated by grasper).
+    /// The scene parameters with an object of `mass_g`, validated
+    /// (`SceneParams::validate`).
     pub fn scene_params(self, mass_g: f64) -> Result<SceneParams, RigError> {
         if !(mass_g.is_finite() && mass_g > 0.0) {
             return Err(RigError::param("--mass-g", mass_g, "must be > 0 g"));
