@@ -707,160 +707,331 @@ fn snap(f: &Frame) -> Option<(StateSnap, Status)> {
     }
 }
 
-/// Runs one trial: arm (and reset a virtual rig), zero the pads over
-/// `zero_ticks`, then tick at `tick_s` on absolute deadlines until the
-/// object is placed (plus 0.5 s), the time limit, a watchdog abort (no valid
-/// state for `state_timeout_s`), the rig going SAFE, or `stop` (Ctrl-C).
-/// Always ends with a safe stop.
+/// Runs one trial as `docs/rig-protocol.md` describes the host's side: arm
+/// (and reset a virtual rig), zero the pads over `zero_ticks` (HOLD
+/// commands), then tick at `tick_s` on absolute deadlines (receive, check the
+/// watchdogs, step the network on the newest state, command, log, score)
+/// until the object is placed (plus 0.5 s), the time limit, a watchdog abort
+/// (no valid state for `state_timeout_s`), the rig going SAFE, or `stop`
+/// (Ctrl-C). Always ends with a safe stop.
 pub fn run_trial<L: Link>(
     session: &mut Session<L>,
     trial: &RigTrial,
     stop: &AtomicBool,
 ) -> Result<TrialLog, RigError> {
-    trial.validate()?;
-    let h = &trial.host;
-    let scene = trial.scene.scene_params(trial.mass_g)?;
-    let mut ctl = trial.controller()?;
-    session.arm(trial.reset.then_some((trial.seed, trial.mass_g)))?;
-    let rx0 = session.rx.clone();
-    let period = h.wall(h.tick_s);
-    let zero_ticks = h.zero_ticks as u64;
-    let max_ticks = zero_ticks + (h.max_time_s / h.tick_s).round() as u64;
-    let mut scorer = Scorer::new(h.tick_s, scene.target_m, None, f64::NEG_INFINITY);
-    let mut rows: Vec<TickRow> = Vec::new();
-    let mut latest: Option<StateSnap> = None;
-    let mut fresh_since_tick = false;
-    let mut zero_sum = [0.0; 3];
-    let mut zero_n = 0u32;
-    let mut mapper = Mapper::new(h, [0.0; 3], scene.jaw_travel_m);
-    let mut zeroed = false;
-    let mut first_cmd: Option<u64> = None;
-    let mut misses = 0u64;
-    let mut aborted: Option<String> = None;
-    let mut silent_s = None;
-    let start = Instant::now();
-    let mut last_valid = start;
-    let mut k: u64 = 0;
-    let mut done_at: Option<u64> = None;
-    let mut ticks_run = 0u64;
-    while k < max_ticks {
-        let deadline = start + period.mul_f64(k as f64);
-        // Receive until the deadline.
+    let mut run = TrialRun::arm(session, trial)?;
+    while run.clock.k < run.max_ticks {
+        run.receive()?;
+        let now = Instant::now();
+        if run.watchdogs(now, stop) {
+            break;
+        }
+        run.clock.skip_late(now);
+        if run.tick(now)? == Step::Done {
+            break;
+        }
+        run.clock.k += 1;
+    }
+    Ok(run.finish())
+}
+
+/// The trial's absolute deadlines: tick `k` is due `k` periods after the
+/// start. A late tick skips the deadlines it passed (each a miss) and is
+/// never caught up.
+struct Clock {
+    start: Instant,
+    /// One tick on the wall clock.
+    period: Duration,
+    /// The current tick.
+    k: u64,
+    /// Deadlines skipped so far.
+    misses: u64,
+}
+
+impl Clock {
+    fn deadline(&self) -> Instant {
+        self.start + self.period.mul_f64(self.k as f64)
+    }
+
+    /// At `now`, skips the deadlines the current tick is late by.
+    fn skip_late(&mut self, now: Instant) {
+        let late = now - self.deadline();
+        if late >= self.period {
+            let skipped = (late.as_secs_f64() / self.period.as_secs_f64()).floor() as u64;
+            self.misses += skipped;
+            self.k += skipped;
+        }
+    }
+
+    /// How late `now` is for the current tick (ms).
+    fn late_ms(&self, now: Instant) -> f64 {
+        (now - self.deadline()).as_secs_f64() * 1000.0
+    }
+}
+
+/// The pads' zero: the mean of the pad pressures of the fresh states of the
+/// zeroing ticks (jaws open, gantry still).
+#[derive(Debug, Clone, Copy, Default)]
+struct PadZero {
+    sum_psi: [f64; 3],
+    n: u32,
+}
+
+impl PadZero {
+    fn add(&mut self, pads_psi: [f64; 3]) {
+        for (z, p) in self.sum_psi.iter_mut().zip(pads_psi) {
+            *z += p;
+        }
+        self.n += 1;
+    }
+
+    /// The mean (psi); `None` before any reading.
+    fn mean(&self) -> Option<[f64; 3]> {
+        (self.n > 0).then(|| self.sum_psi.map(|z| z / f64::from(self.n)))
+    }
+}
+
+/// Whether the trial goes on after a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Step {
+    Next,
+    Done,
+}
+
+/// What one tick used and sent: one row of `ticks.csv` with the controller's
+/// state after it.
+struct Tick {
+    zeroing: bool,
+    fresh: bool,
+    late_ms: f64,
+    state: StateSnap,
+    forces: [f64; 3],
+    cmd_seq: u64,
+    out: CommandOut,
+    flags: u32,
+}
+
+/// One trial in progress on a session: everything the host keeps between
+/// ticks.
+struct TrialRun<'a, L: Link> {
+    session: &'a mut Session<L>,
+    host: &'a HostParams,
+    ctl: Controller,
+    scorer: Scorer,
+    jaw_travel_m: f64,
+    /// The session's frame counts at the start (the logs count from them).
+    rx0: SeqTracker,
+    clock: Clock,
+    zero_ticks: u64,
+    max_ticks: u64,
+    /// The newest state, whether it arrived since the last tick, and when
+    /// the last valid one did.
+    latest: Option<StateSnap>,
+    fresh: bool,
+    last_valid: Instant,
+    zero: PadZero,
+    /// Eq 12 with the pads' zero, from the first network tick on.
+    mapper: Option<Mapper>,
+    /// The sequence number of the trial's first command from a state.
+    first_cmd: Option<u64>,
+    aborted: Option<String>,
+    silent_s: Option<f64>,
+    /// The tick that ends a placed trial (0.5 s after the success).
+    done_at: Option<u64>,
+    rows: Vec<TickRow>,
+}
+
+impl<'a, L: Link> TrialRun<'a, L> {
+    /// Checks the trial, builds its controller and arms the rig (zeroing
+    /// requested; with `reset`, a virtual rig resets its scene); the clock
+    /// starts once the rig is armed.
+    fn arm(session: &'a mut Session<L>, trial: &'a RigTrial) -> Result<Self, RigError> {
+        trial.validate()?;
+        let h = &trial.host;
+        let scene = trial.scene.scene_params(trial.mass_g)?;
+        let ctl = trial.controller()?;
+        session.arm(trial.reset.then_some((trial.seed, trial.mass_g)))?;
+        let rx0 = session.rx.clone();
+        let period = h.wall(h.tick_s);
+        let zero_ticks = h.zero_ticks as u64;
+        let scorer = Scorer::new(h.tick_s, scene.target_m, None, f64::NEG_INFINITY);
+        let start = Instant::now();
+        Ok(TrialRun {
+            session,
+            host: h,
+            ctl,
+            scorer,
+            jaw_travel_m: scene.jaw_travel_m,
+            rx0,
+            clock: Clock {
+                start,
+                period,
+                k: 0,
+                misses: 0,
+            },
+            zero_ticks,
+            max_ticks: zero_ticks + (h.max_time_s / h.tick_s).round() as u64,
+            latest: None,
+            fresh: false,
+            last_valid: start,
+            zero: PadZero::default(),
+            mapper: None,
+            first_cmd: None,
+            aborted: None,
+            silent_s: None,
+            done_at: None,
+            rows: Vec::new(),
+        })
+    }
+
+    /// Receives the rig's frames until the current tick's deadline, keeping
+    /// the newest state. A SAFE state answering one of this trial's commands,
+    /// or a safe stop the rig sent of its own accord, aborts the trial
+    /// (`"host: ..."` confirms a safe stop a host asked for, e.g. the
+    /// previous trial's).
+    fn receive(&mut self) -> Result<(), RigError> {
+        let deadline = self.clock.deadline();
         loop {
             let now = Instant::now();
             if now >= deadline {
-                break;
+                return Ok(());
             }
-            if let Some(f) = session.recv_fresh(deadline - now)? {
-                match (snap(&f), &f.body) {
-                    (Some((s, status)), _) => {
-                        // SAFE while answering one of this trial's commands.
-                        if status == Status::Safe && first_cmd.is_some_and(|c| s.ack >= c) {
-                            aborted = Some("the rig went SAFE".into());
-                        }
-                        latest = Some(s);
-                        fresh_since_tick = true;
-                        last_valid = Instant::now();
+            let Some(f) = self.session.recv_fresh(deadline - now)? else {
+                continue;
+            };
+            match (snap(&f), &f.body) {
+                (Some((s, status)), _) => {
+                    if status == Status::Safe && self.first_cmd.is_some_and(|c| s.ack >= c) {
+                        self.aborted = Some("the rig went SAFE".into());
                     }
-                    // "host: ..." confirms a safe stop this host asked for
-                    // (the previous trial's); anything else is the rig's own.
-                    (None, Body::SafeStop { reason }) if !reason.starts_with("host:") => {
-                        aborted = Some(format!("the rig went SAFE ({reason})"));
-                    }
-                    _ => {}
+                    self.latest = Some(s);
+                    self.fresh = true;
+                    self.last_valid = Instant::now();
                 }
+                (None, Body::SafeStop { reason }) if !reason.starts_with("host:") => {
+                    self.aborted = Some(format!("the rig went SAFE ({reason})"));
+                }
+                _ => {}
             }
         }
-        let now = Instant::now();
-        if aborted.is_none() && now - last_valid > h.wall(h.state_timeout_s) {
-            let s = (now - last_valid).as_secs_f64() * h.time_scale;
-            silent_s = Some(s);
-            aborted = Some(format!(
+    }
+
+    /// The host's watchdog (no valid state for `state_timeout_s`) and
+    /// Ctrl-C at `now`; true when the trial is aborted, for either or for
+    /// what [`TrialRun::receive`] saw.
+    fn watchdogs(&mut self, now: Instant, stop: &AtomicBool) -> bool {
+        let h = self.host;
+        if self.aborted.is_none() && now - self.last_valid > h.wall(h.state_timeout_s) {
+            let s = (now - self.last_valid).as_secs_f64() * h.time_scale;
+            self.silent_s = Some(s);
+            self.aborted = Some(format!(
                 "watchdog: no valid state for {s:.3} s (limit {} s)",
                 h.state_timeout_s
             ));
         }
-        if aborted.is_none() && stop.load(Ordering::SeqCst) {
-            aborted = Some("interrupted (Ctrl-C)".into());
+        if self.aborted.is_none() && stop.load(Ordering::SeqCst) {
+            self.aborted = Some("interrupted (Ctrl-C)".into());
         }
-        if aborted.is_some() {
-            break;
-        }
-        // A late tick: count the deadlines passed and skip them, never catch up.
-        let late = now - deadline;
-        if late >= period {
-            let skipped = (late.as_secs_f64() / period.as_secs_f64()).floor() as u64;
-            misses += skipped;
-            k += skipped;
-        }
-        let late_ms = (now - (start + period.mul_f64(k as f64))).as_secs_f64() * 1000.0;
-        let zeroing = k < zero_ticks;
-        let s = match latest {
-            Some(s) => s,
-            None => {
-                // Nothing yet: ask for a state with a command that holds still.
-                if zeroing {
-                    session.send(Body::Command {
-                        gantry_mm: [0.0, 0.0, 0.0],
-                        feed_mm_s: 0.0,
-                        closure_mm: 0.0,
-                        pad_psi: h.pad_psi,
-                        flags: FLAG_ZEROING,
-                    })?;
-                }
-                k += 1;
-                continue;
+        self.aborted.is_some()
+    }
+
+    /// One tick at `now` on the newest state: a zeroing tick or a network
+    /// step, the command, the log row and, after zeroing, the score. Before
+    /// any state, a zeroing tick only asks for one with a HOLD command.
+    fn tick(&mut self, now: Instant) -> Result<Step, RigError> {
+        let late_ms = self.clock.late_ms(now);
+        let zeroing = self.clock.k < self.zero_ticks;
+        let Some(state) = self.latest else {
+            if zeroing {
+                self.session.send(Body::Command {
+                    gantry_mm: [0.0, 0.0, 0.0],
+                    feed_mm_s: 0.0,
+                    closure_mm: 0.0,
+                    pad_psi: self.host.pad_psi,
+                    flags: FLAG_ZEROING,
+                })?;
             }
+            return Ok(Step::Next);
         };
-        let fresh = fresh_since_tick;
-        fresh_since_tick = false;
+        let fresh = std::mem::take(&mut self.fresh);
         let (forces, out, flags) = if zeroing {
-            if fresh {
-                for (i, z) in zero_sum.iter_mut().enumerate() {
-                    *z += s.reading.pressure_psi[i + 1];
-                }
-                zero_n += 1;
-            }
-            let out = CommandOut {
-                gantry_mm: s.reading.gantry_mm,
-                feed_mm_s: h.feed_mm_s,
-                closure_mm: 0.0,
-                pad_psi: h.pad_psi,
-            };
-            ([0.0; 3], out, FLAG_ZEROING)
+            self.zero(&state, fresh)
         } else {
-            if zero_n == 0 {
-                return Err(RigError::Protocol {
-                    address: session.address().to_string(),
-                    message: "no state arrived while zeroing the pads".into(),
-                });
-            }
-            if !zeroed {
-                zeroed = true;
-                mapper = Mapper::new(
-                    h,
-                    zero_sum.map(|z| z / f64::from(zero_n)),
-                    scene.jaw_travel_m,
-                );
-            }
-            let (f, out) = mapper.command(&mut ctl, &s.reading);
-            (f, out, 0)
+            self.step_network(&state)?
         };
-        let cmd_seq = session.send(Body::Command {
+        let cmd_seq = self.session.send(Body::Command {
             gantry_mm: out.gantry_mm,
             feed_mm_s: out.feed_mm_s,
             closure_mm: out.closure_mm,
             pad_psi: out.pad_psi,
             flags,
         })?;
-        first_cmd.get_or_insert(cmd_seq);
-        let o = s.object_mm.unwrap_or([f64::NAN; 3]);
-        let rx = &session.rx;
-        let row = TickRow {
-            tick: k,
-            zeroing: u8::from(zeroing),
-            fresh: u8::from(fresh),
+        self.first_cmd.get_or_insert(cmd_seq);
+        let row = self.row(&Tick {
+            zeroing,
+            fresh,
             late_ms,
+            state,
+            forces,
+            cmd_seq,
+            out,
+            flags,
+        });
+        if !zeroing {
+            self.score(&row);
+        }
+        self.rows.push(row);
+        Ok(match self.done_at {
+            Some(d) if self.clock.k >= d => Step::Done,
+            _ => Step::Next,
+        })
+    }
+
+    /// A zeroing tick: a fresh state's pad pressures go into the zero; the
+    /// command holds the gantry where it is with the jaws open (HOLD), and
+    /// the network gets no forces.
+    fn zero(&mut self, s: &StateSnap, fresh: bool) -> ([f64; 3], CommandOut, u32) {
+        if fresh {
+            let p = s.reading.pressure_psi;
+            self.zero.add([p[1], p[2], p[3]]);
+        }
+        let out = CommandOut {
+            gantry_mm: s.reading.gantry_mm,
+            feed_mm_s: self.host.feed_mm_s,
+            closure_mm: 0.0,
+            pad_psi: self.host.pad_psi,
+        };
+        ([0.0; 3], out, FLAG_ZEROING)
+    }
+
+    /// A network tick: Eq 12 on the zeroed pads, one network step, its
+    /// command. The first one fixes the zero; without one it is an error.
+    fn step_network(&mut self, s: &StateSnap) -> Result<([f64; 3], CommandOut, u32), RigError> {
+        let mapper = match self.mapper.take() {
+            Some(m) => m,
+            None => {
+                let zero = self.zero.mean().ok_or_else(|| RigError::Protocol {
+                    address: self.session.address().to_string(),
+                    message: "no state arrived while zeroing the pads".into(),
+                })?;
+                Mapper::new(self.host, zero, self.jaw_travel_m)
+            }
+        };
+        let (f, out) = mapper.command(&mut self.ctl, &s.reading);
+        self.mapper = Some(mapper);
+        Ok((f, out, 0))
+    }
+
+    /// The tick's row of `ticks.csv`, frame counts since the trial started.
+    fn row(&self, t: &Tick) -> TickRow {
+        let s = &t.state;
+        let o = s.object_mm.unwrap_or([f64::NAN; 3]);
+        let (rx, rx0) = (&self.session.rx, &self.rx0);
+        TickRow {
+            tick: self.clock.k,
+            zeroing: u8::from(t.zeroing),
+            fresh: u8::from(t.fresh),
+            late_ms: t.late_ms,
             state_seq: s.seq,
             state_ack: s.ack,
             rig_time_s: s.rig_time_s,
@@ -875,83 +1046,98 @@ pub fn run_trial<L: Link>(
             object_x_mm: o[0],
             object_y_mm: o[1],
             object_z_mm: o[2],
-            force_1: forces[0],
-            force_2: forces[1],
-            force_3: forces[2],
-            cmd_seq,
-            cmd_x_mm: out.gantry_mm[0],
-            cmd_y_mm: out.gantry_mm[1],
-            cmd_z_mm: out.gantry_mm[2],
-            cmd_feed_mm_s: out.feed_mm_s,
-            cmd_closure_mm: out.closure_mm,
-            cmd_pad_psi: out.pad_psi,
-            cmd_flags: flags,
-            phase: ctl.phase(),
-            grasp: ctl.phase_activity(2),
-            mod_a_1: ctl.modulation()[0],
+            force_1: t.forces[0],
+            force_2: t.forces[1],
+            force_3: t.forces[2],
+            cmd_seq: t.cmd_seq,
+            cmd_x_mm: t.out.gantry_mm[0],
+            cmd_y_mm: t.out.gantry_mm[1],
+            cmd_z_mm: t.out.gantry_mm[2],
+            cmd_feed_mm_s: t.out.feed_mm_s,
+            cmd_closure_mm: t.out.closure_mm,
+            cmd_pad_psi: t.out.pad_psi,
+            cmd_flags: t.flags,
+            phase: self.ctl.phase(),
+            grasp: self.ctl.phase_activity(2),
+            mod_a_1: self.ctl.modulation()[0],
             frames_fresh: rx.fresh - rx0.fresh,
             frames_stale: rx.stale - rx0.stale,
             frames_duplicate: rx.duplicate - rx0.duplicate,
             frames_corrupt: rx.corrupt - rx0.corrupt,
             frames_lost: rx.lost().saturating_sub(rx0.lost()),
-            deadline_misses: misses,
-        };
-        if !zeroing {
-            let t = (k - zero_ticks) as f64 * h.tick_s;
-            scorer.sample(&sample(t, &row, &mapper.zero_psi));
-            if scorer.success_at().is_some() && done_at.is_none() {
-                done_at = Some(k + (0.5 / h.tick_s).round() as u64);
-            }
+            deadline_misses: self.clock.misses,
         }
-        rows.push(row);
-        ticks_run += 1;
-        if done_at.is_some_and(|d| k >= d) {
-            break;
-        }
-        k += 1;
     }
-    let elapsed = start.elapsed().as_secs_f64() * h.time_scale;
-    session.safe_stop(aborted.as_deref().unwrap_or("trial done"));
-    let rx = &session.rx;
-    let sees_object = rows.iter().any(|r| r.object_x_mm.is_finite());
-    let summary = RigSummary {
-        success: sees_object.then_some(scorer.success_at().is_some()),
-        attempts: scorer.attempts().len() as u32,
-        ticks: ticks_run,
-        rate_hz: if elapsed > 0.0 {
-            ticks_run as f64 / elapsed
-        } else {
-            0.0
-        },
-        deadline_misses: misses,
-        frames_dropped: rx.lost().saturating_sub(rx0.lost()),
-        frames_corrupt: rx.corrupt - rx0.corrupt,
-        frames_stale: rx.stale - rx0.stale,
-        frames_duplicate: rx.duplicate - rx0.duplicate,
-        aborted,
-        silent_s,
-        time_to_success_s: scorer.success_at(),
-        per_attempt: scorer
-            .attempts()
-            .iter()
-            .map(|a| Attempt {
-                attempt: a.attempt,
-                start_s: a.start_s,
-                max_pressure_psi: a.max_load,
-                max_closure_mm: a.max_closure_mm,
-            })
-            .collect(),
-        zero_psi: mapper.zero_psi,
-        rig: session.rig_name.clone(),
-        rig_version: session.rig_version.clone(),
-        rig_events: session
-            .events
-            .iter()
-            .map(|(n, d)| format!("{n}: {d}"))
-            .collect(),
-        session: SessionCounts::of(&session.rx),
-    };
-    Ok(TrialLog { rows, summary })
+
+    /// Scores a network tick (time from the end of zeroing); a success ends
+    /// the trial 0.5 s later, so the log shows the object settled.
+    fn score(&mut self, row: &TickRow) {
+        let t = (row.tick - self.zero_ticks) as f64 * self.host.tick_s;
+        self.scorer.sample(&sample(t, row, &self.zero_psi()));
+        if self.scorer.success_at().is_some() && self.done_at.is_none() {
+            self.done_at = Some(row.tick + (0.5 / self.host.tick_s).round() as u64);
+        }
+    }
+
+    /// The pads' zero in use (zeros before the first network tick).
+    fn zero_psi(&self) -> [f64; 3] {
+        self.mapper.as_ref().map_or([0.0; 3], |m| m.zero_psi)
+    }
+
+    /// Ends the trial: a safe stop (with the abort's reason, if any) and the
+    /// summary.
+    fn finish(self) -> TrialLog {
+        let elapsed = self.clock.start.elapsed().as_secs_f64() * self.host.time_scale;
+        self.session
+            .safe_stop(self.aborted.as_deref().unwrap_or("trial done"));
+        let ticks = self.rows.len() as u64;
+        let zero_psi = self.zero_psi();
+        let (rx, rx0) = (&self.session.rx, &self.rx0);
+        let sees_object = self.rows.iter().any(|r| r.object_x_mm.is_finite());
+        let summary = RigSummary {
+            success: sees_object.then_some(self.scorer.success_at().is_some()),
+            attempts: self.scorer.attempts().len() as u32,
+            ticks,
+            rate_hz: if elapsed > 0.0 {
+                ticks as f64 / elapsed
+            } else {
+                0.0
+            },
+            deadline_misses: self.clock.misses,
+            frames_dropped: rx.lost().saturating_sub(rx0.lost()),
+            frames_corrupt: rx.corrupt - rx0.corrupt,
+            frames_stale: rx.stale - rx0.stale,
+            frames_duplicate: rx.duplicate - rx0.duplicate,
+            aborted: self.aborted,
+            silent_s: self.silent_s,
+            time_to_success_s: self.scorer.success_at(),
+            per_attempt: self
+                .scorer
+                .attempts()
+                .iter()
+                .map(|a| Attempt {
+                    attempt: a.attempt,
+                    start_s: a.start_s,
+                    max_pressure_psi: a.max_load,
+                    max_closure_mm: a.max_closure_mm,
+                })
+                .collect(),
+            zero_psi,
+            rig: self.session.rig_name.clone(),
+            rig_version: self.session.rig_version.clone(),
+            rig_events: self
+                .session
+                .events
+                .iter()
+                .map(|(n, d)| format!("{n}: {d}"))
+                .collect(),
+            session: SessionCounts::of(&self.session.rx),
+        };
+        TrialLog {
+            rows: self.rows,
+            summary,
+        }
+    }
 }
 
 /// Files of a trial folder.
@@ -996,45 +1182,47 @@ pub struct ReplayReport {
     pub network_ticks: usize,
 }
 
+/// The trial of a `run.toml`, validated.
+fn read_run(path: &Path) -> Result<RigTrial, RigError> {
+    let err = |message: String| RigError::File {
+        path: path.to_path_buf(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+    let run: RunFile = toml::from_str(&text).map_err(|e| err(e.to_string()))?;
+    run.trial.validate()?;
+    Ok(run.trial)
+}
+
+/// The rows of a `ticks.csv`; a bad row is an error naming it.
+fn read_ticks(path: &Path) -> Result<Vec<TickRow>, RigError> {
+    let err = |message: String| RigError::File {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut rd = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
+    rd.deserialize::<TickRow>()
+        .enumerate()
+        .map(|(i, r)| r.map_err(|e| err(format!("row {}: {e}", i + 1))))
+        .collect()
+}
+
 /// Feeds the states logged in `dir/ticks.csv` back through the controller
 /// of `dir/run.toml` and checks every command and force, bit for bit.
 /// The first difference is an error naming the tick, the column and both values.
 pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
-    let run_path = dir.join("run.toml");
-    let text = std::fs::read_to_string(&run_path).map_err(|e| RigError::File {
-        path: run_path.clone(),
-        message: e.to_string(),
-    })?;
-    let run: RunFile = toml::from_str(&text).map_err(|e| RigError::File {
-        path: run_path.clone(),
-        message: e.to_string(),
-    })?;
-    let trial = run.trial;
-    trial.validate()?;
+    let trial = read_run(&dir.join("run.toml"))?;
     let ticks_path = dir.join("ticks.csv");
-    let mut rd = csv::Reader::from_path(&ticks_path).map_err(|e| RigError::File {
-        path: ticks_path.clone(),
-        message: e.to_string(),
-    })?;
-    let mut rows = Vec::new();
-    for (i, r) in rd.deserialize::<TickRow>().enumerate() {
-        rows.push(r.map_err(|e| RigError::File {
-            path: ticks_path.clone(),
-            message: format!("row {}: {e}", i + 1),
-        })?);
-    }
+    let rows = read_ticks(&ticks_path)?;
     let scene = trial.scene.scene_params(trial.mass_g)?;
     let mut ctl = trial.controller()?;
-    let (mut zero_sum, mut zero_n) = ([0.0; 3], 0u32);
+    let mut zero = PadZero::default();
     for r in rows.iter().filter(|r| r.zeroing == 1 && r.fresh == 1) {
-        for (z, p) in zero_sum.iter_mut().zip([r.p1_psi, r.p2_psi, r.p3_psi]) {
-            *z += p;
-        }
-        zero_n += 1;
+        zero.add([r.p1_psi, r.p2_psi, r.p3_psi]);
     }
     let mapper = Mapper::new(
         &trial.host,
-        zero_sum.map(|z| z / f64::from(zero_n.max(1))),
+        zero.mean().unwrap_or([0.0; 3]),
         scene.jaw_travel_m,
     );
     let mut network_ticks = 0;
