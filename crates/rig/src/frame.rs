@@ -304,6 +304,43 @@ impl<'a> Fields<'a> {
 /// exactly a frame as [`encode`] writes it: framing, CRC (uppercase hex),
 /// type, field count, every field's syntax, non-finite numbers.
 pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
+    let mut it = payload(line)?.split(',');
+    let kind_word = it.next().unwrap_or("");
+    let kind: &'static str = match kind_word {
+        "HELLO" => "HELLO",
+        "CMD" => "CMD",
+        "STATE" => "STATE",
+        "SAFE" => "SAFE",
+        "ARM" => "ARM",
+        "EVENT" => "EVENT",
+        other => return Err(DecodeError::Kind(other.to_string())),
+    };
+    let mut f = Fields { it, kind, index: 0 };
+    let seq = f.uint::<u64>()?;
+    let body = match kind {
+        "HELLO" => f.hello()?,
+        "CMD" => Body::Command {
+            gantry_mm: [f.f64()?, f.f64()?, f.f64()?],
+            feed_mm_s: f.f64()?,
+            closure_mm: f.f64()?,
+            pad_psi: f.f64()?,
+            flags: f.uint()?,
+        },
+        "STATE" => f.state()?,
+        "SAFE" => Body::SafeStop { reason: f.text()? },
+        "ARM" => f.arm()?,
+        _ => Body::Event {
+            name: f.text()?,
+            detail: f.text()?,
+        },
+    };
+    f.end()?;
+    Ok(Frame { seq, body })
+}
+
+/// The text between `$` and `*` of a line whose framing and CRC are right
+/// and which is ASCII.
+fn payload(line: &[u8]) -> Result<&str, DecodeError> {
     let body = line
         .strip_suffix(b"\n")
         .ok_or(DecodeError::Framing("no newline at the end"))?;
@@ -331,87 +368,67 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
     if !text.is_ascii() {
         return Err(DecodeError::Framing("not ASCII"));
     }
-    let mut it = text.split(',');
-    let kind_word = it.next().unwrap_or("");
-    let kind: &'static str = match kind_word {
-        "HELLO" => "HELLO",
-        "CMD" => "CMD",
-        "STATE" => "STATE",
-        "SAFE" => "SAFE",
-        "ARM" => "ARM",
-        "EVENT" => "EVENT",
-        other => return Err(DecodeError::Kind(other.to_string())),
-    };
-    let mut f = Fields { it, kind, index: 0 };
-    let seq = f.uint::<u64>()?;
-    let body = match kind {
-        "HELLO" => {
-            let role = match f.next()? {
-                "host" => Role::Host,
-                "rig" => Role::Rig,
-                other => return Err(f.bad(other)),
-            };
-            Body::Hello {
-                role,
-                name: f.text()?,
-                version: f.text()?,
-                time_scale: f.f64()?,
-            }
-        }
-        "CMD" => Body::Command {
-            gantry_mm: [f.f64()?, f.f64()?, f.f64()?],
-            feed_mm_s: f.f64()?,
-            closure_mm: f.f64()?,
-            pad_psi: f.f64()?,
-            flags: f.uint()?,
-        },
-        "STATE" => {
-            let ack = f.uint()?;
-            let rig_time_s = f.f64()?;
-            let gantry_mm = [f.f64()?, f.f64()?, f.f64()?];
-            let pressure_psi = [f.f64()?, f.f64()?, f.f64()?, f.f64()?];
-            let samples = f.uint()?;
-            let status = match f.next()? {
-                "ARMED" => Status::Armed,
-                "SAFE" => Status::Safe,
-                other => return Err(f.bad(other)),
-            };
-            let o = [f.opt_f64()?, f.opt_f64()?, f.opt_f64()?];
-            let object_mm = match o {
-                [Some(x), Some(y), Some(z)] => Some([x, y, z]),
-                [None, None, None] => None,
-                _ => return Err(f.bad("a partial object pose")),
-            };
-            Body::State {
-                ack,
-                rig_time_s,
-                gantry_mm,
-                pressure_psi,
-                samples,
-                status,
-                object_mm,
-            }
-        }
-        "SAFE" => Body::SafeStop { reason: f.text()? },
-        "ARM" => {
-            let zero = match f.next()? {
-                "0" => false,
-                "1" => true,
-                other => return Err(f.bad(other)),
-            };
-            Body::Rearm {
-                zero,
-                reset_seed: f.opt_uint()?,
-                mass_g: f.opt_f64()?,
-            }
-        }
-        _ => Body::Event {
-            name: f.text()?,
-            detail: f.text()?,
-        },
-    };
-    f.end()?;
-    Ok(Frame { seq, body })
+    Ok(text)
+}
+
+impl Fields<'_> {
+    /// `HELLO`'s fields: role, name, version, time scale.
+    fn hello(&mut self) -> Result<Body, DecodeError> {
+        let role = match self.next()? {
+            "host" => Role::Host,
+            "rig" => Role::Rig,
+            other => return Err(self.bad(other)),
+        };
+        Ok(Body::Hello {
+            role,
+            name: self.text()?,
+            version: self.text()?,
+            time_scale: self.f64()?,
+        })
+    }
+
+    /// `STATE`'s fields; the object pose is all three numbers or all `-`.
+    fn state(&mut self) -> Result<Body, DecodeError> {
+        let ack = self.uint()?;
+        let rig_time_s = self.f64()?;
+        let gantry_mm = [self.f64()?, self.f64()?, self.f64()?];
+        let pressure_psi = [self.f64()?, self.f64()?, self.f64()?, self.f64()?];
+        let samples = self.uint()?;
+        let status = match self.next()? {
+            "ARMED" => Status::Armed,
+            "SAFE" => Status::Safe,
+            other => return Err(self.bad(other)),
+        };
+        let o = [self.opt_f64()?, self.opt_f64()?, self.opt_f64()?];
+        let object_mm = match o {
+            [Some(x), Some(y), Some(z)] => Some([x, y, z]),
+            [None, None, None] => None,
+            _ => return Err(self.bad("a partial object pose")),
+        };
+        Ok(Body::State {
+            ack,
+            rig_time_s,
+            gantry_mm,
+            pressure_psi,
+            samples,
+            status,
+            object_mm,
+        })
+    }
+
+    /// `ARM`'s fields: zero (`0`/`1`), reset seed, mass.
+    fn arm(&mut self) -> Result<Body, DecodeError> {
+        let zero = match self.next()? {
+            "0" => false,
+            "1" => true,
+            other => return Err(self.bad(other)),
+        };
+        Ok(Body::Rearm {
+            zero,
+            reset_seed: self.opt_uint()?,
+            mass_g: self.opt_f64()?,
+        })
+    }
 }
 
 /// Cuts a byte stream into lines. Bytes after an overlong line are dropped

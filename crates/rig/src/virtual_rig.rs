@@ -25,7 +25,7 @@ use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{unit, Link, Received};
 use crate::rig_scene::{quantise, RigScene, SensorModel};
-use crate::runner::FLAG_ZEROING;
+use crate::runner::{CommandOut, FLAG_ZEROING};
 
 /// The rig watchdog: SAFE when no valid command has arrived for this long (s).
 pub const COMMAND_TIMEOUT_S: f64 = 0.3;
@@ -299,26 +299,12 @@ impl VirtualRig {
         body
     }
 
+    /// Acts on one frame from the host: fresh frames by type, stale and
+    /// duplicate ones only counted (the second copy of every `CMD` is a
+    /// duplicate).
     fn handle<L: Link>(&mut self, link: &mut L, f: Frame) -> Result<(), RigError> {
-        if let Body::Hello {
-            role: Role::Host, ..
-        } = &f.body
-        {
-            // A new host session numbers from 1 again.
-            if f.seq == 1 {
-                self.rx.restart();
-            }
-        }
-        match self.rx.check(f.seq) {
-            SeqVerdict::Fresh => {}
-            SeqVerdict::Stale => {
-                self.counters.frames_stale += 1;
-                return Ok(());
-            }
-            SeqVerdict::Duplicate => {
-                self.counters.frames_duplicate += 1;
-                return Ok(());
-            }
+        if !self.accept(&f) {
+            return Ok(());
         }
         match f.body {
             Body::Hello {
@@ -326,53 +312,16 @@ impl VirtualRig {
                 name,
                 version,
                 time_scale,
-            } => {
-                self.event(
-                    "hello",
-                    &format!("{name} {version} at time scale {time_scale}"),
-                )?;
-                // A new session (the host's first frame): number from 1 again.
-                if f.seq == 1 {
-                    self.tx_seq = 0;
-                }
-                self.send(
-                    link,
-                    Body::Hello {
-                        role: Role::Rig,
-                        name: format!("virtual-{}", self.params.scene.name()),
-                        version: env!("CARGO_PKG_VERSION").into(),
-                        time_scale: self.params.time_scale,
-                    },
-                )?;
-            }
+            } => self.on_hello(
+                link,
+                f.seq,
+                &format!("{name} {version} at time scale {time_scale}"),
+            ),
             Body::Rearm {
                 zero,
                 reset_seed,
                 mass_g,
-            } => {
-                if let Some(seed) = reset_seed {
-                    let mass = mass_g.unwrap_or(self.params.mass_g);
-                    if mass.to_bits() != (1000.0 * self.scene.object_mass_kg).to_bits() {
-                        self.scene = self.params.scene.scene_params(mass)?;
-                        self.env = Env::new(self.scene.clone())?;
-                    }
-                    self.obs = self.env.reset(seed);
-                    self.reset_sensors(seed);
-                    self.event("reset", &format!("seed {seed} mass {mass} g"))?;
-                }
-                self.status = Status::Armed;
-                self.hold = true;
-                self.last_command = Instant::now();
-                self.last_command_s = self.time_s();
-                self.event("armed", if zero { "zeroing" } else { "" })?;
-                self.send(
-                    link,
-                    Body::Event {
-                        name: "armed".into(),
-                        detail: String::new(),
-                    },
-                )?;
-            }
+            } => self.on_arm(link, zero, reset_seed.map(|s| (s, mass_g))),
             Body::Command {
                 gantry_mm,
                 feed_mm_s,
@@ -380,57 +329,160 @@ impl VirtualRig {
                 pad_psi,
                 flags,
             } => {
-                self.counters.commands += 1;
-                if self.status == Status::Armed {
-                    self.ack = f.seq;
-                    self.last_command = Instant::now();
-                    self.last_command_s = self.time_s();
-                    self.hold = flags & FLAG_ZEROING != 0;
-                    self.pad_psi = pad_psi;
-                    if self.hold {
-                        self.target_mm = self.servo_mm;
-                        self.servo_v_mm_s = [0.0; 3];
-                        self.closure_target_mm = 0.0;
-                    } else {
-                        self.target_mm = gantry_mm;
-                        self.feed_mm_s = feed_mm_s.clamp(0.0, self.sensors.feed_max_mm_s);
-                        self.closure_target_mm =
-                            closure_mm.clamp(0.0, 1000.0 * self.scene.jaw_travel_m);
-                    }
-                }
-                let body = self.state_body();
-                if let Body::State {
-                    ack,
-                    rig_time_s,
-                    gantry_mm: g,
-                    pressure_psi: p,
-                    samples,
-                    status,
-                    ..
-                } = &body
-                {
-                    self.states.push(StateRow {
-                        seq: self.tx_seq + 1,
-                        ack: *ack,
-                        rig_time_s: *rig_time_s,
-                        gantry_x_mm: g[0],
-                        gantry_y_mm: g[1],
-                        gantry_z_mm: g[2],
-                        p0_psi: p[0],
-                        p1_psi: p[1],
-                        p2_psi: p[2],
-                        p3_psi: p[3],
-                        samples: *samples,
-                        status: *status,
-                    });
-                }
-                self.send(link, body)?;
+                let c = CommandOut {
+                    gantry_mm,
+                    feed_mm_s,
+                    closure_mm,
+                    pad_psi,
+                };
+                self.on_command(link, f.seq, &c, flags)
             }
-            Body::SafeStop { reason } => self.go_safe(link, &format!("host: {reason}"))?,
-            Body::Event { name, detail } => self.event(&format!("host {name}"), &detail)?,
-            Body::Hello { .. } | Body::State { .. } => {}
+            Body::SafeStop { reason } => self.go_safe(link, &format!("host: {reason}")),
+            Body::Event { name, detail } => self.event(&format!("host {name}"), &detail),
+            Body::Hello { .. } | Body::State { .. } => Ok(()),
         }
-        Ok(())
+    }
+
+    /// Checks the frame's sequence number; false for a stale or duplicate
+    /// one (counted). A host's `HELLO` numbered 1 starts a new session,
+    /// numbered from 1 again.
+    fn accept(&mut self, f: &Frame) -> bool {
+        if matches!(
+            f.body,
+            Body::Hello {
+                role: Role::Host,
+                ..
+            }
+        ) && f.seq == 1
+        {
+            self.rx.restart();
+        }
+        match self.rx.check(f.seq) {
+            SeqVerdict::Fresh => true,
+            SeqVerdict::Stale => {
+                self.counters.frames_stale += 1;
+                false
+            }
+            SeqVerdict::Duplicate => {
+                self.counters.frames_duplicate += 1;
+                false
+            }
+        }
+    }
+
+    /// A host's `HELLO` (`who`: its name, version and time scale): logged
+    /// and answered with the rig's own; the host's first frame restarts the
+    /// rig's numbering too.
+    fn on_hello<L: Link>(&mut self, link: &mut L, seq: u64, who: &str) -> Result<(), RigError> {
+        self.event("hello", who)?;
+        if seq == 1 {
+            self.tx_seq = 0;
+        }
+        self.send(
+            link,
+            Body::Hello {
+                role: Role::Rig,
+                name: format!("virtual-{}", self.params.scene.name()),
+                version: env!("CARGO_PKG_VERSION").into(),
+                time_scale: self.params.time_scale,
+            },
+        )
+    }
+
+    /// `ARM`: with `reset` (seed, mass), the scene is rebuilt for another
+    /// mass if needed and reset with the seed, as are the sensors; then
+    /// ARMED, holding, the watchdog fed, answered with `EVENT armed`.
+    fn on_arm<L: Link>(
+        &mut self,
+        link: &mut L,
+        zero: bool,
+        reset: Option<(u64, Option<f64>)>,
+    ) -> Result<(), RigError> {
+        if let Some((seed, mass_g)) = reset {
+            let mass = mass_g.unwrap_or(self.params.mass_g);
+            if mass.to_bits() != (1000.0 * self.scene.object_mass_kg).to_bits() {
+                self.scene = self.params.scene.scene_params(mass)?;
+                self.env = Env::new(self.scene.clone())?;
+            }
+            self.obs = self.env.reset(seed);
+            self.reset_sensors(seed);
+            self.event("reset", &format!("seed {seed} mass {mass} g"))?;
+        }
+        self.status = Status::Armed;
+        self.hold = true;
+        self.last_command = Instant::now();
+        self.last_command_s = self.time_s();
+        self.event("armed", if zero { "zeroing" } else { "" })?;
+        self.send(
+            link,
+            Body::Event {
+                name: "armed".into(),
+                detail: String::new(),
+            },
+        )
+    }
+
+    /// A `CMD`: while ARMED it feeds the watchdog and sets the set-points
+    /// (with HOLD, the gantry stays where it is and the jaws open; the feed
+    /// and closure are capped to the rig's); SAFE, it is ignored. Either
+    /// way it is answered with a state.
+    fn on_command<L: Link>(
+        &mut self,
+        link: &mut L,
+        seq: u64,
+        c: &CommandOut,
+        flags: u32,
+    ) -> Result<(), RigError> {
+        self.counters.commands += 1;
+        if self.status == Status::Armed {
+            self.ack = seq;
+            self.last_command = Instant::now();
+            self.last_command_s = self.time_s();
+            self.hold = flags & FLAG_ZEROING != 0;
+            self.pad_psi = c.pad_psi;
+            if self.hold {
+                self.target_mm = self.servo_mm;
+                self.servo_v_mm_s = [0.0; 3];
+                self.closure_target_mm = 0.0;
+            } else {
+                self.target_mm = c.gantry_mm;
+                self.feed_mm_s = c.feed_mm_s.clamp(0.0, self.sensors.feed_max_mm_s);
+                self.closure_target_mm = c.closure_mm.clamp(0.0, 1000.0 * self.scene.jaw_travel_m);
+            }
+        }
+        self.send_state(link)
+    }
+
+    /// Sends a state (the mean of the samples since the last one) and logs
+    /// it in `states.csv` as sent.
+    fn send_state<L: Link>(&mut self, link: &mut L) -> Result<(), RigError> {
+        let body = self.state_body();
+        if let Body::State {
+            ack,
+            rig_time_s,
+            gantry_mm: g,
+            pressure_psi: p,
+            samples,
+            status,
+            ..
+        } = &body
+        {
+            self.states.push(StateRow {
+                seq: self.tx_seq + 1,
+                ack: *ack,
+                rig_time_s: *rig_time_s,
+                gantry_x_mm: g[0],
+                gantry_y_mm: g[1],
+                gantry_z_mm: g[2],
+                p0_psi: p[0],
+                p1_psi: p[1],
+                p2_psi: p[2],
+                p3_psi: p[3],
+                samples: *samples,
+                status: *status,
+            });
+        }
+        self.send(link, body)
     }
 
     /// Moves the gantry servo one physics step toward its set-point.
