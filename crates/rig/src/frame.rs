@@ -6,7 +6,7 @@
 //! [`SeqTracker`] counts stale, duplicate and lost frames by sequence number.
 //!
 //! Not here: transports ([`crate::link`]) and what the frames mean to either
-//! side ([`crate::runner`], [`crate::virtual_rig`]).
+//! side ([`crate::runner`], the virtual rig `virtual_rig`).
 
 use std::collections::HashSet;
 

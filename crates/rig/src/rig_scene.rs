@@ -62,9 +62,9 @@ pub enum RigScene {
     ///   acceleration limit of 500 mm/s^2 per axis: a G-code planner ramps
     ///   every move (Marlin's defaults are 3000 mm/s^2 for X/Y, 100 for Z;
     ///   a gantry carrying a grasper is set lower). Without it the servo
-    ///   starts and stops at full feed within one 1/240 s step, an
+    ///   would start and stop at full feed within one 1/240 s step, an
     ///   acceleration of 12 m/s^2 that shakes a held object loose, so
-    ///   whether a lift held depended on jerks rather than on the grip;
+    ///   whether a lift holds would depend on jerks rather than on the grip;
     /// - closure muscle a first-order lag of 0.3 s (a pneumatic muscle
     ///   behind bang-bang valves; the authors' code has no figure for it);
     /// - pad sensitivity 0.04 psi/N: the Eq 12 thresholds P_th = 0.010,
