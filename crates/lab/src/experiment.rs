@@ -494,7 +494,7 @@ fn full_disk(path: &Path) -> LabError {
 /// finished trials for a resume; other errors pass unchanged.
 fn interrupted(e: LabError, journal: &Path, done: usize) -> LabError {
     match e {
-        LabError::Io { .. } | LabError::Csv { .. } | LabError::Report(_) => LabError::Interrupted {
+        LabError::Io { .. } | LabError::Report(_) => LabError::Interrupted {
             source: Box::new(e),
             journal: journal.to_path_buf(),
             done,
@@ -698,7 +698,7 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
         return Ok(());
     }
     let mut existing = read_json(&path)?;
-    let mut requested = serde_json::to_value(manifest).map_err(|source| LabError::Json {
+    let mut requested = serde_json::to_value(manifest).map_err(|source| report::ReportError::Json {
         path: path.clone(),
         source,
     })?;

@@ -57,15 +57,6 @@ pub enum LabError {
     /// The controller refused its parameters.
     #[error(transparent)]
     Pnp(#[from] pnp::PnpError),
-    /// Serializing rows to CSV failed.
-    #[error("cannot write CSV {}: {source}", path.display())]
-    Csv { path: PathBuf, source: csv::Error },
-    /// Serializing a value to JSON failed.
-    #[error("cannot write JSON {}: {source}", path.display())]
-    Json {
-        path: PathBuf,
-        source: serde_json::Error,
-    },
     /// Reading a CSV file failed.
     #[error("cannot read CSV {}: {source}", path.display())]
     CsvRead { path: PathBuf, source: csv::Error },

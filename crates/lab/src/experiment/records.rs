@@ -112,7 +112,7 @@ pub fn cells(
 
 /// Renders a header and rows as CSV bytes.
 pub fn to_csv(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<Vec<u8>, LabError> {
-    let csv_error = |source| LabError::Csv {
+    let csv_error = |source| report::ReportError::Csv {
         path: path.to_path_buf(),
         source,
     };
@@ -395,7 +395,7 @@ impl Journal {
     /// Appends one row and hands it to the OS (survives a killed process).
     pub fn append(&mut self, cells: &[String]) -> Result<(), LabError> {
         let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(cells).map_err(|source| LabError::Csv {
+        w.write_record(cells).map_err(|source| report::ReportError::Csv {
             path: self.path.clone(),
             source,
         })?;
