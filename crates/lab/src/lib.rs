@@ -12,6 +12,7 @@ pub mod demo;
 pub mod experiment;
 pub mod files;
 pub mod fit;
+pub mod fuzz;
 pub mod layer2;
 pub mod network_doc;
 pub mod params;

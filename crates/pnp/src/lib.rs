@@ -9,6 +9,7 @@
 
 pub mod controller;
 pub mod error;
+pub mod fuzz;
 pub mod network;
 pub mod params;
 

@@ -13,6 +13,7 @@
 pub mod error;
 pub mod experiment;
 pub mod frame;
+pub mod fuzz;
 pub mod link;
 pub mod runner;
 pub mod scene;

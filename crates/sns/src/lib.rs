@@ -38,6 +38,7 @@
 #[cfg(feature = "bench")]
 pub mod bench;
 pub mod error;
+pub mod fuzz;
 pub mod io;
 pub mod network;
 pub mod spec;
