@@ -2,7 +2,8 @@
 modulation, the soft grasper they control, trials and experiments, over the
 same Rust core as the ``snsgrasp`` command line.
 
-- :class:`Network` (``Network.from_toml``, :class:`Builder`), ``net.simulate``,
+- :class:`Network` (``Network.from_toml`` for a file, ``Network.from_toml_str``
+  for text, :class:`Builder`), ``net.simulate`` (read-only arrays),
   ``net.simulator()`` for closed loops in Python;
 - :class:`GraspEnv`, the grasper as a Gymnasium environment (registered as
   ``snsgrasp/Grasp-v0`` when Gymnasium is installed);
@@ -11,17 +12,32 @@ same Rust core as the ``snsgrasp`` command line.
 - :func:`from_sns_toolbox`, an SNS-Toolbox 1.5 network mapped exactly onto
   this model.
 
-Every bad argument raises ``ValueError`` with the command line's message.
+Every bad argument raises ``ValueError`` with the command line's message; a
+file the operating system refuses raises :class:`MissingFileError` (a
+``FileNotFoundError``) or :class:`FileAccessError` (an ``OSError``), both also
+``ValueError``. A count or seed that is not a non-negative integer is refused
+naming it (``ValueError``; ``TypeError`` for a float or another type).
 """
 
-from ._core import Builder, Network, Simulator, __version__, controller_network, random_network
+from ._core import (
+    Builder,
+    FileAccessError,
+    MissingFileError,
+    Network,
+    Simulator,
+    __version__,
+    controller_network,
+    random_network,
+)
 from .sns_toolbox import from_sns_toolbox
 from .training import TrainResult, gradient, train
 from .trials import Trial, experiment, trial
 
 __all__ = [
     "Builder",
+    "FileAccessError",
     "GraspEnv",
+    "MissingFileError",
     "Network",
     "Simulator",
     "TrainResult",

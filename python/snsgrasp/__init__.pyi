@@ -1,4 +1,6 @@
 from ._core import Builder as Builder
+from ._core import FileAccessError as FileAccessError
+from ._core import MissingFileError as MissingFileError
 from ._core import Network as Network
 from ._core import Simulator as Simulator
 from ._core import __version__ as __version__

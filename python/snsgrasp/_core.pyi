@@ -10,12 +10,22 @@ __version__: str
 
 _Path = Union[str, PathLike[str]]
 
+class MissingFileError(FileNotFoundError, ValueError):
+    """A file that does not exist; ``errno`` is set, ``str()`` is the command line's message."""
+
+class FileAccessError(OSError, ValueError):
+    """A file the operating system refused to read or write; ``errno`` is set."""
+
 class Network:
     """A compiled network for one time step, with its description."""
 
     sns_toolbox: Dict[str, Any]  # set by from_sns_toolbox
     @staticmethod
-    def from_toml(path_or_text: _Path, dt: Optional[float] = None) -> Network: ...
+    def from_toml(path: _Path, dt: Optional[float] = None) -> Network:
+        """The network file at ``path``; ``dt`` overrides the file's."""
+    @staticmethod
+    def from_toml_str(text: str, dt: Optional[float] = None) -> Network:
+        """A network from TOML text (what ``to_toml`` writes); ``dt`` overrides the text's."""
     @property
     def names(self) -> List[str]: ...
     @property
@@ -27,7 +37,8 @@ class Network:
     @overload
     def simulate(
         self, inputs: Optional[npt.ArrayLike] = None, record: str = "y", steps: Optional[int] = None
-    ) -> npt.NDArray[np.float64]: ...
+    ) -> npt.NDArray[np.float64]:
+        """Read-only arrays over the recording's memory (``.copy()`` for a writeable one)."""
     @overload
     def simulate(
         self, inputs: Optional[npt.ArrayLike], record: Sequence[str], steps: Optional[int] = None

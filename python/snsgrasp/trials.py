@@ -63,7 +63,7 @@ def trial(
     r = _core.trial(
         str(controller),
         float(mass_kg),
-        seed=int(seed),
+        seed=seed,
         noise_m=float(noise),
         config=os.fspath(config) if config is not None else None,
         set=_assignments(params),

@@ -121,7 +121,7 @@ def test_dt_override_matches_cli(cli, files, tmp_path):
 
 def test_batch_and_simulator_equal_single_runs(files):
     net_path, _, x = files
-    net = snsgrasp.Network.from_toml(net_path.read_text())
+    net = snsgrasp.Network.from_toml_str(net_path.read_text())
     xb = np.stack([x, x[::-1], np.zeros_like(x)])
     yb = net.simulate(xb)
     assert yb.shape == (3, 400, 3)
@@ -147,14 +147,13 @@ def test_recording_buffers_are_reused_only_once_freed():
     del first
     held = net.simulate(x, record=("y", "h"))  # must not get the viewed buffer
     assert held["y"].ctypes.data != view.ctypes.data
-    held["y"][:] = -1.0  # writing one array changes no other
     assert np.array_equal(view, want[::2])
     freed = {held["y"].ctypes.data, held["h"].ctypes.data, view.ctypes.data}
     del held, view
     again = net.simulate(x)
     assert again.ctypes.data in freed  # a freed buffer is reused ...
     assert np.array_equal(again, want)  # ... and holds only the new run
-    assert again.flags.writeable and again.flags.c_contiguous
+    assert again.flags.c_contiguous and not again.flags.writeable
 
 
 def test_builder_mirrors_the_file_and_round_trips(files):
@@ -177,7 +176,7 @@ def test_builder_mirrors_the_file_and_round_trips(files):
     ref = snsgrasp.Network.from_toml(net_path)
     assert built.names == ["pre", "post", "fast"] and built.input_names == ["u", "v"]
     assert np.array_equal(built.simulate(x), ref.simulate(x))
-    again = snsgrasp.Network.from_toml(built.to_toml())
+    again = snsgrasp.Network.from_toml_str(built.to_toml())
     assert again.dt == 0.005
     assert np.array_equal(again.simulate(x, record="a"), ref.simulate(x, record="a"))
 

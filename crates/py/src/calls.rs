@@ -62,20 +62,27 @@ pub fn parse_var(name: &str) -> Result<Var> {
 /// Runs `batch` independent copies of `net` from its initial state through
 /// `steps` steps each. `x` holds `[batch, rows, inputs]` row-major with
 /// `rows >= steps` (None: zero inputs); returns per `vars[k]` the values
-/// `[batch, steps, neurons]`.
+/// `[batch, steps, neurons]`. A recording that cannot be allocated is
+/// refused before the first step with its number of values per variable
+/// (`None`: more than `usize` counts).
 pub fn simulate(
     net: &Network,
     x: Option<(&[f64], usize)>,
     batch: usize,
     steps: usize,
     vars: &[Var],
-) -> Vec<Vec<f64>> {
+) -> Result<Vec<Vec<f64>>, Option<usize>> {
     let (n, nin) = (net.len(), net.input_names().len());
     let zeros = vec![0.0; nin];
+    let len = batch
+        .checked_mul(steps)
+        .and_then(|v| v.checked_mul(n))
+        .filter(|&v| v.checked_mul(std::mem::size_of::<f64>()).is_some())
+        .ok_or(None)?;
     let mut out: Vec<Vec<f64>> = vars
         .iter()
-        .map(|_| crate::rows::take(batch * steps * n))
-        .collect();
+        .map(|_| crate::rows::take(len).ok_or(Some(len)))
+        .collect::<Result<_, _>>()?;
     for b in 0..batch {
         let mut s = net.state();
         for t in 0..steps {
@@ -89,7 +96,7 @@ pub fn simulate(
             }
         }
     }
-    out
+    Ok(out)
 }
 
 /// The grasper scene with the named fields of `overrides` replaced; an

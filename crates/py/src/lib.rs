@@ -1,23 +1,103 @@
 //! `snsgrasp._core`: the Python extension module of snsgrasp (PyO3).
 //!
 //! Only conversion between Python and Rust lives here; every call into the
-//! snsgrasp crates goes through [`calls`]. Every error becomes a
-//! `ValueError` carrying the message the `snsgrasp` command line prints.
+//! snsgrasp crates goes through [`calls`]. Every error is a Python
+//! exception carrying the message the `snsgrasp` command line prints: a
+//! `ValueError`, or where the operating system refused a file
+//! `MissingFileError` (a `FileNotFoundError`) or `FileAccessError` (an
+//! `OSError`), both also `ValueError`s. Counts and seeds are checked here
+//! (a negative, too large or non-integer one is refused naming the
+//! argument), so no argument reaches a Rust panic.
 //! The pure-Python part and the stubs are in `python/snsgrasp`.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyMemoryError, PyOSError, PyOverflowError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple, PyType};
 
 mod calls;
 mod rows;
 
+/// `snsgrasp.MissingFileError`: a file that does not exist.
+static MISSING_FILE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+/// `snsgrasp.FileAccessError`: any other refusal of the operating system.
+static FILE_ACCESS: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// A class `name(base, ValueError)` of module `snsgrasp`: code that catches
+/// `ValueError` for every bad argument keeps catching these.
+fn value_error_type(
+    py: Python<'_>,
+    name: &str,
+    base: Bound<'_, PyType>,
+    doc: &str,
+) -> PyResult<Py<PyType>> {
+    let bases = PyTuple::new(py, [base, py.get_type::<PyValueError>()])?;
+    let ns = PyDict::new(py);
+    ns.set_item("__module__", "snsgrasp")?;
+    ns.set_item("__doc__", doc)?;
+    let ty = py
+        .get_type::<PyType>()
+        .call1((name, bases, ns))?
+        .cast_into::<PyType>()?;
+    Ok(ty.unbind())
+}
+
+fn missing_file_type(py: Python<'_>) -> PyResult<&Py<PyType>> {
+    MISSING_FILE.get_or_try_init(py, || {
+        value_error_type(
+            py,
+            "MissingFileError",
+            py.get_type::<PyFileNotFoundError>(),
+            "A file that does not exist (a FileNotFoundError and a ValueError; \
+             errno is set, str() is the command line's message).",
+        )
+    })
+}
+
+fn file_access_type(py: Python<'_>) -> PyResult<&Py<PyType>> {
+    FILE_ACCESS.get_or_try_init(py, || {
+        value_error_type(
+            py,
+            "FileAccessError",
+            py.get_type::<PyOSError>(),
+            "A file the operating system refused to read or write (an OSError and a \
+             ValueError; errno is set, str() is the command line's message).",
+        )
+    })
+}
+
+/// The Python exception of an error of the snsgrasp crates: an OS error
+/// on a file (an `io::Error` with an errno anywhere in the chain) becomes
+/// `MissingFileError` / `FileAccessError` with that errno, any other error
+/// a `ValueError`; the message is the CLI's either way.
 fn value_error(e: anyhow::Error) -> PyErr {
-    PyValueError::new_err(calls::chain(&e))
+    let msg = calls::chain(&e);
+    let os = e
+        .chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .find_map(|io| Some((io.kind(), io.raw_os_error()?)));
+    match os {
+        None => PyValueError::new_err(msg),
+        Some((kind, errno)) => Python::attach(|py| {
+            let made = || -> PyResult<PyErr> {
+                let ty = if kind == std::io::ErrorKind::NotFound {
+                    missing_file_type(py)?
+                } else {
+                    file_access_type(py)?
+                };
+                let err = ty.bind(py).call1((msg.as_str(),))?;
+                err.setattr("errno", errno)?;
+                Ok(PyErr::from_value(err))
+            };
+            made().unwrap_or_else(|e| e)
+        }),
+    }
 }
 
 trait OrValueError<T> {
@@ -28,6 +108,77 @@ impl<T> OrValueError<T> for anyhow::Result<T> {
     fn py(self) -> PyResult<T> {
         self.map_err(value_error)
     }
+}
+
+/// Integer types of counts and seeds given from Python.
+trait Count: TryFrom<u64> {
+    const MAX: u64;
+}
+
+impl Count for u32 {
+    const MAX: u64 = u32::MAX as u64;
+}
+
+impl Count for u64 {
+    const MAX: u64 = u64::MAX;
+}
+
+impl Count for usize {
+    const MAX: u64 = usize::MAX as u64;
+}
+
+/// Argument `name` as a count or seed: an `int` (or any object with
+/// `__index__`, such as a numpy integer) from 0 to `T::MAX`. A negative or
+/// too large one is a `ValueError`, a float, bool or other object a
+/// `TypeError`, each naming the argument and the value.
+fn count<T: Count>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<T> {
+    let shown = || {
+        obj.repr()
+            .map(|r| r.to_string())
+            .unwrap_or_else(|_| "?".into())
+    };
+    let not_int = || {
+        let kind = obj
+            .get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_else(|_| "?".into());
+        PyTypeError::new_err(format!(
+            "{name} = {} must be an integer, not {kind}",
+            shown()
+        ))
+    };
+    if obj.is_instance_of::<PyBool>() {
+        return Err(not_int());
+    }
+    let too_large = || {
+        PyValueError::new_err(format!(
+            "{name} = {} is too large (at most {})",
+            shown(),
+            T::MAX
+        ))
+    };
+    match obj.extract::<u64>() {
+        Ok(v) => T::try_from(v).map_err(|_| too_large()),
+        Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) => {
+            if obj.lt(0).unwrap_or(false) {
+                Err(PyValueError::new_err(format!(
+                    "{name} = {} must be >= 0",
+                    shown()
+                )))
+            } else {
+                Err(too_large())
+            }
+        }
+        Err(_) => Err(not_int()),
+    }
+}
+
+/// [`count`] of an optional argument (`None` stays `None`).
+fn opt_count<T: Count>(name: &str, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<T>> {
+    obj.filter(|o| !o.is_none())
+        .map(|o| count(name, o))
+        .transpose()
 }
 
 /// A compiled network for one time step, with its description.
@@ -53,20 +204,34 @@ fn fspath(obj: &Bound<'_, PyAny>) -> PyResult<PathBuf> {
 
 #[pymethods]
 impl Network {
-    /// A network from a TOML file (a path) or TOML text; `dt` overrides the file's.
+    /// A network from the TOML file at `path` (`str` or `os.PathLike`);
+    /// `dt` overrides the file's. Text is read by `from_toml_str`.
     #[staticmethod]
-    #[pyo3(signature = (path_or_text, dt = None))]
-    fn from_toml(path_or_text: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<Network> {
-        if let Ok(s) = path_or_text.cast::<PyString>() {
-            let s = s.to_str()?;
-            if s.contains('\n') || s.contains('=') || s.contains('[') {
-                return calls::parse_network(s, dt, "<toml text>")
-                    .py()
-                    .map(Network::wrap);
-            }
-        }
-        let path = fspath(path_or_text)?;
-        calls::load_network(&path, dt).py().map(Network::wrap)
+    #[pyo3(signature = (path, dt = None))]
+    fn from_toml(path: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<Network> {
+        let looks_like_text = path
+            .cast::<PyString>()
+            .is_ok_and(|s| s.to_str().is_ok_and(|s| s.contains('\n')));
+        let path = fspath(path)?;
+        calls::load_network(&path, dt)
+            .map_err(|e| {
+                if looks_like_text && e.chain().any(|c| c.is::<std::io::Error>()) {
+                    e.context("from_toml takes a path; read TOML text with Network.from_toml_str")
+                } else {
+                    e
+                }
+            })
+            .py()
+            .map(Network::wrap)
+    }
+
+    /// A network from TOML text (what `to_toml` writes); `dt` overrides the text's.
+    #[staticmethod]
+    #[pyo3(signature = (text, dt = None))]
+    fn from_toml_str(text: &str, dt: Option<f64>) -> PyResult<Network> {
+        calls::parse_network(text, dt, "<toml text>")
+            .py()
+            .map(Network::wrap)
     }
 
     /// Neuron names, in file order (the columns of every recording).
@@ -100,7 +265,7 @@ impl Network {
         )
     }
 
-    /// The network file (with its `dt`); `from_toml` reads it back equal.
+    /// The network file (with its `dt`); `from_toml_str` reads it back equal.
     fn to_toml(&self) -> PyResult<String> {
         self.spec
             .to_toml_string()
@@ -119,8 +284,9 @@ impl Network {
         py: Python<'py>,
         inputs: Option<&Bound<'py, PyAny>>,
         record: Option<&Bound<'py, PyAny>>,
-        steps: Option<usize>,
+        steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let steps: Option<usize> = opt_count("steps", steps)?;
         let (names, single) = match record {
             None => (vec!["y".to_string()], true),
             Some(r) => match r.cast::<PyString>() {
@@ -186,9 +352,18 @@ impl Network {
                 None => return Err(PyValueError::new_err("give inputs or steps")),
             },
         };
-        let net = Arc::clone(&self.net);
-        let out = py.detach(|| calls::simulate(&net, x, batch, t, &vars));
         let n = self.net.len();
+        let net = Arc::clone(&self.net);
+        let out = py
+            .detach(|| calls::simulate(&net, x, batch, t, &vars))
+            .map_err(|values| {
+                PyMemoryError::new_err(format!(
+                    "steps = {t}, batch = {batch}: recording {} variable(s) of {n} neurons \
+                     needs {} values each, more than this machine can allocate",
+                    vars.len(),
+                    values.map_or_else(|| "more than 2^64".to_string(), |v| v.to_string())
+                ))
+            })?;
         let shape = if batched {
             vec![batch, t, n]
         } else {
@@ -220,14 +395,16 @@ impl Network {
 
 /// The memory of one recorded variable of `Network.simulate`: the base
 /// object of its array, which hands the buffer back for reuse when Python
-/// frees it (see `rows`).
+/// frees it (see `rows`). The array is read-only: Rust holds the buffer
+/// as shared (immutable) data, and Python cannot make the array writeable
+/// again (it does not own its data); `.copy()` gives a writeable one.
 #[pyclass(module = "snsgrasp._core", frozen)]
 struct Recording {
     data: Vec<f64>,
 }
 
 impl Recording {
-    /// `data` as a numpy array of `shape` (row-major), without a copy.
+    /// `data` as a read-only numpy array of `shape` (row-major), without a copy.
     fn array<'py>(
         py: Python<'py>,
         data: Vec<f64>,
@@ -238,8 +415,14 @@ impl Recording {
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         // SAFETY: `owner` becomes the array's base object, so it outlives
         // the array and every view of it; `data` is never touched again
-        // until `owner` is dropped (it is frozen: no method changes it).
-        Ok(unsafe { PyArrayDyn::borrow_from_array(&view, owner.clone().into_any()) })
+        // until `owner` is dropped (it is frozen: no method changes it), and
+        // the array is made read-only below, before Python sees it.
+        let array = unsafe { PyArrayDyn::borrow_from_array(&view, owner.clone().into_any()) };
+        let readonly = array
+            .try_readwrite()
+            .map_err(|e| PyValueError::new_err(e.to_string()))?
+            .make_nonwriteable();
+        Ok((*readonly).clone())
     }
 }
 
@@ -490,9 +673,9 @@ impl Env {
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        seed: u64,
+        seed: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let obs = self.env.reset(seed);
+        let obs = self.env.reset(count("seed", seed)?);
         observation(py, &obs)
     }
 
@@ -523,12 +706,12 @@ fn success_rule() -> Vec<(&'static str, f64)> {
 /// inputs [steps, 12], neuron names, neuron outputs [steps, neurons]).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (controller, mass_kg, seed = 0, noise_m = 0.0, config = None, set = Vec::new(), out = None))]
+#[pyo3(signature = (controller, mass_kg, seed = None, noise_m = 0.0, config = None, set = Vec::new(), out = None))]
 fn trial<'py>(
     py: Python<'py>,
     controller: String,
     mass_kg: f64,
-    seed: u64,
+    seed: Option<&Bound<'py, PyAny>>,
     noise_m: f64,
     config: Option<PathBuf>,
     set: Vec<String>,
@@ -539,7 +722,7 @@ fn trial<'py>(
         config,
         set,
         mass_kg,
-        seed,
+        seed: opt_count("seed", seed)?.unwrap_or(0),
         noise_m,
     };
     let r = py.detach(|| calls::trial(&args, out.as_deref())).py()?;
@@ -578,11 +761,11 @@ fn experiment(
     out: PathBuf,
     config: Option<PathBuf>,
     controllers: Option<String>,
-    reps: Option<u32>,
-    objects: Option<u32>,
-    seed: Option<u64>,
+    reps: Option<&Bound<'_, PyAny>>,
+    objects: Option<&Bound<'_, PyAny>>,
+    seed: Option<&Bound<'_, PyAny>>,
     noise: Option<f64>,
-    threads: Option<usize>,
+    threads: Option<&Bound<'_, PyAny>>,
     set: Vec<String>,
     scene_set: Vec<String>,
     shard: Option<String>,
@@ -591,11 +774,11 @@ fn experiment(
     let args = calls::ExperimentOptions {
         config,
         controllers,
-        reps,
-        objects,
-        seed,
+        reps: opt_count("reps", reps)?,
+        objects: opt_count("objects", objects)?,
+        seed: opt_count("seed", seed)?,
         noise,
-        threads,
+        threads: opt_count("threads", threads)?,
         set,
         scene_set,
         shard,
@@ -635,19 +818,19 @@ fn gradient(
 /// `snsgrasp train`: (trained network, report JSON, history columns).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(name = "train", signature = (net, data, learn, epochs, batch, lr, optimizer = "adam".to_string(), lr_decay = 1.0, clip_grad = None, seed = 0, val = None, out = None, data_text = None, val_text = None))]
+#[pyo3(name = "train", signature = (net, data, learn, epochs, batch, lr, optimizer = "adam".to_string(), lr_decay = 1.0, clip_grad = None, seed = None, val = None, out = None, data_text = None, val_text = None))]
 fn train_net_py<'py>(
     py: Python<'py>,
     net: &Bound<'py, PyAny>,
     data: PathBuf,
     learn: &str,
-    epochs: usize,
-    batch: usize,
+    epochs: &Bound<'py, PyAny>,
+    batch: &Bound<'py, PyAny>,
     lr: f64,
     optimizer: String,
     lr_decay: f64,
     clip_grad: Option<f64>,
-    seed: u64,
+    seed: Option<&Bound<'py, PyAny>>,
     val: Option<PathBuf>,
     out: Option<PathBuf>,
     data_text: Option<String>,
@@ -657,13 +840,13 @@ fn train_net_py<'py>(
     let data = train_data(data, data_text);
     let val = val.map(|v| train_data(v, val_text));
     let fit = calls::FitArgs {
-        epochs,
-        batch,
+        epochs: count("epochs", epochs)?,
+        batch: count("batch", batch)?,
         lr,
         optimizer,
         lr_decay,
         clip_grad,
-        seed,
+        seed: opt_count("seed", seed)?.unwrap_or(0),
     };
     let r = py
         .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
@@ -698,8 +881,14 @@ fn controller_network(
 
 /// The random network of `snsgrasp bench sns`.
 #[pyfunction]
-#[pyo3(signature = (neurons, density = 0.1, seed = 1))]
-fn random_network(neurons: usize, density: f64, seed: u64) -> PyResult<Network> {
+#[pyo3(signature = (neurons, density = 0.1, seed = None))]
+fn random_network(
+    neurons: &Bound<'_, PyAny>,
+    density: f64,
+    seed: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Network> {
+    let neurons = count("neurons", neurons)?;
+    let seed = opt_count("seed", seed)?.unwrap_or(1);
     calls::random_network(neurons, density, seed)
         .py()
         .map(Network::wrap)
@@ -708,7 +897,13 @@ fn random_network(neurons: usize, density: f64, seed: u64) -> PyResult<Network> 
 /// Times `steps` Rust steps of `net` with fixed inputs `x` (seconds per
 /// step), the baseline of the per-call overhead of `Simulator.step`.
 #[pyfunction]
-fn rust_step_seconds(py: Python<'_>, net: &Network, x: Vec<f64>, steps: usize) -> PyResult<f64> {
+fn rust_step_seconds(
+    py: Python<'_>,
+    net: &Network,
+    x: Vec<f64>,
+    steps: &Bound<'_, PyAny>,
+) -> PyResult<f64> {
+    let steps: usize = count("steps", steps)?;
     if x.len() != net.net.input_names().len() {
         return Err(PyValueError::new_err(
             "x does not match the network's inputs",
@@ -732,8 +927,9 @@ fn rust_env_step_seconds(
     py: Python<'_>,
     params_json: &str,
     command: [f64; 4],
-    steps: usize,
+    steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
+    let steps: usize = count("steps", steps)?;
     let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
         .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
     let p = calls::scene_params(&map).py()?;
@@ -767,6 +963,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(success_rule, m)?)?;
     m.add_function(wrap_pyfunction!(rust_step_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(rust_env_step_seconds, m)?)?;
+    m.add(
+        "MissingFileError",
+        missing_file_type(m.py())?.clone_ref(m.py()),
+    )?;
+    m.add(
+        "FileAccessError",
+        file_access_type(m.py())?.clone_ref(m.py()),
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

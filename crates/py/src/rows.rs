@@ -20,19 +20,20 @@ pub const HUGE_MIN_BYTES: usize = 4 << 20;
 static POOL: Mutex<Vec<Vec<f64>>> = Mutex::new(Vec::new());
 
 /// An empty buffer with room for `len` values: the smallest kept one that
-/// fits, else a new one.
-pub fn take(len: usize) -> Vec<f64> {
+/// fits, else a new one; `None` if the allocator refuses it.
+pub fn take(len: usize) -> Option<Vec<f64>> {
     if let Ok(mut pool) = POOL.lock() {
         let best = (0..pool.len())
             .filter(|&i| pool[i].capacity() >= len)
             .min_by_key(|&i| pool[i].capacity());
         if let Some(i) = best {
-            return pool.swap_remove(i);
+            return Some(pool.swap_remove(i));
         }
     }
-    let mut v = Vec::with_capacity(len);
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).ok()?;
     huge_page_hint(&mut v);
-    v
+    Some(v)
 }
 
 /// Keeps `v` for a later [`take`] if the pool has room, else frees it.
