@@ -18,6 +18,7 @@ pub mod bench;
 pub mod demo;
 pub mod experiment;
 pub mod fit;
+pub mod fuzz;
 pub mod layer2;
 pub mod network_doc;
 pub mod params;

@@ -11,6 +11,7 @@
 
 pub mod controller;
 pub mod error;
+pub mod fuzz;
 pub mod network;
 pub mod params;
 pub mod score;

@@ -19,6 +19,7 @@
 pub mod error;
 pub mod experiment;
 pub mod frame;
+pub mod fuzz;
 pub mod link;
 pub mod rig_scene;
 pub mod runner;
