@@ -698,10 +698,11 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
         return Ok(());
     }
     let mut existing = read_json(&path)?;
-    let mut requested = serde_json::to_value(manifest).map_err(|source| report::ReportError::Json {
-        path: path.clone(),
-        source,
-    })?;
+    let mut requested =
+        serde_json::to_value(manifest).map_err(|source| report::ReportError::Json {
+            path: path.clone(),
+            source,
+        })?;
     for v in [&mut existing, &mut requested] {
         if let Some(o) = v.as_object_mut() {
             for k in OUTPUT_KEYS {

@@ -26,7 +26,7 @@ pub fn controller_config(data: &[u8]) -> Verdict {
     let written = toml::to_string(&params).expect("parameters that were read can be written");
     let again = ControllerParams::from_toml_str(&written).expect("written parameters read back");
     assert_eq!(again, params, "the parameters read back differ:\n{written}");
-    let scene = grasper::SceneParams::default();
+    let scene = scene::SceneParams::default();
     for v in Variant::ALL {
         if Controller::new(v, &params, Task::of_scene(&scene), scene.dt_s).is_err() {
             return Verdict::Refused("compile");

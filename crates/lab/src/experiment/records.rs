@@ -395,10 +395,11 @@ impl Journal {
     /// Appends one row and hands it to the OS (survives a killed process).
     pub fn append(&mut self, cells: &[String]) -> Result<(), LabError> {
         let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(cells).map_err(|source| report::ReportError::Csv {
-            path: self.path.clone(),
-            source,
-        })?;
+        w.write_record(cells)
+            .map_err(|source| report::ReportError::Csv {
+                path: self.path.clone(),
+                source,
+            })?;
         let bytes = w.into_inner().map_err(|e| LabError::Io {
             path: self.path.clone(),
             source: e.into_error(),
