@@ -7,26 +7,44 @@
 use sns::fuzz::Verdict;
 
 use crate::error::DecodeError;
-use crate::frame::{decode, encode, LineReader, MAX_LINE};
+use crate::frame::{crc32, decode, encode, Frame, LineReader, MAX_LINE};
 
 /// One line given to [`decode`]: refused at the stage its error names
 /// (`framing`, `crc`, `kind`, `fields`: one missing, `field`: one invalid).
 /// A decoded frame is encoded again, and that line decodes to the same
 /// frame and encodes to the same bytes.
+///
+/// The same bytes are also decoded as the payload of a line with a correct
+/// CRC (`$data*CRC\n`) and checked the same way when that decodes: random
+/// bytes almost never carry their own CRC, so this is what reaches the
+/// field syntax. The verdict is the one of `data` as a line.
 pub fn frame(data: &[u8]) -> Verdict {
-    let f = match decode(data) {
-        Ok(f) => f,
-        Err(e) => {
-            return Verdict::Refused(match e {
-                DecodeError::Framing(_) => "framing",
-                DecodeError::Crc { .. } => "crc",
-                DecodeError::Kind(_) => "kind",
-                DecodeError::Fields { .. } => "fields",
-                DecodeError::Field { .. } => "field",
-            })
+    let mut sealed = Vec::with_capacity(data.len() + 11);
+    sealed.push(b'$');
+    sealed.extend_from_slice(data);
+    sealed.extend_from_slice(format!("*{:08X}\n", crc32(data)).as_bytes());
+    if let Ok(f) = decode(&sealed) {
+        round_trip(&f);
+    }
+    match decode(data) {
+        Ok(f) => {
+            round_trip(&f);
+            Verdict::Accepted
         }
-    };
-    let line = encode(&f);
+        Err(e) => Verdict::Refused(match e {
+            DecodeError::Framing(_) => "framing",
+            DecodeError::Crc { .. } => "crc",
+            DecodeError::Kind(_) => "kind",
+            DecodeError::Fields { .. } => "fields",
+            DecodeError::Field { .. } => "field",
+        }),
+    }
+}
+
+/// A decoded frame encodes to one line that decodes to it and encodes to
+/// the same bytes.
+fn round_trip(f: &Frame) {
+    let line = encode(f);
     assert_eq!(line.last(), Some(&b'\n'));
     assert_eq!(line.iter().filter(|&&b| b == b'\n').count(), 1);
     let again = decode(&line).unwrap_or_else(|e| {
@@ -35,9 +53,8 @@ pub fn frame(data: &[u8]) -> Verdict {
             String::from_utf8_lossy(&line)
         )
     });
-    assert_eq!(again, f, "{:?}", String::from_utf8_lossy(&line));
+    assert_eq!(&again, f, "{:?}", String::from_utf8_lossy(&line));
     assert_eq!(encode(&again), line);
-    Verdict::Accepted
 }
 
 /// A byte stream cut into chunks and fed to a [`LineReader`], then ended

@@ -43,6 +43,10 @@ fn rig_frame_corpus() {
         ("partial_object.frame", Verdict::Refused("field")),
         ("nan_field.frame", Verdict::Refused("field")),
         ("signed_seq.frame", Verdict::Refused("field")),
+        // Payloads without framing: refused as lines, decoded once sealed.
+        ("payload_cmd", Verdict::Refused("framing")),
+        ("payload_state", Verdict::Refused("framing")),
+        ("payload_arm", Verdict::Refused("framing")),
     ]);
     Replay::run(&corpus("rig_frame"), rig::fuzz::frame).check("rig_frame", &expected);
     for name in VALID_FRAMES {
