@@ -309,49 +309,7 @@ impl Network {
                 Some(a.extract()?)
             }
         };
-        let nin = self.net.input_names().len();
-        let (batch, t, batched, x) = match &inputs {
-            Some(a) => {
-                let shape = a.shape().to_vec();
-                let (batch, t, w, batched) = match shape[..] {
-                    [t, w] => (1, t, w, false),
-                    [b, t, w] => (b, t, w, true),
-                    _ => {
-                        return Err(PyValueError::new_err(format!(
-                            "inputs must be [steps, inputs] or [batch, steps, inputs], got shape {shape:?}"
-                        )))
-                    }
-                };
-                if w != nin {
-                    return Err(PyValueError::new_err(format!(
-                        "inputs have {w} columns but the network has {nin} inputs ({})",
-                        self.net.input_names().join(", ")
-                    )));
-                }
-                let t = match steps {
-                    Some(n) if n > t => {
-                        return Err(PyValueError::new_err(format!(
-                            "steps = {n} asks for more steps than inputs has rows ({t})"
-                        )))
-                    }
-                    Some(n) => n,
-                    None => t,
-                };
-                let x = a
-                    .as_slice()
-                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
-                if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
-                    return Err(PyValueError::new_err(format!(
-                        "inputs hold {bad}, not a finite number"
-                    )));
-                }
-                (batch, t, batched, Some((x, shape[shape.len() - 2])))
-            }
-            None => match steps {
-                Some(n) => (1, n, false, None),
-                None => return Err(PyValueError::new_err("give inputs or steps")),
-            },
-        };
+        let (batch, t, batched, x) = simulate_shape(&self.net, inputs.as_ref(), steps)?;
         let n = self.net.len();
         let net = Arc::clone(&self.net);
         let out = py
@@ -973,4 +931,56 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
+}
+
+/// `Network.simulate`'s batch, steps, whether the inputs are batched, and
+/// the input values with their rows per sequence, from `inputs` (`[steps,
+/// inputs]` or `[batch, steps, inputs]`) and `steps`.
+#[allow(clippy::type_complexity)]
+fn simulate_shape<'a>(
+    net: &sns::Network,
+    inputs: Option<&'a PyReadonlyArrayDyn<'_, f64>>,
+    steps: Option<usize>,
+) -> PyResult<(usize, usize, bool, Option<(&'a [f64], usize)>)> {
+    let nin = net.input_names().len();
+    Ok(match inputs {
+        Some(a) => {
+            let shape = a.shape().to_vec();
+            let (batch, t, w, batched) = match shape[..] {
+                [t, w] => (1, t, w, false),
+                [b, t, w] => (b, t, w, true),
+                _ => return Err(PyValueError::new_err(format!(
+                    "inputs must be [steps, inputs] or [batch, steps, inputs], got shape {shape:?}"
+                ))),
+            };
+            if w != nin {
+                return Err(PyValueError::new_err(format!(
+                    "inputs have {w} columns but the network has {nin} inputs ({})",
+                    net.input_names().join(", ")
+                )));
+            }
+            let t = match steps {
+                Some(n) if n > t => {
+                    return Err(PyValueError::new_err(format!(
+                        "steps = {n} asks for more steps than inputs has rows ({t})"
+                    )))
+                }
+                Some(n) => n,
+                None => t,
+            };
+            let x = a
+                .as_slice()
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "inputs hold {bad}, not a finite number"
+                )));
+            }
+            (batch, t, batched, Some((x, shape[shape.len() - 2])))
+        }
+        None => match steps {
+            Some(n) => (1, n, false, None),
+            None => return Err(PyValueError::new_err("give inputs or steps")),
+        },
+    })
 }
