@@ -949,9 +949,11 @@ fn simulate_shape<'a>(
             let (batch, t, w, batched) = match shape[..] {
                 [t, w] => (1, t, w, false),
                 [b, t, w] => (b, t, w, true),
-                _ => return Err(PyValueError::new_err(format!(
+                _ => {
+                    return Err(PyValueError::new_err(format!(
                     "inputs must be [steps, inputs] or [batch, steps, inputs], got shape {shape:?}"
-                ))),
+                )))
+                }
             };
             if w != nin {
                 return Err(PyValueError::new_err(format!(
