@@ -6,17 +6,24 @@ same Rust core as the ``snsgrasp`` command line.
   for text, :class:`Builder`), ``net.simulate`` (read-only arrays),
   ``net.simulator()`` for closed loops in Python;
 - :class:`GraspEnv`, the grasper as a Gymnasium environment (registered as
-  ``snsgrasp/Grasp-v0`` when Gymnasium is installed);
+  ``snsgrasp/Grasp-v0``, :data:`ENV_ID`; present when Gymnasium is installed);
 - :func:`trial` and :func:`experiment`, as ``snsgrasp trial`` / ``experiment``;
 - :func:`gradient` and :func:`train`, as ``snsgrasp gradient`` / ``train``;
 - :func:`from_sns_toolbox`, an SNS-Toolbox 1.5 network mapped exactly onto
   this model.
 
-Every bad argument raises ``ValueError`` with the command line's message; a
+Every bad argument raises ``ValueError`` with the command line's message,
+naming the argument as the Python signature spells it (``mass_kg``,
+``params["k"]``, ``threads``); a
 file the operating system refuses raises :class:`MissingFileError` (a
 ``FileNotFoundError``) or :class:`FileAccessError` (an ``OSError``), both also
 ``ValueError``. A count or seed that is not a non-negative integer is refused
 naming it (``ValueError``; ``TypeError`` for a float or another type).
+Parameter settings (``params`` of :func:`trial`, :func:`experiment` and
+:func:`controller_network`, ``scene`` of :func:`experiment`) are a dict
+``{"k": 8}``, a list of ``"name=value"`` strings or one such string, all
+alike. A Rust panic (a bug) is a ``RuntimeError`` saying so, never a
+``PanicException``.
 """
 
 from ._core import (
@@ -33,10 +40,13 @@ from .sns_toolbox import from_sns_toolbox
 from .training import TrainResult, gradient, train
 from .trials import Trial, experiment, trial
 
+#: The Gymnasium id of :class:`GraspEnv` (``gymnasium.make(snsgrasp.ENV_ID)``).
+ENV_ID = "snsgrasp/Grasp-v0"
+
 __all__ = [
     "Builder",
+    "ENV_ID",
     "FileAccessError",
-    "GraspEnv",
     "MissingFileError",
     "Network",
     "Simulator",
@@ -52,22 +62,19 @@ __all__ = [
     "trial",
 ]
 
-ENV_ID = "snsgrasp/Grasp-v0"
-
-
-def __getattr__(name):
-    # GraspEnv needs gymnasium; import it only when asked for.
-    if name == "GraspEnv":
-        from .env import GraspEnv
-
-        return GraspEnv
-    raise AttributeError(f"module 'snsgrasp' has no attribute {name!r}")
-
-
 try:
     import gymnasium as _gym
-except ImportError:  # gymnasium is optional
-    pass
+except ImportError:  # gymnasium is optional: without it there is no GraspEnv
+
+    def __getattr__(name):
+        if name == "GraspEnv":
+            raise ImportError("snsgrasp.GraspEnv needs Gymnasium: pip install gymnasium")
+        raise AttributeError(f"module 'snsgrasp' has no attribute {name!r}")
+
 else:
+    from .env import GraspEnv
+
+    __all__.insert(__all__.index("MissingFileError"), "GraspEnv")
     if ENV_ID not in _gym.registry:
         _gym.register(id=ENV_ID, entry_point="snsgrasp.env:GraspEnv")
+    del _gym

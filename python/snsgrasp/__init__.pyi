@@ -16,3 +16,23 @@ from .trials import experiment as experiment
 from .trials import trial as trial
 
 ENV_ID: str
+
+__all__ = [
+    "Builder",
+    "ENV_ID",
+    "FileAccessError",
+    "GraspEnv",
+    "MissingFileError",
+    "Network",
+    "Simulator",
+    "TrainResult",
+    "Trial",
+    "__version__",
+    "controller_network",
+    "experiment",
+    "from_sns_toolbox",
+    "gradient",
+    "random_network",
+    "train",
+    "trial",
+]

@@ -1,7 +1,7 @@
 """Type stubs of the extension module snsgrasp._core (crates/py)."""
 
 from os import PathLike
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -9,6 +9,9 @@ import numpy.typing as npt
 __version__: str
 
 _Path = Union[str, PathLike[str]]
+#: Parameter settings: {name: value} (a list of values: a sweep, where taken),
+#: a sequence of "name=value" strings, or one such string.
+_Settings = Union[Mapping[str, Union[float, Sequence[float]]], Sequence[str], str, None]
 
 class MissingFileError(FileNotFoundError, ValueError):
     """A file that does not exist; ``errno`` is set, ``str()`` is the command line's message."""
@@ -102,7 +105,7 @@ def trial(
     seed: int = 0,
     noise_m: float = 0.0,
     config: Optional[_Path] = None,
-    set: Sequence[str] = ...,
+    params: _Settings = None,
     out: Optional[_Path] = None,
 ) -> Dict[str, Any]: ...
 def experiment(
@@ -114,8 +117,8 @@ def experiment(
     seed: Optional[int] = None,
     noise: Optional[float] = None,
     threads: Optional[int] = None,
-    set: Sequence[str] = ...,
-    scene_set: Sequence[str] = ...,
+    params: _Settings = None,
+    scene: _Settings = None,
     shard: Optional[str] = None,
     network: Sequence[str] = ...,
 ) -> Tuple[List[Tuple[str, int, int]], int, int]: ...
@@ -138,8 +141,14 @@ def train(
     data_text: Optional[str] = None,
     val_text: Optional[str] = None,
 ) -> Tuple[Network, str, Dict[str, npt.NDArray[Any]]]: ...
-def controller_network(controller: str, config: Optional[_Path] = None, set: Sequence[str] = ...) -> Network: ...
+def controller_network(
+    controller: str, config: Optional[_Path] = None, params: _Settings = None, *, set: _Settings = None
+) -> Network:
+    """The exact controller network a trial runs; ``set`` is ``params`` under the CLI's name."""
+
 def random_network(neurons: int, density: float = 0.1, seed: int = 1) -> Network: ...
 def success_rule() -> List[Tuple[str, float]]: ...
 def rust_step_seconds(net: Network, x: Sequence[float], steps: int) -> float: ...
 def rust_env_step_seconds(params_json: str, command: Sequence[float], steps: int) -> float: ...
+def _panic_for_test(message: str) -> None: ...
+def _python_terms(message: str) -> str: ...

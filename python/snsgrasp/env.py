@@ -16,23 +16,38 @@ per step), else 0. The episode terminates when that has held for
 from __future__ import annotations
 
 import json
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from . import _core
+from . import render as _render
+
+
+#: The action's components: (name, unit) in order.
+ACTION_NAMES = (("gantry x", "m"), ("gantry y", "m"), ("gantry z", "m"), ("closure", "m"))
 
 
 class GraspEnv(gym.Env):
     """The soft grasper on its gantry with a box to carry to the target.
 
     ``scene``: a dict of ``SceneParams`` fields (unknown names are refused);
-    keyword arguments override it; ``mass_kg`` sets ``object_mass_kg``.
+    keyword arguments override it; ``mass_kg`` sets ``object_mass_kg``;
+    ``max_time_s``: the episode's time limit (default a trial's, 15 s);
+    ``render_mode``: ``None`` (no pictures) or ``"rgb_array"``
+    (``render()`` returns side and plan views of the scene, see
+    :meth:`render`).
+
+    The action space is a ``Box`` of gantry x, y, z (the scene's travel)
+    and closure ``[0, jaw_travel_m]``. Gymnasium leaves out-of-bounds
+    actions to the environment: this one refuses them (``ValueError``),
+    like a NaN or infinite one, rather than clamping silently; wrap it in
+    ``gymnasium.wrappers.ClipAction`` to clamp instead.
     """
 
-    metadata: Dict[str, Any] = {"render_modes": []}
+    metadata: Dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 240}
 
     def __init__(
         self,
@@ -42,8 +57,11 @@ class GraspEnv(gym.Env):
         render_mode: Optional[str] = None,
         **scene_params: Any,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode = {render_mode!r}: GraspEnv does not render")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode = {render_mode!r}: choose None or one of {self.metadata['render_modes']}"
+            )
+        self.render_mode = render_mode
         params = dict(scene or {})
         params.update(scene_params)
         if mass_kg is not None:
@@ -53,6 +71,7 @@ class GraspEnv(gym.Env):
         self.observation_names = list(_core.Env.observation_names())
         rule = dict(_core.success_rule())
         dt = self.params["dt_s"]
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / dt))}
         limit = rule["trial_s"] if max_time_s is None else float(max_time_s)
         if not (np.isfinite(limit) and limit > 0):
             raise ValueError(f"max_time_s = {max_time_s} must be a positive number of s")
@@ -76,22 +95,69 @@ class GraspEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self._steps = 0
         self._ok = 0
+        self._obs: Optional[np.ndarray] = None
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
+    def reset(
+        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
+    ) -> Tuple[np.ndarray, Dict[str, Any]]:
+        """Rebuilds the initial scene: gantry at home, jaws open, box at its start.
+
+        ``seed`` seeds the environment's ``np_random`` (Gymnasium's rule:
+        given once, later resets continue its stream), which draws the seed
+        of the sensor noise; the same seed gives the same episode bit for
+        bit. ``options`` is accepted for Gymnasium's signature and unused.
+
+        Returns ``(observation, info)``: the observation vector (names in
+        ``observation_names``) and ``info`` with the scene's flags
+        (``z_stalled``, ``diverged``), ``resting_at_target`` and ``steps``.
+        """
         super().reset(seed=seed)
         noise_seed = int(self.np_random.integers(0, 2**63 - 1))
         obs, flags = self._env.reset(noise_seed)
         self._steps = 0
         self._ok = 0
+        self._obs = obs
         return obs, self._info(obs, flags, False)
 
-    def step(self, action):
-        a = action.tolist() if isinstance(action, np.ndarray) else list(action)
-        if len(a) != 4 or (isinstance(action, np.ndarray) and action.ndim != 1):
+    def _command(self, action: Any) -> List[float]:
+        """The action as four floats; refuses a wrong shape, NaN, inf and out-of-bounds values."""
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action = {action!r} is not an array of 4 numbers") from None
+        if a.shape != (4,):
             raise ValueError(
-                f"action must have shape (4,): gantry x, y, z (m) and closure (m); got {np.shape(action)}"
+                f"action must have shape (4,): gantry x, y, z (m) and closure (m); got {a.shape}"
             )
-        obs, flags = self._env.step(float(a[0]), float(a[1]), float(a[2]), float(a[3]))
+        low, high = self.action_space.low, self.action_space.high
+        for i, ((name, unit), v) in enumerate(zip(ACTION_NAMES, a.tolist())):
+            if not np.isfinite(v):
+                raise ValueError(f"action[{i}] ({name}) = {v}: must be a finite number of {unit}")
+            if not low[i] <= v <= high[i]:
+                raise ValueError(
+                    f"action[{i}] ({name}) = {v} {unit}: outside the action space "
+                    f"[{low[i]}, {high[i]}] {unit} (wrap the env in gymnasium.wrappers.ClipAction to clamp)"
+                )
+        return a.tolist()
+
+    def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        """One physics step (``dt_s``) toward ``action``: gantry set-point x, y, z (m) and jaw closure (m).
+
+        ``action``: 4 finite numbers inside ``action_space``; a NaN, an
+        infinity or a value outside the bounds raises ``ValueError`` naming
+        the component, its value and the bounds (nothing is clamped).
+
+        Returns ``(observation, reward, terminated, truncated, info)``:
+        reward 1.0 while the box rests released within ``success_radius_m``
+        of the target, else 0.0; ``terminated`` once that has held for
+        ``settle_s`` (a trial's success) or the physics diverged;
+        ``truncated`` at the time limit; ``info`` as :meth:`reset`'s.
+        """
+        if self._obs is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        x, y, z, closure = self._command(action)
+        obs, flags = self._env.step(x, y, z, closure)
+        self._obs = obs
         self._steps += 1
         v = obs.tolist()
         i, j, k = self._obj
@@ -106,6 +172,35 @@ class GraspEnv(gym.Env):
         terminated = self._ok >= self._settle_steps or bool(flags.get("diverged", False))
         truncated = not terminated and self._steps >= self._max_steps
         return obs, 1.0 if resting else 0.0, terminated, truncated, self._info(obs, flags, resting)
+
+    def render(self) -> Optional[np.ndarray]:
+        """The current state as a picture, per ``render_mode``.
+
+        ``None`` mode: returns ``None``. ``"rgb_array"``: a ``uint8`` array
+        ``[H, W, 3]``: on the left the side view (x across, height above the
+        floor up; floor shaded, target marked), on the right the plan view
+        (x across, y up; the target a disc of ``success_radius_m``), 400
+        pixels per metre, drawn from the state (box, pads, arms, carriage,
+        rod) without any other dependency. Raises ``ResetNeeded`` before
+        the first ``reset``.
+        """
+        if self.render_mode is None:
+            return None
+        if self._obs is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        v = self._obs.tolist()
+        idx = {n: i for i, n in enumerate(self.observation_names)}
+
+        def field(name, n):
+            return [v[idx[f"{name}[{i}]"]] for i in range(n)]
+
+        state = {
+            "gantry_m": field("gantry_m", 3),
+            "jaw_positions_m": field("jaw_positions_m", 3),
+            "object_position_m": field("object_position_m", 3),
+            "object_rotation": field("object_rotation", 4),
+        }
+        return _render.draw(self.params, state, self._radius)
 
     def _info(self, obs, flags, resting: bool) -> Dict[str, Any]:
         flags["resting_at_target"] = resting

@@ -14,17 +14,10 @@ import numpy as np
 from . import _core
 
 PathLike = Union[str, "os.PathLike[str]"]
-
-
-def _assignments(params: Optional[Mapping[str, Any]]) -> List[str]:
-    """``{"k": 4.0, "tau_m": [1, 2]}`` -> ``["k=4.0", "tau_m=1,2"]`` (the CLI's ``--set``)."""
-    out = []
-    for name, value in (params or {}).items():
-        if isinstance(value, (list, tuple, np.ndarray)):
-            out.append(f"{name}=" + ",".join(repr(float(v)) for v in value))
-        else:
-            out.append(f"{name}={value!r}" if isinstance(value, float) else f"{name}={value}")
-    return out
+#: Parameter settings: ``{name: value}`` (a list of values: a sweep, in
+#: ``experiment``'s ``params``), a sequence of ``"name=value"`` strings, or
+#: one such string; every form gives the same result.
+Settings = Union[None, str, Sequence[str], Mapping[str, Any]]
 
 
 @dataclass
@@ -47,7 +40,7 @@ def trial(
     mass_kg: float,
     *,
     seed: int = 0,
-    params: Optional[Mapping[str, float]] = None,
+    params: Settings = None,
     noise: float = 0.0,
     config: Optional[PathLike] = None,
     out: Optional[PathLike] = None,
@@ -55,7 +48,8 @@ def trial(
     """One closed-loop pick-and-place trial (``snsgrasp trial``).
 
     ``controller``: position, velocity or modulated; ``params``: controller
-    parameters by name (``--set NAME=VALUE``); ``config``: a TOML file of them
+    parameters (``--set NAME=VALUE``): ``{"k": 8}``, ``["k=8"]`` or
+    ``"k=8"``; a bad name or value raises ``ValueError`` naming it; ``config``: a TOML file of them
     (``--config``); ``noise``: std of the sensed gripper position (m); ``out``:
     a folder to also write the CLI's files (trace.csv, inputs.csv,
     neurons.csv, summary.json, trial.png, trial.svg) into.
@@ -66,7 +60,7 @@ def trial(
         seed=seed,
         noise_m=float(noise),
         config=os.fspath(config) if config is not None else None,
-        set=_assignments(params),
+        params=params,
         out=os.fspath(out) if out is not None else None,
     )
     return Trial(
@@ -110,8 +104,8 @@ def experiment(
     seed: Optional[int] = None,
     noise: Optional[float] = None,
     threads: Optional[int] = None,
-    params: Optional[Mapping[str, Any]] = None,
-    scene: Optional[Mapping[str, float]] = None,
+    params: Settings = None,
+    scene: Settings = None,
     shard: Union[None, str, Sequence[int]] = None,
     networks: Optional[Mapping[str, PathLike]] = None,
 ) -> List[Dict[str, Any]]:
@@ -121,7 +115,8 @@ def experiment(
     Options are the CLI's: ``params`` maps a controller parameter to a value
     (``--set NAME=VALUE``) or to a list of values (a sweep, ``--set
     NAME=V1,V2``); ``scene`` maps a scene parameter to a value
-    (``--scene-set NAME=VALUE``); ``shard`` is ``"i/n"`` or ``(i, n)``;
+    (``--scene-set NAME=VALUE``); both also take a list of ``"name=value"``
+    strings or one such string; ``shard`` is ``"i/n"`` or ``(i, n)``;
     ``networks`` maps a controller to a network file run in place of the
     built one (``--network VARIANT=FILE``). With ``out``, the
     CLI's files are written there (and an interrupted run resumes there);
@@ -140,8 +135,8 @@ def experiment(
         seed=seed,
         noise=noise,
         threads=threads,
-        set=_assignments(params),
-        scene_set=_assignments(scene),
+        params=params,
+        scene=scene,
         shard=shard,
         network=[f"{v}={os.fspath(p)}" for v, p in (networks or {}).items()],
     )

@@ -31,3 +31,11 @@ def cli_error(stderr: str) -> str:
     lines = [l for l in stderr.splitlines() if l.startswith("error: ")]
     assert lines, stderr
     return lines[-1][len("error: "):]
+
+
+def python_error(stderr: str) -> str:
+    """The CLI's `error: ...` message in Python's terms (its flags named as
+    the Python arguments), as the same refusal reads from Python."""
+    from snsgrasp import _core
+
+    return _core._python_terms(cli_error(stderr))

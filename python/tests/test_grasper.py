@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import snsgrasp
-from conftest import cli_error
+from snsgrasp import _core
+from conftest import python_error
 
 gym = pytest.importorskip("gymnasium")
 
@@ -14,6 +15,7 @@ def test_check_env_passes():
 
     env = snsgrasp.GraspEnv(mass_kg=0.1)
     check_env(env, skip_render_check=True)
+    check_env(snsgrasp.GraspEnv(mass_kg=0.1, render_mode="rgb_array"))
     assert env.observation_space.shape == (len(env.observation_names),)
 
 
@@ -71,7 +73,9 @@ def test_trial_arguments_raise_the_cli_message(cli, tmp_path):
         assert code == 2, err
         with pytest.raises(ValueError) as e:
             snsgrasp.trial(*args, **kwargs)
-        assert str(e.value) == cli_error(err)
+        # The CLI's refusal, with the flags named as Python's arguments.
+        assert str(e.value) == python_error(err)
+        assert "--" not in str(e.value)
 
 
 def test_experiment_rows_and_files(tmp_path):
@@ -107,5 +111,6 @@ def test_experiment_options_raise_the_cli_message(cli, tmp_path):
         assert code == 2, err
         with pytest.raises(ValueError) as e:
             snsgrasp.experiment(tmp_path / "py", reps=1, objects=1, **kwargs)
-        assert str(e.value) == cli_error(err)
+        assert str(e.value) == python_error(err)
+        assert "--" not in str(e.value)
     assert not (tmp_path / "py").exists()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import snsgrasp
-from conftest import cli_error
+from conftest import python_error
 
 # Conductances, a zero-tau neuron, delayed modulation with both alphas:
 # every term of the step.
@@ -201,7 +201,7 @@ def test_bad_network_files_raise_the_cli_message(cli, tmp_path, text):
     assert code == 2
     with pytest.raises(ValueError) as e:
         snsgrasp.Network.from_toml(path)
-    assert str(e.value) == cli_error(err)
+    assert str(e.value) == python_error(err)
 
 
 def test_bad_arguments_raise_value_errors(files):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import snsgrasp
-from conftest import cli_error
+from conftest import python_error
 
 NET = """dt = 0.01
 [[neuron]]
@@ -138,12 +138,12 @@ def test_bad_training_input_raises_the_cli_message(files, cli, tmp_path):
         assert code == 2, err
         with pytest.raises(ValueError) as e:
             snsgrasp.train(net, d, learn, out=tmp_path / "p", **opts)
-        assert str(e.value) == cli_error(err)
+        assert str(e.value) == python_error(err)
         if not over:
             code, _, err = cli("gradient", net, "--data", d, "--learn", learn)
             with pytest.raises(ValueError) as e:
                 snsgrasp.gradient(net, d, learn)
-            assert str(e.value) == cli_error(err)
+            assert str(e.value) == python_error(err)
     assert not (tmp_path / "o").exists() and not (tmp_path / "p").exists()
     # Arrays are refused by the same reader, naming the column.
     x, y = arrays(1, 3)

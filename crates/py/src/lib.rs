@@ -2,12 +2,15 @@
 //!
 //! Only conversion between Python and Rust lives here; every call into the
 //! snsgrasp crates goes through [`calls`]. Every error is a Python
-//! exception carrying the message the `snsgrasp` command line prints: a
+//! exception carrying the message the `snsgrasp` command line prints, with
+//! its flags named as the Python arguments ([`terms`]): a
 //! `ValueError`, or where the operating system refused a file
 //! `MissingFileError` (a `FileNotFoundError`) or `FileAccessError` (an
 //! `OSError`), both also `ValueError`s. Counts and seeds are checked here
 //! (a negative, too large or non-integer one is refused naming the
-//! argument), so no argument reaches a Rust panic.
+//! argument), so no argument reaches a Rust panic; and every entry point
+//! runs under [`entry::guard`], so a panic that is a bug still reaches
+//! Python as a `RuntimeError`, never as PyO3's `PanicException`.
 //! The pure-Python part and the stubs are in `python/snsgrasp`.
 
 use std::path::PathBuf;
@@ -22,7 +25,11 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple, PyType};
 
 mod calls;
+mod entry;
 mod rows;
+mod terms;
+
+use entry::{guard, settings};
 
 /// `snsgrasp.MissingFileError`: a file that does not exist.
 static MISSING_FILE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
@@ -75,9 +82,10 @@ fn file_access_type(py: Python<'_>) -> PyResult<&Py<PyType>> {
 /// The Python exception of an error of the snsgrasp crates: an OS error
 /// on a file (an `io::Error` with an errno anywhere in the chain) becomes
 /// `MissingFileError` / `FileAccessError` with that errno, any other error
-/// a `ValueError`; the message is the CLI's either way.
+/// a `ValueError`; the message is the CLI's either way, in Python's terms
+/// (the arguments named as the Python signatures spell them, see `terms`).
 fn value_error(e: anyhow::Error) -> PyErr {
-    let msg = calls::chain(&e);
+    let msg = terms::python_terms(&calls::chain(&e));
     let os = e
         .chain()
         .filter_map(|c| c.downcast_ref::<std::io::Error>())
@@ -209,6 +217,7 @@ impl Network {
     #[staticmethod]
     #[pyo3(signature = (path, dt = None))]
     fn from_toml(path: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<Network> {
+    guard(|| {
         let looks_like_text = path
             .cast::<PyString>()
             .is_ok_and(|s| s.to_str().is_ok_and(|s| s.contains('\n')));
@@ -223,16 +232,19 @@ impl Network {
             })
             .py()
             .map(Network::wrap)
-    }
+    })
+}
 
     /// A network from TOML text (what `to_toml` writes); `dt` overrides the text's.
     #[staticmethod]
     #[pyo3(signature = (text, dt = None))]
     fn from_toml_str(text: &str, dt: Option<f64>) -> PyResult<Network> {
+    guard(|| {
         calls::parse_network(text, dt, "<toml text>")
             .py()
             .map(Network::wrap)
-    }
+    })
+}
 
     /// Neuron names, in file order (the columns of every recording).
     #[getter]
@@ -286,6 +298,7 @@ impl Network {
         record: Option<&Bound<'py, PyAny>>,
         steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+    guard(|| {
         let steps: Option<usize> = opt_count("steps", steps)?;
         let (names, single) = match record {
             None => (vec!["y".to_string()], true),
@@ -339,7 +352,8 @@ impl Network {
             d.set_item(k, a)?;
         }
         Ok(d.into_any())
-    }
+    })
+}
 
     /// A stepping object for closed loops written in Python.
     fn simulator(&self) -> Simulator {
@@ -407,6 +421,7 @@ impl Simulator {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    guard(|| {
         let nin = self.x.len();
         let fast = x.cast::<PyArray1<f64>>().ok().map(|a| a.readonly());
         if let Some(s) = fast.as_ref().and_then(|r| r.as_slice().ok()) {
@@ -428,7 +443,8 @@ impl Simulator {
         }
         self.net.step(&mut self.state, &self.x);
         Ok(PyArray1::from_slice(py, self.state.y()))
-    }
+    })
+}
 
     /// Back to the initial state.
     fn reset(&mut self) {
@@ -579,10 +595,12 @@ impl Builder {
     /// Validates and compiles at `dt` (or the builder's).
     #[pyo3(signature = (dt = None))]
     fn build(&self, dt: Option<f64>) -> PyResult<Network> {
+    guard(|| {
         calls::compile(self.spec.clone(), dt, "network")
             .py()
             .map(Network::wrap)
-    }
+    })
+}
 }
 
 /// The grasper scene (Rapier), stepped one physics step per call.
@@ -608,19 +626,23 @@ impl Env {
     /// The scene of `SceneParams` with the fields given as JSON replaced.
     #[new]
     fn new(params_json: &str) -> PyResult<Env> {
+    guard(|| {
         let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
             .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
         let p = calls::scene_params(&map).py()?;
         Ok(Env {
             env: calls::new_env(p).py()?,
         })
-    }
+    })
+}
 
     /// Names of the observation vector's entries.
     #[staticmethod]
     fn observation_names() -> PyResult<Vec<String>> {
+    guard(|| {
         calls::observation_names().py()
-    }
+    })
+}
 
     /// The scene parameters as JSON.
     fn params_json(&self) -> String {
@@ -633,9 +655,11 @@ impl Env {
         py: Python<'py>,
         seed: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+    guard(|| {
         let obs = self.env.reset(count("seed", seed)?);
         observation(py, &obs)
-    }
+    })
+}
 
     /// One physics step toward gantry set-point (x, y, z) and jaw closure (m).
     fn step<'py>(
@@ -646,12 +670,14 @@ impl Env {
         z: f64,
         closure: f64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+    guard(|| {
         let obs = self.env.step(&calls::Command {
             gantry_m: [x, y, z],
             closure_m: closure,
         });
         observation(py, &obs)
-    }
+    })
+}
 }
 
 /// Constants of a trial's success test (lab::trial).
@@ -662,9 +688,10 @@ fn success_rule() -> Vec<(&'static str, f64)> {
 
 /// One closed-loop trial; returns (summary JSON, trace columns, input names,
 /// inputs [steps, 12], neuron names, neuron outputs [steps, neurons]).
+/// `params`: controller parameter settings (see `entry::settings`).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (controller, mass_kg, seed = None, noise_m = 0.0, config = None, set = Vec::new(), out = None))]
+#[pyo3(signature = (controller, mass_kg, seed = None, noise_m = 0.0, config = None, params = None, out = None))]
 fn trial<'py>(
     py: Python<'py>,
     controller: String,
@@ -672,18 +699,25 @@ fn trial<'py>(
     seed: Option<&Bound<'py, PyAny>>,
     noise_m: f64,
     config: Option<PathBuf>,
-    set: Vec<String>,
+    params: Option<&Bound<'py, PyAny>>,
     out: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let args = calls::TrialArgs {
-        controller,
-        config,
-        set,
-        mass_kg,
-        seed: opt_count("seed", seed)?.unwrap_or(0),
-        noise_m,
-    };
-    let r = py.detach(|| calls::trial(&args, out.as_deref())).py()?;
+    guard(|| {
+        let args = calls::TrialArgs {
+            controller,
+            config,
+            set: settings("params", params)?,
+            mass_kg,
+            seed: opt_count("seed", seed)?.unwrap_or(0),
+            noise_m,
+        };
+        let r = py.detach(|| calls::trial(&args, out.as_deref())).py()?;
+        trial_dict(py, r)
+    })
+}
+
+/// `trial`'s dict of a trial's results.
+fn trial_dict(py: Python<'_>, r: calls::TrialOut) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("summary", r.summary)?;
     let trace = PyDict::new(py);
@@ -710,10 +744,12 @@ fn trial<'py>(
 }
 
 /// The Fig. 5 / Table 1 protocol into `out`; returns ([(label, trials,
-/// successes)], trials run now, trials resumed).
+/// successes)], trials run now, trials resumed). `params` and `scene`:
+/// parameter settings (see `entry::settings`; a list value in `params` is
+/// a sweep).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, set = Vec::new(), scene_set = Vec::new(), shard = None, network = Vec::new()))]
+#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, params = None, scene = None, shard = None, network = Vec::new()))]
 fn experiment(
     py: Python<'_>,
     out: PathBuf,
@@ -724,25 +760,32 @@ fn experiment(
     seed: Option<&Bound<'_, PyAny>>,
     noise: Option<f64>,
     threads: Option<&Bound<'_, PyAny>>,
-    set: Vec<String>,
-    scene_set: Vec<String>,
+    params: Option<&Bound<'_, PyAny>>,
+    scene: Option<&Bound<'_, PyAny>>,
     shard: Option<String>,
     network: Vec<String>,
 ) -> PyResult<(calls::LineCounts, usize, usize)> {
-    let args = calls::ExperimentOptions {
-        config,
-        controllers,
-        reps: opt_count("reps", reps)?,
-        objects: opt_count("objects", objects)?,
-        seed: opt_count("seed", seed)?,
-        noise,
-        threads: opt_count("threads", threads)?,
-        set,
-        scene_set,
-        shard,
-        network,
-    };
-    py.detach(|| calls::experiment(&args, &out)).py()
+    guard(|| {
+        if out.as_os_str().is_empty() {
+            return Err(PyValueError::new_err(
+                "out = '': give a folder (or None for a temporary one)",
+            ));
+        }
+        let args = calls::ExperimentOptions {
+            config,
+            controllers,
+            reps: opt_count("reps", reps)?,
+            objects: opt_count("objects", objects)?,
+            seed: opt_count("seed", seed)?,
+            noise,
+            threads: opt_count("threads", threads)?,
+            set: settings("params", params)?,
+            scene_set: settings("scene", scene)?,
+            shard,
+            network,
+        };
+        py.detach(|| calls::experiment(&args, &out)).py()
+    })
 }
 
 /// A training network argument: a `Network` (its description) or a path.
@@ -768,9 +811,11 @@ fn gradient(
     learn: &str,
     data_text: Option<String>,
 ) -> PyResult<String> {
+    guard(|| {
     let net = train_net(net)?;
     let data = train_data(data, data_text);
     py.detach(|| calls::gradient(net, &data, learn)).py()
+})
 }
 
 /// `snsgrasp train`: (trained network, report JSON, history columns).
@@ -794,6 +839,7 @@ fn train_net_py<'py>(
     data_text: Option<String>,
     val_text: Option<String>,
 ) -> PyResult<(Network, String, Bound<'py, PyDict>)> {
+    guard(|| {
     let net = train_net(net)?;
     let data = train_data(data, data_text);
     let val = val.map(|v| train_data(v, val_text));
@@ -822,19 +868,36 @@ fn train_net_py<'py>(
     h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
     h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
     Ok((Network::wrap(r.net), r.report, h))
+})
 }
 
-/// The exact controller network a trial runs.
+/// The exact controller network a trial runs. `params`: controller
+/// parameter settings (see `entry::settings`); `set` is the same argument
+/// under the CLI's name (`--set`), and giving both is refused.
 #[pyfunction]
-#[pyo3(signature = (controller, config = None, set = Vec::new()))]
+#[pyo3(signature = (controller, config = None, params = None, *, set = None))]
 fn controller_network(
     controller: &str,
     config: Option<PathBuf>,
-    set: Vec<String>,
+    params: Option<&Bound<'_, PyAny>>,
+    set: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Network> {
-    calls::controller_network(controller, config.as_deref(), &set)
-        .py()
-        .map(Network::wrap)
+    guard(|| {
+        let given = |o: Option<&Bound<'_, PyAny>>| o.is_some_and(|o| !o.is_none());
+        let (name, obj) = match (given(params), given(set)) {
+            (true, true) => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(
+                    "controller_network() takes params or set (the same settings), not both",
+                ))
+            }
+            (false, true) => ("set", set),
+            _ => ("params", params),
+        };
+        let set = settings(name, obj)?;
+        calls::controller_network(controller, config.as_deref(), &set)
+            .py()
+            .map(Network::wrap)
+    })
 }
 
 /// The random network of `snsgrasp bench sns`.
@@ -845,11 +908,13 @@ fn random_network(
     density: f64,
     seed: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Network> {
+    guard(|| {
     let neurons = count("neurons", neurons)?;
     let seed = opt_count("seed", seed)?.unwrap_or(1);
     calls::random_network(neurons, density, seed)
         .py()
         .map(Network::wrap)
+})
 }
 
 /// Times `steps` Rust steps of `net` with fixed inputs `x` (seconds per
@@ -861,6 +926,7 @@ fn rust_step_seconds(
     x: Vec<f64>,
     steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
+    guard(|| {
     let steps: usize = count("steps", steps)?;
     if x.len() != net.net.input_names().len() {
         return Err(PyValueError::new_err(
@@ -877,6 +943,7 @@ fn rust_step_seconds(
         std::hint::black_box(s.y());
         t0.elapsed().as_secs_f64() / steps.max(1) as f64
     }))
+})
 }
 
 /// Times `steps` Rust `Env::step` calls with a fixed command (seconds per step).
@@ -887,6 +954,7 @@ fn rust_env_step_seconds(
     command: [f64; 4],
     steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
+    guard(|| {
     let steps: usize = count("steps", steps)?;
     let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
         .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
@@ -904,6 +972,22 @@ fn rust_env_step_seconds(
         }
         t0.elapsed().as_secs_f64() / steps.max(1) as f64
     }))
+})
+}
+
+/// `message` (a CLI error) in Python's terms, as every error reaching
+/// Python is worded (`terms`): the tests compare the CLI's refusals with
+/// Python's through it.
+#[pyfunction]
+fn _python_terms(message: &str) -> String {
+    terms::python_terms(message)
+}
+
+/// Panics with `message` inside an entry point: the test of [`guard`]
+/// (python/tests), which no argument of the real entry points reaches.
+#[pyfunction]
+fn _panic_for_test(message: &str) -> PyResult<()> {
+    guard(|| panic!("{message}"))
 }
 
 #[pymodule]
@@ -921,6 +1005,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(success_rule, m)?)?;
     m.add_function(wrap_pyfunction!(rust_step_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(rust_env_step_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
+    m.add_function(wrap_pyfunction!(_python_terms, m)?)?;
     m.add(
         "MissingFileError",
         missing_file_type(m.py())?.clone_ref(m.py()),
