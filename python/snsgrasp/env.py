@@ -180,7 +180,8 @@ class GraspEnv(gym.Env):
         ``[H, W, 3]``: on the left the side view (x across, height above the
         floor up; floor shaded, target marked), on the right the plan view
         (x across, y up; the target a disc of ``success_radius_m``), 400
-        pixels per metre, drawn from the state (box, pads, arms, carriage,
+        pixels per metre (fewer where the travel would make a view wider
+        than 300 pixels), drawn from the state (box, pads, arms, carriage,
         rod) without any other dependency. Raises ``ResetNeeded`` before
         the first ``reset``.
         """

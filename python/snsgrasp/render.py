@@ -13,8 +13,10 @@ from typing import Any, Dict, List, Sequence, Tuple
 
 import numpy as np
 
-#: Pixels per metre of both views.
+#: Pixels per metre of both views (fewer where the travel is so large
+#: that a view would be wider or taller than ``MAX_PX``).
 SCALE = 400.0
+MAX_PX = 300
 #: Height (m) of the top of the side view (the rod's top is at 0.48 m).
 TOP_M = 0.5
 MARGIN_M = 0.03
@@ -119,21 +121,23 @@ def draw(p: Dict[str, Any], state: Dict[str, Any], target_radius_m: float) -> np
     """
     (xl, xh), (yl, yh) = p["travel_x_m"], p["travel_y_m"]
     xl, xh, yl, yh = xl - MARGIN_M, xh + MARGIN_M, yl - MARGIN_M, yh + MARGIN_M
-    side_w, plan_w = int(np.ceil((xh - xl) * SCALE)), int(np.ceil((xh - xl) * SCALE))
-    hgt = int(np.ceil(max(TOP_M + MARGIN_M, yh - yl) * SCALE))
+    span = max(xh - xl, yh - yl, TOP_M + MARGIN_M)
+    scale = min(SCALE, MAX_PX / span)
+    side_w = plan_w = int(np.ceil((xh - xl) * scale))
+    hgt = int(np.ceil(max(TOP_M + MARGIN_M, yh - yl) * scale))
     gap = 4
     img = np.full((hgt, side_w + gap + plan_w, 3), BACKGROUND, dtype=np.uint8)
     img[:, side_w : side_w + gap] = SEPARATOR
     cuboids = bodies(p, state["gantry_m"], state["jaw_positions_m"], state["object_position_m"], state["object_rotation"])
 
     def side(pts):  # x -> column, height -> row (up), floor MARGIN_M above the bottom
-        return np.stack([(pts[:, 0] - xl) * SCALE, hgt - (pts[:, 2] + MARGIN_M) * SCALE], axis=1)
+        return np.stack([(pts[:, 0] - xl) * scale, hgt - (pts[:, 2] + MARGIN_M) * scale], axis=1)
 
     def plan(pts):  # x -> column, y -> row (up)
-        mid = 0.5 * (hgt - (yh - yl) * SCALE)
-        return np.stack([side_w + gap + (pts[:, 0] - xl) * SCALE, hgt - mid - (pts[:, 1] - yl) * SCALE], axis=1)
+        mid = 0.5 * (hgt - (yh - yl) * scale)
+        return np.stack([side_w + gap + (pts[:, 0] - xl) * scale, hgt - mid - (pts[:, 1] - yl) * scale], axis=1)
 
-    floor_row = int(round(hgt - MARGIN_M * SCALE))
+    floor_row = int(round(hgt - MARGIN_M * scale))
     img[floor_row:, :side_w] = FLOOR
     tx, ty = p["target_m"]
     ring = np.array([[tx + target_radius_m * np.cos(a), ty + target_radius_m * np.sin(a), 0.0] for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])

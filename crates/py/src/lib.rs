@@ -217,34 +217,36 @@ impl Network {
     #[staticmethod]
     #[pyo3(signature = (path, dt = None))]
     fn from_toml(path: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<Network> {
-    guard(|| {
-        let looks_like_text = path
-            .cast::<PyString>()
-            .is_ok_and(|s| s.to_str().is_ok_and(|s| s.contains('\n')));
-        let path = fspath(path)?;
-        calls::load_network(&path, dt)
-            .map_err(|e| {
-                if looks_like_text && e.chain().any(|c| c.is::<std::io::Error>()) {
-                    e.context("from_toml takes a path; read TOML text with Network.from_toml_str")
-                } else {
-                    e
-                }
-            })
-            .py()
-            .map(Network::wrap)
-    })
-}
+        guard(|| {
+            let looks_like_text = path
+                .cast::<PyString>()
+                .is_ok_and(|s| s.to_str().is_ok_and(|s| s.contains('\n')));
+            let path = fspath(path)?;
+            calls::load_network(&path, dt)
+                .map_err(|e| {
+                    if looks_like_text && e.chain().any(|c| c.is::<std::io::Error>()) {
+                        e.context(
+                            "from_toml takes a path; read TOML text with Network.from_toml_str",
+                        )
+                    } else {
+                        e
+                    }
+                })
+                .py()
+                .map(Network::wrap)
+        })
+    }
 
     /// A network from TOML text (what `to_toml` writes); `dt` overrides the text's.
     #[staticmethod]
     #[pyo3(signature = (text, dt = None))]
     fn from_toml_str(text: &str, dt: Option<f64>) -> PyResult<Network> {
-    guard(|| {
-        calls::parse_network(text, dt, "<toml text>")
-            .py()
-            .map(Network::wrap)
-    })
-}
+        guard(|| {
+            calls::parse_network(text, dt, "<toml text>")
+                .py()
+                .map(Network::wrap)
+        })
+    }
 
     /// Neuron names, in file order (the columns of every recording).
     #[getter]
@@ -298,62 +300,62 @@ impl Network {
         record: Option<&Bound<'py, PyAny>>,
         steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-    guard(|| {
-        let steps: Option<usize> = opt_count("steps", steps)?;
-        let (names, single) = match record {
-            None => (vec!["y".to_string()], true),
-            Some(r) => match r.cast::<PyString>() {
-                Ok(s) => (vec![s.to_str()?.to_string()], true),
-                Err(_) => (r.extract::<Vec<String>>()?, false),
-            },
-        };
-        let vars = names
-            .iter()
-            .map(|n| calls::parse_var(n))
-            .collect::<anyhow::Result<Vec<_>>>()
-            .py()?;
-        let inputs: Option<PyReadonlyArrayDyn<'py, f64>> = match inputs {
-            None => None,
-            Some(obj) => {
-                let np = py.import("numpy")?;
-                let kw = PyDict::new(py);
-                kw.set_item("dtype", np.getattr("float64")?)?;
-                let a = np.call_method("ascontiguousarray", (obj,), Some(&kw))?;
-                Some(a.extract()?)
-            }
-        };
-        let (batch, t, batched, x) = simulate_shape(&self.net, inputs.as_ref(), steps)?;
-        let n = self.net.len();
-        let net = Arc::clone(&self.net);
-        let out = py
-            .detach(|| calls::simulate(&net, x, batch, t, &vars))
-            .map_err(|values| {
-                PyMemoryError::new_err(format!(
-                    "steps = {t}, batch = {batch}: recording {} variable(s) of {n} neurons \
+        guard(|| {
+            let steps: Option<usize> = opt_count("steps", steps)?;
+            let (names, single) = match record {
+                None => (vec!["y".to_string()], true),
+                Some(r) => match r.cast::<PyString>() {
+                    Ok(s) => (vec![s.to_str()?.to_string()], true),
+                    Err(_) => (r.extract::<Vec<String>>()?, false),
+                },
+            };
+            let vars = names
+                .iter()
+                .map(|n| calls::parse_var(n))
+                .collect::<anyhow::Result<Vec<_>>>()
+                .py()?;
+            let inputs: Option<PyReadonlyArrayDyn<'py, f64>> = match inputs {
+                None => None,
+                Some(obj) => {
+                    let np = py.import("numpy")?;
+                    let kw = PyDict::new(py);
+                    kw.set_item("dtype", np.getattr("float64")?)?;
+                    let a = np.call_method("ascontiguousarray", (obj,), Some(&kw))?;
+                    Some(a.extract()?)
+                }
+            };
+            let (batch, t, batched, x) = simulate_shape(&self.net, inputs.as_ref(), steps)?;
+            let n = self.net.len();
+            let net = Arc::clone(&self.net);
+            let out = py
+                .detach(|| calls::simulate(&net, x, batch, t, &vars))
+                .map_err(|values| {
+                    PyMemoryError::new_err(format!(
+                        "steps = {t}, batch = {batch}: recording {} variable(s) of {n} neurons \
                      needs {} values each, more than this machine can allocate",
-                    vars.len(),
-                    values.map_or_else(|| "more than 2^64".to_string(), |v| v.to_string())
-                ))
-            })?;
-        let shape = if batched {
-            vec![batch, t, n]
-        } else {
-            vec![t, n]
-        };
-        let arrays = out
-            .into_iter()
-            .map(|v| Recording::array(py, v, &shape))
-            .collect::<PyResult<Vec<Bound<'py, PyArrayDyn<f64>>>>>()?;
-        if single {
-            return Ok(arrays.into_iter().next().expect("one variable").into_any());
-        }
-        let d = PyDict::new(py);
-        for (k, a) in names.iter().zip(arrays) {
-            d.set_item(k, a)?;
-        }
-        Ok(d.into_any())
-    })
-}
+                        vars.len(),
+                        values.map_or_else(|| "more than 2^64".to_string(), |v| v.to_string())
+                    ))
+                })?;
+            let shape = if batched {
+                vec![batch, t, n]
+            } else {
+                vec![t, n]
+            };
+            let arrays = out
+                .into_iter()
+                .map(|v| Recording::array(py, v, &shape))
+                .collect::<PyResult<Vec<Bound<'py, PyArrayDyn<f64>>>>>()?;
+            if single {
+                return Ok(arrays.into_iter().next().expect("one variable").into_any());
+            }
+            let d = PyDict::new(py);
+            for (k, a) in names.iter().zip(arrays) {
+                d.set_item(k, a)?;
+            }
+            Ok(d.into_any())
+        })
+    }
 
     /// A stepping object for closed loops written in Python.
     fn simulator(&self) -> Simulator {
@@ -421,30 +423,30 @@ impl Simulator {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    guard(|| {
-        let nin = self.x.len();
-        let fast = x.cast::<PyArray1<f64>>().ok().map(|a| a.readonly());
-        if let Some(s) = fast.as_ref().and_then(|r| r.as_slice().ok()) {
-            if s.len() != nin {
-                return Err(self.width_error(s.len()));
+        guard(|| {
+            let nin = self.x.len();
+            let fast = x.cast::<PyArray1<f64>>().ok().map(|a| a.readonly());
+            if let Some(s) = fast.as_ref().and_then(|r| r.as_slice().ok()) {
+                if s.len() != nin {
+                    return Err(self.width_error(s.len()));
+                }
+                self.x.copy_from_slice(s);
+            } else {
+                let v: Vec<f64> = x.extract()?;
+                if v.len() != nin {
+                    return Err(self.width_error(v.len()));
+                }
+                self.x.copy_from_slice(&v);
             }
-            self.x.copy_from_slice(s);
-        } else {
-            let v: Vec<f64> = x.extract()?;
-            if v.len() != nin {
-                return Err(self.width_error(v.len()));
+            if let Some(bad) = self.x.iter().find(|v| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "x holds {bad}, not a finite number"
+                )));
             }
-            self.x.copy_from_slice(&v);
-        }
-        if let Some(bad) = self.x.iter().find(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "x holds {bad}, not a finite number"
-            )));
-        }
-        self.net.step(&mut self.state, &self.x);
-        Ok(PyArray1::from_slice(py, self.state.y()))
-    })
-}
+            self.net.step(&mut self.state, &self.x);
+            Ok(PyArray1::from_slice(py, self.state.y()))
+        })
+    }
 
     /// Back to the initial state.
     fn reset(&mut self) {
@@ -595,12 +597,12 @@ impl Builder {
     /// Validates and compiles at `dt` (or the builder's).
     #[pyo3(signature = (dt = None))]
     fn build(&self, dt: Option<f64>) -> PyResult<Network> {
-    guard(|| {
-        calls::compile(self.spec.clone(), dt, "network")
-            .py()
-            .map(Network::wrap)
-    })
-}
+        guard(|| {
+            calls::compile(self.spec.clone(), dt, "network")
+                .py()
+                .map(Network::wrap)
+        })
+    }
 }
 
 /// The grasper scene (Rapier), stepped one physics step per call.
@@ -626,23 +628,21 @@ impl Env {
     /// The scene of `SceneParams` with the fields given as JSON replaced.
     #[new]
     fn new(params_json: &str) -> PyResult<Env> {
-    guard(|| {
-        let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
-            .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
-        let p = calls::scene_params(&map).py()?;
-        Ok(Env {
-            env: calls::new_env(p).py()?,
+        guard(|| {
+            let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
+                .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
+            let p = calls::scene_params(&map).py()?;
+            Ok(Env {
+                env: calls::new_env(p).py()?,
+            })
         })
-    })
-}
+    }
 
     /// Names of the observation vector's entries.
     #[staticmethod]
     fn observation_names() -> PyResult<Vec<String>> {
-    guard(|| {
-        calls::observation_names().py()
-    })
-}
+        guard(|| calls::observation_names().py())
+    }
 
     /// The scene parameters as JSON.
     fn params_json(&self) -> String {
@@ -655,11 +655,11 @@ impl Env {
         py: Python<'py>,
         seed: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-    guard(|| {
-        let obs = self.env.reset(count("seed", seed)?);
-        observation(py, &obs)
-    })
-}
+        guard(|| {
+            let obs = self.env.reset(count("seed", seed)?);
+            observation(py, &obs)
+        })
+    }
 
     /// One physics step toward gantry set-point (x, y, z) and jaw closure (m).
     fn step<'py>(
@@ -670,14 +670,14 @@ impl Env {
         z: f64,
         closure: f64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-    guard(|| {
-        let obs = self.env.step(&calls::Command {
-            gantry_m: [x, y, z],
-            closure_m: closure,
-        });
-        observation(py, &obs)
-    })
-}
+        guard(|| {
+            let obs = self.env.step(&calls::Command {
+                gantry_m: [x, y, z],
+                closure_m: closure,
+            });
+            observation(py, &obs)
+        })
+    }
 }
 
 /// Constants of a trial's success test (lab::trial).
@@ -812,10 +812,10 @@ fn gradient(
     data_text: Option<String>,
 ) -> PyResult<String> {
     guard(|| {
-    let net = train_net(net)?;
-    let data = train_data(data, data_text);
-    py.detach(|| calls::gradient(net, &data, learn)).py()
-})
+        let net = train_net(net)?;
+        let data = train_data(data, data_text);
+        py.detach(|| calls::gradient(net, &data, learn)).py()
+    })
 }
 
 /// `snsgrasp train`: (trained network, report JSON, history columns).
@@ -840,35 +840,35 @@ fn train_net_py<'py>(
     val_text: Option<String>,
 ) -> PyResult<(Network, String, Bound<'py, PyDict>)> {
     guard(|| {
-    let net = train_net(net)?;
-    let data = train_data(data, data_text);
-    let val = val.map(|v| train_data(v, val_text));
-    let fit = calls::FitArgs {
-        epochs: count("epochs", epochs)?,
-        batch: count("batch", batch)?,
-        lr,
-        optimizer,
-        lr_decay,
-        clip_grad,
-        seed: opt_count("seed", seed)?.unwrap_or(0),
-    };
-    let r = py
-        .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
-        .py()?;
-    let h = PyDict::new(py);
-    let col =
-        |f: &dyn Fn(&calls::EpochRow) -> f64| -> Vec<f64> { r.history.iter().map(f).collect() };
-    let epoch: Vec<i64> = r.history.iter().map(|e| e.epoch as i64).collect();
-    h.set_item("epoch", PyArray1::from_vec(py, epoch))?;
-    h.set_item("loss", PyArray1::from_vec(py, col(&|e| e.loss)))?;
-    h.set_item(
-        "val_loss",
-        PyArray1::from_vec(py, col(&|e| e.val_loss.unwrap_or(f64::NAN))),
-    )?;
-    h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
-    h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
-    Ok((Network::wrap(r.net), r.report, h))
-})
+        let net = train_net(net)?;
+        let data = train_data(data, data_text);
+        let val = val.map(|v| train_data(v, val_text));
+        let fit = calls::FitArgs {
+            epochs: count("epochs", epochs)?,
+            batch: count("batch", batch)?,
+            lr,
+            optimizer,
+            lr_decay,
+            clip_grad,
+            seed: opt_count("seed", seed)?.unwrap_or(0),
+        };
+        let r = py
+            .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
+            .py()?;
+        let h = PyDict::new(py);
+        let col =
+            |f: &dyn Fn(&calls::EpochRow) -> f64| -> Vec<f64> { r.history.iter().map(f).collect() };
+        let epoch: Vec<i64> = r.history.iter().map(|e| e.epoch as i64).collect();
+        h.set_item("epoch", PyArray1::from_vec(py, epoch))?;
+        h.set_item("loss", PyArray1::from_vec(py, col(&|e| e.loss)))?;
+        h.set_item(
+            "val_loss",
+            PyArray1::from_vec(py, col(&|e| e.val_loss.unwrap_or(f64::NAN))),
+        )?;
+        h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
+        h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
+        Ok((Network::wrap(r.net), r.report, h))
+    })
 }
 
 /// The exact controller network a trial runs. `params`: controller
@@ -909,12 +909,12 @@ fn random_network(
     seed: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Network> {
     guard(|| {
-    let neurons = count("neurons", neurons)?;
-    let seed = opt_count("seed", seed)?.unwrap_or(1);
-    calls::random_network(neurons, density, seed)
-        .py()
-        .map(Network::wrap)
-})
+        let neurons = count("neurons", neurons)?;
+        let seed = opt_count("seed", seed)?.unwrap_or(1);
+        calls::random_network(neurons, density, seed)
+            .py()
+            .map(Network::wrap)
+    })
 }
 
 /// Times `steps` Rust steps of `net` with fixed inputs `x` (seconds per
@@ -927,23 +927,23 @@ fn rust_step_seconds(
     steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
     guard(|| {
-    let steps: usize = count("steps", steps)?;
-    if x.len() != net.net.input_names().len() {
-        return Err(PyValueError::new_err(
-            "x does not match the network's inputs",
-        ));
-    }
-    let net = Arc::clone(&net.net);
-    Ok(py.detach(|| {
-        let mut s = net.state();
-        let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            net.step(&mut s, std::hint::black_box(&x));
+        let steps: usize = count("steps", steps)?;
+        if x.len() != net.net.input_names().len() {
+            return Err(PyValueError::new_err(
+                "x does not match the network's inputs",
+            ));
         }
-        std::hint::black_box(s.y());
-        t0.elapsed().as_secs_f64() / steps.max(1) as f64
-    }))
-})
+        let net = Arc::clone(&net.net);
+        Ok(py.detach(|| {
+            let mut s = net.state();
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                net.step(&mut s, std::hint::black_box(&x));
+            }
+            std::hint::black_box(s.y());
+            t0.elapsed().as_secs_f64() / steps.max(1) as f64
+        }))
+    })
 }
 
 /// Times `steps` Rust `Env::step` calls with a fixed command (seconds per step).
@@ -955,24 +955,24 @@ fn rust_env_step_seconds(
     steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
     guard(|| {
-    let steps: usize = count("steps", steps)?;
-    let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
-        .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
-    let p = calls::scene_params(&map).py()?;
-    let mut env = calls::new_env(p).py()?;
-    Ok(py.detach(|| {
-        env.reset(0);
-        let cmd = calls::Command {
-            gantry_m: [command[0], command[1], command[2]],
-            closure_m: command[3],
-        };
-        let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            std::hint::black_box(env.step(&cmd));
-        }
-        t0.elapsed().as_secs_f64() / steps.max(1) as f64
-    }))
-})
+        let steps: usize = count("steps", steps)?;
+        let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
+            .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
+        let p = calls::scene_params(&map).py()?;
+        let mut env = calls::new_env(p).py()?;
+        Ok(py.detach(|| {
+            env.reset(0);
+            let cmd = calls::Command {
+                gantry_m: [command[0], command[1], command[2]],
+                closure_m: command[3],
+            };
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                std::hint::black_box(env.step(&cmd));
+            }
+            t0.elapsed().as_secs_f64() / steps.max(1) as f64
+        }))
+    })
 }
 
 /// `message` (a CLI error) in Python's terms, as every error reaching
