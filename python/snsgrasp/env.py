@@ -57,6 +57,7 @@ class GraspEnv(gym.Env):
         render_mode: Optional[str] = None,
         **scene_params: Any,
     ) -> None:
+        """The scene of ``SceneParams`` with ``scene`` and ``scene_params`` applied (see the class)."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode = {render_mode!r}: choose None or one of {self.metadata['render_modes']}"

@@ -218,3 +218,10 @@ def test_a_rust_panic_is_a_runtime_error():
     assert isinstance(e.value, Exception)
     assert type(e.value).__name__ == "RuntimeError"
     assert len(snsgrasp.random_network(5)) == 5  # and the module still works
+
+
+def test_the_core_scene_refuses_non_finite_set_points():
+    e = _core.Env("{}")
+    e.reset(0)
+    with pytest.raises(ValueError, match=r"^z = NaN: must be a finite number of m$"):
+        e.step(0.0, 0.0, float("nan"), 0.0)

@@ -661,7 +661,9 @@ impl Env {
         })
     }
 
-    /// One physics step toward gantry set-point (x, y, z) and jaw closure (m).
+    /// One physics step toward gantry set-point (x, y, z) and jaw closure
+    /// (m); a NaN or infinite one is refused (the scene clamps set-points to
+    /// its travel, which a NaN would slip through).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -671,6 +673,12 @@ impl Env {
         closure: f64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
         guard(|| {
+            let named = [("x", x), ("y", y), ("z", z), ("closure", closure)];
+            if let Some((name, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "{name} = {v}: must be a finite number of m"
+                )));
+            }
             let obs = self.env.step(&calls::Command {
                 gantry_m: [x, y, z],
                 closure_m: closure,
@@ -990,6 +998,8 @@ fn _panic_for_test(message: &str) -> PyResult<()> {
     guard(|| panic!("{message}"))
 }
 
+/// The Rust core of snsgrasp (networks, the grasper scene, trials,
+/// experiments, training); use it through the `snsgrasp` package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Network>()?;
