@@ -92,6 +92,7 @@ class GraspEnv(gym.Env):
         self.action_space = spaces.Box(
             np.array(low, dtype=np.float64), np.array(high, dtype=np.float64), dtype=np.float64
         )
+        self._low, self._high = self.action_space.low.tolist(), self.action_space.high.tolist()
         n = len(self.observation_names)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self._steps = 0
@@ -122,24 +123,31 @@ class GraspEnv(gym.Env):
 
     def _command(self, action: Any) -> List[float]:
         """The action as four floats; refuses a wrong shape, NaN, inf and out-of-bounds values."""
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action = {action!r} is not an array of 4 numbers") from None
-        if a.shape != (4,):
-            raise ValueError(
-                f"action must have shape (4,): gantry x, y, z (m) and closure (m); got {a.shape}"
-            )
-        low, high = self.action_space.low, self.action_space.high
-        for i, ((name, unit), v) in enumerate(zip(ACTION_NAMES, a.tolist())):
-            if not np.isfinite(v):
-                raise ValueError(f"action[{i}] ({name}) = {v}: must be a finite number of {unit}")
-            if not low[i] <= v <= high[i]:
+        if isinstance(action, np.ndarray) and action.dtype == np.float64 and action.shape == (4,):
+            v = action.tolist()
+        else:
+            try:
+                a = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"action = {action!r} is not an array of 4 numbers") from None
+            if a.shape != (4,):
                 raise ValueError(
-                    f"action[{i}] ({name}) = {v} {unit}: outside the action space "
-                    f"[{low[i]}, {high[i]}] {unit} (wrap the env in gymnasium.wrappers.ClipAction to clamp)"
+                    f"action must have shape (4,): gantry x, y, z (m) and closure (m); got {a.shape}"
                 )
-        return a.tolist()
+            v = a.tolist()
+        lo, hi = self._low, self._high
+        # One chained comparison per component: False for NaN as for out of bounds.
+        if lo[0] <= v[0] <= hi[0] and lo[1] <= v[1] <= hi[1] and lo[2] <= v[2] <= hi[2] and lo[3] <= v[3] <= hi[3]:
+            return v
+        for i, ((name, unit), x) in enumerate(zip(ACTION_NAMES, v)):
+            if not np.isfinite(x):
+                raise ValueError(f"action[{i}] ({name}) = {x}: must be a finite number of {unit}")
+            if not lo[i] <= x <= hi[i]:
+                raise ValueError(
+                    f"action[{i}] ({name}) = {x} {unit}: outside the action space "
+                    f"[{lo[i]}, {hi[i]}] {unit} (wrap the env in gymnasium.wrappers.ClipAction to clamp)"
+                )
+        return v
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
         """One physics step (``dt_s``) toward ``action``: gantry set-point x, y, z (m) and jaw closure (m).
