@@ -123,9 +123,15 @@ def experiment(
     without, the run goes to a temporary folder that is removed.
     """
     if controllers is not None and not isinstance(controllers, str):
-        controllers = ",".join(controllers)
+        names = list(controllers)
+        if not names or not all(isinstance(c, str) for c in names):
+            raise ValueError(f"controllers = {controllers!r}: name at least one controller, each a str")
+        controllers = ",".join(names)
     if shard is not None and not isinstance(shard, str):
-        i, n = shard
+        try:
+            i, n = shard
+        except (TypeError, ValueError):
+            raise ValueError(f"shard = {shard!r}: give \"I/N\" or (I, N)") from None
         shard = f"{i}/{n}"
     kwargs = dict(
         config=os.fspath(config) if config is not None else None,

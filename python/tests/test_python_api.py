@@ -88,6 +88,10 @@ def test_messages_name_python_arguments():
         snsgrasp.experiment(reps=1, objects=1, params={"k": -5.0})
     with pytest.raises(ValueError, match=r"^out = '': give a folder"):
         snsgrasp.experiment("", reps=1, objects=1)
+    with pytest.raises(ValueError, match=r"^controllers = \[\]: name at least one"):
+        snsgrasp.experiment(reps=1, objects=1, controllers=[])
+    with pytest.raises(ValueError, match=r"^shard = \(1,\): give"):
+        snsgrasp.experiment(reps=1, objects=1, shard=(1,))
 
 
 def test_python_terms_of_cli_messages():
