@@ -105,6 +105,9 @@ def test_python_terms_of_cli_messages():
     assert t("use another --out") == "use another out"
     # Not flags: inside a path or a word, or a bare "--".
     assert t("/tmp/a--b: x -- y") == "/tmp/a--b: x -- y"
+    assert t('unknown controller "--x"') == 'unknown controller "--x"'
+    with pytest.raises(ValueError, match='"--x"'):
+        snsgrasp.controller_network("modulated", params={"--x": 1})
 
 
 # -- GraspEnv: actions, rendering, docstrings -------------------------------

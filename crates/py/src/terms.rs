@@ -4,7 +4,9 @@
 //! names the argument as the Python signature spells it: a flag `--NAME`
 //! becomes `NAME` with `-` as `_`, the flags whose Python argument has
 //! another name are renamed ([`RENAMED`]), and a setting `--set k=-5`
-//! becomes `params["k"] = -5`.
+//! becomes `params["k"] = -5`. Only a `--` that starts a word (at the
+//! start, after a space, `(` or a backtick) and is followed by a lowercase
+//! letter is a flag: a quoted value such as `"--x"` is left as typed.
 
 /// CLI flags whose Python argument is not the flag with `-` as `_`:
 /// (flag without `--`, Python argument, whether it takes `NAME=VALUE`).
@@ -25,7 +27,7 @@ pub fn python_terms(msg: &str) -> String {
         let starts_word = out
             .chars()
             .last()
-            .is_none_or(|c| c.is_whitespace() || "(`\"'[,".contains(c));
+            .is_none_or(|c| c.is_whitespace() || "(`".contains(c));
         let len = tail
             .find(|c: char| !(c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-'))
             .unwrap_or(tail.len());
