@@ -2,12 +2,15 @@
 //!
 //! Only conversion between Python and Rust lives here; every call into the
 //! snsgrasp crates goes through [`calls`]. Every error is a Python
-//! exception carrying the message the `snsgrasp` command line prints: a
+//! exception carrying the message the `snsgrasp` command line prints, with
+//! its flags named as the Python arguments ([`terms`]): a
 //! `ValueError`, or where the operating system refused a file
 //! `MissingFileError` (a `FileNotFoundError`) or `FileAccessError` (an
 //! `OSError`), both also `ValueError`s. Counts and seeds are checked here
 //! (a negative, too large or non-integer one is refused naming the
-//! argument), so no argument reaches a Rust panic.
+//! argument), so no argument reaches a Rust panic; and every entry point
+//! runs under [`entry::guard`], so a panic that is a bug still reaches
+//! Python as a `RuntimeError`, never as PyO3's `PanicException`.
 //! The pure-Python part and the stubs are in `python/snsgrasp`.
 
 use std::path::PathBuf;
@@ -22,7 +25,11 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple, PyType};
 
 mod calls;
+mod entry;
 mod rows;
+mod terms;
+
+use entry::{guard, settings};
 
 /// `snsgrasp.MissingFileError`: a file that does not exist.
 static MISSING_FILE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
@@ -75,9 +82,10 @@ fn file_access_type(py: Python<'_>) -> PyResult<&Py<PyType>> {
 /// The Python exception of an error of the snsgrasp crates: an OS error
 /// on a file (an `io::Error` with an errno anywhere in the chain) becomes
 /// `MissingFileError` / `FileAccessError` with that errno, any other error
-/// a `ValueError`; the message is the CLI's either way.
+/// a `ValueError`; the message is the CLI's either way, in Python's terms
+/// (the arguments named as the Python signatures spell them, see `terms`).
 fn value_error(e: anyhow::Error) -> PyErr {
-    let msg = calls::chain(&e);
+    let msg = terms::python_terms(&calls::chain(&e));
     let os = e
         .chain()
         .filter_map(|c| c.downcast_ref::<std::io::Error>())
@@ -209,29 +217,35 @@ impl Network {
     #[staticmethod]
     #[pyo3(signature = (path, dt = None))]
     fn from_toml(path: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<Network> {
-        let looks_like_text = path
-            .cast::<PyString>()
-            .is_ok_and(|s| s.to_str().is_ok_and(|s| s.contains('\n')));
-        let path = fspath(path)?;
-        calls::load_network(&path, dt)
-            .map_err(|e| {
-                if looks_like_text && e.chain().any(|c| c.is::<std::io::Error>()) {
-                    e.context("from_toml takes a path; read TOML text with Network.from_toml_str")
-                } else {
-                    e
-                }
-            })
-            .py()
-            .map(Network::wrap)
+        guard(|| {
+            let looks_like_text = path
+                .cast::<PyString>()
+                .is_ok_and(|s| s.to_str().is_ok_and(|s| s.contains('\n')));
+            let path = fspath(path)?;
+            calls::load_network(&path, dt)
+                .map_err(|e| {
+                    if looks_like_text && e.chain().any(|c| c.is::<std::io::Error>()) {
+                        e.context(
+                            "from_toml takes a path; read TOML text with Network.from_toml_str",
+                        )
+                    } else {
+                        e
+                    }
+                })
+                .py()
+                .map(Network::wrap)
+        })
     }
 
     /// A network from TOML text (what `to_toml` writes); `dt` overrides the text's.
     #[staticmethod]
     #[pyo3(signature = (text, dt = None))]
     fn from_toml_str(text: &str, dt: Option<f64>) -> PyResult<Network> {
-        calls::parse_network(text, dt, "<toml text>")
-            .py()
-            .map(Network::wrap)
+        guard(|| {
+            calls::parse_network(text, dt, "<toml text>")
+                .py()
+                .map(Network::wrap)
+        })
     }
 
     /// Neuron names, in file order (the columns of every recording).
@@ -286,59 +300,61 @@ impl Network {
         record: Option<&Bound<'py, PyAny>>,
         steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let steps: Option<usize> = opt_count("steps", steps)?;
-        let (names, single) = match record {
-            None => (vec!["y".to_string()], true),
-            Some(r) => match r.cast::<PyString>() {
-                Ok(s) => (vec![s.to_str()?.to_string()], true),
-                Err(_) => (r.extract::<Vec<String>>()?, false),
-            },
-        };
-        let vars = names
-            .iter()
-            .map(|n| calls::parse_var(n))
-            .collect::<anyhow::Result<Vec<_>>>()
-            .py()?;
-        let inputs: Option<PyReadonlyArrayDyn<'py, f64>> = match inputs {
-            None => None,
-            Some(obj) => {
-                let np = py.import("numpy")?;
-                let kw = PyDict::new(py);
-                kw.set_item("dtype", np.getattr("float64")?)?;
-                let a = np.call_method("ascontiguousarray", (obj,), Some(&kw))?;
-                Some(a.extract()?)
-            }
-        };
-        let (batch, t, batched, x) = simulate_shape(&self.net, inputs.as_ref(), steps)?;
-        let n = self.net.len();
-        let net = Arc::clone(&self.net);
-        let out = py
-            .detach(|| calls::simulate(&net, x, batch, t, &vars))
-            .map_err(|values| {
-                PyMemoryError::new_err(format!(
-                    "steps = {t}, batch = {batch}: recording {} variable(s) of {n} neurons \
+        guard(|| {
+            let steps: Option<usize> = opt_count("steps", steps)?;
+            let (names, single) = match record {
+                None => (vec!["y".to_string()], true),
+                Some(r) => match r.cast::<PyString>() {
+                    Ok(s) => (vec![s.to_str()?.to_string()], true),
+                    Err(_) => (r.extract::<Vec<String>>()?, false),
+                },
+            };
+            let vars = names
+                .iter()
+                .map(|n| calls::parse_var(n))
+                .collect::<anyhow::Result<Vec<_>>>()
+                .py()?;
+            let inputs: Option<PyReadonlyArrayDyn<'py, f64>> = match inputs {
+                None => None,
+                Some(obj) => {
+                    let np = py.import("numpy")?;
+                    let kw = PyDict::new(py);
+                    kw.set_item("dtype", np.getattr("float64")?)?;
+                    let a = np.call_method("ascontiguousarray", (obj,), Some(&kw))?;
+                    Some(a.extract()?)
+                }
+            };
+            let (batch, t, batched, x) = simulate_shape(&self.net, inputs.as_ref(), steps)?;
+            let n = self.net.len();
+            let net = Arc::clone(&self.net);
+            let out = py
+                .detach(|| calls::simulate(&net, x, batch, t, &vars))
+                .map_err(|values| {
+                    PyMemoryError::new_err(format!(
+                        "steps = {t}, batch = {batch}: recording {} variable(s) of {n} neurons \
                      needs {} values each, more than this machine can allocate",
-                    vars.len(),
-                    values.map_or_else(|| "more than 2^64".to_string(), |v| v.to_string())
-                ))
-            })?;
-        let shape = if batched {
-            vec![batch, t, n]
-        } else {
-            vec![t, n]
-        };
-        let arrays = out
-            .into_iter()
-            .map(|v| Recording::array(py, v, &shape))
-            .collect::<PyResult<Vec<Bound<'py, PyArrayDyn<f64>>>>>()?;
-        if single {
-            return Ok(arrays.into_iter().next().expect("one variable").into_any());
-        }
-        let d = PyDict::new(py);
-        for (k, a) in names.iter().zip(arrays) {
-            d.set_item(k, a)?;
-        }
-        Ok(d.into_any())
+                        vars.len(),
+                        values.map_or_else(|| "more than 2^64".to_string(), |v| v.to_string())
+                    ))
+                })?;
+            let shape = if batched {
+                vec![batch, t, n]
+            } else {
+                vec![t, n]
+            };
+            let arrays = out
+                .into_iter()
+                .map(|v| Recording::array(py, v, &shape))
+                .collect::<PyResult<Vec<Bound<'py, PyArrayDyn<f64>>>>>()?;
+            if single {
+                return Ok(arrays.into_iter().next().expect("one variable").into_any());
+            }
+            let d = PyDict::new(py);
+            for (k, a) in names.iter().zip(arrays) {
+                d.set_item(k, a)?;
+            }
+            Ok(d.into_any())
+        })
     }
 
     /// A stepping object for closed loops written in Python.
@@ -407,27 +423,29 @@ impl Simulator {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let nin = self.x.len();
-        let fast = x.cast::<PyArray1<f64>>().ok().map(|a| a.readonly());
-        if let Some(s) = fast.as_ref().and_then(|r| r.as_slice().ok()) {
-            if s.len() != nin {
-                return Err(self.width_error(s.len()));
+        guard(|| {
+            let nin = self.x.len();
+            let fast = x.cast::<PyArray1<f64>>().ok().map(|a| a.readonly());
+            if let Some(s) = fast.as_ref().and_then(|r| r.as_slice().ok()) {
+                if s.len() != nin {
+                    return Err(self.width_error(s.len()));
+                }
+                self.x.copy_from_slice(s);
+            } else {
+                let v: Vec<f64> = x.extract()?;
+                if v.len() != nin {
+                    return Err(self.width_error(v.len()));
+                }
+                self.x.copy_from_slice(&v);
             }
-            self.x.copy_from_slice(s);
-        } else {
-            let v: Vec<f64> = x.extract()?;
-            if v.len() != nin {
-                return Err(self.width_error(v.len()));
+            if let Some(bad) = self.x.iter().find(|v| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "x holds {bad}, not a finite number"
+                )));
             }
-            self.x.copy_from_slice(&v);
-        }
-        if let Some(bad) = self.x.iter().find(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "x holds {bad}, not a finite number"
-            )));
-        }
-        self.net.step(&mut self.state, &self.x);
-        Ok(PyArray1::from_slice(py, self.state.y()))
+            self.net.step(&mut self.state, &self.x);
+            Ok(PyArray1::from_slice(py, self.state.y()))
+        })
     }
 
     /// Back to the initial state.
@@ -579,9 +597,11 @@ impl Builder {
     /// Validates and compiles at `dt` (or the builder's).
     #[pyo3(signature = (dt = None))]
     fn build(&self, dt: Option<f64>) -> PyResult<Network> {
-        calls::compile(self.spec.clone(), dt, "network")
-            .py()
-            .map(Network::wrap)
+        guard(|| {
+            calls::compile(self.spec.clone(), dt, "network")
+                .py()
+                .map(Network::wrap)
+        })
     }
 }
 
@@ -608,18 +628,20 @@ impl Env {
     /// The scene of `SceneParams` with the fields given as JSON replaced.
     #[new]
     fn new(params_json: &str) -> PyResult<Env> {
-        let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
-            .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
-        let p = calls::scene_params(&map).py()?;
-        Ok(Env {
-            env: calls::new_env(p).py()?,
+        guard(|| {
+            let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
+                .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
+            let p = calls::scene_params(&map).py()?;
+            Ok(Env {
+                env: calls::new_env(p).py()?,
+            })
         })
     }
 
     /// Names of the observation vector's entries.
     #[staticmethod]
     fn observation_names() -> PyResult<Vec<String>> {
-        calls::observation_names().py()
+        guard(|| calls::observation_names().py())
     }
 
     /// The scene parameters as JSON.
@@ -633,11 +655,15 @@ impl Env {
         py: Python<'py>,
         seed: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let obs = self.env.reset(count("seed", seed)?);
-        observation(py, &obs)
+        guard(|| {
+            let obs = self.env.reset(count("seed", seed)?);
+            observation(py, &obs)
+        })
     }
 
-    /// One physics step toward gantry set-point (x, y, z) and jaw closure (m).
+    /// One physics step toward gantry set-point (x, y, z) and jaw closure
+    /// (m); a NaN or infinite one is refused (the scene clamps set-points to
+    /// its travel, which a NaN would slip through).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -646,11 +672,19 @@ impl Env {
         z: f64,
         closure: f64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let obs = self.env.step(&calls::Command {
-            gantry_m: [x, y, z],
-            closure_m: closure,
-        });
-        observation(py, &obs)
+        guard(|| {
+            let named = [("x", x), ("y", y), ("z", z), ("closure", closure)];
+            if let Some((name, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "{name} = {v}: must be a finite number of m"
+                )));
+            }
+            let obs = self.env.step(&calls::Command {
+                gantry_m: [x, y, z],
+                closure_m: closure,
+            });
+            observation(py, &obs)
+        })
     }
 }
 
@@ -662,9 +696,10 @@ fn success_rule() -> Vec<(&'static str, f64)> {
 
 /// One closed-loop trial; returns (summary JSON, trace columns, input names,
 /// inputs [steps, 12], neuron names, neuron outputs [steps, neurons]).
+/// `params`: controller parameter settings (see `entry::settings`).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (controller, mass_kg, seed = None, noise_m = 0.0, config = None, set = Vec::new(), out = None))]
+#[pyo3(signature = (controller, mass_kg, seed = None, noise_m = 0.0, config = None, params = None, out = None))]
 fn trial<'py>(
     py: Python<'py>,
     controller: String,
@@ -672,18 +707,25 @@ fn trial<'py>(
     seed: Option<&Bound<'py, PyAny>>,
     noise_m: f64,
     config: Option<PathBuf>,
-    set: Vec<String>,
+    params: Option<&Bound<'py, PyAny>>,
     out: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let args = calls::TrialArgs {
-        controller,
-        config,
-        set,
-        mass_kg,
-        seed: opt_count("seed", seed)?.unwrap_or(0),
-        noise_m,
-    };
-    let r = py.detach(|| calls::trial(&args, out.as_deref())).py()?;
+    guard(|| {
+        let args = calls::TrialArgs {
+            controller,
+            config,
+            set: settings("params", params)?,
+            mass_kg,
+            seed: opt_count("seed", seed)?.unwrap_or(0),
+            noise_m,
+        };
+        let r = py.detach(|| calls::trial(&args, out.as_deref())).py()?;
+        trial_dict(py, r)
+    })
+}
+
+/// `trial`'s dict of a trial's results.
+fn trial_dict(py: Python<'_>, r: calls::TrialOut) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("summary", r.summary)?;
     let trace = PyDict::new(py);
@@ -710,10 +752,12 @@ fn trial<'py>(
 }
 
 /// The Fig. 5 / Table 1 protocol into `out`; returns ([(label, trials,
-/// successes)], trials run now, trials resumed).
+/// successes)], trials run now, trials resumed). `params` and `scene`:
+/// parameter settings (see `entry::settings`; a list value in `params` is
+/// a sweep).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, set = Vec::new(), scene_set = Vec::new(), shard = None, network = Vec::new()))]
+#[pyo3(signature = (out, config = None, controllers = None, reps = None, objects = None, seed = None, noise = None, threads = None, params = None, scene = None, shard = None, network = Vec::new()))]
 fn experiment(
     py: Python<'_>,
     out: PathBuf,
@@ -724,25 +768,32 @@ fn experiment(
     seed: Option<&Bound<'_, PyAny>>,
     noise: Option<f64>,
     threads: Option<&Bound<'_, PyAny>>,
-    set: Vec<String>,
-    scene_set: Vec<String>,
+    params: Option<&Bound<'_, PyAny>>,
+    scene: Option<&Bound<'_, PyAny>>,
     shard: Option<String>,
     network: Vec<String>,
 ) -> PyResult<(calls::LineCounts, usize, usize)> {
-    let args = calls::ExperimentOptions {
-        config,
-        controllers,
-        reps: opt_count("reps", reps)?,
-        objects: opt_count("objects", objects)?,
-        seed: opt_count("seed", seed)?,
-        noise,
-        threads: opt_count("threads", threads)?,
-        set,
-        scene_set,
-        shard,
-        network,
-    };
-    py.detach(|| calls::experiment(&args, &out)).py()
+    guard(|| {
+        if out.as_os_str().is_empty() {
+            return Err(PyValueError::new_err(
+                "out = '': give a folder (or None for a temporary one)",
+            ));
+        }
+        let args = calls::ExperimentOptions {
+            config,
+            controllers,
+            reps: opt_count("reps", reps)?,
+            objects: opt_count("objects", objects)?,
+            seed: opt_count("seed", seed)?,
+            noise,
+            threads: opt_count("threads", threads)?,
+            set: settings("params", params)?,
+            scene_set: settings("scene", scene)?,
+            shard,
+            network,
+        };
+        py.detach(|| calls::experiment(&args, &out)).py()
+    })
 }
 
 /// A training network argument: a `Network` (its description) or a path.
@@ -768,9 +819,11 @@ fn gradient(
     learn: &str,
     data_text: Option<String>,
 ) -> PyResult<String> {
-    let net = train_net(net)?;
-    let data = train_data(data, data_text);
-    py.detach(|| calls::gradient(net, &data, learn)).py()
+    guard(|| {
+        let net = train_net(net)?;
+        let data = train_data(data, data_text);
+        py.detach(|| calls::gradient(net, &data, learn)).py()
+    })
 }
 
 /// `snsgrasp train`: (trained network, report JSON, history columns).
@@ -794,47 +847,65 @@ fn train_net_py<'py>(
     data_text: Option<String>,
     val_text: Option<String>,
 ) -> PyResult<(Network, String, Bound<'py, PyDict>)> {
-    let net = train_net(net)?;
-    let data = train_data(data, data_text);
-    let val = val.map(|v| train_data(v, val_text));
-    let fit = calls::FitArgs {
-        epochs: count("epochs", epochs)?,
-        batch: count("batch", batch)?,
-        lr,
-        optimizer,
-        lr_decay,
-        clip_grad,
-        seed: opt_count("seed", seed)?.unwrap_or(0),
-    };
-    let r = py
-        .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
-        .py()?;
-    let h = PyDict::new(py);
-    let col =
-        |f: &dyn Fn(&calls::EpochRow) -> f64| -> Vec<f64> { r.history.iter().map(f).collect() };
-    let epoch: Vec<i64> = r.history.iter().map(|e| e.epoch as i64).collect();
-    h.set_item("epoch", PyArray1::from_vec(py, epoch))?;
-    h.set_item("loss", PyArray1::from_vec(py, col(&|e| e.loss)))?;
-    h.set_item(
-        "val_loss",
-        PyArray1::from_vec(py, col(&|e| e.val_loss.unwrap_or(f64::NAN))),
-    )?;
-    h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
-    h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
-    Ok((Network::wrap(r.net), r.report, h))
+    guard(|| {
+        let net = train_net(net)?;
+        let data = train_data(data, data_text);
+        let val = val.map(|v| train_data(v, val_text));
+        let fit = calls::FitArgs {
+            epochs: count("epochs", epochs)?,
+            batch: count("batch", batch)?,
+            lr,
+            optimizer,
+            lr_decay,
+            clip_grad,
+            seed: opt_count("seed", seed)?.unwrap_or(0),
+        };
+        let r = py
+            .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
+            .py()?;
+        let h = PyDict::new(py);
+        let col =
+            |f: &dyn Fn(&calls::EpochRow) -> f64| -> Vec<f64> { r.history.iter().map(f).collect() };
+        let epoch: Vec<i64> = r.history.iter().map(|e| e.epoch as i64).collect();
+        h.set_item("epoch", PyArray1::from_vec(py, epoch))?;
+        h.set_item("loss", PyArray1::from_vec(py, col(&|e| e.loss)))?;
+        h.set_item(
+            "val_loss",
+            PyArray1::from_vec(py, col(&|e| e.val_loss.unwrap_or(f64::NAN))),
+        )?;
+        h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
+        h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
+        Ok((Network::wrap(r.net), r.report, h))
+    })
 }
 
-/// The exact controller network a trial runs.
+/// The exact controller network a trial runs. `params`: controller
+/// parameter settings (see `entry::settings`); `set` is the same argument
+/// under the CLI's name (`--set`), and giving both is refused.
 #[pyfunction]
-#[pyo3(signature = (controller, config = None, set = Vec::new()))]
+#[pyo3(signature = (controller, config = None, params = None, *, set = None))]
 fn controller_network(
     controller: &str,
     config: Option<PathBuf>,
-    set: Vec<String>,
+    params: Option<&Bound<'_, PyAny>>,
+    set: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Network> {
-    calls::controller_network(controller, config.as_deref(), &set)
-        .py()
-        .map(Network::wrap)
+    guard(|| {
+        let given = |o: Option<&Bound<'_, PyAny>>| o.is_some_and(|o| !o.is_none());
+        let (name, obj) = match (given(params), given(set)) {
+            (true, true) => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(
+                    "controller_network() takes params or set (the same settings), not both",
+                ))
+            }
+            (false, true) => ("set", set),
+            _ => ("params", params),
+        };
+        let set = settings(name, obj)?;
+        calls::controller_network(controller, config.as_deref(), &set)
+            .py()
+            .map(Network::wrap)
+    })
 }
 
 /// The random network of `snsgrasp bench sns`.
@@ -845,11 +916,13 @@ fn random_network(
     density: f64,
     seed: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Network> {
-    let neurons = count("neurons", neurons)?;
-    let seed = opt_count("seed", seed)?.unwrap_or(1);
-    calls::random_network(neurons, density, seed)
-        .py()
-        .map(Network::wrap)
+    guard(|| {
+        let neurons = count("neurons", neurons)?;
+        let seed = opt_count("seed", seed)?.unwrap_or(1);
+        calls::random_network(neurons, density, seed)
+            .py()
+            .map(Network::wrap)
+    })
 }
 
 /// Times `steps` Rust steps of `net` with fixed inputs `x` (seconds per
@@ -861,22 +934,24 @@ fn rust_step_seconds(
     x: Vec<f64>,
     steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
-    let steps: usize = count("steps", steps)?;
-    if x.len() != net.net.input_names().len() {
-        return Err(PyValueError::new_err(
-            "x does not match the network's inputs",
-        ));
-    }
-    let net = Arc::clone(&net.net);
-    Ok(py.detach(|| {
-        let mut s = net.state();
-        let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            net.step(&mut s, std::hint::black_box(&x));
+    guard(|| {
+        let steps: usize = count("steps", steps)?;
+        if x.len() != net.net.input_names().len() {
+            return Err(PyValueError::new_err(
+                "x does not match the network's inputs",
+            ));
         }
-        std::hint::black_box(s.y());
-        t0.elapsed().as_secs_f64() / steps.max(1) as f64
-    }))
+        let net = Arc::clone(&net.net);
+        Ok(py.detach(|| {
+            let mut s = net.state();
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                net.step(&mut s, std::hint::black_box(&x));
+            }
+            std::hint::black_box(s.y());
+            t0.elapsed().as_secs_f64() / steps.max(1) as f64
+        }))
+    })
 }
 
 /// Times `steps` Rust `Env::step` calls with a fixed command (seconds per step).
@@ -887,25 +962,44 @@ fn rust_env_step_seconds(
     command: [f64; 4],
     steps: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
-    let steps: usize = count("steps", steps)?;
-    let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
-        .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
-    let p = calls::scene_params(&map).py()?;
-    let mut env = calls::new_env(p).py()?;
-    Ok(py.detach(|| {
-        env.reset(0);
-        let cmd = calls::Command {
-            gantry_m: [command[0], command[1], command[2]],
-            closure_m: command[3],
-        };
-        let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            std::hint::black_box(env.step(&cmd));
-        }
-        t0.elapsed().as_secs_f64() / steps.max(1) as f64
-    }))
+    guard(|| {
+        let steps: usize = count("steps", steps)?;
+        let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(params_json)
+            .map_err(|e| PyValueError::new_err(format!("scene parameters: {e}")))?;
+        let p = calls::scene_params(&map).py()?;
+        let mut env = calls::new_env(p).py()?;
+        Ok(py.detach(|| {
+            env.reset(0);
+            let cmd = calls::Command {
+                gantry_m: [command[0], command[1], command[2]],
+                closure_m: command[3],
+            };
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                std::hint::black_box(env.step(&cmd));
+            }
+            t0.elapsed().as_secs_f64() / steps.max(1) as f64
+        }))
+    })
 }
 
+/// `message` (a CLI error) in Python's terms, as every error reaching
+/// Python is worded (`terms`): the tests compare the CLI's refusals with
+/// Python's through it.
+#[pyfunction]
+fn _python_terms(message: &str) -> String {
+    terms::python_terms(message)
+}
+
+/// Panics with `message` inside an entry point: the test of [`guard`]
+/// (python/tests), which no argument of the real entry points reaches.
+#[pyfunction]
+fn _panic_for_test(message: &str) -> PyResult<()> {
+    guard(|| panic!("{message}"))
+}
+
+/// The Rust core of snsgrasp (networks, the grasper scene, trials,
+/// experiments, training); use it through the `snsgrasp` package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Network>()?;
@@ -921,6 +1015,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(success_rule, m)?)?;
     m.add_function(wrap_pyfunction!(rust_step_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(rust_env_step_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
+    m.add_function(wrap_pyfunction!(_python_terms, m)?)?;
     m.add(
         "MissingFileError",
         missing_file_type(m.py())?.clone_ref(m.py()),
