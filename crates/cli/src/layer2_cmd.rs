@@ -12,11 +12,13 @@ use lab::layer2;
 pub enum Layer2 {
     /// Write the authors' synthetic training data for sensory layer 2.
     Data {
+        /// Sequences to draw (each with constant inputs).
         #[arg(long, default_value_t = 10_000)]
         sequences: usize,
         /// Rows (steps) per sequence; the inputs are constant.
         #[arg(long, default_value_t = 240)]
         steps: usize,
+        /// Seed of the draws (another seed gives held-out data).
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// `step`: the authors' labels (1 above the threshold); `ramp`: the
@@ -24,11 +26,13 @@ pub enum Layer2 {
         /// controller's later layers expect.
         #[arg(long, default_value = "ramp")]
         labels: layer2::Labels,
+        /// Output data CSV in the training format (`sequence`, the 12 inputs, a `y:` target per layer-2 neuron).
         #[arg(long)]
         out: PathBuf,
     },
     /// Write the modulated controller network with an untrained layer 2 (authors' init).
     Untrained {
+        /// Output network file (TOML).
         #[arg(long)]
         out: PathBuf,
     },
@@ -40,6 +44,7 @@ pub enum Layer2 {
         /// Held-out data (from `layer2 data` with another seed) for the error table.
         #[arg(long)]
         heldout: Option<PathBuf>,
+        /// Output network file (TOML): the controller with the trained layer 2.
         #[arg(long)]
         out: PathBuf,
     },

@@ -22,7 +22,7 @@ mod train_cmd;
     version,
     about = "Synthetic Nervous Systems with neuromodulation, and the soft grasper they control"
 )]
-struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }
@@ -181,16 +181,19 @@ enum Demo {
 enum Bench {
     /// Steps per second of a random sparse network.
     Sns {
+        /// Neurons of the random network.
         #[arg(long, default_value_t = 1000)]
         neurons: usize,
         /// Connection probability of each ordered pair, in [0, 1].
         #[arg(long, default_value_t = 0.1)]
         density: f64,
+        /// Steps timed.
         #[arg(long, default_value_t = 1000)]
         steps: usize,
         /// Independent states stepped together.
         #[arg(long, default_value_t = 1)]
         batch: usize,
+        /// Seed of the random network.
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Weight storage: f64 (the arithmetic of record) or f32 (rounded
@@ -204,6 +207,7 @@ enum Bench {
     },
     /// Wall time of the scripted 15 s pick-and-place (median over trials).
     Grasper {
+        /// Timed runs (after one warm-up run); the medians are reported.
         #[arg(long, default_value_t = 7)]
         trials: usize,
     },

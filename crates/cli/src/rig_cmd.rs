@@ -71,6 +71,7 @@ pub struct VirtualArgs {
     /// Object mass (g) [default: the scene's].
     #[arg(long, allow_hyphen_values = true)]
     mass_g: Option<f64>,
+    /// Seed of the sensor noise and offsets until a host's reset gives another.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Run this many times faster than real time (the host must use the same).

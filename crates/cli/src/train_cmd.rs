@@ -6,7 +6,7 @@ use crate::stdio::outln;
 use anyhow::Result;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
-use train::{FitParams, OptimizerKind};
+use train::{FitParams, Keep, OptimizerKind};
 
 #[derive(clap::Args, Debug)]
 pub struct GradientArgs {
@@ -22,8 +22,18 @@ pub struct GradientArgs {
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum Opt {
+    /// Adam (PyTorch's defaults: betas 0.9, 0.999, eps 1e-8).
     Adam,
+    /// NAdam (PyTorch's defaults, momentum decay 4e-3).
     Nadam,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum KeepArg {
+    /// The parameters after the last epoch.
+    Last,
+    /// The parameters of the epoch with the lowest validation loss (the earlier on a tie; needs --val).
+    Best,
 }
 
 #[derive(clap::Args, Debug)]
@@ -39,14 +49,16 @@ pub struct TrainArgs {
     /// Parameter ids, comma-separated, `*` globs.
     #[arg(long)]
     learn: String,
+    /// Passes over the training data (each an update per mini-batch).
     #[arg(long)]
     epochs: usize,
     /// Sequences per mini-batch.
     #[arg(long)]
     batch: usize,
-    /// Learning rate.
+    /// Learning rate (of the first epoch).
     #[arg(long, allow_negative_numbers = true)]
     lr: f64,
+    /// Optimiser.
     #[arg(long, value_enum, default_value = "adam")]
     optimizer: Opt,
     /// Learning rate multiplied by this after every epoch.
@@ -58,7 +70,10 @@ pub struct TrainArgs {
     /// Seed of the shuffling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output folder.
+    /// Which epoch's parameters network.toml gets.
+    #[arg(long, value_enum, default_value = "last")]
+    keep: KeepArg,
+    /// Output folder: network.toml, history.csv, report.json, loss.png, loss.svg.
     #[arg(long)]
     out: PathBuf,
 }
@@ -81,6 +96,10 @@ pub fn train(a: &TrainArgs) -> Result<()> {
         lr_decay: a.lr_decay,
         clip_grad: a.clip_grad,
         seed: a.seed,
+        keep: match a.keep {
+            KeepArg::Last => Keep::Last,
+            KeepArg::Best => Keep::Best,
+        },
     };
     let plan = lab::fit::TrainPlan::new(&a.net, &a.data, a.val.as_deref(), &a.learn, params)?;
     let pb = ProgressBar::new(a.epochs as u64);
@@ -90,21 +109,32 @@ pub fn train(a: &TrainArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     let result = lab::fit::write_training(&plan, &a.out, |e| {
-        let val = e
-            .val_loss
-            .map(|v| format!(", val {v:.4e}"))
-            .unwrap_or_default();
-        pb.set_message(format!("loss {:.4e}{val}", e.loss));
+        pb.set_message(losses(e.loss, e.val_loss));
         pb.inc(1);
     });
     pb.finish_and_clear();
     let (report, _) = result?;
     eprintln!(
-        "trained {} parameters: loss {:.4e} -> {:.4e}; wrote {}/network.toml, history.csv, report.json, loss.png, loss.svg",
+        "trained {} parameters for {} epochs: {} at the file's parameters (report.json) -> {} at epoch {} (history.csv, kept by --keep {})",
         report.params.len(),
-        report.initial_loss,
-        report.final_loss,
-        a.out.display()
+        report.epochs,
+        losses(report.initial_loss, report.initial_val_loss),
+        losses(report.final_loss, report.final_val_loss),
+        report.kept_epoch,
+        report.keep,
+    );
+    eprintln!(
+        "wrote {}/network.toml (epoch {}), history.csv, report.json, loss.png, loss.svg",
+        a.out.display(),
+        report.kept_epoch
     );
     Ok(())
+}
+
+/// `loss L[, val_loss V]`, four significant digits of the f64s the files hold.
+fn losses(loss: f64, val: Option<f64>) -> String {
+    let val = val
+        .map(|v| format!(", val_loss {v:.3e}"))
+        .unwrap_or_default();
+    format!("loss {loss:.3e}{val}")
 }

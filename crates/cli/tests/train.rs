@@ -207,7 +207,7 @@ fn gradient_prints_one_json_object_and_train_is_reproducible() {
             .collect()
     };
     assert_eq!(strip(&a), strip(&b));
-    assert_eq!(strip(&a)[0], "epoch,loss,val_loss");
+    assert_eq!(strip(&a)[0], "epoch,loss,val_loss,batch_loss,lr,kept");
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(a.join("report.json")).unwrap()).unwrap();
     assert!(report["final_loss"].as_f64() < report["initial_loss"].as_f64());

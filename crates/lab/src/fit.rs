@@ -59,6 +59,7 @@ impl TrainPlan {
         params: FitParams,
     ) -> Result<Self, LabError> {
         params.validate()?;
+        params.check_val(val.is_some())?;
         let dt = spec.dt.ok_or_else(|| LabError::NoDt {
             path: net.to_path_buf(),
         })?;
@@ -159,9 +160,16 @@ pub struct TrainReport {
     pub lr_decay: f64,
     pub clip_grad: Option<f64>,
     pub seed: u64,
+    /// `last` or `best` (`--keep`).
+    pub keep: &'static str,
+    /// The epoch whose parameters `network.toml` holds.
+    pub kept_epoch: usize,
+    /// Loss on the training data at the input network's parameters.
     pub initial_loss: f64,
+    /// The kept epoch's `loss` (its `history.csv` row, the same f64).
     pub final_loss: f64,
     pub initial_val_loss: Option<f64>,
+    /// The kept epoch's `val_loss`.
     pub final_val_loss: Option<f64>,
     pub params: Vec<ParamReport>,
 }
@@ -208,19 +216,13 @@ pub fn run_training(plan: &TrainPlan, on_epoch: impl FnMut(&Epoch)) -> Result<Tr
         &plan.params,
         on_epoch,
     )?;
+    let kept = train::kept_epoch(&history, plan.params.keep)
+        .cloned()
+        .ok_or(train::TrainError::KeepBestWithoutVal)?;
     let trained_model = Model::new(&spec, plan.dt).map_err(|e| LabError::NetworkInvalid {
         path: plan.net_path.clone(),
         message: e.to_string(),
     })?;
-    let engine = Engine::build(&spec, plan.dt).map_err(|e| LabError::NetworkInvalid {
-        path: plan.net_path.clone(),
-        message: e.to_string(),
-    })?;
-    let final_loss = train::grad::loss(&engine, &trained_model, &plan.data);
-    let final_val_loss = plan
-        .val
-        .as_ref()
-        .map(|(_, v)| train::grad::loss(&engine, &trained_model, v));
     let trained = plan.learn.values(&trained_model);
     let p = &plan.params;
     let report = TrainReport {
@@ -236,10 +238,12 @@ pub fn run_training(plan: &TrainPlan, on_epoch: impl FnMut(&Epoch)) -> Result<Tr
         lr_decay: p.lr_decay,
         clip_grad: p.clip_grad,
         seed: p.seed,
+        keep: p.keep.name(),
+        kept_epoch: kept.epoch,
         initial_loss,
-        final_loss,
+        final_loss: kept.loss,
         initial_val_loss,
-        final_val_loss,
+        final_val_loss: kept.val_loss,
         params: plan
             .learn
             .names
@@ -273,43 +277,99 @@ pub fn write_trained(t: &Trained, dir: &Path) -> Result<(), LabError> {
             .map_err(LabError::Network)?
             .as_bytes(),
     )?;
-    write_atomic(&dir.join("history.csv"), history_csv(&t.history).as_bytes())?;
+    let kept = t.report.kept_epoch;
+    write_atomic(
+        &dir.join("history.csv"),
+        history_csv(&t.history, kept).as_bytes(),
+    )?;
     write_json_atomic(&dir.join("report.json"), &t.report)?;
-    loss_figure(&t.history).render(&dir.join("loss"))?;
+    loss_figure(&t.history, kept).render(&dir.join("loss"))?;
     Ok(())
 }
 
-/// `epoch,loss,val_loss,seconds`, losses in shortest round-trip form,
-/// seconds to the microsecond (the only column that varies between runs;
-/// a small network's epoch takes a few milliseconds).
-pub fn history_csv(history: &[Epoch]) -> String {
-    let mut s = String::from("epoch,loss,val_loss,seconds\n");
+/// `epoch,loss,val_loss,batch_loss,lr,kept,seconds` (docs/training.md
+/// says what each is): numbers in shortest round-trip form, `kept` 1 on the
+/// row of epoch `kept` and 0 elsewhere, seconds to the microsecond (the
+/// only column that varies between runs; a small network's epoch takes a
+/// few milliseconds).
+pub fn history_csv(history: &[Epoch], kept: usize) -> String {
+    let mut s = String::from("epoch,loss,val_loss,batch_loss,lr,kept,seconds\n");
     for e in history {
         let val = e.val_loss.map(|v| v.to_string()).unwrap_or_default();
-        s.push_str(&format!("{},{},{val},{:.6}\n", e.epoch, e.loss, e.seconds));
+        s.push_str(&format!(
+            "{},{},{val},{},{},{},{:.6}\n",
+            e.epoch,
+            e.loss,
+            e.batch_loss,
+            e.lr,
+            u8::from(e.epoch == kept),
+            e.seconds
+        ));
     }
     s
 }
 
-/// log10 of the training (and validation) loss per epoch.
-fn loss_figure(history: &[Epoch]) -> Figure {
-    let mut panel = Panel::new("training loss", "epoch", "log10 mean squared error");
+/// Epochs up to which each point gets a marker; beyond, lines only.
+const MARKER_EPOCHS: usize = 30;
+
+/// Ratio of the largest to the smallest loss above which the y axis is
+/// log10 of the loss rather than the loss.
+const LOG_RATIO: f64 = 20.0;
+
+/// The training loss (solid, blue) and the validation loss (dashed,
+/// vermillion, drawn over it) per epoch, the kept epoch as a green dot; the
+/// y axis is log10 of the loss when the losses span more than [`LOG_RATIO`],
+/// and leaves its upper 40 % free of data, where the legend sits.
+fn loss_figure(history: &[Epoch], kept: usize) -> Figure {
+    let all = history
+        .iter()
+        .flat_map(|e| std::iter::once(e.loss).chain(e.val_loss))
+        .filter(|v| v.is_finite() && *v > 0.0);
+    let (lo, hi) = all.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let log = lo > 0.0 && hi / lo > LOG_RATIO;
+    let y = |v: f64| if log { v.log10() } else { v };
+    let label = if log {
+        "log10 loss (mean squared error)"
+    } else {
+        "loss (mean squared error)"
+    };
+    let mut panel = Panel::new("training loss", "epoch", label);
+    panel.x_integer = true;
     let pts = |f: &dyn Fn(&Epoch) -> Option<f64>| -> Vec<(f64, f64)> {
         history
             .iter()
-            .filter_map(|e| f(e).map(|v| (e.epoch as f64, v.log10())))
+            .filter_map(|e| f(e).map(|v| (e.epoch as f64, y(v))))
             .collect()
     };
-    panel.series.push(Series::new(
-        "training",
-        pts(&|e| Some(e.loss)),
-        SeriesStyle::LineMarkers,
-    ));
+    let style = if history.len() <= MARKER_EPOCHS {
+        SeriesStyle::LineMarkers
+    } else {
+        SeriesStyle::Line
+    };
+    panel
+        .series
+        .push(Series::new("training", pts(&|e| Some(e.loss)), style));
     let val = pts(&|e| e.val_loss);
-    if !val.is_empty() {
+    let has_val = !val.is_empty();
+    if has_val {
         panel
             .series
-            .push(Series::new("validation", val, SeriesStyle::LineMarkers));
+            .push(Series::new("validation", val, SeriesStyle::Dashed));
+    }
+    // The kept epoch on the curve it was chosen by: green after the two
+    // curves, vermillion after the training curve alone.
+    if let Some(k) = history.iter().find(|e| e.epoch == kept) {
+        let v = if has_val { k.val_loss } else { Some(k.loss) };
+        panel.series.push(Series::new(
+            format!("kept network (epoch {kept})"),
+            v.map(|v| vec![(kept as f64, y(v))]).unwrap_or_default(),
+            SeriesStyle::Markers,
+        ));
+    }
+    if hi >= lo {
+        let (a, b) = (y(lo), y(hi));
+        let span = if b > a { b - a } else { a.abs().max(1e-12) };
+        panel.y_range = Some((a - 0.05 * span, a + span / 0.58));
     }
     Figure {
         title: None,

@@ -409,6 +409,7 @@ impl FitArgs {
             lr_decay: self.lr_decay,
             clip_grad: self.clip_grad,
             seed: self.seed,
+            keep: train::Keep::Last,
         })
     }
 }

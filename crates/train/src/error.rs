@@ -86,6 +86,11 @@ pub enum TrainError {
         value: f64,
         rule: &'static str,
     },
+    /// `--keep best` without validation data to choose the epoch by.
+    #[error(
+        "--keep best chooses the epoch by its validation loss: give --val V.csv (or --keep last)"
+    )]
+    KeepBestWithoutVal,
     /// The loss or a gradient became non-finite.
     #[error("the loss became non-finite at epoch {epoch} (lower --lr or clip gradients with --clip-grad)")]
     NonFinite { epoch: usize },

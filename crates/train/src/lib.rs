@@ -14,7 +14,8 @@
 //!   `input.INPUT->TO.gain`, ...), `*` globs, projection to valid ranges.
 //! - [`data`]: the training CSV (`sequence`, input columns, `y:NEURON`).
 //! - [`optim`]: Adam and NAdam exactly as PyTorch defines them.
-//! - [`fit`]: epochs, seeded shuffling, clipping, learning-rate decay.
+//! - [`fit`]: epochs, seeded shuffling, clipping, learning-rate decay, the
+//!   per-epoch losses and which epoch's parameters to keep.
 //!
 //! This crate writes no files; `lab::fit` writes the training products.
 
@@ -29,7 +30,7 @@ pub mod params;
 
 pub use data::{Dataset, Sequence};
 pub use error::TrainError;
-pub use fit::{train, Epoch, FitParams};
+pub use fit::{kept_epoch, train, Epoch, FitParams, Keep};
 pub use grad::{gradient, Gradient};
 pub use model::Model;
 pub use optim::{Optimizer, OptimizerKind};
