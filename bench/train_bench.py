@@ -168,14 +168,15 @@ def engine_parity(exe, tmp, tk):
 
 
 def train_snsgrasp(exe, tmp, epochs, batch, lr, seed):
-    """`snsgrasp train` of the student on data.csv: seconds and loss per epoch."""
+    """`snsgrasp train` of the student on data.csv: seconds and loss per epoch (the
+    mean of the mini-batch losses, `batch_loss`, as the PyTorch loop here reports)."""
     out = os.path.join(tmp, "out")
     subprocess.run([exe, "train", os.path.join(tmp, "student.toml"), "--data",
                     os.path.join(tmp, "data.csv"), "--learn", "synapse.*.w,neuron.*.bias", "--epochs",
                     str(epochs), "--batch", str(batch), "--lr", str(lr), "--seed", str(seed), "--out", out],
                    check=True, stderr=subprocess.DEVNULL)
     hist = list(csv.DictReader(open(os.path.join(out, "history.csv"))))
-    return [float(r["seconds"]) for r in hist], [float(r["loss"]) for r in hist]
+    return [float(r["seconds"]) for r in hist], [float(r["batch_loss"]) for r in hist]
 
 
 def task_args():

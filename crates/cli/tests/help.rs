@@ -4,7 +4,10 @@
 
 // The binary's source, compiled into this test so its `Cli` is at hand
 // (the binary has no library target). Its command modules reach the output
-// helpers as `crate::stdio`, so this crate's root holds a copy of them too.
+// helpers as `crate::stdio`, so this crate's root holds a second copy of
+// them, which clippy would otherwise refuse.
+#![allow(clippy::duplicate_mod)]
+
 #[path = "../src/main.rs"]
 #[allow(dead_code, unused_imports, unused_macros)]
 mod snsgrasp_main;

@@ -379,3 +379,62 @@ fn loss_figure(history: &[Epoch], kept: usize) -> Figure {
         legend: Vec::new(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn history(n: usize, val: bool, span: f64) -> Vec<Epoch> {
+        (1..=n)
+            .map(|e| {
+                let loss = span.powf(-(e as f64 - 1.0) / (n as f64 - 1.0));
+                Epoch {
+                    epoch: e,
+                    loss,
+                    val_loss: val.then_some(loss * 1.5),
+                    batch_loss: loss,
+                    seconds: 0.0,
+                    lr: 0.1,
+                }
+            })
+            .collect()
+    }
+
+    fn styles(f: &Figure) -> Vec<SeriesStyle> {
+        f.panels[0].series.iter().map(|s| s.style).collect()
+    }
+
+    #[test]
+    fn the_loss_plot_draws_both_curves_apart_and_leaves_the_legend_room() {
+        use SeriesStyle::*;
+        let f = loss_figure(&history(12, true, 1000.0), 5);
+        assert_eq!(styles(&f), [LineMarkers, Dashed, Markers]);
+        let p = &f.panels[0];
+        assert!(p.y_label.starts_with("log10"), "{}", p.y_label);
+        assert_eq!(
+            p.series[2].points,
+            [(5.0, (1.5 * 1000f64.powf(-4.0 / 11.0)).log10())]
+        );
+        // No point in the upper 40 % of the y axis, where the legend goes.
+        let (y0, y1) = p.y_range.unwrap();
+        let top = p.series.iter().flat_map(|s| &s.points).map(|q| q.1);
+        assert!(top.fold(f64::MIN, f64::max) < y0 + 0.6 * (y1 - y0));
+        // Many epochs: lines only; a narrow range: the loss itself.
+        let f = loss_figure(&history(200, false, 3.0), 200);
+        assert_eq!(styles(&f), [Line, Markers]);
+        assert!(f.panels[0].y_label.starts_with("loss"));
+        assert_eq!(f.panels[0].series[0].points[199], (200.0, 1.0 / 3.0));
+    }
+
+    #[test]
+    fn history_csv_marks_the_kept_row() {
+        let csv = history_csv(&history(3, false, 2.0), 2);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], "epoch,loss,val_loss,batch_loss,lr,kept,seconds");
+        assert_eq!(
+            lines[2],
+            "2,0.7071067811865476,,0.7071067811865476,0.1,1,0.000000"
+        );
+        assert!(lines[1].ends_with(",0,0.000000") && lines[3].ends_with(",0,0.000000"));
+    }
+}

@@ -426,3 +426,80 @@ fn bad_data_is_refused_naming_file_line_and_column() {
         assert!(got.starts_with(want), "{text:?}: {got}");
     }
 }
+
+#[test]
+fn keep_best_is_the_least_validation_loss_and_the_earlier_on_a_tie() {
+    let row = |epoch, val: Option<f64>| train::Epoch {
+        epoch,
+        loss: 1.0 / epoch as f64,
+        val_loss: val,
+        batch_loss: 0.0,
+        seconds: 0.0,
+        lr: 0.1,
+    };
+    let h = [
+        row(1, Some(0.5)),
+        row(2, Some(0.2)),
+        row(3, Some(0.3)),
+        row(4, Some(0.2)),
+        row(5, Some(0.4)),
+    ];
+    let best = |h: &[train::Epoch]| train::kept_epoch(h, train::Keep::Best).map(|e| e.epoch);
+    assert_eq!(best(&h), Some(2));
+    assert_eq!(
+        train::kept_epoch(&h, train::Keep::Last).map(|e| e.epoch),
+        Some(5)
+    );
+    assert_eq!(best(&[row(1, None)]), None);
+    assert_eq!(best(&[]), None);
+    assert_eq!("best".parse::<train::Keep>(), Ok(train::Keep::Best));
+    assert!("first"
+        .parse::<train::Keep>()
+        .unwrap_err()
+        .contains("last or best"));
+}
+
+#[test]
+fn keep_best_trains_every_epoch_and_ends_with_the_best_epochs_parameters() {
+    let spec = random_net(5, 6);
+    let model = Model::new(&spec, DT).unwrap();
+    let data = random_data(1, &spec, &[2, 3], &[15; 6]);
+    let val = random_data(2, &spec, &[2, 3], &[15; 4]);
+    let learn = ParamSet::select(&model, "neuron.*.bias").unwrap();
+    let params = |epochs, keep| FitParams {
+        epochs,
+        batch: 3,
+        lr: 0.2,
+        seed: 4,
+        keep,
+        ..FitParams::default()
+    };
+    let run = |p: &FitParams| {
+        let mut s = spec.clone();
+        let h = train::train(&mut s, DT, &learn, &data, Some(&val), p, |_| {}).unwrap();
+        (s, h)
+    };
+    let (best, h) = run(&params(8, train::Keep::Best));
+    assert_eq!(h.len(), 8);
+    let k = train::kept_epoch(&h, train::Keep::Best).unwrap().epoch;
+    let (stopped, hk) = run(&params(k, train::Keep::Last));
+    assert_eq!(best.to_toml_string(), stopped.to_toml_string());
+    let losses = |h: &[train::Epoch]| -> Vec<(u64, u64)> {
+        h.iter()
+            .map(|e| (e.loss.to_bits(), e.val_loss.unwrap().to_bits()))
+            .collect()
+    };
+    assert_eq!(losses(&hk), losses(&h[..k]));
+    // The loss of each epoch is the loss of its network on the whole data.
+    assert_eq!(loss_at(&best, &data).to_bits(), h[k - 1].loss.to_bits());
+    let no_val = train::train(
+        &mut spec.clone(),
+        DT,
+        &learn,
+        &data,
+        None,
+        &params(2, train::Keep::Best),
+        |_| {},
+    );
+    assert!(matches!(no_val, Err(TrainError::KeepBestWithoutVal)));
+}
