@@ -140,6 +140,7 @@ def train(
     out: Optional[_Path] = None,
     data_text: Optional[str] = None,
     val_text: Optional[str] = None,
+    keep: str = "last",
 ) -> Tuple[Network, str, Dict[str, npt.NDArray[Any]]]: ...
 def controller_network(
     controller: str, config: Optional[_Path] = None, params: _Settings = None, *, set: _Settings = None

@@ -128,8 +128,10 @@ class TrainResult:
     network: "_core.Network"
     #: ``report.json``: the request, initial/final losses, each parameter before and after.
     report: Dict[str, Any]
-    #: One entry per epoch: ``epoch``, ``loss``, ``val_loss`` (NaN without
-    #: validation data), ``seconds``, ``lr`` (``pandas.DataFrame(history)`` works).
+    #: One entry per epoch, as ``history.csv`` (docs/training.md): ``epoch``,
+    #: ``loss``, ``val_loss`` (NaN without validation data), ``batch_loss``,
+    #: ``seconds``, ``lr``, ``kept`` (True on the epoch whose parameters
+    #: ``network`` holds) (``pandas.DataFrame(history)`` works).
     history: Dict[str, np.ndarray]
 
     def history_rows(self) -> list:
@@ -154,10 +156,12 @@ def train(
     seed: int = 0,
     val: Optional[Data] = None,
     out: Optional[PathLike] = None,
+    keep: str = "last",
 ) -> TrainResult:
     """``snsgrasp train NET --data D --learn IDS --epochs E --batch B --lr LR
     [--optimizer adam|nadam] [--lr-decay] [--clip-grad] [--seed] [--val V]
-    [--out DIR]``: BPTT with Adam/NAdam. With ``out``, writes the CLI's files
+    [--out DIR] [--keep last|best]``: BPTT with Adam/NAdam. ``keep="best"``
+    returns the epoch with the lowest validation loss (needs ``val``). With ``out``, writes the CLI's files
     there (network.toml, history.csv, report.json, loss.png, loss.svg); the
     same inputs and seed give the same bytes (but ``history.csv``'s seconds)."""
     path, text = _data_arg(data, net, "<data>")
@@ -177,5 +181,6 @@ def train(
         out=os.fspath(out) if out is not None else None,
         data_text=text,
         val_text=vtext,
+        keep=str(keep),
     )
     return TrainResult(network=trained, report=json.loads(report), history=history)

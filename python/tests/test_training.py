@@ -153,3 +153,21 @@ def test_bad_training_input_raises_the_cli_message(files, cli, tmp_path):
         snsgrasp.gradient(net, (np.array([[0.0], [np.inf], [0.0]]), {"b": y[0]}), LEARN)
     with pytest.raises(ValueError, match="optimizer"):
         snsgrasp.train(net, data, LEARN, epochs=1, batch=1, lr=0.1, optimizer="sgd")
+
+
+def test_keep_best_gives_the_cli_network_and_marks_the_kept_epoch(files, cli, tmp_path):
+    net, data, val, _, _ = files
+    args = ["--epochs", "4", "--batch", "2", "--lr", "0.05", "--seed", "3", "--keep", "best"]
+    code, _, err = cli("train", net, "--data", data, "--val", val, "--learn", LEARN,
+                       *args, "--out", tmp_path / "cli")
+    assert code == 0, err
+    r = snsgrasp.train(net, data, LEARN, val=val, epochs=4, batch=2, lr=0.05, seed=3, keep="best")
+    assert r.network.to_toml().encode() == (tmp_path / "cli" / "network.toml").read_bytes()
+    # The kept epoch is the one of least validation loss, the earlier on a tie.
+    val_loss = r.history["val_loss"].tolist()
+    assert r.history["kept"].tolist() == [i == val_loss.index(min(val_loss)) for i in range(4)]
+    assert r.report["kept_epoch"] == val_loss.index(min(val_loss)) + 1
+    header = (tmp_path / "cli" / "history.csv").read_text().splitlines()[0].split(",")
+    assert set(header) <= set(r.history)
+    with pytest.raises(ValueError, match="keep"):
+        snsgrasp.train(net, data, LEARN, val=val, epochs=1, batch=2, lr=0.05, keep="first")

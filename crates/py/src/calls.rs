@@ -392,6 +392,8 @@ pub struct FitArgs {
     pub lr_decay: f64,
     pub clip_grad: Option<f64>,
     pub seed: u64,
+    /// `last` or `best` (`--keep`).
+    pub keep: String,
 }
 
 impl FitArgs {
@@ -401,6 +403,10 @@ impl FitArgs {
             "nadam" => train::OptimizerKind::NAdam,
             o => bail!("--optimizer = {o:?} is not an optimizer (choose adam or nadam)"),
         };
+        let keep: train::Keep = self
+            .keep
+            .parse()
+            .map_err(|e: String| anyhow::anyhow!("{e}"))?;
         Ok(train::FitParams {
             epochs: self.epochs,
             batch: self.batch,
@@ -409,7 +415,7 @@ impl FitArgs {
             lr_decay: self.lr_decay,
             clip_grad: self.clip_grad,
             seed: self.seed,
-            keep: train::Keep::Last,
+            keep,
         })
     }
 }
@@ -452,8 +458,11 @@ pub struct EpochRow {
     pub epoch: usize,
     pub loss: f64,
     pub val_loss: Option<f64>,
+    pub batch_loss: f64,
     pub seconds: f64,
     pub lr: f64,
+    /// Whether this epoch's parameters are the trained network's.
+    pub kept: bool,
 }
 
 /// What `snsgrasp.train` returns: the trained network, `report.json`, the history.
@@ -474,6 +483,7 @@ pub fn train(
 ) -> Result<TrainOut> {
     let plan = train_plan(net, data, val, learn, fit.params()?)?;
     let t = lab::fit::run_training(&plan, |_| {})?;
+    let kept = t.report.kept_epoch;
     if let Some(dir) = out {
         lab::fit::write_trained(&t, dir)?;
     }
@@ -488,8 +498,10 @@ pub fn train(
                 epoch: e.epoch,
                 loss: e.loss,
                 val_loss: e.val_loss,
+                batch_loss: e.batch_loss,
                 seconds: e.seconds,
                 lr: e.lr,
+                kept: e.epoch == kept,
             })
             .collect(),
     })

@@ -829,7 +829,7 @@ fn gradient(
 /// `snsgrasp train`: (trained network, report JSON, history columns).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(name = "train", signature = (net, data, learn, epochs, batch, lr, optimizer = "adam".to_string(), lr_decay = 1.0, clip_grad = None, seed = None, val = None, out = None, data_text = None, val_text = None))]
+#[pyo3(name = "train", signature = (net, data, learn, epochs, batch, lr, optimizer = "adam".to_string(), lr_decay = 1.0, clip_grad = None, seed = None, val = None, out = None, data_text = None, val_text = None, keep = "last".to_string()))]
 fn train_net_py<'py>(
     py: Python<'py>,
     net: &Bound<'py, PyAny>,
@@ -846,6 +846,7 @@ fn train_net_py<'py>(
     out: Option<PathBuf>,
     data_text: Option<String>,
     val_text: Option<String>,
+    keep: String,
 ) -> PyResult<(Network, String, Bound<'py, PyDict>)> {
     guard(|| {
         let net = train_net(net)?;
@@ -859,6 +860,7 @@ fn train_net_py<'py>(
             lr_decay,
             clip_grad,
             seed: opt_count("seed", seed)?.unwrap_or(0),
+            keep,
         };
         let r = py
             .detach(|| calls::train(net, &data, val.as_ref(), learn, &fit, out.as_deref()))
@@ -873,8 +875,11 @@ fn train_net_py<'py>(
             "val_loss",
             PyArray1::from_vec(py, col(&|e| e.val_loss.unwrap_or(f64::NAN))),
         )?;
+        h.set_item("batch_loss", PyArray1::from_vec(py, col(&|e| e.batch_loss)))?;
         h.set_item("seconds", PyArray1::from_vec(py, col(&|e| e.seconds)))?;
         h.set_item("lr", PyArray1::from_vec(py, col(&|e| e.lr)))?;
+        let kept: Vec<bool> = r.history.iter().map(|e| e.kept).collect();
+        h.set_item("kept", PyArray1::from_vec(py, kept))?;
         Ok((Network::wrap(r.net), r.report, h))
     })
 }
