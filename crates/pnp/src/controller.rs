@@ -137,6 +137,7 @@ impl Controller {
     /// of the built network of `variant`. The file must have every input of
     /// [`INPUTS`] and every neuron of [`PHASES`], [`MOTORS`] and
     /// [`FORCE_NEURONS`]; otherwise the error names all that are missing.
+    /// Its inputs are put in [`INPUTS`] order (see [`crate::network::order_inputs`]).
     pub fn from_spec(
         variant: Variant,
         mut spec: NetworkSpec,
@@ -144,6 +145,7 @@ impl Controller {
         dt: f64,
     ) -> Result<Controller, PnpError> {
         check_network(&spec)?;
+        crate::network::order_inputs(&mut spec);
         spec.dt = Some(dt);
         let net = compile(&spec, dt)?;
         let mut input_slots = [InputId(0); INPUTS.len()];

@@ -18,7 +18,7 @@ pub mod score;
 
 pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;
-pub use network::{build, FORCE_NEURONS, INPUTS, MOTORS, PHASES};
+pub use network::{build, order_inputs, FORCE_NEURONS, INPUTS, MOTORS, PHASES};
 pub use params::{ControllerParams, Variant, PARAM_NAMES};
 pub use score::{Outcome, Score, Scorer};
 

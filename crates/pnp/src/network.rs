@@ -66,7 +66,26 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     command_layer(&mut spec, variant, p);
     interneurons(&mut spec, variant, p);
     motor_layer(&mut spec, variant, p);
+    order_inputs(&mut spec);
     spec
+}
+
+/// Puts the input entries of `spec` in [`INPUTS`] order (a stable sort by
+/// input name; names not in [`INPUTS`] last), so the network's input names
+/// (in order of first appearance) are [`INPUTS`] in the built network, in
+/// its file and in the compiled `Network`: one order everywhere, the order
+/// of `inputs.csv`. Only the entries' order changes: each neuron keeps its
+/// inputs, and the compiled rows sum their entries in column order, which
+/// keeps every input after the neurons and `g` before `o` before `t`, as
+/// the build adds them, so no simulated number changes.
+pub fn order_inputs(spec: &mut NetworkSpec) {
+    let rank = |name: &str| {
+        INPUTS
+            .iter()
+            .position(|n| *n == name)
+            .unwrap_or(INPUTS.len())
+    };
+    spec.inputs.sort_by_key(|i| rank(&i.name));
 }
 
 fn sensory_layer_1(spec: &mut NetworkSpec, p: &ControllerParams) {

@@ -30,6 +30,18 @@ pub enum GrasperError {
         /// What the value must satisfy.
         reason: &'static str,
     },
+    /// A parameter set by its settable name (`SCENE_PARAMS`: the command
+    /// line's `--scene-set`, a `[scene]` table, Python) is refused: the name
+    /// and value as given, and the rule with its limit.
+    #[error("invalid {name} = {value}: {rule}")]
+    Setting {
+        /// The settable name, as given (for example `box_x_m`).
+        name: String,
+        /// The refused value, as given.
+        value: f64,
+        /// What the value must satisfy, with its limit.
+        rule: String,
+    },
 }
 
 /// Refuses `value` for `name` unless it is finite and `ok(value)` holds.

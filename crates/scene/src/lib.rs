@@ -18,12 +18,14 @@
 
 mod error;
 mod interface;
+mod named;
 mod params;
 mod soft_jaw;
 
 pub use error::{check, GrasperError, Rule};
 pub use interface::{Command, Observation};
-pub use params::{SceneParamInfo, SceneParams, JAW_ANGLES_RAD, SCENE_PARAMS};
+pub use named::{SceneParamInfo, SCENE_PARAMS};
+pub use params::{SceneParams, JAW_ANGLES_RAD};
 pub use soft_jaw::{
     soft_jaw_compression_m, soft_jaw_force_n, soft_jaw_secant_stiffness_n_m,
     soft_jaw_stiffness_n_m, zero_root_mm, SoftJawLaw,

@@ -59,6 +59,7 @@ fn walk(mut p: SceneParams) -> Vec<String> {
         let name = match e {
             GrasperError::InvalidParameter { name, .. }
             | GrasperError::InvalidCount { name, .. } => name,
+            GrasperError::Setting { .. } => unreachable!("validate names fields: {e}"),
         };
         repair(&mut p, name);
     }
