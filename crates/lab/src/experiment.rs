@@ -34,8 +34,8 @@ mod plan;
 mod records;
 
 pub use config::{
-    configure_trial, heavy_fraction, parse_controllers, parse_single, set_param, ExperimentConfig,
-    ExperimentOptions, NetworkFile, Shard, Sweep, GROUPS, MAX_THREADS,
+    check_name, configure_trial, heavy_fraction, parse_controllers, parse_single, parse_sweep,
+    set_param, ExperimentConfig, ExperimentOptions, NetworkFile, Shard, Sweep, GROUPS, MAX_THREADS,
 };
 pub use lock::{FolderLock, LOCK};
 pub use outputs::{
@@ -166,6 +166,7 @@ fn check_networks(cfg: &ExperimentConfig) -> Result<(), LabError> {
     let dt = grasper::SceneParams::default().dt_s;
     for values in cfg.sweep_points() {
         let params = cfg.params_at(&values)?;
+        cfg.scene_at(&values)?;
         for &variant in &cfg.controllers {
             match cfg.networks.iter().find(|n| n.variant == variant) {
                 Some(n) => n.check(dt)?,
@@ -612,7 +613,9 @@ fn shard_outcomes(
     let mut owner: Vec<Option<(usize, Outcome)>> = vec![None; full.len()];
     for (d, dir) in dirs.iter().enumerate() {
         let (_, v) = read_manifest(dir)?;
-        if let Some((field, va, vb)) = first_difference(&experiment(v0), &experiment(&v), "") {
+        let mut differences = Vec::new();
+        differences_of(&experiment(v0), &experiment(&v), "", &mut differences);
+        if let Some((field, va, vb)) = differences.into_iter().next() {
             return Err(LabError::Merge(format!(
                 "{} and {} are different experiments: {field} is {va} in the first and {vb} in the second",
                 dirs[0].join(MANIFEST).display(),
@@ -689,9 +692,11 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
             if out.join(f).exists() {
                 return Err(LabError::ManifestMismatch {
                     dir: out.to_path_buf(),
-                    field: MANIFEST.into(),
-                    existing: "missing".into(),
-                    requested: format!("present, since {f} exists"),
+                    differences: vec![(
+                        MANIFEST.into(),
+                        "missing".into(),
+                        format!("present, since {f} exists"),
+                    )],
                 });
             }
         }
@@ -710,24 +715,40 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
             }
         }
     }
-    match first_difference(&existing, &requested, "") {
-        None => Ok(()),
-        Some((field, existing, requested)) => Err(LabError::ManifestMismatch {
+    let mut differences = Vec::new();
+    differences_of(&existing, &requested, "", &mut differences);
+    if differences.is_empty() {
+        Ok(())
+    } else {
+        Err(LabError::ManifestMismatch {
             dir: out.to_path_buf(),
-            field,
-            existing,
-            requested,
-        }),
+            differences,
+        })
     }
 }
 
-/// The first path (`config.params.k`) where two JSON values differ, with
-/// both values as compact JSON.
-fn first_difference(
+/// Longest value a difference shows (longer ones are cut, ending in `...`).
+const SHOWN_CHARS: usize = 60;
+
+/// A JSON value as a difference shows it: compact, cut at [`SHOWN_CHARS`].
+fn shown(v: &serde_json::Value) -> String {
+    let text = v.to_string();
+    if text.chars().count() <= SHOWN_CHARS {
+        text
+    } else {
+        format!("{}...", text.chars().take(SHOWN_CHARS).collect::<String>())
+    }
+}
+
+/// Every leaf path (`config.params.k`, `config.sweeps[0].values`) where two
+/// JSON values differ, with both values ([`shown`]); objects and arrays of
+/// equal length are compared item by item, so only what differs is named.
+fn differences_of(
     a: &serde_json::Value,
     b: &serde_json::Value,
     path: &str,
-) -> Option<(String, String, String)> {
+    out: &mut Vec<(String, String, String)>,
+) {
     use serde_json::Value;
     let join = |k: &str| {
         if path.is_empty() {
@@ -740,27 +761,34 @@ fn first_difference(
         (Value::Object(x), Value::Object(y)) => {
             for (k, va) in x {
                 match y.get(k) {
-                    Some(vb) => {
-                        if let Some(d) = first_difference(va, vb, &join(k)) {
-                            return Some(d);
-                        }
-                    }
-                    None => return Some((join(k), va.to_string(), "absent".into())),
+                    Some(vb) => differences_of(va, vb, &join(k), out),
+                    None => out.push((join(k), shown(va), "absent".into())),
                 }
             }
-            y.iter()
-                .find(|(k, _)| !x.contains_key(*k))
-                .map(|(k, vb)| (join(k), "absent".into(), vb.to_string()))
+            for (k, vb) in y.iter().filter(|(k, _)| !x.contains_key(*k)) {
+                out.push((join(k), "absent".into(), shown(vb)));
+            }
         }
-        _ if a == b => None,
-        _ => Some((
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() && path.ends_with("values") => {
+            // A sweep's values read best whole.
+            if x != y {
+                out.push((path.into(), shown(a), shown(b)));
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (va, vb)) in x.iter().zip(y).enumerate() {
+                differences_of(va, vb, &format!("{path}[{i}]"), out);
+            }
+        }
+        _ if a == b => {}
+        _ => out.push((
             if path.is_empty() {
                 "manifest".into()
             } else {
                 path.into()
             },
-            a.to_string(),
-            b.to_string(),
+            shown(a),
+            shown(b),
         )),
     }
 }

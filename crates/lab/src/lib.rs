@@ -67,8 +67,9 @@ pub enum LabError {
         path: PathBuf,
         source: serde_json::Error,
     },
-    /// An experiment configuration value breaks its rule.
-    #[error("invalid experiment configuration: {field} = {value}: {rule}")]
+    /// A value of a trial's or an experiment's configuration (an option, a
+    /// config file entry) breaks its rule.
+    #[error("invalid {field} = {value}: {rule}")]
     Config {
         field: String,
         value: String,
@@ -77,17 +78,16 @@ pub enum LabError {
     /// An experiment config file cannot be parsed.
     #[error("cannot read experiment config {}: {message}", path.display())]
     ConfigFile { path: PathBuf, message: String },
-    /// The output folder holds another experiment.
+    /// The output folder holds another experiment: each field that
+    /// differs (a path such as `config.params.k`), its value there and now.
     #[error(
-        "{} holds a different experiment: {field} is {existing} there but {requested} now; \
-         use another --out or the same configuration",
-        dir.display()
+        "{} holds a different experiment ({}); use another --out or the same configuration",
+        dir.display(),
+        list_differences(differences)
     )]
     ManifestMismatch {
         dir: PathBuf,
-        field: String,
-        existing: String,
-        requested: String,
+        differences: Vec<(String, String, String)>,
     },
     /// A row of a trials file or journal does not fit the experiment.
     #[error("{}, line {line}: {message}", path.display())]
@@ -144,6 +144,20 @@ pub enum LabError {
     /// message names them.
     #[error("{0}")]
     Usage(String),
+}
+
+/// `field: X there, Y now; ...`, at most 12 of them.
+fn list_differences(d: &[(String, String, String)]) -> String {
+    const SHOWN: usize = 12;
+    let mut s: Vec<String> = d
+        .iter()
+        .take(SHOWN)
+        .map(|(f, there, now)| format!("{f}: {there} there, {now} now"))
+        .collect();
+    if d.len() > SHOWN {
+        s.push(format!("and {} more", d.len() - SHOWN));
+    }
+    s.join("; ")
 }
 
 /// An error and its causes, once each, joined by `: ` (how the `snsgrasp`

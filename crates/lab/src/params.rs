@@ -181,23 +181,13 @@ pub fn check_acting(names: &[&str], controllers: &[Variant]) -> Result<Vec<Strin
     Ok(notes)
 }
 
-/// Parses `NAME=VALUE` for a scene parameter and applies it, with the same
-/// messages as a `[scene]` table entry.
+/// Sets scene parameter `name` to `value`; the error names the parameter,
+/// the value, its limit and the rule, or lists the known names.
 pub fn set_scene(scene: &mut SceneParams, name: &str, value: f64) -> Result<(), LabError> {
     match scene.set_named(name, value) {
         Some(r) => r.map_err(LabError::Grasper),
-        None => Err(LabError::Config {
-            field: format!("scene {name}"),
-            value: value.to_string(),
-            rule: format!(
-                "unknown scene parameter (known: {})",
-                SCENE_PARAMS
-                    .iter()
-                    .map(|i| i.name)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        }),
+        // Not a settable name: the error lists the known ones.
+        None => crate::experiment::check_name(name, true, "scene parameter"),
     }
 }
 

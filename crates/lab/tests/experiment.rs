@@ -244,7 +244,7 @@ fn bad_configurations_give_clear_errors() {
     let msg = ExperimentConfig::from_toml_str("[params]\nkk = 2\n")
         .unwrap_err()
         .to_string();
-    assert!(msg.contains("\"kk\""), "{msg}");
+    assert!(msg.contains("[params] kk: unknown parameter"), "{msg}");
     let msg = ExperimentConfig::from_toml_str("repetitions = 2\n")
         .unwrap_err()
         .to_string();
@@ -608,4 +608,104 @@ fn a_network_file_for_a_controller_not_run_is_refused() {
     );
     let cfg = opts("velocity,modulated").resolve().unwrap();
     assert_eq!(cfg.networks.len(), 1);
+}
+
+#[test]
+fn a_scene_parameter_is_swept_like_a_controller_one_and_reaches_every_trial() {
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = experiment::ExperimentOptions {
+        controllers: Some("position".into()),
+        reps: Some(1),
+        objects: Some(1),
+        scene_set: vec!["object_friction=0.3,0.5,0.7".into()],
+        ..Default::default()
+    };
+    let cfg = opts.resolve().expect("a scene sweep is a sweep");
+    assert_eq!(cfg.sweeps.len(), 1);
+    assert_eq!(cfg.scene, grasper::SceneParams::default());
+    let points = cfg.sweep_points();
+    for t in plan(&cfg) {
+        let spec = experiment::trial_spec(&cfg, &points, &t).unwrap();
+        assert_eq!(spec.scene.object_friction, points[t.point][0]);
+    }
+    run(&cfg, tmp.path(), 2);
+    let mut r = csv::Reader::from_path(tmp.path().join("trials.csv")).unwrap();
+    assert_eq!(&r.headers().unwrap()[1], "object_friction");
+    let rows: Vec<csv::StringRecord> = r.records().collect::<Result<_, _>>().unwrap();
+    assert_eq!(rows.len(), 33);
+    let frictions: Vec<&str> = rows.iter().map(|r| &r[1]).collect();
+    assert_eq!(frictions[..11], ["0.3"; 11]);
+    assert_eq!(frictions[11..22], ["0.5"; 11]);
+    assert_eq!(frictions[22..], ["0.7"; 11]);
+    // The same boxes at three frictions: the physics differs.
+    let col = r.headers().unwrap().iter().position(|h| h == "max_force_n");
+    let force = |i: usize| rows[i][col.unwrap()].to_string();
+    assert!((0..11).any(|i| force(i) != force(i + 11) || force(i + 11) != force(i + 22)));
+    let summary = fs::read_to_string(tmp.path().join("summary.csv")).unwrap();
+    assert!(
+        summary.starts_with("controller,object_friction,heavy_fraction,"),
+        "{summary}"
+    );
+    // In a config file: a list in [scene] sweeps too.
+    let file =
+        ExperimentConfig::from_toml_str("[scene]\nobject_friction = [0.3, 0.5, 0.7]\n").unwrap();
+    assert_eq!(file.sweeps, cfg.sweeps);
+}
+
+#[test]
+fn scene_settings_are_refused_naming_what_was_typed_and_the_known_names() {
+    let resolve = |s: &str| {
+        experiment::ExperimentOptions {
+            scene_set: vec![s.into()],
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap_err()
+        .to_string()
+    };
+    let msg = resolve("shape=cylinder");
+    assert!(
+        msg.contains("--scene-set shape: unknown parameter") && msg.contains("box_x_m, box_y_m"),
+        "{msg}"
+    );
+    let msg = resolve("box_x_m=0.1");
+    assert!(
+        msg.starts_with("invalid box_x_m = 0.1: must be < 0.0912 m"),
+        "{msg}"
+    );
+    let msg = resolve("object_friction=0.3,-1");
+    assert!(
+        msg.starts_with("invalid object_friction = -1: must be >= 0"),
+        "{msg}"
+    );
+    let msg = resolve("k=2");
+    assert!(msg.contains("it is a controller parameter"), "{msg}");
+    let e = ExperimentConfig::from_toml_str("[scene]\nshape = 1\n").unwrap_err();
+    assert!(
+        e.to_string().contains("[scene] shape: unknown parameter"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_refused_resume_names_only_the_fields_that_differ() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tiny();
+    let stop = RunOptions {
+        threads: Some(1),
+        stop_after: Some(1),
+        ..RunOptions::default()
+    };
+    experiment::run(&cfg, tmp.path(), &stop, &|_| {}).unwrap();
+    let mut other = cfg.clone();
+    other.seed = 7;
+    other.params.lift_m = 0.2;
+    let msg = experiment::run(&other, tmp.path(), &stop, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("config.seed: 1 there, 7 now") && msg.contains("config.params.lift_m: "),
+        "{msg}"
+    );
+    assert!(msg.len() < 400, "{} characters: {msg}", msg.len());
 }

@@ -28,7 +28,9 @@ pub fn heavy_fraction(group: u32) -> f64 {
     f64::from(group) / f64::from(GROUPS - 1)
 }
 
-/// One swept controller parameter and its values, in the order given.
+/// One swept parameter and its values, in the order given: a controller
+/// parameter (`--set`, `[params]`) or a scene parameter (`--scene-set`,
+/// `[scene]`; see [`SceneParams::is_named`]; the two tables share no name).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sweep {
     pub name: String,
@@ -57,6 +59,62 @@ impl FromStr for Sweep {
             .collect::<Result<Vec<f64>, LabError>>()?;
         Ok(Sweep { name, values })
     }
+}
+
+impl Sweep {
+    /// Whether this sweeps a scene parameter (else a controller parameter).
+    pub fn is_scene(&self) -> bool {
+        SceneParams::is_named(&self.name)
+    }
+}
+
+/// Refuses a name that is not a parameter of its table, before its value is
+/// read: `scene` for the scene's (`--scene-set`, `[scene]`), else the
+/// controller's; `place` is where it was given (`--scene-set`, `[scene]`).
+pub fn check_name(name: &str, scene: bool, place: &str) -> Result<(), LabError> {
+    let (known, kind): (Vec<&str>, &str) = if scene {
+        (
+            grasper::SCENE_PARAMS.iter().map(|i| i.name).collect(),
+            "scene",
+        )
+    } else {
+        (pnp::PARAM_NAMES.iter().map(|p| p.0).collect(), "controller")
+    };
+    if known.contains(&name) {
+        return Ok(());
+    }
+    let hint = if !scene && SceneParams::is_named(name) {
+        " (it is a scene parameter: use --scene-set or [scene])".to_string()
+    } else if scene && known_controller(name) {
+        " (it is a controller parameter: use --set or [params])".to_string()
+    } else {
+        String::new()
+    };
+    Err(LabError::Usage(format!(
+        "{place} {name}: unknown parameter{hint}; the {kind} parameters are {} (see `snsgrasp params`)",
+        known.join(", ")
+    )))
+}
+
+fn known_controller(name: &str) -> bool {
+    pnp::PARAM_NAMES.iter().any(|p| p.0 == name)
+}
+
+/// Parses `NAME=V1,V2,...` given to `flag` (`--set` for a controller
+/// parameter, `--scene-set` for a scene parameter): an unknown name is
+/// refused before the values are read, then each value must be a number.
+pub fn parse_sweep(s: &str, flag: &str) -> Result<Sweep, LabError> {
+    if let Some((name, _)) = s.split_once('=') {
+        check_name(name.trim(), flag == "--scene-set", flag)?;
+    }
+    s.parse::<Sweep>().map_err(|e| match e {
+        LabError::Config { field, value, rule } => LabError::Config {
+            field: field.replace("--set", flag),
+            value,
+            rule,
+        },
+        other => other,
+    })
 }
 
 /// A deterministic part `index` of `count` (1-based) of an experiment's trials:
@@ -233,10 +291,10 @@ struct ConfigFile {
     heavy_kg: Option<[f64; 2]>,
     light_kg: Option<[f64; 2]>,
     params: Option<BTreeMap<String, OneOrMany>>,
-    scene: Option<BTreeMap<String, f64>>,
+    scene: Option<BTreeMap<String, OneOrMany>>,
 }
 
-/// A `[params]` entry: one value, or a list of values to sweep.
+/// A `[params]` or `[scene]` entry: one value, or a list of values to sweep.
 #[derive(Debug, Deserialize)]
 #[serde(untagged)]
 enum OneOrMany {
@@ -287,13 +345,18 @@ impl ExperimentConfig {
         cfg.heavy_kg = file.heavy_kg.unwrap_or(cfg.heavy_kg);
         cfg.light_kg = file.light_kg.unwrap_or(cfg.light_kg);
         for (name, value) in file.params.unwrap_or_default() {
+            check_name(&name, false, "[params]")?;
             match value {
                 OneOrMany::One(v) => set_param(&mut cfg.params, &name, v)?,
                 OneOrMany::Many(values) => cfg.sweeps.push(Sweep { name, values }),
             }
         }
         for (name, value) in file.scene.unwrap_or_default() {
-            crate::params::set_scene(&mut cfg.scene, &name, value)?;
+            check_name(&name, true, "[scene]")?;
+            match value {
+                OneOrMany::One(v) => crate::params::set_scene(&mut cfg.scene, &name, v)?,
+                OneOrMany::Many(values) => cfg.sweeps.push(Sweep { name, values }),
+            }
         }
         Ok(cfg)
     }
@@ -354,7 +417,8 @@ impl ExperimentConfig {
             }
         }
         for (i, s) in self.sweeps.iter().enumerate() {
-            let field = format!("--set {}", s.name);
+            let flag = if s.is_scene() { "--scene-set" } else { "--set" };
+            let field = format!("{flag} {}", s.name);
             if self.sweeps[..i].iter().any(|o| o.name == s.name) {
                 return bad(&field, s.name.clone(), "is swept twice");
             }
@@ -362,7 +426,11 @@ impl ExperimentConfig {
                 return bad(&field, "[]".into(), "needs at least one value");
             }
             for (j, &v) in s.values.iter().enumerate() {
-                set_param(&mut self.params.clone(), &s.name, v)?;
+                if s.is_scene() {
+                    crate::params::set_scene(&mut self.scene.clone(), &s.name, v)?;
+                } else {
+                    set_param(&mut self.params.clone(), &s.name, v)?;
+                }
                 if s.values[..j].contains(&v) {
                     return bad(&field, v.to_string(), "is listed twice");
                 }
@@ -374,7 +442,8 @@ impl ExperimentConfig {
         Ok(())
     }
 
-    /// Controller parameters that differ from the defaults or are swept.
+    /// Controller parameters that differ from the defaults or are swept
+    /// (scene parameters act on every controller).
     pub fn set_names(&self) -> Vec<&str> {
         let d = ControllerParams::default();
         let mut names: Vec<&str> = pnp::PARAM_NAMES
@@ -382,7 +451,7 @@ impl ExperimentConfig {
             .map(|(n, _)| *n)
             .filter(|n| self.params.get(n) != d.get(n))
             .collect();
-        for s in &self.sweeps {
+        for s in self.sweeps.iter().filter(|s| !s.is_scene()) {
             if !names.contains(&s.name.as_str()) {
                 names.push(&s.name);
             }
@@ -438,9 +507,34 @@ impl ExperimentConfig {
     }
 
     /// The controller parameters at one sweep point (its values in sweep
-    /// order). An unknown name, an out-of-range value or a point of the
-    /// wrong length is an error naming it.
+    /// order; the scene sweeps' values are [`Self::scene_at`]'s). An unknown
+    /// name, an out-of-range value or a point of the wrong length is an
+    /// error naming it.
     pub fn params_at(&self, point: &[f64]) -> Result<ControllerParams, LabError> {
+        self.check_point(point)?;
+        let mut params = self.params.clone();
+        for (s, &v) in self.sweeps.iter().zip(point) {
+            if !s.is_scene() {
+                set_param(&mut params, &s.name, v)?;
+            }
+        }
+        Ok(params)
+    }
+
+    /// The scene at one sweep point: [`Self::scene`] with the values of the
+    /// scene sweeps applied (errors as [`Self::params_at`]'s).
+    pub fn scene_at(&self, point: &[f64]) -> Result<SceneParams, LabError> {
+        self.check_point(point)?;
+        let mut scene = self.scene.clone();
+        for (s, &v) in self.sweeps.iter().zip(point) {
+            if s.is_scene() {
+                crate::params::set_scene(&mut scene, &s.name, v)?;
+            }
+        }
+        Ok(scene)
+    }
+
+    fn check_point(&self, point: &[f64]) -> Result<(), LabError> {
         if point.len() != self.sweeps.len() {
             return Err(LabError::Config {
                 field: "sweep point".into(),
@@ -448,11 +542,7 @@ impl ExperimentConfig {
                 rule: format!("must have one value per sweep ({})", self.sweeps.len()),
             });
         }
-        let mut params = self.params.clone();
-        for (s, &v) in self.sweeps.iter().zip(point) {
-            set_param(&mut params, &s.name, v)?;
-        }
-        Ok(params)
+        Ok(())
     }
 
     /// Trials of the whole experiment (all shards).
@@ -480,22 +570,15 @@ pub fn parse_controllers<S: AsRef<str>>(names: &[S]) -> Result<Vec<Variant>, Lab
         .collect()
 }
 
-/// Parses `NAME=VALUE` (one value) for `flag`, with the messages of [`Sweep`].
+/// Parses `NAME=VALUE` (one value) for `flag`, as [`parse_sweep`] does.
 pub fn parse_single(s: &str, flag: &str) -> Result<(String, f64), LabError> {
-    let sweep: Sweep = s.parse().map_err(|e| match e {
-        LabError::Config { field, value, rule } => LabError::Config {
-            field: field.replace("--set", flag),
-            value,
-            rule,
-        },
-        other => other,
-    })?;
+    let sweep = parse_sweep(s, flag)?;
     match sweep.values[..] {
         [v] => Ok((sweep.name, v)),
         _ => Err(LabError::Config {
             field: format!("{flag} {}", sweep.name),
             value: s.into(),
-            rule: "takes one value here".into(),
+            rule: "takes one value in a trial (sweeps are for `snsgrasp experiment`)".into(),
         }),
     }
 }
@@ -521,8 +604,9 @@ pub fn configure_trial(
         None => ExperimentConfig::default(),
     };
     if let Some(s) = cfg.sweeps.first() {
+        let table = if s.is_scene() { "[scene]" } else { "[params]" };
         return Err(LabError::Config {
-            field: format!("[params] {}", s.name),
+            field: format!("{table} {}", s.name),
             value: format!("{:?}", s.values),
             rule: "a trial runs one value; sweeps are for `snsgrasp experiment`".into(),
         });
@@ -560,7 +644,7 @@ pub struct ExperimentOptions {
     pub threads: Option<usize>,
     /// `--set NAME=VALUE` (one value sets, several sweep).
     pub set: Vec<String>,
-    /// `--scene-set NAME=VALUE`.
+    /// `--scene-set NAME=VALUE` (one value sets, several sweep).
     pub scene_set: Vec<String>,
     /// `--shard I/N`.
     pub shard: Option<String>,
@@ -589,7 +673,7 @@ impl ExperimentOptions {
         cfg.seed = self.seed.unwrap_or(cfg.seed);
         cfg.noise_m = self.noise.unwrap_or(cfg.noise_m);
         for s in &self.set {
-            let sweep: Sweep = s.parse()?;
+            let sweep = parse_sweep(s, "--set")?;
             if let [v] = sweep.values[..] {
                 set_param(&mut cfg.params, &sweep.name, v).map_err(|e| LabError::Flag {
                     flag: format!("--set {s}"),
@@ -600,8 +684,12 @@ impl ExperimentOptions {
             }
         }
         for s in &self.scene_set {
-            let (name, value) = parse_single(s, "--scene-set")?;
-            crate::params::set_scene(&mut cfg.scene, &name, value)?;
+            let sweep = parse_sweep(s, "--scene-set")?;
+            if let [v] = sweep.values[..] {
+                crate::params::set_scene(&mut cfg.scene, &sweep.name, v)?;
+            } else {
+                cfg.sweeps.push(sweep);
+            }
         }
         cfg.shard = self.shard.as_deref().map(str::parse::<Shard>).transpose()?;
         for arg in &self.network {

@@ -102,8 +102,8 @@ pub fn plan(cfg: &ExperimentConfig) -> Vec<PlannedTrial> {
     out
 }
 
-/// The trial spec of a planned trial: its controller, the parameters with its
-/// sweep point applied, its box and noise seed; stops at success.
+/// The trial spec of a planned trial: its controller, the parameters and the
+/// scene with its sweep point applied, its box and noise seed; stops at success.
 pub fn trial_spec(
     cfg: &ExperimentConfig,
     points: &[Vec<f64>],
@@ -129,7 +129,7 @@ pub fn trial_spec(
     Ok(TrialSpec {
         variant,
         params,
-        scene: cfg.scene.clone(),
+        scene: cfg.scene_at(point)?,
         mass_kg: t.mass_kg,
         seed: t.seed,
         noise_m: cfg.noise_m,
