@@ -5,6 +5,9 @@
 use std::path::PathBuf;
 
 use crate::stdio::outln;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lab::experiment::{self, ExperimentOptions, ExperimentReport, RunOptions};
@@ -12,7 +15,7 @@ use lab::experiment::{self, ExperimentOptions, ExperimentReport, RunOptions};
 /// Flags of `snsgrasp experiment`; each overrides the config file.
 #[derive(clap::Args, Debug)]
 pub struct ExperimentArgs {
-    /// TOML file: controllers, reps, objects, seed, noise, heavy_kg, light_kg and a [params] table.
+    /// TOML file: controllers, reps, objects, seed, noise, heavy_kg, light_kg, a [params] and a [scene] table (a list of values sweeps).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Comma-separated controllers, in output order [default: position,velocity,modulated].
@@ -40,10 +43,10 @@ pub struct ExperimentArgs {
         allow_hyphen_values = true
     )]
     set: Vec<String>,
-    /// NAME=VALUE sets a scene parameter (repeatable): friction, box size, target, pad pressure.
+    /// NAME=VALUE sets a scene parameter; NAME=V1,V2,... sweeps it (repeatable); `snsgrasp params` lists every name with its range.
     #[arg(
         long = "scene-set",
-        value_name = "NAME=VALUE",
+        value_name = "NAME=V1,V2,...",
         allow_hyphen_values = true
     )]
     scene_set: Vec<String>,
@@ -153,12 +156,14 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
     }
     let pb = progress_bar(0);
     let first = std::cell::Cell::new(true);
+    let stop = stop_on_ctrl_c();
     let report = experiment::run(
         &cfg,
         &a.out,
         &RunOptions {
             threads: a.threads,
             force_units: units,
+            stop: Some(stop.clone()),
             ..RunOptions::default()
         },
         &|p| {
@@ -175,8 +180,20 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
             pb.set_message(format!("success {pct:.1} %"));
         },
     )
-    .with_context(|| format!("experiment into {}", a.out.display()))?;
+    .with_context(|| format!("experiment into {}", a.out.display()));
     pb.finish_and_clear();
+    let report = report?;
+    if !report.finished {
+        eprintln!(
+            "interrupted: {} of {} trials are kept in {} (the journal of finished trials); \
+             resume with the same command:\n  {}",
+            report.ran + report.resumed,
+            report.trials,
+            a.out.join(experiment::JOURNAL).display(),
+            resume_command()
+        );
+        std::process::exit(130);
+    }
     print_report(&report, false)?;
     eprintln!(
         "wrote {}/trials.csv, summary.csv, table1.md, fig5.png, fig5.svg, fig6.png, fig6.svg,{} manifest.json",
@@ -184,6 +201,38 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
         if cfg.sweeps.is_empty() { "" } else { " sweep.png, sweep.svg," }
     );
     Ok(())
+}
+
+/// A flag that Ctrl-C sets (the run then stops after the trial that ends
+/// next); a second Ctrl-C ends the process at once (exit code 130), the
+/// journal keeping every trial finished before it.
+fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    stop
+}
+
+/// This process's command line, each argument quoted for a POSIX shell
+/// where it needs it: what resumes an interrupted run.
+fn resume_command() -> String {
+    std::env::args()
+        .map(|a| {
+            let plain = !a.is_empty()
+                && a.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_./=,:+@%".contains(c));
+            if plain {
+                a
+            } else {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// `snsgrasp merge`.

@@ -127,14 +127,14 @@ struct ParamsArgs {
 struct TrialArgs {
     #[command(flatten)]
     controller: ControllerArgs,
-    /// Set one scene parameter, NAME=VALUE (repeatable): friction, box size, target, pad pressure.
+    /// Set one scene parameter, NAME=VALUE (repeatable): friction, box size, start, target, pad pressure, jaw limits...; `snsgrasp params` lists every name with its range.
     #[arg(
         long = "scene-set",
         value_name = "NAME=VALUE",
         allow_hyphen_values = true
     )]
     scene_set: Vec<String>,
-    /// Box mass (kg).
+    /// Box mass (kg, not g): the jaws hold at most 3 jaws x jaw_max_force_n x jaw-box friction / g (3.06 kg at the defaults); above it a warning says the box will slip.
     #[arg(long, allow_hyphen_values = true)]
     mass: f64,
     /// Seed of the sensor noise.
@@ -342,6 +342,9 @@ fn trial(a: TrialArgs) -> Result<()> {
         spec.noise_m = noise;
     }
     spec.mass_kg = a.mass;
+    if let Some(w) = spec.mass_warning() {
+        eprintln!("warning: --mass {}: {w}", a.mass);
+    }
     spec.seed = a.seed;
     for arg in &a.network {
         let file = lab::experiment::NetworkFile::from_arg(arg)?;

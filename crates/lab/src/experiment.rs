@@ -118,6 +118,10 @@ pub struct RunOptions {
     /// Fail every write after this many journal rows as a full disk would
     /// (`StorageFull`), including the final outputs (for tests).
     pub full_disk_after: Option<usize>,
+    /// Stop once this is set (say by Ctrl-C): the trials finished by then
+    /// are journaled, the final outputs are not written, and the report
+    /// says `finished: false`; the same call resumes.
+    pub stop: Option<std::sync::Arc<AtomicBool>>,
 }
 
 /// A snapshot of a run's progress, reported after every trial.
@@ -152,7 +156,8 @@ pub struct ExperimentReport {
     pub ran: usize,
     /// Trials taken from an earlier, interrupted run.
     pub resumed: usize,
-    /// False if stopped by [`RunOptions::stop_after`]: no final outputs.
+    /// False if stopped by [`RunOptions::stop_after`] or [`RunOptions::stop`]:
+    /// no final outputs (the journal keeps the finished trials).
     pub finished: bool,
     pub lines: Vec<LineResult>,
     /// Wall time of this call (s).
@@ -420,6 +425,14 @@ impl Batch<'_> {
         result.map_err(|e| interrupted(e, &journal_path, tally.resumed + tally.ran))
     }
 
+    /// Whether [`RunOptions::stop`] is set.
+    fn stopped(&self) -> bool {
+        self.opts
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
     /// Journals the trials `rx` delivers as they end, until it runs dry, a
     /// trial or a journal write fails, or the run is to stop.
     fn record(
@@ -441,7 +454,7 @@ impl Batch<'_> {
             tally.successes += usize::from(o.success);
             outcomes[i] = Some(o);
             (self.progress)(tally.progress());
-            if self.opts.stop_after.is_some_and(|k| tally.ran >= k) {
+            if self.opts.stop_after.is_some_and(|k| tally.ran >= k) || self.stopped() {
                 break;
             }
         }

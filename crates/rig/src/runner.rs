@@ -58,6 +58,9 @@ pub struct HostParams {
     /// Control period (s): 0.06 s = 16.7 Hz.
     pub tick_s: f64,
     /// Network time step per tick (s); 0 = the tick (the authors' code: 1/240).
+    /// In files: `sns_dt = "tick"` or `sns_dt = SECONDS` (an older file's
+    /// `sns_dt_s`, 0 for the tick, is read too).
+    #[serde(rename = "sns_dt", alias = "sns_dt_s", with = "sns_dt_in_files")]
     pub sns_dt_s: f64,
     /// Gantry feed sent with every command (mm/s; the authors' F3000 = 50).
     pub feed_mm_s: f64,
@@ -92,6 +95,59 @@ impl Default for HostParams {
             state_timeout_s: 0.5,
             max_time_s: 60.0,
             time_scale: 1.0,
+        }
+    }
+}
+
+/// How files write the network's time step: `"tick"` for one tick (0 in
+/// [`HostParams::sns_dt_s`]), else its seconds; reading also takes what
+/// `--sns-dt` takes (`"1/240"`) and a plain 0 (the tick, as older files say).
+mod sns_dt_in_files {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if *v == 0.0 {
+            s.serialize_str("tick")
+        } else {
+            s.serialize_f64(*v)
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Given {
+        Seconds(f64),
+        Text(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Given::deserialize(d)? {
+            Given::Seconds(v) => Ok(v),
+            Given::Text(t) => super::parse_sns_dt(&t).map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "sns_dt = {t:?}: expected \"tick\", SECONDS or \"N/M\" (e.g. \"1/240\"), > 0"
+                ))
+            }),
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use crate::HostParams;
+
+        #[test]
+        fn the_tick_is_written_as_tick_and_old_files_still_read() {
+            let text = toml::to_string(&HostParams::default()).unwrap();
+            assert!(text.contains("sns_dt = \"tick\"\n"), "{text}");
+            assert!(!text.contains("sns_dt_s"), "{text}");
+            let back: HostParams = toml::from_str(&text).unwrap();
+            assert_eq!(back, HostParams::default());
+            let old: HostParams = toml::from_str("sns_dt_s = 0.0\n").unwrap();
+            assert_eq!(old.sns_dt_s, 0.0);
+            let given: HostParams = toml::from_str("sns_dt = \"1/240\"\n").unwrap();
+            assert_eq!(given.sns_dt_s, 1.0 / 240.0);
+            let e = toml::from_str::<HostParams>("sns_dt = \"fast\"\n").unwrap_err();
+            assert!(e.to_string().contains("sns_dt = \"fast\""), "{e}");
         }
     }
 }

@@ -577,7 +577,7 @@ pub fn parse_single(s: &str, flag: &str) -> Result<(String, f64), LabError> {
         [v] => Ok((sweep.name, v)),
         _ => Err(LabError::Config {
             field: format!("{flag} {}", sweep.name),
-            value: s.into(),
+            value: s.split_once('=').map_or(s, |(_, v)| v).trim().into(),
             rule: "takes one value in a trial (sweeps are for `snsgrasp experiment`)".into(),
         }),
     }

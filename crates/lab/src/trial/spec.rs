@@ -78,6 +78,30 @@ impl TrialSpec {
         Ok(())
     }
 
+    /// A warning when the box is heavier than the scene's jaws can hold
+    /// ([`SceneParams::max_held_mass_kg`]: three jaws at `jaw_max_force_n`
+    /// with jaw-box friction `jaw_friction x object_friction` carry at most
+    /// `3 mu F / g`, 3.06 kg at the defaults): the box slips whatever the
+    /// controller does, and a mass typed in grams is the likely cause.
+    /// `None` within the supported range (0, that limit].
+    pub fn mass_warning(&self) -> Option<String> {
+        let s = &self.scene;
+        let max = s.max_held_mass_kg();
+        (self.mass_kg > max).then(|| {
+            format!(
+                "a box of {m} kg is above the {max:.2} kg this scene can hold (3 jaws x \
+                 jaw_max_force_n {f} N x jaw-box friction {mu} / g {g} m/s²), so it will slip \
+                 whatever the controller does; the supported masses are (0, {max:.2}] kg \
+                 (the mass is in kg: {m} g is {kg} kg)",
+                m = self.mass_kg,
+                f = s.jaw_max_force_n,
+                mu = s.jaw_friction * s.object_friction,
+                g = s.gravity_m_s2,
+                kg = self.mass_kg / 1000.0,
+            )
+        })
+    }
+
     /// The scene of this trial.
     pub fn scene(&self) -> SceneParams {
         SceneParams {
