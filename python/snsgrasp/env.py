@@ -28,8 +28,10 @@ from . import _core
 class GraspEnv(gym.Env):
     """The soft grasper on its gantry with a box to carry to the target.
 
-    ``scene``: a dict of ``SceneParams`` fields (unknown names are refused);
-    keyword arguments override it; ``mass_kg`` sets ``object_mass_kg``.
+    ``scene``: a dict of scene parameters by the names ``--scene-set`` takes
+    (``snsgrasp params``, docs/scene.md: ``box_x_m``, ``object_friction``, ...)
+    and ``noise`` (m); unknown names are refused; keyword arguments override
+    it; ``mass_kg`` is the box mass (kg).
     """
 
     metadata: Dict[str, Any] = {"render_modes": []}
@@ -47,7 +49,7 @@ class GraspEnv(gym.Env):
         params = dict(scene or {})
         params.update(scene_params)
         if mass_kg is not None:
-            params["object_mass_kg"] = float(mass_kg)
+            params["mass_kg"] = float(mass_kg)
         self._env = _core.Env(json.dumps(params))
         self.params: Dict[str, Any] = json.loads(self._env.params_json())
         self.observation_names = list(_core.Env.observation_names())

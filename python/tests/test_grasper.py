@@ -36,8 +36,15 @@ def test_registered_id_and_determinism():
 def test_scene_arguments_are_checked():
     with pytest.raises(ValueError, match="unknown scene parameter \"mass\""):
         snsgrasp.GraspEnv(mass=0.1)
-    with pytest.raises(ValueError, match="object_mass_kg"):
+    with pytest.raises(ValueError, match="mass_kg = -1: must be > 0 kg"):
         snsgrasp.GraspEnv(mass_kg=-1.0)
+    # The names --scene-set takes, refused with the name, the value and the limit.
+    with pytest.raises(ValueError, match="invalid box_x_m = 0.1: must be < 0.0912 m"):
+        snsgrasp.GraspEnv(box_x_m=0.1)
+    with pytest.raises(ValueError, match="unknown scene parameter \"object_size_m\""):
+        snsgrasp.GraspEnv(object_size_m=[0.05, 0.05, 0.05])
+    env = snsgrasp.GraspEnv(scene={"box_x_m": 0.05}, object_friction=0.3)
+    assert env.params["object_size_m"][0] == 0.05 and env.params["object_friction"] == 0.3
 
 
 def test_position_trial_of_a_light_box_succeeds(tmp_path):

@@ -116,7 +116,7 @@ pub fn markdown(only: Option<Variant>) -> String {
             controller_names(&r.acts_on)
         };
         let with = if r.kind == "scene" {
-            "`--scene-set`, `[scene]`"
+            "`--scene-set`, `[scene]`, Python `scene=`"
         } else {
             "`--set`, `[params]`"
         };

@@ -96,24 +96,38 @@ pub fn simulate(
     Ok(out)
 }
 
-/// The grasper scene with the named fields of `overrides` replaced; an
-/// unknown name or a value of the wrong type is refused, naming it.
+/// The grasper scene with the parameters of `overrides` set, by the names
+/// `--scene-set` and a `[scene]` table take (`scene::SCENE_PARAMS`), and
+/// `mass_kg` and `noise` (the box mass in kg and the sensor noise in m, as
+/// a trial takes them). An unknown name or a value that is not a number is
+/// refused, naming it; a refused value names the parameter, its limit and
+/// the rule.
 pub fn scene_params(overrides: &serde_json::Map<String, Value>) -> Result<SceneParams> {
-    let mut base = match serde_json::to_value(SceneParams::default())? {
-        Value::Object(m) => m,
-        _ => bail!("scene parameters are not a table"),
-    };
+    let mut p = SceneParams::default();
     for (k, v) in overrides {
-        if !base.contains_key(k) {
-            let known: Vec<&str> = base.keys().map(String::as_str).collect();
-            bail!(
-                "unknown scene parameter {k:?} (known: {})",
-                known.join(", ")
-            );
+        let known = || {
+            let mut names: Vec<&str> = grasper::SCENE_PARAMS.iter().map(|i| i.name).collect();
+            names.extend(["mass_kg", "noise"]);
+            names.join(", ")
+        };
+        if !(SceneParams::is_named(k) || k == "mass_kg" || k == "noise") {
+            bail!("unknown scene parameter {k:?} (known: {})", known());
         }
-        base.insert(k.clone(), v.clone());
+        let Some(x) = v.as_f64() else {
+            bail!("scene parameter {k} = {v}: must be a number");
+        };
+        match k.as_str() {
+            "mass_kg" if !(x.is_finite() && x > 0.0) => bail!("mass_kg = {x}: must be > 0 kg"),
+            "mass_kg" => p.object_mass_kg = x,
+            "noise" if !(x.is_finite() && x >= 0.0) => bail!("noise = {x}: must be >= 0 m"),
+            "noise" => p.gripper_noise_m = x,
+            _ => {
+                if let Some(r) = p.set_named(k, x) {
+                    r?;
+                }
+            }
+        }
     }
-    let p: SceneParams = serde_json::from_value(Value::Object(base)).context("scene parameters")?;
     p.validate()?;
     Ok(p)
 }
