@@ -188,6 +188,18 @@ fn trial_and_grip_test_refuse_bad_values_with_exit_2() {
         &trial(&["--controller", "velocity", "--scene-set", "pressure_psi=-2"]),
         "pressure_psi = -2"
     );
+    // The name typed, its value, the limit; an unknown name is unknown.
+    refused!(
+        &trial(&["--controller", "velocity", "--scene-set", "box_x_m=0.1"]),
+        "invalid box_x_m = 0.1: must be < 0.0912 m"
+    );
+    refused!(
+        &trial(&["--controller", "velocity", "--scene-set", "shape=cylinder"]),
+        "--scene-set shape: unknown parameter",
+        "box_x_m"
+    );
+    let err = snsgrasp(&trial(&["--controller", "velocity", "--set", "k=NaNx"])).stderr;
+    assert!(!String::from_utf8_lossy(&err).contains("experiment configuration"));
     refused!(
         &["experiment", "--noise", "-1", "--out", &out],
         "noise",
@@ -278,6 +290,13 @@ fn exported_network_replays_a_trial_bit_for_bit() {
     let a = std::fs::read(dir.join("neurons.csv")).unwrap();
     let b = std::fs::read(&replay).unwrap();
     assert!(a == b, "simulate does not reproduce neurons.csv");
+    // One order of the inputs: inputs.csv's columns are the file's inputs.
+    let file = sns::NetworkSpec::load(Path::new(&net)).unwrap();
+    let header = std::fs::read_to_string(dir.join("inputs.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    assert_eq!(header, format!("step,{}", file.input_names().join(",")));
+    let compiled = sns::compile(&file, 1.0 / 240.0).unwrap();
+    assert_eq!(compiled.input_names(), pnp::INPUTS);
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
     for key in [
@@ -424,4 +443,90 @@ fn dash_is_stdout_and_stdin() {
     );
     assert_eq!(csv.lines().count(), 3, "{csv}");
     assert!(!d.path().join("-").exists());
+}
+
+#[test]
+fn a_box_heavier_than_the_jaws_can_hold_is_warned_of_with_the_range() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("t").to_string_lossy().into_owned();
+    // Grams typed as kg: the trial runs (and fails), said beforehand.
+    let o = snsgrasp(&[
+        "trial",
+        "--controller",
+        "position",
+        "--mass",
+        "500",
+        "--out",
+        &out,
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: --mass 500: a box of 500 kg is above the 3.06 kg")
+            && err.contains("(0, 3.06] kg")
+            && err.contains("500 g is 0.5 kg"),
+        "{err}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_on_experiment_keeps_the_journal_and_says_how_to_resume() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("e");
+    let args = [
+        "experiment",
+        "--controllers",
+        "position",
+        "--reps",
+        "1",
+        "--objects",
+        "2",
+        "--threads",
+        "1",
+        "--out",
+    ];
+    let child = Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+        .args(args)
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let journal = out.join("trials.journal.csv");
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(start.elapsed().as_secs() < 120, "no trial journaled");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let kept = std::fs::read_to_string(&journal).unwrap().lines().count() - 1;
+    assert!(
+        err.contains(&format!("interrupted: {kept} of 22 trials are kept in"))
+            && err.contains(&format!(
+                "experiment {} {}",
+                args[1..].join(" "),
+                out.display()
+            )),
+        "{err}"
+    );
+    assert!(!out.join("trials.csv").exists());
+    // The command it gives resumes to the end.
+    let o = Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+        .args(args)
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = std::fs::read_to_string(out.join("trials.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows, 23);
 }
