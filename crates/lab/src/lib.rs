@@ -75,8 +75,8 @@ pub enum LabError {
         value: String,
         rule: String,
     },
-    /// An experiment config file cannot be parsed.
-    #[error("cannot read experiment config {}: {message}", path.display())]
+    /// A config file (`--config` of `experiment` or `trial`) cannot be parsed.
+    #[error("cannot read config file {}: {message}", path.display())]
     ConfigFile { path: PathBuf, message: String },
     /// The output folder holds another experiment: each field that
     /// differs (a path such as `config.params.k`), its value there and now.
