@@ -187,8 +187,37 @@ pub fn set_scene(scene: &mut SceneParams, name: &str, value: f64) -> Result<(), 
     match scene.set_named(name, value) {
         Some(r) => r.map_err(LabError::Grasper),
         // Not a settable name: the error lists the known ones.
-        None => crate::experiment::check_name(name, true, "scene parameter"),
+        None => check_name(name, true, "scene parameter"),
     }
+}
+
+/// Refuses a name that is not a parameter of its table, before its value is
+/// read: `scene` for the scene's (`--scene-set`, `[scene]`), else the
+/// controller's; `place` is where it was given (`--scene-set`, `[scene]`).
+pub fn check_name(name: &str, scene: bool, place: &str) -> Result<(), LabError> {
+    let (known, kind): (Vec<&str>, &str) = if scene {
+        (SCENE_PARAMS.iter().map(|i| i.name).collect(), "scene")
+    } else {
+        (PARAM_NAMES.iter().map(|p| p.0).collect(), "controller")
+    };
+    if known.contains(&name) {
+        return Ok(());
+    }
+    let hint = if !scene && SceneParams::is_named(name) {
+        " (it is a scene parameter: use --scene-set or [scene])".to_string()
+    } else if scene && known_controller(name) {
+        " (it is a controller parameter: use --set or [params])".to_string()
+    } else {
+        String::new()
+    };
+    Err(LabError::Usage(format!(
+        "{place} {name}: unknown parameter{hint}; the {kind} parameters are {} (see `snsgrasp params`)",
+        known.join(", ")
+    )))
+}
+
+fn known_controller(name: &str) -> bool {
+    PARAM_NAMES.iter().any(|p| p.0 == name)
 }
 
 /// The scene parameters of `scene` that differ from the defaults, as `NAME=VALUE`.

@@ -70,22 +70,43 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     spec
 }
 
-/// Puts the input entries of `spec` in [`INPUTS`] order (a stable sort by
-/// input name; names not in [`INPUTS`] last), so the network's input names
-/// (in order of first appearance) are [`INPUTS`] in the built network, in
-/// its file and in the compiled `Network`: one order everywhere, the order
-/// of `inputs.csv`. Only the entries' order changes: each neuron keeps its
-/// inputs, and the compiled rows sum their entries in column order, which
-/// keeps every input after the neurons and `g` before `o` before `t`, as
-/// the build adds them, so no simulated number changes.
+/// Orders the input entries of `spec` so that its input names, in order
+/// of first appearance, are [`INPUTS`]: in the built network, in its file
+/// and in the compiled `Network`, one order everywhere, the order of
+/// `inputs.csv`. An entry is moved only to list its input before a later
+/// one: when an input appears before one of [`INPUTS`] that precedes it,
+/// that one's first entry is moved just before it. So the file's entries
+/// stay grouped by layer, each neuron keeps its inputs, and since the step
+/// sums a neuron's inputs in column order, which the build's order already
+/// follows (gripper before object before target, `F1` before `F2`), no
+/// simulated number changes. Names not in [`INPUTS`] keep their place.
 pub fn order_inputs(spec: &mut NetworkSpec) {
-    let rank = |name: &str| {
-        INPUTS
-            .iter()
-            .position(|n| *n == name)
-            .unwrap_or(INPUTS.len())
-    };
-    spec.inputs.sort_by_key(|i| rank(&i.name));
+    let rank = |n: &str| INPUTS.iter().position(|m| *m == n);
+    let old = std::mem::take(&mut spec.inputs);
+    let mut moved = vec![false; old.len()];
+    let mut seen: Vec<&str> = Vec::new();
+    let mut out = Vec::with_capacity(old.len());
+    for i in 0..old.len() {
+        if moved[i] {
+            continue;
+        }
+        let name = old[i].name.as_str();
+        if let (false, Some(r)) = (seen.contains(&name), rank(name)) {
+            for &earlier in &INPUTS[..r] {
+                let first = (i + 1..old.len()).find(|&j| !moved[j] && old[j].name == earlier);
+                if let (false, Some(j)) = (seen.contains(&earlier), first) {
+                    moved[j] = true;
+                    out.push(old[j].clone());
+                    seen.push(earlier);
+                }
+            }
+        }
+        if !seen.contains(&name) {
+            seen.push(name);
+        }
+        out.push(old[i].clone());
+    }
+    spec.inputs = out;
 }
 
 fn sensory_layer_1(spec: &mut NetworkSpec, p: &ControllerParams) {

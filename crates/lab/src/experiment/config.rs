@@ -68,44 +68,12 @@ impl Sweep {
     }
 }
 
-/// Refuses a name that is not a parameter of its table, before its value is
-/// read: `scene` for the scene's (`--scene-set`, `[scene]`), else the
-/// controller's; `place` is where it was given (`--scene-set`, `[scene]`).
-pub fn check_name(name: &str, scene: bool, place: &str) -> Result<(), LabError> {
-    let (known, kind): (Vec<&str>, &str) = if scene {
-        (
-            grasper::SCENE_PARAMS.iter().map(|i| i.name).collect(),
-            "scene",
-        )
-    } else {
-        (pnp::PARAM_NAMES.iter().map(|p| p.0).collect(), "controller")
-    };
-    if known.contains(&name) {
-        return Ok(());
-    }
-    let hint = if !scene && SceneParams::is_named(name) {
-        " (it is a scene parameter: use --scene-set or [scene])".to_string()
-    } else if scene && known_controller(name) {
-        " (it is a controller parameter: use --set or [params])".to_string()
-    } else {
-        String::new()
-    };
-    Err(LabError::Usage(format!(
-        "{place} {name}: unknown parameter{hint}; the {kind} parameters are {} (see `snsgrasp params`)",
-        known.join(", ")
-    )))
-}
-
-fn known_controller(name: &str) -> bool {
-    pnp::PARAM_NAMES.iter().any(|p| p.0 == name)
-}
-
 /// Parses `NAME=V1,V2,...` given to `flag` (`--set` for a controller
 /// parameter, `--scene-set` for a scene parameter): an unknown name is
 /// refused before the values are read, then each value must be a number.
 pub fn parse_sweep(s: &str, flag: &str) -> Result<Sweep, LabError> {
     if let Some((name, _)) = s.split_once('=') {
-        check_name(name.trim(), flag == "--scene-set", flag)?;
+        crate::params::check_name(name.trim(), flag == "--scene-set", flag)?;
     }
     s.parse::<Sweep>().map_err(|e| match e {
         LabError::Config { field, value, rule } => LabError::Config {
@@ -345,14 +313,14 @@ impl ExperimentConfig {
         cfg.heavy_kg = file.heavy_kg.unwrap_or(cfg.heavy_kg);
         cfg.light_kg = file.light_kg.unwrap_or(cfg.light_kg);
         for (name, value) in file.params.unwrap_or_default() {
-            check_name(&name, false, "[params]")?;
+            crate::params::check_name(&name, false, "[params]")?;
             match value {
                 OneOrMany::One(v) => set_param(&mut cfg.params, &name, v)?,
                 OneOrMany::Many(values) => cfg.sweeps.push(Sweep { name, values }),
             }
         }
         for (name, value) in file.scene.unwrap_or_default() {
-            check_name(&name, true, "[scene]")?;
+            crate::params::check_name(&name, true, "[scene]")?;
             match value {
                 OneOrMany::One(v) => crate::params::set_scene(&mut cfg.scene, &name, v)?,
                 OneOrMany::Many(values) => cfg.sweeps.push(Sweep { name, values }),
