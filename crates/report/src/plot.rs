@@ -33,6 +33,7 @@ use crate::files::write_atomic;
 use crate::ReportError;
 
 mod raster;
+pub use raster::text_width;
 
 /// The font family every text element uses. The Ubuntu Light bytes are
 /// registered under plotters' generic name, so plotters' own defaults (which
@@ -40,8 +41,23 @@ mod raster;
 /// fall back to their own sans-serif face.
 pub const FONT_FAMILY: &str = "sans-serif";
 
-/// Height (px) of the strip above the panels that holds [`Figure::title`].
+/// Height (px) of the strip above the panels that holds a one-line
+/// [`Figure::title`]; each further line (see [`Figure::title_lines`]) adds
+/// [`TITLE_LINE_HEIGHT`].
 pub const TITLE_HEIGHT: u32 = 44;
+
+/// Height (px) of each title line after the first.
+pub const TITLE_LINE_HEIGHT: u32 = 32;
+
+/// Font size (px) of the figure title.
+pub const TITLE_FONT_PX: u32 = 26;
+
+/// Font size (px) of panel titles; a title wider than its panel is set
+/// smaller, down to [`MIN_CAPTION_FONT_PX`].
+pub const CAPTION_FONT_PX: u32 = 22;
+
+/// The smallest font size (px) a panel title is shrunk to.
+pub const MIN_CAPTION_FONT_PX: u32 = 15;
 
 /// Height (px) of the strip above the panels that holds [`Figure::legend`].
 pub const LEGEND_HEIGHT: u32 = 34;
@@ -59,24 +75,30 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(0xF0, 0xE4, 0x42), // yellow
 ];
 
-/// Band colours: [`PALETTE`] mixed 22 % colour / 78 % white, so series drawn
-/// over a band stay legible. Opaque, so the PNG and SVG look the same.
+/// Band colours (e.g. the eight phases of a grasp): light tints (CIELAB
+/// L* at least 79) chosen by search so that every pair differs by a CIE76
+/// colour difference of at least 21 in normal vision and at least 13 under
+/// simulated protanopia, deuteranopia and tritanopia (Machado et al. 2009,
+/// full severity), and each stays at least 32 from black and from the
+/// first three [`PALETTE`] colours, so lines drawn over a band stay
+/// legible. Opaque, so the PNG and SVG look the same. The tests check
+/// these bounds.
 pub const BAND_PALETTE: [RGBColor; 8] = [
-    lighten(PALETTE[0]),
-    lighten(PALETTE[1]),
-    lighten(PALETTE[2]),
-    lighten(PALETTE[3]),
-    lighten(PALETTE[4]),
-    lighten(PALETTE[5]),
-    lighten(PALETTE[6]),
-    lighten(PALETTE[7]),
+    RGBColor(0xDD, 0xEE, 0xDD), // pale grey-green
+    RGBColor(0xFF, 0xEE, 0x99), // pale yellow
+    RGBColor(0x88, 0xCC, 0xFF), // light blue
+    RGBColor(0xDD, 0xBB, 0xCC), // mauve
+    RGBColor(0xBB, 0xFF, 0xBB), // mint
+    RGBColor(0xEE, 0xBB, 0x77), // apricot
+    RGBColor(0x77, 0xEE, 0xFF), // aqua
+    RGBColor(0xBB, 0xCC, 0x99), // sage
 ];
 
-const fn lighten(c: RGBColor) -> RGBColor {
-    const fn mix(v: u8) -> u8 {
-        ((v as u32 * 22 + 255 * 78) / 100) as u8
-    }
-    RGBColor(mix(c.0), mix(c.1), mix(c.2))
+/// `n` and the noun in its number for figure and table text: `1 object`,
+/// `3 repetitions`, `0 trials`.
+pub fn counted(n: impl Into<u64>, singular: &str, plural: &str) -> String {
+    let n: u64 = n.into();
+    format!("{n} {}", if n == 1 { singular } else { plural })
 }
 
 /// The colour of the `i`-th series of a panel (wraps after 8).
@@ -239,11 +261,8 @@ impl Figure {
     pub fn canvas_size(&self) -> (u32, u32) {
         let (rows, cols) = self.grid();
         let to_u32 = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
-        let title = if self.title.is_some() {
-            TITLE_HEIGHT
-        } else {
-            0
-        } + if self.legend.is_empty() {
+        let title = self.title_height()
+            + if self.legend.is_empty() {
             0
         } else {
             LEGEND_HEIGHT
@@ -255,6 +274,28 @@ impl Figure {
                 .saturating_mul(to_u32(rows))
                 .saturating_add(title),
         )
+    }
+
+    /// The title broken into lines at clause boundaries (after `, `, `; `
+    /// or `: `, else between words) so each fits the canvas width with a
+    /// margin, at [`TITLE_FONT_PX`]; empty without a title.
+    pub fn title_lines(&self) -> Vec<String> {
+        let Some(title) = &self.title else {
+            return Vec::new();
+        };
+        let (_, cols) = self.grid();
+        let width = f64::from(self.panel_size.0) * cols as f64;
+        // 8 % spare: SVG viewers may substitute a wider sans-serif face.
+        wrap_text(title, f64::from(TITLE_FONT_PX), 0.92 * width - 24.0)
+    }
+
+    /// Height (px) of the title strip: 0 without a title, else
+    /// [`TITLE_HEIGHT`] plus [`TITLE_LINE_HEIGHT`] per line after the first.
+    pub fn title_height(&self) -> u32 {
+        match self.title_lines().len() {
+            0 => 0,
+            n => TITLE_HEIGHT + TITLE_LINE_HEIGHT * (n as u32 - 1),
+        }
     }
 
     /// Renders to a PNG file at `path`, written atomically.
@@ -315,18 +356,21 @@ impl Figure {
         ensure_font()?;
         let fail = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(fail)?;
-        let body = match &self.title {
-            Some(title) => {
-                let (top, body) = root.split_vertically(TITLE_HEIGHT);
-                let (w, h) = top.dim_in_pixel();
-                let style = TextStyle::from((FONT_FAMILY, 26).into_font())
-                    .color(&BLACK)
-                    .pos(Pos::new(HPos::Center, VPos::Center));
-                top.draw_text(title, &style, (w as i32 / 2, h as i32 / 2))
+        let lines = self.title_lines();
+        let body = if lines.is_empty() {
+            root.clone()
+        } else {
+            let (top, body) = root.split_vertically(self.title_height());
+            let (w, _) = top.dim_in_pixel();
+            let style = TextStyle::from((FONT_FAMILY, TITLE_FONT_PX).into_font())
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Center, VPos::Center));
+            for (i, line) in lines.iter().enumerate() {
+                let y = (TITLE_HEIGHT / 2 + TITLE_LINE_HEIGHT * i as u32) as i32;
+                top.draw_text(line, &style, (w as i32 / 2, y))
                     .map_err(fail)?;
-                body
             }
-            None => root.clone(),
+            body
         };
         let body = if self.legend.is_empty() {
             body
@@ -382,6 +426,79 @@ fn draw_figure_legend<DB: DrawingBackend>(
         x += width + SPACING;
     }
     Ok(())
+}
+
+/// `text` broken into lines no wider than `max_width` px at `size` px:
+/// at `; ` if every such part fits a line, else greedily by clauses (each
+/// ending in `, `, `; ` or `: `), a clause wider than a line by words; a
+/// single word wider than a line gets a line of its own.
+pub fn wrap_text(text: &str, size: f64, max_width: f64) -> Vec<String> {
+    let fits = |s: &str| raster::text_width(s, size) <= max_width;
+    if fits(text) {
+        return vec![text.to_string()];
+    }
+    let major = split_keep(text, &["; "]);
+    if major.len() > 1 && major.iter().all(|m| fits(m.trim_end())) {
+        return fill_lines(major, &fits);
+    }
+    let mut pieces: Vec<String> = Vec::new();
+    for clause in split_keep(text, &[", ", "; ", ": "]) {
+        if fits(clause.trim_end()) {
+            pieces.push(clause);
+        } else {
+            pieces.extend(split_keep(&clause, &[" "]));
+        }
+    }
+    fill_lines(pieces, &fits)
+}
+
+/// `pieces` joined greedily into lines that `fits` accepts.
+fn fill_lines(pieces: Vec<String>, fits: &dyn Fn(&str) -> bool) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for piece in pieces {
+        let candidate = format!("{line}{piece}");
+        if line.is_empty() || fits(candidate.trim_end()) {
+            line = candidate;
+        } else {
+            lines.push(line.trim_end().to_string());
+            line = piece;
+        }
+    }
+    if !line.trim().is_empty() || lines.is_empty() {
+        lines.push(line.trim_end().to_string());
+    }
+    lines
+}
+
+/// `text` split after each occurrence of any of `seps` (kept on the left piece).
+fn split_keep(text: &str, seps: &[&str]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    let mut i = 0;
+    while i < text.len() {
+        match seps.iter().find(|s| text[i..].starts_with(**s)) {
+            Some(sep) => {
+                i += sep.len();
+                out.push(text[start..i].to_string());
+                start = i;
+            }
+            None => i += text[i..].chars().next().map_or(1, char::len_utf8),
+        }
+    }
+    if start < text.len() {
+        out.push(text[start..].to_string());
+    }
+    out
+}
+
+/// The largest font size from `size` down to [`MIN_CAPTION_FONT_PX`] at
+/// which `text` fits `max_width` px.
+fn fitted_size(text: &str, size: u32, max_width: f64) -> u32 {
+    (MIN_CAPTION_FONT_PX..=size)
+        .rev()
+        .find(|&s| raster::text_width(text, f64::from(s)) <= max_width)
+        .unwrap_or(MIN_CAPTION_FONT_PX)
 }
 
 fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
@@ -535,7 +652,9 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
         .x_label_area_size(xa)
         .y_label_area_size(ya);
     if !panel.title.is_empty() {
-        builder.caption(&panel.title, (FONT_FAMILY, 22));
+        let width = f64::from(area.dim_in_pixel().0);
+        let size = fitted_size(&panel.title, CAPTION_FONT_PX, 0.92 * width - 28.0);
+        builder.caption(&panel.title, (FONT_FAMILY, size));
     }
     let mut chart = builder.build_cartesian_2d(x.0..x.1, y.0..y.1)?;
     let band_labels = draw_bands(&mut chart, panel, x, y)?;

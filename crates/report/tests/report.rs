@@ -273,3 +273,155 @@ fn csv_and_json_writers_produce_the_expected_text() {
         "{\n  \"trials\": 2\n}\n"
     );
 }
+
+/// CIELAB (D65) of an sRGB colour.
+fn lab(c: [f64; 3]) -> [f64; 3] {
+    let lin = |v: f64| {
+        let v = v / 255.0;
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let [r, g, b] = c.map(lin);
+    let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.95047;
+    let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.08883;
+    let f = |t: f64| {
+        if t > 0.008856 {
+            t.cbrt()
+        } else {
+            7.787 * t + 16.0 / 116.0
+        }
+    };
+    let (fx, fy, fz) = (f(x), f(y), f(z));
+    [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
+}
+
+/// `c` as seen with a full-severity colour-vision deficiency (Machado,
+/// Oliveira & Fernandes 2009 matrices, applied in linear RGB).
+fn simulate_cvd(c: [f64; 3], m: &[[f64; 3]; 3]) -> [f64; 3] {
+    let lin = |v: f64| {
+        let v = v / 255.0;
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let gamma = |v: f64| {
+        let v = v.clamp(0.0, 1.0);
+        255.0
+            * if v <= 0.0031308 {
+                12.92 * v
+            } else {
+                1.055 * v.powf(1.0 / 2.4) - 0.055
+            }
+    };
+    let l = c.map(lin);
+    std::array::from_fn(|i| gamma(m[i][0] * l[0] + m[i][1] * l[1] + m[i][2] * l[2]))
+}
+
+fn delta_e(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let (a, b) = (lab(a), lab(b));
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn rgb(c: report::plot::RGBColor) -> [f64; 3] {
+    [f64::from(c.0), f64::from(c.1), f64::from(c.2)]
+}
+
+#[test]
+fn the_eight_band_colours_are_distinct_also_to_colour_blind_eyes_and_keep_lines_legible() {
+    use report::plot::BAND_PALETTE;
+    const PROTAN: [[f64; 3]; 3] = [
+        [0.152286, 1.052583, -0.204868],
+        [0.114503, 0.786281, 0.099216],
+        [-0.003882, -0.048116, 1.051998],
+    ];
+    const DEUTAN: [[f64; 3]; 3] = [
+        [0.367322, 0.860646, -0.227968],
+        [0.280085, 0.672501, 0.047413],
+        [-0.011820, 0.042940, 0.968881],
+    ];
+    const TRITAN: [[f64; 3]; 3] = [
+        [1.255528, -0.076749, -0.178779],
+        [-0.078411, 0.930809, 0.147602],
+        [0.004733, 0.691367, 0.303900],
+    ];
+    let bands: Vec<[f64; 3]> = BAND_PALETTE.iter().map(|&c| rgb(c)).collect();
+    let min_pair = |see: &dyn Fn([f64; 3]) -> [f64; 3]| {
+        let mut min = f64::INFINITY;
+        for i in 0..bands.len() {
+            for j in i + 1..bands.len() {
+                min = min.min(delta_e(see(bands[i]), see(bands[j])));
+            }
+        }
+        min
+    };
+    let normal = min_pair(&|c| c);
+    assert!(normal >= 21.0, "two band colours differ by only {normal:.1}");
+    for (name, m) in [("protan", PROTAN), ("deutan", DEUTAN), ("tritan", TRITAN)] {
+        let d = min_pair(&|c| simulate_cvd(c, &m));
+        assert!(d >= 13.0, "{name}: two band colours differ by only {d:.1}");
+    }
+    // Light enough to sit behind the lines, and apart from each line colour.
+    for (i, &b) in bands.iter().enumerate() {
+        assert!(lab(b)[0] >= 79.0, "band {i} is dark: L* {:.1}", lab(b)[0]);
+        for line in [rgb(PALETTE[0]), rgb(PALETTE[1]), rgb(PALETTE[2]), [0.0; 3]] {
+            let d = delta_e(b, line);
+            assert!(d >= 32.0, "band {i} is {d:.1} from a line colour");
+        }
+    }
+}
+
+#[test]
+fn a_long_title_wraps_to_the_canvas_and_every_line_is_drawn() {
+    let long = "Sweep of k: 3 repetitions x 11 groups x 20 objects, seed 1, \
+                k = 0, 2, 4, 8, 16, tau_grasp = 1.5, 3.3, 5, noise=0.001 m, \
+                object_friction=0.3, shard 2/4";
+    let fig = Figure {
+        title: Some(long.into()),
+        ..two_panel_figure()
+    };
+    let lines = fig.title_lines();
+    assert!(lines.len() >= 2, "{lines:?}");
+    assert_eq!(lines.join(" "), long, "wrapping loses or adds nothing");
+    let width = 2.0 * 640.0;
+    for l in &lines {
+        let w = report::plot::text_width(l, f64::from(report::plot::TITLE_FONT_PX));
+        assert!(w <= width - 24.0, "{l:?} is {w} px wide");
+    }
+    let (_, h) = fig.canvas_size();
+    let extra = report::plot::TITLE_LINE_HEIGHT * (lines.len() as u32 - 1);
+    assert_eq!(h, 420 + TITLE_HEIGHT + extra);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.svg");
+    fig.render_svg(&path).unwrap();
+    let svg = fs::read_to_string(&path).unwrap();
+    for l in &lines {
+        assert!(svg.contains(&format!("\n{l}\n</text>")), "SVG lacks {l:?}");
+    }
+    // `; ` is the preferred break when both halves fit.
+    let two = "modulated control, 0.500 kg box, seed 0, default parameters; \
+               success: placed at 8.8 s, 2 grasp attempts";
+    let lines = report::plot::wrap_text(two, 26.0, 900.0);
+    assert_eq!(
+        lines,
+        [
+            "modulated control, 0.500 kg box, seed 0, default parameters;",
+            "success: placed at 8.8 s, 2 grasp attempts"
+        ]
+    );
+    // A short title stays on one line.
+    assert_eq!(two_panel_figure().title_lines(), ["Figure 5: grasping"]);
+}
+
+#[test]
+fn counts_take_the_noun_in_its_number() {
+    use report::plot::counted;
+    assert_eq!(counted(1u32, "repetition", "repetitions"), "1 repetition");
+    assert_eq!(counted(3u32, "repetition", "repetitions"), "3 repetitions");
+    assert_eq!(counted(0u32, "trial", "trials"), "0 trials");
+}

@@ -13,7 +13,7 @@ use super::plan::PlannedTrial;
 use super::records::{cells, header, to_csv, Outcome};
 use crate::LabError;
 use report::files::write_atomic;
-use report::plot::{Figure, Panel, Series, SeriesStyle};
+use report::plot::{counted, Figure, Panel, Series, SeriesStyle};
 
 /// Mean and standard error of the mean of `values`: SEM = sample standard
 /// deviation (n - 1) / sqrt(n). Where every value is the same, the mean is
@@ -188,8 +188,10 @@ pub fn label(cfg: &ExperimentConfig, controller: Variant, point: &[f64]) -> Stri
 /// objects, seed, swept values and what differs from the defaults.
 fn protocol_caption(cfg: &ExperimentConfig) -> String {
     let mut s = format!(
-        "{} repetition(s) x {GROUPS} groups x {} object(s), seed {}",
-        cfg.reps, cfg.objects, cfg.seed
+        "{} x {GROUPS} groups x {}, seed {}",
+        counted(cfg.reps, "repetition", "repetitions"),
+        counted(cfg.objects, "object", "objects"),
+        cfg.seed
     );
     for sw in &cfg.sweeps {
         let v: Vec<String> = sw.values.iter().map(|v| v.to_string()).collect();
@@ -271,7 +273,7 @@ pub fn write_outputs(
     write_atomic(&path, &to_csv(&path, &h, &rows)?)?;
 
     write_atomic(&dir.join("table1.md"), table1(cfg, trials)?.as_bytes())?;
-    fig5(cfg, &summary, units).render(&dir.join("fig5"))?;
+    fig5(cfg, &summary, units, force_normaliser(trials)).render(&dir.join("fig5"))?;
     fig6(cfg, trials).render(&dir.join("fig6"))?;
     if !cfg.sweeps.is_empty() {
         sweep_figure(cfg, trials).render(&dir.join("sweep"))?;
@@ -279,8 +281,20 @@ pub fn write_outputs(
     Ok(())
 }
 
+/// The simulation rows of the paper's Table 1 (Li et al.) for a
+/// controller: its k, tau_grasp, K_SNS and success rate. Position control
+/// has no row there; the paper's text says it succeeds in every group.
+pub fn paper_table1(variant: Variant) -> &'static str {
+    match variant {
+        Variant::Position => "not in Table 1 (text: a high success rate in every group)",
+        Variant::Velocity => "k 0, τ_grasp 3.3 s, K_SNS 10: 48.3 % (n = 660)",
+        Variant::Modulated => "k 4, τ_grasp 3.3 s, K_SNS 10: 90.5 % (n = 660)",
+    }
+}
+
 /// Table 1 of the paper as Markdown: per controller (and sweep point) its
-/// k, tau_grasp, K_SNS, K_p and overall success rate with n.
+/// k, tau_grasp, K_SNS, K_p and overall success rate with n, beside the
+/// paper's row for that controller ([`paper_table1`]).
 pub fn table1(
     cfg: &ExperimentConfig,
     trials: &[(PlannedTrial, Outcome)],
@@ -288,8 +302,8 @@ pub fn table1(
     let points = cfg.sweep_points();
     let mut s = String::from(
         "# Table 1: controller parameters and success rate\n\n\
-         | Controller | k | τ_grasp (s) | K_SNS | K_p | Success rate |\n\
-         |---|---|---|---|---|---|\n",
+         | Controller | k | τ_grasp (s) | K_SNS | K_p | Success rate | The paper's Table 1 |\n\
+         |---|---|---|---|---|---|---|\n",
     );
     for (c, &variant) in cfg.controllers.iter().enumerate() {
         for (p, point) in points.iter().enumerate() {
@@ -314,28 +328,36 @@ pub fn table1(
                 "— (n = 0)".to_string()
             };
             s.push_str(&format!(
-                "| {} | {k} | {tau} | {} | — | {rate} |\n",
+                "| {} | {k} | {tau} | {} | — | {rate} | {} |\n",
                 label(cfg, variant, point),
-                params.k_sns
+                params.k_sns,
+                paper_table1(variant)
             ));
         }
     }
+    s.push_str(&table1_notes(cfg, trials));
+    Ok(s)
+}
+
+/// The lines under Table 1: diverged trials, what K_p is and the protocol.
+fn table1_notes(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> String {
     let diverged = trials
         .iter()
         .filter(|(_, o)| o.outcome == pnp::Outcome::Diverged)
         .count();
-    s.push_str(&format!(
+    format!(
         "\nDiverged trials (physics went non-finite; stopped and counted as failures): \
-         {diverged} of {}.\n",
-        trials.len()
-    ));
-    s.push_str(&format!(
-        "\nSimulation: K_p (the hardware position gain) has no counterpart (—); \
-         position control has no modulation and no integrator. Protocol: {} \
-         repetition(s) x {GROUPS} groups x {} object(s), heavy {}-{} kg, light {}-{} kg, \
-         seed {}, sensor noise {} m{}.\n",
-        cfg.reps,
-        cfg.objects,
+         {diverged} of {}.\n\
+         \nK_p is the paper's Eq 12 scale from the jaws' measured pressures to the \
+         contact forces fed to the network, F_C = max(K_p (P_C - P_th), 0) (1750 on \
+         the hardware); the simulation senses contact forces directly, so it has no \
+         K_p (—). Position control has no modulation and no integrator. The last \
+         column quotes the simulation rows of the paper's Table 1 (PyBullet, \
+         3 repetitions x 11 groups x 20 objects). Protocol here: {} x {GROUPS} groups \
+         x {}, heavy {}-{} kg, light {}-{} kg, seed {}, sensor noise {} m{}.\n",
+        trials.len(),
+        counted(cfg.reps, "repetition", "repetitions"),
+        counted(cfg.objects, "object", "objects"),
         cfg.heavy_kg[0],
         cfg.heavy_kg[1],
         cfg.light_kg[0],
@@ -345,23 +367,33 @@ pub fn table1(
         cfg.shard
             .map(|s| format!(", shard {s} only"))
             .unwrap_or_default()
-    ));
-    Ok(s)
+    )
 }
 
 /// Fig. 5: max force (normalized or in N) and success rate vs the fraction
 /// of heavy objects, one line per controller (and sweep point whose values
-/// act on it), SEM error bars.
-pub fn fig5(cfg: &ExperimentConfig, summary: &[SummaryRow], units: ForceUnits) -> Figure {
+/// act on it), SEM error bars. Normalized forces are labelled with their
+/// normaliser, `normaliser_n` (N, [`force_normaliser`]), so two runs'
+/// figures can be compared.
+pub fn fig5(
+    cfg: &ExperimentConfig,
+    summary: &[SummaryRow],
+    units: ForceUnits,
+    normaliser_n: f64,
+) -> Figure {
     let points = cfg.sweep_points();
-    let mut force = Panel::new(
-        "A: max force",
-        "fraction of heavy objects P_h",
-        match units {
-            ForceUnits::Norm => "normalized max force",
-            ForceUnits::N => "max summed jaw force (N)",
-        },
-    );
+    let mut force = match units {
+        ForceUnits::Norm => Panel::new(
+            "A: max force, normalized by the run's largest",
+            "fraction of heavy objects P_h",
+            format!("normalized max force (1 = {normaliser_n:.2} N)"),
+        ),
+        ForceUnits::N => Panel::new(
+            "A: max force",
+            "fraction of heavy objects P_h",
+            "max summed jaw force (N)",
+        ),
+    };
     let mut success = Panel::new(
         "B: success rate",
         "fraction of heavy objects P_h",

@@ -2,8 +2,8 @@
 //! phase runs they shade.
 
 use pnp::score::MIN_PHASE_S;
-use pnp::{Variant, PHASES};
-use report::plot::{Band, Figure, Panel, Series, SeriesStyle};
+use pnp::{Outcome, Variant, PHASES};
+use report::plot::{counted, Band, Figure, Panel, Series, SeriesStyle};
 
 use super::record::{AttemptStats, TraceRow, TrialSummary};
 use super::spec::TrialSpec;
@@ -64,10 +64,38 @@ pub fn phase_legend(trace: &[TraceRow]) -> Vec<(String, usize)> {
         .collect()
 }
 
+/// What a trial's figure titles say about its end: success or failure,
+/// the outcome and why, and the attempts, e.g. `success: placed at 8.9 s,
+/// 2 grasp attempts` or `failure: timeout (still trying at 15 s), 5 grasp
+/// attempts`.
+pub fn outcome_phrase(spec: &TrialSpec, s: &TrialSummary) -> String {
+    let why = match s.outcome {
+        Outcome::Placed => match s.time_to_success_s {
+            Some(t) => format!("placed at {t:.1} s"),
+            None => "placed".to_string(),
+        },
+        Outcome::Dropped => "dropped (the box fell from the grip)".to_string(),
+        Outcome::Timeout => format!("timeout (still trying at {} s)", spec.max_time_s),
+        Outcome::NotReleased => "not released (still held at the end)".to_string(),
+        Outcome::MissedTarget => format!(
+            "missed the target (released {:.1} cm from it)",
+            100.0 * s.final_distance_m
+        ),
+        Outcome::Diverged => "diverged (the physics went non-finite)".to_string(),
+    };
+    format!(
+        "{}: {why}, {}",
+        if s.success { "success" } else { "failure" },
+        counted(s.attempts, "grasp attempt", "grasp attempts")
+    )
+}
+
 /// The paper's Fig. 4 panels: contact force per jaw (solid, dashed, dotted,
 /// so overlapping jaws stay apart), commanded closure, heights, and the
-/// modulation activity on its own axis; one phase legend for the figure.
-pub fn trial_figure(spec: &TrialSpec, trace: &[TraceRow]) -> Figure {
+/// modulation activity of the three force neurons on its own axis (solid,
+/// dashed, dotted likewise); one phase legend for the figure; the title
+/// says the outcome ([`outcome_phrase`]).
+pub fn trial_figure(spec: &TrialSpec, summary: &TrialSummary, trace: &[TraceRow]) -> Figure {
     let bands = phase_bands(trace);
     let line = |label: &str, f: &dyn Fn(&TraceRow) -> f64, style: SeriesStyle| {
         Series::new(
@@ -106,22 +134,32 @@ pub fn trial_figure(spec: &TrialSpec, trace: &[TraceRow]) -> Figure {
         "time (s)",
         "activity a",
     );
-    modulation.series = vec![line(
-        "a (force neuron 1)",
-        &|r| r.mod_a_1,
-        SeriesStyle::Line,
-    )];
+    modulation.series = vec![
+        line("a, force neuron 1", &|r| r.mod_a_1, SeriesStyle::Line),
+        line("a, force neuron 2 (dashed)", &|r| r.mod_a_2, SeriesStyle::Dashed),
+        line("a, force neuron 3 (dotted)", &|r| r.mod_a_3, SeriesStyle::Dotted),
+    ];
     if spec.variant != Variant::Modulated {
         modulation.title = format!("D: modulation activity (none: {} control)", spec.variant);
+    } else if modulations_coincide(trace) {
+        modulation.title.push_str(" (the three coincide)");
     }
     modulation.bands = bands;
     Figure {
-        title: Some(spec.title()),
+        title: Some(format!("{}; {}", spec.title(), outcome_phrase(spec, summary))),
         panels: vec![force, closure, height, modulation],
         cols: 1,
         panel_size: (1100, 300),
         legend: phase_legend(trace),
     }
+}
+
+/// Whether the three force neurons' modulation activities agree to 1e-9 at
+/// every step (their lines then lie on top of each other).
+fn modulations_coincide(trace: &[TraceRow]) -> bool {
+    trace
+        .iter()
+        .all(|r| (r.mod_a_1 - r.mod_a_2).abs() <= 1e-9 && (r.mod_a_1 - r.mod_a_3).abs() <= 1e-9)
 }
 
 /// Fig. 6 of the paper for one trial: the max summed jaw force and the max
@@ -175,7 +213,11 @@ pub fn attempts_figure(spec: &TrialSpec, s: &TrialSummary) -> Figure {
             .fold(1.0, f64::max),
     ));
     Figure {
-        title: Some(format!("Per attempt ({}): {}", s.outcome, spec.title())),
+        title: Some(format!(
+            "Per attempt: {}; {}",
+            spec.title(),
+            outcome_phrase(spec, s)
+        )),
         panels: vec![force, closure],
         cols: 2,
         panel_size: (620, 420),

@@ -125,7 +125,7 @@ pub fn write_trial_recorded(
     write_csv_atomic(&dir.join("attempts.csv"), &summary.per_attempt)?;
     write_json_atomic(&dir.join("summary.json"), &summary)?;
     write_json_atomic(&dir.join("manifest.json"), &TrialManifest::of(spec))?;
-    trial_figure(spec, &rec.trace).render(&dir.join("trial"))?;
+    trial_figure(spec, &summary, &rec.trace).render(&dir.join("trial"))?;
     attempts_figure(spec, &summary).render(&dir.join("attempts"))?;
     let shots = super::snapshots::transitions(&rec);
     super::snapshots::write_snapshots(spec, &rec, &shots, &dir.join("snapshots"))?;

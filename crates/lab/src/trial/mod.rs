@@ -9,7 +9,9 @@ mod run;
 mod snapshots;
 mod spec;
 
-pub use figures::{attempts_figure, phase_bands, phase_legend, phase_runs, trial_figure};
+pub use figures::{
+    attempts_figure, outcome_phrase, phase_bands, phase_legend, phase_runs, trial_figure,
+};
 pub use files::{write_trial, write_trial_recorded, TrialManifest, TRIAL_FILES};
 pub use pnp::score::{
     LIFTED_M, MIN_ATTEMPT_S, MIN_PHASE_S, RELEASED_FORCE_N, RESTING_TOLERANCE_M, SETTLE_S,

@@ -24,6 +24,27 @@ fn font() -> Option<&'static FontRef<'static>> {
         .as_ref()
 }
 
+/// The advance width (px) of `text` set at `size` px in the plot font, as
+/// [`PngBackend`] lays it out (advances plus kerning); a rough 0.55 em per
+/// character if the font cannot be read.
+pub fn text_width(text: &str, size: f64) -> f64 {
+    let Some(font) = font() else {
+        return 0.55 * size * text.chars().count() as f64;
+    };
+    let scaled = font.as_scaled(size as f32);
+    let mut width = 0.0_f32;
+    let mut prev = None;
+    for c in text.chars() {
+        let id = scaled.glyph_id(c);
+        if let Some(p) = prev {
+            width += scaled.kern(p, id);
+        }
+        prev = Some(id);
+        width += scaled.h_advance(id);
+    }
+    f64::from(width)
+}
+
 /// [`BitMapBackend`] with its own text rasteriser; see the module docs.
 pub(super) struct PngBackend<'a> {
     inner: BitMapBackend<'a>,
