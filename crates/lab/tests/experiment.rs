@@ -328,6 +328,36 @@ fn mean_and_sem_match_hand_computation() {
         table.contains("| velocity | 0 | 3.3 | 10 | — | 6.8 % (n = 44) |"),
         "{table}"
     );
+    // The paper's row beside ours, K_p as Eq 12's scale, counts in their number.
+    assert!(table.contains("| The paper's Table 1 |"), "{table}");
+    assert!(
+        table.contains("| 6.8 % (n = 44) | k 0, τ_grasp 3.3 s, K_SNS 10: 48.3 % (n = 660) |"),
+        "{table}"
+    );
+    assert!(table.contains("Eq 12") && !table.contains("position gain"), "{table}");
+    assert!(
+        table.contains("2 repetitions x 11 groups x 2 objects") && !table.contains("(s)"),
+        "{table}"
+    );
+
+    // Fig. 5 names its normaliser (the largest force, 40 N) or is in newtons.
+    let dir = tempfile::tempdir().unwrap();
+    let norm = experiment::fig5(&cfg, &rows, ForceUnits::Norm, 40.0);
+    assert_eq!(norm.panels[0].y_label, "normalized max force (1 = 40.00 N)");
+    norm.render_svg(&dir.path().join("fig5.svg")).unwrap();
+    let svg = fs::read_to_string(dir.path().join("fig5.svg")).unwrap();
+    assert!(svg.contains("(1 = 40.00 N)"), "the SVG lacks the normaliser");
+    assert!(svg.contains("Fig. 5: 2 repetitions x 11 groups x 2 objects, seed 1"));
+    let newton = experiment::fig5(&cfg, &rows, ForceUnits::N, 40.0);
+    assert_eq!(newton.panels[0].y_label, "max summed jaw force (N)");
+    assert!(newton.panels[0].series[0].points[0].1 == 25.0);
+    let one = ExperimentConfig {
+        reps: 1,
+        objects: 1,
+        ..cfg.clone()
+    };
+    let title = experiment::fig5(&one, &rows, ForceUnits::N, 40.0).title.unwrap();
+    assert!(title.contains("1 repetition x 11 groups x 1 object,"), "{title}");
 }
 
 #[test]

@@ -295,3 +295,54 @@ fn bad_trial_specs_are_refused_naming_the_field() {
     // A refused parameter does not stay in place.
     assert_eq!(bad_params, ok);
 }
+
+#[test]
+fn fig4_says_the_outcome_and_draws_the_three_modulation_lines_apart() {
+    use lab::trial::{outcome_phrase, trial_figure};
+    use report::plot::SeriesStyle;
+    let spec = TrialSpec::new(Variant::Modulated, 0.5);
+    let (s, rec) = trial(Variant::Modulated, 0.5);
+    let fig = trial_figure(&spec, &s, &rec.trace);
+    let title = fig.title.clone().unwrap();
+    let t = s.time_to_success_s.unwrap();
+    assert!(
+        title.contains(&format!(
+            "success: placed at {t:.1} s, {} grasp attempts",
+            s.attempts
+        )),
+        "{title}"
+    );
+    let d = &fig.panels[3];
+    assert_eq!(d.series.len(), 3, "one modulation line per force neuron");
+    let styles: Vec<SeriesStyle> = d.series.iter().map(|x| x.style).collect();
+    assert_eq!(
+        styles,
+        [SeriesStyle::Line, SeriesStyle::Dashed, SeriesStyle::Dotted]
+    );
+    for (i, series) in d.series.iter().enumerate() {
+        assert!(series.label.contains(&format!("force neuron {}", i + 1)));
+        let a = |r: &lab::trial::TraceRow| [r.mod_a_1, r.mod_a_2, r.mod_a_3][i];
+        assert!(series.points.iter().zip(&rec.trace).all(|(p, r)| p.1 == a(r)));
+    }
+    // The wrapped title is drawn in full.
+    assert_eq!(fig.title_lines().join(" "), title);
+
+    // A failure says so, with its reason and the count in its number.
+    let vspec = TrialSpec::new(Variant::Velocity, 0.5);
+    let (v, vrec) = trial(Variant::Velocity, 0.5);
+    let vfig = trial_figure(&vspec, &v, &vrec.trace);
+    let vt = vfig.title.unwrap();
+    assert!(vt.contains("failure: "), "{vt}");
+    assert!(vt.contains(v.outcome.name()), "{vt}");
+    assert!(vt.ends_with(&format!("{} grasp attempts", v.attempts)), "{vt}");
+    let one = TrialSummary {
+        attempts: 1,
+        outcome: lab::Outcome::Dropped,
+        success: false,
+        ..v.clone()
+    };
+    assert_eq!(
+        outcome_phrase(&vspec, &one),
+        "failure: dropped (the box fell from the grip), 1 grasp attempt"
+    );
+}

@@ -50,17 +50,30 @@ pub const TITLE_HEIGHT: u32 = 44;
 pub const TITLE_LINE_HEIGHT: u32 = 32;
 
 /// Font size (px) of the figure title.
-pub const TITLE_FONT_PX: u32 = 26;
+pub const TITLE_FONT_PX: u32 = 28;
 
 /// Font size (px) of panel titles; a title wider than its panel is set
 /// smaller, down to [`MIN_CAPTION_FONT_PX`].
-pub const CAPTION_FONT_PX: u32 = 22;
+pub const CAPTION_FONT_PX: u32 = 24;
 
 /// The smallest font size (px) a panel title is shrunk to.
-pub const MIN_CAPTION_FONT_PX: u32 = 15;
+pub const MIN_CAPTION_FONT_PX: u32 = 16;
 
-/// Height (px) of the strip above the panels that holds [`Figure::legend`].
-pub const LEGEND_HEIGHT: u32 = 34;
+/// Font size (px) of tick labels. With [`AXIS_FONT_PX`] and
+/// [`LEGEND_FONT_PX`] chosen so a 1280 px wide two-panel figure printed
+/// 17 cm wide (a journal's full width) sets tick labels at about 6.8 pt,
+/// and shown on a 1280 px slide at 18 px.
+pub const TICK_FONT_PX: u32 = 18;
+
+/// Font size (px) of axis descriptions.
+pub const AXIS_FONT_PX: u32 = 20;
+
+/// Font size (px) of legend entries (in panels and in the figure legend).
+pub const LEGEND_FONT_PX: u32 = 17;
+
+/// Height (px) of each row of the strip above the panels that holds the
+/// figure legend ([`Figure::legend`] and any shared series).
+pub const LEGEND_HEIGHT: u32 = 36;
 
 /// Series colours: the Okabe–Ito colour-blind-safe palette, reordered so the
 /// first colours are the most distinct on white (yellow last).
@@ -261,12 +274,7 @@ impl Figure {
     pub fn canvas_size(&self) -> (u32, u32) {
         let (rows, cols) = self.grid();
         let to_u32 = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
-        let title = self.title_height()
-            + if self.legend.is_empty() {
-            0
-        } else {
-            LEGEND_HEIGHT
-        };
+        let title = self.title_height() + self.legend_height();
         (
             self.panel_size.0.saturating_mul(to_u32(cols)),
             self.panel_size
@@ -296,6 +304,85 @@ impl Figure {
             0 => 0,
             n => TITLE_HEIGHT + TITLE_LINE_HEIGHT * (n as u32 - 1),
         }
+    }
+
+    /// The labels of the series that every panel shares: with two or more
+    /// panels that each label the same series (at least two, at the same
+    /// indices, so in the same colours), those go into one legend strip
+    /// over the figure, beside [`Figure::legend`], and the panels draw no
+    /// series legend of their own, so no legend covers data.
+    pub fn shared_series_labels(&self) -> Vec<String> {
+        let labelled = |p: &Panel| -> Vec<(usize, String)> {
+            p.series
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| !s.label.is_empty())
+                .map(|(i, s)| (i, s.label.clone()))
+                .collect()
+        };
+        let Some(first) = self.panels.first().map(labelled) else {
+            return Vec::new();
+        };
+        let shared = self.panels.len() >= 2
+            && first.len() >= 2
+            && self.panels.iter().all(|p| labelled(p) == first);
+        if shared {
+            first.into_iter().map(|(_, l)| l).collect()
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// The figure legend's entries: [`Figure::legend`]'s band swatches, then
+    /// the shared series ([`Figure::shared_series_labels`]).
+    fn legend_entries(&self) -> Vec<(String, Key)> {
+        let mut entries: Vec<(String, Key)> = self
+            .legend
+            .iter()
+            .map(|(l, c)| (l.clone(), Key::Band(*c)))
+            .collect();
+        if let Some(panel) = self.panels.first() {
+            let shared = self.shared_series_labels();
+            for (i, s) in panel.series.iter().enumerate() {
+                if !shared.is_empty() && !s.label.is_empty() {
+                    entries.push((s.label.clone(), Key::Series(series_color(i), s.style)));
+                }
+            }
+        }
+        entries
+    }
+
+    /// The figure legend's entries in rows that fit the canvas width.
+    fn legend_rows(&self) -> Vec<Vec<(String, Key)>> {
+        let width = f64::from(self.canvas_width()) - 16.0;
+        let mut rows: Vec<Vec<(String, Key)>> = Vec::new();
+        let mut used = 0.0;
+        for entry in self.legend_entries() {
+            let w = entry_width(&entry.0);
+            match rows.last_mut() {
+                Some(row) if used + LEGEND_SPACING + w <= width => {
+                    used += LEGEND_SPACING + w;
+                    row.push(entry);
+                }
+                _ => {
+                    used = w;
+                    rows.push(vec![entry]);
+                }
+            }
+        }
+        rows
+    }
+
+    /// Height (px) of the figure legend: [`LEGEND_HEIGHT`] per row, 0 without one.
+    pub fn legend_height(&self) -> u32 {
+        LEGEND_HEIGHT * self.legend_rows().len() as u32
+    }
+
+    fn canvas_width(&self) -> u32 {
+        let (_, cols) = self.grid();
+        self.panel_size
+            .0
+            .saturating_mul(u32::try_from(cols).unwrap_or(u32::MAX))
     }
 
     /// Renders to a PNG file at `path`, written atomically.
@@ -372,60 +459,93 @@ impl Figure {
             }
             body
         };
-        let body = if self.legend.is_empty() {
+        let rows = self.legend_rows();
+        let body = if rows.is_empty() {
             body
         } else {
-            let (strip, rest) = body.split_vertically(LEGEND_HEIGHT);
-            draw_figure_legend(&strip, &self.legend).map_err(fail)?;
+            let (strip, rest) = body.split_vertically(self.legend_height());
+            for (i, row) in rows.iter().enumerate() {
+                let y = (LEGEND_HEIGHT / 2 + LEGEND_HEIGHT * i as u32) as i32;
+                draw_legend_row(&strip, row, y).map_err(fail)?;
+            }
             rest
         };
+        let panel_legends = self.shared_series_labels().is_empty();
         let cells = body.split_evenly(self.grid());
         for (cell, panel) in cells.iter().zip(&self.panels) {
-            draw_panel(cell, panel).map_err(fail)?;
+            draw_panel(cell, panel, panel_legends).map_err(fail)?;
         }
         root.present().map_err(fail)
     }
 }
 
-/// Swatches and labels centred in one row.
-fn draw_figure_legend<DB: DrawingBackend>(
+/// What a figure-legend entry shows before its label.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Key {
+    /// A swatch of [`band_color`] `i`.
+    Band(usize),
+    /// A short stretch of a series as drawn: colour and style.
+    Series(RGBColor, SeriesStyle),
+}
+
+/// Width (px) of a legend key, the gap after it and between entries.
+const LEGEND_KEY: f64 = 28.0;
+const LEGEND_GAP: f64 = 6.0;
+const LEGEND_SPACING: f64 = 18.0;
+
+/// Width (px) of a figure-legend entry with `label`.
+fn entry_width(label: &str) -> f64 {
+    LEGEND_KEY + LEGEND_GAP + text_width(label, f64::from(LEGEND_FONT_PX))
+}
+
+/// One row of figure-legend entries, centred, at height `y` of `strip`.
+fn draw_legend_row<DB: DrawingBackend>(
     strip: &DrawingArea<DB, Shift>,
-    entries: &[(String, usize)],
+    entries: &[(String, Key)],
+    y: i32,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let (w, h) = strip.dim_in_pixel();
-    let font = (FONT_FAMILY, 15).into_font();
-    let style = TextStyle::from(font)
+    let (w, _) = strip.dim_in_pixel();
+    let style = TextStyle::from((FONT_FAMILY, LEGEND_FONT_PX).into_font())
         .color(&BLACK)
         .pos(Pos::new(HPos::Left, VPos::Center));
-    const SWATCH: i32 = 18;
-    const GAP: i32 = 5;
-    const SPACING: i32 = 14;
-    let widths: Vec<i32> = entries
-        .iter()
-        .map(|(l, _)| {
-            let tw = strip
-                .estimate_text_size(l, &style)
-                .map(|(x, _)| x as i32)
-                .unwrap_or(8 * l.len() as i32);
-            SWATCH + GAP + tw
-        })
-        .collect();
-    let total: i32 = widths.iter().sum::<i32>() + SPACING * (entries.len() as i32 - 1).max(0);
-    let mut x = ((w as i32 - total) / 2).max(4);
-    let y = h as i32 / 2;
-    for ((label, color), width) in entries.iter().zip(widths) {
-        strip.draw(&Rectangle::new(
-            [(x, y - 8), (x + SWATCH, y + 8)],
-            band_color(*color).filled(),
-        ))?;
-        strip.draw(&Rectangle::new(
-            [(x, y - 8), (x + SWATCH, y + 8)],
-            RGBColor(0x99, 0x99, 0x99).stroke_width(1),
-        ))?;
-        strip.draw_text(label, &style, (x + SWATCH + GAP, y))?;
-        x += width + SPACING;
+    let widths: Vec<f64> = entries.iter().map(|(l, _)| entry_width(l)).collect();
+    let total = widths.iter().sum::<f64>() + LEGEND_SPACING * (entries.len().max(1) - 1) as f64;
+    let mut x = ((f64::from(w) - total) / 2.0).max(4.0);
+    for ((label, key), width) in entries.iter().zip(widths) {
+        let x0 = x.round() as i32;
+        let key_w = LEGEND_KEY as i32;
+        match *key {
+            Key::Band(c) => {
+                let rect = [(x0 + 4, y - 8), (x0 + key_w - 4, y + 8)];
+                strip.draw(&Rectangle::new(rect, band_color(c).filled()))?;
+                let edge = RGBColor(0x99, 0x99, 0x99).stroke_width(1);
+                strip.draw(&Rectangle::new(rect, edge))?;
+            }
+            Key::Series(color, series_style) => {
+                let stroke = color.stroke_width(2);
+                for (a, b) in key_segments(series_style) {
+                    strip.draw(&PathElement::new(vec![(x0 + a, y), (x0 + b, y)], stroke))?;
+                }
+                if matches!(series_style, SeriesStyle::LineMarkers | SeriesStyle::Markers) {
+                    let dot = Circle::new((x0 + key_w / 2, y), MARKER_RADIUS_PX, color.filled());
+                    strip.draw(&dot)?;
+                }
+            }
+        }
+        strip.draw_text(label, &style, (x0 + key_w + LEGEND_GAP as i32, y))?;
+        x += width + LEGEND_SPACING;
     }
     Ok(())
+}
+
+/// The drawn stretches `(from, to)` px of a 28 px legend key in `style`.
+fn key_segments(style: SeriesStyle) -> Vec<(i32, i32)> {
+    match style {
+        SeriesStyle::Markers => Vec::new(),
+        SeriesStyle::Dashed => vec![(0, 10), (16, 28)],
+        SeriesStyle::Dotted => vec![(0, 3), (7, 10), (14, 17), (21, 24)],
+        SeriesStyle::Line | SeriesStyle::LineMarkers => vec![(0, 28)],
+    }
 }
 
 /// `text` broken into lines no wider than `max_width` px at `size` px:
@@ -643,10 +763,14 @@ type Drawn<T, DB> = Result<T, DrawingAreaErrorKind<<DB as DrawingBackend>::Error
 
 /// Draws `panel` into `area`: bands first, so the grid and the data are
 /// drawn over them, then polygons, axes, series and the legend.
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> Drawn<(), DB> {
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    series_legend: bool,
+) -> Drawn<(), DB> {
     let (x, y) = panel_ranges(panel);
     let mut builder = ChartBuilder::on(area);
-    let (xa, ya) = if panel.hide_axes { (0, 0) } else { (52, 72) };
+    let (xa, ya) = if panel.hide_axes { (0, 0) } else { (60, 80) };
     builder
         .margin(14)
         .x_label_area_size(xa)
@@ -663,17 +787,17 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
         draw_mesh(&mut chart, panel, x)?;
     }
     for (i, s) in panel.series.iter().enumerate() {
-        draw_series(&mut chart, series_color(i), s)?;
+        draw_series(&mut chart, series_color(i), s, series_legend)?;
     }
     let labelled = panel.series.iter().filter(|s| !s.label.is_empty()).count();
-    if labelled > 1 || !band_labels.is_empty() {
+    if (series_legend && labelled > 1) || !band_labels.is_empty() {
         chart
             .configure_series_labels()
             .position(legend_corner(panel, x, y))
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(0xAA, 0xAA, 0xAA))
-            .label_font((FONT_FAMILY, 15))
-            .legend_area_size(28)
+            .label_font((FONT_FAMILY, LEGEND_FONT_PX))
+            .legend_area_size(30)
             .margin(8)
             .draw()?;
     }
@@ -750,8 +874,8 @@ fn draw_mesh<DB: DrawingBackend>(
     }
     mesh.x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
-        .axis_desc_style((FONT_FAMILY, 18))
-        .label_style((FONT_FAMILY, 15))
+        .axis_desc_style((FONT_FAMILY, AXIS_FONT_PX))
+        .label_style((FONT_FAMILY, TICK_FONT_PX))
         .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
         .light_line_style(TRANSPARENT)
         .y_labels(6)
@@ -768,11 +892,12 @@ fn dash(style: SeriesStyle) -> Option<(u32, u32)> {
 }
 
 /// Draws series `s` in `color`: error bars with caps, the line (broken at
-/// non-finite points), the markers, then its legend entry.
+/// non-finite points), the markers, then (if `legend`) its legend entry.
 fn draw_series<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     color: RGBColor,
     s: &Series,
+    legend: bool,
 ) -> Drawn<(), DB> {
     let stroke = color.stroke_width(2);
     let bar = color.stroke_width(1);
@@ -810,7 +935,7 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
                 .map(|&p| Circle::new(p, MARKER_RADIUS_PX, color.filled())),
         )?;
     }
-    if !s.label.is_empty() {
+    if legend && !s.label.is_empty() {
         let line_style = if line { stroke } else { TRANSPARENT.into() };
         let dot_style = if markers {
             color.filled()

@@ -431,7 +431,7 @@ pub fn fig5(
     success.x_range = Some((-0.05, 1.05));
     force.y_range = Some(match units {
         ForceUnits::Norm => (0.0, 1.05),
-        ForceUnits::N => (0.0, 1.3 * top(&force)),
+        ForceUnits::N => (0.0, 1.1 * top(&force)),
     });
     success.y_range = Some((0.0, 1.05));
     Figure {
@@ -504,8 +504,8 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
     closure.x_range = Some((0.5, most as f64 + 0.5));
     force.x_integer = true;
     closure.x_integer = true;
-    // Headroom for the legend above the data.
-    force.y_range = Some((0.0, 1.3 * top(&force)));
+    // The legend sits over the figure (the panels share it): little headroom.
+    force.y_range = Some((0.0, 1.1 * top(&force)));
     let low = closure
         .series
         .iter()
@@ -515,7 +515,7 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
     let high = top(&closure);
     if low < high {
         let span = high - low;
-        closure.y_range = Some(((low - 0.3 * span).max(0.0), high + 0.6 * span));
+        closure.y_range = Some(((low - 0.2 * span).max(0.0), high + 0.2 * span));
     }
     Figure {
         title: Some(format!(
@@ -622,7 +622,7 @@ pub fn sweep_figure(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) 
         }
     }
     success.y_range = Some((0.0, 1.05));
-    force.y_range = Some((0.0, 1.3 * top(&force)));
+    force.y_range = Some((0.0, 1.1 * top(&force)));
     Figure {
         title: Some(format!("Sweep of {name}: {}", protocol_caption(cfg))),
         panels: vec![success, force],
