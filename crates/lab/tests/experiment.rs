@@ -334,9 +334,14 @@ fn mean_and_sem_match_hand_computation() {
         table.contains("| 6.8 % (n = 44) | k 0, τ_grasp 3.3 s, K_SNS 10: 48.3 % (n = 660) |"),
         "{table}"
     );
-    assert!(table.contains("Eq 12") && !table.contains("position gain"), "{table}");
     assert!(
-        table.contains("2 repetitions x 11 groups x 2 objects") && !table.contains("(s)"),
+        table.contains("Eq 12") && !table.contains("position gain"),
+        "{table}"
+    );
+    assert!(
+        table.contains("2 repetitions x 11 groups x 2 objects")
+            && !table.contains("repetition(s)")
+            && !table.contains("object(s)"),
         "{table}"
     );
 
@@ -346,7 +351,10 @@ fn mean_and_sem_match_hand_computation() {
     assert_eq!(norm.panels[0].y_label, "normalized max force (1 = 40.00 N)");
     norm.render_svg(&dir.path().join("fig5.svg")).unwrap();
     let svg = fs::read_to_string(dir.path().join("fig5.svg")).unwrap();
-    assert!(svg.contains("(1 = 40.00 N)"), "the SVG lacks the normaliser");
+    assert!(
+        svg.contains("(1 = 40.00 N)"),
+        "the SVG lacks the normaliser"
+    );
     assert!(svg.contains("Fig. 5: 2 repetitions x 11 groups x 2 objects, seed 1"));
     let newton = experiment::fig5(&cfg, &rows, ForceUnits::N, 40.0);
     assert_eq!(newton.panels[0].y_label, "max summed jaw force (N)");
@@ -356,8 +364,13 @@ fn mean_and_sem_match_hand_computation() {
         objects: 1,
         ..cfg.clone()
     };
-    let title = experiment::fig5(&one, &rows, ForceUnits::N, 40.0).title.unwrap();
-    assert!(title.contains("1 repetition x 11 groups x 1 object,"), "{title}");
+    let title = experiment::fig5(&one, &rows, ForceUnits::N, 40.0)
+        .title
+        .unwrap();
+    assert!(
+        title.contains("1 repetition x 11 groups x 1 object,"),
+        "{title}"
+    );
 }
 
 #[test]
@@ -638,4 +651,62 @@ fn a_network_file_for_a_controller_not_run_is_refused() {
     );
     let cfg = opts("velocity,modulated").resolve().unwrap();
     assert_eq!(cfg.networks.len(), 1);
+}
+
+#[test]
+fn a_two_parameter_sweep_figure_wraps_its_title_and_shares_one_legend() {
+    let cfg = ExperimentConfig {
+        controllers: vec![Variant::Velocity, Variant::Modulated],
+        reps: 3,
+        objects: 1,
+        noise_m: 0.001,
+        sweeps: vec![
+            "k=0,2,4,8,16".parse().unwrap(),
+            "tau_grasp=1.5,3.3,5".parse().unwrap(),
+        ],
+        ..ExperimentConfig::default()
+    };
+    let trials: Vec<(experiment::PlannedTrial, Outcome)> = plan(&cfg)
+        .into_iter()
+        .map(|t| {
+            let f = 5.0 + t.point as f64;
+            let o = Outcome {
+                success: t.object % 2 == 1,
+                time_to_success_s: (t.object % 2 == 1).then_some(8.0),
+                attempts: 1,
+                max_force_n: f,
+                outcome: if t.object % 2 == 1 {
+                    lab::Outcome::Placed
+                } else {
+                    lab::Outcome::Timeout
+                },
+                per_attempt: vec![(f, 20.0)],
+            };
+            (t, o)
+        })
+        .collect();
+    let fig = experiment::sweep_figure(&cfg, &trials);
+    let title = fig.title.clone().unwrap();
+    assert!(
+        title.contains("3 repetitions x 11 groups x 1 object,"),
+        "{title}"
+    );
+    assert!(title.contains("tau_grasp = 1.5, 3.3, 5"), "{title}");
+    let lines = fig.title_lines();
+    assert!(lines.len() >= 2, "{lines:?}");
+    assert_eq!(lines.join(" "), title);
+    let (width, _) = fig.canvas_size();
+    for l in &lines {
+        let w = report::plot::text_width(l, f64::from(report::plot::TITLE_FONT_PX));
+        assert!(w < f64::from(width) - 24.0, "{l:?} is {w} px of {width}");
+    }
+    // One line per controller and tau_grasp (velocity ignores k): 2 x 3,
+    // in one legend over both panels.
+    let shared = fig.shared_series_labels();
+    assert_eq!(shared.len(), 6, "{shared:?}");
+    assert!(
+        shared.contains(&"modulated tau_grasp=5".to_string()),
+        "{shared:?}"
+    );
+    assert!(fig.legend_height() >= report::plot::LEGEND_HEIGHT);
 }

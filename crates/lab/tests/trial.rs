@@ -322,7 +322,11 @@ fn fig4_says_the_outcome_and_draws_the_three_modulation_lines_apart() {
     for (i, series) in d.series.iter().enumerate() {
         assert!(series.label.contains(&format!("force neuron {}", i + 1)));
         let a = |r: &lab::trial::TraceRow| [r.mod_a_1, r.mod_a_2, r.mod_a_3][i];
-        assert!(series.points.iter().zip(&rec.trace).all(|(p, r)| p.1 == a(r)));
+        assert!(series
+            .points
+            .iter()
+            .zip(&rec.trace)
+            .all(|(p, r)| p.1 == a(r)));
     }
     // The wrapped title is drawn in full.
     assert_eq!(fig.title_lines().join(" "), title);
@@ -334,7 +338,10 @@ fn fig4_says_the_outcome_and_draws_the_three_modulation_lines_apart() {
     let vt = vfig.title.unwrap();
     assert!(vt.contains("failure: "), "{vt}");
     assert!(vt.contains(v.outcome.name()), "{vt}");
-    assert!(vt.ends_with(&format!("{} grasp attempts", v.attempts)), "{vt}");
+    assert!(
+        vt.ends_with(&format!("{} grasp attempts", v.attempts)),
+        "{vt}"
+    );
     let one = TrialSummary {
         attempts: 1,
         outcome: lab::Outcome::Dropped,

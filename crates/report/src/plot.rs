@@ -358,7 +358,7 @@ impl Figure {
         let mut rows: Vec<Vec<(String, Key)>> = Vec::new();
         let mut used = 0.0;
         for entry in self.legend_entries() {
-            let w = entry_width(&entry.0);
+            let w = entry_width(&entry);
             match rows.last_mut() {
                 Some(row) if used + LEGEND_SPACING + w <= width => {
                     used += LEGEND_SPACING + w;
@@ -488,14 +488,22 @@ enum Key {
     Series(RGBColor, SeriesStyle),
 }
 
-/// Width (px) of a legend key, the gap after it and between entries.
+/// Width (px) of a series' legend key, the gap after a key and between entries.
 const LEGEND_KEY: f64 = 28.0;
 const LEGEND_GAP: f64 = 6.0;
-const LEGEND_SPACING: f64 = 18.0;
+const LEGEND_SPACING: f64 = 14.0;
 
-/// Width (px) of a figure-legend entry with `label`.
-fn entry_width(label: &str) -> f64 {
-    LEGEND_KEY + LEGEND_GAP + text_width(label, f64::from(LEGEND_FONT_PX))
+/// Width (px) of the key of a legend entry: a band swatch is narrower.
+fn key_width(key: &Key) -> f64 {
+    match key {
+        Key::Band(_) => 18.0,
+        Key::Series(..) => LEGEND_KEY,
+    }
+}
+
+/// Width (px) of a figure-legend entry.
+fn entry_width((label, key): &(String, Key)) -> f64 {
+    key_width(key) + LEGEND_GAP + text_width(label, f64::from(LEGEND_FONT_PX))
 }
 
 /// One row of figure-legend entries, centred, at height `y` of `strip`.
@@ -508,15 +516,15 @@ fn draw_legend_row<DB: DrawingBackend>(
     let style = TextStyle::from((FONT_FAMILY, LEGEND_FONT_PX).into_font())
         .color(&BLACK)
         .pos(Pos::new(HPos::Left, VPos::Center));
-    let widths: Vec<f64> = entries.iter().map(|(l, _)| entry_width(l)).collect();
+    let widths: Vec<f64> = entries.iter().map(entry_width).collect();
     let total = widths.iter().sum::<f64>() + LEGEND_SPACING * (entries.len().max(1) - 1) as f64;
     let mut x = ((f64::from(w) - total) / 2.0).max(4.0);
     for ((label, key), width) in entries.iter().zip(widths) {
         let x0 = x.round() as i32;
-        let key_w = LEGEND_KEY as i32;
+        let key_w = key_width(key) as i32;
         match *key {
             Key::Band(c) => {
-                let rect = [(x0 + 4, y - 8), (x0 + key_w - 4, y + 8)];
+                let rect = [(x0, y - 8), (x0 + key_w, y + 8)];
                 strip.draw(&Rectangle::new(rect, band_color(c).filled()))?;
                 let edge = RGBColor(0x99, 0x99, 0x99).stroke_width(1);
                 strip.draw(&Rectangle::new(rect, edge))?;
@@ -526,7 +534,10 @@ fn draw_legend_row<DB: DrawingBackend>(
                 for (a, b) in key_segments(series_style) {
                     strip.draw(&PathElement::new(vec![(x0 + a, y), (x0 + b, y)], stroke))?;
                 }
-                if matches!(series_style, SeriesStyle::LineMarkers | SeriesStyle::Markers) {
+                if matches!(
+                    series_style,
+                    SeriesStyle::LineMarkers | SeriesStyle::Markers
+                ) {
                     let dot = Circle::new((x0 + key_w / 2, y), MARKER_RADIUS_PX, color.filled());
                     strip.draw(&dot)?;
                 }
@@ -686,6 +697,48 @@ fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
         .filter(|run| !run.is_empty())
         .map(<[_]>::to_vec)
         .collect()
+}
+
+/// `run` thinned to vertices at least 1 px apart (in pixels, by `to_px`;
+/// the last point is kept) and cut into pieces at each vertex where the
+/// line turns by more than 60 degrees; the pieces share those vertices.
+/// plotters mitres the joins of a 2 px polyline, and a sharp turn or a
+/// sub-pixel zigzag (a force rising from 0 within one step) would
+/// otherwise grow a spike past the corner, even below the axis.
+fn split_at_corners(
+    run: &[(f64, f64)],
+    to_px: &dyn Fn(&(f64, f64)) -> (f64, f64),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut kept: Vec<((f64, f64), (f64, f64))> = Vec::new();
+    for (i, p) in run.iter().enumerate() {
+        let q = to_px(p);
+        let far = kept
+            .last()
+            .is_none_or(|&(_, k)| (q.0 - k.0).hypot(q.1 - k.1) >= 1.0);
+        if far || i + 1 == run.len() {
+            kept.push((*p, q));
+        }
+    }
+    let mut pieces = vec![Vec::new()];
+    let mut heading: Option<(f64, f64)> = None;
+    for (i, &(p, q)) in kept.iter().enumerate() {
+        if let Some(piece) = pieces.last_mut() {
+            piece.push(p);
+        }
+        let Some(&(_, next)) = kept.get(i + 1) else {
+            break;
+        };
+        let d = (next.0 - q.0, next.1 - q.1);
+        let len = d.0.hypot(d.1).max(1e-12);
+        let d = (d.0 / len, d.1 / len);
+        // cos 60 degrees = 0.5
+        if heading.is_some_and(|h| h.0 * d.0 + h.1 * d.1 < 0.5) {
+            pieces.push(vec![p]);
+        }
+        heading = Some(d);
+    }
+    pieces.retain(|piece| piece.len() >= 2 || run.len() == 1);
+    pieces
 }
 
 /// `(x, y, half_length)` of each drawable error bar of `s`.
@@ -916,7 +969,20 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
         SeriesStyle::Markers => (false, true),
     };
     if line {
-        for run in finite_runs(&s.points) {
+        let runs = finite_runs(&s.points);
+        let (px, py) = chart.plotting_area().get_pixel_range();
+        let (xr, yr) = (chart.x_range(), chart.y_range());
+        // Unrounded pixel coordinates, so slopes are not quantised.
+        let to_px = |&(x, y): &(f64, f64)| {
+            (
+                f64::from(px.start)
+                    + (x - xr.start) / (xr.end - xr.start) * f64::from(px.end - px.start),
+                f64::from(py.end)
+                    - (y - yr.start) / (yr.end - yr.start) * f64::from(py.end - py.start),
+            )
+        };
+        let pieces = runs.iter().flat_map(|run| split_at_corners(run, &to_px));
+        for run in pieces.collect::<Vec<_>>() {
             match dash(s.style) {
                 Some((on, off)) => {
                     chart.draw_series(DashedLineSeries::new(run, on, off, stroke))?;
@@ -1001,6 +1067,22 @@ mod tests {
         panel.series = vec![Series::new("a", points, SeriesStyle::Line)];
         let pos = legend_corner(&panel, (0.0, 10.0), (0.0, 10.0));
         assert!(matches!(pos, SeriesLabelPosition::UpperLeft));
+    }
+
+    #[test]
+    fn polylines_are_cut_at_sharp_corners_only() {
+        let id = |p: &(f64, f64)| *p;
+        // Flat, then straight up: one corner of 90 degrees.
+        let run = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 5.0), (2.0, 9.0)];
+        let pieces = split_at_corners(&run, &id);
+        assert_eq!(pieces, vec![run[..3].to_vec(), run[2..].to_vec()]);
+        // A gentle bend (45 degrees) stays one piece; a repeated point and
+        // one less than 1 px from the last kept are dropped.
+        let run = [(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (1.5, 0.1), (2.0, 1.0)];
+        assert_eq!(
+            split_at_corners(&run, &id),
+            vec![vec![(0.0, 0.0), (1.0, 0.0), (2.0, 1.0)]]
+        );
     }
 
     #[test]

@@ -361,7 +361,10 @@ fn the_eight_band_colours_are_distinct_also_to_colour_blind_eyes_and_keep_lines_
         min
     };
     let normal = min_pair(&|c| c);
-    assert!(normal >= 21.0, "two band colours differ by only {normal:.1}");
+    assert!(
+        normal >= 21.0,
+        "two band colours differ by only {normal:.1}"
+    );
     for (name, m) in [("protan", PROTAN), ("deutan", DEUTAN), ("tritan", TRITAN)] {
         let d = min_pair(&|c| simulate_cvd(c, &m));
         assert!(d >= 13.0, "{name}: two band colours differ by only {d:.1}");

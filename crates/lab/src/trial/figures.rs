@@ -136,8 +136,16 @@ pub fn trial_figure(spec: &TrialSpec, summary: &TrialSummary, trace: &[TraceRow]
     );
     modulation.series = vec![
         line("a, force neuron 1", &|r| r.mod_a_1, SeriesStyle::Line),
-        line("a, force neuron 2 (dashed)", &|r| r.mod_a_2, SeriesStyle::Dashed),
-        line("a, force neuron 3 (dotted)", &|r| r.mod_a_3, SeriesStyle::Dotted),
+        line(
+            "a, force neuron 2 (dashed)",
+            &|r| r.mod_a_2,
+            SeriesStyle::Dashed,
+        ),
+        line(
+            "a, force neuron 3 (dotted)",
+            &|r| r.mod_a_3,
+            SeriesStyle::Dotted,
+        ),
     ];
     if spec.variant != Variant::Modulated {
         modulation.title = format!("D: modulation activity (none: {} control)", spec.variant);
@@ -146,7 +154,11 @@ pub fn trial_figure(spec: &TrialSpec, summary: &TrialSummary, trace: &[TraceRow]
     }
     modulation.bands = bands;
     Figure {
-        title: Some(format!("{}; {}", spec.title(), outcome_phrase(spec, summary))),
+        title: Some(format!(
+            "{}; {}",
+            spec.title(),
+            outcome_phrase(spec, summary)
+        )),
         panels: vec![force, closure, height, modulation],
         cols: 1,
         panel_size: (1100, 300),
