@@ -699,16 +699,16 @@ fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
         .collect()
 }
 
+/// Maps a point in axis units to unrounded pixel coordinates.
+type ToPixel<'a> = dyn Fn(&(f64, f64)) -> (f64, f64) + 'a;
+
 /// `run` thinned to vertices at least 1 px apart (in pixels, by `to_px`;
 /// the last point is kept) and cut into pieces at each vertex where the
 /// line turns by more than 60 degrees; the pieces share those vertices.
 /// plotters mitres the joins of a 2 px polyline, and a sharp turn or a
 /// sub-pixel zigzag (a force rising from 0 within one step) would
 /// otherwise grow a spike past the corner, even below the axis.
-fn split_at_corners(
-    run: &[(f64, f64)],
-    to_px: &dyn Fn(&(f64, f64)) -> (f64, f64),
-) -> Vec<Vec<(f64, f64)>> {
+fn split_at_corners(run: &[(f64, f64)], to_px: &ToPixel<'_>) -> Vec<Vec<(f64, f64)>> {
     let mut kept: Vec<((f64, f64), (f64, f64))> = Vec::new();
     for (i, p) in run.iter().enumerate() {
         let q = to_px(p);
