@@ -33,6 +33,7 @@ use crate::files::write_atomic;
 use crate::ReportError;
 
 mod raster;
+pub use raster::text_width;
 
 /// The font family every text element uses. The Ubuntu Light bytes are
 /// registered under plotters' generic name, so plotters' own defaults (which
@@ -40,11 +41,39 @@ mod raster;
 /// fall back to their own sans-serif face.
 pub const FONT_FAMILY: &str = "sans-serif";
 
-/// Height (px) of the strip above the panels that holds [`Figure::title`].
+/// Height (px) of the strip above the panels that holds a one-line
+/// [`Figure::title`]; each further line (see [`Figure::title_lines`]) adds
+/// [`TITLE_LINE_HEIGHT`].
 pub const TITLE_HEIGHT: u32 = 44;
 
-/// Height (px) of the strip above the panels that holds [`Figure::legend`].
-pub const LEGEND_HEIGHT: u32 = 34;
+/// Height (px) of each title line after the first.
+pub const TITLE_LINE_HEIGHT: u32 = 32;
+
+/// Font size (px) of the figure title.
+pub const TITLE_FONT_PX: u32 = 28;
+
+/// Font size (px) of panel titles; a title wider than its panel is set
+/// smaller, down to [`MIN_CAPTION_FONT_PX`].
+pub const CAPTION_FONT_PX: u32 = 24;
+
+/// The smallest font size (px) a panel title is shrunk to.
+pub const MIN_CAPTION_FONT_PX: u32 = 16;
+
+/// Font size (px) of tick labels. With [`AXIS_FONT_PX`] and
+/// [`LEGEND_FONT_PX`] chosen so a 1280 px wide two-panel figure printed
+/// 17 cm wide (a journal's full width) sets tick labels at about 6.8 pt,
+/// and shown on a 1280 px slide at 18 px.
+pub const TICK_FONT_PX: u32 = 18;
+
+/// Font size (px) of axis descriptions.
+pub const AXIS_FONT_PX: u32 = 20;
+
+/// Font size (px) of legend entries (in panels and in the figure legend).
+pub const LEGEND_FONT_PX: u32 = 17;
+
+/// Height (px) of each row of the strip above the panels that holds the
+/// figure legend ([`Figure::legend`] and any shared series).
+pub const LEGEND_HEIGHT: u32 = 36;
 
 /// Series colours: the Okabe–Ito colour-blind-safe palette, reordered so the
 /// first colours are the most distinct on white (yellow last).
@@ -59,24 +88,30 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(0xF0, 0xE4, 0x42), // yellow
 ];
 
-/// Band colours: [`PALETTE`] mixed 22 % colour / 78 % white, so series drawn
-/// over a band stay legible. Opaque, so the PNG and SVG look the same.
+/// Band colours (e.g. the eight phases of a grasp): light tints (CIELAB
+/// L* at least 79) chosen by search so that every pair differs by a CIE76
+/// colour difference of at least 21 in normal vision and at least 13 under
+/// simulated protanopia, deuteranopia and tritanopia (Machado et al. 2009,
+/// full severity), and each stays at least 32 from black and from the
+/// first three [`PALETTE`] colours, so lines drawn over a band stay
+/// legible. Opaque, so the PNG and SVG look the same. The tests check
+/// these bounds.
 pub const BAND_PALETTE: [RGBColor; 8] = [
-    lighten(PALETTE[0]),
-    lighten(PALETTE[1]),
-    lighten(PALETTE[2]),
-    lighten(PALETTE[3]),
-    lighten(PALETTE[4]),
-    lighten(PALETTE[5]),
-    lighten(PALETTE[6]),
-    lighten(PALETTE[7]),
+    RGBColor(0xDD, 0xEE, 0xDD), // pale grey-green
+    RGBColor(0xFF, 0xEE, 0x99), // pale yellow
+    RGBColor(0x88, 0xCC, 0xFF), // light blue
+    RGBColor(0xDD, 0xBB, 0xCC), // mauve
+    RGBColor(0xBB, 0xFF, 0xBB), // mint
+    RGBColor(0xEE, 0xBB, 0x77), // apricot
+    RGBColor(0x77, 0xEE, 0xFF), // aqua
+    RGBColor(0xBB, 0xCC, 0x99), // sage
 ];
 
-const fn lighten(c: RGBColor) -> RGBColor {
-    const fn mix(v: u8) -> u8 {
-        ((v as u32 * 22 + 255 * 78) / 100) as u8
-    }
-    RGBColor(mix(c.0), mix(c.1), mix(c.2))
+/// `n` and the noun in its number for figure and table text: `1 object`,
+/// `3 repetitions`, `0 trials`.
+pub fn counted(n: impl Into<u64>, singular: &str, plural: &str) -> String {
+    let n: u64 = n.into();
+    format!("{n} {}", if n == 1 { singular } else { plural })
 }
 
 /// The colour of the `i`-th series of a panel (wraps after 8).
@@ -239,15 +274,7 @@ impl Figure {
     pub fn canvas_size(&self) -> (u32, u32) {
         let (rows, cols) = self.grid();
         let to_u32 = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
-        let title = if self.title.is_some() {
-            TITLE_HEIGHT
-        } else {
-            0
-        } + if self.legend.is_empty() {
-            0
-        } else {
-            LEGEND_HEIGHT
-        };
+        let title = self.title_height() + self.legend_height();
         (
             self.panel_size.0.saturating_mul(to_u32(cols)),
             self.panel_size
@@ -255,6 +282,107 @@ impl Figure {
                 .saturating_mul(to_u32(rows))
                 .saturating_add(title),
         )
+    }
+
+    /// The title broken into lines at clause boundaries (after `, `, `; `
+    /// or `: `, else between words) so each fits the canvas width with a
+    /// margin, at [`TITLE_FONT_PX`]; empty without a title.
+    pub fn title_lines(&self) -> Vec<String> {
+        let Some(title) = &self.title else {
+            return Vec::new();
+        };
+        let (_, cols) = self.grid();
+        let width = f64::from(self.panel_size.0) * cols as f64;
+        // 8 % spare: SVG viewers may substitute a wider sans-serif face.
+        wrap_text(title, f64::from(TITLE_FONT_PX), 0.92 * width - 24.0)
+    }
+
+    /// Height (px) of the title strip: 0 without a title, else
+    /// [`TITLE_HEIGHT`] plus [`TITLE_LINE_HEIGHT`] per line after the first.
+    pub fn title_height(&self) -> u32 {
+        match self.title_lines().len() {
+            0 => 0,
+            n => TITLE_HEIGHT + TITLE_LINE_HEIGHT * (n as u32 - 1),
+        }
+    }
+
+    /// The labels of the series that every panel shares: with two or more
+    /// panels that each label the same series (at least two, at the same
+    /// indices, so in the same colours), those go into one legend strip
+    /// over the figure, beside [`Figure::legend`], and the panels draw no
+    /// series legend of their own, so no legend covers data.
+    pub fn shared_series_labels(&self) -> Vec<String> {
+        let labelled = |p: &Panel| -> Vec<(usize, String)> {
+            p.series
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| !s.label.is_empty())
+                .map(|(i, s)| (i, s.label.clone()))
+                .collect()
+        };
+        let Some(first) = self.panels.first().map(labelled) else {
+            return Vec::new();
+        };
+        let shared = self.panels.len() >= 2
+            && first.len() >= 2
+            && self.panels.iter().all(|p| labelled(p) == first);
+        if shared {
+            first.into_iter().map(|(_, l)| l).collect()
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// The figure legend's entries: [`Figure::legend`]'s band swatches, then
+    /// the shared series ([`Figure::shared_series_labels`]).
+    fn legend_entries(&self) -> Vec<(String, Key)> {
+        let mut entries: Vec<(String, Key)> = self
+            .legend
+            .iter()
+            .map(|(l, c)| (l.clone(), Key::Band(*c)))
+            .collect();
+        if let Some(panel) = self.panels.first() {
+            let shared = self.shared_series_labels();
+            for (i, s) in panel.series.iter().enumerate() {
+                if !shared.is_empty() && !s.label.is_empty() {
+                    entries.push((s.label.clone(), Key::Series(series_color(i), s.style)));
+                }
+            }
+        }
+        entries
+    }
+
+    /// The figure legend's entries in rows that fit the canvas width.
+    fn legend_rows(&self) -> Vec<Vec<(String, Key)>> {
+        let width = f64::from(self.canvas_width()) - 16.0;
+        let mut rows: Vec<Vec<(String, Key)>> = Vec::new();
+        let mut used = 0.0;
+        for entry in self.legend_entries() {
+            let w = entry_width(&entry);
+            match rows.last_mut() {
+                Some(row) if used + LEGEND_SPACING + w <= width => {
+                    used += LEGEND_SPACING + w;
+                    row.push(entry);
+                }
+                _ => {
+                    used = w;
+                    rows.push(vec![entry]);
+                }
+            }
+        }
+        rows
+    }
+
+    /// Height (px) of the figure legend: [`LEGEND_HEIGHT`] per row, 0 without one.
+    pub fn legend_height(&self) -> u32 {
+        LEGEND_HEIGHT * self.legend_rows().len() as u32
+    }
+
+    fn canvas_width(&self) -> u32 {
+        let (_, cols) = self.grid();
+        self.panel_size
+            .0
+            .saturating_mul(u32::try_from(cols).unwrap_or(u32::MAX))
     }
 
     /// Renders to a PNG file at `path`, written atomically.
@@ -315,73 +443,193 @@ impl Figure {
         ensure_font()?;
         let fail = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(fail)?;
-        let body = match &self.title {
-            Some(title) => {
-                let (top, body) = root.split_vertically(TITLE_HEIGHT);
-                let (w, h) = top.dim_in_pixel();
-                let style = TextStyle::from((FONT_FAMILY, 26).into_font())
-                    .color(&BLACK)
-                    .pos(Pos::new(HPos::Center, VPos::Center));
-                top.draw_text(title, &style, (w as i32 / 2, h as i32 / 2))
+        let lines = self.title_lines();
+        let body = if lines.is_empty() {
+            root.clone()
+        } else {
+            let (top, body) = root.split_vertically(self.title_height());
+            let (w, _) = top.dim_in_pixel();
+            let style = TextStyle::from((FONT_FAMILY, TITLE_FONT_PX).into_font())
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Center, VPos::Center));
+            for (i, line) in lines.iter().enumerate() {
+                let y = (TITLE_HEIGHT / 2 + TITLE_LINE_HEIGHT * i as u32) as i32;
+                top.draw_text(line, &style, (w as i32 / 2, y))
                     .map_err(fail)?;
-                body
             }
-            None => root.clone(),
+            body
         };
-        let body = if self.legend.is_empty() {
+        let rows = self.legend_rows();
+        let body = if rows.is_empty() {
             body
         } else {
-            let (strip, rest) = body.split_vertically(LEGEND_HEIGHT);
-            draw_figure_legend(&strip, &self.legend).map_err(fail)?;
+            let (strip, rest) = body.split_vertically(self.legend_height());
+            for (i, row) in rows.iter().enumerate() {
+                let y = (LEGEND_HEIGHT / 2 + LEGEND_HEIGHT * i as u32) as i32;
+                draw_legend_row(&strip, row, y).map_err(fail)?;
+            }
             rest
         };
+        let panel_legends = self.shared_series_labels().is_empty();
         let cells = body.split_evenly(self.grid());
         for (cell, panel) in cells.iter().zip(&self.panels) {
-            draw_panel(cell, panel).map_err(fail)?;
+            draw_panel(cell, panel, panel_legends).map_err(fail)?;
         }
         root.present().map_err(fail)
     }
 }
 
-/// Swatches and labels centred in one row.
-fn draw_figure_legend<DB: DrawingBackend>(
+/// What a figure-legend entry shows before its label.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Key {
+    /// A swatch of [`band_color`] `i`.
+    Band(usize),
+    /// A short stretch of a series as drawn: colour and style.
+    Series(RGBColor, SeriesStyle),
+}
+
+/// Width (px) of a series' legend key, the gap after a key and between entries.
+const LEGEND_KEY: f64 = 28.0;
+const LEGEND_GAP: f64 = 6.0;
+const LEGEND_SPACING: f64 = 14.0;
+
+/// Width (px) of the key of a legend entry: a band swatch is narrower.
+fn key_width(key: &Key) -> f64 {
+    match key {
+        Key::Band(_) => 18.0,
+        Key::Series(..) => LEGEND_KEY,
+    }
+}
+
+/// Width (px) of a figure-legend entry.
+fn entry_width((label, key): &(String, Key)) -> f64 {
+    key_width(key) + LEGEND_GAP + text_width(label, f64::from(LEGEND_FONT_PX))
+}
+
+/// One row of figure-legend entries, centred, at height `y` of `strip`.
+fn draw_legend_row<DB: DrawingBackend>(
     strip: &DrawingArea<DB, Shift>,
-    entries: &[(String, usize)],
+    entries: &[(String, Key)],
+    y: i32,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let (w, h) = strip.dim_in_pixel();
-    let font = (FONT_FAMILY, 15).into_font();
-    let style = TextStyle::from(font)
+    let (w, _) = strip.dim_in_pixel();
+    let style = TextStyle::from((FONT_FAMILY, LEGEND_FONT_PX).into_font())
         .color(&BLACK)
         .pos(Pos::new(HPos::Left, VPos::Center));
-    const SWATCH: i32 = 18;
-    const GAP: i32 = 5;
-    const SPACING: i32 = 14;
-    let widths: Vec<i32> = entries
-        .iter()
-        .map(|(l, _)| {
-            let tw = strip
-                .estimate_text_size(l, &style)
-                .map(|(x, _)| x as i32)
-                .unwrap_or(8 * l.len() as i32);
-            SWATCH + GAP + tw
-        })
-        .collect();
-    let total: i32 = widths.iter().sum::<i32>() + SPACING * (entries.len() as i32 - 1).max(0);
-    let mut x = ((w as i32 - total) / 2).max(4);
-    let y = h as i32 / 2;
-    for ((label, color), width) in entries.iter().zip(widths) {
-        strip.draw(&Rectangle::new(
-            [(x, y - 8), (x + SWATCH, y + 8)],
-            band_color(*color).filled(),
-        ))?;
-        strip.draw(&Rectangle::new(
-            [(x, y - 8), (x + SWATCH, y + 8)],
-            RGBColor(0x99, 0x99, 0x99).stroke_width(1),
-        ))?;
-        strip.draw_text(label, &style, (x + SWATCH + GAP, y))?;
-        x += width + SPACING;
+    let widths: Vec<f64> = entries.iter().map(entry_width).collect();
+    let total = widths.iter().sum::<f64>() + LEGEND_SPACING * (entries.len().max(1) - 1) as f64;
+    let mut x = ((f64::from(w) - total) / 2.0).max(4.0);
+    for ((label, key), width) in entries.iter().zip(widths) {
+        let x0 = x.round() as i32;
+        let key_w = key_width(key) as i32;
+        match *key {
+            Key::Band(c) => {
+                let rect = [(x0, y - 8), (x0 + key_w, y + 8)];
+                strip.draw(&Rectangle::new(rect, band_color(c).filled()))?;
+                let edge = RGBColor(0x99, 0x99, 0x99).stroke_width(1);
+                strip.draw(&Rectangle::new(rect, edge))?;
+            }
+            Key::Series(color, series_style) => {
+                let stroke = color.stroke_width(2);
+                for (a, b) in key_segments(series_style) {
+                    strip.draw(&PathElement::new(vec![(x0 + a, y), (x0 + b, y)], stroke))?;
+                }
+                if matches!(
+                    series_style,
+                    SeriesStyle::LineMarkers | SeriesStyle::Markers
+                ) {
+                    let dot = Circle::new((x0 + key_w / 2, y), MARKER_RADIUS_PX, color.filled());
+                    strip.draw(&dot)?;
+                }
+            }
+        }
+        strip.draw_text(label, &style, (x0 + key_w + LEGEND_GAP as i32, y))?;
+        x += width + LEGEND_SPACING;
     }
     Ok(())
+}
+
+/// The drawn stretches `(from, to)` px of a 28 px legend key in `style`.
+fn key_segments(style: SeriesStyle) -> Vec<(i32, i32)> {
+    match style {
+        SeriesStyle::Markers => Vec::new(),
+        SeriesStyle::Dashed => vec![(0, 10), (16, 28)],
+        SeriesStyle::Dotted => vec![(0, 3), (7, 10), (14, 17), (21, 24)],
+        SeriesStyle::Line | SeriesStyle::LineMarkers => vec![(0, 28)],
+    }
+}
+
+/// `text` broken into lines no wider than `max_width` px at `size` px:
+/// at `; ` if every such part fits a line, else greedily by clauses (each
+/// ending in `, `, `; ` or `: `), a clause wider than a line by words; a
+/// single word wider than a line gets a line of its own.
+pub fn wrap_text(text: &str, size: f64, max_width: f64) -> Vec<String> {
+    let fits = |s: &str| raster::text_width(s, size) <= max_width;
+    if fits(text) {
+        return vec![text.to_string()];
+    }
+    let major = split_keep(text, &["; "]);
+    if major.len() > 1 && major.iter().all(|m| fits(m.trim_end())) {
+        return fill_lines(major, &fits);
+    }
+    let mut pieces: Vec<String> = Vec::new();
+    for clause in split_keep(text, &[", ", "; ", ": "]) {
+        if fits(clause.trim_end()) {
+            pieces.push(clause);
+        } else {
+            pieces.extend(split_keep(&clause, &[" "]));
+        }
+    }
+    fill_lines(pieces, &fits)
+}
+
+/// `pieces` joined greedily into lines that `fits` accepts.
+fn fill_lines(pieces: Vec<String>, fits: &dyn Fn(&str) -> bool) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for piece in pieces {
+        let candidate = format!("{line}{piece}");
+        if line.is_empty() || fits(candidate.trim_end()) {
+            line = candidate;
+        } else {
+            lines.push(line.trim_end().to_string());
+            line = piece;
+        }
+    }
+    if !line.trim().is_empty() || lines.is_empty() {
+        lines.push(line.trim_end().to_string());
+    }
+    lines
+}
+
+/// `text` split after each occurrence of any of `seps` (kept on the left piece).
+fn split_keep(text: &str, seps: &[&str]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    let mut i = 0;
+    while i < text.len() {
+        match seps.iter().find(|s| text[i..].starts_with(**s)) {
+            Some(sep) => {
+                i += sep.len();
+                out.push(text[start..i].to_string());
+                start = i;
+            }
+            None => i += text[i..].chars().next().map_or(1, char::len_utf8),
+        }
+    }
+    if start < text.len() {
+        out.push(text[start..].to_string());
+    }
+    out
+}
+
+/// The largest font size from `size` down to [`MIN_CAPTION_FONT_PX`] at
+/// which `text` fits `max_width` px.
+fn fitted_size(text: &str, size: u32, max_width: f64) -> u32 {
+    (MIN_CAPTION_FONT_PX..=size)
+        .rev()
+        .find(|&s| raster::text_width(text, f64::from(s)) <= max_width)
+        .unwrap_or(MIN_CAPTION_FONT_PX)
 }
 
 fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
@@ -449,6 +697,48 @@ fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
         .filter(|run| !run.is_empty())
         .map(<[_]>::to_vec)
         .collect()
+}
+
+/// Maps a point in axis units to unrounded pixel coordinates.
+type ToPixel<'a> = dyn Fn(&(f64, f64)) -> (f64, f64) + 'a;
+
+/// `run` thinned to vertices at least 1 px apart (in pixels, by `to_px`;
+/// the last point is kept) and cut into pieces at each vertex where the
+/// line turns by more than 60 degrees; the pieces share those vertices.
+/// plotters mitres the joins of a 2 px polyline, and a sharp turn or a
+/// sub-pixel zigzag (a force rising from 0 within one step) would
+/// otherwise grow a spike past the corner, even below the axis.
+fn split_at_corners(run: &[(f64, f64)], to_px: &ToPixel<'_>) -> Vec<Vec<(f64, f64)>> {
+    let mut kept: Vec<((f64, f64), (f64, f64))> = Vec::new();
+    for (i, p) in run.iter().enumerate() {
+        let q = to_px(p);
+        let far = kept
+            .last()
+            .is_none_or(|&(_, k)| (q.0 - k.0).hypot(q.1 - k.1) >= 1.0);
+        if far || i + 1 == run.len() {
+            kept.push((*p, q));
+        }
+    }
+    let mut pieces = vec![Vec::new()];
+    let mut heading: Option<(f64, f64)> = None;
+    for (i, &(p, q)) in kept.iter().enumerate() {
+        if let Some(piece) = pieces.last_mut() {
+            piece.push(p);
+        }
+        let Some(&(_, next)) = kept.get(i + 1) else {
+            break;
+        };
+        let d = (next.0 - q.0, next.1 - q.1);
+        let len = d.0.hypot(d.1).max(1e-12);
+        let d = (d.0 / len, d.1 / len);
+        // cos 60 degrees = 0.5
+        if heading.is_some_and(|h| h.0 * d.0 + h.1 * d.1 < 0.5) {
+            pieces.push(vec![p]);
+        }
+        heading = Some(d);
+    }
+    pieces.retain(|piece| piece.len() >= 2 || run.len() == 1);
+    pieces
 }
 
 /// `(x, y, half_length)` of each drawable error bar of `s`.
@@ -526,16 +816,22 @@ type Drawn<T, DB> = Result<T, DrawingAreaErrorKind<<DB as DrawingBackend>::Error
 
 /// Draws `panel` into `area`: bands first, so the grid and the data are
 /// drawn over them, then polygons, axes, series and the legend.
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> Drawn<(), DB> {
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    series_legend: bool,
+) -> Drawn<(), DB> {
     let (x, y) = panel_ranges(panel);
     let mut builder = ChartBuilder::on(area);
-    let (xa, ya) = if panel.hide_axes { (0, 0) } else { (52, 72) };
+    let (xa, ya) = if panel.hide_axes { (0, 0) } else { (60, 80) };
     builder
         .margin(14)
         .x_label_area_size(xa)
         .y_label_area_size(ya);
     if !panel.title.is_empty() {
-        builder.caption(&panel.title, (FONT_FAMILY, 22));
+        let width = f64::from(area.dim_in_pixel().0);
+        let size = fitted_size(&panel.title, CAPTION_FONT_PX, 0.92 * width - 28.0);
+        builder.caption(&panel.title, (FONT_FAMILY, size));
     }
     let mut chart = builder.build_cartesian_2d(x.0..x.1, y.0..y.1)?;
     let band_labels = draw_bands(&mut chart, panel, x, y)?;
@@ -544,17 +840,17 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
         draw_mesh(&mut chart, panel, x)?;
     }
     for (i, s) in panel.series.iter().enumerate() {
-        draw_series(&mut chart, series_color(i), s)?;
+        draw_series(&mut chart, series_color(i), s, series_legend)?;
     }
     let labelled = panel.series.iter().filter(|s| !s.label.is_empty()).count();
-    if labelled > 1 || !band_labels.is_empty() {
+    if (series_legend && labelled > 1) || !band_labels.is_empty() {
         chart
             .configure_series_labels()
             .position(legend_corner(panel, x, y))
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(0xAA, 0xAA, 0xAA))
-            .label_font((FONT_FAMILY, 15))
-            .legend_area_size(28)
+            .label_font((FONT_FAMILY, LEGEND_FONT_PX))
+            .legend_area_size(30)
             .margin(8)
             .draw()?;
     }
@@ -631,8 +927,8 @@ fn draw_mesh<DB: DrawingBackend>(
     }
     mesh.x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
-        .axis_desc_style((FONT_FAMILY, 18))
-        .label_style((FONT_FAMILY, 15))
+        .axis_desc_style((FONT_FAMILY, AXIS_FONT_PX))
+        .label_style((FONT_FAMILY, TICK_FONT_PX))
         .bold_line_style(RGBColor(0xDD, 0xDD, 0xDD))
         .light_line_style(TRANSPARENT)
         .y_labels(6)
@@ -649,11 +945,12 @@ fn dash(style: SeriesStyle) -> Option<(u32, u32)> {
 }
 
 /// Draws series `s` in `color`: error bars with caps, the line (broken at
-/// non-finite points), the markers, then its legend entry.
+/// non-finite points), the markers, then (if `legend`) its legend entry.
 fn draw_series<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     color: RGBColor,
     s: &Series,
+    legend: bool,
 ) -> Drawn<(), DB> {
     let stroke = color.stroke_width(2);
     let bar = color.stroke_width(1);
@@ -672,7 +969,20 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
         SeriesStyle::Markers => (false, true),
     };
     if line {
-        for run in finite_runs(&s.points) {
+        let runs = finite_runs(&s.points);
+        let (px, py) = chart.plotting_area().get_pixel_range();
+        let (xr, yr) = (chart.x_range(), chart.y_range());
+        // Unrounded pixel coordinates, so slopes are not quantised.
+        let to_px = |&(x, y): &(f64, f64)| {
+            (
+                f64::from(px.start)
+                    + (x - xr.start) / (xr.end - xr.start) * f64::from(px.end - px.start),
+                f64::from(py.end)
+                    - (y - yr.start) / (yr.end - yr.start) * f64::from(py.end - py.start),
+            )
+        };
+        let pieces = runs.iter().flat_map(|run| split_at_corners(run, &to_px));
+        for run in pieces.collect::<Vec<_>>() {
             match dash(s.style) {
                 Some((on, off)) => {
                     chart.draw_series(DashedLineSeries::new(run, on, off, stroke))?;
@@ -691,7 +1001,7 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
                 .map(|&p| Circle::new(p, MARKER_RADIUS_PX, color.filled())),
         )?;
     }
-    if !s.label.is_empty() {
+    if legend && !s.label.is_empty() {
         let line_style = if line { stroke } else { TRANSPARENT.into() };
         let dot_style = if markers {
             color.filled()
@@ -757,6 +1067,22 @@ mod tests {
         panel.series = vec![Series::new("a", points, SeriesStyle::Line)];
         let pos = legend_corner(&panel, (0.0, 10.0), (0.0, 10.0));
         assert!(matches!(pos, SeriesLabelPosition::UpperLeft));
+    }
+
+    #[test]
+    fn polylines_are_cut_at_sharp_corners_only() {
+        let id = |p: &(f64, f64)| *p;
+        // Flat, then straight up: one corner of 90 degrees.
+        let run = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 5.0), (2.0, 9.0)];
+        let pieces = split_at_corners(&run, &id);
+        assert_eq!(pieces, vec![run[..3].to_vec(), run[2..].to_vec()]);
+        // A gentle bend (45 degrees) stays one piece; a repeated point and
+        // one less than 1 px from the last kept are dropped.
+        let run = [(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (1.5, 0.1), (2.0, 1.0)];
+        assert_eq!(
+            split_at_corners(&run, &id),
+            vec![vec![(0.0, 0.0), (1.0, 0.0), (2.0, 1.0)]]
+        );
     }
 
     #[test]
