@@ -55,6 +55,11 @@ pub struct RunArgs {
     /// Inject faults on the host's link, e.g. drop=0.2,delay=0.1,delayed=0.1,corrupt=0.05,seed=1.
     #[arg(long)]
     faults: Option<String>,
+    /// wall (the default; a real rig) or lockstep (a virtual rig started
+    /// with --clock lockstep: host and rig advance tick by tick in rig time,
+    /// so a seed gives the same trial at any speed or load; see docs/rig.md).
+    #[arg(long, default_value = "wall")]
+    clock: String,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -76,6 +81,11 @@ pub struct VirtualArgs {
     /// Run this many times faster than real time (the host must use the same).
     #[arg(long, default_value_t = 1.0)]
     time_scale: f64,
+    /// wall (the default: the scene advances with the wall clock) or
+    /// lockstep (one tick of rig time per host command; the host must use
+    /// --clock lockstep too; see docs/rig.md).
+    #[arg(long, default_value = "wall")]
+    clock: String,
     /// Folder for events.csv and states.csv.
     #[arg(long)]
     log: PathBuf,
@@ -111,9 +121,22 @@ pub struct ExperimentArgs {
     /// Run this many times faster than real time (virtual rigs only).
     #[arg(long, default_value_t = 1.0)]
     time_scale: f64,
-    /// Output folder.
+    /// wall or lockstep [default: lockstep with --rig virtual, so a seed
+    /// gives the same trials at any --time-scale and load; wall otherwise].
+    #[arg(long)]
+    clock: Option<String>,
+    /// Output folder (an interrupted run's folder resumes; a finished one is refused).
     #[arg(long)]
     out: PathBuf,
+}
+
+/// `--clock`: `wall` or `lockstep`.
+fn lockstep_of(clock: &str) -> Result<bool> {
+    match clock {
+        "wall" => Ok(false),
+        "lockstep" => Ok(true),
+        other => Err(rig::RigError::param("--clock", other, "expected wall or lockstep").into()),
+    }
 }
 
 fn stop_flag() -> Arc<AtomicBool> {
@@ -166,6 +189,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
                 t.mass_g = m;
             }
             t.seed = a.seed;
+            t.host.lockstep = lockstep_of(&a.clock)?;
             t.validate()?;
             let faults = a
                 .faults
@@ -199,6 +223,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
                     mass_g,
                     seed: a.seed,
                     time_scale: a.time_scale,
+                    lockstep: lockstep_of(&a.clock)?,
                 },
                 &a.log,
                 &stop,
@@ -215,7 +240,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Rig::Experiment(a) => experiment(a).map(|()| ExitCode::SUCCESS),
+        Rig::Experiment(a) => experiment(a),
     }
 }
 
@@ -244,7 +269,9 @@ impl rig::experiment::Operator for Terminal {
     }
 }
 
-fn experiment(a: &ExperimentArgs) -> Result<()> {
+/// Runs the rig experiment; exits 1 when it is interrupted or a trial
+/// aborted, saying what was kept and how to go on.
+fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
     use rig::experiment::{parse_conditions, ExperimentSpec, RigTarget};
     let target = RigTarget::parse(&a.rig)?;
     let conditions = parse_conditions(&a.conditions)?;
@@ -252,7 +279,7 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
     // time and one grasp attempt takes about 30 s of rig time: 240 s leaves
     // room for the repeated attempts that the modulation acts on.
     let defaults = [("max_time_s", rig::experiment::EXPERIMENT_MAX_TIME_S)];
-    let t = trial_of(
+    let mut t = trial_of(
         "modulated",
         &a.scene,
         &a.set,
@@ -260,6 +287,12 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
         a.time_scale,
         &defaults,
     )?;
+    let default_clock = if target == RigTarget::Virtual {
+        "lockstep"
+    } else {
+        "wall"
+    };
+    t.host.lockstep = lockstep_of(a.clock.as_deref().unwrap_or(default_clock))?;
     let spec = ExperimentSpec {
         rig: target,
         conditions,
@@ -298,5 +331,28 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
         r.ticks
     );
     eprintln!("wrote {}/: {}", a.out.display(), r.files.join(", "));
-    Ok(())
+    let c = &r.completion;
+    if c.resumed > 0 {
+        eprintln!("resumed after the {} trials journaled before", c.resumed);
+    }
+    if c.done < c.planned {
+        eprintln!(
+            "{}: {} of {} trials finished and kept in {}/trials.csv and trials/              (a trial cut short is not kept); table_hw.md is marked incomplete.              Run the same command again to resume with trial {}.",
+            if c.interrupted { "interrupted" } else { "stopped" },
+            c.done,
+            c.planned,
+            a.out.display(),
+            c.done + 1
+        );
+        return Ok(ExitCode::from(1));
+    }
+    if !c.aborted.is_empty() {
+        eprintln!(
+            "{} of {} trials aborted (listed in table_hw.md); the results are incomplete",
+            c.aborted.len(),
+            c.planned
+        );
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
 }

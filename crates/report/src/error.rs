@@ -26,4 +26,11 @@ pub enum ReportError {
     /// Drawing a figure failed (a plotters backend or font error).
     #[error("cannot draw figure {}: {message}", path.display())]
     Plot { path: PathBuf, message: String },
+    /// Another live process holds the result folder (its `experiment.lock`).
+    #[error(
+        "{} is in use by another experiment (process {pid}, see its experiment.lock); \
+         wait for it to finish or use another --out",
+        dir.display()
+    )]
+    Locked { dir: PathBuf, pid: u32 },
 }

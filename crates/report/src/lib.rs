@@ -1,5 +1,6 @@
 //! What `lab` and `rig` both write: result files written atomically
-//! ([`files`]), the declarative chart layer that draws every figure
+//! ([`files`]), the append-only journal of finished trials ([`journal`]),
+//! the one-process-per-folder lock ([`lock`]), the declarative chart layer that draws every figure
 //! ([`plot`]), and the build that produced a folder ([`BuildInfo`]).
 //!
 //! It knows nothing of networks, scenes or trials: rows and values bring
@@ -9,6 +10,8 @@ use serde::{Deserialize, Serialize};
 
 mod error;
 pub mod files;
+pub mod journal;
+pub mod lock;
 pub mod plot;
 
 pub use error::ReportError;

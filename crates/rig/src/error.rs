@@ -61,6 +61,27 @@ pub enum RigError {
     Replay { path: PathBuf, message: String },
     #[error(transparent)]
     Report(#[from] report::ReportError),
+    /// The folder holds a finished rig experiment.
+    #[error(
+        "{} holds a finished rig experiment ({trials} trials in its trials.csv, results in \
+         table_hw.md): nothing to resume; use another --out to run it again",
+        dir.display()
+    )]
+    Finished { dir: PathBuf, trials: usize },
+    /// The folder holds another rig experiment.
+    #[error(
+        "{} holds another rig experiment: {differences}; use another --out, or the same \
+         options to resume it",
+        dir.display()
+    )]
+    OtherPlan { dir: PathBuf, differences: String },
+    /// A row of a rig experiment's `trials.csv` does not fit its plan.
+    #[error("{}, line {line}: {message}", path.display())]
+    Journal {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
     #[error(transparent)]
     Pnp(#[from] pnp::PnpError),
     /// Something this build was compiled without (a cargo feature of rig).

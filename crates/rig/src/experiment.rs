@@ -1,26 +1,37 @@
 //! The hardware rows of the paper's Table 1 on a rig: conditions (values of
 //! the modulation gain k) run in blocked-random order from a seed, the
 //! pads re-zeroed before each trial, each trial scored from the object pose
-//! on a virtual rig or by the operator on a real one; `trials.csv`,
-//! `table_hw.md` (successes/n, percent with a 95 % Wilson interval, the
-//! paper's values, Fisher's exact p), the Fig. 6-style per-attempt plot
-//! (`fig6_hw.png`/`.svg`) and `manifest.json`, all written atomically.
+//! on a virtual rig or by the operator on a real one. `trials.csv` is the
+//! journal of finished trials (a row appended once the trial's folder is
+//! written), so an interrupted run resumes with the next trial of the
+//! order and a finished folder is refused; `experiment.json` holds the
+//! plan a resume must match, `experiment.lock` keeps one process per
+//! folder. At the end: `table_hw.md` (attempted, completed, aborted and
+//! why, successes/n, percent with a 95 % Wilson interval, the paper's
+//! values, Fisher's exact p; marked incomplete when trials are missing or
+//! aborted), the Fig. 6-style per-attempt plot (`fig6_hw.png`/`.svg`) and
+//! `manifest.json`, all written atomically.
 //!
 //! Not here: one trial ([`crate::runner`]), the operator's terminal (the binary).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use pnp::Variant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use report::plot::{Figure, Panel, Series, SeriesStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
 use crate::link::{Address, Link};
 use crate::rig_scene::RigScene;
-use crate::runner::{run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
+use crate::runner::{run_trial_logged, write_trial, HostParams, RigSummary, RigTrial, Session};
+
+mod journal;
+mod outputs;
+
+pub use journal::{PLAN, TRIALS};
+pub use outputs::{fig6, files, table, Completion};
 
 /// Trial time limit of the experiment (s of rig time; `rig run` keeps
 /// [`HostParams`]' 60 s). With the authors' stepping (the network advances
@@ -169,8 +180,10 @@ pub trait Operator {
     fn outcome(&mut self, n: usize, label: &str) -> Option<bool>;
 }
 
-/// One row of `trials.csv`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One row of `trials.csv`, the journal of finished trials: a row is
+/// appended as soon as its trial's folder is written, so `trials/` and
+/// `trials.csv` never disagree.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialRow {
     /// Position in the run (1-based).
     pub order: usize,
@@ -193,13 +206,19 @@ pub struct TrialRow {
     pub folder: String,
 }
 
-/// Per condition: successes of the scored trials.
+/// Per condition: the trials attempted, the scored ones and their successes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConditionResult {
     pub condition: String,
+    /// Trials run to their end (journaled), aborted ones included.
+    pub attempted: u32,
+    /// Aborted trials (not scored).
+    pub aborted: u32,
     pub successes: u32,
+    /// Scored trials.
     pub n: u32,
-    pub percent: f64,
+    /// `None` without a scored trial.
+    pub percent: Option<f64>,
     /// 95 % Wilson interval (percent).
     pub wilson_lo: f64,
     pub wilson_hi: f64,
@@ -211,15 +230,23 @@ pub struct ConditionResult {
 #[derive(Debug, Clone, Serialize)]
 pub struct ExperimentReport {
     pub results: Vec<ConditionResult>,
-    /// Fisher's exact two-sided p between the first two conditions.
+    /// Fisher's exact two-sided p between the first two conditions, when
+    /// both have scored trials and the experiment is complete.
     pub fisher_p: Option<f64>,
     /// Mean achieved loop rate over trials (Hz of rig time) and total deadline misses.
     pub mean_rate_hz: f64,
     pub deadline_misses: u64,
     pub ticks: u64,
     pub files: Vec<String>,
+    pub completion: Completion,
 }
 
+impl ExperimentReport {
+    /// Every planned trial ran and none aborted.
+    pub fn complete(&self) -> bool {
+        self.completion.complete()
+    }
+}
 /// 95 % Wilson score interval of `s` successes in `n` (fractions).
 pub fn wilson(s: u32, n: u32) -> (f64, f64) {
     if n == 0 {
@@ -269,108 +296,6 @@ pub fn paper_percent(k: f64) -> Option<f64> {
     }
 }
 
-/// `table_hw.md`.
-pub fn table(results: &[ConditionResult], fisher_p: Option<f64>, spec: &ExperimentSpec) -> String {
-    let mut t = format!(
-        "# Hardware rows of Table 1 ({} g object, {} trials per condition, scene {}, seed {})\n\n\
-         | condition | successes/n | success % (95 % Wilson) | paper (n = 10) |\n|---|---|---|---|\n",
-        spec.mass_g,
-        spec.trials,
-        spec.scene.name(),
-        spec.seed
-    );
-    for r in results {
-        t.push_str(&format!(
-            "| {} | {}/{} | {:.0} % ({:.0}-{:.0} %) | {} |\n",
-            r.condition,
-            r.successes,
-            r.n,
-            r.percent,
-            r.wilson_lo,
-            r.wilson_hi,
-            r.paper_percent
-                .map_or("-".to_string(), |p| format!("{p:.0} %"))
-        ));
-    }
-    if let Some(p) = fisher_p {
-        t.push_str(&format!(
-            "\nFisher's exact test (two-sided), {} against {}: p = {:.4} (paper: 6/10 against 0/10, p = 0.0108).\n",
-            results[0].condition, results[1].condition, p
-        ));
-    }
-    t
-}
-
-/// The Fig. 6-style figure: per condition, the max jaw pressure and the max
-/// commanded closure of each attempt, one line per trial.
-pub fn fig6(spec: &ExperimentSpec, rows: &[(TrialRow, RigSummary)]) -> Figure {
-    let mut panels = Vec::new();
-    for (what, unit) in [("max jaw pressure", "psi"), ("max commanded closure", "mm")] {
-        for c in &spec.conditions {
-            let mut p = Panel::new(
-                format!("{}: {what} per attempt", c.label),
-                "attempt",
-                format!("{what} ({unit})"),
-            );
-            p.x_integer = true;
-            for (r, s) in rows.iter().filter(|(r, _)| r.condition == c.label) {
-                let pts = s
-                    .per_attempt
-                    .iter()
-                    .map(|a| {
-                        (
-                            f64::from(a.attempt),
-                            if unit == "psi" {
-                                a.max_pressure_psi
-                            } else {
-                                a.max_closure_mm
-                            },
-                        )
-                    })
-                    .collect();
-                let tag = match r.success {
-                    Some(true) => "placed",
-                    Some(false) => "failed",
-                    None => "unscored",
-                };
-                p.series.push(Series::new(
-                    format!("trial {} ({tag})", r.order),
-                    pts,
-                    SeriesStyle::LineMarkers,
-                ));
-            }
-            panels.push(p);
-        }
-    }
-    Figure {
-        title: Some(format!(
-            "Per-attempt jaw pressure and closure ({} g, {} scene)",
-            spec.mass_g,
-            spec.scene.name()
-        )),
-        cols: spec.conditions.len(),
-        panels,
-        ..Figure::default()
-    }
-}
-
-#[derive(Serialize)]
-struct Manifest<'a> {
-    program: &'static str,
-    version: &'static str,
-    build: report::BuildInfo,
-    rig: String,
-    conditions: &'a [Condition],
-    trials_per_condition: u32,
-    mass_g: f64,
-    seed: u64,
-    scene: RigScene,
-    host: &'a HostParams,
-    params: &'a pnp::ControllerParams,
-    order: Vec<String>,
-    files: Vec<String>,
-}
-
 /// The session an experiment runs on and, for `--rig virtual`, the
 /// in-process virtual rig behind it (stopped by [`Connected::close`], or on
 /// drop when a trial fails).
@@ -386,7 +311,11 @@ impl Connected {
         match &spec.rig {
             RigTarget::Virtual => Connected::open_virtual(spec, out),
             RigTarget::At(a) => Ok(Connected {
-                session: Session::open(a.open()?, spec.host.time_scale)?,
+                session: Session::open_clock(
+                    a.open()?,
+                    spec.host.time_scale,
+                    spec.host.lockstep_tick_s(),
+                )?,
                 #[cfg(feature = "virtual")]
                 virtual_rig: None,
             }),
@@ -404,11 +333,16 @@ impl Connected {
                 mass_g: spec.mass_g,
                 seed: spec.seed,
                 time_scale: scale,
+                lockstep: spec.host.lockstep,
             },
             Some(&out.join("rig")),
         )?;
         Ok(Connected {
-            session: Session::open(Box::new(link) as Box<dyn Link>, scale)?,
+            session: Session::open_clock(
+                Box::new(link) as Box<dyn Link>,
+                scale,
+                spec.host.lockstep_tick_s(),
+            )?,
             virtual_rig: Some(handle),
         })
     }
@@ -428,7 +362,11 @@ impl Connected {
     }
 }
 
-/// Runs the experiment into `out` and writes its files.
+/// Runs the experiment into `out` (resuming the trials journaled there)
+/// and writes its files. Refused: a folder another process holds, one with
+/// another plan, one whose every trial is done. Ctrl-C (`stop`) ends the
+/// run before the next trial or aborts the running one, which is not
+/// journaled (a resume runs it again); the report says what was kept.
 pub fn run(
     spec: &ExperimentSpec,
     out: &Path,
@@ -441,42 +379,54 @@ pub fn run(
         path: out.to_path_buf(),
         message: e.to_string(),
     })?;
-    let mut rig = Connected::open(spec, out)?;
+    let _lock = report::lock::FolderLock::acquire(out)?;
+    journal::check_plan(spec, out)?;
     let order = spec.order();
-    let mut rows: Vec<(TrialRow, RigSummary)> = Vec::new();
-    for (i, &c) in order.iter().enumerate() {
-        let (row, summary) = run_one(spec, i, c, &mut rig.session, out, operator, stop)?;
-        progress(&row);
-        let interrupted = summary
-            .aborted
-            .as_deref()
-            .is_some_and(|a| a.starts_with("interrupted"));
-        rows.push((row, summary));
-        if interrupted {
+    let mut rows = journal::read(spec, out)?;
+    if rows.len() == order.len() {
+        return Err(RigError::Finished {
+            dir: out.to_path_buf(),
+            trials: rows.len(),
+        });
+    }
+    let resumed = rows.len();
+    let mut trials_csv = journal::open(out)?;
+    let mut rig = Connected::open(spec, out)?;
+    let mut interrupted = false;
+    for (i, &c) in order.iter().enumerate().skip(rows.len()) {
+        if stop.load(std::sync::atomic::Ordering::SeqCst) {
+            interrupted = true;
             break;
         }
+        let (row, summary) = run_one(spec, i, c, &mut rig.session, out, operator, stop)?;
+        if summary
+            .aborted
+            .as_deref()
+            .is_some_and(|a| a.starts_with("interrupted"))
+        {
+            interrupted = true;
+            break;
+        }
+        trials_csv.append(&journal::cells(&row)?)?;
+        progress(&row);
+        rows.push((row, summary));
     }
     rig.close()?;
-    let results = condition_results(spec, &rows);
-    let fisher_p = (results.len() >= 2).then(|| {
-        fisher_exact(
-            results[0].successes,
-            results[0].n,
-            results[1].successes,
-            results[1].n,
-        )
-    });
-    let files = write_files(spec, out, &order, &rows, &results, fisher_p)?;
-    Ok(ExperimentReport {
-        mean_rate_hz: rows.iter().map(|(_, s)| s.rate_hz).sum::<f64>() / rows.len().max(1) as f64,
-        deadline_misses: rows.iter().map(|(_, s)| s.deadline_misses).sum(),
-        ticks: rows.iter().map(|(_, s)| s.ticks).sum(),
-        results,
-        fisher_p,
-        files,
-    })
+    let completion = Completion::of(&order, &rows, resumed, interrupted);
+    outputs::write(spec, out, &order, &rows, completion)
 }
 
+/// Removes what an unfinished run left of trial folder `dir` (never a
+/// journaled trial's: those come before the first trial run).
+fn clear_unfinished(dir: &Path) -> Result<(), RigError> {
+    match std::fs::remove_dir_all(dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(RigError::File {
+            path: dir.to_path_buf(),
+            message: e.to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
 /// Trial `i` of the run (condition index `c`): the operator places the
 /// object on a real rig, the trial runs and its folder is written, and the
 /// trial is scored from the object pose, or by the operator where the rig
@@ -507,9 +457,11 @@ fn run_one(
         seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
         reset: virtual_rig,
     };
-    let log = run_trial(session, &trial, stop)?;
     let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
-    write_trial(&out.join(&folder), &trial, &log)?;
+    let dir = out.join(&folder);
+    clear_unfinished(&dir)?;
+    let log = run_trial_logged(session, &trial, stop, Some(&dir))?;
+    write_trial(&dir, &trial, &log)?;
     let s = log.summary;
     let (success, scored_by) = match s.success {
         Some(v) if s.aborted.is_none() => (Some(v), "pose"),
@@ -535,92 +487,4 @@ fn run_one(
         folder,
     };
     Ok((row, s))
-}
-
-/// Per condition: the successes among its scored trials, with the Wilson
-/// interval and the paper's value.
-fn condition_results(
-    spec: &ExperimentSpec,
-    rows: &[(TrialRow, RigSummary)],
-) -> Vec<ConditionResult> {
-    spec.conditions
-        .iter()
-        .map(|c| {
-            let scored: Vec<bool> = rows
-                .iter()
-                .filter(|(r, _)| r.condition == c.label)
-                .filter_map(|(r, _)| r.success)
-                .collect();
-            let succ = scored.iter().filter(|&&v| v).count() as u32;
-            let n = scored.len() as u32;
-            let (lo, hi) = wilson(succ, n);
-            ConditionResult {
-                condition: c.label.clone(),
-                successes: succ,
-                n,
-                percent: if n > 0 {
-                    100.0 * f64::from(succ) / f64::from(n)
-                } else {
-                    f64::NAN
-                },
-                wilson_lo: 100.0 * lo,
-                wilson_hi: 100.0 * hi,
-                paper_percent: paper_percent(c.k),
-            }
-        })
-        .collect()
-}
-
-/// Writes `trials.csv`, `table_hw.md`, the figure and `manifest.json` into
-/// `out`; returns their names.
-fn write_files(
-    spec: &ExperimentSpec,
-    out: &Path,
-    order: &[usize],
-    rows: &[(TrialRow, RigSummary)],
-    results: &[ConditionResult],
-    fisher_p: Option<f64>,
-) -> Result<Vec<String>, RigError> {
-    let files = vec![
-        "trials.csv".to_string(),
-        "table_hw.md".into(),
-        "fig6_hw.png".into(),
-        "fig6_hw.svg".into(),
-        "manifest.json".into(),
-    ];
-    let trial_rows: Vec<TrialRow> = rows.iter().map(|(r, _)| r.clone()).collect();
-    report::files::write_csv_atomic(&out.join("trials.csv"), &trial_rows)?;
-    report::files::write_atomic(
-        &out.join("table_hw.md"),
-        table(results, fisher_p, spec).as_bytes(),
-    )?;
-    fig6(spec, rows).render(&out.join("fig6_hw"))?;
-    let manifest = Manifest {
-        program: "snsgrasp",
-        version: env!("CARGO_PKG_VERSION"),
-        build: report::BuildInfo::current(&pnp::defaults()),
-        rig: match &spec.rig {
-            RigTarget::Virtual => "virtual".into(),
-            RigTarget::At(a) => format!("{a:?}"),
-        },
-        conditions: &spec.conditions,
-        trials_per_condition: spec.trials,
-        mass_g: spec.mass_g,
-        seed: spec.seed,
-        scene: spec.scene,
-        host: &spec.host,
-        params: &spec.params,
-        order: order
-            .iter()
-            .map(|&c| spec.conditions[c].label.clone())
-            .collect(),
-        files: files.clone(),
-    };
-    report::files::write_json_atomic(&out.join("manifest.json"), &manifest)?;
-    Ok(files)
-}
-
-/// Paths of the experiment's files in `out`.
-pub fn files(out: &Path, report: &ExperimentReport) -> Vec<PathBuf> {
-    report.files.iter().map(|f| out.join(f)).collect()
 }

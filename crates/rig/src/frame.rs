@@ -51,14 +51,18 @@ pub enum Role {
 /// The contents of one frame.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Body {
-    /// `HELLO,seq,role,name,version,time_scale`: who is speaking; the rig
-    /// answers a host's hello with its own (rig name, firmware version). Both
-    /// sides must run at the same time scale (1 on a real rig).
+    /// `HELLO,seq,role,name,version,time_scale[,tick_s]`: who is speaking;
+    /// the rig answers a host's hello with its own (rig name, firmware
+    /// version). Both sides must run at the same time scale (1 on a real
+    /// rig) and on the same clock: without `tick_s` on the wall clock, with
+    /// it in lockstep at ticks of `tick_s` of rig time (a virtual rig only,
+    /// see `docs/rig-protocol.md`).
     Hello {
         role: Role,
         name: String,
         version: String,
         time_scale: f64,
+        lockstep_tick_s: Option<f64>,
     },
     /// `CMD,seq,x,y,z,feed,closure,pad,flags`: gantry set-point (mm, gantry
     /// frame), feed (mm/s), grasper closure (mm of jaw travel), pad pressure
@@ -157,6 +161,7 @@ pub fn encode(frame: &Frame) -> Vec<u8> {
             name,
             version,
             time_scale,
+            lockstep_tick_s,
         } => {
             p.push_str(match role {
                 Role::Host => ",host",
@@ -165,6 +170,9 @@ pub fn encode(frame: &Frame) -> Vec<u8> {
             push_text(&mut p, name);
             push_text(&mut p, version);
             push_num(&mut p, time_scale);
+            if let Some(t) = lockstep_tick_s {
+                push_num(&mut p, t);
+            }
         }
         Body::Command {
             gantry_mm,
@@ -372,18 +380,31 @@ fn payload(line: &[u8]) -> Result<&str, DecodeError> {
 }
 
 impl Fields<'_> {
-    /// `HELLO`'s fields: role, name, version, time scale.
+    /// `HELLO`'s fields: role, name, version, time scale and, in
+    /// lockstep, the tick (a number > 0).
     fn hello(&mut self) -> Result<Body, DecodeError> {
         let role = match self.next()? {
             "host" => Role::Host,
             "rig" => Role::Rig,
             other => return Err(self.bad(other)),
         };
+        let (name, version, time_scale) = (self.text()?, self.text()?, self.f64()?);
+        let lockstep_tick_s = match self.it.clone().next() {
+            None => None,
+            Some(_) => {
+                let t = self.f64()?;
+                if t <= 0.0 {
+                    return Err(self.bad(&t.to_string()));
+                }
+                Some(t)
+            }
+        };
         Ok(Body::Hello {
             role,
-            name: self.text()?,
-            version: self.text()?,
-            time_scale: self.f64()?,
+            name,
+            version,
+            time_scale,
+            lockstep_tick_s,
         })
     }
 

@@ -21,6 +21,7 @@ pub mod experiment;
 pub mod frame;
 pub mod fuzz;
 pub mod link;
+pub mod live;
 pub mod rig_scene;
 pub mod runner;
 #[cfg(feature = "virtual")]
@@ -33,6 +34,8 @@ pub use link::{
     SerialLink, UdpLink,
 };
 pub use rig_scene::RigScene;
-pub use runner::{replay, run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
+pub use runner::{
+    replay, run_trial, run_trial_logged, write_trial, HostParams, RigSummary, RigTrial, Session,
+};
 #[cfg(feature = "virtual")]
 pub use virtual_rig::{VirtualParams, VirtualRig};

@@ -74,6 +74,11 @@ pub struct HostParams {
     pub max_time_s: f64,
     /// Wall clock runs this many times slower than rig time (1 on hardware).
     pub time_scale: f64,
+    /// Lockstep with a virtual rig (`docs/rig.md`): the host waits for the
+    /// rig's state of each tick and the rig steps only on the host's
+    /// command, so a trial depends on rig time only; `false`: the wall
+    /// clock (a real rig; timing and fault tests).
+    pub lockstep: bool,
 }
 
 impl Default for HostParams {
@@ -92,6 +97,7 @@ impl Default for HostParams {
             state_timeout_s: 0.5,
             max_time_s: 60.0,
             time_scale: 1.0,
+            lockstep: false,
         }
     }
 }
@@ -166,6 +172,11 @@ impl HostParams {
     /// A rig-time span on the wall clock.
     pub fn wall(&self, rig_s: f64) -> Duration {
         Duration::from_secs_f64((rig_s / self.time_scale).max(0.0))
+    }
+
+    /// The tick announced in the `HELLO` in lockstep, `None` on the wall clock.
+    pub fn lockstep_tick_s(&self) -> Option<f64> {
+        self.lockstep.then_some(self.tick_s)
     }
 
     /// Checks every parameter against its rule.
@@ -332,7 +343,19 @@ pub struct Session<L: Link> {
     pub events: Vec<(String, String)>,
     /// The rig has answered the hello.
     open: bool,
+    /// In lockstep, the tick (s of rig time) both sides agreed on.
+    lockstep_tick_s: Option<f64>,
 }
+
+/// In lockstep, how long (wall clock, whatever the time scale) either side
+/// waits for the other's frame of a tick before it lets the tick pass
+/// without it, and the interval of the `HELLO` and `ARM` retries: long
+/// enough that a loaded machine never reaches it (a retry would renumber
+/// the frames and change the logs), short enough that a dead peer is seen.
+pub const LOCKSTEP_GRACE_S: f64 = 2.0;
+
+/// In lockstep, the `HELLO` and `ARM` are given up after this long (wall clock).
+pub const LOCKSTEP_GIVE_UP_S: f64 = 30.0;
 
 /// An error that means the peer is not there (UDP's ICMP "port unreachable").
 fn gone(e: &std::io::Error) -> bool {
@@ -345,7 +368,34 @@ fn gone(e: &std::io::Error) -> bool {
 impl<L: Link> Session<L> {
     /// Says hello until the rig answers (every 0.25 s, giving up after 5 s,
     /// both divided by `time_scale`); refuses a rig at another time scale.
+    /// On the wall clock; [`Session::open_clock`] for lockstep.
     pub fn open(link: L, time_scale: f64) -> Result<Session<L>, RigError> {
+        Session::open_clock(link, time_scale, None)
+    }
+
+    /// The retry interval and the time given up after of the `HELLO` and
+    /// `ARM` (wall clock).
+    fn retry(&self) -> (Duration, Duration) {
+        match self.lockstep_tick_s {
+            Some(_) => (
+                Duration::from_secs_f64(LOCKSTEP_GRACE_S),
+                Duration::from_secs_f64(LOCKSTEP_GIVE_UP_S),
+            ),
+            None => (
+                Duration::from_secs_f64(0.25 / self.time_scale),
+                Duration::from_secs_f64(5.0 / self.time_scale),
+            ),
+        }
+    }
+
+    /// As [`Session::open`], in lockstep at ticks of `lockstep_tick_s` when
+    /// given (retries every [`LOCKSTEP_GRACE_S`] of wall clock); refuses a
+    /// rig on the other clock.
+    pub fn open_clock(
+        link: L,
+        time_scale: f64,
+        lockstep_tick_s: Option<f64>,
+    ) -> Result<Session<L>, RigError> {
         let address = link.describe();
         let mut s = Session {
             tx_seq: 0,
@@ -356,18 +406,19 @@ impl<L: Link> Session<L> {
             address: address.clone(),
             events: Vec::new(),
             open: false,
+            lockstep_tick_s,
             link,
         };
-        let wall = |rig_s: f64| Duration::from_secs_f64(rig_s / time_scale);
+        let (every, give_up) = s.retry();
         let start = Instant::now();
         let mut next_hello = start;
         loop {
             let now = Instant::now();
-            if now - start > wall(5.0) {
+            if now - start > give_up {
                 return Err(RigError::Timeout {
                     address,
                     what: "HELLO",
-                    seconds: 5.0,
+                    seconds: give_up.as_secs_f64() * time_scale,
                 });
             }
             if now >= next_hello {
@@ -376,8 +427,9 @@ impl<L: Link> Session<L> {
                     name: "snsgrasp".into(),
                     version: env!("CARGO_PKG_VERSION").into(),
                     time_scale,
+                    lockstep_tick_s,
                 })?;
-                next_hello = now + wall(0.25);
+                next_hello = now + every;
             }
             if let Some(f) = s.recv_fresh(next_hello.saturating_duration_since(Instant::now()))? {
                 if let Body::Hello {
@@ -385,6 +437,7 @@ impl<L: Link> Session<L> {
                     name,
                     version,
                     time_scale: ts,
+                    lockstep_tick_s: rig_tick,
                 } = f.body
                 {
                     if ts.to_bits() != time_scale.to_bits() {
@@ -392,6 +445,21 @@ impl<L: Link> Session<L> {
                             address,
                             message: format!(
                                 "the rig runs at time scale {ts}, this host at {time_scale}: give both the same --time-scale"
+                            ),
+                        });
+                    }
+                    if rig_tick.map(f64::to_bits) != lockstep_tick_s.map(f64::to_bits) {
+                        let clock = |t: Option<f64>| {
+                            t.map_or("on the wall clock".to_string(), |t| {
+                                format!("in lockstep at {t} s ticks")
+                            })
+                        };
+                        return Err(RigError::Protocol {
+                            address,
+                            message: format!(
+                                "the rig runs {}, this host {}: give both the same --clock (and tick_s)",
+                                clock(rig_tick),
+                                clock(lockstep_tick_s)
                             ),
                         });
                     }
@@ -483,16 +551,16 @@ impl<L: Link> Session<L> {
     /// Arms the rig (zeroing requested; with `reset`, a virtual rig resets
     /// its scene), retrying every 0.25 s for 5 s.
     pub fn arm(&mut self, reset: Option<(u64, f64)>) -> Result<(), RigError> {
-        let wall = |s: &Self, rig_s: f64| Duration::from_secs_f64(rig_s / s.time_scale);
+        let (every, give_up) = self.retry();
         let start = Instant::now();
         let mut next = start;
         loop {
             let now = Instant::now();
-            if now - start > wall(self, 5.0) {
+            if now - start > give_up {
                 return Err(RigError::Timeout {
                     address: self.address.clone(),
                     what: "answer to ARM",
-                    seconds: 5.0,
+                    seconds: give_up.as_secs_f64() * self.time_scale,
                 });
             }
             if now >= next {
@@ -501,7 +569,7 @@ impl<L: Link> Session<L> {
                     reset_seed: reset.map(|r| r.0),
                     mass_g: reset.map(|r| r.1),
                 })?;
-                next = now + wall(self, 0.25);
+                next = now + every;
             }
             if let Some(f) = self.recv_fresh(next.saturating_duration_since(Instant::now()))? {
                 if matches!(&f.body, Body::Event { name, .. } if name == "armed") {
@@ -571,7 +639,7 @@ pub struct TickRow {
 }
 
 /// One grasp attempt (Fig. 6): from the grasp neuron rising through 1/2.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Attempt {
     pub attempt: u32,
     pub start_s: f64,
@@ -582,7 +650,7 @@ pub struct Attempt {
 }
 
 /// `summary.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RigSummary {
     /// Placed at the target (scored from the object pose); `null` where the
     /// rig cannot tell and no operator answered.
@@ -614,7 +682,7 @@ pub struct RigSummary {
 }
 
 /// Frame counts of a whole session.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SessionCounts {
     /// Newest sequence number received from the rig.
     pub newest: u64,
@@ -719,21 +787,46 @@ pub fn run_trial<L: Link>(
     trial: &RigTrial,
     stop: &AtomicBool,
 ) -> Result<TrialLog, RigError> {
+    run_trial_logged(session, trial, stop, None)
+}
+
+/// [`run_trial`], writing `live/ticks.csv` as it goes (flushed every
+/// [`LIVE_FLUSH_TICKS`] ticks and on every event or abort) with the marker
+/// `live/RUNNING` (see [`crate::live`]), so a host killed mid-trial leaves
+/// its ticks. [`write_trial`] into the same folder replaces both.
+pub fn run_trial_logged<L: Link>(
+    session: &mut Session<L>,
+    trial: &RigTrial,
+    stop: &AtomicBool,
+    live: Option<&Path>,
+) -> Result<TrialLog, RigError> {
     let mut run = TrialRun::arm(session, trial)?;
+    if let Some(dir) = live {
+        run.live = Some(crate::live::LiveLog::start(dir, trial)?);
+    }
     while run.clock.k < run.max_ticks {
-        run.receive()?;
+        if run.host.lockstep {
+            run.receive_lockstep()?;
+        } else {
+            run.receive()?;
+        }
         let now = Instant::now();
         if run.watchdogs(now, stop) {
             break;
         }
-        run.clock.skip_late(now);
+        if !run.host.lockstep {
+            run.clock.skip_late(now);
+        }
         if run.tick(now)? == Step::Done {
             break;
         }
         run.clock.k += 1;
     }
-    Ok(run.finish())
+    run.finish()
 }
+
+/// The live `ticks.csv` is flushed every this many ticks (0.24 s of rig time).
+pub const LIVE_FLUSH_TICKS: u64 = 4;
 
 /// The trial's absolute deadlines: tick `k` is due `k` periods after the
 /// start. A late tick skips the deadlines it passed (each a miss) and is
@@ -834,11 +927,20 @@ struct TrialRun<'a, L: Link> {
     mapper: Option<Mapper>,
     /// The sequence number of the trial's first command from a state.
     first_cmd: Option<u64>,
+    /// The sequence number of the trial's latest command.
+    last_cmd: Option<u64>,
     aborted: Option<String>,
     silent_s: Option<f64>,
     /// The tick that ends a placed trial (0.5 s after the success).
     done_at: Option<u64>,
     rows: Vec<TickRow>,
+    /// In lockstep: the previous tick's command was answered by a state,
+    /// the tick of the last valid state, and unanswered ticks in a row.
+    answered: bool,
+    last_valid_tick: u64,
+    missed: u32,
+    /// `ticks.csv` as it goes, when asked for.
+    live: Option<crate::live::LiveLog>,
 }
 
 impl<'a, L: Link> TrialRun<'a, L> {
@@ -848,6 +950,14 @@ impl<'a, L: Link> TrialRun<'a, L> {
     fn arm(session: &'a mut Session<L>, trial: &'a RigTrial) -> Result<Self, RigError> {
         trial.validate()?;
         let h = &trial.host;
+        if session.lockstep_tick_s.map(f64::to_bits) != h.lockstep_tick_s().map(f64::to_bits) {
+            return Err(RigError::Protocol {
+                address: session.address.clone(),
+                message: "the session was opened on another clock than the trial's \
+                          (lockstep and tick_s)"
+                    .into(),
+            });
+        }
         let scene = trial.scene.scene_params(trial.mass_g)?;
         let ctl = trial.controller()?;
         session.arm(trial.reset.then_some((trial.seed, trial.mass_g)))?;
@@ -877,10 +987,15 @@ impl<'a, L: Link> TrialRun<'a, L> {
             zero: PadZero::default(),
             mapper: None,
             first_cmd: None,
+            last_cmd: None,
             aborted: None,
             silent_s: None,
             done_at: None,
             rows: Vec::new(),
+            answered: false,
+            last_valid_tick: 0,
+            missed: 0,
+            live: None,
         })
     }
 
@@ -896,24 +1011,69 @@ impl<'a, L: Link> TrialRun<'a, L> {
             if now >= deadline {
                 return Ok(());
             }
-            let Some(f) = self.session.recv_fresh(deadline - now)? else {
-                continue;
-            };
-            match (snap(&f), &f.body) {
-                (Some((s, status)), _) => {
-                    if status == Status::Safe && self.first_cmd.is_some_and(|c| s.ack >= c) {
-                        self.aborted = Some("the rig went SAFE".into());
-                    }
-                    self.latest = Some(s);
-                    self.fresh = true;
-                    self.last_valid = Instant::now();
-                }
-                (None, Body::SafeStop { reason }) if !reason.starts_with("host:") => {
-                    self.aborted = Some(format!("the rig went SAFE ({reason})"));
-                }
-                _ => {}
+            if let Some(f) = self.session.recv_fresh(deadline - now)? {
+                self.on_frame(&f);
             }
         }
+    }
+
+    /// Keeps a state as the newest (a SAFE one answering this trial's
+    /// commands aborts); a safe stop the rig sent of its own accord aborts.
+    fn on_frame(&mut self, f: &Frame) {
+        match (snap(f), &f.body) {
+            (Some((s, status)), _) => {
+                if status == Status::Safe && self.first_cmd.is_some_and(|c| s.ack >= c) {
+                    self.aborted = Some("the rig went SAFE".into());
+                }
+                if self.last_cmd.is_some_and(|c| s.ack >= c) {
+                    self.answered = true;
+                }
+                self.latest = Some(s);
+                self.fresh = true;
+                self.last_valid = Instant::now();
+                self.last_valid_tick = self.clock.k;
+            }
+            (None, Body::SafeStop { reason }) if !reason.starts_with("host:") => {
+                self.aborted = Some(format!("the rig went SAFE ({reason})"));
+            }
+            _ => {}
+        }
+    }
+
+    /// In lockstep: waits for the state answering the previous tick's
+    /// command (none before the first command), at most
+    /// [`LOCKSTEP_GRACE_S`] of wall clock (one tick's period after a first
+    /// unanswered one), then until the tick's wall-clock deadline (the pace
+    /// of `--time-scale`; a late tick is not skipped). Whatever the wall
+    /// clock does, the tick uses the same state.
+    fn receive_lockstep(&mut self) -> Result<(), RigError> {
+        if self.last_cmd.is_some() {
+            let grace = if self.missed == 0 {
+                Duration::from_secs_f64(LOCKSTEP_GRACE_S)
+            } else {
+                self.clock.period
+            };
+            let give_up = Instant::now() + grace;
+            while !self.answered && self.aborted.is_none() {
+                let now = Instant::now();
+                if now >= give_up {
+                    break;
+                }
+                if let Some(f) = self.session.recv_fresh(give_up - now)? {
+                    self.on_frame(&f);
+                }
+            }
+            self.missed = if self.answered { 0 } else { self.missed + 1 };
+            self.answered = false;
+        }
+        let wait = self
+            .clock
+            .deadline()
+            .saturating_duration_since(Instant::now());
+        if !wait.is_zero() {
+            std::thread::sleep(wait);
+        }
+        Ok(())
     }
 
     /// The host's watchdog (no valid state for `state_timeout_s`) and
@@ -921,8 +1081,14 @@ impl<'a, L: Link> TrialRun<'a, L> {
     /// what [`TrialRun::receive`] saw.
     fn watchdogs(&mut self, now: Instant, stop: &AtomicBool) -> bool {
         let h = self.host;
-        if self.aborted.is_none() && now - self.last_valid > h.wall(h.state_timeout_s) {
-            let s = (now - self.last_valid).as_secs_f64() * h.time_scale;
+        // In lockstep, silence is counted in ticks of rig time.
+        let silent_s = if h.lockstep {
+            (self.clock.k - self.last_valid_tick) as f64 * h.tick_s
+        } else {
+            (now - self.last_valid).as_secs_f64() * h.time_scale
+        };
+        if self.aborted.is_none() && silent_s > h.state_timeout_s {
+            let s = silent_s;
             self.silent_s = Some(s);
             self.aborted = Some(format!(
                 "watchdog: no valid state for {s:.3} s (limit {} s)",
@@ -939,17 +1105,23 @@ impl<'a, L: Link> TrialRun<'a, L> {
     /// step, the command, the log row and, after zeroing, the score. Before
     /// any state, a zeroing tick only asks for one with a HOLD command.
     fn tick(&mut self, now: Instant) -> Result<Step, RigError> {
-        let late_ms = self.clock.late_ms(now);
+        // In lockstep the wall clock is not part of the trial.
+        let late_ms = if self.host.lockstep {
+            0.0
+        } else {
+            self.clock.late_ms(now)
+        };
         let zeroing = self.clock.k < self.zero_ticks;
         let Some(state) = self.latest else {
             if zeroing {
-                self.session.send(Body::Command {
+                let seq = self.session.send(Body::Command {
                     gantry_mm: [0.0, 0.0, 0.0],
                     feed_mm_s: 0.0,
                     closure_mm: 0.0,
                     pad_psi: self.host.pad_psi,
                     flags: FLAG_ZEROING,
                 })?;
+                self.last_cmd = Some(seq);
             }
             return Ok(Step::Next);
         };
@@ -967,6 +1139,7 @@ impl<'a, L: Link> TrialRun<'a, L> {
             flags,
         })?;
         self.first_cmd.get_or_insert(cmd_seq);
+        self.last_cmd = Some(cmd_seq);
         let row = self.row(&Tick {
             zeroing,
             fresh,
@@ -979,6 +1152,11 @@ impl<'a, L: Link> TrialRun<'a, L> {
         });
         if !zeroing {
             self.score(&row);
+        }
+        if let Some(live) = &mut self.live {
+            let event = self.session.events.len() != live.events_seen;
+            live.events_seen = self.session.events.len();
+            live.push(&row, event || row.tick % LIVE_FLUSH_TICKS == 0)?;
         }
         self.rows.push(row);
         Ok(match self.done_at {
@@ -1086,10 +1264,24 @@ impl<'a, L: Link> TrialRun<'a, L> {
 
     /// Ends the trial: a safe stop (with the abort's reason, if any) and the
     /// summary.
-    fn finish(self) -> TrialLog {
-        let elapsed = self.clock.start.elapsed().as_secs_f64() * self.host.time_scale;
+    fn finish(mut self) -> Result<TrialLog, RigError> {
+        let elapsed = if self.host.lockstep {
+            // Rig time: the same at any speed.
+            match (self.rows.first(), self.rows.last()) {
+                (Some(a), Some(b)) if self.rows.len() > 1 => {
+                    (b.rig_time_s - a.rig_time_s) * self.rows.len() as f64
+                        / (self.rows.len() - 1) as f64
+                }
+                _ => 0.0,
+            }
+        } else {
+            self.clock.start.elapsed().as_secs_f64() * self.host.time_scale
+        };
         self.session
             .safe_stop(self.aborted.as_deref().unwrap_or("trial done"));
+        if let Some(live) = &mut self.live {
+            live.flush()?;
+        }
         let ticks = self.rows.len() as u64;
         let zero_psi = self.zero_psi();
         let (rx, rx0) = (&self.session.rx, &self.rx0);
@@ -1133,14 +1325,14 @@ impl<'a, L: Link> TrialRun<'a, L> {
                 .collect(),
             session: SessionCounts::of(&self.session.rx),
         };
-        TrialLog {
+        Ok(TrialLog {
             rows: self.rows,
             summary,
-        }
+        })
     }
 }
 
-/// Files of a trial folder.
+/// Files of a trial folder (while it runs, also [`crate::live::RUNNING`]).
 pub const TRIAL_FILES: [&str; 3] = ["ticks.csv", "summary.json", "run.toml"];
 
 #[derive(Serialize, Deserialize)]
@@ -1151,7 +1343,8 @@ struct RunFile {
 }
 
 /// Writes `ticks.csv`, `summary.json` and `run.toml` (the trial as run,
-/// read back by [`replay`]) into `dir`, each atomically.
+/// read back by [`replay`]) into `dir`, each atomically, then removes the
+/// marker `RUNNING` of a live log.
 pub fn write_trial(dir: &Path, trial: &RigTrial, log: &TrialLog) -> Result<Vec<PathBuf>, RigError> {
     std::fs::create_dir_all(dir).map_err(|e| RigError::File {
         path: dir.to_path_buf(),
@@ -1170,6 +1363,16 @@ pub fn write_trial(dir: &Path, trial: &RigTrial, log: &TrialLog) -> Result<Vec<P
         message: e.to_string(),
     })?;
     report::files::write_atomic(&paths[2], text.as_bytes())?;
+    // Last: the folder is finished.
+    match std::fs::remove_file(dir.join(crate::live::RUNNING)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(RigError::File {
+                path: dir.join(crate::live::RUNNING),
+                message: e.to_string(),
+            })
+        }
+        _ => {}
+    }
     Ok(paths)
 }
 
@@ -1327,8 +1530,9 @@ pub fn run_at(
         }
         None => (link, None),
     };
-    let mut session = Session::open(link, trial.host.time_scale)?;
-    let log = run_trial(&mut session, trial, stop)?;
+    let mut session =
+        Session::open_clock(link, trial.host.time_scale, trial.host.lockstep_tick_s())?;
+    let log = run_trial_logged(&mut session, trial, stop, Some(out))?;
     write_trial(out, trial, &log)?;
     let stats = stats.map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).clone());
     if let Some(s) = &stats {

@@ -46,7 +46,15 @@ pub struct VirtualParams {
     pub seed: u64,
     /// Rig time runs this many times faster than the wall clock.
     pub time_scale: f64,
+    /// Lockstep with the host (`docs/rig.md`): the scene advances one tick
+    /// of rig time per command (the tick the host's `HELLO` gives), never
+    /// by the wall clock; `false`: paced by the wall clock.
+    pub lockstep: bool,
 }
+
+/// A lockstep rig answers a host that announces no tick with this one (s),
+/// so that the host sees the clocks differ.
+const LOCKSTEP_DEFAULT_TICK_S: f64 = 0.06;
 
 /// One row of `events.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -117,6 +125,11 @@ pub struct VirtualRig {
     events: Vec<EventRow>,
     states: Vec<StateRow>,
     pub counters: RigCounters,
+    /// In lockstep: the tick agreed in the `HELLO`, the physics step count
+    /// at the `ARM` and the ticks stepped since.
+    lockstep_tick_s: Option<f64>,
+    armed_at_step: u64,
+    ticks_since_arm: u64,
 }
 
 impl VirtualRig {
@@ -166,6 +179,9 @@ impl VirtualRig {
             events: Vec::new(),
             states: Vec::new(),
             counters: RigCounters::default(),
+            lockstep_tick_s: None,
+            armed_at_step: 0,
+            ticks_since_arm: 0,
             params,
             scene,
             sensors,
@@ -312,11 +328,19 @@ impl VirtualRig {
                 name,
                 version,
                 time_scale,
-            } => self.on_hello(
-                link,
-                f.seq,
-                &format!("{name} {version} at time scale {time_scale}"),
-            ),
+                lockstep_tick_s,
+            } => {
+                if self.params.lockstep {
+                    self.lockstep_tick_s = Some(lockstep_tick_s.unwrap_or(LOCKSTEP_DEFAULT_TICK_S));
+                }
+                let clock =
+                    lockstep_tick_s.map_or(String::new(), |t| format!(", lockstep at {t} s ticks"));
+                self.on_hello(
+                    link,
+                    f.seq,
+                    &format!("{name} {version} at time scale {time_scale}{clock}"),
+                )
+            }
             Body::Rearm {
                 zero,
                 reset_seed,
@@ -385,6 +409,7 @@ impl VirtualRig {
                 name: format!("virtual-{}", self.params.scene.name()),
                 version: env!("CARGO_PKG_VERSION").into(),
                 time_scale: self.params.time_scale,
+                lockstep_tick_s: self.lockstep_tick_s,
             },
         )
     }
@@ -412,6 +437,8 @@ impl VirtualRig {
         self.hold = true;
         self.last_command = Instant::now();
         self.last_command_s = self.time_s();
+        self.armed_at_step = self.steps;
+        self.ticks_since_arm = 0;
         self.event("armed", if zero { "zeroing" } else { "" })?;
         self.send(
             link,
@@ -450,7 +477,30 @@ impl VirtualRig {
                 self.closure_target_mm = c.closure_mm.clamp(0.0, 1000.0 * self.scene.jaw_travel_m);
             }
         }
+        if self.lockstep_tick_s.is_some() {
+            self.step_tick(link)?;
+        }
         self.send_state(link)
+    }
+
+    /// In lockstep: advances the scene to the end of the next tick since
+    /// the `ARM` (14 or 15 physics steps of 1/240 s for a 60 ms tick, by
+    /// rounding tick n's end to a whole step), SAFE if the physics diverges.
+    fn step_tick<L: Link>(&mut self, link: &mut L) -> Result<(), RigError> {
+        let Some(tick) = self.lockstep_tick_s else {
+            return Ok(());
+        };
+        self.ticks_since_arm += 1;
+        let end = self.armed_at_step
+            + (self.ticks_since_arm as f64 * tick / self.scene.dt_s).round() as u64;
+        while self.steps < end && !self.obs.diverged {
+            self.physics_step();
+        }
+        if self.obs.diverged && self.status == Status::Armed {
+            self.event("diverged", "the physics produced a non-finite state")?;
+            self.go_safe(link, "diverged")?;
+        }
+        Ok(())
     }
 
     /// Sends a state (the mean of the samples since the last one) and logs
@@ -502,29 +552,103 @@ impl VirtualRig {
 
     /// Advances the scene by one chunk.
     fn step_chunk(&mut self) {
-        let dt = self.scene.dt_s;
-        let lag = 1.0 - (-dt / self.sensors.muscle_tau_s.max(1e-9)).exp();
         for _ in 0..CHUNK_STEPS {
-            self.servo_step(dt);
-            self.closure_mm += (self.closure_target_mm - self.closure_mm) * lag;
-            let cmd = Command {
-                gantry_m: self.servo_mm.map(|v| v / 1000.0),
-                closure_m: self.closure_mm / 1000.0,
-            };
-            self.obs = self.env.step(&cmd);
-            self.steps += 1;
-            let s = self.sample();
-            for (a, v) in self.acc.iter_mut().zip(s) {
-                *a += v;
-            }
-            self.n += 1;
+            self.physics_step();
         }
     }
 
-    /// Serves `link` until `stop` is set: answers frames, keeps the watchdog,
-    /// advances the scene in real time divided by the time scale. On stop:
-    /// SAFE, then the logs are written.
+    /// One physics step: servo, closure lag, scene, one sensor sample.
+    fn physics_step(&mut self) {
+        let dt = self.scene.dt_s;
+        let lag = 1.0 - (-dt / self.sensors.muscle_tau_s.max(1e-9)).exp();
+        self.servo_step(dt);
+        self.closure_mm += (self.closure_target_mm - self.closure_mm) * lag;
+        let cmd = Command {
+            gantry_m: self.servo_mm.map(|v| v / 1000.0),
+            closure_m: self.closure_mm / 1000.0,
+        };
+        self.obs = self.env.step(&cmd);
+        self.steps += 1;
+        let s = self.sample();
+        for (a, v) in self.acc.iter_mut().zip(s) {
+            *a += v;
+        }
+        self.n += 1;
+    }
+
+    /// Serves `link` until `stop` is set: answers frames, keeps the
+    /// watchdog, advances the scene on the wall clock divided by the time
+    /// scale or, with `lockstep`, a tick per command. On stop: SAFE, then
+    /// the logs are written.
     pub fn serve<L: Link>(&mut self, link: &mut L, stop: &AtomicBool) -> Result<(), RigError> {
+        if self.params.lockstep {
+            self.serve_lockstep(link, stop)?;
+        } else {
+            self.serve_wall(link, stop)?;
+        }
+        self.go_safe(link, "rig stopped")?;
+        let c = serde_json::to_string(&self.counters).unwrap_or_default();
+        self.event("stopped", &c)?;
+        self.flush_durable()
+    }
+
+    /// Serves in lockstep until `stop`: the scene advances only by a tick
+    /// per command ([`VirtualRig::step_tick`]). Armed and without a command
+    /// for [`crate::runner::LOCKSTEP_GRACE_S`] of wall clock (the host is
+    /// gone or stalled), the rig lets the tick's deadline pass: it steps a
+    /// tick without one, then one per tick period of wall clock, and its
+    /// watchdog, counted in rig time, makes it SAFE after 300 ms of them.
+    fn serve_lockstep<L: Link>(&mut self, link: &mut L, stop: &AtomicBool) -> Result<(), RigError> {
+        let grace = Duration::from_secs_f64(crate::runner::LOCKSTEP_GRACE_S);
+        let scale = self.params.time_scale;
+        let tick_wall = |t: f64| Duration::from_secs_f64(t / scale);
+        let mut deadline: Option<Instant> = None;
+        while !stop.load(Ordering::SeqCst) {
+            let now = Instant::now();
+            let armed = self.status == Status::Armed;
+            let due = deadline.unwrap_or(self.last_command + grace);
+            if armed && now >= due {
+                self.step_tick(link)?;
+                let silent = self.time_s() - self.last_command_s;
+                if silent >= COMMAND_TIMEOUT_S - 1e-9 {
+                    self.event(
+                        "disconnect",
+                        &format!(
+                            "no valid command for {silent:.3} s of rig time (last at rig time {:.3} s)",
+                            self.last_command_s
+                        ),
+                    )?;
+                    self.go_safe(link, &format!("watchdog silent_s={silent:.4}"))?;
+                }
+                let tick = self.lockstep_tick_s.unwrap_or(LOCKSTEP_DEFAULT_TICK_S);
+                deadline = Some(now + tick_wall(tick));
+                continue;
+            }
+            let wait = if armed {
+                due.saturating_duration_since(now)
+            } else {
+                grace
+            }
+            .min(Duration::from_millis(50));
+            let before = self.counters.commands;
+            match link.recv(wait).map_err(|source| RigError::Link {
+                address: link.describe(),
+                source,
+            })? {
+                Received::Frame(f) => self.handle(link, f)?,
+                Received::Corrupt(_) => self.counters.frames_corrupt += 1,
+                Received::Timeout => {}
+            }
+            if self.counters.commands != before || self.status != Status::Armed {
+                deadline = None;
+            }
+        }
+        Ok(())
+    }
+
+    /// Serves on the wall clock until `stop`: answers frames, keeps the
+    /// watchdog, advances the scene in real time divided by the time scale.
+    fn serve_wall<L: Link>(&mut self, link: &mut L, stop: &AtomicBool) -> Result<(), RigError> {
         let scale = self.params.time_scale;
         let chunk = Duration::from_secs_f64(CHUNK_STEPS as f64 * self.scene.dt_s / scale);
         let watchdog = Duration::from_secs_f64(COMMAND_TIMEOUT_S / scale);
@@ -584,10 +708,7 @@ impl VirtualRig {
                 }
             }
         }
-        self.go_safe(link, "rig stopped")?;
-        let c = serde_json::to_string(&self.counters).unwrap_or_default();
-        self.event("stopped", &c)?;
-        self.flush_durable()
+        Ok(())
     }
 }
 

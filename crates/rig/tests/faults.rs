@@ -28,6 +28,7 @@ fn host_lines() -> Vec<Vec<u8>> {
                 name: "snsgrasp".into(),
                 version: "0.1.0".into(),
                 time_scale: 1.0,
+                lockstep_tick_s: None,
             },
         ),
         line(
@@ -72,6 +73,7 @@ fn rig_lines() -> Vec<Vec<u8>> {
                 name: "virtual-hardware".into(),
                 version: "0.1.0".into(),
                 time_scale: 1.0,
+                lockstep_tick_s: None,
             },
         ),
         line(

@@ -66,6 +66,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                         name: "scripted".into(),
                         version: "1".into(),
                         time_scale: SCALE,
+                        lockstep_tick_s: None,
                     },
                 ),
                 Body::Rearm { .. } => send(

@@ -17,13 +17,16 @@ fn a_hardware_trial_runs_logs_and_replays() {
             mass_g: 173.4,
             seed: 1,
             time_scale: scale,
+            lockstep: true,
         },
         Some(&dir.path().join("rig")),
     )
     .unwrap();
-    let mut s = Session::open(link, scale).unwrap();
     let mut trial = RigTrial::new(Variant::Modulated, RigScene::Hardware);
     trial.host.time_scale = scale;
+    // Lockstep: the trial does not depend on the machine's load.
+    trial.host.lockstep = true;
+    let mut s = Session::open_clock(link, scale, trial.host.lockstep_tick_s()).unwrap();
     trial.seed = 3;
     let log = run_trial(&mut s, &trial, &AtomicBool::new(false)).unwrap();
     write_trial(&dir.path().join("host"), &trial, &log).unwrap();
@@ -48,6 +51,7 @@ fn a_host_at_another_time_scale_is_refused() {
             mass_g: 500.0,
             seed: 1,
             time_scale: 10.0,
+            lockstep: false,
         },
         None,
     )

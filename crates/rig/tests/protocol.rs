@@ -27,16 +27,22 @@ fn text() -> impl Strategy<Value = String> {
 
 fn body() -> impl Strategy<Value = Body> {
     prop_oneof![
-        (text(), text(), 0.01f64..100.0, any::<bool>()).prop_map(
-            |(name, version, time_scale, host)| {
+        (
+            text(),
+            text(),
+            0.01f64..100.0,
+            any::<bool>(),
+            proptest::option::of(0.001f64..10.0)
+        )
+            .prop_map(|(name, version, time_scale, host, lockstep_tick_s)| {
                 Body::Hello {
                     role: if host { Role::Host } else { Role::Rig },
                     name,
                     version,
                     time_scale,
+                    lockstep_tick_s,
                 }
-            }
-        ),
+            }),
         (
             [finite(), finite(), finite()],
             finite(),

@@ -4,9 +4,10 @@
 //! so a value read back is bit-identical to the one written.
 
 use std::collections::HashMap;
-use std::fs::{File, OpenOptions};
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use report::journal::complete_lines;
+pub use report::journal::Journal;
 
 use super::config::{heavy_fraction, ExperimentConfig};
 use super::plan::PlannedTrial;
@@ -348,68 +349,6 @@ impl<'r> Row<'r> {
             outcome: self.cell("outcome")?.parse().map_err(|m| self.bad(m))?,
             per_attempt: forces.into_iter().zip(closures).collect(),
         })
-    }
-}
-
-/// Length of the prefix of `bytes` made of complete (newline-ended) lines.
-fn complete_lines(bytes: &[u8]) -> usize {
-    bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1)
-}
-
-/// The append-only journal: one line per finished trial, written with a
-/// single `write` call as soon as the trial ends.
-pub struct Journal {
-    path: PathBuf,
-    file: File,
-}
-
-impl Journal {
-    /// Opens `path` for appending, first cutting off a partial last line; a
-    /// new or empty journal gets the header.
-    pub fn open(path: &Path, header: &[String]) -> Result<Journal, LabError> {
-        let io = |source| LabError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
-        let mut file = OpenOptions::new()
-            .read(true)
-            .append(true)
-            .create(true)
-            .open(path)
-            .map_err(io)?;
-        let bytes = std::fs::read(path).map_err(io)?;
-        let keep = complete_lines(&bytes);
-        if keep < bytes.len() {
-            file.set_len(keep as u64).map_err(io)?;
-        }
-        if keep == 0 {
-            let bytes = to_csv(path, header, &[])?;
-            file.write_all(&bytes).map_err(io)?;
-        }
-        Ok(Journal {
-            path: path.to_path_buf(),
-            file,
-        })
-    }
-
-    /// Appends one row and hands it to the OS (survives a killed process).
-    pub fn append(&mut self, cells: &[String]) -> Result<(), LabError> {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(cells)
-            .map_err(|source| report::ReportError::Csv {
-                path: self.path.clone(),
-                source,
-            })?;
-        let bytes = w.into_inner().map_err(|e| LabError::Io {
-            path: self.path.clone(),
-            source: e.into_error(),
-        })?;
-        let io = |source| LabError::Io {
-            path: self.path.clone(),
-            source,
-        };
-        self.file.write_all(&bytes).map_err(io)?;
-        self.file.flush().map_err(io)
     }
 }
 
