@@ -431,6 +431,10 @@ impl VirtualRig {
             }
             self.obs = self.env.reset(seed);
             self.reset_sensors(seed);
+            if self.params.lockstep {
+                // Each trial from rig time 0: the same whatever ran before it.
+                self.steps = 0;
+            }
             self.event("reset", &format!("seed {seed} mass {mass} g"))?;
         }
         self.status = Status::Armed;
