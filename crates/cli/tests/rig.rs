@@ -6,7 +6,9 @@
 //! the pattern's, the host's counts equal them and every state the network
 //! saw is one the rig sent;
 //! killing the host puts the rig SAFE within 300 ms of the kill; killing
-//! the rig makes the host abort within 500 ms plus one tick. Bad input exits 2.
+//! the rig makes the host abort within 500 ms plus one tick; a host killed
+//! mid-trial (SIGKILL) leaves every tick up to a second before the kill and
+//! its RUNNING marker. Bad input exits 2.
 //!
 //! All but the kill test run at `--time-scale 4` (every period and watchdog divided by 4 on
 //! the wall clock, both sides alike), so a 30 s trial takes about 8 s, one
@@ -527,6 +529,74 @@ fn unix_now() -> f64 {
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_secs_f64()
+}
+
+#[test]
+fn a_host_killed_mid_trial_leaves_its_ticks_up_to_a_second_before_and_the_unfinished_marker() {
+    let _one = one_at_a_time();
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("exp");
+    // Lockstep at real time: tick k is due k * 60 ms after the trial starts.
+    let mut host = bin()
+        .args([
+            "rig",
+            "experiment",
+            "--rig",
+            "virtual",
+            "--conditions",
+            "k=29",
+        ])
+        .args(["--trials", "1", "--time-scale", "1", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let trial = out.join("trials/001_k29");
+    wait_for(
+        &trial.join("RUNNING"),
+        "started_unix_s",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    let killed_at = unix_now();
+    host.kill().unwrap(); // SIGKILL
+    host.wait().unwrap();
+    let marker = std::fs::read_to_string(trial.join("RUNNING")).unwrap();
+    let started: f64 = marker
+        .lines()
+        .find_map(|l| l.strip_prefix("started_unix_s = "))
+        .unwrap_or_else(|| panic!("{marker}"))
+        .parse()
+        .unwrap();
+    assert!(
+        !trial.join("summary.json").exists(),
+        "the trial never finished"
+    );
+    // A row the kill cut short (no newline yet) is not a tick on disk.
+    let text = std::fs::read_to_string(trial.join("ticks.csv")).unwrap();
+    let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    let mut lines = whole.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    let ticks: Vec<u64> = rows
+        .iter()
+        .map(|r| r[col(&head, "tick")].parse().unwrap())
+        .collect();
+    // Every tick from the first, none missing.
+    assert!(ticks.iter().zip(1..).all(|(&t, k)| t == k), "{ticks:?}");
+    let last = *ticks.last().expect("no tick on disk") as f64;
+    let last_due = started + last * 0.06;
+    assert!(
+        last_due >= killed_at - 1.0,
+        "the last tick on disk was due {:.3} s before the kill",
+        killed_at - last_due
+    );
+    // No trial journaled: the folder says the experiment is unfinished.
+    let (_, journaled) = csv_rows(&out.join("trials.csv"));
+    assert!(journaled.is_empty());
 }
 
 #[test]

@@ -1156,7 +1156,7 @@ impl<'a, L: Link> TrialRun<'a, L> {
         if let Some(live) = &mut self.live {
             let event = self.session.events.len() != live.events_seen;
             live.events_seen = self.session.events.len();
-            live.push(&row, event || row.tick % LIVE_FLUSH_TICKS == 0)?;
+            live.push(&row, event || row.tick.is_multiple_of(LIVE_FLUSH_TICKS))?;
         }
         self.rows.push(row);
         Ok(match self.done_at {

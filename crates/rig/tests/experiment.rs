@@ -77,7 +77,11 @@ fn an_interrupted_rig_experiment_resumes_to_the_same_trials_and_a_finished_one_i
         }
     })
     .unwrap();
-    assert!(r.completion.interrupted && r.completion.done == 2, "{:?}", r.completion);
+    assert!(
+        r.completion.interrupted && r.completion.done == 2,
+        "{:?}",
+        r.completion
+    );
     let table = String::from_utf8(read(&parts.join("table_hw.md"))).unwrap();
     assert!(table.contains("INCOMPLETE: 2 of 4"), "{table}");
     assert!(!table.contains("NaN") && !table.contains("p = "), "{table}");
@@ -89,8 +93,15 @@ fn an_interrupted_rig_experiment_resumes_to_the_same_trials_and_a_finished_one_i
     })
     .unwrap();
     assert_eq!(resumed, [3, 4]);
-    assert!(r.complete() && r.completion.resumed == 2, "{:?}", r.completion);
-    assert_eq!(read(&whole.join("trials.csv")), read(&parts.join("trials.csv")));
+    assert!(
+        r.complete() && r.completion.resumed == 2,
+        "{:?}",
+        r.completion
+    );
+    assert_eq!(
+        read(&whole.join("trials.csv")),
+        read(&parts.join("trials.csv"))
+    );
     // Each trial is independent of those run before it: the resumed
     // trials' logs are the same but for the frame numbers, which count
     // from the start of the rig session (a new one on resume).
@@ -98,7 +109,10 @@ fn an_interrupted_rig_experiment_resumes_to_the_same_trials_and_a_finished_one_i
         let ticks = |d: &Path| without_seqs(&d.join("trials").join(t).join("ticks.csv"));
         assert!(ticks(&whole) == ticks(&parts), "{t}/ticks.csv differs");
     }
-    assert_eq!(read(&whole.join("table_hw.md")), read(&parts.join("table_hw.md")));
+    assert_eq!(
+        read(&whole.join("table_hw.md")),
+        read(&parts.join("table_hw.md"))
+    );
     // A third run into the finished folder is refused and changes nothing.
     let before = read(&parts.join("trials.csv"));
     let e = run(&spec(100.0), &parts, &mut NoOperator, &never, &mut |_| {}).unwrap_err();
@@ -121,11 +135,28 @@ fn a_lockstep_trial_logs_the_same_ticks_at_two_time_scales() {
     one.conditions = parse_conditions("k=29").unwrap();
     let mut slow = one.clone();
     slow.host.time_scale = 20.0;
-    run(&one, &d.path().join("fast"), &mut NoOperator, &never, &mut |_| {}).unwrap();
-    run(&slow, &d.path().join("slow"), &mut NoOperator, &never, &mut |_| {}).unwrap();
+    run(
+        &one,
+        &d.path().join("fast"),
+        &mut NoOperator,
+        &never,
+        &mut |_| {},
+    )
+    .unwrap();
+    run(
+        &slow,
+        &d.path().join("slow"),
+        &mut NoOperator,
+        &never,
+        &mut |_| {},
+    )
+    .unwrap();
     let ticks = |f: &str| read(&d.path().join(f).join("trials/001_k29/ticks.csv"));
     let fast = ticks("fast");
     assert!(fast.iter().filter(|&&b| b == b'\n').count() > 200);
-    assert!(fast == ticks("slow"), "ticks.csv differs between time scales 100 and 20");
+    assert!(
+        fast == ticks("slow"),
+        "ticks.csv differs between time scales 100 and 20"
+    );
     assert!(!d.path().join("fast/trials/001_k29/RUNNING").exists());
 }

@@ -177,6 +177,9 @@ pub fn table(
     t
 }
 
+/// One number of an attempt.
+type AttemptValue = fn(&crate::runner::Attempt) -> f64;
+
 /// Most attempts drawn in the figure.
 const MAX_ATTEMPTS: usize = 8;
 
@@ -184,10 +187,7 @@ const MAX_ATTEMPTS: usize = 8;
 /// completed trials that have an attempt k, of `value`. A failed trial's
 /// last attempt, cut off by the time limit, is left out (as in the
 /// simulated Fig. 6).
-fn per_attempt(
-    summaries: &[&RigSummary],
-    value: fn(&crate::runner::Attempt) -> f64,
-) -> (Vec<(f64, f64)>, Vec<f64>) {
+fn per_attempt(summaries: &[&RigSummary], value: AttemptValue) -> (Vec<(f64, f64)>, Vec<f64>) {
     let (mut pts, mut errs) = (Vec::new(), Vec::new());
     for k in 0..MAX_ATTEMPTS {
         let at: Vec<f64> = summaries
@@ -217,7 +217,7 @@ fn per_attempt(
 /// cut-off last attempt of a failed trial are left out. Headroom above the
 /// data keeps the legend off it.
 pub fn fig6(spec: &ExperimentSpec, rows: &[(TrialRow, RigSummary)]) -> Figure {
-    let what: [(&str, &str, fn(&crate::runner::Attempt) -> f64); 2] = [
+    let what: [(&str, &str, AttemptValue); 2] = [
         (
             "A: max zeroed jaw pressure",
             "max pad pressure (psi)",
