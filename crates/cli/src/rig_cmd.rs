@@ -337,8 +337,14 @@ fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
     }
     if c.done < c.planned {
         eprintln!(
-            "{}: {} of {} trials finished and kept in {}/trials.csv and trials/              (a trial cut short is not kept); table_hw.md is marked incomplete.              Run the same command again to resume with trial {}.",
-            if c.interrupted { "interrupted" } else { "stopped" },
+            "{}: {} of {} trials finished and kept in {}/trials.csv and trials/ (the trial \
+             cut short is in interrupted/, not counted); table_hw.md is marked incomplete. \
+             Run the same command again to resume with trial {}.",
+            if c.interrupted {
+                "interrupted"
+            } else {
+                "stopped"
+            },
             c.done,
             c.planned,
             a.out.display(),

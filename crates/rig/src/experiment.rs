@@ -404,6 +404,7 @@ pub fn run(
             .as_deref()
             .is_some_and(|a| a.starts_with("interrupted"))
         {
+            set_aside(out, &row.folder)?;
             interrupted = true;
             break;
         }
@@ -414,6 +415,25 @@ pub fn run(
     rig.close()?;
     let completion = Completion::of(&order, &rows, resumed, interrupted);
     outputs::write(spec, out, &order, &rows, completion)
+}
+
+/// Moves the folder of a trial cut short by Ctrl-C from `trials/` to
+/// `interrupted/` (replacing an older one there), so that `trials/` holds
+/// the journaled trials only; its logs stay for a look.
+fn set_aside(out: &Path, folder: &str) -> Result<(), RigError> {
+    let from = out.join(folder);
+    let name = from
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    let to = out.join("interrupted").join(name);
+    clear_unfinished(&to)?;
+    let err = |e: std::io::Error| RigError::File {
+        path: from.clone(),
+        message: format!("cannot move it to {}: {e}", to.display()),
+    };
+    std::fs::create_dir_all(out.join("interrupted")).map_err(err)?;
+    std::fs::rename(&from, &to).map_err(err)
 }
 
 /// Removes what an unfinished run left of trial folder `dir` (never a

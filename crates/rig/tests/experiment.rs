@@ -85,7 +85,18 @@ fn an_interrupted_rig_experiment_resumes_to_the_same_trials_and_a_finished_one_i
     let table = String::from_utf8(read(&parts.join("table_hw.md"))).unwrap();
     assert!(table.contains("INCOMPLETE: 2 of 4"), "{table}");
     assert!(!table.contains("NaN") && !table.contains("p = "), "{table}");
-    assert!(!parts.join("trials/003_k29").exists() && !parts.join("trials/003_k0").exists());
+    // trials/ holds the journaled trials only.
+    let folders = |d: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(folders(&parts.join("trials")), ["001_k29", "002_k0"]);
+    // The stop came between trials: none was cut short.
+    assert!(!parts.join("interrupted").exists());
     // The resume runs trials 3 and 4 only, to the same journal.
     let mut resumed = Vec::new();
     let r = run(&spec(100.0), &parts, &mut NoOperator, &never, &mut |row| {
@@ -93,6 +104,10 @@ fn an_interrupted_rig_experiment_resumes_to_the_same_trials_and_a_finished_one_i
     })
     .unwrap();
     assert_eq!(resumed, [3, 4]);
+    assert_eq!(
+        folders(&parts.join("trials")),
+        ["001_k29", "002_k0", "003_k0", "004_k29"]
+    );
     assert!(
         r.complete() && r.completion.resumed == 2,
         "{:?}",
