@@ -655,6 +655,32 @@ fn bad_rig_input_is_one_clear_error_with_exit_2() {
         &["rig", "run", "--rig", "serial:/dev/no-such-rig", "--out", o],
         &["/dev/no-such-rig"],
     );
+    refused(
+        &[
+            "rig",
+            "run",
+            "--rig",
+            "udp:127.0.0.1:9",
+            "--clock",
+            "sundial",
+            "--out",
+            o,
+        ],
+        &["--clock", "sundial", "wall or lockstep"],
+    );
+    refused(
+        &[
+            "rig",
+            "experiment",
+            "--rig",
+            "virtual",
+            "--clock",
+            "tick",
+            "--out",
+            o,
+        ],
+        &["--clock", "tick", "wall or lockstep"],
+    );
     // A UDP port nobody listens on: the host's hello is refused.
     let port = free_port();
     refused(

@@ -1,7 +1,12 @@
 //! The host side: a [`Session`] with a rig (hello, arm, safe stop) and
 //! [`run_trial`], the 16.7 Hz loop on absolute deadlines that maps each
 //! state through Eq 12 into the pnp network and its motor neurons into a
-//! command, with the host's watchdog, per-tick logs and a scored summary.
+//! command, with the host's watchdog, per-tick logs (written as it goes
+//! with [`run_trial_logged`]) and a scored summary. On the wall clock a
+//! tick uses the newest state by its deadline; in lockstep with a virtual
+//! rig (`HostParams::lockstep`, `docs/rig.md`) it waits for the state
+//! answering the previous tick's command, so the trial is a function of
+//! rig time only.
 //! [`replay`] feeds a logged trial's states back through the controller and
 //! checks the commands bit for bit.
 //!
@@ -549,7 +554,9 @@ impl<L: Link> Session<L> {
     }
 
     /// Arms the rig (zeroing requested; with `reset`, a virtual rig resets
-    /// its scene), retrying every 0.25 s for 5 s.
+    /// its scene), retrying every 0.25 s for 5 s (both divided by the time
+    /// scale; in lockstep every [`LOCKSTEP_GRACE_S`] for
+    /// [`LOCKSTEP_GIVE_UP_S`] of wall clock).
     pub fn arm(&mut self, reset: Option<(u64, f64)>) -> Result<(), RigError> {
         let (every, give_up) = self.retry();
         let start = Instant::now();

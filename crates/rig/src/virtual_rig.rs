@@ -1,7 +1,10 @@
 //! A virtual rig: grasper's Rapier scene served over the rig protocol, as a
-//! firmware would serve the physical grasper. The scene advances in chunks
-//! of 4 physics steps (1/60 s of rig time) paced by the wall clock divided
-//! by the time scale; between chunks it answers frames. It adds what a real
+//! firmware would serve the physical grasper. On the wall clock the scene
+//! advances in chunks of 4 physics steps (1/60 s of rig time) paced by the
+//! wall clock divided by the time scale; between chunks it answers frames.
+//! In lockstep (`VirtualParams::lockstep`) it advances one tick of rig
+//! time per command, then answers with its state, and a reset restarts its
+//! clock: a trial is then the same at any speed and load. It adds what a real
 //! rig has and the scene lacks ([`crate::rig_scene::SensorModel`]): a gantry
 //! servo limited to the commanded feed, the closure muscle as a first-order
 //! lag, pad and muscle pressure sensors in psi (offset, noise, 0.0023 psi

@@ -95,3 +95,25 @@ fn the_gantry_servo_keeps_feed_and_acceleration_and_arrives_without_overshoot() 
         }
     }
 }
+
+#[test]
+fn a_host_on_another_clock_is_refused() {
+    for (rig_lockstep, host_tick) in [(false, Some(0.06)), (true, None)] {
+        let (link, handle) = spawn_in_memory(
+            VirtualParams {
+                scene: RigScene::Sim,
+                mass_g: 500.0,
+                seed: 1,
+                time_scale: 10.0,
+                lockstep: rig_lockstep,
+            },
+            None,
+        )
+        .unwrap();
+        let e = Session::open_clock(link, 10.0, host_tick)
+            .err()
+            .expect("refused");
+        assert!(e.to_string().contains("the same --clock"), "{e}");
+        handle.stop().unwrap();
+    }
+}
