@@ -273,3 +273,32 @@ fn csv_and_json_writers_produce_the_expected_text() {
         "{\n  \"trials\": 2\n}\n"
     );
 }
+
+#[test]
+fn a_journal_cuts_a_partial_last_line_and_a_live_lock_is_refused() {
+    use report::journal::Journal;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.csv");
+    let head = ["a".to_string(), "b".to_string()];
+    let mut j = Journal::open(&path, &head).unwrap();
+    j.append(&["1".into(), "x,y".into()]).unwrap();
+    drop(j);
+    // A write cut short by a kill: no newline.
+    let mut bytes = fs::read(&path).unwrap();
+    bytes.extend_from_slice(b"2,half");
+    fs::write(&path, &bytes).unwrap();
+    let mut j = Journal::open(&path, &head).unwrap();
+    j.append(&["3".into(), "z".into()]).unwrap();
+    assert_eq!(fs::read_to_string(&path).unwrap(), "a,b\n1,\"x,y\"\n3,z\n");
+    // The lock: held by this process, then by a live other one (pid 1).
+    let lock = report::lock::FolderLock::acquire(dir.path()).unwrap();
+    assert!(dir.path().join(report::lock::LOCK).exists());
+    drop(lock);
+    assert!(!dir.path().join(report::lock::LOCK).exists());
+    fs::write(dir.path().join(report::lock::LOCK), "1\n").unwrap();
+    let e = report::lock::FolderLock::acquire(dir.path()).unwrap_err();
+    assert!(
+        matches!(e, report::ReportError::Locked { pid: 1, .. }),
+        "{e}"
+    );
+}

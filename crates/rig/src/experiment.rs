@@ -18,159 +18,22 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use pnp::Variant;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
-use crate::link::{Address, Link};
-use crate::rig_scene::RigScene;
-use crate::runner::{run_trial_logged, write_trial, HostParams, RigSummary, RigTrial, Session};
+use crate::link::Link;
+use crate::runner::{run_trial_logged, write_trial, RigSummary, RigTrial, Session};
 
 mod journal;
 mod outputs;
+mod spec;
+mod stats;
 
 pub use journal::{PLAN, TRIALS};
-pub use outputs::{fig6, files, table, Completion};
-
-/// Trial time limit of the experiment (s of rig time; `rig run` keeps
-/// [`HostParams`]' 60 s). With the authors' stepping (the network advances
-/// 1/240 s per 60 ms tick) one grasp attempt takes about 30 s, so 240 s
-/// leaves room for the repeated attempts the modulation acts on.
-pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
-
-/// One condition: a value of the modulation gain k.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Condition {
-    /// As given, e.g. `k=29`.
-    pub label: String,
-    pub k: f64,
-}
-
-/// Parses `k=29,k=0`: at least one condition, each `k=VALUE` with VALUE >= 0, no repeats.
-pub fn parse_conditions(s: &str) -> Result<Vec<Condition>, RigError> {
-    let bad = |item: &str, rule: &str| RigError::param("--conditions", item, rule);
-    let mut out: Vec<Condition> = Vec::new();
-    for item in s.split(',') {
-        let item = item.trim();
-        let (name, value) = item
-            .split_once('=')
-            .ok_or_else(|| bad(item, "each condition is k=VALUE, e.g. k=29,k=0"))?;
-        if name.trim() != "k" {
-            return Err(bad(
-                item,
-                "only the modulation gain k can be varied (k=VALUE)",
-            ));
-        }
-        let k: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| bad(item, "the value of k is not a number"))?;
-        if !(k.is_finite() && k >= 0.0) {
-            return Err(bad(item, "k must be a finite number >= 0"));
-        }
-        if out.iter().any(|c| c.k.to_bits() == k.to_bits()) {
-            return Err(bad(item, "a condition is given twice"));
-        }
-        out.push(Condition {
-            label: format!("k={}", value.trim()),
-            k,
-        });
-    }
-    Ok(out)
-}
-
-/// Where the trials run.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RigTarget {
-    /// An in-process virtual rig (scored from the object pose).
-    Virtual,
-    /// A rig at an address (scored by the operator unless it reports the object pose).
-    At(Address),
-}
-
-impl RigTarget {
-    /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`;
-    /// `virtual` only in a build with the `virtual` feature.
-    pub fn parse(s: &str) -> Result<RigTarget, RigError> {
-        if s == "virtual" {
-            if cfg!(feature = "virtual") {
-                Ok(RigTarget::Virtual)
-            } else {
-                Err(RigError::no_virtual_rig())
-            }
-        } else {
-            Address::parse(s).map(RigTarget::At).map_err(|e| match e {
-                RigError::Address { value, .. } => RigError::Address {
-                    value,
-                    rule: "expected virtual, udp:HOST:PORT or serial:PATH[@BAUD]".into(),
-                },
-                e => e,
-            })
-        }
-    }
-}
-
-/// The whole experiment.
-#[derive(Debug, Clone)]
-pub struct ExperimentSpec {
-    pub rig: RigTarget,
-    pub conditions: Vec<Condition>,
-    /// Trials per condition.
-    pub trials: u32,
-    pub mass_g: f64,
-    pub seed: u64,
-    pub scene: RigScene,
-    pub host: HostParams,
-    /// The controller's parameters except k (the paper's hardware row by default).
-    pub params: pnp::ControllerParams,
-}
-
-impl ExperimentSpec {
-    /// Refuses an experiment that cannot run, naming the item and value.
-    pub fn validate(&self) -> Result<(), RigError> {
-        if self.rig == RigTarget::Virtual && !cfg!(feature = "virtual") {
-            return Err(RigError::no_virtual_rig());
-        }
-        if self.conditions.is_empty() {
-            return Err(RigError::param(
-                "--conditions",
-                "",
-                "give at least one condition",
-            ));
-        }
-        if !(1..=1000).contains(&self.trials) {
-            return Err(RigError::param(
-                "--trials",
-                self.trials,
-                "must be in 1..=1000",
-            ));
-        }
-        if !(self.mass_g.is_finite() && self.mass_g > 0.0) {
-            return Err(RigError::param("--mass-g", self.mass_g, "must be > 0 g"));
-        }
-        self.host.validate()?;
-        self.params.validate()?;
-        self.scene.scene_params(self.mass_g)?;
-        Ok(())
-    }
-
-    /// The blocked-random order: per block, every condition once, shuffled
-    /// by a generator seeded with `seed`. Entries are condition indices.
-    pub fn order(&self) -> Vec<usize> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let mut order = Vec::new();
-        for _ in 0..self.trials {
-            let mut block: Vec<usize> = (0..self.conditions.len()).collect();
-            for i in (1..block.len()).rev() {
-                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-                block.swap(i, j);
-            }
-            order.extend(block);
-        }
-        order
-    }
-}
+pub use outputs::{fig6, files, table, Completion, ConditionResult, ExperimentReport};
+pub use spec::{
+    parse_conditions, Condition, ExperimentSpec, RigTarget, TrialRow, EXPERIMENT_MAX_TIME_S,
+};
+pub use stats::{fisher_exact, paper_percent, wilson};
 
 /// Asked on a real rig before and after each trial.
 pub trait Operator {
@@ -178,122 +41,6 @@ pub trait Operator {
     fn prepare(&mut self, n: usize, label: &str) -> Result<(), RigError>;
     /// The trial's outcome as the operator saw it; `None` if unanswered.
     fn outcome(&mut self, n: usize, label: &str) -> Option<bool>;
-}
-
-/// One row of `trials.csv`, the journal of finished trials: a row is
-/// appended as soon as its trial's folder is written, so `trials/` and
-/// `trials.csv` never disagree.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrialRow {
-    /// Position in the run (1-based).
-    pub order: usize,
-    pub block: usize,
-    pub condition: String,
-    pub k: f64,
-    pub seed: u64,
-    /// `true`/`false`, empty where unknown.
-    pub success: Option<bool>,
-    /// Who scored it: `pose` (the rig's object pose) or `operator`.
-    pub scored_by: String,
-    pub attempts: u32,
-    pub ticks: u64,
-    pub rate_hz: f64,
-    pub deadline_misses: u64,
-    pub frames_dropped: u64,
-    pub frames_corrupt: u64,
-    pub time_to_success_s: Option<f64>,
-    pub aborted: Option<String>,
-    pub folder: String,
-}
-
-/// Per condition: the trials attempted, the scored ones and their successes.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ConditionResult {
-    pub condition: String,
-    /// Trials run to their end (journaled), aborted ones included.
-    pub attempted: u32,
-    /// Aborted trials (not scored).
-    pub aborted: u32,
-    pub successes: u32,
-    /// Scored trials.
-    pub n: u32,
-    /// `None` without a scored trial.
-    pub percent: Option<f64>,
-    /// 95 % Wilson interval (percent).
-    pub wilson_lo: f64,
-    pub wilson_hi: f64,
-    /// The paper's Table 1 value for this k (percent of 10), where it has one.
-    pub paper_percent: Option<f64>,
-}
-
-/// What [`run`] produced.
-#[derive(Debug, Clone, Serialize)]
-pub struct ExperimentReport {
-    pub results: Vec<ConditionResult>,
-    /// Fisher's exact two-sided p between the first two conditions, when
-    /// both have scored trials and the experiment is complete.
-    pub fisher_p: Option<f64>,
-    /// Mean achieved loop rate over trials (Hz of rig time) and total deadline misses.
-    pub mean_rate_hz: f64,
-    pub deadline_misses: u64,
-    pub ticks: u64,
-    pub files: Vec<String>,
-    pub completion: Completion,
-}
-
-impl ExperimentReport {
-    /// Every planned trial ran and none aborted.
-    pub fn complete(&self) -> bool {
-        self.completion.complete()
-    }
-}
-/// 95 % Wilson score interval of `s` successes in `n` (fractions).
-pub fn wilson(s: u32, n: u32) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let (n, p, z) = (
-        f64::from(n),
-        f64::from(s) / f64::from(n),
-        1.959_963_984_540_054,
-    );
-    let d = 1.0 + z * z / n;
-    let c = (p + z * z / (2.0 * n)) / d;
-    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
-    ((c - h).max(0.0), (c + h).min(1.0))
-}
-
-fn ln_choose(n: u32, k: u32) -> f64 {
-    let lf = |m: u32| (1..=m).map(|i| f64::from(i).ln()).sum::<f64>();
-    lf(n) - lf(k) - lf(n - k)
-}
-
-/// Fisher's exact test, two-sided: successes `a` of `n1` against `b` of `n2`.
-/// The p-value sums the probabilities (hypergeometric) of every table with
-/// the same margins that is no more likely than the observed one.
-pub fn fisher_exact(a: u32, n1: u32, b: u32, n2: u32) -> f64 {
-    let s = a + b;
-    let n = n1 + n2;
-    let p = |x: u32| (ln_choose(n1, x) + ln_choose(n2, s - x) - ln_choose(n, s)).exp();
-    let lo = s.saturating_sub(n2);
-    let hi = s.min(n1);
-    let observed = p(a);
-    let total: f64 = (lo..=hi)
-        .map(p)
-        .filter(|&q| q <= observed * (1.0 + 1e-7))
-        .sum();
-    total.min(1.0)
-}
-
-/// The paper's hardware success rate for k (percent), where Table 1 has one.
-pub fn paper_percent(k: f64) -> Option<f64> {
-    if k == 29.0 {
-        Some(60.0)
-    } else if k == 0.0 {
-        Some(0.0)
-    } else {
-        None
-    }
 }
 
 /// The session an experiment runs on and, for `--rig virtual`, the

@@ -10,8 +10,9 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
+use serde::Serialize;
+
 use crate::error::RigError;
-use crate::runner::{RigTrial, TickRow};
 
 /// The marker of an unfinished trial folder.
 pub const RUNNING: &str = "RUNNING";
@@ -32,9 +33,10 @@ fn file_error(path: &Path, e: impl ToString) -> RigError {
 }
 
 impl LiveLog {
-    /// Creates `dir`, writes its `RUNNING` marker (the process and the wall
-    /// clock of the start) and starts `ticks.csv` afresh.
-    pub fn start(dir: &Path, trial: &RigTrial) -> Result<LiveLog, RigError> {
+    /// Creates `dir`, writes its `RUNNING` marker (the process, the wall
+    /// clock of the start and the `key = value` lines of `about`) and
+    /// starts `ticks.csv` afresh.
+    pub fn start(dir: &Path, about: &str) -> Result<LiveLog, RigError> {
         std::fs::create_dir_all(dir).map_err(|e| file_error(dir, e))?;
         let unix_s = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -42,11 +44,8 @@ impl LiveLog {
         let marker = format!(
             "# This trial has not finished: ticks.csv holds its ticks up to the\n\
              # host's last flush. A finished trial removes this file.\n\
-             pid = {}\nstarted_unix_s = {unix_s:.6}\ntick_s = {}\ntime_scale = {}\nlockstep = {}\n",
+             pid = {}\nstarted_unix_s = {unix_s:.6}\n{about}",
             std::process::id(),
-            trial.host.tick_s,
-            trial.host.time_scale,
-            trial.host.lockstep
         );
         report::files::write_atomic(&dir.join(RUNNING), marker.as_bytes())?;
         let path = dir.join("ticks.csv");
@@ -59,7 +58,7 @@ impl LiveLog {
     }
 
     /// Appends a row; with `flush`, hands everything so far to the OS.
-    pub fn push(&mut self, row: &TickRow, flush: bool) -> Result<(), RigError> {
+    pub fn push<T: Serialize>(&mut self, row: &T, flush: bool) -> Result<(), RigError> {
         self.writer
             .serialize(row)
             .map_err(|e| file_error(&self.path, e))?;

@@ -809,7 +809,12 @@ pub fn run_trial_logged<L: Link>(
 ) -> Result<TrialLog, RigError> {
     let mut run = TrialRun::arm(session, trial)?;
     if let Some(dir) = live {
-        run.live = Some(crate::live::LiveLog::start(dir, trial)?);
+        let h = &trial.host;
+        let about = format!(
+            "tick_s = {}\ntime_scale = {}\nlockstep = {}\n",
+            h.tick_s, h.time_scale, h.lockstep
+        );
+        run.live = Some(crate::live::LiveLog::start(dir, &about)?);
     }
     while run.clock.k < run.max_ticks {
         if run.host.lockstep {

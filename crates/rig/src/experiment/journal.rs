@@ -7,7 +7,7 @@ use std::path::Path;
 use report::journal::{complete_lines, Journal};
 use serde::Serialize;
 
-use super::{ExperimentSpec, RigTarget, TrialRow};
+use super::spec::{Condition, ExperimentSpec, RigTarget, TrialRow};
 use crate::error::RigError;
 use crate::runner::{HostParams, RigSummary};
 
@@ -22,7 +22,7 @@ pub const TRIALS: &str = "trials.csv";
 #[derive(Serialize)]
 struct Plan<'a> {
     rig: String,
-    conditions: &'a [super::Condition],
+    conditions: &'a [Condition],
     trials_per_condition: u32,
     mass_g: f64,
     seed: u64,

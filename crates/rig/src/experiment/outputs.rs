@@ -7,13 +7,53 @@ use std::path::Path;
 use report::plot::{Figure, Panel, Series, SeriesStyle};
 use serde::Serialize;
 
-use super::{
-    fisher_exact, paper_percent, wilson, Condition, ConditionResult, ExperimentReport,
-    ExperimentSpec, RigTarget, TrialRow,
-};
+use super::spec::{Condition, ExperimentSpec, RigTarget, TrialRow};
+use super::stats::{fisher_exact, paper_percent, wilson};
 use crate::error::RigError;
 use crate::rig_scene::RigScene;
 use crate::runner::{HostParams, RigSummary};
+
+/// Per condition: the trials attempted, the scored ones and their successes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionResult {
+    pub condition: String,
+    /// Trials run to their end (journaled), aborted ones included.
+    pub attempted: u32,
+    /// Aborted trials (not scored).
+    pub aborted: u32,
+    pub successes: u32,
+    /// Scored trials.
+    pub n: u32,
+    /// `None` without a scored trial.
+    pub percent: Option<f64>,
+    /// 95 % Wilson interval (percent).
+    pub wilson_lo: f64,
+    pub wilson_hi: f64,
+    /// The paper's Table 1 value for this k (percent of 10), where it has one.
+    pub paper_percent: Option<f64>,
+}
+
+/// What [`super::run`] produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentReport {
+    pub results: Vec<ConditionResult>,
+    /// Fisher's exact two-sided p between the first two conditions, when
+    /// both have scored trials and the experiment is complete.
+    pub fisher_p: Option<f64>,
+    /// Mean achieved loop rate over trials (Hz of rig time) and total deadline misses.
+    pub mean_rate_hz: f64,
+    pub deadline_misses: u64,
+    pub ticks: u64,
+    pub files: Vec<String>,
+    pub completion: Completion,
+}
+
+impl ExperimentReport {
+    /// Every planned trial ran and none aborted.
+    pub fn complete(&self) -> bool {
+        self.completion.complete()
+    }
+}
 
 /// How far the experiment got.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]

@@ -1,0 +1,177 @@
+//! What a rig experiment is: its conditions, its rig, its plan (the
+//! blocked-random order) and the row each finished trial leaves in
+//! `trials.csv`.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::RigError;
+use crate::link::Address;
+use crate::rig_scene::RigScene;
+use crate::runner::HostParams;
+
+/// Trial time limit of the experiment (s of rig time; `rig run` keeps
+/// [`HostParams`]' 60 s). With the authors' stepping (the network advances
+/// 1/240 s per 60 ms tick) one grasp attempt takes about 30 s, so 240 s
+/// leaves room for the repeated attempts the modulation acts on.
+pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
+
+/// One condition: a value of the modulation gain k.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition {
+    /// As given, e.g. `k=29`.
+    pub label: String,
+    pub k: f64,
+}
+
+/// Parses `k=29,k=0`: at least one condition, each `k=VALUE` with VALUE >= 0, no repeats.
+pub fn parse_conditions(s: &str) -> Result<Vec<Condition>, RigError> {
+    let bad = |item: &str, rule: &str| RigError::param("--conditions", item, rule);
+    let mut out: Vec<Condition> = Vec::new();
+    for item in s.split(',') {
+        let item = item.trim();
+        let (name, value) = item
+            .split_once('=')
+            .ok_or_else(|| bad(item, "each condition is k=VALUE, e.g. k=29,k=0"))?;
+        if name.trim() != "k" {
+            return Err(bad(
+                item,
+                "only the modulation gain k can be varied (k=VALUE)",
+            ));
+        }
+        let k: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| bad(item, "the value of k is not a number"))?;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(bad(item, "k must be a finite number >= 0"));
+        }
+        if out.iter().any(|c| c.k.to_bits() == k.to_bits()) {
+            return Err(bad(item, "a condition is given twice"));
+        }
+        out.push(Condition {
+            label: format!("k={}", value.trim()),
+            k,
+        });
+    }
+    Ok(out)
+}
+
+/// Where the trials run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RigTarget {
+    /// An in-process virtual rig (scored from the object pose).
+    Virtual,
+    /// A rig at an address (scored by the operator unless it reports the object pose).
+    At(Address),
+}
+
+impl RigTarget {
+    /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`;
+    /// `virtual` only in a build with the `virtual` feature.
+    pub fn parse(s: &str) -> Result<RigTarget, RigError> {
+        if s == "virtual" {
+            if cfg!(feature = "virtual") {
+                Ok(RigTarget::Virtual)
+            } else {
+                Err(RigError::no_virtual_rig())
+            }
+        } else {
+            Address::parse(s).map(RigTarget::At).map_err(|e| match e {
+                RigError::Address { value, .. } => RigError::Address {
+                    value,
+                    rule: "expected virtual, udp:HOST:PORT or serial:PATH[@BAUD]".into(),
+                },
+                e => e,
+            })
+        }
+    }
+}
+
+/// The whole experiment.
+#[derive(Debug, Clone)]
+pub struct ExperimentSpec {
+    pub rig: RigTarget,
+    pub conditions: Vec<Condition>,
+    /// Trials per condition.
+    pub trials: u32,
+    pub mass_g: f64,
+    pub seed: u64,
+    pub scene: RigScene,
+    pub host: HostParams,
+    /// The controller's parameters except k (the paper's hardware row by default).
+    pub params: pnp::ControllerParams,
+}
+
+impl ExperimentSpec {
+    /// Refuses an experiment that cannot run, naming the item and value.
+    pub fn validate(&self) -> Result<(), RigError> {
+        if self.rig == RigTarget::Virtual && !cfg!(feature = "virtual") {
+            return Err(RigError::no_virtual_rig());
+        }
+        if self.conditions.is_empty() {
+            return Err(RigError::param(
+                "--conditions",
+                "",
+                "give at least one condition",
+            ));
+        }
+        if !(1..=1000).contains(&self.trials) {
+            return Err(RigError::param(
+                "--trials",
+                self.trials,
+                "must be in 1..=1000",
+            ));
+        }
+        if !(self.mass_g.is_finite() && self.mass_g > 0.0) {
+            return Err(RigError::param("--mass-g", self.mass_g, "must be > 0 g"));
+        }
+        self.host.validate()?;
+        self.params.validate()?;
+        self.scene.scene_params(self.mass_g)?;
+        Ok(())
+    }
+
+    /// The blocked-random order: per block, every condition once, shuffled
+    /// by a generator seeded with `seed`. Entries are condition indices.
+    pub fn order(&self) -> Vec<usize> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let mut order = Vec::new();
+        for _ in 0..self.trials {
+            let mut block: Vec<usize> = (0..self.conditions.len()).collect();
+            for i in (1..block.len()).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                block.swap(i, j);
+            }
+            order.extend(block);
+        }
+        order
+    }
+}
+
+/// One row of `trials.csv`, the journal of finished trials: a row is
+/// appended as soon as its trial's folder is written, so `trials/` and
+/// `trials.csv` never disagree.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialRow {
+    /// Position in the run (1-based).
+    pub order: usize,
+    pub block: usize,
+    pub condition: String,
+    pub k: f64,
+    pub seed: u64,
+    /// `true`/`false`, empty where unknown.
+    pub success: Option<bool>,
+    /// Who scored it: `pose` (the rig's object pose) or `operator`.
+    pub scored_by: String,
+    pub attempts: u32,
+    pub ticks: u64,
+    pub rate_hz: f64,
+    pub deadline_misses: u64,
+    pub frames_dropped: u64,
+    pub frames_corrupt: u64,
+    pub time_to_success_s: Option<f64>,
+    pub aborted: Option<String>,
+    pub folder: String,
+}
