@@ -1,165 +1,39 @@
 //! The hardware rows of the paper's Table 1 on a rig: conditions (values of
 //! the modulation gain k) run in blocked-random order from a seed, the
 //! pads re-zeroed before each trial, each trial scored from the object pose
-//! on a virtual rig or by the operator on a real one; `trials.csv`,
-//! `table_hw.md` (successes/n, percent with a 95 % Wilson interval, the
-//! paper's values, Fisher's exact p), the Fig. 6-style per-attempt plot
-//! (`fig6_hw.png`/`.svg`) and `manifest.json`, all written atomically.
+//! on a virtual rig or by the operator on a real one. `trials.csv` is the
+//! journal of finished trials (a row appended once the trial's folder is
+//! written), so an interrupted run resumes with the next trial of the
+//! order and a finished folder is refused; `experiment.json` holds the
+//! plan a resume must match, `experiment.lock` keeps one process per
+//! folder. At the end: `table_hw.md` (attempted, completed, aborted and
+//! why, successes/n, percent with a 95 % Wilson interval, the paper's
+//! values, Fisher's exact p; marked incomplete when trials are missing or
+//! aborted), the Fig. 6-style per-attempt plot (`fig6_hw.png`/`.svg`) and
+//! `manifest.json`, all written atomically.
 //!
 //! Not here: one trial ([`crate::runner`]), the operator's terminal (the binary).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use pnp::Variant;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use report::plot::{Figure, Panel, Series, SeriesStyle};
-use serde::Serialize;
 
 use crate::error::RigError;
-use crate::link::{Address, Link};
-use crate::rig_scene::RigScene;
-use crate::runner::{run_trial, write_trial, HostParams, RigSummary, RigTrial, Session};
+use crate::link::Link;
+use crate::runner::{run_trial_logged, write_trial, RigSummary, RigTrial, Session};
 
-/// Trial time limit of the experiment (s of rig time; `rig run` keeps
-/// [`HostParams`]' 60 s). With the authors' stepping (the network advances
-/// 1/240 s per 60 ms tick) one grasp attempt takes about 30 s, so 240 s
-/// leaves room for the repeated attempts the modulation acts on.
-pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
+mod journal;
+mod outputs;
+mod spec;
+mod stats;
 
-/// One condition: a value of the modulation gain k.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Condition {
-    /// As given, e.g. `k=29`.
-    pub label: String,
-    pub k: f64,
-}
-
-/// Parses `k=29,k=0`: at least one condition, each `k=VALUE` with VALUE >= 0, no repeats.
-pub fn parse_conditions(s: &str) -> Result<Vec<Condition>, RigError> {
-    let bad = |item: &str, rule: &str| RigError::param("--conditions", item, rule);
-    let mut out: Vec<Condition> = Vec::new();
-    for item in s.split(',') {
-        let item = item.trim();
-        let (name, value) = item
-            .split_once('=')
-            .ok_or_else(|| bad(item, "each condition is k=VALUE, e.g. k=29,k=0"))?;
-        if name.trim() != "k" {
-            return Err(bad(
-                item,
-                "only the modulation gain k can be varied (k=VALUE)",
-            ));
-        }
-        let k: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| bad(item, "the value of k is not a number"))?;
-        if !(k.is_finite() && k >= 0.0) {
-            return Err(bad(item, "k must be a finite number >= 0"));
-        }
-        if out.iter().any(|c| c.k.to_bits() == k.to_bits()) {
-            return Err(bad(item, "a condition is given twice"));
-        }
-        out.push(Condition {
-            label: format!("k={}", value.trim()),
-            k,
-        });
-    }
-    Ok(out)
-}
-
-/// Where the trials run.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RigTarget {
-    /// An in-process virtual rig (scored from the object pose).
-    Virtual,
-    /// A rig at an address (scored by the operator unless it reports the object pose).
-    At(Address),
-}
-
-impl RigTarget {
-    /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`;
-    /// `virtual` only in a build with the `virtual` feature.
-    pub fn parse(s: &str) -> Result<RigTarget, RigError> {
-        if s == "virtual" {
-            if cfg!(feature = "virtual") {
-                Ok(RigTarget::Virtual)
-            } else {
-                Err(RigError::no_virtual_rig())
-            }
-        } else {
-            Address::parse(s).map(RigTarget::At).map_err(|e| match e {
-                RigError::Address { value, .. } => RigError::Address {
-                    value,
-                    rule: "expected virtual, udp:HOST:PORT or serial:PATH[@BAUD]".into(),
-                },
-                e => e,
-            })
-        }
-    }
-}
-
-/// The whole experiment.
-#[derive(Debug, Clone)]
-pub struct ExperimentSpec {
-    pub rig: RigTarget,
-    pub conditions: Vec<Condition>,
-    /// Trials per condition.
-    pub trials: u32,
-    pub mass_g: f64,
-    pub seed: u64,
-    pub scene: RigScene,
-    pub host: HostParams,
-    /// The controller's parameters except k (the paper's hardware row by default).
-    pub params: pnp::ControllerParams,
-}
-
-impl ExperimentSpec {
-    /// Refuses an experiment that cannot run, naming the item and value.
-    pub fn validate(&self) -> Result<(), RigError> {
-        if self.rig == RigTarget::Virtual && !cfg!(feature = "virtual") {
-            return Err(RigError::no_virtual_rig());
-        }
-        if self.conditions.is_empty() {
-            return Err(RigError::param(
-                "--conditions",
-                "",
-                "give at least one condition",
-            ));
-        }
-        if !(1..=1000).contains(&self.trials) {
-            return Err(RigError::param(
-                "--trials",
-                self.trials,
-                "must be in 1..=1000",
-            ));
-        }
-        if !(self.mass_g.is_finite() && self.mass_g > 0.0) {
-            return Err(RigError::param("--mass-g", self.mass_g, "must be > 0 g"));
-        }
-        self.host.validate()?;
-        self.params.validate()?;
-        self.scene.scene_params(self.mass_g)?;
-        Ok(())
-    }
-
-    /// The blocked-random order: per block, every condition once, shuffled
-    /// by a generator seeded with `seed`. Entries are condition indices.
-    pub fn order(&self) -> Vec<usize> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let mut order = Vec::new();
-        for _ in 0..self.trials {
-            let mut block: Vec<usize> = (0..self.conditions.len()).collect();
-            for i in (1..block.len()).rev() {
-                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-                block.swap(i, j);
-            }
-            order.extend(block);
-        }
-        order
-    }
-}
+pub use journal::{PLAN, TRIALS};
+pub use outputs::{fig6, files, table, Completion, ConditionResult, ExperimentReport};
+pub use spec::{
+    parse_conditions, Condition, ExperimentSpec, RigTarget, TrialRow, EXPERIMENT_MAX_TIME_S,
+};
+pub use stats::{fisher_exact, paper_percent, wilson};
 
 /// Asked on a real rig before and after each trial.
 pub trait Operator {
@@ -167,208 +41,6 @@ pub trait Operator {
     fn prepare(&mut self, n: usize, label: &str) -> Result<(), RigError>;
     /// The trial's outcome as the operator saw it; `None` if unanswered.
     fn outcome(&mut self, n: usize, label: &str) -> Option<bool>;
-}
-
-/// One row of `trials.csv`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TrialRow {
-    /// Position in the run (1-based).
-    pub order: usize,
-    pub block: usize,
-    pub condition: String,
-    pub k: f64,
-    pub seed: u64,
-    /// `true`/`false`, empty where unknown.
-    pub success: Option<bool>,
-    /// Who scored it: `pose` (the rig's object pose) or `operator`.
-    pub scored_by: String,
-    pub attempts: u32,
-    pub ticks: u64,
-    pub rate_hz: f64,
-    pub deadline_misses: u64,
-    pub frames_dropped: u64,
-    pub frames_corrupt: u64,
-    pub time_to_success_s: Option<f64>,
-    pub aborted: Option<String>,
-    pub folder: String,
-}
-
-/// Per condition: successes of the scored trials.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ConditionResult {
-    pub condition: String,
-    pub successes: u32,
-    pub n: u32,
-    pub percent: f64,
-    /// 95 % Wilson interval (percent).
-    pub wilson_lo: f64,
-    pub wilson_hi: f64,
-    /// The paper's Table 1 value for this k (percent of 10), where it has one.
-    pub paper_percent: Option<f64>,
-}
-
-/// What [`run`] produced.
-#[derive(Debug, Clone, Serialize)]
-pub struct ExperimentReport {
-    pub results: Vec<ConditionResult>,
-    /// Fisher's exact two-sided p between the first two conditions.
-    pub fisher_p: Option<f64>,
-    /// Mean achieved loop rate over trials (Hz of rig time) and total deadline misses.
-    pub mean_rate_hz: f64,
-    pub deadline_misses: u64,
-    pub ticks: u64,
-    pub files: Vec<String>,
-}
-
-/// 95 % Wilson score interval of `s` successes in `n` (fractions).
-pub fn wilson(s: u32, n: u32) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let (n, p, z) = (
-        f64::from(n),
-        f64::from(s) / f64::from(n),
-        1.959_963_984_540_054,
-    );
-    let d = 1.0 + z * z / n;
-    let c = (p + z * z / (2.0 * n)) / d;
-    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
-    ((c - h).max(0.0), (c + h).min(1.0))
-}
-
-fn ln_choose(n: u32, k: u32) -> f64 {
-    let lf = |m: u32| (1..=m).map(|i| f64::from(i).ln()).sum::<f64>();
-    lf(n) - lf(k) - lf(n - k)
-}
-
-/// Fisher's exact test, two-sided: successes `a` of `n1` against `b` of `n2`.
-/// The p-value sums the probabilities (hypergeometric) of every table with
-/// the same margins that is no more likely than the observed one.
-pub fn fisher_exact(a: u32, n1: u32, b: u32, n2: u32) -> f64 {
-    let s = a + b;
-    let n = n1 + n2;
-    let p = |x: u32| (ln_choose(n1, x) + ln_choose(n2, s - x) - ln_choose(n, s)).exp();
-    let lo = s.saturating_sub(n2);
-    let hi = s.min(n1);
-    let observed = p(a);
-    let total: f64 = (lo..=hi)
-        .map(p)
-        .filter(|&q| q <= observed * (1.0 + 1e-7))
-        .sum();
-    total.min(1.0)
-}
-
-/// The paper's hardware success rate for k (percent), where Table 1 has one.
-pub fn paper_percent(k: f64) -> Option<f64> {
-    if k == 29.0 {
-        Some(60.0)
-    } else if k == 0.0 {
-        Some(0.0)
-    } else {
-        None
-    }
-}
-
-/// `table_hw.md`.
-pub fn table(results: &[ConditionResult], fisher_p: Option<f64>, spec: &ExperimentSpec) -> String {
-    let mut t = format!(
-        "# Hardware rows of Table 1 ({} g object, {} trials per condition, scene {}, seed {})\n\n\
-         | condition | successes/n | success % (95 % Wilson) | paper (n = 10) |\n|---|---|---|---|\n",
-        spec.mass_g,
-        spec.trials,
-        spec.scene.name(),
-        spec.seed
-    );
-    for r in results {
-        t.push_str(&format!(
-            "| {} | {}/{} | {:.0} % ({:.0}-{:.0} %) | {} |\n",
-            r.condition,
-            r.successes,
-            r.n,
-            r.percent,
-            r.wilson_lo,
-            r.wilson_hi,
-            r.paper_percent
-                .map_or("-".to_string(), |p| format!("{p:.0} %"))
-        ));
-    }
-    if let Some(p) = fisher_p {
-        t.push_str(&format!(
-            "\nFisher's exact test (two-sided), {} against {}: p = {:.4} (paper: 6/10 against 0/10, p = 0.0108).\n",
-            results[0].condition, results[1].condition, p
-        ));
-    }
-    t
-}
-
-/// The Fig. 6-style figure: per condition, the max jaw pressure and the max
-/// commanded closure of each attempt, one line per trial.
-pub fn fig6(spec: &ExperimentSpec, rows: &[(TrialRow, RigSummary)]) -> Figure {
-    let mut panels = Vec::new();
-    for (what, unit) in [("max jaw pressure", "psi"), ("max commanded closure", "mm")] {
-        for c in &spec.conditions {
-            let mut p = Panel::new(
-                format!("{}: {what} per attempt", c.label),
-                "attempt",
-                format!("{what} ({unit})"),
-            );
-            p.x_integer = true;
-            for (r, s) in rows.iter().filter(|(r, _)| r.condition == c.label) {
-                let pts = s
-                    .per_attempt
-                    .iter()
-                    .map(|a| {
-                        (
-                            f64::from(a.attempt),
-                            if unit == "psi" {
-                                a.max_pressure_psi
-                            } else {
-                                a.max_closure_mm
-                            },
-                        )
-                    })
-                    .collect();
-                let tag = match r.success {
-                    Some(true) => "placed",
-                    Some(false) => "failed",
-                    None => "unscored",
-                };
-                p.series.push(Series::new(
-                    format!("trial {} ({tag})", r.order),
-                    pts,
-                    SeriesStyle::LineMarkers,
-                ));
-            }
-            panels.push(p);
-        }
-    }
-    Figure {
-        title: Some(format!(
-            "Per-attempt jaw pressure and closure ({} g, {} scene)",
-            spec.mass_g,
-            spec.scene.name()
-        )),
-        cols: spec.conditions.len(),
-        panels,
-        ..Figure::default()
-    }
-}
-
-#[derive(Serialize)]
-struct Manifest<'a> {
-    program: &'static str,
-    version: &'static str,
-    build: report::BuildInfo,
-    rig: String,
-    conditions: &'a [Condition],
-    trials_per_condition: u32,
-    mass_g: f64,
-    seed: u64,
-    scene: RigScene,
-    host: &'a HostParams,
-    params: &'a pnp::ControllerParams,
-    order: Vec<String>,
-    files: Vec<String>,
 }
 
 /// The session an experiment runs on and, for `--rig virtual`, the
@@ -386,7 +58,11 @@ impl Connected {
         match &spec.rig {
             RigTarget::Virtual => Connected::open_virtual(spec, out),
             RigTarget::At(a) => Ok(Connected {
-                session: Session::open(a.open()?, spec.host.time_scale)?,
+                session: Session::open_clock(
+                    a.open()?,
+                    spec.host.time_scale,
+                    spec.host.lockstep_tick_s(),
+                )?,
                 #[cfg(feature = "virtual")]
                 virtual_rig: None,
             }),
@@ -404,11 +80,16 @@ impl Connected {
                 mass_g: spec.mass_g,
                 seed: spec.seed,
                 time_scale: scale,
+                lockstep: spec.host.lockstep,
             },
             Some(&out.join("rig")),
         )?;
         Ok(Connected {
-            session: Session::open(Box::new(link) as Box<dyn Link>, scale)?,
+            session: Session::open_clock(
+                Box::new(link) as Box<dyn Link>,
+                scale,
+                spec.host.lockstep_tick_s(),
+            )?,
             virtual_rig: Some(handle),
         })
     }
@@ -428,7 +109,11 @@ impl Connected {
     }
 }
 
-/// Runs the experiment into `out` and writes its files.
+/// Runs the experiment into `out` (resuming the trials journaled there)
+/// and writes its files. Refused: a folder another process holds, one with
+/// another plan, one whose every trial is done. Ctrl-C (`stop`) ends the
+/// run before the next trial or aborts the running one, which is not
+/// journaled (a resume runs it again); the report says what was kept.
 pub fn run(
     spec: &ExperimentSpec,
     out: &Path,
@@ -441,42 +126,74 @@ pub fn run(
         path: out.to_path_buf(),
         message: e.to_string(),
     })?;
-    let mut rig = Connected::open(spec, out)?;
+    let _lock = report::lock::FolderLock::acquire(out)?;
+    journal::check_plan(spec, out)?;
     let order = spec.order();
-    let mut rows: Vec<(TrialRow, RigSummary)> = Vec::new();
-    for (i, &c) in order.iter().enumerate() {
-        let (row, summary) = run_one(spec, i, c, &mut rig.session, out, operator, stop)?;
-        progress(&row);
-        let interrupted = summary
-            .aborted
-            .as_deref()
-            .is_some_and(|a| a.starts_with("interrupted"));
-        rows.push((row, summary));
-        if interrupted {
+    let mut rows = journal::read(spec, out)?;
+    if rows.len() == order.len() {
+        return Err(RigError::Finished {
+            dir: out.to_path_buf(),
+            trials: rows.len(),
+        });
+    }
+    let resumed = rows.len();
+    let mut trials_csv = journal::open(out)?;
+    let mut rig = Connected::open(spec, out)?;
+    let mut interrupted = false;
+    for (i, &c) in order.iter().enumerate().skip(rows.len()) {
+        if stop.load(std::sync::atomic::Ordering::SeqCst) {
+            interrupted = true;
             break;
         }
+        let (row, summary) = run_one(spec, i, c, &mut rig.session, out, operator, stop)?;
+        if summary
+            .aborted
+            .as_deref()
+            .is_some_and(|a| a.starts_with("interrupted"))
+        {
+            set_aside(out, &row.folder)?;
+            interrupted = true;
+            break;
+        }
+        trials_csv.append(&journal::cells(&row)?)?;
+        progress(&row);
+        rows.push((row, summary));
     }
     rig.close()?;
-    let results = condition_results(spec, &rows);
-    let fisher_p = (results.len() >= 2).then(|| {
-        fisher_exact(
-            results[0].successes,
-            results[0].n,
-            results[1].successes,
-            results[1].n,
-        )
-    });
-    let files = write_files(spec, out, &order, &rows, &results, fisher_p)?;
-    Ok(ExperimentReport {
-        mean_rate_hz: rows.iter().map(|(_, s)| s.rate_hz).sum::<f64>() / rows.len().max(1) as f64,
-        deadline_misses: rows.iter().map(|(_, s)| s.deadline_misses).sum(),
-        ticks: rows.iter().map(|(_, s)| s.ticks).sum(),
-        results,
-        fisher_p,
-        files,
-    })
+    let completion = Completion::of(&order, &rows, resumed, interrupted);
+    outputs::write(spec, out, &order, &rows, completion)
 }
 
+/// Moves the folder of a trial cut short by Ctrl-C from `trials/` to
+/// `interrupted/` (replacing an older one there), so that `trials/` holds
+/// the journaled trials only; its logs stay for a look.
+fn set_aside(out: &Path, folder: &str) -> Result<(), RigError> {
+    let from = out.join(folder);
+    let name = from
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    let to = out.join("interrupted").join(name);
+    clear_unfinished(&to)?;
+    let err = |e: std::io::Error| RigError::File {
+        path: from.clone(),
+        message: format!("cannot move it to {}: {e}", to.display()),
+    };
+    std::fs::create_dir_all(out.join("interrupted")).map_err(err)?;
+    std::fs::rename(&from, &to).map_err(err)
+}
+
+/// Removes what an unfinished run left of trial folder `dir` (never a
+/// journaled trial's: those come before the first trial run).
+fn clear_unfinished(dir: &Path) -> Result<(), RigError> {
+    match std::fs::remove_dir_all(dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(RigError::File {
+            path: dir.to_path_buf(),
+            message: e.to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
 /// Trial `i` of the run (condition index `c`): the operator places the
 /// object on a real rig, the trial runs and its folder is written, and the
 /// trial is scored from the object pose, or by the operator where the rig
@@ -507,9 +224,11 @@ fn run_one(
         seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
         reset: virtual_rig,
     };
-    let log = run_trial(session, &trial, stop)?;
     let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
-    write_trial(&out.join(&folder), &trial, &log)?;
+    let dir = out.join(&folder);
+    clear_unfinished(&dir)?;
+    let log = run_trial_logged(session, &trial, stop, Some(&dir))?;
+    write_trial(&dir, &trial, &log)?;
     let s = log.summary;
     let (success, scored_by) = match s.success {
         Some(v) if s.aborted.is_none() => (Some(v), "pose"),
@@ -535,92 +254,4 @@ fn run_one(
         folder,
     };
     Ok((row, s))
-}
-
-/// Per condition: the successes among its scored trials, with the Wilson
-/// interval and the paper's value.
-fn condition_results(
-    spec: &ExperimentSpec,
-    rows: &[(TrialRow, RigSummary)],
-) -> Vec<ConditionResult> {
-    spec.conditions
-        .iter()
-        .map(|c| {
-            let scored: Vec<bool> = rows
-                .iter()
-                .filter(|(r, _)| r.condition == c.label)
-                .filter_map(|(r, _)| r.success)
-                .collect();
-            let succ = scored.iter().filter(|&&v| v).count() as u32;
-            let n = scored.len() as u32;
-            let (lo, hi) = wilson(succ, n);
-            ConditionResult {
-                condition: c.label.clone(),
-                successes: succ,
-                n,
-                percent: if n > 0 {
-                    100.0 * f64::from(succ) / f64::from(n)
-                } else {
-                    f64::NAN
-                },
-                wilson_lo: 100.0 * lo,
-                wilson_hi: 100.0 * hi,
-                paper_percent: paper_percent(c.k),
-            }
-        })
-        .collect()
-}
-
-/// Writes `trials.csv`, `table_hw.md`, the figure and `manifest.json` into
-/// `out`; returns their names.
-fn write_files(
-    spec: &ExperimentSpec,
-    out: &Path,
-    order: &[usize],
-    rows: &[(TrialRow, RigSummary)],
-    results: &[ConditionResult],
-    fisher_p: Option<f64>,
-) -> Result<Vec<String>, RigError> {
-    let files = vec![
-        "trials.csv".to_string(),
-        "table_hw.md".into(),
-        "fig6_hw.png".into(),
-        "fig6_hw.svg".into(),
-        "manifest.json".into(),
-    ];
-    let trial_rows: Vec<TrialRow> = rows.iter().map(|(r, _)| r.clone()).collect();
-    report::files::write_csv_atomic(&out.join("trials.csv"), &trial_rows)?;
-    report::files::write_atomic(
-        &out.join("table_hw.md"),
-        table(results, fisher_p, spec).as_bytes(),
-    )?;
-    fig6(spec, rows).render(&out.join("fig6_hw"))?;
-    let manifest = Manifest {
-        program: "snsgrasp",
-        version: env!("CARGO_PKG_VERSION"),
-        build: report::BuildInfo::current(&pnp::defaults()),
-        rig: match &spec.rig {
-            RigTarget::Virtual => "virtual".into(),
-            RigTarget::At(a) => format!("{a:?}"),
-        },
-        conditions: &spec.conditions,
-        trials_per_condition: spec.trials,
-        mass_g: spec.mass_g,
-        seed: spec.seed,
-        scene: spec.scene,
-        host: &spec.host,
-        params: &spec.params,
-        order: order
-            .iter()
-            .map(|&c| spec.conditions[c].label.clone())
-            .collect(),
-        files: files.clone(),
-    };
-    report::files::write_json_atomic(&out.join("manifest.json"), &manifest)?;
-    Ok(files)
-}
-
-/// Paths of the experiment's files in `out`.
-pub fn files(out: &Path, report: &ExperimentReport) -> Vec<PathBuf> {
-    report.files.iter().map(|f| out.join(f)).collect()
 }

@@ -17,13 +17,16 @@ fn a_hardware_trial_runs_logs_and_replays() {
             mass_g: 173.4,
             seed: 1,
             time_scale: scale,
+            lockstep: true,
         },
         Some(&dir.path().join("rig")),
     )
     .unwrap();
-    let mut s = Session::open(link, scale).unwrap();
     let mut trial = RigTrial::new(Variant::Modulated, RigScene::Hardware);
     trial.host.time_scale = scale;
+    // Lockstep: the trial does not depend on the machine's load.
+    trial.host.lockstep = true;
+    let mut s = Session::open_clock(link, scale, trial.host.lockstep_tick_s()).unwrap();
     trial.seed = 3;
     let log = run_trial(&mut s, &trial, &AtomicBool::new(false)).unwrap();
     write_trial(&dir.path().join("host"), &trial, &log).unwrap();
@@ -48,6 +51,7 @@ fn a_host_at_another_time_scale_is_refused() {
             mass_g: 500.0,
             seed: 1,
             time_scale: 10.0,
+            lockstep: false,
         },
         None,
     )
@@ -89,5 +93,27 @@ fn the_gantry_servo_keeps_feed_and_acceleration_and_arrives_without_overshoot() 
             let ideal = target.abs() / feed + feed / accel;
             assert!((t - ideal).abs() < 0.02, "{t} s against {ideal} s");
         }
+    }
+}
+
+#[test]
+fn a_host_on_another_clock_is_refused() {
+    for (rig_lockstep, host_tick) in [(false, Some(0.06)), (true, None)] {
+        let (link, handle) = spawn_in_memory(
+            VirtualParams {
+                scene: RigScene::Sim,
+                mass_g: 500.0,
+                seed: 1,
+                time_scale: 10.0,
+                lockstep: rig_lockstep,
+            },
+            None,
+        )
+        .unwrap();
+        let e = Session::open_clock(link, 10.0, host_tick)
+            .err()
+            .expect("refused");
+        assert!(e.to_string().contains("the same --clock"), "{e}");
+        handle.stop().unwrap();
     }
 }
