@@ -427,6 +427,7 @@ fn counts_take_the_noun_in_its_number() {
     assert_eq!(counted(1u32, "repetition", "repetitions"), "1 repetition");
     assert_eq!(counted(3u32, "repetition", "repetitions"), "3 repetitions");
     assert_eq!(counted(0u32, "trial", "trials"), "0 trials");
+}
 
 #[test]
 fn a_journal_cuts_a_partial_last_line_and_a_live_lock_is_refused() {
