@@ -7,7 +7,7 @@ use std::path::Path;
 use report::journal::{complete_lines, Journal};
 use serde::Serialize;
 
-use super::spec::{Condition, ExperimentSpec, RigTarget, TrialRow};
+use super::spec::{Condition, ExperimentSpec, TrialRow};
 use crate::error::RigError;
 use crate::runner::{HostParams, RigSummary};
 
@@ -34,10 +34,7 @@ struct Plan<'a> {
 fn plan_json(spec: &ExperimentSpec) -> Result<serde_json::Value, RigError> {
     let host = spec.host.clone();
     let plan = Plan {
-        rig: match &spec.rig {
-            RigTarget::Virtual => "virtual".into(),
-            RigTarget::At(a) => format!("{a:?}"),
-        },
+        rig: spec.rig.label(),
         conditions: &spec.conditions,
         trials_per_condition: spec.trials,
         mass_g: spec.mass_g,
@@ -148,8 +145,15 @@ fn header() -> Result<Vec<String>, RigError> {
         aborted: None,
         folder: String::new(),
     };
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.serialize(&row).map_err(|e| csv_error(e.to_string()))?;
+    first_record(&row, true)
+}
+
+/// The first line serde writes for `row`: the header with `header`, else its cells.
+fn first_record(row: &TrialRow, header: bool) -> Result<Vec<String>, RigError> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(header)
+        .from_writer(Vec::new());
+    w.serialize(row).map_err(|e| csv_error(e.to_string()))?;
     let bytes = w.into_inner().map_err(|e| csv_error(e.to_string()))?;
     let mut r = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -157,7 +161,7 @@ fn header() -> Result<Vec<String>, RigError> {
     let rec = r
         .records()
         .next()
-        .ok_or_else(|| csv_error("no header".into()))?
+        .ok_or_else(|| csv_error("nothing serialized".into()))?
         .map_err(|e| csv_error(e.to_string()))?;
     Ok(rec.iter().map(String::from).collect())
 }
@@ -171,20 +175,7 @@ fn csv_error(message: String) -> RigError {
 
 /// A row's cells, as serde writes them.
 pub fn cells(row: &TrialRow) -> Result<Vec<String>, RigError> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(Vec::new());
-    w.serialize(row).map_err(|e| csv_error(e.to_string()))?;
-    let bytes = w.into_inner().map_err(|e| csv_error(e.to_string()))?;
-    let mut r = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .from_reader(&bytes[..]);
-    let rec = r
-        .records()
-        .next()
-        .ok_or_else(|| csv_error("empty row".into()))?
-        .map_err(|e| csv_error(e.to_string()))?;
-    Ok(rec.iter().map(String::from).collect())
+    first_record(row, false)
 }
 
 /// Opens `trials.csv` for appending (the header when new).

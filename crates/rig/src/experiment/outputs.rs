@@ -7,7 +7,7 @@ use std::path::Path;
 use report::plot::{Figure, Panel, Series, SeriesStyle};
 use serde::Serialize;
 
-use super::spec::{Condition, ExperimentSpec, RigTarget, TrialRow};
+use super::spec::{Condition, ExperimentSpec, TrialRow};
 use super::stats::{fisher_exact, paper_percent, wilson};
 use crate::error::RigError;
 use crate::rig_scene::RigScene;
@@ -367,10 +367,7 @@ pub fn write(
         program: "snsgrasp",
         version: env!("CARGO_PKG_VERSION"),
         build: report::BuildInfo::current(&pnp::defaults()),
-        rig: match &spec.rig {
-            RigTarget::Virtual => "virtual".into(),
-            RigTarget::At(a) => format!("{a:?}"),
-        },
+        rig: spec.rig.label(),
         conditions: &spec.conditions,
         trials_per_condition: spec.trials,
         mass_g: spec.mass_g,

@@ -68,6 +68,14 @@ pub enum RigTarget {
 }
 
 impl RigTarget {
+    /// How files name it: `virtual`, or the address.
+    pub fn label(&self) -> String {
+        match self {
+            RigTarget::Virtual => "virtual".into(),
+            RigTarget::At(a) => format!("{a:?}"),
+        }
+    }
+
     /// Parses `virtual`, `udp:HOST:PORT` or `serial:PATH[@BAUD]`;
     /// `virtual` only in a build with the `virtual` feature.
     pub fn parse(s: &str) -> Result<RigTarget, RigError> {
