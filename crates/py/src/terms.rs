@@ -49,7 +49,8 @@ pub fn python_terms(msg: &str) -> String {
 }
 
 /// Writes `arg` and the setting that follows the flag in `rest` (` NAME`
-/// or ` NAME=VALUE`, VALUE up to the next `: `, `;` or the end) as
+/// or ` NAME=VALUE`, NAME as typed up to a space, `=`, `:`, `;` or `,`,
+/// VALUE up to the next `: `, `;` or the end) as
 /// `arg["NAME"]` / `arg["NAME"] = VALUE`; returns what follows it.
 fn setting<'a>(out: &mut String, arg: &str, rest: &'a str) -> &'a str {
     out.push_str(arg);
@@ -57,7 +58,7 @@ fn setting<'a>(out: &mut String, arg: &str, rest: &'a str) -> &'a str {
         return rest;
     };
     let len = after
-        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .find(|c: char| c.is_whitespace() || "=:;,".contains(c))
         .unwrap_or(after.len());
     if len == 0 {
         return rest;
