@@ -270,9 +270,8 @@ impl rig::experiment::Operator for Terminal {
     }
 }
 
-/// Runs the rig experiment; exits 1 when it is interrupted or a trial
-/// aborted, saying what was kept and how to go on.
-fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
+/// The experiment the options describe, validated.
+fn experiment_spec(a: &ExperimentArgs) -> Result<rig::experiment::ExperimentSpec> {
     use rig::experiment::{parse_conditions, ExperimentSpec, RigTarget};
     let target = RigTarget::parse(&a.rig)?;
     let conditions = parse_conditions(&a.conditions)?;
@@ -305,6 +304,13 @@ fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
         params: t.params,
     };
     spec.validate()?;
+    Ok(spec)
+}
+
+/// Runs the rig experiment; exits 1 when it is interrupted or a trial
+/// aborted, saying what was kept and how to go on.
+fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
+    let spec = experiment_spec(a)?;
     let stop = stop_flag();
     let r = rig::experiment::run(&spec, &a.out, &mut Terminal, &stop, &mut |row| {
         eprintln!(
@@ -321,10 +327,8 @@ fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
                 .map_or(String::new(), |a| format!(" aborted: {a}"))
         );
     })?;
-    print!(
-        "{}",
-        std::fs::read_to_string(a.out.join("table_hw.md")).unwrap_or_default()
-    );
+    let table = std::fs::read_to_string(a.out.join("table_hw.md")).unwrap_or_default();
+    outln!("{}", table.trim_end());
     outln!(
         "loop rate {:.3} Hz (mean over trials), deadline misses {} in {} ticks",
         r.mean_rate_hz,
@@ -332,7 +336,12 @@ fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
         r.ticks
     );
     eprintln!("wrote {}/: {}", a.out.display(), r.files.join(", "));
-    let c = &r.completion;
+    Ok(completion_status(a, &r.completion))
+}
+
+/// Says what an unfinished or partly aborted run kept and how to go on:
+/// exit 1 then, else success.
+fn completion_status(a: &ExperimentArgs, c: &rig::experiment::Completion) -> ExitCode {
     if c.resumed > 0 {
         eprintln!("resumed after the {} trials journaled before", c.resumed);
     }
@@ -351,7 +360,7 @@ fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
             a.out.display(),
             c.done + 1
         );
-        return Ok(ExitCode::from(1));
+        return ExitCode::from(1);
     }
     if !c.aborted.is_empty() {
         eprintln!(
@@ -359,7 +368,7 @@ fn experiment(a: &ExperimentArgs) -> Result<ExitCode> {
             c.aborted.len(),
             c.planned
         );
-        return Ok(ExitCode::from(1));
+        return ExitCode::from(1);
     }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::SUCCESS
 }
