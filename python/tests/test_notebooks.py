@@ -5,6 +5,7 @@ without nbclient they are skipped unless SNSGRASP_REQUIRE_CLI is set (CI)."""
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -41,6 +42,12 @@ def test_runs_top_to_bottom_at_reduced_size(path, monkeypatch):
         if os.environ.get("SNSGRASP_REQUIRE_CLI"):
             pytest.fail("nbclient is not installed (pip install nbclient ipykernel matplotlib)")
         pytest.skip("nbclient is not installed")
+    if "snsgrasp layer2" in path.read_text():
+        exe = os.environ.get("SNSGRASP_BIN") or str(EXAMPLES.parent / "target" / "release" / "snsgrasp")
+        if not Path(exe).exists() and not shutil.which("snsgrasp"):
+            if os.environ.get("SNSGRASP_REQUIRE_CLI"):
+                pytest.fail(f"{path.name} runs the snsgrasp binary, which is not at {exe}")
+            pytest.skip(f"{path.name} runs the snsgrasp binary (cargo build --release -p snsgrasp)")
     # The kernel inherits the environment: the reduced size, a non-GUI backend.
     monkeypatch.setenv("SNSGRASP_NOTEBOOK_SMALL", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
