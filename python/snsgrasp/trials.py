@@ -33,6 +33,21 @@ class Trial:
     #: Every neuron's output y per step, ``[steps, neurons]``, columns ``neuron_names``.
     neurons: np.ndarray
     neuron_names: List[str] = field(default_factory=list)
+    #: Each jaw's pad travel per step (m, 0 = open), ``[steps, 3]``.
+    jaw_travel_m: Optional[np.ndarray] = None
+    #: The box's orientation per step (x, y, z, w), ``[steps, 4]``.
+    object_rotation: Optional[np.ndarray] = None
+    #: The trial's scene parameters (``SceneParams``: geometry, target, ...).
+    scene: Dict[str, Any] = field(default_factory=dict)
+
+    def to_rerun(self, path: PathLike) -> None:
+        """Writes the trial as a Rerun recording ``path`` (``.rrd``): the
+        scene in 3D at its true poses, contact forces, the phase, every
+        input and neuron, sensed against true (:mod:`snsgrasp.replay`;
+        needs ``rerun-sdk``)."""
+        from . import replay
+
+        replay.trial_to_rerun(self, path)
 
 
 def trial(
@@ -70,6 +85,9 @@ def trial(
         input_names=r["input_names"],
         neurons=r["neurons"],
         neuron_names=r["neuron_names"],
+        jaw_travel_m=r["jaw_travel_m"],
+        object_rotation=r["object_rotation"],
+        scene=json.loads(r["scene"]),
     )
 
 

@@ -149,6 +149,9 @@ struct TrialArgs {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
+    /// Not written by this binary (its build stays lean): given, the trial is refused, naming the Python command that writes the Rerun recording of the --out folder (docs/python.md, "Replay in Rerun").
+    #[arg(long, value_name = "FILE.rrd")]
+    rerun: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -335,6 +338,9 @@ fn bench(which: Bench) -> Result<()> {
 }
 
 fn trial(a: TrialArgs) -> Result<()> {
+    if let Some(file) = &a.rerun {
+        return Err(rig_cmd::rerun_refused(file, &a.out));
+    }
     let mut spec = a.controller.resolve(&a.scene_set)?;
     if !(a.mass.is_finite() && a.mass > 0.0) {
         bail!("--mass = {} must be a positive number of kg", a.mass);

@@ -21,6 +21,9 @@ pub enum Rig {
     Replay {
         /// A folder written by `rig run`.
         dir: PathBuf,
+        /// Not written by this binary (its build stays lean): given, the replay is refused, naming the Python command that writes the Rerun recording of the folder's ticks.csv (docs/python.md).
+        #[arg(long, value_name = "FILE.rrd")]
+        rerun: Option<PathBuf>,
     },
     /// The hardware rows of Table 1: conditions of k, blocked-random trials, table and plot.
     Experiment(ExperimentArgs),
@@ -232,7 +235,10 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             eprintln!("stopped: {}", serde_json::to_string(&c)?);
             Ok(ExitCode::SUCCESS)
         }
-        Rig::Replay { dir } => {
+        Rig::Replay { dir, rerun } => {
+            if let Some(file) = rerun {
+                return Err(rerun_refused(file, dir));
+            }
             let r = rig::replay(dir)?;
             outln!(
                 "replayed {} ticks ({} network steps): every command identical, bit for bit",
@@ -371,4 +377,17 @@ fn completion_status(a: &ExperimentArgs, c: &rig::experiment::Completion) -> Exi
         return ExitCode::from(1);
     }
     ExitCode::SUCCESS
+}
+
+/// The refusal of `--rerun`: the Rerun writer is the Python package's
+/// (`snsgrasp.replay`, docs/python.md), so the default build needs no
+/// Rerun SDK; the message names the command that writes `file` from `dir`.
+pub(crate) fn rerun_refused(file: &std::path::Path, dir: &std::path::Path) -> anyhow::Error {
+    anyhow::anyhow!(
+        "--rerun = {}: this binary writes no Rerun recording; write one from the folder with \
+         `python -m snsgrasp.replay {} --out {}` (pip install ./python rerun-sdk==0.47.0; docs/python.md)",
+        file.display(),
+        dir.display(),
+        file.display()
+    )
 }

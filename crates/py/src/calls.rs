@@ -267,6 +267,12 @@ pub struct TrialOut {
     pub inputs: Vec<f64>,
     pub neuron_names: Vec<String>,
     pub neurons: Vec<f64>,
+    /// Per step: each jaw's pad travel (m, 0 = open), `[steps * 3]`.
+    pub jaw_travel_m: Vec<f64>,
+    /// Per step: the box's orientation (x, y, z, w), `[steps * 4]`.
+    pub object_rotation: Vec<f64>,
+    /// The trial's scene parameters as JSON (the geometry of a replay).
+    pub scene: String,
     pub steps: usize,
 }
 
@@ -336,6 +342,9 @@ pub fn trial(a: &TrialArgs, out: Option<&Path>) -> Result<TrialOut> {
             .map(|s| s.to_string())
             .collect(),
         neurons: rec.neurons.iter().flatten().copied().collect(),
+        jaw_travel_m: rec.poses.iter().flat_map(|p| p.jaw_travel_m).collect(),
+        object_rotation: rec.poses.iter().flat_map(|p| p.object_rotation).collect(),
+        scene: scene_json(&spec.scene()),
         steps: rec.trace.len(),
     })
 }

@@ -695,7 +695,8 @@ fn success_rule() -> Vec<(&'static str, f64)> {
 }
 
 /// One closed-loop trial; returns (summary JSON, trace columns, input names,
-/// inputs [steps, 12], neuron names, neuron outputs [steps, neurons]).
+/// inputs [steps, 12], neuron names, neuron outputs [steps, neurons], jaw
+/// travel [steps, 3], box orientation [steps, 4], scene JSON).
 /// `params`: controller parameter settings (see `entry::settings`).
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
@@ -748,6 +749,15 @@ fn trial_dict(py: Python<'_>, r: calls::TrialOut) -> PyResult<Bound<'_, PyDict>>
         "neurons",
         PyArray1::from_vec(py, r.neurons).reshape(vec![r.steps, nn])?,
     )?;
+    d.set_item(
+        "jaw_travel_m",
+        PyArray1::from_vec(py, r.jaw_travel_m).reshape(vec![r.steps, 3])?,
+    )?;
+    d.set_item(
+        "object_rotation",
+        PyArray1::from_vec(py, r.object_rotation).reshape(vec![r.steps, 4])?,
+    )?;
+    d.set_item("scene", r.scene)?;
     Ok(d)
 }
 
