@@ -9,8 +9,8 @@ or the rig's time, s) and ``step`` (the row of ``trace.csv`` or ``ticks.csv``,
   (``Boxes3D``) at their true poses, the bodies of a trial's snapshots
   (:func:`snsgrasp.render.bodies`);
 - ``scene/jaw_I/force``: each jaw's sensed contact force as an arrow
-  (``Arrows3D``) from its pad face towards the box, ``FORCE_ARROW_M_PER_N``
-  metres per newton;
+  (``Arrows3D``) pointing at the box and ending on the pad's back,
+  ``FORCE_ARROW_M_PER_N`` metres per newton;
 - ``phase``: the phase's name as text (``TextLog``) at each change, and
   ``phase/index`` its number as a scalar;
 - ``network/inputs/NAME`` (the network's 12 inputs) and
@@ -52,7 +52,7 @@ from . import render
 #: viewer of the same version opens the files (``rerun FILE.rrd``).
 RERUN_VERSION = "0.47.0"
 #: Length of a contact force's arrow (m per N).
-FORCE_ARROW_M_PER_N = 0.004
+FORCE_ARROW_M_PER_N = 0.01
 #: Layers of the controller's neurons, by name prefix (pnp::network).
 LAYERS = (
     ("d_", "sensory_1"),
@@ -64,6 +64,9 @@ LAYERS = (
     ("jaw_int_", "interneuron_2"),
     ("motor_", "motor"),
 )
+#: The 3D view's camera and the point it looks at (m, x, y, height).
+EYE_M = (0.22, -0.20, 0.16)
+LOOK_AT_M = (0.05, 0.05, 0.03)
 BODY_COLOURS = {"gantry": render.GANTRY, "pad": render.PAD, "box": render.BOX, "target": render.TARGET}
 
 
@@ -138,7 +141,7 @@ class _Writer:
 
     def arrows(self, path: str, origins: np.ndarray, vectors: np.ndarray) -> None:
         rr = self.rr
-        rr.log(path, rr.Arrows3D.from_fields(colors=[(0xCC, 0x22, 0x22)]), static=True, recording=self.rec)
+        rr.log(path, rr.Arrows3D.from_fields(colors=[(0xCC, 0x22, 0x22)], radii=[0.0015]), static=True, recording=self.rec)
         cols = rr.Arrows3D.columns(origins=origins, vectors=vectors)
         rr.send_columns(path, indexes=self._index(), columns=cols, recording=self.rec)
 
@@ -156,13 +159,15 @@ def trial_blueprint(rr, layers: Sequence[str]):
 
     net = [rrb.TimeSeriesView(origin=f"network/{layer}", name=layer) for layer in ["inputs", *layers]]
     truth = [rrb.TimeSeriesView(origin=f"sensed_vs_true/{q}", name=q) for q in ("gantry_z", "pad_force_1", "jaw_1")]
+    # the camera on the workspace (the box's start and the target), not on the whole rod
+    eye = rrb.EyeControls3D(position=EYE_M, look_target=LOOK_AT_M, eye_up=[0.0, 0.0, 1.0])
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(rrb.Spatial3DView(origin="scene", name="scene"), rrb.TextLogView(origin="phase", name="phase"), row_shares=[4, 1]),
+            rrb.Vertical(rrb.Spatial3DView(origin="scene", name="scene", eye_controls=eye), rrb.TextLogView(origin="phase", name="phase"), row_shares=[4, 1]),
             rrb.Vertical(rrb.Tabs(*truth), rrb.Tabs(*net)),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(timeline="time"),
+        rrb.TimePanel(timeline="time", state="collapsed"),
         collapse_panels=True,
     )
 
@@ -256,9 +261,10 @@ def _scene(rr, rec, w: _Writer, scene, gantry, jaws, box, rotation, trace, targe
     for i in range(3):
         a = math.radians(120.0 * i)
         radial = np.array([math.cos(a), math.sin(a), 0.0])
-        face = scene["jaw_open_radius_m"] - jaws[:, i]
-        origins = gantry * [1, 1, 0] + face[:, None] * radial + np.outer(home + gantry[:, 2], [0, 0, 1])
+        # the arrow ends on the pad's back, pointing in: inside the box it would be hidden
         force = np.asarray(trace[f"force_{i + 1}_n"], dtype=float)
+        back = scene["jaw_open_radius_m"] + scene["pad_size_m"][2] - jaws[:, i] + FORCE_ARROW_M_PER_N * force
+        origins = gantry * [1, 1, 0] + back[:, None] * radial + np.outer(home + gantry[:, 2], [0, 0, 1])
         w.arrows(f"scene/jaw_{i + 1}/force", origins, -FORCE_ARROW_M_PER_N * force[:, None] * radial)
 
 

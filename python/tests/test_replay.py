@@ -137,6 +137,8 @@ def test_the_poses_at_the_first_lift_match_trace_csv(recorded):
     assert f > 0.5
     arrow = temporal["/scene/jaw_1/force"]["Arrows3D:vectors"][k][0]
     np.testing.assert_allclose(arrow, [-replay.FORCE_ARROW_M_PER_N * f, 0, 0], rtol=1e-5, atol=1e-9)
+    tip = np.array(temporal["/scene/jaw_1/force"]["Arrows3D:origins"][k][0]) + arrow
+    np.testing.assert_allclose(tip, pad + [0.5 * p["pad_size_m"][2], 0, 0], atol=1e-6)  # on the pad's back
 
 
 def test_neurons_and_sensed_against_true_match_the_files(recorded):
