@@ -18,7 +18,9 @@ pub mod score;
 
 pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;
-pub use network::{build, order_inputs, FORCE_NEURONS, INPUTS, MOTORS, PHASES};
+pub use network::{
+    build, layer_of, layers, order_inputs, Layer, FORCE_NEURONS, INPUTS, LAYERS, MOTORS, PHASES,
+};
 pub use params::{ControllerParams, Variant, PARAM_NAMES};
 pub use score::{Outcome, Score, Scorer};
 

@@ -46,6 +46,61 @@ pub const FORCE_NEURONS: [&str; 3] = ["force_1", "force_2", "force_3"];
 /// The motor neurons: x, y, z set-points and the jaw closure.
 pub const MOTORS: [&str; 4] = ["motor_x", "motor_y", "motor_z", "motor_jaw"];
 
+/// One layer of the controller (the paper's Fig. 3): its name and the
+/// prefixes of the names of its neurons, as [`build`] names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layer {
+    pub name: &'static str,
+    pub prefixes: &'static [&'static str],
+}
+
+/// The controller's layers from the inputs to the motors, in the order of
+/// the paper's Fig. 3 (A sensory, B command, C interneurons, D motor); the
+/// inputs ([`INPUTS`]) come before the first.
+pub const LAYERS: [Layer; 7] = [
+    Layer {
+        name: "sensory layer 1",
+        prefixes: &["d_"],
+    },
+    Layer {
+        name: "force sensory neurons",
+        prefixes: &["force_"],
+    },
+    Layer {
+        name: "sensory layer 2",
+        prefixes: &["s0_", "s1_", "s2_", "s3_", "s4_", "s5_", "s6_", "s7_"],
+    },
+    Layer {
+        name: "command (phase) neurons",
+        prefixes: &["n0_", "n1_", "n2_", "n3_", "n4_", "n5_", "n6_", "n7_"],
+    },
+    Layer {
+        name: "interneuron layer 1",
+        prefixes: &["i0_", "i1_", "i2_", "i3_", "i4_"],
+    },
+    Layer {
+        name: "interneuron layer 2",
+        prefixes: &["c_", "jaw_int_"],
+    },
+    Layer {
+        name: "motor layer",
+        prefixes: &["motor_"],
+    },
+];
+
+/// The controller's layers ([`LAYERS`]).
+pub fn layers() -> &'static [Layer] {
+    &LAYERS
+}
+
+/// The index in [`LAYERS`] of the neuron called `name`, `None` for a name
+/// the controller's build does not use.
+pub fn layer_of(name: &str) -> Option<usize> {
+    LAYERS
+        .iter()
+        .position(|l| l.prefixes.iter().any(|p| name.starts_with(p)))
+}
+
 /// Position range of sensory layer 1 per axis (m): x, y in [-0.2, 0.2], z in [0, -1].
 const AXIS_RANGE_M: [f64; 3] = [0.4, 0.4, -1.0];
 /// Range of the signed coordinate neurons of interneuron layer 2 (m).
@@ -362,6 +417,38 @@ fn motor_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
     if variant != Variant::Position {
         for f in FORCE_NEURONS {
             spec.add_modulatory(PHASES[3], f, 1.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every neuron of every variant is in one layer, and every synapse
+    /// runs from a layer to the same or a later one (the modulatory links
+    /// run back, from the command layer to the force neurons).
+    #[test]
+    fn every_neuron_has_a_layer_and_synapses_run_forward() {
+        for variant in [Variant::Position, Variant::Velocity, Variant::Modulated] {
+            let spec = build(variant, &ControllerParams::default());
+            for n in &spec.neurons {
+                let hits = LAYERS
+                    .iter()
+                    .filter(|l| l.prefixes.iter().any(|p| n.name.starts_with(p)))
+                    .count();
+                assert_eq!(hits, 1, "{variant:?}: {}", n.name);
+            }
+            for s in &spec.synapses {
+                let (a, b) = (layer_of(&s.from), layer_of(&s.to));
+                assert!(a <= b, "{variant:?}: {} -> {}", s.from, s.to);
+            }
+            for m in &spec.modulatory {
+                assert_eq!(layer_of(&m.from), Some(3), "{}", m.from);
+                assert_eq!(layer_of(&m.to), Some(1), "{}", m.to);
+            }
+            assert_eq!(layer_of("motor_jaw"), Some(LAYERS.len() - 1));
+            assert_eq!(layer_of("gx"), None);
         }
     }
 }

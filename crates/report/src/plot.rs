@@ -32,6 +32,7 @@ pub use plotters::style::RGBColor;
 use crate::files::write_atomic;
 use crate::ReportError;
 
+pub mod graph;
 mod raster;
 pub use raster::text_width;
 
