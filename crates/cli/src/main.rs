@@ -9,6 +9,7 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
 use crate::stdio::outln;
 
+mod draw_cmd;
 mod experiment_cmd;
 mod grip_test;
 mod layer2_cmd;
@@ -40,6 +41,8 @@ enum Command {
     Trial(TrialArgs),
     /// Write the exact controller network a trial runs, as TOML.
     ExportNetwork(ExportArgs),
+    /// Draw a network file or a controller as a layered diagram (the paper's Fig. 3), SVG or PNG.
+    DrawNetwork(draw_cmd::DrawArgs),
     /// Close the jaws on the box with a given squeeze, lift 0.1 m, hold 2 s: held or slipped?
     GripTest(grip_test::GripTestArgs),
     /// The Fig. 5 / Table 1 protocol: many trials over light and heavy boxes (resumable, shardable).
@@ -280,6 +283,7 @@ fn run_command(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::DrawNetwork(a) => draw_cmd::run(&a),
         Command::Demo {
             which: Demo::Modulation { out },
         } => demo_modulation(&out),

@@ -21,6 +21,7 @@ pub mod fit;
 pub mod fuzz;
 pub mod layer2;
 pub mod network_doc;
+pub mod network_figure;
 pub mod params;
 pub mod simulate;
 pub mod trial;

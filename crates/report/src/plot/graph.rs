@@ -24,21 +24,21 @@ use crate::files::write_atomic;
 use crate::ReportError;
 
 /// Font size (px) of node labels.
-pub const NODE_FONT_PX: u32 = 19;
+pub const NODE_FONT_PX: u32 = 22;
 /// Font size (px) of column headers.
-pub const HEADER_FONT_PX: u32 = 21;
+pub const HEADER_FONT_PX: u32 = 22;
 /// Font size (px) of legend entries.
-pub const GRAPH_LEGEND_FONT_PX: u32 = 19;
+pub const GRAPH_LEGEND_FONT_PX: u32 = 21;
 /// Height (px) of a node box.
-pub const NODE_HEIGHT: f64 = 30.0;
+pub const NODE_HEIGHT: f64 = 32.0;
 /// Vertical distance (px) between the centres of neighbouring nodes.
 pub const ROW_PITCH: f64 = 42.0;
 /// Horizontal gap (px) between the columns' boxes (where the edges run).
-pub const COLUMN_GAP: f64 = 90.0;
+pub const COLUMN_GAP: f64 = 72.0;
 const MARGIN: f64 = 24.0;
 const HEADER_HEIGHT: f64 = 64.0;
 const LEGEND_ROW: f64 = 34.0;
-const PAD_X: f64 = 10.0;
+const PAD_X: f64 = 8.0;
 const HEADER_GREY: RGBColor = RGBColor(0x33, 0x33, 0x33);
 
 /// How an edge ends at its target.
@@ -195,23 +195,31 @@ impl LayeredGraph {
         }
     }
 
-    fn legend_entries(&self) -> Vec<(String, f64)> {
+    /// The legend's entries: the kinds some edge has, then the outlines;
+    /// each with its width (px).
+    fn legend_entries(&self) -> Vec<(LegendKey, String, f64)> {
         let font = f64::from(GRAPH_LEGEND_FONT_PX);
-        self.kinds
-            .iter()
-            .map(|k| (k.label.clone(), 56.0 + raster::text_width(&k.label, font)))
-            .chain(
-                self.outlines
-                    .iter()
-                    .map(|(l, _)| (l.clone(), 40.0 + raster::text_width(l, font))),
-            )
+        let used = |k: usize| self.edges.iter().any(|e| e.kind == k);
+        let kinds = self.kinds.iter().enumerate().filter(|(k, _)| used(*k));
+        kinds
+            .map(|(k, kind)| {
+                let w = 56.0 + raster::text_width(&kind.label, font);
+                (LegendKey::Kind(k), kind.label.clone(), w)
+            })
+            .chain(self.outlines.iter().enumerate().map(|(i, (l, _))| {
+                (
+                    LegendKey::Outline(i),
+                    l.clone(),
+                    40.0 + raster::text_width(l, font),
+                )
+            }))
             .collect()
     }
 
     fn legend_width(&self) -> f64 {
         self.legend_entries()
             .iter()
-            .map(|(_, w)| w + 28.0)
+            .map(|(_, _, w)| w + 28.0)
             .fold(0.0, f64::max)
     }
 
@@ -219,7 +227,7 @@ impl LayeredGraph {
     fn legend_layout(&self, width: f64) -> Vec<Vec<(usize, f64)>> {
         let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
         let mut x = MARGIN;
-        for (i, (_, w)) in self.legend_entries().iter().enumerate() {
+        for (i, (_, _, w)) in self.legend_entries().iter().enumerate() {
             if rows.is_empty() || x + w > width - MARGIN {
                 rows.push(Vec::new());
                 x = MARGIN;
@@ -299,7 +307,10 @@ impl LayeredGraph {
                 .map_err(fail)?;
         }
         draw_headers(self, root, layout).map_err(fail)?;
-        for e in &self.edges {
+        // Thin edges first, so the thick (the modulatory) stay on top.
+        let mut edges: Vec<&Edge> = self.edges.iter().collect();
+        edges.sort_by_key(|e| self.kinds.get(e.kind).map_or(0, |k| k.width));
+        for e in edges {
             draw_edge(self, root, layout, e).map_err(fail)?;
         }
         for (n, b) in self.nodes.iter().zip(&layout.boxes) {
@@ -308,6 +319,12 @@ impl LayeredGraph {
         draw_legend(self, root, layout).map_err(fail)?;
         root.present().map_err(fail)
     }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LegendKey {
+    Kind(usize),
+    Outline(usize),
 }
 
 /// The image formats [`LayeredGraph::render`] writes.
@@ -366,7 +383,8 @@ fn draw_headers<DB: DrawingBackend>(
         let x = (b.x + b.w / 2.0) as i32;
         let lines: Vec<&str> = header.split('\n').collect();
         for (i, line) in lines.iter().enumerate() {
-            let y = top + HEADER_HEIGHT / 2.0 + (i as f64 - (lines.len() as f64 - 1.0) / 2.0) * 24.0;
+            let y =
+                top + HEADER_HEIGHT / 2.0 + (i as f64 - (lines.len() as f64 - 1.0) / 2.0) * 24.0;
             root.draw_text(line, &style, (x, y as i32))?;
         }
     }
@@ -395,16 +413,21 @@ fn draw_node<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, n: &Node, b: &Pl
 }
 
 /// The curve of an edge as a polyline: a cubic from the right side of the
-/// source to the left side of the target; an edge to the same or an
-/// earlier column leaves and enters on the right and bends out past the
-/// rightmost of the two columns.
+/// source to the left side of the target; an edge back to an earlier
+/// column runs from the source's left side to the target's right side; an
+/// edge within a column leaves and enters on the right, bending out into
+/// the gap.
 fn edge_path(a: &Placed, b: &Placed) -> (Vec<(f64, f64)>, (f64, f64)) {
-    let forward = b.x > a.x + a.w;
-    let (p0, p3, c1, c2) = if forward {
+    let (p0, p3, c1, c2) = if b.x > a.x + a.w {
         let p0 = (a.x + a.w, a.centre_y());
         let p3 = (b.x - 2.0, b.centre_y());
         let dx = (p3.0 - p0.0) * 0.5;
         (p0, p3, (p0.0 + dx, p0.1), (p3.0 - dx, p3.1))
+    } else if a.x > b.x + b.w {
+        let p0 = (a.x, a.centre_y());
+        let p3 = (b.x + b.w + 2.0, b.centre_y());
+        let dx = (p0.0 - p3.0) * 0.5;
+        (p0, p3, (p0.0 - dx, p0.1), (p3.0 + dx, p3.1))
     } else {
         let p0 = (a.x + a.w, a.centre_y());
         let p3 = (b.x + b.w + 2.0, b.centre_y());
@@ -449,7 +472,10 @@ fn draw_stroke<DB: DrawingBackend>(
     let style = kind.color.stroke_width(kind.width);
     let px = |p: &(f64, f64)| (p.0.round() as i32, p.1.round() as i32);
     if !kind.dashed {
-        return root.draw(&PathElement::new(pts.iter().map(px).collect::<Vec<_>>(), style));
+        return root.draw(&PathElement::new(
+            pts.iter().map(px).collect::<Vec<_>>(),
+            style,
+        ));
     }
     // Dashes of 9 px with 6 px gaps along the polyline.
     let (on, off) = (9.0, 6.0);
@@ -465,7 +491,10 @@ fn draw_stroke<DB: DrawingBackend>(
             if phase < on {
                 run.push(p);
             } else if run.len() > 1 {
-                root.draw(&PathElement::new(run.iter().map(px).collect::<Vec<_>>(), style))?;
+                root.draw(&PathElement::new(
+                    run.iter().map(px).collect::<Vec<_>>(),
+                    style,
+                ))?;
                 run.clear();
             } else {
                 run.clear();
@@ -477,7 +506,10 @@ fn draw_stroke<DB: DrawingBackend>(
         run.push(*last);
     }
     if run.len() > 1 {
-        root.draw(&PathElement::new(run.iter().map(px).collect::<Vec<_>>(), style))?;
+        root.draw(&PathElement::new(
+            run.iter().map(px).collect::<Vec<_>>(),
+            style,
+        ))?;
     }
     Ok(())
 }
@@ -537,20 +569,28 @@ fn draw_legend<DB: DrawingBackend>(
     for (r, row) in rows.iter().enumerate() {
         let y = y_top + (r as f64 + 0.5) * LEGEND_ROW;
         for &(i, x) in row {
-            let text_x = if let Some(kind) = g.kinds.get(i) {
+            let (key, label, _) = &entries[i];
+            let text_x = if let LegendKey::Kind(k) = *key {
+                let kind = &g.kinds[k];
                 let pts = [(x, y), (x + 44.0, y)];
                 draw_stroke(root, &pts, kind)?;
                 draw_head(root, (x + 46.0, y), (1.0, 0.0), kind)?;
                 x + 56.0
             } else {
-                let (_, color) = g.outlines[i - g.kinds.len()];
+                let LegendKey::Outline(o) = *key else {
+                    continue;
+                };
+                let (_, color) = g.outlines[o];
                 root.draw(&Rectangle::new(
-                    [(x as i32, (y - 10.0) as i32), ((x + 30.0) as i32, (y + 10.0) as i32)],
+                    [
+                        (x as i32, (y - 10.0) as i32),
+                        ((x + 30.0) as i32, (y + 10.0) as i32),
+                    ],
                     color.stroke_width(3),
                 ))?;
                 x + 40.0
             };
-            root.draw_text(&entries[i].0, &style, (text_x as i32, y as i32))?;
+            root.draw_text(label, &style, (text_x as i32, y as i32))?;
         }
     }
     Ok(())
