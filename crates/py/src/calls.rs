@@ -46,6 +46,14 @@ pub fn compile(mut spec: NetworkSpec, dt: Option<f64>, label: &str) -> Result<Co
     Ok(Compiled { spec, net })
 }
 
+/// Draws `spec` as a layered diagram (the controller's layers when its
+/// neurons are the controller's) to `path`, `.svg` or `.png`, as
+/// `snsgrasp draw-network` does.
+pub fn draw_network(spec: &NetworkSpec, path: &Path, title: &str) -> Result<()> {
+    lab::network_figure::draw_network(spec, title, path)
+        .with_context(|| format!("Network.draw({})", path.display()))
+}
+
 /// `y`, `h` or `a`.
 pub fn parse_var(name: &str) -> Result<Var> {
     match name {

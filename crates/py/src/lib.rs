@@ -279,6 +279,17 @@ impl Network {
         )
     }
 
+    /// Draws the network as a layered diagram (the paper's Fig. 3 for a
+    /// controller network) to `path` (`str` or `os.PathLike`), SVG or PNG by
+    /// its extension; any other extension raises `ValueError`.
+    #[pyo3(signature = (path, title = ""))]
+    fn draw(&self, path: &Bound<'_, PyAny>, title: &str) -> PyResult<()> {
+        guard(|| {
+            let path = fspath(path)?;
+            calls::draw_network(&self.spec, &path, title).py()
+        })
+    }
+
     /// The network file (with its `dt`); `from_toml_str` reads it back equal.
     fn to_toml(&self) -> PyResult<String> {
         self.spec
