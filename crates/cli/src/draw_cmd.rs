@@ -55,12 +55,13 @@ pub fn run(a: &DrawArgs) -> Result<()> {
     graph
         .render(&a.out)
         .with_context(|| format!("draw-network --out {}", a.out.display()))?;
+    let count = |n: usize, one, many| report::plot::counted(n as u64, one, many);
     eprintln!(
-        "wrote {} ({} neurons, {} synapses, {} modulatory links)",
+        "wrote {} ({}, {}, {})",
         a.out.display(),
-        spec.neurons.len(),
-        spec.synapses.len(),
-        spec.modulatory.len()
+        count(spec.neurons.len(), "neuron", "neurons"),
+        count(spec.synapses.len(), "synapse", "synapses"),
+        count(spec.modulatory.len(), "modulatory link", "modulatory links")
     );
     Ok(())
 }
