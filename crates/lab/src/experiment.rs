@@ -626,8 +626,7 @@ fn shard_outcomes(
     let mut owner: Vec<Option<(usize, Outcome)>> = vec![None; full.len()];
     for (d, dir) in dirs.iter().enumerate() {
         let (_, v) = read_manifest(dir)?;
-        let mut differences = Vec::new();
-        differences_of(&experiment(v0), &experiment(&v), "", &mut differences);
+        let differences = manifest_differences(&experiment(v0), &experiment(&v));
         if let Some((field, va, vb)) = differences.into_iter().next() {
             return Err(LabError::Merge(format!(
                 "{} and {} are different experiments: {field} is {va} in the first and {vb} in the second",
@@ -728,8 +727,7 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
             }
         }
     }
-    let mut differences = Vec::new();
-    differences_of(&existing, &requested, "", &mut differences);
+    let differences = manifest_differences(&existing, &requested);
     if differences.is_empty() {
         Ok(())
     } else {
@@ -740,68 +738,11 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
     }
 }
 
-/// Longest value a difference shows (longer ones are cut, ending in `...`).
-const SHOWN_CHARS: usize = 60;
-
-/// A JSON value as a difference shows it: compact, cut at [`SHOWN_CHARS`].
-fn shown(v: &serde_json::Value) -> String {
-    let text = v.to_string();
-    if text.chars().count() <= SHOWN_CHARS {
-        text
-    } else {
-        format!("{}...", text.chars().take(SHOWN_CHARS).collect::<String>())
-    }
-}
-
-/// Every leaf path (`config.params.k`, `config.sweeps[0].values`) where two
-/// JSON values differ, with both values ([`shown`]); objects and arrays of
-/// equal length are compared item by item, so only what differs is named.
-fn differences_of(
+/// Where two manifests differ ([`report::diff::differences`]); a sweep's
+/// `values` read best whole.
+fn manifest_differences(
     a: &serde_json::Value,
     b: &serde_json::Value,
-    path: &str,
-    out: &mut Vec<(String, String, String)>,
-) {
-    use serde_json::Value;
-    let join = |k: &str| {
-        if path.is_empty() {
-            k.to_string()
-        } else {
-            format!("{path}.{k}")
-        }
-    };
-    match (a, b) {
-        (Value::Object(x), Value::Object(y)) => {
-            for (k, va) in x {
-                match y.get(k) {
-                    Some(vb) => differences_of(va, vb, &join(k), out),
-                    None => out.push((join(k), shown(va), "absent".into())),
-                }
-            }
-            for (k, vb) in y.iter().filter(|(k, _)| !x.contains_key(*k)) {
-                out.push((join(k), "absent".into(), shown(vb)));
-            }
-        }
-        (Value::Array(x), Value::Array(y)) if x.len() == y.len() && path.ends_with("values") => {
-            // A sweep's values read best whole.
-            if x != y {
-                out.push((path.into(), shown(a), shown(b)));
-            }
-        }
-        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
-            for (i, (va, vb)) in x.iter().zip(y).enumerate() {
-                differences_of(va, vb, &format!("{path}[{i}]"), out);
-            }
-        }
-        _ if a == b => {}
-        _ => out.push((
-            if path.is_empty() {
-                "manifest".into()
-            } else {
-                path.into()
-            },
-            shown(a),
-            shown(b),
-        )),
-    }
+) -> Vec<(String, String, String)> {
+    report::diff::differences(a, b, "manifest", &|path| path.ends_with("values"))
 }

@@ -1,5 +1,5 @@
 //! What `lab` and `rig` both write: result files written atomically
-//! ([`files`]), the append-only journal of finished trials ([`journal`]),
+//! ([`files`]), where two plans or manifests differ ([`diff`]), the append-only journal of finished trials ([`journal`]),
 //! the one-process-per-folder lock ([`lock`]), the declarative chart layer that draws every figure
 //! ([`plot`]), and the build that produced a folder ([`BuildInfo`]).
 //!
@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod diff;
 mod error;
 pub mod files;
 pub mod journal;

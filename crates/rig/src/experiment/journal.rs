@@ -55,39 +55,6 @@ fn plan_json(spec: &ExperimentSpec) -> Result<serde_json::Value, RigError> {
     Ok(v)
 }
 
-/// The fields of `old` and `new` that differ, as `name: old -> new`
-/// (nested objects by dotted name).
-fn differences(
-    prefix: &str,
-    old: &serde_json::Value,
-    new: &serde_json::Value,
-    out: &mut Vec<String>,
-) {
-    match (old, new) {
-        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
-            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
-            keys.sort();
-            keys.dedup();
-            for k in keys {
-                let name = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                let null = serde_json::Value::Null;
-                differences(
-                    &name,
-                    a.get(k).unwrap_or(&null),
-                    b.get(k).unwrap_or(&null),
-                    out,
-                );
-            }
-        }
-        _ if old != new => out.push(format!("{prefix} is {old} there but {new} now")),
-        _ => {}
-    }
-}
-
 /// Writes the plan into a new folder; in a folder with one, refuses another
 /// plan naming the fields that differ, old and new.
 pub fn check_plan(spec: &ExperimentSpec, out: &Path) -> Result<(), RigError> {
@@ -101,8 +68,10 @@ pub fn check_plan(spec: &ExperimentSpec, out: &Path) -> Result<(), RigError> {
         Ok(text) => {
             let old: serde_json::Value =
                 serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
-            let mut diff = Vec::new();
-            differences("", &old, &new, &mut diff);
+            let diff: Vec<String> = report::diff::differences(&old, &new, "plan", &|_| true)
+                .into_iter()
+                .map(|(field, there, now)| format!("{field} is {there} there but {now} now"))
+                .collect();
             if diff.is_empty() {
                 Ok(())
             } else {
