@@ -14,6 +14,7 @@
 //!   `input.INPUT->TO.gain`, ...), `*` globs, projection to valid ranges.
 //! - [`data`]: the training CSV (`sequence`, input columns, `y:NEURON`).
 //! - [`optim`]: Adam and NAdam exactly as PyTorch defines them.
+//! - [`search`]: CMA-ES, the derivative-free search of calibration and tuning.
 //! - [`fit`]: epochs, seeded shuffling, clipping, learning-rate decay, the
 //!   per-epoch losses and which epoch's parameters to keep.
 //!
@@ -27,6 +28,7 @@ pub mod grad;
 pub mod model;
 pub mod optim;
 pub mod params;
+pub mod search;
 
 pub use data::{Dataset, Sequence};
 pub use error::TrainError;
@@ -35,3 +37,4 @@ pub use grad::{gradient, Gradient};
 pub use model::Model;
 pub use optim::{Optimizer, OptimizerKind};
 pub use params::{ParamId, ParamKind, ParamSet};
+pub use search::CmaEs;
