@@ -290,16 +290,16 @@ impl CmaEs {
         }
         let whitened = self.inv_sqrt_times(&y_w);
         let a = (k.c_sigma * (2.0 - k.c_sigma) * k.mu_eff).sqrt();
-        for d in 0..n {
-            self.path_sigma[d] = (1.0 - k.c_sigma) * self.path_sigma[d] + a * whitened[d];
+        for (p, w) in self.path_sigma.iter_mut().zip(&whitened) {
+            *p = (1.0 - k.c_sigma) * *p + a * w;
         }
         let ps_norm = norm(&self.path_sigma);
         let decay = 1.0 - (1.0 - k.c_sigma).powi(2 * (self.generation as i32 + 1));
         let h_sigma = ps_norm / decay.sqrt() < (1.4 + 2.0 / (n as f64 + 1.0)) * k.chi_n;
         let hs = if h_sigma { 1.0 } else { 0.0 };
         let b = (k.c_c * (2.0 - k.c_c) * k.mu_eff).sqrt();
-        for d in 0..n {
-            self.path_cov[d] = (1.0 - k.c_c) * self.path_cov[d] + hs * b * y_w[d];
+        for (p, y) in self.path_cov.iter_mut().zip(&y_w) {
+            *p = (1.0 - k.c_c) * *p + hs * b * y;
         }
         let keep = 1.0 - k.c_1 - k.c_mu + (1.0 - hs) * k.c_1 * k.c_c * (2.0 - k.c_c);
         for r in 0..n {
