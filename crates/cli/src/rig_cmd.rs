@@ -43,9 +43,19 @@ pub struct RunArgs {
     /// Network time step per tick: tick (default), SECONDS, or 1/240 (the authors' code).
     #[arg(long, default_value = "tick")]
     sns_dt: String,
-    /// The scene whose grasp and release points the network is given: hardware or sim.
-    #[arg(long, default_value = "hardware")]
-    scene: String,
+    /// The scene whose grasp and release points the network is given: hardware or sim [default: the --scene-config file's base, else hardware].
+    #[arg(long)]
+    scene: Option<String>,
+    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
+    #[arg(
+        long = "scene-set",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    scene_set: Vec<String>,
+    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
+    #[arg(long, value_name = "FILE")]
+    scene_config: Option<PathBuf>,
     /// Object mass for a virtual rig's reset (g) [default: the scene's].
     #[arg(long, allow_hyphen_values = true)]
     mass_g: Option<f64>,
@@ -73,9 +83,19 @@ pub struct VirtualArgs {
     /// udp:HOST:PORT to listen on.
     #[arg(long)]
     listen: String,
-    /// sim or hardware.
-    #[arg(long, default_value = "hardware")]
-    scene: String,
+    /// The scene served: sim or hardware [default: the --scene-config file's base, else hardware].
+    #[arg(long)]
+    scene: Option<String>,
+    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
+    #[arg(
+        long = "scene-set",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    scene_set: Vec<String>,
+    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
+    #[arg(long, value_name = "FILE")]
+    scene_config: Option<PathBuf>,
     /// Object mass (g) [default: the scene's].
     #[arg(long, allow_hyphen_values = true)]
     mass_g: Option<f64>,
@@ -112,9 +132,19 @@ pub struct ExperimentArgs {
     /// Seed of the order and of the virtual rig.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// hardware or sim (a virtual rig's scene; the grasp points given to the network).
-    #[arg(long, default_value = "hardware")]
-    scene: String,
+    /// hardware or sim (a virtual rig's scene; the grasp points given to the network) [default: the --scene-config file's base, else hardware].
+    #[arg(long)]
+    scene: Option<String>,
+    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
+    #[arg(
+        long = "scene-set",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    scene_set: Vec<String>,
+    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
+    #[arg(long, value_name = "FILE")]
+    scene_config: Option<PathBuf>,
     /// A controller or host parameter, NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
@@ -151,9 +181,28 @@ fn stop_flag() -> Arc<AtomicBool> {
     stop
 }
 
+/// The scene options of a rig command: `--scene`, `--scene-config`, `--scene-set`.
+struct SceneArgs<'a> {
+    scene: Option<&'a str>,
+    config: Option<&'a std::path::Path>,
+    sets: &'a [String],
+}
+
+impl SceneArgs<'_> {
+    /// The base and the changed values (hardware unless told otherwise).
+    fn resolve(&self) -> Result<(rig::RigScene, std::collections::BTreeMap<String, f64>)> {
+        Ok(rig::rig_scene::scene_from_args(
+            self.scene,
+            self.config,
+            self.sets,
+            rig::RigScene::Hardware,
+        )?)
+    }
+}
+
 fn trial_of(
     controller: &str,
-    scene: &str,
+    scene: &SceneArgs,
     sets: &[String],
     sns_dt: &str,
     time_scale: f64,
@@ -163,8 +212,9 @@ fn trial_of(
     if variant == pnp::Variant::Position {
         bail!("--controller position: the rig runs the velocity-control networks (velocity or modulated)");
     }
-    let scene = rig::RigScene::parse(scene)?;
+    let (scene, scene_set) = scene.resolve()?;
     let mut t = rig::RigTrial::new(variant, scene);
+    t.set_scene(scene_set)?;
     t.host.set("time_scale", time_scale)?;
     t.host.set("sns_dt_s", rig::runner::parse_sns_dt(sns_dt)?)?;
     for &(name, value) in defaults {
@@ -183,7 +233,11 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             let address = rig::Address::parse(&a.rig)?;
             let mut t = trial_of(
                 &a.controller,
-                &a.scene,
+                &SceneArgs {
+                    scene: a.scene.as_deref(),
+                    config: a.scene_config.as_deref(),
+                    sets: &a.scene_set,
+                },
                 &a.set,
                 &a.sns_dt,
                 a.time_scale,
@@ -215,15 +269,31 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Rig::Virtual(a) => {
-            let scene = rig::RigScene::parse(&a.scene)?;
+            let (scene, set) = SceneArgs {
+                scene: a.scene.as_deref(),
+                config: a.scene_config.as_deref(),
+                sets: &a.scene_set,
+            }
+            .resolve()?;
             let mass_g = a.mass_g.unwrap_or(scene.default_mass_g());
-            scene.scene_params(mass_g)?;
+            let scene_params = scene.with_set(&set, mass_g)?;
             let stop = stop_flag();
-            eprintln!("virtual {} rig listening on {}", scene.name(), a.listen);
+            let with: Vec<String> = set.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            eprintln!(
+                "virtual {} rig{} listening on {}",
+                scene.name(),
+                if with.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", with.join(" "))
+                },
+                a.listen
+            );
             let c = rig::virtual_rig::serve_udp(
                 &a.listen,
                 rig::VirtualParams {
                     scene,
+                    scene_params,
                     mass_g,
                     seed: a.seed,
                     time_scale: a.time_scale,
@@ -287,7 +357,11 @@ fn experiment_spec(a: &ExperimentArgs) -> Result<rig::experiment::ExperimentSpec
     let defaults = [("max_time_s", rig::experiment::EXPERIMENT_MAX_TIME_S)];
     let mut t = trial_of(
         "modulated",
-        &a.scene,
+        &SceneArgs {
+            scene: a.scene.as_deref(),
+            config: a.scene_config.as_deref(),
+            sets: &a.scene_set,
+        },
         &a.set,
         &a.sns_dt,
         a.time_scale,
@@ -306,6 +380,7 @@ fn experiment_spec(a: &ExperimentArgs) -> Result<rig::experiment::ExperimentSpec
         mass_g: a.mass_g,
         seed: a.seed,
         scene: t.scene,
+        scene_set: t.scene_set,
         host: t.host,
         params: t.params,
     };

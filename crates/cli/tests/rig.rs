@@ -639,6 +639,98 @@ fn refused(args: &[&str], needles: &[&str]) {
 }
 
 #[test]
+fn a_bad_scene_config_or_scene_set_is_one_clear_error_with_exit_2() {
+    let d = tempfile::tempdir().unwrap();
+    let log = d.path().join("log");
+    let (log, o) = (log.to_str().unwrap(), d.path().join("o"));
+    let o = o.to_str().unwrap();
+    let file = |name: &str, text: &str| {
+        let p = d.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let lag = file(
+        "lag.toml",
+        "base = \"hardware\"\n[scene]\nmuscle_tau_s = 12\n",
+    );
+    let virt = |extra: &[&str]| {
+        let mut v = vec![
+            "rig",
+            "virtual",
+            "--listen",
+            "udp:127.0.0.1:9",
+            "--log",
+            log,
+        ];
+        v.extend_from_slice(extra);
+        v.iter().map(|s| s.to_string()).collect::<Vec<String>>()
+    };
+    let args = virt(&["--scene-config", &lag]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(
+        &args,
+        &[
+            &lag,
+            "[scene] muscle_tau_s",
+            "invalid muscle_tau_s = 12",
+            "[0, 10] s",
+        ],
+    );
+    let name = file("name.toml", "[scene]\nmuscle_lag = 0.3\n");
+    let args = virt(&["--scene-config", &name]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(
+        &args,
+        &[&name, "[scene] muscle_lag", "unknown scene parameter"],
+    );
+    let missing = d.path().join("none.toml");
+    let args = virt(&["--scene-config", missing.to_str().unwrap()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(&args, &["none.toml", "file"]);
+    let sim = file("sim.toml", "base = \"sim\"\n");
+    let args = virt(&["--scene", "hardware", "--scene-config", &sim]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(
+        &args,
+        &["--scene", "hardware", "contradicts base = \"sim\""],
+    );
+    let args = virt(&["--scene-set", "pad_psi_per_n=0"]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(
+        &args,
+        &["invalid pad_psi_per_n = 0: must be in (0, 1] psi/N"],
+    );
+    refused(
+        &[
+            "rig",
+            "experiment",
+            "--rig",
+            "virtual",
+            "--scene-config",
+            &lag,
+            "--out",
+            o,
+        ],
+        &[&lag, "[scene] muscle_tau_s"],
+    );
+    refused(
+        &[
+            "rig",
+            "run",
+            "--rig",
+            "udp:127.0.0.1:9",
+            "--scene-set",
+            "gantry_accel_m_s2=-1",
+            "--out",
+            o,
+        ],
+        &["invalid gantry_accel_m_s2 = -1"],
+    );
+    assert!(!Path::new(o).exists(), "no output is left");
+    assert!(!Path::new(log).exists(), "no log is left");
+}
+
+#[test]
 fn bad_rig_input_is_one_clear_error_with_exit_2() {
     let d = tempfile::tempdir().unwrap();
     let o = d.path().join("o");

@@ -65,8 +65,8 @@ pub mod scripted;
 pub use env::Env;
 pub use scene::{
     soft_jaw_compression_m, soft_jaw_force_n, soft_jaw_secant_stiffness_n_m,
-    soft_jaw_stiffness_n_m, zero_root_mm, Command, GrasperError, Observation, SceneParamInfo,
-    SceneParams, SCENE_PARAMS,
+    soft_jaw_stiffness_n_m, zero_root_mm, Command, GrasperError, Observation, SceneBase,
+    SceneConfig, SceneParamInfo, SceneParams, SCENE_PARAMS,
 };
 
 /// The commonly used names in one import.

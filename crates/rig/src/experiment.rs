@@ -77,6 +77,7 @@ impl Connected {
         let (link, handle) = spawn_in_memory(
             VirtualParams {
                 scene: spec.scene,
+                scene_params: spec.scene.with_set(&spec.scene_set, spec.mass_g)?,
                 mass_g: spec.mass_g,
                 seed: spec.seed,
                 time_scale: scale,
@@ -220,6 +221,7 @@ fn run_one(
         params,
         host: spec.host.clone(),
         scene: spec.scene,
+        scene_set: spec.scene_set.clone(),
         mass_g: spec.mass_g,
         seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
         reset: virtual_rig,

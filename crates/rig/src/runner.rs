@@ -27,6 +27,7 @@ use crate::error::RigError;
 use crate::frame::{encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{Link, Received};
 use crate::rig_scene::RigScene;
+use scene::SceneParams;
 
 /// How many times the host sends each `CMD` (same sequence number; the rig
 /// drops the later copies as duplicates). The rig's watchdog trips after
@@ -271,6 +272,10 @@ pub struct RigTrial {
     /// The scene whose grasp and release points the network is given (the
     /// object is not tracked); also the virtual rig's scene on reset.
     pub scene: RigScene,
+    /// Settable scene values changed from the base's (`--scene-config`,
+    /// `--scene-set`), applied in name order; none by default.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub scene_set: std::collections::BTreeMap<String, f64>,
     /// Object mass (g), for a virtual rig's reset (a real rig ignores it).
     pub mass_g: f64,
     /// Seed of a virtual rig's reset.
@@ -291,6 +296,7 @@ impl RigTrial {
                 ..HostParams::default()
             },
             scene,
+            scene_set: std::collections::BTreeMap::new(),
             mass_g: scene.default_mass_g(),
             seed: 0,
             reset: true,
@@ -301,13 +307,37 @@ impl RigTrial {
     pub fn validate(&self) -> Result<(), RigError> {
         self.params.validate()?;
         self.host.validate()?;
-        self.scene.scene_params(self.mass_g)?;
+        self.scene_params()?;
         Ok(())
+    }
+
+    /// The trial's scene: the base with the values of `scene_set`.
+    pub fn scene_params(&self) -> Result<SceneParams, RigError> {
+        self.scene.with_set(&self.scene_set, self.mass_g)
+    }
+
+    /// Replaces the changed scene values, and commands the pads to the
+    /// scene's pad pressure (a `--set pad_psi` given after overrides it).
+    pub fn set_scene(
+        &mut self,
+        set: std::collections::BTreeMap<String, f64>,
+    ) -> Result<(), RigError> {
+        let before = std::mem::replace(&mut self.scene_set, set);
+        match self.scene_params() {
+            Ok(p) => {
+                self.host.pad_psi = p.pressure_psi;
+                Ok(())
+            }
+            Err(e) => {
+                self.scene_set = before;
+                Err(e)
+            }
+        }
     }
 
     /// The nominal grasp and release points the network is given.
     pub fn task(&self) -> Result<Task, RigError> {
-        Ok(Task::of_scene(&self.scene.scene_params(self.mass_g)?))
+        Ok(Task::of_scene(&self.scene_params()?))
     }
 
     /// A fresh controller for this trial.
@@ -1026,7 +1056,7 @@ impl<'a, L: Link> TrialRun<'a, L> {
                     .into(),
             });
         }
-        let scene = trial.scene.scene_params(trial.mass_g)?;
+        let scene = trial.scene_params()?;
         let ctl = trial.controller()?;
         session.arm(trial.reset.then_some((trial.seed, trial.mass_g)))?;
         let rx0 = session.rx.clone();
@@ -1485,7 +1515,7 @@ pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
     let trial = read_run(&dir.join("run.toml"))?;
     let ticks_path = dir.join("ticks.csv");
     let rows = read_ticks(&ticks_path)?;
-    let scene = trial.scene.scene_params(trial.mass_g)?;
+    let scene = trial.scene_params()?;
     let mut ctl = trial.controller()?;
     let mut zero = PadZero::default();
     for r in rows.iter().filter(|r| r.zeroing == 1 && r.fresh == 1) {

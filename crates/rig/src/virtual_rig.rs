@@ -4,11 +4,14 @@
 //! wall clock divided by the time scale; between chunks it answers frames.
 //! In lockstep (`VirtualParams::lockstep`) it advances one tick of rig
 //! time per command, then answers with its state, and a reset restarts its
-//! clock: a trial is then the same at any speed and load. It adds what a real
-//! rig has and the scene lacks ([`crate::rig_scene::SensorModel`]): a gantry
-//! servo limited to the commanded feed, the closure muscle as a first-order
-//! lag, pad and muscle pressure sensors in psi (offset, noise, 0.0023 psi
-//! counts, the mean of the samples since the last state), and the 300 ms
+//! clock: a trial is then the same at any speed and load. It serves a full
+//! [`SceneParams`] (a base and any settable value changed), with what a
+//! real rig adds to the physics: a gantry servo limited to the commanded
+//! feed (at most `gantry_max_speed_m_s`) and to `gantry_accel_m_s2`, the
+//! closure muscle as a first-order lag (`muscle_tau_s`), pad and muscle
+//! pressure sensors in psi (`pad_psi_per_n`, `pad_offset_psi`,
+//! `pad_noise_psi`, `psi_quantum` counts, `muscle_full_psi`; the mean of
+//! the samples since the last state), and the 300 ms
 //! command watchdog that makes it SAFE (jaws open, gantry stopped) until
 //! re-armed. It logs `events.csv` and every state it sent (`states.csv`).
 //!
@@ -27,7 +30,7 @@ use serde::Serialize;
 use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{unit, Link, Received};
-use crate::rig_scene::{quantise, RigScene, SensorModel};
+use crate::rig_scene::{quantise, RigScene};
 use crate::runner::{CommandOut, FLAG_ZEROING};
 
 /// The rig watchdog: SAFE when no valid command has arrived for this long (s).
@@ -42,7 +45,10 @@ pub const CHUNK_STEPS: u64 = 4;
 /// How to run a virtual rig.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VirtualParams {
+    /// The base the scene started from (for the record and the `HELLO`).
     pub scene: RigScene,
+    /// The scene served (its object mass is replaced by `mass_g`).
+    pub scene_params: SceneParams,
     /// Object mass until a host's `ARM` asks for another (g).
     pub mass_g: f64,
     /// Seed of the sensor noise and offsets until a host's reset gives another.
@@ -53,6 +59,36 @@ pub struct VirtualParams {
     /// of rig time per command (the tick the host's `HELLO` gives), never
     /// by the wall clock; `false`: paced by the wall clock.
     pub lockstep: bool,
+}
+
+impl VirtualParams {
+    /// A rig serving the scene `scene` unchanged.
+    pub fn of_scene(
+        scene: RigScene,
+        mass_g: f64,
+        seed: u64,
+        time_scale: f64,
+        lockstep: bool,
+    ) -> VirtualParams {
+        VirtualParams {
+            scene,
+            scene_params: scene.base().params(),
+            mass_g,
+            seed,
+            time_scale,
+            lockstep,
+        }
+    }
+
+    /// The settable values of the served scene that differ from its base's,
+    /// as `NAME=VALUE`, in name order.
+    pub fn changed(&self) -> Vec<String> {
+        scene::SceneConfig::from_params(self.scene.base(), &self.scene_params)
+            .set
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect()
+    }
 }
 
 /// A lockstep rig answers a host that announces no tick with this one (s),
@@ -100,7 +136,6 @@ pub struct RigCounters {
 pub struct VirtualRig {
     params: VirtualParams,
     scene: SceneParams,
-    sensors: SensorModel,
     env: Env,
     obs: Observation,
     rng: ChaCha8Rng,
@@ -145,18 +180,17 @@ impl VirtualRig {
                 "must be in [0.1, 100]",
             ));
         }
-        let scene = params.scene.scene_params(params.mass_g)?;
+        let scene = with_mass(&params.scene_params, params.mass_g)?;
         if let Some(d) = log_dir {
             std::fs::create_dir_all(d).map_err(|e| RigError::File {
                 path: d.to_path_buf(),
                 message: e.to_string(),
             })?;
         }
-        let sensors = params.scene.sensors();
-        let mut env = Env::new(scene.clone())?;
+        let mut env = Env::new(physics_of(&scene))?;
         let obs = env.reset(params.seed);
-        let noise = Normal::new(0.0, sensors.noise_psi)
-            .map_err(|_| RigError::param("noise_psi", sensors.noise_psi, "must be >= 0"))?;
+        let noise = Normal::new(0.0, scene.pad_noise_psi)
+            .map_err(|_| RigError::param("pad_noise_psi", scene.pad_noise_psi, "must be >= 0"))?;
         let mut rig = VirtualRig {
             rng: ChaCha8Rng::seed_from_u64(params.seed),
             noise,
@@ -187,18 +221,23 @@ impl VirtualRig {
             ticks_since_arm: 0,
             params,
             scene,
-            sensors,
             env,
             obs,
         };
         rig.reset_sensors(rig.params.seed);
-        rig.event("start", &format!("scene {}", rig.params.scene.name()))?;
+        let changed = rig.params.changed();
+        let with = if changed.is_empty() {
+            String::new()
+        } else {
+            format!(" with {}", changed.join(" "))
+        };
+        rig.event("start", &format!("scene {}{with}", rig.params.scene.name()))?;
         Ok(rig)
     }
 
     fn reset_sensors(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0ff5_e75e_ed00);
-        let o = self.sensors.offset_psi;
+        let o = self.scene.pad_offset_psi;
         self.offsets_psi = std::array::from_fn(|_| o * (2.0 * unit(&mut self.rng) - 1.0));
         self.servo_mm = self.obs.gantry_m.map(|v| 1000.0 * v);
         self.target_mm = self.servo_mm;
@@ -286,7 +325,7 @@ impl VirtualRig {
     }
 
     fn sample(&mut self) -> [f64; 4] {
-        let s = self.sensors;
+        let s = &self.scene;
         let f = self.obs.jaw_contact_forces_n;
         let muscle = s.muscle_full_psi * self.closure_mm / (1000.0 * self.scene.jaw_travel_m);
         let mut p = [muscle, 0.0, 0.0, 0.0];
@@ -294,7 +333,8 @@ impl VirtualRig {
             // A pad cannot be pulled: contact force pushes only.
             p[i + 1] = self.pad_psi + self.offsets_psi[i] + s.pad_psi_per_n * f[i].max(0.0);
         }
-        p.map(|v| quantise(v + self.noise.sample(&mut self.rng)))
+        let q = s.psi_quantum;
+        p.map(|v| quantise(v + self.noise.sample(&mut self.rng), q))
     }
 
     fn state_body(&mut self) -> Body {
@@ -429,8 +469,8 @@ impl VirtualRig {
         if let Some((seed, mass_g)) = reset {
             let mass = mass_g.unwrap_or(self.params.mass_g);
             if mass.to_bits() != (1000.0 * self.scene.object_mass_kg).to_bits() {
-                self.scene = self.params.scene.scene_params(mass)?;
-                self.env = Env::new(self.scene.clone())?;
+                self.scene = with_mass(&self.params.scene_params, mass)?;
+                self.env = Env::new(physics_of(&self.scene))?;
             }
             self.obs = self.env.reset(seed);
             self.reset_sensors(seed);
@@ -480,7 +520,9 @@ impl VirtualRig {
                 self.closure_target_mm = 0.0;
             } else {
                 self.target_mm = c.gantry_mm;
-                self.feed_mm_s = c.feed_mm_s.clamp(0.0, self.sensors.feed_max_mm_s);
+                self.feed_mm_s = c
+                    .feed_mm_s
+                    .clamp(0.0, 1000.0 * self.scene.gantry_max_speed_m_s);
                 self.closure_target_mm = c.closure_mm.clamp(0.0, 1000.0 * self.scene.jaw_travel_m);
             }
         }
@@ -544,7 +586,11 @@ impl VirtualRig {
 
     /// Moves the gantry servo one physics step toward its set-point.
     fn servo_step(&mut self, dt: f64) {
-        let a = self.sensors.accel_mm_s2;
+        // No limit (0) is an infinite acceleration in the servo law.
+        let a = match 1000.0 * self.scene.gantry_accel_m_s2 {
+            a if a > 0.0 => a,
+            _ => f64::INFINITY,
+        };
         for i in 0..3 {
             (self.servo_mm[i], self.servo_v_mm_s[i]) = servo_axis_step(
                 self.servo_mm[i],
@@ -567,9 +613,13 @@ impl VirtualRig {
     /// One physics step: servo, closure lag, scene, one sensor sample.
     fn physics_step(&mut self) {
         let dt = self.scene.dt_s;
-        let lag = 1.0 - (-dt / self.sensors.muscle_tau_s.max(1e-9)).exp();
         self.servo_step(dt);
-        self.closure_mm += (self.closure_target_mm - self.closure_mm) * lag;
+        self.closure_mm = scene::lag_step(
+            self.closure_mm,
+            self.closure_target_mm,
+            self.scene.muscle_tau_s,
+            dt,
+        );
         let cmd = Command {
             gantry_m: self.servo_mm.map(|v| v / 1000.0),
             closure_m: self.closure_mm / 1000.0,
@@ -719,31 +769,31 @@ impl VirtualRig {
     }
 }
 
-/// One servo axis over one step of `dt` s: position (mm) and velocity
-/// (mm/s) toward `target_mm` at most at `feed_mm_s`, changing speed by at
-/// most `accel_mm_s2` (a trapezoidal move, as a G-code planner makes it) and
-/// slowing down along v = sqrt(2 a d) to arrive without overshoot; it snaps to
-/// the target when the step would reach it. In the last steps the braking
-/// cannot follow the square root, so the final stop is an instant change of
-/// up to about 12 mm/s at 500 mm/s^2 (a G-code planner's "jerk", which
-/// Marlin sets to 10-20 mm/s, is of that size).
-pub fn servo_axis_step(
-    pos_mm: f64,
-    v_mm_s: f64,
-    target_mm: f64,
-    feed_mm_s: f64,
-    accel_mm_s2: f64,
-    dt: f64,
-) -> (f64, f64) {
-    let d = target_mm - pos_mm;
-    let v_want = d.signum() * feed_mm_s.min((2.0 * accel_mm_s2 * d.abs()).sqrt());
-    let dv = accel_mm_s2 * dt;
-    let v = v_mm_s + (v_want - v_mm_s).clamp(-dv, dv);
-    let step = v * dt;
-    if (d >= 0.0 && step >= d) || (d <= 0.0 && step <= d) {
-        (target_mm, 0.0)
-    } else {
-        (pos_mm + step, v)
+/// The servo law (in mm, mm/s and mm/s^2 here), shared with the lab's
+/// scene: [`scene::servo_axis_step`].
+pub use scene::servo_axis_step;
+
+/// The scene of `params` with an object of `mass_g`, validated.
+fn with_mass(params: &SceneParams, mass_g: f64) -> Result<SceneParams, RigError> {
+    if !(mass_g.is_finite() && mass_g > 0.0) {
+        return Err(RigError::param("--mass-g", mass_g, "must be > 0 g"));
+    }
+    let p = SceneParams {
+        object_mass_kg: mass_g / 1000.0,
+        ..params.clone()
+    };
+    p.validate()?;
+    Ok(p)
+}
+
+/// The scene the rig's physics steps: `scene` without the gantry's
+/// acceleration limit and the muscle's lag, which the rig applies itself
+/// (at the feed of each host command) before the physics sees a set-point.
+fn physics_of(scene: &SceneParams) -> SceneParams {
+    SceneParams {
+        gantry_accel_m_s2: 0.0,
+        muscle_tau_s: 0.0,
+        ..scene.clone()
     }
 }
 

@@ -33,6 +33,7 @@ fn spec(scale: f64) -> ExperimentSpec {
         mass_g: 173.4,
         seed: 7,
         scene: RigScene::Hardware,
+        scene_set: Default::default(),
         host: t.host,
         params: t.params,
     }

@@ -12,13 +12,7 @@ fn a_hardware_trial_runs_logs_and_replays() {
     let scale = 10.0;
     let dir = tempfile::tempdir().unwrap();
     let (link, handle) = spawn_in_memory(
-        VirtualParams {
-            scene: RigScene::Hardware,
-            mass_g: 173.4,
-            seed: 1,
-            time_scale: scale,
-            lockstep: true,
-        },
+        VirtualParams::of_scene(RigScene::Hardware, 173.4, 1, scale, true),
         Some(&dir.path().join("rig")),
     )
     .unwrap();
@@ -46,13 +40,7 @@ fn a_hardware_trial_runs_logs_and_replays() {
 #[test]
 fn a_host_at_another_time_scale_is_refused() {
     let (link, handle) = spawn_in_memory(
-        VirtualParams {
-            scene: RigScene::Sim,
-            mass_g: 500.0,
-            seed: 1,
-            time_scale: 10.0,
-            lockstep: false,
-        },
+        VirtualParams::of_scene(RigScene::Sim, 500.0, 1, 10.0, false),
         None,
     )
     .unwrap();
@@ -100,13 +88,7 @@ fn the_gantry_servo_keeps_feed_and_acceleration_and_arrives_without_overshoot() 
 fn a_host_on_another_clock_is_refused() {
     for (rig_lockstep, host_tick) in [(false, Some(0.06)), (true, None)] {
         let (link, handle) = spawn_in_memory(
-            VirtualParams {
-                scene: RigScene::Sim,
-                mass_g: 500.0,
-                seed: 1,
-                time_scale: 10.0,
-                lockstep: rig_lockstep,
-            },
+            VirtualParams::of_scene(RigScene::Sim, 500.0, 1, 10.0, rig_lockstep),
             None,
         )
         .unwrap();

@@ -54,6 +54,7 @@ fn conditions_parse_strictly_and_the_order_is_blocked() {
         mass_g: 173.4,
         seed: 5,
         scene: rig::RigScene::Hardware,
+        scene_set: Default::default(),
         host: HostParams::default(),
         params: rig::runner::hardware_controller_params(),
     };
@@ -111,6 +112,7 @@ fn without_the_virtual_feature_a_virtual_rig_is_refused_by_name() {
         mass_g: 173.4,
         seed: 1,
         scene: rig::RigScene::Hardware,
+        scene_set: Default::default(),
         host: HostParams::default(),
         params: rig::runner::hardware_controller_params(),
     };

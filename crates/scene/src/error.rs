@@ -42,6 +42,24 @@ pub enum GrasperError {
         /// What the value must satisfy, with its limit.
         rule: String,
     },
+    /// A name that is not settable (`SCENE_PARAMS`).
+    #[error("unknown scene parameter {name}; the scene parameters are {known}")]
+    UnknownName {
+        /// The name, as given.
+        name: String,
+        /// The settable names, comma-separated.
+        known: String,
+    },
+    /// A scene config file that cannot be read or holds a bad item.
+    #[error("scene config {}: {item}: {message}", path.display())]
+    SceneFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The item: `file`, `TOML`, `base` or `[scene] NAME`.
+        item: String,
+        /// What is wrong, with the value.
+        message: String,
+    },
 }
 
 /// Refuses `value` for `name` unless it is finite and `ok(value)` holds.

@@ -16,12 +16,18 @@
 //! assert!(soft_jaw_force_n(p.pressure_psi, 0.005) > 5.0);
 //! ```
 
+mod actuators;
+mod bases;
+mod config;
 mod error;
 mod interface;
 mod named;
 mod params;
 mod soft_jaw;
 
+pub use actuators::{lag_step, servo_axis_step};
+pub use bases::{SceneBase, HARDWARE_JAW_FRICTION, HARDWARE_PAD_PSI};
+pub use config::SceneConfig;
 pub use error::{check, GrasperError, Rule};
 pub use interface::{Command, Observation};
 pub use named::{SceneParamInfo, SCENE_PARAMS};

@@ -165,6 +165,48 @@ pub const SCENE_PARAMS: &[SceneParamInfo] = &[
         "> 0",
         "damping ratio of the contact constraints",
     ),
+    info(
+        "gantry_accel_m_s2",
+        "m/s²",
+        "[0, 100] (0 = no limit)",
+        "acceleration limit of each gantry axis (a G-code planner's ramp)",
+    ),
+    info(
+        "muscle_tau_s",
+        "s",
+        "[0, 10] (0 = no lag)",
+        "time constant of the closure muscle: the jaws follow the commanded closure as a first-order lag",
+    ),
+    info(
+        "muscle_full_psi",
+        "psi",
+        "(0, 30]",
+        "closure-muscle pressure at full closure (a rig's reading)",
+    ),
+    info(
+        "pad_psi_per_n",
+        "psi/N",
+        "(0, 1]",
+        "pad pressure rise per newton of contact force (a rig's reading)",
+    ),
+    info(
+        "pad_offset_psi",
+        "psi",
+        "[0, 1]",
+        "each pad sensor's offset, drawn uniformly in +-this at a reset (a rig's reading)",
+    ),
+    info(
+        "pad_noise_psi",
+        "psi",
+        "[0, 1]",
+        "standard deviation of the noise of one pressure sample (a rig's reading)",
+    ),
+    info(
+        "psi_quantum",
+        "psi",
+        "(0, 0.1]",
+        "one count of the pressure sensors; readings are rounded to it (a rig's reading)",
+    ),
 ];
 
 impl SceneParams {
@@ -195,6 +237,13 @@ impl SceneParams {
             "gantry_z_max_force_n" => (&mut self.gantry_z_max_force_n, "gantry_z_max_force_n"),
             "contact_frequency_hz" => (&mut self.contact_frequency_hz, "contact_frequency_hz"),
             "contact_damping_ratio" => (&mut self.contact_damping_ratio, "contact_damping_ratio"),
+            "gantry_accel_m_s2" => (&mut self.gantry_accel_m_s2, "gantry_accel_m_s2"),
+            "muscle_tau_s" => (&mut self.muscle_tau_s, "muscle_tau_s"),
+            "muscle_full_psi" => (&mut self.muscle_full_psi, "muscle_full_psi"),
+            "pad_psi_per_n" => (&mut self.pad_psi_per_n, "pad_psi_per_n"),
+            "pad_offset_psi" => (&mut self.pad_offset_psi, "pad_offset_psi"),
+            "pad_noise_psi" => (&mut self.pad_noise_psi, "pad_noise_psi"),
+            "psi_quantum" => (&mut self.psi_quantum, "psi_quantum"),
             _ => return None,
         })
     }
@@ -237,6 +286,7 @@ impl SceneParams {
             GrasperError::InvalidParameter { name, reason, .. } => (*name, *reason),
             GrasperError::InvalidCount { name, reason, .. } => (*name, *reason),
             GrasperError::Setting { rule, .. } => return rule.clone(),
+            other => return other.to_string(),
         };
         let r = self.jaw_open_radius_m;
         let fits =
@@ -351,6 +401,40 @@ mod tests {
             "invalid pressure_psi = 12: must be in (0, 10] psi"
         );
         assert_eq!(p, SceneParams::default());
+    }
+
+    #[test]
+    fn the_rig_models_are_settable_by_name_and_refused_outside_their_ranges() {
+        let mut p = SceneParams::default();
+        for (name, ok, bad, message) in [
+            (
+                "gantry_accel_m_s2",
+                0.5,
+                -1.0,
+                "must be in [0, 100] m/s² (0 = no limit)",
+            ),
+            (
+                "muscle_tau_s",
+                0.3,
+                11.0,
+                "must be in [0, 10] s (0 = no lag)",
+            ),
+            ("muscle_full_psi", 15.0, 0.0, "must be in (0, 30] psi"),
+            ("pad_psi_per_n", 0.05, 2.0, "must be in (0, 1] psi/N"),
+            ("pad_offset_psi", 0.0, -0.01, "must be in [0, 1] psi"),
+            ("pad_noise_psi", 0.0, 1.01, "must be in [0, 1] psi"),
+            ("psi_quantum", 0.001, 0.2, "must be in (0, 0.1] psi"),
+        ] {
+            assert!(matches!(p.set_named(name, ok), Some(Ok(()))), "{name}");
+            assert_eq!(p.get_named(name), Some(ok));
+            let e = p.set_named(name, bad).unwrap().unwrap_err();
+            assert_eq!(e.to_string(), format!("invalid {name} = {bad}: {message}"));
+            assert_eq!(
+                p.get_named(name),
+                Some(ok),
+                "{name}: the refused value is not kept"
+            );
+        }
     }
 
     #[test]

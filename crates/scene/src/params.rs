@@ -74,6 +74,30 @@ pub struct SceneParams {
     pub contact_damping_ratio: f64,
     /// Standard deviation (m) of Gaussian noise added to the sensed gripper position; 0 = none. Default 0.
     pub gripper_noise_m: f64,
+    /// Gantry acceleration limit per axis (m/s², in [0, 100]); 0 = none, the
+    /// axes reach their speed within a step. Default 0 (the lab's scene); the
+    /// hardware scene's G-code planner ramps at 0.5.
+    pub gantry_accel_m_s2: f64,
+    /// Time constant (s, in [0, 10]) of the closure muscle: the jaws follow
+    /// the commanded closure as a first-order lag; 0 = none. Default 0 (the
+    /// lab's scene); the hardware scene's pneumatic muscle 0.3.
+    pub muscle_tau_s: f64,
+    /// Closure-muscle pressure at full closure (psi, in (0, 30], the
+    /// sensors' range; the authors' clip). Default 13.5. A rig's reading only.
+    pub muscle_full_psi: f64,
+    /// Pad pressure rise per newton of contact force (psi/N, in (0, 1]).
+    /// Default 0.04. A rig's reading only.
+    pub pad_psi_per_n: f64,
+    /// Each pad sensor's offset is drawn uniformly in +-this at a reset
+    /// (psi, in [0, 1]). Default 0.05. A rig's reading only.
+    pub pad_offset_psi: f64,
+    /// Standard deviation of the Gaussian noise of one pressure sample
+    /// (psi, in [0, 1]). Default 0.002 (about one count). A rig's reading only.
+    pub pad_noise_psi: f64,
+    /// One count of the pressure sensors (psi, in (0, 0.1]): readings are
+    /// rounded to it. Default 0.0023, the ELVH 0-30 psi 14-bit sensors'.
+    /// A rig's reading only.
+    pub psi_quantum: f64,
 }
 
 impl Default for SceneParams {
@@ -106,6 +130,13 @@ impl Default for SceneParams {
             contact_frequency_hz: 300.0,
             contact_damping_ratio: 5.0,
             gripper_noise_m: 0.0,
+            gantry_accel_m_s2: 0.0,
+            muscle_tau_s: 0.0,
+            muscle_full_psi: 13.5,
+            pad_psi_per_n: 0.04,
+            pad_offset_psi: 0.05,
+            pad_noise_psi: 0.002,
+            psi_quantum: 0.0023,
         }
     }
 }
@@ -118,6 +149,25 @@ const TRAVEL_MIN: Rule = Rule::new(|v| v <= 0.0, "minimum must be <= 0 (home is 
 const TRAVEL_MAX: Rule = Rule::new(|v| v >= 0.0, "maximum must be >= 0 (home is 0)");
 /// A gantry z (m) below home.
 const BELOW_HOME: Rule = Rule::new(|v| v < 0.0, "must be < 0 m (below home)");
+
+/// A gantry acceleration limit (m/s²): 0 (none) to 100.
+const ACCEL_M_S2: Rule = Rule::new(
+    |v| (0.0..=100.0).contains(&v),
+    "must be in [0, 100] m/s² (0 = no limit)",
+);
+/// A muscle time constant (s): 0 (no lag) to 10.
+const LAG_S: Rule = Rule::new(
+    |v| (0.0..=10.0).contains(&v),
+    "must be in [0, 10] s (0 = no lag)",
+);
+/// The muscle's full-scale pressure (psi), within the sensors' 0-30 psi.
+const FULL_PSI: Rule = Rule::new(|v| v > 0.0 && v <= 30.0, "must be in (0, 30] psi");
+/// A pad sensor's gain (psi/N).
+const GAIN_PSI_N: Rule = Rule::new(|v| v > 0.0 && v <= 1.0, "must be in (0, 1] psi/N");
+/// A sensor offset or noise (psi).
+const SENSOR_PSI: Rule = Rule::new(|v| (0.0..=1.0).contains(&v), "must be in [0, 1] psi");
+/// A sensor count (psi).
+const QUANTUM_PSI: Rule = Rule::new(|v| v > 0.0 && v <= 0.1, "must be in (0, 0.1] psi");
 
 /// Applies each rule to its parameter in order; the first failure is the error.
 fn check_each<const N: usize>(checks: [(&'static str, f64, Rule); N]) -> Result<(), GrasperError> {
@@ -142,6 +192,7 @@ impl SceneParams {
         self.check_gantry()?;
         self.check_jaws()?;
         self.check_solver_and_sensor()?;
+        self.check_actuators_and_pressure_sensors()?;
         self.check_box_fits_open_jaws()
     }
 
@@ -261,6 +312,20 @@ impl SceneParams {
                 self.gripper_noise_m,
                 Rule::NON_NEGATIVE_M,
             ),
+        ])
+    }
+
+    /// The gantry's acceleration limit, the closure muscle's lag and the
+    /// pressure sensors' model.
+    fn check_actuators_and_pressure_sensors(&self) -> Result<(), GrasperError> {
+        check_each([
+            ("gantry_accel_m_s2", self.gantry_accel_m_s2, ACCEL_M_S2),
+            ("muscle_tau_s", self.muscle_tau_s, LAG_S),
+            ("muscle_full_psi", self.muscle_full_psi, FULL_PSI),
+            ("pad_psi_per_n", self.pad_psi_per_n, GAIN_PSI_N),
+            ("pad_offset_psi", self.pad_offset_psi, SENSOR_PSI),
+            ("pad_noise_psi", self.pad_noise_psi, SENSOR_PSI),
+            ("psi_quantum", self.psi_quantum, QUANTUM_PSI),
         ])
     }
 

@@ -43,6 +43,13 @@ fn repair(p: &mut SceneParams, name: &str) {
         "contact_frequency_hz" => p.contact_frequency_hz = d.contact_frequency_hz,
         "contact_damping_ratio" => p.contact_damping_ratio = d.contact_damping_ratio,
         "gripper_noise_m" => p.gripper_noise_m = d.gripper_noise_m,
+        "gantry_accel_m_s2" => p.gantry_accel_m_s2 = d.gantry_accel_m_s2,
+        "muscle_tau_s" => p.muscle_tau_s = d.muscle_tau_s,
+        "muscle_full_psi" => p.muscle_full_psi = d.muscle_full_psi,
+        "pad_psi_per_n" => p.pad_psi_per_n = d.pad_psi_per_n,
+        "pad_offset_psi" => p.pad_offset_psi = d.pad_offset_psi,
+        "pad_noise_psi" => p.pad_noise_psi = d.pad_noise_psi,
+        "psi_quantum" => p.psi_quantum = d.psi_quantum,
         other => panic!("an error named an unknown parameter {other:?}"),
     }
 }
@@ -59,7 +66,7 @@ fn walk(mut p: SceneParams) -> Vec<String> {
         let name = match e {
             GrasperError::InvalidParameter { name, .. }
             | GrasperError::InvalidCount { name, .. } => name,
-            GrasperError::Setting { .. } => unreachable!("validate names fields: {e}"),
+            _ => unreachable!("validate names fields: {e}"),
         };
         repair(&mut p, name);
     }
@@ -97,6 +104,13 @@ fn non_finite_values_are_refused_in_order() {
         contact_frequency_hz: n,
         contact_damping_ratio: n,
         gripper_noise_m: n,
+        gantry_accel_m_s2: n,
+        muscle_tau_s: n,
+        muscle_full_psi: n,
+        pad_psi_per_n: n,
+        pad_offset_psi: n,
+        pad_noise_psi: n,
+        psi_quantum: n,
     };
     let got = walk(p);
     let expected: &[&str] = &[
@@ -133,6 +147,13 @@ fn non_finite_values_are_refused_in_order() {
         "invalid contact_frequency_hz = NaN: must be > 0 Hz",
         "invalid contact_damping_ratio = NaN: must be > 0",
         "invalid gripper_noise_m = NaN: must be >= 0 m",
+        "invalid gantry_accel_m_s2 = NaN: must be in [0, 100] m/s² (0 = no limit)",
+        "invalid muscle_tau_s = NaN: must be in [0, 10] s (0 = no lag)",
+        "invalid muscle_full_psi = NaN: must be in (0, 30] psi",
+        "invalid pad_psi_per_n = NaN: must be in (0, 1] psi/N",
+        "invalid pad_offset_psi = NaN: must be in [0, 1] psi",
+        "invalid pad_noise_psi = NaN: must be in [0, 1] psi",
+        "invalid psi_quantum = NaN: must be in (0, 0.1] psi",
     ];
     assert_eq!(got, expected);
 }
@@ -165,6 +186,13 @@ fn out_of_range_values_are_refused_in_order() {
         contact_frequency_hz: 0.0,
         contact_damping_ratio: 0.0,
         gripper_noise_m: -0.001,
+        gantry_accel_m_s2: 101.0,
+        muscle_tau_s: -0.1,
+        muscle_full_psi: 31.0,
+        pad_psi_per_n: 0.0,
+        pad_offset_psi: 1.5,
+        pad_noise_psi: -0.002,
+        psi_quantum: 0.0,
         ..SceneParams::default()
     };
     let got = walk(p);
@@ -198,6 +226,13 @@ fn out_of_range_values_are_refused_in_order() {
         "invalid contact_frequency_hz = 0: must be > 0 Hz",
         "invalid contact_damping_ratio = 0: must be > 0",
         "invalid gripper_noise_m = -0.001: must be >= 0 m",
+        "invalid gantry_accel_m_s2 = 101: must be in [0, 100] m/s² (0 = no limit)",
+        "invalid muscle_tau_s = -0.1: must be in [0, 10] s (0 = no lag)",
+        "invalid muscle_full_psi = 31: must be in (0, 30] psi",
+        "invalid pad_psi_per_n = 0: must be in (0, 1] psi/N",
+        "invalid pad_offset_psi = 1.5: must be in [0, 1] psi",
+        "invalid pad_noise_psi = -0.002: must be in [0, 1] psi",
+        "invalid psi_quantum = 0: must be in (0, 0.1] psi",
     ];
     assert_eq!(got, expected);
 }

@@ -27,6 +27,8 @@ struct Plan<'a> {
     mass_g: f64,
     seed: u64,
     scene: crate::rig_scene::RigScene,
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    scene_set: &'a std::collections::BTreeMap<String, f64>,
     host: HostParams,
     params: &'a pnp::ControllerParams,
 }
@@ -40,6 +42,7 @@ fn plan_json(spec: &ExperimentSpec) -> Result<serde_json::Value, RigError> {
         mass_g: spec.mass_g,
         seed: spec.seed,
         scene: spec.scene,
+        scene_set: &spec.scene_set,
         host,
         params: &spec.params,
     };

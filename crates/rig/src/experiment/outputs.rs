@@ -322,6 +322,10 @@ struct Manifest<'a> {
     mass_g: f64,
     seed: u64,
     scene: RigScene,
+    /// Settable values changed from the base's.
+    scene_set: &'a std::collections::BTreeMap<String, f64>,
+    /// The full scene the host's grasp points (and a virtual rig) came from.
+    scene_params: scene::SceneParams,
     host: &'a HostParams,
     params: &'a pnp::ControllerParams,
     order: Vec<String>,
@@ -373,6 +377,8 @@ pub fn write(
         mass_g: spec.mass_g,
         seed: spec.seed,
         scene: spec.scene,
+        scene_set: &spec.scene_set,
+        scene_params: spec.scene.with_set(&spec.scene_set, spec.mass_g)?,
         host: &spec.host,
         params: &spec.params,
         order: order

@@ -107,6 +107,9 @@ pub struct ExperimentSpec {
     pub mass_g: f64,
     pub seed: u64,
     pub scene: RigScene,
+    /// Settable scene values changed from the base's (`--scene-config`,
+    /// `--scene-set`): the virtual rig's scene and the host's grasp points.
+    pub scene_set: std::collections::BTreeMap<String, f64>,
     pub host: HostParams,
     /// The controller's parameters except k (the paper's hardware row by default).
     pub params: pnp::ControllerParams,
@@ -137,7 +140,7 @@ impl ExperimentSpec {
         }
         self.host.validate()?;
         self.params.validate()?;
-        self.scene.scene_params(self.mass_g)?;
+        self.scene.with_set(&self.scene_set, self.mass_g)?;
         Ok(())
     }
 
