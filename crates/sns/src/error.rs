@@ -7,7 +7,8 @@ use std::path::PathBuf;
 /// Which item of a [`crate::NetworkSpec`] an error is about.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ItemRef {
-    /// The TOML table name: `neuron`, `synapse`, `modulatory`, `input`, `modulation` or `network`.
+    /// The TOML table name: `neuron`, `synapse`, `modulatory`, `input`,
+    /// `short_term`, `plasticity`, `modulation` or `network`.
     pub kind: &'static str,
     /// Zero-based position within its kind (0 for `modulation` and `network`).
     pub index: usize,
@@ -53,6 +54,21 @@ pub enum SpecError {
         field: &'static str,
         name: String,
     },
+    /// A plasticity rule (`[[short_term]]`, `[[plasticity]]`) that cannot
+    /// be compiled: `message` names the field and the value.
+    #[error("{item}: {message}")]
+    Plasticity {
+        item: ItemRef,
+        field: &'static str,
+        message: String,
+    },
+    /// A learned value asked by a name no `[[plasticity]]` rule has.
+    #[error("no learned value is named {name:?} (the network's are: {known})")]
+    UnknownLearned { name: String, known: String },
+    /// A network to write with learned values that is not the one they
+    /// were learned in.
+    #[error("the learned values are of another network ({found} rules, the file has {expected})")]
+    OtherLearned { found: usize, expected: usize },
     /// The network has no neurons at all.
     #[error("the network has no neurons (add at least one [[neuron]])")]
     NoNeurons,
@@ -99,7 +115,8 @@ impl SpecError {
         match self {
             SpecError::InvalidValue { field, .. }
             | SpecError::BadName { field, .. }
-            | SpecError::UnknownNeuron { field, .. } => Some(field),
+            | SpecError::UnknownNeuron { field, .. }
+            | SpecError::Plasticity { field, .. } => Some(field),
             SpecError::DuplicateName { .. } => Some("name"),
             SpecError::DelayTooLong { .. } => Some("delay"),
             _ => None,
@@ -113,7 +130,8 @@ impl SpecError {
             | SpecError::DelayTooLong { item, .. }
             | SpecError::DuplicateName { item, .. }
             | SpecError::BadName { item, .. }
-            | SpecError::UnknownNeuron { item, .. } => Some(item),
+            | SpecError::UnknownNeuron { item, .. }
+            | SpecError::Plasticity { item, .. } => Some(item),
             _ => None,
         }
     }

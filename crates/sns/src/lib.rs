@@ -41,6 +41,7 @@ pub mod error;
 pub mod fuzz;
 pub mod io;
 pub mod network;
+pub mod plasticity;
 mod rules;
 pub mod spec;
 pub mod subnet;
@@ -49,4 +50,5 @@ pub use error::{CsvError, CsvFault, FileError, ItemRef, SpecError, StateError};
 pub use network::{
     compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,
 };
+pub use plasticity::{PlasticParam, PlasticitySpec, ShortTermSpec};
 pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};

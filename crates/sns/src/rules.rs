@@ -18,6 +18,16 @@ pub(crate) struct Rule {
 }
 
 impl Rule {
+    /// A rule of `field`: finite values passing `ok`, else `text`.
+    pub(crate) const fn new(field: &'static str, ok: fn(f64) -> bool, text: &'static str) -> Rule {
+        Rule { field, ok, text }
+    }
+
+    /// The words of a violation by a finite value.
+    pub(crate) fn text(self) -> &'static str {
+        self.text
+    }
+
     /// True when `value` is finite and passes the test.
     #[inline]
     pub(crate) fn holds(self, value: f64) -> bool {

@@ -12,6 +12,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FileError, ItemRef, SpecError};
+use crate::plasticity::{self, PlasticitySpec, ShortTermSpec};
 use crate::rules;
 
 /// Network-wide defaults of the modulation dynamics (Eqs 7-11); each neuron
@@ -199,6 +200,12 @@ pub struct NetworkSpec {
     pub modulatory: Vec<ModulatorySpec>,
     #[serde(default, rename = "input", skip_serializing_if = "Vec::is_empty")]
     pub inputs: Vec<InputSpec>,
+    /// Short-term plasticity of synapses (docs/model.md, "Plasticity").
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub short_term: Vec<ShortTermSpec>,
+    /// Long-term plasticity of parameters by three-factor rules.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub plasticity: Vec<PlasticitySpec>,
 }
 
 impl NetworkSpec {
@@ -269,7 +276,13 @@ impl NetworkSpec {
             return Err(SpecError::NoNeurons);
         }
         let index = self.check_neurons()?;
-        self.check_links(&index)
+        self.check_links(&index)?;
+        plasticity::check(self, &index)
+    }
+
+    /// True when the network has short-term or long-term plasticity.
+    pub fn has_plasticity(&self) -> bool {
+        !self.short_term.is_empty() || !self.plasticity.is_empty()
     }
 
     /// The time step of a run: `given` (the run's own, such as `--dt`)
@@ -340,6 +353,64 @@ impl NetworkSpec {
             rules::GAIN.check(s.gain, || item.clone())?;
         }
         Ok(())
+    }
+
+    /// This network with the values `net` learned in `state` as its new
+    /// start values (each rule's parameter, and its `trace`): a normal
+    /// network file that starts where `state` left off. `net` must be
+    /// compiled from this spec (the same rules).
+    pub fn with_learned(
+        &self,
+        net: &crate::Network,
+        state: &crate::State,
+    ) -> Result<NetworkSpec, SpecError> {
+        let (learned, traces) = (net.learned(state), net.traces(state));
+        let same = learned.len() == self.plasticity.len()
+            && learned
+                .iter()
+                .zip(&self.plasticity)
+                .all(|((n, _), r)| *n == r.value_name());
+        if !same {
+            return Err(SpecError::OtherLearned {
+                found: learned.len(),
+                expected: self.plasticity.len(),
+            });
+        }
+        let mut out = self.clone();
+        for (r, ((_, theta), (_, e))) in learned.iter().zip(&traces).enumerate() {
+            out.set_start_value(r, *theta);
+            out.plasticity[r].trace = *e;
+        }
+        out.validate()?;
+        Ok(out)
+    }
+
+    /// Sets rule `r`'s parameter (and its tied neurons') to `value`.
+    fn set_start_value(&mut self, r: usize, value: f64) {
+        let rule = self.plasticity[r].clone();
+        let param = plasticity::PlasticParam::parse(&rule.param);
+        if let (Some(f), Some(t)) = (&rule.from, &rule.to) {
+            if let Some(s) = self
+                .synapses
+                .iter_mut()
+                .find(|s| &s.from == f && &s.to == t)
+            {
+                match param {
+                    Some(plasticity::PlasticParam::V) => s.v = value,
+                    _ => s.w = value,
+                }
+            }
+            return;
+        }
+        for name in rule.neuron.iter().chain(&rule.tied) {
+            if let Some(n) = self.neuron_mut(name) {
+                match param {
+                    Some(plasticity::PlasticParam::K) => n.k = value,
+                    Some(plasticity::PlasticParam::Tau) => n.tau = value,
+                    _ => n.bias = value,
+                }
+            }
+        }
     }
 
     /// Parses (and validates) the TOML network format.

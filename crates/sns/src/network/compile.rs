@@ -34,6 +34,7 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     let rows = Rows::of(spec, &index, &input_names);
     let mods = ModRows::of(spec, &index, dt)?;
     let mut net = assemble(spec, dt, input_names, rows, mods);
+    net.plastic = super::plastic::compile_rules(spec, &index, &net);
     net.validate_layout();
     net.detect_simd();
     net.refresh()?;
@@ -286,6 +287,7 @@ fn assemble(
         storage: Storage::F64,
         w32: Vec::new(),
         v32: Vec::new(),
+        plastic: None,
     }
 }
 

@@ -170,6 +170,9 @@ pub struct Network {
     /// `w` and `v` rounded to f32 (all entries) when `storage` is F32, else empty.
     pub(super) w32: Vec<f32>,
     pub(super) v32: Vec<f32>,
+    /// The plasticity rules; `None` for a network without any (which
+    /// then steps in the kernel alone).
+    pub(super) plastic: Option<Box<super::plastic::Plastic>>,
 }
 
 /// Where the parts of a network with rows `row_ptr` begin and end

@@ -76,6 +76,7 @@ mod compile;
 mod kernel;
 mod layout;
 mod params;
+mod plastic;
 #[cfg(target_arch = "x86_64")]
 mod simd;
 mod state;
@@ -242,5 +243,99 @@ impl Network {
             entries: s..e,
             delay: self.delay[i] as usize,
         }
+    }
+}
+
+/// The learned values of a network with plasticity (docs/model.md,
+/// "Plasticity"): each `[[plasticity]]` rule's name, its value and its
+/// eligibility trace in one state.
+impl Network {
+    /// True when the network has short-term or long-term plasticity (it
+    /// then steps each state through the portable kernel; see `plastic`).
+    pub fn has_plasticity(&self) -> bool {
+        self.plastic.is_some()
+    }
+
+    /// The names of the learned values, in rule (file) order.
+    pub fn learned_names(&self) -> Vec<&str> {
+        self.plastic
+            .iter()
+            .flat_map(|p| p.ltp.iter().map(|r| r.name.as_str()))
+            .collect()
+    }
+
+    /// Each rule's learned value in `s`: `(name, theta)`, in rule order
+    /// (empty without long-term plasticity).
+    ///
+    /// Panics if `s` is a state of another network.
+    pub fn learned(&self, s: &State) -> Vec<(String, f64)> {
+        self.rule_table(s, |v| v.0)
+    }
+
+    /// Each rule's eligibility trace in `s`: `(name, e)`, in rule order.
+    pub fn traces(&self, s: &State) -> Vec<(String, f64)> {
+        self.rule_table(s, |v| v.1)
+    }
+
+    fn rule_table(&self, s: &State, pick: fn((f64, f64)) -> f64) -> Vec<(String, f64)> {
+        let Some(pl) = &self.plastic else {
+            return Vec::new();
+        };
+        assert_eq!(
+            s.0.pl.len(),
+            pl.slots(),
+            "Network::learned: a state of another network"
+        );
+        (0..pl.ltp.len())
+            .map(|r| (pl.ltp[r].name.clone(), pick(self.rule_values(&s.0, r, 0))))
+            .collect()
+    }
+
+    /// Sets the learned value `name` of `s` to `value` (within the rule's
+    /// bounds); refuses an unknown name or a value outside `[lo, hi]`.
+    pub fn set_learned(&self, s: &mut State, name: &str, value: f64) -> Result<(), SpecError> {
+        let pl = self.plastic.as_deref().map(|p| &p.ltp[..]).unwrap_or(&[]);
+        let Some(r) = pl.iter().position(|r| r.name == name) else {
+            return Err(SpecError::UnknownLearned {
+                name: name.to_string(),
+                known: self.learned_names().join(", "),
+            });
+        };
+        let rule = &pl[r];
+        if !(value >= rule.lo && value <= rule.hi) {
+            return Err(SpecError::Plasticity {
+                item: crate::ItemRef {
+                    kind: "plasticity",
+                    index: r,
+                    label: rule.name.clone(),
+                },
+                field: "lo",
+                message: format!(
+                    "the value {value} is outside [lo, hi] = [{}, {}]",
+                    rule.lo, rule.hi
+                ),
+            });
+        }
+        self.set_rule_value(&mut s.0, r, 0, value);
+        Ok(())
+    }
+
+    /// A fresh initial state (h_0, a = 0, short-term plasticity at rest)
+    /// carrying the learned values and traces of `from`: the state a new
+    /// trial starts from after the last one.
+    ///
+    /// Panics if `from` is a state of another network.
+    pub fn carry_learned(&self, from: &State) -> State {
+        let mut s = self.state();
+        if let Some(pl) = &self.plastic {
+            assert_eq!(
+                from.0.pl.len(),
+                pl.slots(),
+                "Network::carry_learned: a state of another network"
+            );
+            let keep = 2 * pl.ltp.len();
+            s.0.pl[..keep].copy_from_slice(&from.0.pl[..keep]);
+        }
+        s
     }
 }

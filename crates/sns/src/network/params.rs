@@ -34,6 +34,28 @@ impl Network {
             self.check_row(i)?;
             self.check_mod_row(i)?;
         }
+        self.check_plastic_starts()
+    }
+
+    /// Every learned value starts inside its rule's bounds.
+    fn check_plastic_starts(&self) -> Result<(), SpecError> {
+        for (r, rule) in self.plastic.iter().flat_map(|p| p.ltp.iter().enumerate()) {
+            let start = self.start_value(rule);
+            if !(rule.lo..=rule.hi).contains(&start) {
+                return Err(SpecError::Plasticity {
+                    item: ItemRef {
+                        kind: "plasticity",
+                        index: r,
+                        label: rule.name.clone(),
+                    },
+                    field: "lo",
+                    message: format!(
+                        "the start value {start} is outside [lo, hi] = [{}, {}]",
+                        rule.lo, rule.hi
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 

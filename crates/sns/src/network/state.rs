@@ -23,8 +23,15 @@ impl Network {
             u: Lanes::new((n + nin + 1) * len, 0.0),
             a: Lanes::new(n * len, 0.0),
             hist: Lanes::new(self.hist_neuron.len() * self.hist_depth * len, 0.0),
+            pl: Lanes::new(0, 0.0),
+            scratch: self.scratch(),
             t: 0,
         };
+        let start = self.plastic_start();
+        b.pl = Lanes::new(start.len() * len, 0.0);
+        for (slot, &v) in start.iter().enumerate() {
+            b.pl[slot * len..][..len].fill(v);
+        }
         for (i, &h0) in self.params.init.iter().enumerate() {
             b.h[i * len..][..len].fill(h0);
             b.u[i * len..][..len].fill(clip01(h0));
@@ -63,7 +70,40 @@ pub struct BatchState {
     pub(super) a: Lanes,
     /// Past outputs of presynaptic modulators: `hist[(slot * depth + s) * len + k]`.
     pub(super) hist: Lanes,
+    /// The plastic values (learned values, traces, short-term u and x):
+    /// `pl[slot * len + k]`; empty without plasticity.
+    pub(super) pl: Lanes,
+    /// One state's effective parameters while a network with plasticity
+    /// steps (not part of the state); empty without plasticity.
+    pub(super) scratch: Scratch,
     pub(super) t: u64,
+}
+
+/// The effective parameters of one state of a network with plasticity.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Scratch {
+    pub(super) w: Vec<f64>,
+    pub(super) v: Vec<f64>,
+    pub(super) tau: Vec<f64>,
+    pub(super) bias: Vec<f64>,
+    pub(super) k: Vec<f64>,
+}
+
+impl Network {
+    /// The scratch of a state: sized for a network with plasticity, else empty.
+    fn scratch(&self) -> Scratch {
+        if self.plastic.is_none() {
+            return Scratch::default();
+        }
+        let (e, n) = (self.col.len(), self.len());
+        Scratch {
+            w: vec![0.0; e],
+            v: vec![0.0; e],
+            tau: vec![0.0; n],
+            bias: vec![0.0; n],
+            k: vec![0.0; n],
+        }
+    }
 }
 
 /// f64 values whose first one sits on a 64-byte boundary, so that the
@@ -132,6 +172,7 @@ impl PartialEq for BatchState {
             && self.y() == o.y()
             && self.a == o.a
             && self.hist == o.hist
+            && self.pl == o.pl
             && self.t == o.t
     }
 }
@@ -199,6 +240,7 @@ impl BatchState {
         let cols = self.u.len() / len;
         let pick = |v: &[f64], rows: usize| (0..rows).map(|i| v[i * len + k]).collect();
         let per = self.hist.len() / len;
+        let scratch = self.scratch.clone();
         Ok(State(BatchState {
             len: 1,
             n,
@@ -206,6 +248,8 @@ impl BatchState {
             u: pick(&self.u, cols),
             a: pick(&self.a, n),
             hist: pick(&self.hist, per),
+            pl: pick(&self.pl, self.pl.len() / len),
+            scratch,
             t: self.t,
         }))
     }
@@ -221,6 +265,7 @@ impl BatchState {
         if s.n != self.n
             || s.u.len() * self.len != self.u.len()
             || s.hist.len() * self.len != self.hist.len()
+            || s.pl.len() * self.len != self.pl.len()
         {
             return Err(StateError::OtherNetwork {
                 neurons: s.n,
@@ -237,6 +282,7 @@ impl BatchState {
         put(&mut self.u, &s.u);
         put(&mut self.a, &s.a);
         put(&mut self.hist, &s.hist);
+        put(&mut self.pl, &s.pl);
         Ok(())
     }
 }

@@ -263,7 +263,9 @@ impl Network {
         assert!(
             b.n == n
                 && b.u.len() == (n + nin + 1) * nb
-                && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb,
+                && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb
+                && b.pl.len() == self.plastic.as_ref().map_or(0, |p| p.slots()) * nb
+                && b.scratch.w.len() == self.plastic.as_ref().map_or(0, |_| self.col.len()),
             "Network::step_batch: a state of another network"
         );
         assert_eq!(
@@ -274,6 +276,9 @@ impl Network {
             nb,
             nin
         );
+        if let Some(pl) = &self.plastic {
+            return self.step_plastic(pl, b, x);
+        }
         // The same kernel; a batch of one gets its size as a constant, and
         // with AVX2 the whole kernel is compiled for it.
         #[cfg(target_arch = "x86_64")]
