@@ -69,6 +69,17 @@ pub enum SpecError {
     /// were learned in.
     #[error("the learned values are of another network ({found} rules, the file has {expected})")]
     OtherLearned { found: usize, expected: usize },
+    /// A network with plasticity given to gradient training, whose
+    /// gradients do not cover the plastic state.
+    #[error("{kind} rule {number} ({target}) is not differentiable here: train's gradients do not cover plasticity (remove the network's [[plasticity]] and [[short_term]] entries to train it)")]
+    NotDifferentiable {
+        /// `plasticity` or `short_term`.
+        kind: &'static str,
+        /// One-based position among its kind.
+        number: usize,
+        /// The learned value's name, or the synapse `from -> to`.
+        target: String,
+    },
     /// The network has no neurons at all.
     #[error("the network has no neurons (add at least one [[neuron]])")]
     NoNeurons,

@@ -280,6 +280,26 @@ impl NetworkSpec {
         plasticity::check(self, &index)
     }
 
+    /// `Ok` without plasticity; else the refusal of gradient training
+    /// naming the first rule (`train` calls it).
+    pub fn refuse_plasticity(&self) -> Result<(), SpecError> {
+        if let Some(r) = self.plasticity.first() {
+            return Err(SpecError::NotDifferentiable {
+                kind: "plasticity",
+                number: 1,
+                target: r.value_name(),
+            });
+        }
+        if let Some(s) = self.short_term.first() {
+            return Err(SpecError::NotDifferentiable {
+                kind: "short_term",
+                number: 1,
+                target: format!("{} -> {}", s.from, s.to),
+            });
+        }
+        Ok(())
+    }
+
     /// True when the network has short-term or long-term plasticity.
     pub fn has_plasticity(&self) -> bool {
         !self.short_term.is_empty() || !self.plasticity.is_empty()

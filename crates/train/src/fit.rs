@@ -231,6 +231,7 @@ pub fn train(
 ) -> Result<Vec<Epoch>, TrainError> {
     params.validate()?;
     params.check_val(val.is_some())?;
+    spec.refuse_plasticity()?;
     let net = sns::compile(spec, dt)?;
     let model = Model::from_network(&net, spec);
     let mut run = Run {

@@ -64,13 +64,16 @@ pub struct Model {
 
 impl Model {
     /// Validates and compiles `spec` (`sns::compile`) and builds its view at
-    /// `dt` (s).
+    /// `dt` (s). A network with plasticity is refused, naming its first
+    /// rule: the gradients do not cover the plastic state.
     pub fn new(spec: &NetworkSpec, dt: f64) -> Result<Self, SpecError> {
+        spec.refuse_plasticity()?;
         Ok(Self::from_network(&sns::compile(spec, dt)?, spec))
     }
 
     /// The view of `net`, compiled from `spec` (which gives the file items
-    /// each entry sums).
+    /// each entry sums). It ignores plasticity: [`Model::new`] and
+    /// [`crate::train`] refuse a network with any.
     pub fn from_network(net: &Network, spec: &NetworkSpec) -> Self {
         let mut items = FileItems::of(net, spec);
         let mut model = Model::values_of(net);

@@ -503,3 +503,16 @@ fn keep_best_trains_every_epoch_and_ends_with_the_best_epochs_parameters() {
     );
     assert!(matches!(no_val, Err(TrainError::KeepBestWithoutVal)));
 }
+
+#[test]
+fn a_network_with_plasticity_is_refused_by_name() {
+    let mut spec = random_net(3, 6);
+    spec.plasticity.push(sns::PlasticitySpec::neuron(
+        "bias", "n1", "n2", 0.1, 0.5, -1.0, 1.0,
+    ));
+    let e = Model::new(&spec, DT).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "plasticity rule 1 (n1.bias) is not differentiable here: train's gradients do not cover plasticity (remove the network's [[plasticity]] and [[short_term]] entries to train it)"
+    );
+}
