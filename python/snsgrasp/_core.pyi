@@ -49,12 +49,25 @@ class Network:
         self, inputs: Optional[npt.ArrayLike], record: Sequence[str], steps: Optional[int] = None
     ) -> Dict[str, npt.NDArray[np.float64]]: ...
     def simulator(self) -> Simulator: ...
+    @property
+    def learned_names(self) -> List[str]:
+        """The names of the values the network's [[plasticity]] rules learn, in file order."""
 
 class Simulator:
     """One state of a network, stepped one time step per call."""
 
     def step(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
-    def reset(self) -> None: ...
+    def reset(self, keep_learned: bool = False) -> None:
+        """Back to the initial state; ``keep_learned`` carries the learned values and traces."""
+    @property
+    def learned(self) -> List[Tuple[str, float]]:
+        """The learned values of the state, ``(name, value)`` in rule order."""
+    @property
+    def traces(self) -> List[Tuple[str, float]]:
+        """The eligibility traces of the rules, ``(name, e)``."""
+    def set_learned(self, name: str, value: float) -> None: ...
+    def learned_toml(self) -> str:
+        """The network file with the learned values as start values."""
     @property
     def y(self) -> npt.NDArray[np.float64]: ...
     @property

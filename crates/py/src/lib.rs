@@ -373,8 +373,16 @@ impl Network {
         Simulator {
             state: self.net.state(),
             net: Arc::clone(&self.net),
+            spec: Arc::new(self.spec.clone()),
             x: vec![0.0; self.net.input_names().len()],
         }
+    }
+
+    /// The names of the values the network learns (its `[[plasticity]]`
+    /// rules), in file order; empty without plasticity.
+    #[getter]
+    fn learned_names(&self) -> Vec<String> {
+        self.net.learned_names().iter().map(|s| s.to_string()).collect()
     }
 }
 
@@ -421,6 +429,7 @@ impl Drop for Recording {
 #[pyclass(module = "snsgrasp._core")]
 struct Simulator {
     net: Arc<calls::Network>,
+    spec: Arc<calls::NetworkSpec>,
     state: calls::State,
     x: Vec<f64>,
 }
@@ -459,9 +468,43 @@ impl Simulator {
         })
     }
 
-    /// Back to the initial state.
-    fn reset(&mut self) {
-        self.state = self.net.state();
+    /// Back to the initial state; with `keep_learned` the learned values
+    /// and traces of plasticity are carried into it (a new trial).
+    #[pyo3(signature = (keep_learned = false))]
+    fn reset(&mut self, keep_learned: bool) {
+        self.state = if keep_learned {
+            self.net.carry_learned(&self.state)
+        } else {
+            self.net.state()
+        };
+    }
+
+    /// The learned values of the state, by name (empty without plasticity).
+    #[getter]
+    fn learned(&self) -> Vec<(String, f64)> {
+        self.net.learned(&self.state)
+    }
+
+    /// The eligibility traces of the state's rules, by name.
+    #[getter]
+    fn traces(&self) -> Vec<(String, f64)> {
+        self.net.traces(&self.state)
+    }
+
+    /// Sets learned value `name` (within its rule's bounds, else `ValueError`).
+    fn set_learned(&mut self, name: &str, value: f64) -> PyResult<()> {
+        self.net
+            .set_learned(&mut self.state, name, value)
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The network file with the learned values as start values
+    /// (`Network.from_toml_str` reads it; bit-exact).
+    fn learned_toml(&self) -> PyResult<String> {
+        self.spec
+            .with_learned(&self.net, &self.state)
+            .and_then(|s| s.to_toml_string())
+            .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     /// Outputs y of the last step.
