@@ -382,7 +382,11 @@ impl Network {
     /// rules), in file order; empty without plasticity.
     #[getter]
     fn learned_names(&self) -> Vec<String> {
-        self.net.learned_names().iter().map(|s| s.to_string()).collect()
+        self.net
+            .learned_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     }
 }
 
