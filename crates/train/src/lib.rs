@@ -27,6 +27,7 @@ pub mod grad;
 pub mod model;
 pub mod optim;
 pub mod params;
+pub mod search;
 
 pub use data::{Dataset, Sequence};
 pub use error::TrainError;
