@@ -25,6 +25,7 @@ pub mod network_figure;
 pub mod params;
 pub mod simulate;
 pub mod trial;
+pub mod tune;
 
 pub use pnp::Outcome;
 

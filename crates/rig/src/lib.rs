@@ -38,4 +38,4 @@ pub use runner::{
     replay, run_trial, run_trial_logged, write_trial, HostParams, RigSummary, RigTrial, Session,
 };
 #[cfg(feature = "virtual")]
-pub use virtual_rig::{VirtualParams, VirtualRig};
+pub use virtual_rig::{run_lockstep_trial, VirtualParams, VirtualRig};

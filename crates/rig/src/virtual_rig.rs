@@ -28,7 +28,7 @@ use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::{unit, Link, Received};
 use crate::rig_scene::{quantise, RigScene, SensorModel};
-use crate::runner::{CommandOut, FLAG_ZEROING};
+use crate::runner::{run_trial, CommandOut, RigSummary, RigTrial, Session, FLAG_ZEROING};
 
 /// The rig watchdog: SAFE when no valid command has arrived for this long (s).
 pub const COMMAND_TIMEOUT_S: f64 = 0.3;
@@ -839,4 +839,33 @@ fn write_live<S: Serialize>(path: &Path, rows: &[S]) -> Result<(), RigError> {
     let tmp = path.with_file_name(format!(".{name}.{}.live", std::process::id()));
     std::fs::write(&tmp, &bytes).map_err(|e| err(e.to_string()))?;
     std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+}
+
+/// Runs `trial` against a virtual rig of its scene started for it alone,
+/// in lockstep on an in-memory link (no files), and stops the rig: the
+/// summary is a function of the trial only (its seed, mass, scene,
+/// controller and host parameters), whatever the machine's load. How
+/// `rig experiment --rig virtual` runs a trial, without its logs; `tune
+/// --path rig` evaluates candidates with it.
+pub fn run_lockstep_trial(trial: &RigTrial) -> Result<RigSummary, RigError> {
+    let mut trial = trial.clone();
+    trial.host.lockstep = true;
+    trial.reset = true;
+    trial.validate()?;
+    let (link, handle) = spawn_in_memory(
+        VirtualParams {
+            scene: trial.scene,
+            mass_g: trial.mass_g,
+            seed: trial.seed,
+            time_scale: trial.host.time_scale,
+            lockstep: true,
+        },
+        None,
+    )?;
+    let mut session =
+        Session::open_clock(link, trial.host.time_scale, trial.host.lockstep_tick_s())?;
+    let log = run_trial(&mut session, &trial, &AtomicBool::new(false))?;
+    drop(session);
+    handle.stop()?;
+    Ok(log.summary)
 }
