@@ -16,6 +16,7 @@ mod layer2_cmd;
 mod rig_cmd;
 mod stdio;
 mod train_cmd;
+mod tune_cmd;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -49,6 +50,8 @@ enum Command {
     Experiment(experiment_cmd::ExperimentArgs),
     /// Join the outputs of `experiment --shard` runs into those of one run.
     Merge(experiment_cmd::MergeArgs),
+    /// Search controller parameters (CMA-ES) for the best objective over closed-loop trials (resumable).
+    Tune(tune_cmd::TuneArgs),
     /// The loss of a network on data and its gradient, as one JSON object.
     Gradient(train_cmd::GradientArgs),
     /// Fit a network's parameters to data by gradient descent (BPTT, Adam/NAdam).
@@ -259,6 +262,7 @@ fn run_command(cli: Cli) -> Result<()> {
         Command::GripTest(a) => grip_test::run(&a),
         Command::Experiment(a) => experiment_cmd::run(&a),
         Command::Merge(a) => experiment_cmd::merge(&a),
+        Command::Tune(a) => tune_cmd::run(&a),
         Command::Trial(a) => trial(a),
         Command::Gradient(a) => train_cmd::gradient(&a),
         Command::Layer2 { which } => layer2_cmd::run(&which),

@@ -32,9 +32,7 @@ mod spec;
 
 pub use eval::{evaluate, EvalResult};
 pub use outputs::{convergence_figure, params_toml, TuneReport};
-pub use spec::{
-    FitParam, Objective, TuneOptions, TunePath, TuneSpec, OBJECTIVE_PRESETS, TUNABLE,
-};
+pub use spec::{FitParam, Objective, TuneOptions, TunePath, TuneSpec, OBJECTIVE_PRESETS, TUNABLE};
 
 /// The journal of finished evaluations while a run is in progress.
 pub const JOURNAL: &str = "evals.journal.csv";
@@ -201,6 +199,7 @@ pub fn run(
     )?);
     let mut state = RunState {
         done: journaled.len(),
+        started: 0,
         resumed: journaled.len(),
         ran: 0,
         best: journaled
@@ -210,9 +209,8 @@ pub fn run(
     };
     progress(state.progress(spec));
     while !tuner.finished() {
-        let Some(results) = pool.install(|| {
-            generation(&mut tuner, &journaled, &journal, opts, &mut state, progress)
-        })?
+        let Some(results) = pool
+            .install(|| generation(&mut tuner, &journaled, &journal, opts, &mut state, progress))?
         else {
             return Ok(TuneReport::unfinished(spec, &tuner, &state, start));
         };
@@ -228,6 +226,8 @@ pub fn run(
 /// Counts of a run in progress.
 struct RunState {
     done: usize,
+    /// Evaluations started by this call.
+    started: usize,
     resumed: usize,
     ran: usize,
     best: f64,
@@ -261,7 +261,7 @@ fn generation(
     let shared = Mutex::new(&mut *state);
     let stopped = |s: &RunState| {
         opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
-            || opts.stop_after.is_some_and(|n| s.ran >= n)
+            || opts.stop_after.is_some_and(|n| s.started >= n)
     };
     let results: Vec<Option<EvalResult>> = cands
         .par_iter()
@@ -271,8 +271,12 @@ fn generation(
                 check_candidate(&row.candidate, c, g, i)?;
                 return Ok(Some(row.result));
             }
-            if stopped(&shared.lock().unwrap_or_else(|e| e.into_inner())) {
-                return Ok(None);
+            {
+                let mut s = shared.lock().unwrap_or_else(|e| e.into_inner());
+                if stopped(&s) {
+                    return Ok(None);
+                }
+                s.started += 1;
             }
             let r = evaluate(&spec, c)?;
             let row = EvalRow {

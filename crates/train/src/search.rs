@@ -67,7 +67,11 @@ impl CmaEs {
         let n = x0.len();
         let bad = |name, value: f64, rule| Err(TrainError::BadHyper { name, value, rule });
         if n == 0 || lower.len() != n || upper.len() != n {
-            return bad("dimension", n as f64, "x0, lower and upper of one length >= 1");
+            return bad(
+                "dimension",
+                n as f64,
+                "x0, lower and upper of one length >= 1",
+            );
         }
         if !(sigma0.is_finite() && sigma0 > 0.0) {
             return bad("sigma0", sigma0, "must be > 0");
@@ -125,13 +129,19 @@ impl CmaEs {
         if self.asked.is_empty() {
             let n = self.m.len();
             self.asked = (0..self.lambda)
-                .map(|_| (0..n).map(|i| self.c[i].sqrt() * self.rng.normal()).collect())
+                .map(|_| {
+                    (0..n)
+                        .map(|i| self.c[i].sqrt() * self.rng.normal())
+                        .collect()
+                })
                 .collect();
         }
         self.asked
             .iter()
             .map(|y| {
-                let u: Vec<f64> = (0..y.len()).map(|i| self.m[i] + self.sigma * y[i]).collect();
+                let u: Vec<f64> = (0..y.len())
+                    .map(|i| self.m[i] + self.sigma * y[i])
+                    .collect();
                 self.to_units(&u)
             })
             .collect()
@@ -190,8 +200,8 @@ impl CmaEs {
                 .zip(order)
                 .map(|(w, &k)| w * self.asked[k][i].powi(2))
                 .sum();
-            self.c[i] = ((1.0 - c1 - cmu) * self.c[i] + c1 * self.pc[i].powi(2) + cmu * rank_mu)
-                .max(1e-20);
+            self.c[i] =
+                ((1.0 - c1 - cmu) * self.c[i] + c1 * self.pc[i].powi(2) + cmu * rank_mu).max(1e-20);
         }
         let norm = self.ps.iter().map(|v| v * v).sum::<f64>().sqrt();
         self.sigma = (self.sigma * ((cs / ds) * (norm / chi_n - 1.0)).exp()).clamp(1e-12, 1.0);
@@ -223,8 +233,8 @@ mod tests {
     use super::*;
 
     fn minimise(f: &dyn Fn(&[f64]) -> f64, n: usize, gens: usize) -> (Vec<f64>, f64) {
-        let mut es = CmaEs::new(&vec![3.0; n], &vec![-5.0; n], &vec![5.0; n], 0.3, None, 7)
-            .unwrap();
+        let mut es =
+            CmaEs::new(&vec![3.0; n], &vec![-5.0; n], &vec![5.0; n], 0.3, None, 7).unwrap();
         for _ in 0..gens {
             let xs = es.ask();
             let fit: Vec<f64> = xs.iter().map(|x| f(x)).collect();

@@ -8,7 +8,7 @@ use std::time::Instant;
 use report::plot::{Figure, Panel, Series, SeriesStyle};
 use serde::Serialize;
 
-use super::{EvalResult, EvalRow, Tuner, TuneSpec, REPORT};
+use super::{EvalResult, EvalRow, TuneSpec, Tuner, REPORT};
 use crate::LabError;
 
 /// The columns of `evals.csv` and of the journal.
@@ -36,7 +36,13 @@ pub(super) fn cells(row: &EvalRow) -> Vec<String> {
     let mut c = vec![row.generation.to_string(), row.index.to_string()];
     c.extend(row.candidate.iter().map(|v| format!("{v:?}")));
     c.extend(
-        [r.objective, r.success_rate, r.mean_max_force_n, r.mean_attempts].map(|v| format!("{v:?}")),
+        [
+            r.objective,
+            r.success_rate,
+            r.mean_max_force_n,
+            r.mean_attempts,
+        ]
+        .map(|v| format!("{v:?}")),
     );
     c.push(r.trials.to_string());
     c.push(r.failed_runs.to_string());

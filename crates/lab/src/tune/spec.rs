@@ -98,7 +98,11 @@ impl Objective {
                 None => (1.0, term),
             };
             let (coef, name) = match term.split_once('*') {
-                Some((c, n)) => (c.parse::<f64>().map_err(|_| bad("a coefficient is not a number"))?, n),
+                Some((c, n)) => (
+                    c.parse::<f64>()
+                        .map_err(|_| bad("a coefficient is not a number"))?,
+                    n,
+                ),
                 None => (1.0, term),
             };
             if !coef.is_finite() {
@@ -108,10 +112,16 @@ impl Objective {
                 "success" => &mut o.success,
                 "force" => &mut o.force,
                 "attempts" => &mut o.attempts,
-                _ => return Err(bad(&format!(
-                    "unknown term {name} (terms: success, force, attempts; presets: {})",
-                    OBJECTIVE_PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
-                ))),
+                _ => {
+                    return Err(bad(&format!(
+                        "unknown term {name} (terms: success, force, attempts; presets: {})",
+                        OBJECTIVE_PRESETS
+                            .iter()
+                            .map(|p| p.0)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )))
+                }
             };
             *slot += sign * coef;
         }
@@ -225,7 +235,9 @@ impl TuneOptions {
         let scene = self.scene_params(path, rig_scene)?;
         let masses_g = self.masses(rig_scene)?;
         if self.budget == 0 {
-            return Err(usage("--budget 0: must be at least one generation of evaluations".into()));
+            return Err(usage(
+                "--budget 0: must be at least one generation of evaluations".into(),
+            ));
         }
         if self.trials_per_eval == 0 {
             return Err(usage("--trials-per-eval 0: must be >= 1".into()));
@@ -243,14 +255,20 @@ impl TuneOptions {
             )));
         }
         if !(self.sigma0.is_finite() && self.sigma0 > 0.0 && self.sigma0 <= 1.0) {
-            return Err(usage(format!("--sigma0 {}: must be in (0, 1]", self.sigma0)));
+            return Err(usage(format!(
+                "--sigma0 {}: must be in (0, 1]",
+                self.sigma0
+            )));
         }
         let max_time_s = self.max_time_s.unwrap_or(match path {
             TunePath::Sim => crate::trial::TRIAL_S,
             TunePath::Rig => rig::experiment::EXPERIMENT_MAX_TIME_S,
         });
-        if !(max_time_s.is_finite() && max_time_s > 0.0 && max_time_s <= crate::trial::MAX_TRIAL_S) {
-            return Err(usage(format!("--max-time {max_time_s}: must be in (0, 3600] s")));
+        if !(max_time_s.is_finite() && max_time_s > 0.0 && max_time_s <= crate::trial::MAX_TRIAL_S)
+        {
+            return Err(usage(format!(
+                "--max-time {max_time_s}: must be in (0, 3600] s"
+            )));
         }
         Ok(TuneSpec {
             controller,
@@ -295,9 +313,12 @@ impl TuneOptions {
             };
             let sweep = crate::experiment::parse_sweep(s, "--set")?;
             if sweep.values.len() != 1 {
-                return Err(usage(format!("--set {s}: tune takes one value per parameter")));
+                return Err(usage(format!(
+                    "--set {s}: tune takes one value per parameter"
+                )));
             }
-            p.set(&sweep.name, sweep.values[0]).map_err(|e| flag(LabError::Pnp(e)))?;
+            p.set(&sweep.name, sweep.values[0])
+                .map_err(|e| flag(LabError::Pnp(e)))?;
         }
         let _ = v;
         Ok(p)
@@ -307,9 +328,17 @@ impl TuneOptions {
     /// given once, with a non-empty range inside the parameter's rule
     /// that holds its starting value.
     fn fit_params(&self, v: Variant, base: &ControllerParams) -> Result<Vec<FitParam>, LabError> {
-        let names: Vec<&str> = self.fit.split(',').map(str::trim).filter(|n| !n.is_empty()).collect();
+        let names: Vec<&str> = self
+            .fit
+            .split(',')
+            .map(str::trim)
+            .filter(|n| !n.is_empty())
+            .collect();
         if names.is_empty() {
-            return Err(usage(format!("--fit {:?}: name at least one parameter", self.fit)));
+            return Err(usage(format!(
+                "--fit {:?}: name at least one parameter",
+                self.fit
+            )));
         }
         let mut fit = Vec::new();
         for name in &names {
@@ -325,7 +354,11 @@ impl TuneOptions {
             if fit.iter().any(|f: &FitParam| f.name == *name) {
                 return Err(usage(format!("--fit {name}: given twice")));
             }
-            fit.push(FitParam { name: name.to_string(), lower, upper });
+            fit.push(FitParam {
+                name: name.to_string(),
+                lower,
+                upper,
+            });
         }
         for r in &self.ranges {
             self.apply_range(r, &mut fit)?;
@@ -346,7 +379,9 @@ impl TuneOptions {
     fn apply_range(&self, r: &str, fit: &mut [FitParam]) -> Result<(), LabError> {
         let bad = |why: &str| usage(format!("--range {r}: {why}"));
         let (name, range) = r.split_once('=').ok_or_else(|| bad("must be NAME=LO:HI"))?;
-        let (lo, hi) = range.split_once(':').ok_or_else(|| bad("must be NAME=LO:HI"))?;
+        let (lo, hi) = range
+            .split_once(':')
+            .ok_or_else(|| bad("must be NAME=LO:HI"))?;
         let (lo, hi): (f64, f64) = (
             lo.trim().parse().map_err(|_| bad("LO is not a number"))?,
             hi.trim().parse().map_err(|_| bad("HI is not a number"))?,
@@ -377,15 +412,21 @@ impl TuneOptions {
         let mut sets: Vec<(String, f64)> = Vec::new();
         if let Some(file) = &self.scene_config {
             let cfg = crate::experiment::ExperimentConfig::from_toml_file(file)?;
-            sets.extend(crate::params::scene_differences(&cfg.scene).iter().filter_map(|d| {
-                let (n, v) = d.split_once('=')?;
-                Some((n.to_string(), v.parse().ok()?))
-            }));
+            sets.extend(
+                crate::params::scene_differences(&cfg.scene)
+                    .iter()
+                    .filter_map(|d| {
+                        let (n, v) = d.split_once('=')?;
+                        Some((n.to_string(), v.parse().ok()?))
+                    }),
+            );
         }
         for s in &self.scene_sets {
             let sweep = crate::experiment::parse_sweep(s, "--scene-set")?;
             if sweep.values.len() != 1 {
-                return Err(usage(format!("--scene-set {s}: tune takes one value per parameter")));
+                return Err(usage(format!(
+                    "--scene-set {s}: tune takes one value per parameter"
+                )));
             }
             sets.push((sweep.name, sweep.values[0]));
         }
@@ -412,9 +453,10 @@ impl TuneOptions {
         };
         list.split(',')
             .map(|m| {
-                let v: f64 = m.trim().parse().map_err(|_| {
-                    usage(format!("--masses-g {list}: {m:?} is not a number"))
-                })?;
+                let v: f64 = m
+                    .trim()
+                    .parse()
+                    .map_err(|_| usage(format!("--masses-g {list}: {m:?} is not a number")))?;
                 if !(v.is_finite() && v > 0.0) {
                     return Err(usage(format!("--masses-g {list}: {v} must be > 0 g")));
                 }
