@@ -28,10 +28,10 @@ pub struct TuneArgs {
     /// sim or hardware: the scene (and, on the rig path, the virtual rig) [default: sim].
     #[arg(long)]
     scene: Option<String>,
-    /// An experiment config file whose [scene] table sets scene parameters (sim path).
+    /// A scene config file: optional `base = "sim"|"hardware"` and a [scene] table of values (as `rig virtual --scene-config`).
     #[arg(long)]
     scene_config: Option<PathBuf>,
-    /// NAME=VALUE sets a scene parameter (repeatable; sim path); `snsgrasp params` lists them.
+    /// NAME=VALUE sets a scene parameter after --scene-config (repeatable); `snsgrasp params` lists them.
     #[arg(
         long = "scene-set",
         value_name = "NAME=VALUE",

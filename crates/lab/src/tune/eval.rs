@@ -97,6 +97,8 @@ fn rig_trial(
     i: u32,
 ) -> Result<TrialNumbers, LabError> {
     let mut t = rig::RigTrial::new(spec.controller, spec.rig_scene);
+    t.set_scene(spec.scene_set.clone())
+        .map_err(|e| LabError::Usage(e.to_string()))?;
     t.params = params.clone();
     t.mass_g = spec.trial_mass_g(i);
     t.seed = spec.trial_seed(i);
@@ -104,7 +106,7 @@ fn rig_trial(
     // Lockstep: the result does not depend on the pace; the fastest allowed.
     t.host.time_scale = 100.0;
     let s = rig::run_lockstep_trial(&t).map_err(|e| LabError::Usage(e.to_string()))?;
-    let gain = spec.rig_scene.sensors().pad_psi_per_n;
+    let gain = spec.scene.pad_psi_per_n;
     let max_psi = s
         .per_attempt
         .iter()

@@ -4,6 +4,7 @@
 //! seed and the budget; built from the command line's options
 //! ([`TuneOptions`]) and validated, each refusal naming the option.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use grasper::SceneParams;
@@ -156,7 +157,9 @@ pub struct TuneSpec {
     /// The scene a rig stands for (`--scene`); on the sim path the base
     /// of [`TuneSpec::scene`].
     pub rig_scene: RigScene,
-    /// The sim path's scene (box mass set per trial).
+    /// Scene values changed from the base's (`--scene-config`, `--scene-set`).
+    pub scene_set: BTreeMap<String, f64>,
+    /// The scene: the base with `scene_set` (box mass set per trial).
     pub scene: SceneParams,
     /// Controller parameters before the fitted ones are set.
     pub params: ControllerParams,
@@ -221,10 +224,7 @@ impl TuneOptions {
     /// The checked spec; every refusal names the option and the value.
     pub fn spec(&self) -> Result<TuneSpec, LabError> {
         let controller: Variant = self.controller.parse().map_err(LabError::Pnp)?;
-        let rig_scene = match &self.scene {
-            Some(s) => RigScene::parse(s).map_err(|e| usage(e.to_string()))?,
-            None => RigScene::Sim,
-        };
+        let (rig_scene, scene_set) = self.scene()?;
         let path = match &self.path {
             Some(p) => TunePath::parse(p)?,
             None if rig_scene == RigScene::Hardware => TunePath::Rig,
@@ -232,7 +232,9 @@ impl TuneOptions {
         };
         let params = self.controller_params(path, controller)?;
         let fit = self.fit_params(controller, &params)?;
-        let scene = self.scene_params(path, rig_scene)?;
+        let scene = rig_scene
+            .with_set(&scene_set, rig_scene.default_mass_g())
+            .map_err(|e| usage(e.to_string()))?;
         let masses_g = self.masses(rig_scene)?;
         if self.budget == 0 {
             return Err(usage(
@@ -275,6 +277,7 @@ impl TuneOptions {
             fit,
             path,
             rig_scene,
+            scene_set,
             scene,
             params,
             masses_g,
@@ -403,47 +406,17 @@ impl TuneOptions {
         Ok(())
     }
 
-    /// The sim path's scene: the rig scene's parameters, then
-    /// `--scene-config`'s `[scene]` table, then `--scene-set`.
-    fn scene_params(&self, path: TunePath, base: RigScene) -> Result<SceneParams, LabError> {
-        let mut scene = base
-            .scene_params(base.default_mass_g())
-            .map_err(|e| usage(e.to_string()))?;
-        let mut sets: Vec<(String, f64)> = Vec::new();
-        if let Some(file) = &self.scene_config {
-            let cfg = crate::experiment::ExperimentConfig::from_toml_file(file)?;
-            sets.extend(
-                crate::params::scene_differences(&cfg.scene)
-                    .iter()
-                    .filter_map(|d| {
-                        let (n, v) = d.split_once('=')?;
-                        Some((n.to_string(), v.parse().ok()?))
-                    }),
-            );
-        }
-        for s in &self.scene_sets {
-            let sweep = crate::experiment::parse_sweep(s, "--scene-set")?;
-            if sweep.values.len() != 1 {
-                return Err(usage(format!(
-                    "--scene-set {s}: tune takes one value per parameter"
-                )));
-            }
-            sets.push((sweep.name, sweep.values[0]));
-        }
-        if path == TunePath::Rig && !sets.is_empty() {
-            return Err(usage(
-                "--scene-set/--scene-config: the rig path's virtual rig takes the scene by name \
-                 (--scene sim|hardware) only in this build"
-                    .into(),
-            ));
-        }
-        for (name, value) in sets {
-            crate::params::set_scene(&mut scene, &name, value).map_err(|e| LabError::Flag {
-                flag: format!("--scene-set {name}={value}"),
-                source: Box::new(e),
-            })?;
-        }
-        Ok(scene)
+    /// The scene: `--scene` (else `--scene-config`'s `base`, else sim),
+    /// `--scene-config`'s `[scene]` table, then `--scene-set`, as the rig
+    /// commands read them (`rig::rig_scene::scene_from_args`).
+    fn scene(&self) -> Result<(RigScene, BTreeMap<String, f64>), LabError> {
+        rig::rig_scene::scene_from_args(
+            self.scene.as_deref(),
+            self.scene_config.as_deref(),
+            &self.scene_sets,
+            RigScene::Sim,
+        )
+        .map_err(|e| usage(e.to_string()))
     }
 
     /// `--masses-g`, else the scene's default object.
