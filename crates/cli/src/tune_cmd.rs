@@ -68,6 +68,9 @@ pub struct TuneArgs {
     /// Time limit of a trial (s) [default: 15 on the sim path, 240 s of rig time on the rig path].
     #[arg(long)]
     max_time: Option<f64>,
+    /// Rig path: network time step per tick, 1/240 (the authors' stepping, as `rig experiment`), tick, or SECONDS [default: 1/240].
+    #[arg(long)]
+    sns_dt: Option<String>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
@@ -96,6 +99,7 @@ impl TuneArgs {
             popsize: self.popsize,
             sigma0: self.sigma0,
             max_time_s: self.max_time,
+            sns_dt: self.sns_dt.clone(),
         }
     }
 }

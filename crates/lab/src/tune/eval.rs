@@ -103,6 +103,7 @@ fn rig_trial(
     t.mass_g = spec.trial_mass_g(i);
     t.seed = spec.trial_seed(i);
     t.host.max_time_s = spec.max_time_s;
+    t.host.sns_dt_s = spec.sns_dt_s;
     // Lockstep: the result does not depend on the pace; the fastest allowed.
     t.host.time_scale = 100.0;
     let s = rig::run_lockstep_trial(&t).map_err(|e| LabError::Usage(e.to_string()))?;

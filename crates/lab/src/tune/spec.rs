@@ -175,6 +175,9 @@ pub struct TuneSpec {
     pub sigma0: f64,
     /// Time limit of a trial (s; rig time on the rig path).
     pub max_time_s: f64,
+    /// The rig path's network time step per tick (s; 0 = the tick); 1/240
+    /// by default, the authors' stepping, as `rig experiment`'s.
+    pub sns_dt_s: f64,
 }
 
 /// The command line's options of `tune`, before checking.
@@ -199,6 +202,8 @@ pub struct TuneOptions {
     pub popsize: Option<u32>,
     pub sigma0: f64,
     pub max_time_s: Option<f64>,
+    /// `--sns-dt` of the rig path: `tick`, SECONDS or N/M [default: 1/240].
+    pub sns_dt: Option<String>,
 }
 
 fn usage(msg: String) -> LabError {
@@ -272,7 +277,10 @@ impl TuneOptions {
                 "--max-time {max_time_s}: must be in (0, 3600] s"
             )));
         }
+        let sns_dt_s = rig::runner::parse_sns_dt(self.sns_dt.as_deref().unwrap_or("1/240"))
+            .map_err(|e| usage(e.to_string()))?;
         Ok(TuneSpec {
+            sns_dt_s,
             controller,
             fit,
             path,
