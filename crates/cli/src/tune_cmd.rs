@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lab::tune::{self, TuneOptions, TuneRunOptions};
 
-use crate::experiment_cmd::{resume_command, stop_on_ctrl_c};
+use super::experiment_cmd::{resume_command, stop_on_ctrl_c};
 use crate::stdio::outln;
 
 /// Flags of `snsgrasp tune` (docs/tuning.md).
