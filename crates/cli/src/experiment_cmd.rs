@@ -96,7 +96,7 @@ impl ExperimentArgs {
     }
 }
 
-fn progress_bar(total: u64) -> ProgressBar {
+pub(crate) fn progress_bar(total: u64) -> ProgressBar {
     let pb = ProgressBar::new(total);
     let style = ProgressStyle::with_template(
         "{bar:30} {pos}/{len} trials, {msg}, {elapsed} elapsed, {eta} left",
@@ -206,7 +206,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
 /// A flag that Ctrl-C sets (the run then stops after the trial that ends
 /// next); a second Ctrl-C ends the process at once (exit code 130), the
 /// journal keeping every trial finished before it.
-fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+pub(crate) fn stop_on_ctrl_c() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let _ = ctrlc::set_handler(move || {
@@ -219,7 +219,7 @@ fn stop_on_ctrl_c() -> Arc<AtomicBool> {
 
 /// This process's command line, each argument quoted for a POSIX shell
 /// where it needs it: what resumes an interrupted run.
-fn resume_command() -> String {
+pub(crate) fn resume_command() -> String {
     std::env::args()
         .map(|a| {
             let plain = !a.is_empty()

@@ -13,6 +13,7 @@ mod draw_cmd;
 mod experiment_cmd;
 mod grip_test;
 mod layer2_cmd;
+mod learn_cmd;
 mod rig_cmd;
 mod stdio;
 mod train_cmd;
@@ -47,6 +48,8 @@ enum Command {
     GripTest(grip_test::GripTestArgs),
     /// The Fig. 5 / Table 1 protocol: many trials over light and heavy boxes (resumable, shardable).
     Experiment(experiment_cmd::ExperimentArgs),
+    /// Trials one after another on a box sequence, the network's learned values carried from each to the next (resumable).
+    Learn(learn_cmd::LearnArgs),
     /// Join the outputs of `experiment --shard` runs into those of one run.
     Merge(experiment_cmd::MergeArgs),
     /// The loss of a network on data and its gradient, as one JSON object.
@@ -259,6 +262,7 @@ fn run_command(cli: Cli) -> Result<()> {
         Command::GripTest(a) => grip_test::run(&a),
         Command::Experiment(a) => experiment_cmd::run(&a),
         Command::Merge(a) => experiment_cmd::merge(&a),
+        Command::Learn(a) => learn_cmd::run(&a),
         Command::Trial(a) => trial(a),
         Command::Gradient(a) => train_cmd::gradient(&a),
         Command::Layer2 { which } => layer2_cmd::run(&which),

@@ -20,6 +20,7 @@ pub mod experiment;
 pub mod fit;
 pub mod fuzz;
 pub mod layer2;
+pub mod learn;
 pub mod network_doc;
 pub mod network_figure;
 pub mod params;

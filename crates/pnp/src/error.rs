@@ -28,6 +28,8 @@ pub enum PnpError {
     Config(String),
     #[error("the controller network has no neuron {0:?}")]
     MissingNeuron(String),
+    #[error("learned values: {0}")]
+    Learned(String),
     #[error("the controller network does not compile: {0}")]
     Network(#[from] sns::SpecError),
 }

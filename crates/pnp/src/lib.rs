@@ -12,12 +12,14 @@
 pub mod controller;
 pub mod error;
 pub mod fuzz;
+pub mod learned;
 pub mod network;
 pub mod params;
 pub mod score;
 
 pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;
+pub use learned::{learned_names, with_learned};
 pub use network::{
     build, layer_of, layers, order_inputs, Layer, FORCE_NEURONS, INPUTS, LAYERS, MOTORS, PHASES,
 };

@@ -19,5 +19,5 @@ pub use pnp::score::{
 };
 pub use pnp::Outcome;
 pub use record::{AttemptStats, Pose, Recording, TraceRow, TrialSummary, FORCE_MEDIAN_STEPS};
-pub use run::{run, run_in};
+pub use run::{run, run_controller, run_in};
 pub use spec::{TrialSpec, MAX_TRIAL_S, TRIAL_S};

@@ -21,7 +21,7 @@ pub fn run(spec: &TrialSpec, record: bool) -> Result<(TrialSummary, Option<Recor
 /// the trial at once, recorded as `diverged`, never as a success.
 pub fn run_in(
     spec: &TrialSpec,
-    mut env: Env,
+    env: Env,
     record: bool,
 ) -> Result<(TrialSummary, Option<Recording>), LabError> {
     let scene = env.params().clone();
@@ -31,6 +31,20 @@ pub fn run_in(
         None => Controller::new(spec.variant, &spec.params, task, scene.dt_s),
     }
     .map_err(LabError::Pnp)?;
+    let (summary, rec, _) = run_controller(spec, env, ctl, record);
+    Ok((summary, rec))
+}
+
+/// [`run_in`] with a given controller (compiled for `env`'s scene and task),
+/// which is handed back as the trial left it: `learn` reads the values its
+/// plasticity rules learned from it (`docs/learning.md`).
+pub fn run_controller(
+    spec: &TrialSpec,
+    mut env: Env,
+    ctl: Controller,
+    record: bool,
+) -> (TrialSummary, Option<Recording>, Controller) {
+    let scene = env.params().clone();
     let mut obs = env.reset(spec.seed);
     let mut trial = Trial {
         ctl,
@@ -61,7 +75,7 @@ pub fn run_in(
         }
     }
     let final_distance_m = distance_xy(obs.object_position_m, scene.target_m);
-    Ok(trial.finish(diverged, final_distance_m))
+    trial.finish(diverged, final_distance_m)
 }
 
 /// A running trial: the controller, the scorer, the force window and the recording.
@@ -145,7 +159,11 @@ impl Trial {
     }
 
     /// The summary (and recording) of the finished trial.
-    fn finish(self, diverged: bool, final_distance_m: f64) -> (TrialSummary, Option<Recording>) {
+    fn finish(
+        self,
+        diverged: bool,
+        final_distance_m: f64,
+    ) -> (TrialSummary, Option<Recording>, Controller) {
         let score = self.scorer.finish(diverged);
         let summary = TrialSummary {
             outcome: score.outcome,
@@ -165,7 +183,7 @@ impl Trial {
                 })
                 .collect(),
         };
-        (summary, self.rec)
+        (summary, self.rec, self.ctl)
     }
 }
 

@@ -1,0 +1,448 @@
+//! Learning across trials (`snsgrasp learn`, `docs/learning.md`): N trials
+//! one after another on an object sequence, the network's learned values
+//! carried from each trial to the next.
+//!
+//! Between trials the scene is reset and the network is compiled afresh
+//! from its description with the learned values written in
+//! ([`pnp::with_learned`]): every neuron's voltage, modulation and
+//! eligibility starts from its initial value again; only the learned
+//! parameters carry over. A controller without plasticity learns nothing,
+//! and runs the sequence as a fixed baseline.
+//!
+//! Each finished trial is appended to `curve.journal.csv` with the learned
+//! values after it (printed so that they read back bit for bit), so an
+//! interrupted run resumes from the last journaled trial and ends with
+//! outputs byte-identical to an uninterrupted run's.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use grasper::{Env, SceneParams};
+use pnp::{Controller, ControllerParams, Task, Variant};
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::{ExperimentConfig, FolderLock, NetworkFile};
+use crate::trial::{TrialSpec, TRIAL_S};
+use crate::LabError;
+use report::files::{write_atomic, write_json_atomic};
+pub use report::BuildInfo;
+
+mod outputs;
+pub mod sequence;
+
+pub use outputs::{curve_figure, CurveRow, CURVE_COLUMNS, MOVING_AVERAGE};
+pub use sequence::{Block, Sequence, SequenceTrial, MAX_TRIALS};
+
+/// The journal of finished trials while a run is in progress.
+pub const JOURNAL: &str = "curve.journal.csv";
+/// One row per trial, written at the end.
+pub const CURVE: &str = "curve.csv";
+/// The network after the last trial.
+pub const LEARNED: &str = "learned.toml";
+/// The manifest: configuration, program version.
+pub const MANIFEST: &str = "manifest.json";
+
+/// What `snsgrasp learn` was given (each `None` takes the default).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LearnOptions {
+    /// `--controller`: position, velocity, modulated or plastic.
+    pub controller: String,
+    /// `--network FILE`: runs this network in place of the built one.
+    pub network: Option<PathBuf>,
+    /// `--config`: an experiment config file; its `[params]`, `[scene]`,
+    /// `noise`, `light_kg` and `heavy_kg` are used.
+    pub config: Option<PathBuf>,
+    /// `--set NAME=VALUE` (controller parameters).
+    pub set: Vec<String>,
+    /// `--scene-set NAME=VALUE` (scene parameters).
+    pub scene_set: Vec<String>,
+    /// `--sequence SPEC`.
+    pub sequence: String,
+    /// `--trials N`.
+    pub trials: Option<usize>,
+    /// `--seed S` [default: 1].
+    pub seed: Option<u64>,
+}
+
+/// Everything that defines a `learn` run (and so its results).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnConfig {
+    pub controller: Variant,
+    pub params: ControllerParams,
+    pub scene: SceneParams,
+    /// Std of the Gaussian noise on the sensed gripper position (m).
+    pub noise_m: f64,
+    /// The sequence SPEC as given.
+    pub sequence: String,
+    pub trials: usize,
+    /// Seed of the masses and of the per-trial sensor-noise seeds.
+    pub seed: u64,
+    /// Mass range of light boxes, [low, high] (kg).
+    pub light_kg: [f64; 2],
+    /// Mass range of heavy boxes, [low, high] (kg).
+    pub heavy_kg: [f64; 2],
+    /// A network file that replaces the built network.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkFile>,
+}
+
+impl LearnConfig {
+    /// Reads and checks the options: the sequence and its trial count
+    /// first (nothing else is read for a bad one), then the controller,
+    /// its parameters, the scene and the network file.
+    pub fn from_options(o: &LearnOptions) -> Result<LearnConfig, LabError> {
+        let sequence = Sequence::parse(&o.sequence)?;
+        let trials = sequence.resolve_trials(o.trials)?;
+        let variant: Variant = o.controller.parse()?;
+        let base =
+            crate::experiment::configure_trial(variant, o.config.as_deref(), &o.set, &o.scene_set)?;
+        let ranges = match &o.config {
+            Some(p) => ExperimentConfig::from_toml_file(p)?,
+            None => ExperimentConfig::default(),
+        };
+        let network = match &o.network {
+            Some(p) => Some(NetworkFile::from_arg(&format!(
+                "{variant}={}",
+                p.display()
+            ))?),
+            None => None,
+        };
+        let cfg = LearnConfig {
+            controller: variant,
+            params: base.params,
+            scene: base.scene,
+            noise_m: base.noise_m,
+            sequence: o.sequence.clone(),
+            trials,
+            seed: o.seed.unwrap_or(1),
+            light_kg: ranges.light_kg,
+            heavy_kg: ranges.heavy_kg,
+            network,
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Refuses a configuration that cannot run (a bad sequence, mass
+    /// ranges, parameters, a network that does not compile), naming it.
+    pub fn validate(&self) -> Result<(), LabError> {
+        let seq = Sequence::parse(&self.sequence)?;
+        seq.resolve_trials(Some(self.trials))?;
+        for (field, r) in [("light_kg", self.light_kg), ("heavy_kg", self.heavy_kg)] {
+            if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1]) {
+                return Err(LabError::Config {
+                    field: field.into(),
+                    value: format!("{r:?}"),
+                    rule: "must be [low, high] with 0 < low <= high (kg)".into(),
+                });
+            }
+        }
+        let mut probe = self.trial_spec(&self.plan()[0]);
+        probe.network = None;
+        probe.validate()?;
+        let dt = self.scene.dt_s;
+        sns::compile(&self.initial_network(), dt)
+            .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
+        Ok(())
+    }
+
+    /// The trials of the sequence, in order.
+    pub fn plan(&self) -> Vec<SequenceTrial> {
+        match Sequence::parse(&self.sequence) {
+            Ok(s) => s.plan(self.trials, self.seed, self.light_kg, self.heavy_kg),
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// The network of the first trial: the file, or the built controller.
+    pub fn initial_network(&self) -> sns::NetworkSpec {
+        match &self.network {
+            Some(n) => n.spec.clone(),
+            None => pnp::build(self.controller, &self.params),
+        }
+    }
+
+    /// The trial spec of sequence trial `t` (stops at success, like the experiment).
+    pub fn trial_spec(&self, t: &SequenceTrial) -> TrialSpec {
+        TrialSpec {
+            variant: self.controller,
+            params: self.params.clone(),
+            scene: self.scene.clone(),
+            mass_kg: t.mass_kg,
+            seed: t.seed,
+            noise_m: self.noise_m,
+            max_time_s: TRIAL_S,
+            after_success_s: 0.0,
+            network: None,
+        }
+    }
+}
+
+/// `manifest.json` of a `learn` folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnManifest {
+    pub program: String,
+    pub command: String,
+    pub version: String,
+    pub build: BuildInfo,
+    pub config: LearnConfig,
+    /// The learned parameters, in the order of `curve.csv`'s last columns.
+    pub learned: Vec<String>,
+}
+
+impl LearnManifest {
+    /// The manifest of `cfg` as run by this program.
+    pub fn of(cfg: &LearnConfig) -> LearnManifest {
+        LearnManifest {
+            program: "snsgrasp".into(),
+            command: "learn".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            build: BuildInfo::current(&pnp::defaults()),
+            config: cfg.clone(),
+            learned: pnp::learned_names(&cfg.initial_network()),
+        }
+    }
+}
+
+/// How to run (does not change the results).
+#[derive(Debug, Clone, Default)]
+pub struct LearnRunOptions {
+    /// Stop after this many newly finished trials without the final outputs
+    /// (simulates an interruption; for tests).
+    pub stop_after: Option<usize>,
+    /// Stop once this is set (Ctrl-C): finished trials stay journaled.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// Progress after each trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnProgress {
+    /// Trials done, including resumed ones.
+    pub done: usize,
+    pub total: usize,
+    /// Successes among the done trials.
+    pub successes: usize,
+    pub resumed: usize,
+    /// The row of the trial just finished (`None` before the first).
+    pub last: Option<CurveRow>,
+}
+
+/// What [`run`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnReport {
+    pub trials: usize,
+    pub ran: usize,
+    pub resumed: usize,
+    /// False when stopped early: no final outputs, the journal keeps the trials.
+    pub finished: bool,
+    pub successes: usize,
+    /// The learned parameters and their values after the last trial done.
+    pub learned: Vec<(String, f64)>,
+    pub wall_s: f64,
+}
+
+/// Runs (or resumes) `cfg` into `out`; see the module docs.
+pub fn run(
+    cfg: &LearnConfig,
+    out: &Path,
+    opts: &LearnRunOptions,
+    progress: &dyn Fn(&LearnProgress),
+) -> Result<LearnReport, LabError> {
+    let start = Instant::now();
+    cfg.validate()?;
+    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let _lock = FolderLock::acquire(out)?;
+    let manifest = LearnManifest::of(cfg);
+    check_manifest(out, &manifest)?;
+    write_json_atomic(&out.join(MANIFEST), &manifest)?;
+    let plan = cfg.plan();
+    let initial = cfg.initial_network();
+    let mut rows = outputs::resume(out, &plan, manifest.learned.len())?;
+    let resumed = rows.len();
+    let mut chain = Chain::new(cfg, &initial, rows.last())?;
+    let mut tally = LearnProgress {
+        done: resumed,
+        total: plan.len(),
+        successes: rows.iter().filter(|r| r.success).count(),
+        resumed,
+        last: None,
+    };
+    progress(&tally);
+    let ran = chain.run_rest(
+        &plan,
+        out,
+        &manifest.learned,
+        opts,
+        &mut rows,
+        &mut tally,
+        progress,
+    )?;
+    let finished = rows.len() == plan.len();
+    if finished {
+        outputs::finish(cfg, out, &manifest, &rows, &chain.network)?;
+    }
+    Ok(LearnReport {
+        trials: plan.len(),
+        ran,
+        resumed,
+        finished,
+        successes: tally.successes,
+        learned: manifest
+            .learned
+            .iter()
+            .cloned()
+            .zip(chain.values.iter().copied())
+            .collect(),
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The carried state of a run: the initial network, the learned values so
+/// far, and the network they make.
+struct Chain<'a> {
+    cfg: &'a LearnConfig,
+    initial: &'a sns::NetworkSpec,
+    values: Vec<f64>,
+    network: sns::NetworkSpec,
+}
+
+impl<'a> Chain<'a> {
+    /// The chain after the trial of `last` (the start without one).
+    fn new(
+        cfg: &'a LearnConfig,
+        initial: &'a sns::NetworkSpec,
+        last: Option<&CurveRow>,
+    ) -> Result<Chain<'a>, LabError> {
+        let network = match last {
+            Some(r) => pnp::with_learned(initial, &r.learned)?,
+            None => initial.clone(),
+        };
+        let values = match last {
+            Some(r) => r.learned.clone(),
+            None => start_values(cfg, initial)?,
+        };
+        Ok(Chain {
+            cfg,
+            initial,
+            values,
+            network,
+        })
+    }
+
+    /// One trial on the current network; carries its learned values on.
+    fn trial(&mut self, t: &SequenceTrial) -> Result<CurveRow, LabError> {
+        let spec = self.cfg.trial_spec(t);
+        let scene = spec.scene();
+        let env = Env::new(scene.clone()).map_err(LabError::Grasper)?;
+        let ctl = Controller::from_spec(
+            self.cfg.controller,
+            self.network.clone(),
+            Task::of_scene(&scene),
+            scene.dt_s,
+        )?;
+        let (summary, _, ctl) = crate::trial::run_controller(&spec, env, ctl, false);
+        self.values = ctl.learned();
+        self.network = pnp::with_learned(self.initial, &self.values)?;
+        Ok(CurveRow::of(t, &summary, self.values.clone()))
+    }
+
+    /// Runs the trials after `rows`, journaling each; returns how many ran.
+    #[allow(clippy::too_many_arguments)]
+    fn run_rest(
+        &mut self,
+        plan: &[SequenceTrial],
+        out: &Path,
+        names: &[String],
+        opts: &LearnRunOptions,
+        rows: &mut Vec<CurveRow>,
+        tally: &mut LearnProgress,
+        progress: &dyn Fn(&LearnProgress),
+    ) -> Result<usize, LabError> {
+        let journal_path = out.join(JOURNAL);
+        let mut journal = report::journal::Journal::open(&journal_path, &outputs::header(names))?;
+        let mut ran = 0;
+        for t in &plan[rows.len()..] {
+            let row = self.trial(t)?;
+            journal.append(&row.cells())?;
+            ran += 1;
+            tally.done += 1;
+            tally.successes += usize::from(row.success);
+            tally.last = Some(row.clone());
+            rows.push(row);
+            progress(tally);
+            let stop = opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+            if stop || opts.stop_after.is_some_and(|k| ran >= k) {
+                break;
+            }
+        }
+        Ok(ran)
+    }
+}
+
+/// The learned values of the network before any trial.
+fn start_values(cfg: &LearnConfig, initial: &sns::NetworkSpec) -> Result<Vec<f64>, LabError> {
+    let scene = cfg.scene.clone();
+    let ctl = Controller::from_spec(
+        cfg.controller,
+        initial.clone(),
+        Task::of_scene(&scene),
+        scene.dt_s,
+    )?;
+    Ok(ctl.learned())
+}
+
+/// Refuses a folder that holds another run (its manifest differs), or
+/// trial files without a manifest.
+fn check_manifest(out: &Path, manifest: &LearnManifest) -> Result<(), LabError> {
+    let path = out.join(MANIFEST);
+    if !path.exists() {
+        for f in [CURVE, JOURNAL] {
+            if out.join(f).exists() {
+                return Err(LabError::ManifestMismatch {
+                    dir: out.to_path_buf(),
+                    differences: vec![(
+                        MANIFEST.into(),
+                        "missing".into(),
+                        format!("present, since {f} exists"),
+                    )],
+                });
+            }
+        }
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(&path).map_err(|source| LabError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let existing: serde_json::Value =
+        serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
+            path: path.clone(),
+            source,
+        })?;
+    let requested = serde_json::to_value(manifest).map_err(|source| {
+        LabError::Report(report::ReportError::Json {
+            path: path.clone(),
+            source,
+        })
+    })?;
+    let differences = report::diff::differences(&existing, &requested, "manifest", &|_| false);
+    if differences.is_empty() {
+        Ok(())
+    } else {
+        Err(LabError::ManifestMismatch {
+            dir: out.to_path_buf(),
+            differences,
+        })
+    }
+}
+
+/// Writes `bytes` to `out/name` atomically.
+fn write_file(out: &Path, name: &str, bytes: &[u8]) -> Result<(), LabError> {
+    Ok(write_atomic(&out.join(name), bytes)?)
+}
