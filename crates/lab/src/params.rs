@@ -15,9 +15,11 @@ use crate::LabError;
 /// Which controllers a controller parameter changes. Scene parameters act on all.
 pub fn acts_on(name: &str) -> &'static [Variant] {
     match name {
-        "k" | "tau_m" | "delay" | "beta" => &[Variant::Modulated],
-        "tau_grasp" | "open_gain" => &[Variant::Velocity, Variant::Modulated],
-        _ => &Variant::ALL,
+        "k" => &[Variant::Modulated],
+        "tau_m" | "delay" | "beta" => &[Variant::Modulated, Variant::Plastic],
+        "k_start" | "k_max" | "eta_k" | "eta_tau" => &[Variant::Plastic],
+        "tau_grasp" | "open_gain" => &[Variant::Velocity, Variant::Modulated, Variant::Plastic],
+        _ => &Variant::EVERY,
     }
 }
 
@@ -52,6 +54,10 @@ fn controller_doc(name: &str) -> (&'static str, &'static str) {
         "tau_force" => ("s", "time constant of the force path (force neurons, grip and contact thresholds)"),
         "open_gain" => ("", "conductance of the synapses that reset the integrator pair on open"),
         "lift_m" => ("m", "height of the lift above the grasp height"),
+        "k_start" => ("", "the plastic controller's k before learning (0: the velocity controller's)"),
+        "k_max" => ("", "upper bound of the plastic controller's learned k"),
+        "eta_k" => ("", "learning rate of k: raised by a failed lift (docs/controller.md)"),
+        "eta_tau" => ("", "learning rate of tau_grasp: raised by a placed box, lowered by a failed lift"),
         _ => ("", ""),
     }
 }
@@ -94,7 +100,7 @@ pub fn table() -> Vec<ParamRow> {
         default: s.get_named(i.name).unwrap_or(f64::NAN),
         unit: i.unit,
         range: i.range.to_string(),
-        acts_on: Variant::ALL.to_vec(),
+        acts_on: Variant::EVERY.to_vec(),
         meaning: i.meaning,
     }));
     rows
@@ -110,7 +116,7 @@ pub fn markdown(only: Option<Variant>) -> String {
         if only.is_some_and(|v| !r.acts_on.contains(&v)) {
             continue;
         }
-        let acts = if r.acts_on.len() == Variant::ALL.len() {
+        let acts = if r.acts_on.len() == Variant::EVERY.len() {
             "all".to_string()
         } else {
             controller_names(&r.acts_on)
@@ -279,15 +285,16 @@ mod tests {
     fn acts_on_matches_the_network_each_parameter_changes() {
         // A parameter acts on a variant iff changing it changes the network.
         for &(name, _) in PARAM_NAMES {
-            for v in Variant::ALL {
+            for v in Variant::EVERY {
                 let base = pnp::build(v, &ControllerParams::default());
                 let mut p = ControllerParams::default();
                 let x = p.get(name).unwrap_or(1.0);
                 p.set(name, if name == "beta" { 0.5 } else { x * 1.5 + 0.01 })
                     .unwrap();
                 let mut spec = pnp::build(v, &p);
-                // Without a modulated neuron the [modulation] defaults are inert.
-                if spec.neurons.iter().all(|n| n.k == 0.0) {
+                // Without a modulated neuron (or a learned k) the
+                // [modulation] defaults are inert.
+                if spec.neurons.iter().all(|n| n.k == 0.0) && spec.plasticity.is_empty() {
                     spec.modulation = base.modulation;
                 }
                 let changed = spec != base;

@@ -3,7 +3,7 @@
 /// A controller that cannot be built as asked.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PnpError {
-    #[error("unknown controller {0:?} (choose position, velocity or modulated)")]
+    #[error("unknown controller {0:?} (choose position, velocity, modulated or plastic)")]
     UnknownVariant(String),
     #[error("unknown controller parameter {0:?} (known: {known})", known = crate::params::PARAM_NAMES.iter().map(|p| p.0).collect::<Vec<_>>().join(", "))]
     UnknownParam(String),

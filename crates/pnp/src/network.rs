@@ -18,7 +18,7 @@
 //! Nothing here steps the network or reads sensors: see [`crate::Controller`].
 
 use sns::subnet::{self, Source};
-use sns::{NetworkSpec, NeuronSpec};
+use sns::{NetworkSpec, NeuronSpec, PlasticitySpec};
 
 use crate::params::{ControllerParams, Variant};
 
@@ -76,7 +76,7 @@ pub const LAYERS: [Layer; 7] = [
     },
     Layer {
         name: "interneuron layer 1",
-        prefixes: &["i0_", "i1_", "i2_", "i3_", "i4_"],
+        prefixes: &["i0_", "i1_", "i2_", "i3_", "i4_", "i5_", "i6_", "i7_"],
     },
     Layer {
         name: "interneuron layer 2",
@@ -121,8 +121,80 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     command_layer(&mut spec, variant, p);
     interneurons(&mut spec, variant, p);
     motor_layer(&mut spec, variant, p);
+    if variant == Variant::Plastic {
+        experience(&mut spec, p);
+    }
     order_inputs(&mut spec);
     spec
+}
+
+/// The plastic controller's experience neurons (interneuron layer 1).
+pub const EXPERIENCE: [&str; 3] = ["i5_lift_memory", "i6_failure", "i7_placed"];
+/// Time constant of the lift memory (s): how long a lift is remembered.
+pub const LIFT_MEMORY_TAU_S: f64 = 0.5;
+/// Time constant of the eligibility traces of the plastic rules (s).
+pub const ELIGIBILITY_TAU_S: f64 = 1.0;
+/// Bounds of the learned tau_grasp (s).
+pub const TAU_GRASP_BOUNDS_S: [f64; 2] = [2.5, 4.5];
+
+/// The neurons and rules that learn k and tau_grasp from experience
+/// (docs/controller.md, "The plastic controller"):
+/// - `i5_lift_memory` follows the lift neuron N3 with a 0.5 s lag, so it
+///   is still up just after a lift ends;
+/// - `i6_failure` fires when the controller goes back to approaching the
+///   box (N0 or N1) while the lift is remembered: the box slipped;
+/// - `i7_placed` follows the release neuron N6: a box carried to the target.
+///
+/// k of the three force neurons (one value, tied) is raised by the failure
+/// neuron, gated by an eligibility trace of the lift's activity; tau_grasp
+/// of the integrator pair (tied) is raised by a placed box and lowered by a
+/// failure, gated by a trace of the force neuron's output (the grip reached).
+fn experience(spec: &mut NetworkSpec, p: &ControllerParams) {
+    let [memory, failure, placed] = EXPERIENCE;
+    spec.add_neuron(NeuronSpec::new(memory, LIFT_MEMORY_TAU_S));
+    subnet::transmission(spec, PHASES[3], memory, 1.0);
+    // Fires (output 1) at N0 + N1 + memory >= 1.5, silent below 1.25.
+    subnet::threshold(
+        spec,
+        failure,
+        p.tau_command,
+        1.25,
+        4.0,
+        &[
+            (Source::Neuron(PHASES[0]), 1.0),
+            (Source::Neuron(PHASES[1]), 1.0),
+            (Source::Neuron(memory), 1.0),
+        ],
+    );
+    spec.add_neuron(NeuronSpec::new(placed, p.tau_command));
+    subnet::transmission(spec, PHASES[6], placed, 1.0);
+    let mut k = PlasticitySpec::neuron(
+        "k",
+        FORCE_NEURONS[0],
+        failure,
+        p.eta_k,
+        ELIGIBILITY_TAU_S,
+        0.0,
+        p.k_max,
+    );
+    k.name = Some("k".into());
+    k.tied = FORCE_NEURONS[1..].iter().map(|n| n.to_string()).collect();
+    k.post = Some(memory.into());
+    spec.plasticity.push(k);
+    let mut tau = PlasticitySpec::neuron(
+        "tau",
+        "jaw_int_pos",
+        placed,
+        p.eta_tau,
+        ELIGIBILITY_TAU_S,
+        TAU_GRASP_BOUNDS_S[0].min(p.tau_grasp),
+        TAU_GRASP_BOUNDS_S[1].max(p.tau_grasp),
+    );
+    tau.name = Some("tau_grasp".into());
+    tau.tied = vec!["jaw_int_neg".into()];
+    tau.down = Some(failure.into());
+    tau.post = Some(FORCE_NEURONS[0].into());
+    spec.plasticity.push(tau);
 }
 
 /// Orders the input entries of `spec` so that its input names, in order
@@ -210,10 +282,10 @@ fn sensory_layer_2(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParam
     dist(spec, "s2_tgt_far", "t", p.far_m);
     dist(spec, "s3_tgt_off", "t", p.near_m);
     // Force sensory neurons: h = F / f_max, divided by (1 + k a) when modulated.
-    let k = if variant == Variant::Modulated {
-        p.k
-    } else {
-        0.0
+    let k = match variant {
+        Variant::Modulated => p.k,
+        Variant::Plastic => p.k_start,
+        _ => 0.0,
     };
     for (i, f) in FORCE_NEURONS.iter().enumerate() {
         spec.add_neuron(NeuronSpec::new(*f, p.tau_force).modulated(k, -1));
@@ -408,7 +480,7 @@ fn motor_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
     spec.add_neuron(NeuronSpec::new("motor_jaw", 0.0));
     match variant {
         Variant::Position => subnet::transmission(spec, "i3_close", "motor_jaw", 1.0),
-        Variant::Velocity | Variant::Modulated => {
+        Variant::Velocity | Variant::Modulated | Variant::Plastic => {
             subnet::subtraction(spec, "jaw_int_pos", "jaw_int_neg", "motor_jaw")
         }
     }
@@ -430,7 +502,7 @@ mod tests {
     /// run back, from the command layer to the force neurons).
     #[test]
     fn every_neuron_has_a_layer_and_synapses_run_forward() {
-        for variant in [Variant::Position, Variant::Velocity, Variant::Modulated] {
+        for variant in Variant::EVERY {
             let spec = build(variant, &ControllerParams::default());
             for n in &spec.neurons {
                 let hits = LAYERS

@@ -17,11 +17,21 @@ pub enum Variant {
     Velocity,
     /// Velocity control plus modulation of the force neurons by the lift neuron.
     Modulated,
+    /// The modulated controller whose k and tau_grasp are learned online by
+    /// three-factor plasticity rules (docs/controller.md, "The plastic controller").
+    Plastic,
 }
 
 impl Variant {
-    /// All variants, in the paper's order.
+    /// The paper's three controllers, in its order (an experiment's default).
     pub const ALL: [Variant; 3] = [Variant::Position, Variant::Velocity, Variant::Modulated];
+    /// Every controller: the paper's three and the plastic one.
+    pub const EVERY: [Variant; 4] = [
+        Variant::Position,
+        Variant::Velocity,
+        Variant::Modulated,
+        Variant::Plastic,
+    ];
 
     /// The lowercase name used on the command line and in files.
     pub fn name(self) -> &'static str {
@@ -29,6 +39,7 @@ impl Variant {
             Variant::Position => "position",
             Variant::Velocity => "velocity",
             Variant::Modulated => "modulated",
+            Variant::Plastic => "plastic",
         }
     }
 }
@@ -42,7 +53,7 @@ impl std::fmt::Display for Variant {
 impl std::str::FromStr for Variant {
     type Err = PnpError;
     fn from_str(s: &str) -> Result<Self, PnpError> {
-        Variant::ALL
+        Variant::EVERY
             .into_iter()
             .find(|v| v.name() == s)
             .ok_or_else(|| PnpError::UnknownVariant(s.to_string()))
@@ -92,6 +103,17 @@ pub struct ControllerParams {
     pub open_gain: f64,
     /// Height of the lift above the grasp height at full lift activity (m).
     pub lift_m: f64,
+    /// The plastic controller's k before any learning (the velocity
+    /// controller's 0 by default); its learned k stays in [0, `k_max`].
+    pub k_start: f64,
+    /// Upper bound of the plastic controller's learned k.
+    pub k_max: f64,
+    /// Learning rate of the plastic controller's k (per s of failure signal
+    /// times eligibility).
+    pub eta_k: f64,
+    /// Learning rate of the plastic controller's tau_grasp (s per s of
+    /// signal times eligibility): raised by a placed box, lowered by a failed lift.
+    pub eta_tau: f64,
 }
 
 impl Default for ControllerParams {
@@ -116,6 +138,10 @@ impl Default for ControllerParams {
             tau_force: 0.005,
             open_gain: 100.0,
             lift_m: 0.1,
+            k_start: 0.0,
+            k_max: 16.0,
+            eta_k: 6.0,
+            eta_tau: 0.02,
         }
     }
 }
@@ -141,6 +167,10 @@ pub const PARAM_NAMES: &[(&str, &str)] = &[
     ("tau_force", ">= 0 s"),
     ("open_gain", ">= 0"),
     ("lift_m", "> 0 m"),
+    ("k_start", ">= 0"),
+    ("k_max", ">= 0"),
+    ("eta_k", ">= 0"),
+    ("eta_tau", ">= 0 s"),
 ];
 
 impl ControllerParams {
@@ -170,6 +200,10 @@ impl ControllerParams {
             "tau_force" => &mut self.tau_force,
             "open_gain" => &mut self.open_gain,
             "lift_m" => &mut self.lift_m,
+            "k_start" => &mut self.k_start,
+            "k_max" => &mut self.k_max,
+            "eta_k" => &mut self.eta_k,
+            "eta_tau" => &mut self.eta_tau,
             _ => return None,
         })
     }
@@ -231,6 +265,13 @@ impl ControllerParams {
                     rule,
                 });
             }
+        }
+        if self.k_start > self.k_max {
+            return Err(PnpError::OutOfRange {
+                name: "k_start".into(),
+                value: self.k_start,
+                rule: "<= k_max",
+            });
         }
         Ok(())
     }

@@ -289,6 +289,7 @@ pub fn paper_table1(variant: Variant) -> &'static str {
         Variant::Position => "not in Table 1 (text: a high success rate in every group)",
         Variant::Velocity => "k 0, τ_grasp 3.3 s, K_SNS 10: 48.3 % (n = 660)",
         Variant::Modulated => "k 4, τ_grasp 3.3 s, K_SNS 10: 90.5 % (n = 660)",
+        Variant::Plastic => "not in the paper (its next step: k and τ_grasp learned online)",
     }
 }
 
@@ -321,6 +322,10 @@ pub fn table1(
                 Variant::Position => ("—".to_string(), "—".to_string()),
                 Variant::Velocity => ("0".to_string(), params.tau_grasp.to_string()),
                 Variant::Modulated => (params.k.to_string(), params.tau_grasp.to_string()),
+                Variant::Plastic => (
+                    format!("learned from {}", params.k_start),
+                    format!("learned from {}", params.tau_grasp),
+                ),
             };
             let rate = if n > 0 {
                 format!("{:.1} % (n = {n})", 100.0 * ok as f64 / n as f64)
