@@ -260,6 +260,9 @@ pub fn curve_figure(cfg: &LearnConfig, names: &[String], rows: &[CurveRow]) -> F
         }
     }
     let mut panels = vec![success, force];
+    for p in &mut panels {
+        p.x_integer = true;
+    }
     for (j, name) in names.iter().enumerate() {
         let mut p = Panel::new(format!("learned {name}"), "trial", name.clone());
         let pts = rows
