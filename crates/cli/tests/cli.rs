@@ -530,3 +530,46 @@ fn ctrl_c_on_experiment_keeps_the_journal_and_says_how_to_resume() {
         .count();
     assert_eq!(rows, 23);
 }
+
+#[test]
+fn learn_refuses_a_bad_sequence_with_exit_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_string_lossy().into_owned();
+    for (seq, trials, needle) in [
+        ("", None, "--sequence"),
+        ("mix:2", Some("4"), "P_H = 2"),
+        ("light*3+medium", None, "medium"),
+        ("light*3", Some("4"), "has 3 trials"),
+    ] {
+        let mut args = vec![
+            "learn",
+            "--controller",
+            "plastic",
+            "--sequence",
+            seq,
+            "--out",
+            &o,
+        ];
+        if let Some(n) = trials {
+            args.extend(["--trials", n]);
+        }
+        refused!(&args, needle);
+        assert!(!out.exists(), "{seq:?} left {}", out.display());
+    }
+    refused!(
+        &[
+            "learn",
+            "--controller",
+            "plastic",
+            "--sequence",
+            "light*1",
+            "--set",
+            "k_start=20",
+            "--out",
+            &o
+        ],
+        "k_start"
+    );
+    assert!(!out.exists());
+}

@@ -34,23 +34,44 @@ fn the_sequence_spec_parses_into_blocks_and_refuses_bad_ones() {
     assert_eq!(
         s.blocks,
         vec![
-            Block::Mix { p_heavy: 0.0, count: Some(2) },
-            Block::Mix { p_heavy: 1.0, count: Some(3) },
-            Block::List { masses_kg: vec![0.1, 0.2], repeat: 2 },
+            Block::Mix {
+                p_heavy: 0.0,
+                count: Some(2)
+            },
+            Block::Mix {
+                p_heavy: 1.0,
+                count: Some(3)
+            },
+            Block::List {
+                masses_kg: vec![0.1, 0.2],
+                repeat: 2
+            },
         ]
     );
     assert_eq!(s.resolve_trials(None).unwrap(), 9);
-    assert!(s.resolve_trials(Some(8)).unwrap_err().to_string().contains("has 9 trials"));
+    assert!(s
+        .resolve_trials(Some(8))
+        .unwrap_err()
+        .to_string()
+        .contains("has 9 trials"));
     let plan = s.plan(9, 7, [0.05, 0.3], [0.5, 1.0]);
     assert!(plan[..2].iter().all(|t| (0.05..0.3).contains(&t.mass_kg)));
     assert!(plan[2..5].iter().all(|t| (0.5..1.0).contains(&t.mass_kg)));
     let listed: Vec<f64> = plan[5..].iter().map(|t| t.mass_kg).collect();
     assert_eq!(listed, vec![0.1, 0.2, 0.1, 0.2]);
-    assert_eq!(plan.iter().map(|t| t.trial).collect::<Vec<_>>(), (1..=9).collect::<Vec<_>>());
+    assert_eq!(
+        plan.iter().map(|t| t.trial).collect::<Vec<_>>(),
+        (1..=9).collect::<Vec<_>>()
+    );
     // mix:P without a count takes --trials; its heavy share follows P.
     let m = Sequence::parse("mix:0.25").unwrap();
     assert!(m.resolve_trials(None).is_err());
-    let plan = m.plan(m.resolve_trials(Some(2000)).unwrap(), 1, [0.05, 0.3], [0.5, 1.0]);
+    let plan = m.plan(
+        m.resolve_trials(Some(2000)).unwrap(),
+        1,
+        [0.05, 0.3],
+        [0.5, 1.0],
+    );
     let heavy = plan.iter().filter(|t| t.heavy == Some(true)).count() as f64 / 2000.0;
     assert!((heavy - 0.25).abs() < 0.03, "{heavy}");
     for (bad, says) in [
@@ -61,12 +82,15 @@ fn the_sequence_spec_parses_into_blocks_and_refuses_bad_ones() {
         ("light*0", "count after *"),
         ("list:0.1,-2", "mass -2 kg"),
         ("medium", "a block is"),
-        ("light+mix:0.5", "without *COUNT: give --trials"),
+        ("light*2+mix:0.5", "without *COUNT: give --trials"),
         ("light+heavy", "at most one block"),
     ] {
         let e = Sequence::parse(bad).and_then(|s| s.resolve_trials(None).map(|_| s));
         let text = e.unwrap_err().to_string();
-        assert!(text.contains("--sequence") && text.contains(says), "{bad:?}: {text}");
+        assert!(
+            text.contains("--sequence") && text.contains(says),
+            "{bad:?}: {text}"
+        );
     }
 }
 
@@ -74,7 +98,11 @@ fn the_sequence_spec_parses_into_blocks_and_refuses_bad_ones() {
 fn a_run_twice_gives_byte_identical_outputs_and_a_resume_equals_it() {
     let cfg = config("plastic", "list:0.9,0.1,0.8", &[]);
     let root = tempfile::tempdir().unwrap();
-    let (a, b, c) = (root.path().join("a"), root.path().join("b"), root.path().join("c"));
+    let (a, b, c) = (
+        root.path().join("a"),
+        root.path().join("b"),
+        root.path().join("c"),
+    );
     let opts = LearnRunOptions::default();
     let ra = learn::run(&cfg, &a, &opts, &|_| {}).unwrap();
     learn::run(&cfg, &b, &opts, &|_| {}).unwrap();
@@ -83,7 +111,13 @@ fn a_run_twice_gives_byte_identical_outputs_and_a_resume_equals_it() {
     let names: Vec<&str> = fa.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
         names,
-        ["curve.csv", "curve.png", "curve.svg", "learned.toml", "manifest.json"]
+        [
+            "curve.csv",
+            "curve.png",
+            "curve.svg",
+            "learned.toml",
+            "manifest.json"
+        ]
     );
     assert_eq!(fa, files(&b));
     // Interrupted after one trial, then resumed: the same bytes.
@@ -102,7 +136,15 @@ fn a_run_twice_gives_byte_identical_outputs_and_a_resume_equals_it() {
     let curve = std::fs::read_to_string(a.join(learn::CURVE)).unwrap();
     let last: Vec<&str> = curve.lines().last().unwrap().split(',').collect();
     let k: f64 = last[6].parse().unwrap();
-    assert_eq!(learned.neurons.iter().find(|n| n.name == "force_3").unwrap().k, k);
+    assert_eq!(
+        learned
+            .neurons
+            .iter()
+            .find(|n| n.name == "force_3")
+            .unwrap()
+            .k,
+        k
+    );
 }
 
 #[test]
@@ -118,7 +160,10 @@ fn the_plastic_controller_raises_k_after_a_failed_lift_and_only_then() {
         let c: Vec<&str> = line.split(',').collect();
         let (attempts, k): (u32, f64) = (c[4].parse().unwrap(), c[6].parse().unwrap());
         if attempts > 1 {
-            assert!(k > k_before, "{line}: a re-attempt must raise k above {k_before}");
+            assert!(
+                k > k_before,
+                "{line}: a re-attempt must raise k above {k_before}"
+            );
             rose += 1;
         } else {
             assert_eq!(k, k_before, "{line}: no failed lift, k must not move");

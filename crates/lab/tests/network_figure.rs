@@ -101,7 +101,10 @@ fn the_controllers_are_drawn_layer_by_layer() {
         let kind = |k| g.edges.iter().filter(|e| e.kind == k).count();
         match variant {
             Variant::Modulated => assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (3, 0)),
-            Variant::Velocity => assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (0, 3)),
+            // The plastic controller starts at k = 0: inert until k is learned.
+            Variant::Velocity | Variant::Plastic => {
+                assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (0, 3))
+            }
             Variant::Position => assert_eq!(kind(MODULATORY) + kind(MODULATORY_INERT), 0),
         }
     }
