@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use lab::learn::{self, LearnOptions, LearnRunOptions};
 
-use crate::experiment_cmd::{progress_bar, resume_command, stop_on_ctrl_c};
+use super::experiment_cmd::{progress_bar, resume_command, stop_on_ctrl_c};
 use crate::stdio::outln;
 
 /// Flags of `snsgrasp learn`.
