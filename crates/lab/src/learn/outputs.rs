@@ -6,7 +6,8 @@ use std::path::Path;
 
 use report::plot::{Figure, Panel, Series, SeriesStyle};
 
-use super::{LearnConfig, LearnManifest, SequenceTrial, CURVE, JOURNAL, LEARNED};
+use super::config::{LearnConfig, LearnManifest, CURVE, JOURNAL, LEARNED};
+use super::sequence::SequenceTrial;
 use crate::trial::TrialSummary;
 use crate::LabError;
 
@@ -196,13 +197,13 @@ pub fn finish(
     rows: &[CurveRow],
     network: &sns::NetworkSpec,
 ) -> Result<(), LabError> {
-    super::write_file(out, CURVE, &curve_csv(&manifest.learned, rows)?)?;
+    write_file(out, CURVE, &curve_csv(&manifest.learned, rows)?)?;
     let mut learned = network.clone();
     learned.dt = Some(cfg.scene.dt_s);
     let text = learned
         .to_toml_string()
         .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
-    super::write_file(out, LEARNED, crate::network_doc::annotate(&text).as_bytes())?;
+    write_file(out, LEARNED, crate::network_doc::annotate(&text).as_bytes())?;
     curve_figure(cfg, &manifest.learned, rows).render(&out.join("curve"))?;
     let journal = out.join(JOURNAL);
     if journal.exists() {
@@ -283,4 +284,9 @@ pub fn curve_figure(cfg: &LearnConfig, names: &[String], rows: &[CurveRow]) -> F
         panel_size: (640, 360),
         legend: Vec::new(),
     }
+}
+
+/// Writes `bytes` to `out/name` atomically.
+pub fn write_file(out: &Path, name: &str, bytes: &[u8]) -> Result<(), LabError> {
+    Ok(report::files::write_atomic(&out.join(name), bytes)?)
 }
