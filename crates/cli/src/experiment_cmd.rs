@@ -96,7 +96,7 @@ impl ExperimentArgs {
     }
 }
 
-fn progress_bar(total: u64) -> ProgressBar {
+pub(crate) fn progress_bar(total: u64) -> ProgressBar {
     let pb = ProgressBar::new(total);
     let style = ProgressStyle::with_template(
         "{bar:30} {pos}/{len} trials, {msg}, {elapsed} elapsed, {eta} left",

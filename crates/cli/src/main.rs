@@ -13,6 +13,7 @@ mod draw_cmd;
 mod experiment_cmd;
 mod grip_test;
 mod layer2_cmd;
+mod learn_cmd;
 mod rig_cmd;
 mod stdio;
 mod train_cmd;
@@ -48,6 +49,8 @@ enum Command {
     GripTest(grip_test::GripTestArgs),
     /// The Fig. 5 / Table 1 protocol: many trials over light and heavy boxes (resumable, shardable).
     Experiment(experiment_cmd::ExperimentArgs),
+    /// Trials one after another on a box sequence, the network's learned values carried from each to the next (resumable).
+    Learn(learn_cmd::LearnArgs),
     /// Join the outputs of `experiment --shard` runs into those of one run.
     Merge(experiment_cmd::MergeArgs),
     /// Search controller parameters (CMA-ES) for the best objective over closed-loop trials (resumable).
@@ -263,6 +266,7 @@ fn run_command(cli: Cli) -> Result<()> {
         Command::Experiment(a) => experiment_cmd::run(&a),
         Command::Merge(a) => experiment_cmd::merge(&a),
         Command::Tune(a) => tune_cmd::run(&a),
+        Command::Learn(a) => learn_cmd::run(&a),
         Command::Trial(a) => trial(a),
         Command::Gradient(a) => train_cmd::gradient(&a),
         Command::Layer2 { which } => layer2_cmd::run(&which),
