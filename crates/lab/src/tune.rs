@@ -29,105 +29,17 @@ use crate::LabError;
 mod eval;
 mod outputs;
 mod spec;
+mod tuner;
 
 pub use eval::{evaluate, EvalResult};
-pub use outputs::{convergence_figure, params_toml, TuneReport};
+pub use outputs::{convergence_figure, params_toml, TuneReport, REPORT};
 pub use spec::{FitParam, Objective, TuneOptions, TunePath, TuneSpec, OBJECTIVE_PRESETS, TUNABLE};
+pub use tuner::{EvalRow, Tuner};
 
 /// The journal of finished evaluations while a run is in progress.
 pub const JOURNAL: &str = "evals.journal.csv";
 /// The spec a resume must match.
 pub const MANIFEST: &str = "tune.json";
-/// Written last: its presence marks a finished folder.
-pub const REPORT: &str = "report.json";
-
-/// One finished evaluation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EvalRow {
-    pub generation: u32,
-    pub index: u32,
-    /// One value per fitted parameter, in the spec's order.
-    pub candidate: Vec<f64>,
-    pub result: EvalResult,
-}
-
-/// CMA-ES over a spec's fitted parameters, with the evaluations told so far.
-pub struct Tuner {
-    spec: TuneSpec,
-    es: train::search::CmaEs,
-    rows: Vec<EvalRow>,
-}
-
-impl Tuner {
-    /// A fresh search from the spec's starting point.
-    pub fn new(spec: &TuneSpec) -> Result<Tuner, LabError> {
-        let lower: Vec<f64> = spec.fit.iter().map(|f| f.lower).collect();
-        let upper: Vec<f64> = spec.fit.iter().map(|f| f.upper).collect();
-        let es = train::search::CmaEs::new(
-            &spec.x0(),
-            &lower,
-            &upper,
-            spec.sigma0,
-            Some(spec.popsize as usize),
-            spec.seed,
-        )?;
-        Ok(Tuner {
-            spec: spec.clone(),
-            es,
-            rows: Vec::new(),
-        })
-    }
-
-    /// Whether every generation of the budget has been told.
-    pub fn finished(&self) -> bool {
-        self.es.generation() >= self.spec.generations() as usize
-    }
-
-    /// The next generation's candidates (the same until told).
-    pub fn ask(&mut self) -> Vec<Vec<f64>> {
-        self.es.ask()
-    }
-
-    /// Tells the results of the asked generation, in candidate order.
-    pub fn tell(&mut self, results: &[EvalResult]) -> Result<(), LabError> {
-        let cands = self.es.ask();
-        if results.len() != cands.len() {
-            return Err(LabError::Usage(format!(
-                "tell: {} results for a generation of {} candidates",
-                results.len(),
-                cands.len()
-            )));
-        }
-        let generation = self.es.generation() as u32;
-        let fitness: Vec<f64> = results.iter().map(|r| -r.objective).collect();
-        self.es.tell(&fitness)?;
-        for (i, (c, r)) in cands.into_iter().zip(results).enumerate() {
-            self.rows.push(EvalRow {
-                generation,
-                index: i as u32,
-                candidate: c,
-                result: *r,
-            });
-        }
-        Ok(())
-    }
-
-    /// Every evaluation told, in order.
-    pub fn rows(&self) -> &[EvalRow] {
-        &self.rows
-    }
-
-    /// The best evaluation so far (CMA-ES's best).
-    pub fn best(&self) -> Option<&EvalRow> {
-        let (x, _) = self.es.best()?;
-        let same = |a: &[f64]| a.iter().zip(&x).all(|(p, q)| p.to_bits() == q.to_bits());
-        self.rows.iter().find(|r| same(&r.candidate))
-    }
-
-    pub fn spec(&self) -> &TuneSpec {
-        &self.spec
-    }
-}
 
 /// How to run (does not change the results).
 #[derive(Debug, Clone, Default)]
@@ -212,7 +124,12 @@ pub fn run(
         let Some(results) = pool
             .install(|| generation(&mut tuner, &journaled, &journal, opts, &mut state, progress))?
         else {
-            return Ok(TuneReport::unfinished(spec, &tuner, &state, start));
+            return Ok(TuneReport::unfinished(
+                spec,
+                &tuner,
+                (state.done, state.ran, state.resumed),
+                start,
+            ));
         };
         tuner.tell(&results)?;
     }
@@ -255,9 +172,9 @@ fn generation(
     state: &mut RunState,
     progress: &(dyn Fn(TuneProgress) + Sync),
 ) -> Result<Option<Vec<EvalResult>>, LabError> {
-    let g = tuner.es.generation() as u32;
+    let g = tuner.generation();
     let cands = tuner.ask();
-    let spec = tuner.spec.clone();
+    let spec = tuner.spec().clone();
     let shared = Mutex::new(&mut *state);
     let stopped = |s: &RunState| {
         opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))

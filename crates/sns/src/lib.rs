@@ -45,6 +45,7 @@ pub mod plasticity;
 mod rules;
 pub mod spec;
 pub mod subnet;
+mod validate;
 
 pub use error::{CsvError, CsvFault, FileError, ItemRef, SpecError, StateError};
 pub use network::{

@@ -6,14 +6,12 @@
 //! format (see docs/model.md) and refuses bad input with an error that names
 //! the item, the field and the value.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FileError, ItemRef, SpecError};
 use crate::plasticity::{self, PlasticitySpec, ShortTermSpec};
-use crate::rules;
 
 /// Network-wide defaults of the modulation dynamics (Eqs 7-11); each neuron
 /// may override every field.
@@ -260,26 +258,6 @@ impl NetworkSpec {
         names
     }
 
-    /// Checks every rule of the format; the first violation is returned.
-    pub fn validate(&self) -> Result<(), SpecError> {
-        if let Some(dt) = self.dt {
-            rules::dt(dt)?;
-        }
-        let m = &self.modulation;
-        let net = ItemRef {
-            kind: "modulation",
-            index: 0,
-            label: String::new(),
-        };
-        check_modulation(&net, m.tau_m, m.delay, m.beta)?;
-        if self.neurons.is_empty() {
-            return Err(SpecError::NoNeurons);
-        }
-        let index = self.check_neurons()?;
-        self.check_links(&index)?;
-        plasticity::check(self, &index)
-    }
-
     /// `Ok` without plasticity; else the refusal of gradient training
     /// naming the first rule (`train` calls it).
     pub fn refuse_plasticity(&self) -> Result<(), SpecError> {
@@ -310,69 +288,6 @@ impl NetworkSpec {
     /// value itself is checked by [`crate::compile`].
     pub fn resolve_dt(&self, given: Option<f64>) -> Result<f64, SpecError> {
         given.or(self.dt).ok_or(SpecError::NoDt)
-    }
-
-    /// The rules of each neuron, in file order; returns the index of the
-    /// names.
-    fn check_neurons(&self) -> Result<HashMap<&str, usize>, SpecError> {
-        let m = &self.modulation;
-        let mut index: HashMap<&str, usize> = HashMap::new();
-        for (i, n) in self.neurons.iter().enumerate() {
-            let item = ItemRef {
-                kind: "neuron",
-                index: i,
-                label: n.name.clone(),
-            };
-            check_name(&item, "name", &n.name)?;
-            if index.insert(&n.name, i).is_some() {
-                return Err(SpecError::DuplicateName {
-                    item,
-                    name: n.name.clone(),
-                });
-            }
-            rules::TAU.check(n.tau, || item.clone())?;
-            rules::BIAS.check(n.bias, || item.clone())?;
-            rules::INIT.check(n.init, || item.clone())?;
-            rules::K.check(n.k, || item.clone())?;
-            rules::alpha(n.alpha, || item.clone())?;
-            check_modulation(
-                &item,
-                n.tau_m.unwrap_or(m.tau_m),
-                n.delay.unwrap_or(m.delay),
-                n.beta.unwrap_or(m.beta),
-            )?;
-        }
-        Ok(index)
-    }
-
-    /// The rules of the synapses, modulatory links and inputs, which must
-    /// name neurons of `index`.
-    fn check_links(&self, index: &HashMap<&str, usize>) -> Result<(), SpecError> {
-        let link = |kind, i, from: &str, to: &str| ItemRef {
-            kind,
-            index: i,
-            label: format!("{from} -> {to}"),
-        };
-        for (i, s) in self.synapses.iter().enumerate() {
-            let item = link("synapse", i, &s.from, &s.to);
-            known(index, &item, "from", &s.from)?;
-            known(index, &item, "to", &s.to)?;
-            rules::W.check(s.w, || item.clone())?;
-            rules::V.check(s.v, || item.clone())?;
-        }
-        for (i, s) in self.modulatory.iter().enumerate() {
-            let item = link("modulatory", i, &s.from, &s.to);
-            known(index, &item, "from", &s.from)?;
-            known(index, &item, "to", &s.to)?;
-            rules::WEIGHT.check(s.weight, || item.clone())?;
-        }
-        for (i, s) in self.inputs.iter().enumerate() {
-            let item = link("input", i, &s.name, &s.to);
-            check_name(&item, "name", &s.name)?;
-            known(index, &item, "to", &s.to)?;
-            rules::GAIN.check(s.gain, || item.clone())?;
-        }
-        Ok(())
     }
 
     /// This network with the values `net` learned in `state` as its new
@@ -487,46 +402,6 @@ impl NetworkSpec {
                 source: Box::new(source),
             }
         })
-    }
-}
-
-fn check_modulation(item: &ItemRef, tau_m: f64, delay: f64, beta: f64) -> Result<(), SpecError> {
-    rules::TAU_M.check(tau_m, || item.clone())?;
-    rules::DELAY.check(delay, || item.clone())?;
-    rules::BETA.check(beta, || item.clone())
-}
-
-/// `Ok` when `name` (the `field` of `item`) is a neuron of `index`.
-fn known(
-    index: &HashMap<&str, usize>,
-    item: &ItemRef,
-    field: &'static str,
-    name: &str,
-) -> Result<(), SpecError> {
-    if index.contains_key(name) {
-        Ok(())
-    } else {
-        Err(SpecError::UnknownNeuron {
-            item: item.clone(),
-            field,
-            name: name.to_string(),
-        })
-    }
-}
-
-fn check_name(item: &ItemRef, field: &'static str, name: &str) -> Result<(), SpecError> {
-    let bad = name.trim().is_empty()
-        || name != name.trim()
-        || name.contains([',', '"', '\n', '\r'])
-        || name == "step";
-    if bad {
-        Err(SpecError::BadName {
-            item: item.clone(),
-            field,
-            name: name.to_string(),
-        })
-    } else {
-        Ok(())
     }
 }
 

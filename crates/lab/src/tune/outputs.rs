@@ -8,7 +8,12 @@ use std::time::Instant;
 use report::plot::{Figure, Panel, Series, SeriesStyle};
 use serde::Serialize;
 
-use super::{EvalResult, EvalRow, TuneSpec, Tuner, REPORT};
+use super::eval::EvalResult;
+use super::spec::TuneSpec;
+use super::tuner::{EvalRow, Tuner};
+
+/// Written last: its presence marks a finished folder.
+pub const REPORT: &str = "report.json";
 use crate::LabError;
 
 /// The columns of `evals.csv` and of the journal.
@@ -155,17 +160,18 @@ impl TuneReport {
         }
     }
 
-    /// The report of a run stopped before its end (nothing written).
+    /// The report of a run stopped before its end (nothing written), with
+    /// the evaluations done, run by this call and resumed from the journal.
     pub(super) fn unfinished(
         spec: &TuneSpec,
         tuner: &Tuner,
-        state: &super::RunState,
+        (done, ran, resumed): (usize, usize, usize),
         start: Instant,
     ) -> TuneReport {
-        let mut r = TuneReport::of(spec, tuner, state.ran, state.resumed, start);
+        let mut r = TuneReport::of(spec, tuner, ran, resumed, start);
         r.finished = false;
-        r.evaluations = state.done;
-        r.trials = state.done * spec.trials_per_eval as usize;
+        r.evaluations = done;
+        r.trials = done * spec.trials_per_eval as usize;
         r
     }
 }

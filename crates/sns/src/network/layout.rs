@@ -172,7 +172,7 @@ pub struct Network {
     pub(super) v32: Vec<f32>,
     /// The plasticity rules; `None` for a network without any (which
     /// then steps in the kernel alone).
-    pub(super) plastic: Option<Box<super::plastic::Plastic>>,
+    pub(super) plastic: Option<Box<super::plastic_rules::Plastic>>,
 }
 
 /// Where the parts of a network with rows `row_ptr` begin and end

@@ -77,6 +77,7 @@ mod kernel;
 mod layout;
 mod params;
 mod plastic;
+mod plastic_rules;
 #[cfg(target_arch = "x86_64")]
 mod simd;
 mod state;
