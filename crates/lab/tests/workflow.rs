@@ -54,9 +54,12 @@ fn a_trial_folder_says_what_produced_it() {
         "{}",
         spec.title()
     );
-    // A velocity trial lists the modulation parameters as not acting.
+    // A velocity trial lists the modulation and learning parameters as not acting.
     let v = lab::trial::TrialManifest::of(&TrialSpec::new(Variant::Velocity, 0.5));
-    assert_eq!(v.not_acting, ["k", "tau_m", "delay", "beta"]);
+    assert_eq!(
+        v.not_acting,
+        ["k", "tau_m", "delay", "beta", "k_start", "k_max", "eta_k", "eta_tau"]
+    );
     assert!(v.differs_from_defaults.is_empty());
 }
 
