@@ -198,6 +198,11 @@ pub struct Env {
     gantry_m: [f64; 3],
     /// Last valid, clamped gantry set-point (m).
     gantry_setpoint_m: [f64; 3],
+    /// Gantry velocity per axis (m/s), kept under an acceleration limit
+    /// (`gantry_accel_m_s2` > 0; else unused).
+    gantry_v_m_s: [f64; 3],
+    /// The closure after the muscle's lag (m; `muscle_tau_s` > 0, else unused).
+    muscle_closure_m: f64,
     /// Current (rate-limited) jaw carrier position = servo target (m of travel).
     carrier_m: f64,
     /// Last valid, clamped closure command (m).
@@ -246,6 +251,8 @@ impl Env {
             scene,
             gantry_m: [0.0; 3],
             gantry_setpoint_m: [0.0; 3],
+            gantry_v_m_s: [0.0; 3],
+            muscle_closure_m: 0.0,
             carrier_m: 0.0,
             closure_setpoint_m: 0.0,
             time_s: 0.0,
@@ -284,6 +291,8 @@ impl Env {
         self.scene = build_scene(&self.params);
         self.gantry_m = [0.0; 3];
         self.gantry_setpoint_m = [0.0; 3];
+        self.gantry_v_m_s = [0.0; 3];
+        self.muscle_closure_m = 0.0;
         self.carrier_m = 0.0;
         self.closure_setpoint_m = 0.0;
         self.time_s = 0.0;
@@ -312,41 +321,10 @@ impl Env {
             self.steps += 1;
             return self.observe();
         }
+        self.move_gantry(&cmd.gantry_m);
+        self.move_carrier(cmd.closure_m);
         let p = &self.params;
         let dt = p.dt_s;
-        let lo = [p.travel_x_m[0], p.travel_y_m[0], p.min_gantry_z_m()];
-        let hi = [p.travel_x_m[1], p.travel_y_m[1], p.travel_z_m[1]];
-        let max_move = p.gantry_max_speed_m_s * dt;
-        let limit = p.gantry_z_max_force_n;
-        for axis in 0..3 {
-            if cmd.gantry_m[axis].is_finite() {
-                self.gantry_setpoint_m[axis] = cmd.gantry_m[axis].clamp(lo[axis], hi[axis]);
-            }
-            let err = self.gantry_setpoint_m[axis] - self.gantry_m[axis];
-            let mut mv = err.clamp(-max_move, max_move);
-            if axis == 2 {
-                // The stall: entered when the push exceeds the limit, left
-                // when the pads lose the box or the axis is sent up. While
-                // stalled the axis yields so that the push settles at the
-                // limit (at most as fast as it moves).
-                self.z_stalled =
-                    (self.z_stalled || self.floor_push_n > limit) && self.touching && err <= 0.0;
-                if self.z_stalled {
-                    // Up (positive) while the push exceeds the limit, down below it.
-                    let give =
-                        (self.floor_push_n - limit) / stall_stiffness_n_m(p.solver_iterations);
-                    mv = give.clamp(-max_move, max_move).max(err);
-                }
-            }
-            self.gantry_m[axis] = (self.gantry_m[axis] + mv).clamp(lo[axis], hi[axis]);
-        }
-        if cmd.closure_m.is_finite() {
-            self.closure_setpoint_m = cmd.closure_m.clamp(0.0, p.jaw_travel_m);
-        }
-        let max_jaw_move = p.jaw_max_speed_m_s * dt;
-        let err = self.closure_setpoint_m - self.carrier_m;
-        self.carrier_m += err.clamp(-max_jaw_move, max_jaw_move);
-
         let home_z = p.home_height_m();
         let target = Vec3::new(
             self.gantry_m[0] as f32,
@@ -376,6 +354,83 @@ impl Env {
             }
         }
         self.observe()
+    }
+
+    /// Moves each gantry axis one step toward its set-point (the last
+    /// valid one, clamped to the travel): at most at the speed limit, under
+    /// the acceleration limit when one is set (`gantry_accel_m_s2` > 0, a
+    /// trapezoidal move by `scene::servo_axis_step`), the vertical axis
+    /// yielding while it stalls.
+    fn move_gantry(&mut self, setpoint_m: &[f64; 3]) {
+        let p = &self.params;
+        let dt = p.dt_s;
+        let lo = [p.travel_x_m[0], p.travel_y_m[0], p.min_gantry_z_m()];
+        let hi = [p.travel_x_m[1], p.travel_y_m[1], p.travel_z_m[1]];
+        let max_move = p.gantry_max_speed_m_s * dt;
+        let limit = p.gantry_z_max_force_n;
+        for axis in 0..3 {
+            if setpoint_m[axis].is_finite() {
+                self.gantry_setpoint_m[axis] = setpoint_m[axis].clamp(lo[axis], hi[axis]);
+            }
+            let err = self.gantry_setpoint_m[axis] - self.gantry_m[axis];
+            let mut mv = if p.gantry_accel_m_s2 > 0.0 {
+                let (x, v) = scene::servo_axis_step(
+                    self.gantry_m[axis],
+                    self.gantry_v_m_s[axis],
+                    self.gantry_setpoint_m[axis],
+                    p.gantry_max_speed_m_s,
+                    p.gantry_accel_m_s2,
+                    dt,
+                );
+                self.gantry_v_m_s[axis] = v;
+                x - self.gantry_m[axis]
+            } else {
+                err.clamp(-max_move, max_move)
+            };
+            if axis == 2 {
+                // The stall: entered when the push exceeds the limit, left
+                // when the pads lose the box or the axis is sent up. While
+                // stalled the axis yields so that the push settles at the
+                // limit (at most as fast as it moves).
+                self.z_stalled =
+                    (self.z_stalled || self.floor_push_n > limit) && self.touching && err <= 0.0;
+                if self.z_stalled {
+                    // Up (positive) while the push exceeds the limit, down below it.
+                    let give =
+                        (self.floor_push_n - limit) / stall_stiffness_n_m(p.solver_iterations);
+                    mv = give.clamp(-max_move, max_move).max(err);
+                    // The stalled axis moves as it yields.
+                    self.gantry_v_m_s[axis] = mv / dt;
+                }
+            }
+            self.gantry_m[axis] = (self.gantry_m[axis] + mv).clamp(lo[axis], hi[axis]);
+        }
+    }
+
+    /// Moves the jaw carriers one step toward the closure (the last valid
+    /// command, clamped to the travel), after the closure muscle's
+    /// first-order lag when one is set (`muscle_tau_s` > 0,
+    /// `scene::lag_step`), at most at the jaw speed limit.
+    fn move_carrier(&mut self, closure_m: f64) {
+        let p = &self.params;
+        let dt = p.dt_s;
+        if closure_m.is_finite() {
+            self.closure_setpoint_m = closure_m.clamp(0.0, p.jaw_travel_m);
+        }
+        let max_jaw_move = p.jaw_max_speed_m_s * dt;
+        let closure = if p.muscle_tau_s > 0.0 {
+            self.muscle_closure_m = scene::lag_step(
+                self.muscle_closure_m,
+                self.closure_setpoint_m,
+                p.muscle_tau_s,
+                dt,
+            );
+            self.muscle_closure_m
+        } else {
+            self.closure_setpoint_m
+        };
+        let err = closure - self.carrier_m;
+        self.carrier_m += err.clamp(-max_jaw_move, max_jaw_move);
     }
 
     /// Pad-face travel of each jaw (m), from the body poses.

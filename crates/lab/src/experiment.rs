@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::LabError;
+use grasper::SceneParams;
 use report::files::write_json_atomic;
 pub use report::BuildInfo;
 
@@ -660,6 +661,7 @@ fn shard_outcomes(
 /// shard's trial count and the output keys.
 fn experiment(manifest: &serde_json::Value) -> serde_json::Value {
     let mut x = manifest.clone();
+    with_scene_defaults(&mut x);
     if let Some(c) = x.get_mut("config").and_then(|c| c.as_object_mut()) {
         c.remove("shard");
     }
@@ -695,6 +697,21 @@ fn read_json(path: &Path) -> Result<serde_json::Value, LabError> {
     })
 }
 
+/// Fills the scene fields a manifest lacks with their defaults (a manifest
+/// written before a scene parameter existed ran with its default), so that
+/// such a folder still resumes and merges; a manifest whose scene does not
+/// read as one is left as it is, to be reported as a difference.
+fn with_scene_defaults(manifest: &mut serde_json::Value) {
+    let Some(scene) = manifest.get_mut("config").and_then(|c| c.get_mut("scene")) else {
+        return;
+    };
+    if let Ok(p) = serde_json::from_value::<SceneParams>(scene.clone()) {
+        if let Ok(full) = serde_json::to_value(p) {
+            *scene = full;
+        }
+    }
+}
+
 /// Refuses a folder whose existing manifest differs from `manifest`, or that
 /// holds trial files without a manifest.
 fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
@@ -720,6 +737,7 @@ fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
             path: path.clone(),
             source,
         })?;
+    with_scene_defaults(&mut existing);
     for v in [&mut existing, &mut requested] {
         if let Some(o) = v.as_object_mut() {
             for k in OUTPUT_KEYS {

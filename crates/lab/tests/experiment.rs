@@ -731,6 +731,76 @@ fn scene_settings_are_refused_naming_what_was_typed_and_the_known_names() {
 }
 
 #[test]
+fn the_rig_models_are_set_by_name_and_a_scene_config_file_is_a_config() {
+    let cfg = experiment::ExperimentOptions {
+        scene_set: vec!["muscle_tau_s=0.3".into(), "gantry_accel_m_s2=0.5".into()],
+        ..Default::default()
+    }
+    .resolve()
+    .unwrap();
+    assert_eq!(
+        (cfg.scene.muscle_tau_s, cfg.scene.gantry_accel_m_s2),
+        (0.3, 0.5)
+    );
+    let msg = experiment::ExperimentOptions {
+        scene_set: vec!["muscle_tau_s=-1".into()],
+        ..Default::default()
+    }
+    .resolve()
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        msg,
+        "invalid muscle_tau_s = -1: must be in [0, 10] s (0 = no lag)"
+    );
+    // A scene file (base and [scene]) as `rig calibrate` writes it.
+    let mut set = grasper::SceneBase::Hardware.params();
+    set.set_named("jaw_friction", 0.5).unwrap().unwrap();
+    let text = grasper::SceneConfig::from_params(grasper::SceneBase::Hardware, &set).to_toml();
+    let cfg = ExperimentConfig::from_toml_str(&text).unwrap();
+    assert_eq!(cfg.scene.jaw_friction, 0.5);
+    assert_eq!(
+        (cfg.scene.muscle_tau_s, cfg.scene.jaw_max_force_n),
+        (0.3, 2.5)
+    );
+    let e = ExperimentConfig::from_toml_str("base = \"real\"\n").unwrap_err();
+    assert!(
+        e.to_string().contains("base") && e.to_string().contains("real"),
+        "{e}"
+    );
+    let e = ExperimentConfig::from_toml_str("[scene]\npsi_quantum = 0\n").unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("invalid psi_quantum = 0: must be in (0, 0.1] psi"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_folder_whose_manifest_predates_a_scene_parameter_resumes_with_its_default() {
+    let tmp = tempfile::tempdir().unwrap();
+    let stop = RunOptions {
+        stop_after: Some(2),
+        ..RunOptions::default()
+    };
+    experiment::run(&tiny(), tmp.path(), &stop, &|_| {}).unwrap();
+    let path = tmp.path().join("manifest.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
+    let scene = m["config"]["scene"].as_object_mut().unwrap();
+    assert!(scene.remove("muscle_tau_s").is_some());
+    assert!(scene.remove("psi_quantum").is_some());
+    fs::write(&path, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    // Another value than the default is a difference.
+    let mut other = tiny();
+    other.scene.muscle_tau_s = 0.3;
+    let e = experiment::run(&other, tmp.path(), &stop, &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("config.scene.muscle_tau_s"), "{e}");
+    let r = experiment::run(&tiny(), tmp.path(), &RunOptions::default(), &|_| {}).unwrap();
+    assert_eq!((r.resumed, r.finished), (2, true));
+}
+
+#[test]
 fn a_refused_resume_names_only_the_fields_that_differ() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = tiny();

@@ -133,3 +133,25 @@ fn the_muscle_rises_with_the_lag_set_and_the_base_scene_is_served_bit_for_bit() 
         assert!((t.2 - 1.5).abs() <= 0.05 + 0.005, "{}", t.2);
     }
 }
+
+#[test]
+fn a_trial_on_a_changed_scene_records_it_in_run_toml_and_replays() {
+    use std::sync::atomic::AtomicBool;
+    let set: BTreeMap<String, f64> = [("muscle_tau_s".to_string(), 0.5)].into();
+    let mut rig = VirtualParams::of_scene(RigScene::Hardware, 173.4, 1, 10.0, true);
+    rig.scene_params = RigScene::Hardware.with_set(&set, 173.4).unwrap();
+    let (link, handle) = spawn_in_memory(rig, None).unwrap();
+    let mut trial = rig::RigTrial::new(pnp::Variant::Modulated, RigScene::Hardware);
+    trial.set_scene(set).unwrap();
+    trial.host.time_scale = 10.0;
+    trial.host.lockstep = true;
+    trial.host.max_time_s = 6.0;
+    let mut s = rig::Session::open_clock(link, 10.0, trial.host.lockstep_tick_s()).unwrap();
+    let log = rig::run_trial(&mut s, &trial, &AtomicBool::new(false)).unwrap();
+    handle.stop().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    rig::write_trial(dir.path(), &trial, &log).unwrap();
+    let run = std::fs::read_to_string(dir.path().join("run.toml")).unwrap();
+    assert!(run.contains("muscle_tau_s = 0.5"), "{run}");
+    assert!(rig::replay(dir.path()).unwrap().network_ticks > 10);
+}

@@ -258,6 +258,9 @@ struct ConfigFile {
     noise: Option<f64>,
     heavy_kg: Option<[f64; 2]>,
     light_kg: Option<[f64; 2]>,
+    /// The scene's starting point, `sim` (the default) or `hardware`, as
+    /// in a scene config file (`scene::SceneConfig`).
+    base: Option<String>,
     params: Option<BTreeMap<String, OneOrMany>>,
     scene: Option<BTreeMap<String, OneOrMany>>,
 }
@@ -280,8 +283,9 @@ impl ExperimentConfig {
     }
 
     /// Reads a TOML config file (fields `controllers`, `reps`, `objects`,
-    /// `seed`, `noise`, `heavy_kg`, `light_kg` and a `[params]` table) over
-    /// the defaults. Does not validate the result; call [`Self::validate`].
+    /// `seed`, `noise`, `heavy_kg`, `light_kg`, the scene's `base`, a
+    /// `[params]` and a `[scene]` table) over the defaults; a scene config
+    /// file (`base` and `[scene]`, docs/scene.md) is one. Does not validate the result; call [`Self::validate`].
     pub fn from_toml_file(path: &Path) -> Result<ExperimentConfig, LabError> {
         let text = std::fs::read_to_string(path).map_err(|source| LabError::Io {
             path: path.to_path_buf(),
@@ -312,6 +316,14 @@ impl ExperimentConfig {
         cfg.noise_m = file.noise.unwrap_or(cfg.noise_m);
         cfg.heavy_kg = file.heavy_kg.unwrap_or(cfg.heavy_kg);
         cfg.light_kg = file.light_kg.unwrap_or(cfg.light_kg);
+        if let Some(b) = file.base {
+            let base = grasper::SceneBase::parse(&b).ok_or_else(|| LabError::Config {
+                field: "base".into(),
+                value: b.clone(),
+                rule: "must be sim or hardware".into(),
+            })?;
+            cfg.scene = base.params();
+        }
         for (name, value) in file.params.unwrap_or_default() {
             crate::params::check_name(&name, false, "[params]")?;
             match value {
