@@ -36,9 +36,11 @@ fn the_gantry_ramps_at_its_acceleration_limit() {
         (x, v) = scene::servo_axis_step(x, v, 0.1, feed, a, dt);
         assert_eq!(gx.to_bits(), x.to_bits(), "step {i}");
     }
-    // Half a second of ramp: 1/2 a t^2 (+ the discrete steps' half step).
-    let t = 120.0 * dt;
-    assert!((x - 0.5 * a * t * t).abs() < a * dt * t, "{x}");
+    // Half a second: a ramp to the speed limit in feed / a = 0.2 s, then
+    // at the speed limit (to within the discrete steps' half step).
+    let (t, t1) = (120.0 * dt, feed / a);
+    let ideal = 0.5 * a * t1 * t1 + feed * (t - t1);
+    assert!((x - ideal).abs() < feed * dt, "{x} vs {ideal}");
     // Without the limit the axis is at its speed at once.
     let free = run(&mut scene(&[]), &cmd, 2);
     assert!((free[1].0 - 2.0 * feed * dt).abs() < 1e-15, "{:?}", free[1]);
