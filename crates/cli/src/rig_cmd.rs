@@ -63,6 +63,9 @@ pub struct RunArgs {
     /// so a seed gives the same trial at any speed or load; see docs/rig.md).
     #[arg(long, default_value = "wall")]
     clock: String,
+    /// Pre-shared key file (at least 16 bytes): authenticate every frame with its HMAC; the rig must be given the same file (docs/rig-protocol.md).
+    #[arg(long, value_name = "FILE")]
+    key: Option<PathBuf>,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -90,6 +93,9 @@ pub struct VirtualArgs {
     /// --clock lockstep too; see docs/rig.md).
     #[arg(long, default_value = "wall")]
     clock: String,
+    /// Pre-shared key file (at least 16 bytes): act only on frames authenticated with its HMAC; hosts must be given the same file (docs/rig-protocol.md).
+    #[arg(long, value_name = "FILE")]
+    key: Option<PathBuf>,
     /// Folder for events.csv and states.csv.
     #[arg(long)]
     log: PathBuf,
@@ -200,8 +206,9 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
                 .as_deref()
                 .map(rig::FaultParams::parse)
                 .transpose()?;
+            let key = a.key.as_deref().map(rig::Key::read).transpose()?;
             let stop = stop_flag();
-            let (s, stats) = rig::runner::run_at(&address, faults, &t, &stop, &a.out)?;
+            let (s, stats) = rig::runner::run_at(&address, faults, key, &t, &stop, &a.out)?;
             outln!("{}", serde_json::to_string_pretty(&s)?);
             eprintln!(
                 "wrote {}/: ticks.csv, summary.json, run.toml{}",
@@ -218,6 +225,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             let scene = rig::RigScene::parse(&a.scene)?;
             let mass_g = a.mass_g.unwrap_or(scene.default_mass_g());
             scene.scene_params(mass_g)?;
+            let key = a.key.as_deref().map(rig::Key::read).transpose()?;
             let stop = stop_flag();
             eprintln!("virtual {} rig listening on {}", scene.name(), a.listen);
             let c = rig::virtual_rig::serve_udp(
@@ -229,6 +237,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
                     time_scale: a.time_scale,
                     lockstep: lockstep_of(&a.clock)?,
                 },
+                key,
                 &a.log,
                 &stop,
             )?;

@@ -19,6 +19,37 @@ pub enum DecodeError {
         index: usize,
         value: String,
     },
+    /// A line of another protocol version (`1`: no `;VERSION;SESSION;MAC`
+    /// trailer).
+    #[error("a frame of protocol version {found}; this side speaks version 2 (docs/rig-protocol.md)")]
+    Version { found: String },
+    /// The trailer's session identifier is not 32 uppercase hex digits.
+    #[error("session identifier {0:?} is not 32 uppercase hex digits")]
+    Session(String),
+    /// The MAC is missing, present without a key, or wrong.
+    #[error("MAC: {0}")]
+    Mac(MacFault),
+}
+
+/// What is wrong with a frame's MAC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MacFault {
+    /// This side has a key; the frame carries `-`.
+    Missing,
+    /// This side has no key; the frame carries a MAC.
+    Unexpected,
+    /// The MAC does not match this side's key (or is not 32 uppercase hex digits).
+    Wrong,
+}
+
+impl std::fmt::Display for MacFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MacFault::Missing => "missing (the sender has no key; this side has one)",
+            MacFault::Unexpected => "present (the sender has a key; this side has none)",
+            MacFault::Wrong => "wrong (the sender's key differs from this side's)",
+        })
+    }
 }
 
 /// Everything that can go wrong in `rig`.

@@ -150,8 +150,25 @@ fn push_opt<T: std::fmt::Display>(out: &mut String, x: Option<T>) {
     }
 }
 
-/// The frame as one line, newline included.
+/// The frame as one line of the body alone (`$BODY*CRC\n`, the layout of
+/// protocol version 1), newline included; [`crate::wire::Wire::encode`]
+/// writes the version-2 line the two sides exchange.
 pub fn encode(frame: &Frame) -> Vec<u8> {
+    seal(&encode_body(frame))
+}
+
+/// `$payload*CRC\n`.
+pub(crate) fn seal(p: &str) -> Vec<u8> {
+    let crc = crc32(p.as_bytes());
+    let mut out = Vec::with_capacity(p.len() + 11);
+    out.push(b'$');
+    out.extend_from_slice(p.as_bytes());
+    out.extend_from_slice(format!("*{crc:08X}\n").as_bytes());
+    out
+}
+
+/// The frame's body: `TYPE,SEQ,FIELDS...` (no `$`, CRC or newline).
+pub fn encode_body(frame: &Frame) -> String {
     let mut p = String::with_capacity(128);
     p.push_str(frame.kind());
     push_num(&mut p, frame.seq);
@@ -225,12 +242,7 @@ pub fn encode(frame: &Frame) -> Vec<u8> {
             push_text(&mut p, detail);
         }
     }
-    let crc = crc32(p.as_bytes());
-    let mut out = Vec::with_capacity(p.len() + 11);
-    out.push(b'$');
-    out.extend_from_slice(p.as_bytes());
-    out.extend_from_slice(format!("*{crc:08X}\n").as_bytes());
-    out
+    p
 }
 
 struct Fields<'a> {
@@ -312,7 +324,13 @@ impl<'a> Fields<'a> {
 /// exactly a frame as [`encode`] writes it: framing, CRC (uppercase hex),
 /// type, field count, every field's syntax, non-finite numbers.
 pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
-    let mut it = payload(line)?.split(',');
+    decode_body(payload(line)?)
+}
+
+/// Decodes a frame's body (`TYPE,SEQ,FIELDS...`): type, field count,
+/// every field's syntax, non-finite numbers.
+pub fn decode_body(text: &str) -> Result<Frame, DecodeError> {
+    let mut it = text.split(',');
     let kind_word = it.next().unwrap_or("");
     let kind: &'static str = match kind_word {
         "HELLO" => "HELLO",
@@ -348,7 +366,7 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
 
 /// The text between `$` and `*` of a line whose framing and CRC are right
 /// and which is ASCII.
-fn payload(line: &[u8]) -> Result<&str, DecodeError> {
+pub(crate) fn payload(line: &[u8]) -> Result<&str, DecodeError> {
     let body = line
         .strip_suffix(b"\n")
         .ok_or(DecodeError::Framing("no newline at the end"))?;

@@ -20,20 +20,23 @@ pub mod error;
 pub mod experiment;
 pub mod frame;
 pub mod fuzz;
+pub mod gate;
 pub mod link;
 pub mod live;
 pub mod rig_scene;
 pub mod runner;
 #[cfg(feature = "virtual")]
 pub mod virtual_rig;
+pub mod wire;
 
-pub use error::{DecodeError, RigError};
+pub use error::{DecodeError, MacFault, RigError};
 pub use frame::{decode, encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 pub use link::{
     Address, Direction, Fate, FaultLink, FaultParams, FrameKey, Link, MemoryLink, Received,
     SerialLink, UdpLink,
 };
 pub use rig_scene::RigScene;
+pub use wire::{Key, Sealed, SessionId, Wire};
 pub use runner::{
     replay, run_trial, run_trial_logged, write_trial, HostParams, RigSummary, RigTrial, Session,
 };

@@ -42,12 +42,24 @@ pub trait Link: Send {
     /// Where the link goes, for messages.
     fn describe(&self) -> String;
 
-    /// Encodes and sends one frame.
+    /// Where the last line received came from: the sender's address on a
+    /// server UDP link, `None` on a point-to-point link (serial, memory,
+    /// a client socket), where only one peer can speak.
+    fn last_source(&self) -> Option<String> {
+        None
+    }
+
+    /// Sends the following lines to `to` (an address [`Link::last_source`]
+    /// gave) on a server UDP link; point-to-point links ignore it.
+    fn reply_to(&mut self, _to: &str) {}
+
+    /// Encodes and sends one frame as a line of its body alone (the
+    /// version-1 layout; the two sides send [`crate::wire::Wire`] lines).
     fn send(&mut self, frame: &Frame) -> io::Result<()> {
         self.send_line(&encode(frame))
     }
 
-    /// Receives and decodes one frame.
+    /// Receives one line and decodes it as a frame's body alone (see [`Link::send`]).
     fn recv(&mut self, timeout: Duration) -> io::Result<Received> {
         Ok(match self.recv_line(timeout)? {
             None => Received::Timeout,
@@ -68,6 +80,12 @@ impl<L: Link + ?Sized> Link for Box<L> {
     }
     fn describe(&self) -> String {
         (**self).describe()
+    }
+    fn last_source(&self) -> Option<String> {
+        (**self).last_source()
+    }
+    fn reply_to(&mut self, to: &str) {
+        (**self).reply_to(to)
     }
 }
 
@@ -145,7 +163,9 @@ fn resolve(address: &str) -> Result<SocketAddr, RigError> {
 }
 
 /// One frame per datagram. A client ([`UdpLink::connect`]) talks to one rig;
-/// a server ([`UdpLink::listen`]) answers whoever sent the last datagram.
+/// a server ([`UdpLink::listen`]) sends to the first address it heard from
+/// until told another ([`Link::reply_to`]: the rig answers its session's
+/// host), and says where each datagram came from ([`Link::last_source`]).
 ///
 /// A reader thread blocks on the socket and hands datagrams over a channel:
 /// a socket's own receive timeout is rounded to the kernel's scheduler tick
@@ -153,6 +173,8 @@ fn resolve(address: &str) -> Result<SocketAddr, RigError> {
 pub struct UdpLink {
     socket: UdpSocket,
     peer: Option<SocketAddr>,
+    /// The sender of the last datagram received.
+    from: Option<SocketAddr>,
     connected: bool,
     rx: Receiver<io::Result<(Vec<u8>, SocketAddr)>>,
     pending: VecDeque<Vec<u8>>,
@@ -221,6 +243,7 @@ impl UdpLink {
         Ok(UdpLink {
             socket,
             peer: Some(peer),
+            from: None,
             connected: true,
             rx,
             pending: VecDeque::new(),
@@ -240,6 +263,7 @@ impl UdpLink {
         Ok(UdpLink {
             socket,
             peer: None,
+            from: None,
             connected: false,
             rx,
             pending: VecDeque::new(),
@@ -273,7 +297,8 @@ impl Link for UdpLink {
             match self.rx.recv_timeout(left) {
                 Ok(Ok((bytes, from))) => {
                     if !self.connected {
-                        self.peer = Some(from);
+                        self.from = Some(from);
+                        self.peer.get_or_insert(from);
                     }
                     // A datagram may hold several lines; a tail without a
                     // newline is passed on as it is (and fails to decode).
@@ -299,6 +324,16 @@ impl Link for UdpLink {
 
     fn describe(&self) -> String {
         self.name.clone()
+    }
+
+    fn last_source(&self) -> Option<String> {
+        self.from.map(|a| a.to_string())
+    }
+
+    fn reply_to(&mut self, to: &str) {
+        if let (false, Ok(a)) = (self.connected, to.parse()) {
+            self.peer = Some(a);
+        }
     }
 }
 
@@ -866,6 +901,14 @@ impl<L: Link> Link for FaultLink<L> {
 
     fn describe(&self) -> String {
         format!("{} (with faults)", self.inner.describe())
+    }
+
+    fn last_source(&self) -> Option<String> {
+        self.inner.last_source()
+    }
+
+    fn reply_to(&mut self, to: &str) {
+        self.inner.reply_to(to)
     }
 }
 

@@ -24,8 +24,9 @@ use pnp::{Controller, ControllerParams, Task, Variant};
 use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
-use crate::frame::{encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
-use crate::link::{Link, Received};
+use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
+use crate::wire::{Key, SessionId, Wire};
+use crate::link::Link;
 use crate::rig_scene::RigScene;
 
 /// How many times the host sends each `CMD` (same sequence number; the rig
@@ -406,6 +407,8 @@ pub struct Session<L: Link> {
     open: bool,
     /// In lockstep, the tick (s of rig time) both sides agreed on.
     lockstep_tick_s: Option<f64>,
+    /// The session's identifier and the key (`docs/rig-protocol.md` §2).
+    wire: Wire,
 }
 
 /// In lockstep, how long (wall clock, whatever the time scale) either side
@@ -457,6 +460,19 @@ impl<L: Link> Session<L> {
         time_scale: f64,
         lockstep_tick_s: Option<f64>,
     ) -> Result<Session<L>, RigError> {
+        Session::open_keyed(link, time_scale, lockstep_tick_s, None)
+    }
+
+    /// As [`Session::open_clock`], authenticating every frame with `key`
+    /// when given. A rig that refuses the host for its key or protocol
+    /// version is an error at once; one busy with another host is asked
+    /// again until the time given up after, then named in the error.
+    pub fn open_keyed(
+        link: L,
+        time_scale: f64,
+        lockstep_tick_s: Option<f64>,
+        key: Option<Key>,
+    ) -> Result<Session<L>, RigError> {
         let address = link.describe();
         let mut s = Session {
             tx_seq: 0,
@@ -469,17 +485,34 @@ impl<L: Link> Session<L> {
             open: false,
             lockstep_tick_s,
             link,
+            wire: Wire::new(
+                key,
+                SessionId {
+                    host: SessionId::fresh_half(),
+                    rig: 0,
+                },
+            ),
         };
+        let mut busy: Option<String> = None;
         let (every, give_up) = s.retry();
         let start = Instant::now();
         let mut next_hello = start;
         loop {
             let now = Instant::now();
             if now - start > give_up {
-                return Err(RigError::Timeout {
-                    address,
-                    what: "HELLO",
-                    seconds: give_up.as_secs_f64() * time_scale,
+                return Err(match busy {
+                    Some(why) => RigError::Protocol {
+                        address,
+                        message: format!(
+                            "the rig refused this host: {why} (still after {} s)",
+                            give_up.as_secs_f64() * time_scale
+                        ),
+                    },
+                    None => RigError::Timeout {
+                        address,
+                        what: "HELLO",
+                        seconds: give_up.as_secs_f64() * time_scale,
+                    },
                 });
             }
             if now >= next_hello {
@@ -493,6 +526,17 @@ impl<L: Link> Session<L> {
                 next_hello = now + every;
             }
             if let Some(f) = s.recv_fresh(next_hello.saturating_duration_since(Instant::now()))? {
+                if let Body::Event { name, detail } = &f.body {
+                    if name == "refused" {
+                        if !detail.starts_with("busy") {
+                            return Err(RigError::Protocol {
+                                address,
+                                message: format!("the rig refused this host: {detail}"),
+                            });
+                        }
+                        busy = Some(detail.clone());
+                    }
+                }
                 if let Body::Hello {
                     role: Role::Rig,
                     name,
@@ -547,7 +591,7 @@ impl<L: Link> Session<L> {
         } else {
             1
         };
-        let line = encode(&Frame {
+        let line = self.wire.encode(&Frame {
             seq: self.tx_seq,
             body,
         });
@@ -567,24 +611,27 @@ impl<L: Link> Session<L> {
     /// The next fresh frame within `timeout` (stale, duplicate and corrupt
     /// ones are counted and dropped; events are logged and returned).
     fn recv_fresh(&mut self, timeout: Duration) -> Result<Option<Frame>, RigError> {
-        let got = match self.link.recv(timeout) {
+        let got = match self.link.recv_line(timeout) {
             Err(e) if self.open && gone(&e) => {
                 // The error returns at once: wait out the timeout as silence.
                 std::thread::sleep(timeout);
-                Received::Timeout
+                None
             }
             r => r.map_err(|source| RigError::Link {
                 address: self.address.clone(),
                 source,
             })?,
         };
-        Ok(match got {
-            Received::Timeout => None,
-            Received::Corrupt(_) => {
+        let Some(line) = got else {
+            return Ok(None);
+        };
+        Ok(match self.admit(&line)? {
+            None => {
                 self.rx.corrupt += 1;
                 None
             }
-            Received::Frame(f) => {
+            Some(Admitted::Refusal(f)) => Some(f),
+            Some(Admitted::Frame(f)) => {
                 // A rig restarts its numbering with its HELLO.
                 if matches!(
                     f.body,
@@ -607,6 +654,65 @@ impl<L: Link> Session<L> {
                 }
             }
         })
+    }
+
+    /// Sorts a line from the rig: `None` for one that is not a frame of
+    /// this session with a right MAC (counted with the corrupt ones); a
+    /// refusal before the session is open (even one without a MAC: a rig
+    /// refusing the key cannot sign it); an error for a rig of protocol
+    /// version 1 answering the `HELLO`.
+    fn admit(&mut self, line: &[u8]) -> Result<Option<Admitted>, RigError> {
+        let s = match self.wire.open(line) {
+            Ok(s) => s,
+            Err(crate::error::DecodeError::Version { found }) if !self.open => {
+                let v1_rig_hello = matches!(
+                    crate::frame::decode(line),
+                    Ok(Frame {
+                        body: Body::Hello {
+                            role: Role::Rig,
+                            ..
+                        },
+                        ..
+                    })
+                );
+                if !v1_rig_hello {
+                    return Ok(None);
+                }
+                return Err(RigError::Protocol {
+                    address: self.address.clone(),
+                    message: format!(
+                        "the rig speaks protocol version {found}; this host speaks version {}: update the rig's firmware (docs/rig-protocol.md)",
+                        crate::wire::PROTOCOL_VERSION
+                    ),
+                });
+            }
+            Err(_) => return Ok(None),
+        };
+        if s.session.host != self.wire.session.host {
+            return Ok(None);
+        }
+        let refusal = matches!(&s.frame.body, Body::Event { name, .. } if name == "refused");
+        if refusal && !self.open {
+            return Ok(Some(Admitted::Refusal(s.frame)));
+        }
+        if s.mac.is_err() {
+            return Ok(None);
+        }
+        let rig_hello = matches!(
+            s.frame.body,
+            Body::Hello {
+                role: Role::Rig,
+                ..
+            }
+        );
+        if !self.open && rig_hello && s.session.rig != 0 {
+            // The rig's half of the session: every later frame names it.
+            self.wire.session.rig = s.session.rig;
+        }
+        if s.session.rig != self.wire.session.rig {
+            return Ok(None);
+        }
+        Ok(Some(Admitted::Frame(s.frame)))
     }
 
     /// Arms the rig (zeroing requested; with `reset`, a virtual rig resets
@@ -648,6 +754,14 @@ impl<L: Link> Session<L> {
             reason: reason.to_string(),
         });
     }
+}
+
+/// A line [`Session::admit`] lets through.
+enum Admitted {
+    /// A frame of the session (its sequence number still to be checked).
+    Frame(Frame),
+    /// The rig's refusal of this host (`EVENT refused`), outside the numbering.
+    Refusal(Frame),
 }
 
 /// One row of `ticks.csv`: the state used (decoded), the network's force
@@ -1580,10 +1694,12 @@ pub fn apply_set(trial: &mut RigTrial, assignment: &str) -> Result<(), RigError>
 }
 
 /// Runs one trial on the rig at `address` (with `faults` injected on the
-/// host's link when given) and writes its folder `out`.
+/// host's link when given, every frame authenticated with `key` when
+/// given) and writes its folder `out`.
 pub fn run_at(
     address: &crate::link::Address,
     faults: Option<crate::link::FaultParams>,
+    key: Option<Key>,
     trial: &RigTrial,
     stop: &AtomicBool,
     out: &Path,
@@ -1598,8 +1714,12 @@ pub fn run_at(
         }
         None => (link, None),
     };
-    let mut session =
-        Session::open_clock(link, trial.host.time_scale, trial.host.lockstep_tick_s())?;
+    let mut session = Session::open_keyed(
+        link,
+        trial.host.time_scale,
+        trial.host.lockstep_tick_s(),
+        key,
+    )?;
     let log = run_trial_logged(&mut session, trial, stop, Some(out))?;
     write_trial(out, trial, &log)?;
     let stats = stats.map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).clone());

@@ -26,7 +26,8 @@ use serde::Serialize;
 
 use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
-use crate::link::{unit, Link, Received};
+use crate::gate::{Admit, Gate};
+use crate::link::{unit, Link};
 use crate::rig_scene::{quantise, RigScene, SensorModel};
 use crate::runner::{CommandOut, FLAG_ZEROING};
 
@@ -92,6 +93,8 @@ pub struct RigCounters {
     pub frames_corrupt: u64,
     pub frames_stale: u64,
     pub frames_duplicate: u64,
+    /// Frames not of the rig's session, or with a wrong MAC (`crate::gate`).
+    pub frames_foreign: u64,
     /// Chunks that started later than one chunk period behind the wall clock.
     pub overruns: u64,
 }
@@ -133,6 +136,8 @@ pub struct VirtualRig {
     lockstep_tick_s: Option<f64>,
     armed_at_step: u64,
     ticks_since_arm: u64,
+    /// Who the rig answers: its session, its key (`crate::gate`).
+    gate: Gate,
 }
 
 impl VirtualRig {
@@ -185,6 +190,7 @@ impl VirtualRig {
             lockstep_tick_s: None,
             armed_at_step: 0,
             ticks_since_arm: 0,
+            gate: Gate::new(None, params.time_scale),
             params,
             scene,
             sensors,
@@ -194,6 +200,12 @@ impl VirtualRig {
         rig.reset_sensors(rig.params.seed);
         rig.event("start", &format!("scene {}", rig.params.scene.name()))?;
         Ok(rig)
+    }
+
+    /// Authenticates every frame with `key` (`docs/rig-protocol.md` §2a):
+    /// frames without its MAC are foreign.
+    pub fn set_key(&mut self, key: Option<crate::wire::Key>) {
+        self.gate = Gate::new(key, self.params.time_scale);
     }
 
     fn reset_sensors(&mut self, seed: u64) {
@@ -261,7 +273,8 @@ impl VirtualRig {
             seq: self.tx_seq,
             body,
         };
-        link.send(&f).map_err(|source| RigError::Link {
+        let line = self.gate.wire.encode(&f);
+        link.send_line(&line).map_err(|source| RigError::Link {
             address: link.describe(),
             source,
         })
@@ -316,6 +329,62 @@ impl VirtualRig {
         self.acc = [0.0; 4];
         self.n = 0;
         body
+    }
+
+    /// Receives one line within `wait` and passes it through the gate:
+    /// the session's frames are acted on, others counted (and refused).
+    fn receive<L: Link>(&mut self, link: &mut L, wait: Duration) -> Result<(), RigError> {
+        let line = link.recv_line(wait).map_err(|source| RigError::Link {
+            address: link.describe(),
+            source,
+        })?;
+        let Some(line) = line else {
+            return Ok(());
+        };
+        match self
+            .gate
+            .admit(&line, link.last_source(), self.status == Status::Armed)
+        {
+            Admit::Act {
+                frame,
+                claimed,
+                address,
+            } => {
+                if claimed {
+                    if let Some(a) = &address {
+                        link.reply_to(a);
+                    }
+                    self.rx.restart();
+                    self.tx_seq = 0;
+                }
+                self.handle(link, frame)
+            }
+            Admit::Corrupt => {
+                self.counters.frames_corrupt += 1;
+                Ok(())
+            }
+            Admit::Foreign { refusal, log } => {
+                self.counters.frames_foreign += 1;
+                if let Some((to, line)) = refusal {
+                    self.send_aside(link, to.as_deref(), &line);
+                }
+                match log {
+                    Some(text) => self.event("foreign", &text),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+
+    /// Sends `line` to `to` (best effort), then answers the session again.
+    fn send_aside<L: Link>(&mut self, link: &mut L, to: Option<&str>, line: &[u8]) {
+        if let Some(to) = to {
+            link.reply_to(to);
+        }
+        let _ = link.send_line(line);
+        if let Some(a) = self.gate.bound().and_then(|b| b.address.clone()) {
+            link.reply_to(&a);
+        }
     }
 
     /// Acts on one frame from the host: fresh frames by type, stale and
@@ -594,6 +663,9 @@ impl VirtualRig {
             self.serve_wall(link, stop)?;
         }
         self.go_safe(link, "rig stopped")?;
+        if let Some(text) = self.gate.take_log() {
+            self.event("foreign", &text)?;
+        }
         let c = serde_json::to_string(&self.counters).unwrap_or_default();
         self.event("stopped", &c)?;
         self.flush_durable()
@@ -638,14 +710,7 @@ impl VirtualRig {
             }
             .min(Duration::from_millis(50));
             let before = self.counters.commands;
-            match link.recv(wait).map_err(|source| RigError::Link {
-                address: link.describe(),
-                source,
-            })? {
-                Received::Frame(f) => self.handle(link, f)?,
-                Received::Corrupt(_) => self.counters.frames_corrupt += 1,
-                Received::Timeout => {}
-            }
+            self.receive(link, wait)?;
             if self.counters.commands != before || self.status != Status::Armed {
                 deadline = None;
             }
@@ -692,14 +757,7 @@ impl VirtualRig {
                     let due = (self.last_command + watchdog).saturating_duration_since(now);
                     wait = wait.min(due).min(poll);
                 }
-                match link.recv(wait).map_err(|source| RigError::Link {
-                    address: link.describe(),
-                    source,
-                })? {
-                    Received::Frame(f) => self.handle(link, f)?,
-                    Received::Corrupt(_) => self.counters.frames_corrupt += 1,
-                    Received::Timeout => {}
-                }
+                self.receive(link, wait)?;
             }
             if Instant::now() > next + chunk {
                 // Behind the wall clock: the scene runs slower; never burst to catch up.
@@ -799,10 +857,12 @@ impl Drop for VirtualHandle {
     }
 }
 
-/// Serves a virtual rig on `udp:HOST:PORT` until `stop`.
+/// Serves a virtual rig on `udp:HOST:PORT` until `stop`, authenticating
+/// frames with `key` if given.
 pub fn serve_udp(
     listen: &str,
     params: VirtualParams,
+    key: Option<crate::wire::Key>,
     log_dir: &Path,
     stop: &AtomicBool,
 ) -> Result<RigCounters, RigError> {
@@ -816,6 +876,7 @@ pub fn serve_udp(
         }
     };
     let mut rig = VirtualRig::new(params, Some(log_dir))?;
+    rig.set_key(key);
     let mut link = crate::link::UdpLink::listen(&at)?;
     rig.serve(&mut link, stop)?;
     Ok(rig.counters.clone())

@@ -12,7 +12,9 @@ use std::time::Duration;
 use pnp::Variant;
 use rig::link::{memory_pair, MemoryLink};
 use rig::runner::{Mapper, FLAG_ZEROING};
-use rig::{Body, Frame, Link, Received, RigScene, RigTrial, Role, SeqTracker, SeqVerdict, Session};
+use rig::{
+    Body, Frame, Link, RigScene, RigTrial, Role, SeqTracker, SeqVerdict, Session, SessionId, Wire,
+};
 
 const SCALE: f64 = 10.0;
 const GANTRY_MM: [f64; 3] = [1.5, -2.0, -30.0];
@@ -45,15 +47,23 @@ fn pads(n: u64) -> [f64; 4] {
 fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec<Frame>, u64)> {
     std::thread::spawn(move || {
         let (mut rx, mut got, mut tx_seq, mut states) = (SeqTracker::default(), Vec::new(), 0, 0);
-        let mut send = |end: &mut MemoryLink, body| {
+        // The rig's half of the session, added to the host's (protocol version 2).
+        let mut wire = Wire::default();
+        let mut send = |end: &mut MemoryLink, wire: &Wire, body| {
             tx_seq += 1;
-            end.send(&Frame { seq: tx_seq, body }).unwrap();
+            end.send_line(&wire.encode(&Frame { seq: tx_seq, body }))
+                .unwrap();
         };
         loop {
-            let f = match end.recv(Duration::from_secs(5)).unwrap() {
-                Received::Frame(f) => f,
-                _ => panic!("the host went quiet without a safe stop"),
+            let line = end.recv_line(Duration::from_secs(5)).unwrap();
+            let s = wire
+                .decode(&line.expect("the host went quiet without a safe stop"))
+                .unwrap();
+            wire.session = SessionId {
+                host: s.session.host,
+                rig: 7,
             };
+            let f = s.frame;
             if rx.check(f.seq) != SeqVerdict::Fresh {
                 continue;
             }
@@ -61,6 +71,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
             match f.body {
                 Body::Hello { .. } => send(
                     &mut end,
+                    &wire,
                     Body::Hello {
                         role: Role::Rig,
                         name: "scripted".into(),
@@ -71,6 +82,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                 ),
                 Body::Rearm { .. } => send(
                     &mut end,
+                    &wire,
                     Body::Event {
                         name: "armed".into(),
                         detail: String::new(),
@@ -80,6 +92,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                     states += 1;
                     send(
                         &mut end,
+                        &wire,
                         Body::State {
                             ack: f.seq,
                             rig_time_s: 0.06 * states as f64,
@@ -93,6 +106,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                     if states == answer && matches!(then, Then::GoSafe) {
                         send(
                             &mut end,
+                            &wire,
                             Body::SafeStop {
                                 reason: "watchdog".into(),
                             },

@@ -244,7 +244,7 @@ fn memory_and_udp_links_carry_frames_both_ways() {
     let mut client = UdpLink::connect(&format!("127.0.0.1:{port}")).unwrap();
     client.send(&state(1, 0)).unwrap();
     assert_eq!(recv_frame(&mut server), state(1, 0));
-    // The server answers whoever spoke last.
+    // The server answers the first address it heard from.
     server.send(&state(9, 1)).unwrap();
     assert_eq!(recv_frame(&mut client), state(9, 1));
 }
@@ -332,11 +332,16 @@ fn fault_link_counts_equal_what_the_receiver_sees() {
 fn crc_check_value_and_the_documents_example_decode() {
     assert_eq!(rig::frame::crc32(b"123456789"), 0xCBF4_3926);
     let doc = include_str!("../../../docs/rig-protocol.md");
+    // The body of the example (version 2's line ends in a trailer,
+    // `tests/session.rs`), and its version-1 line with its CRC.
     let line = doc
         .lines()
         .find(|l| l.starts_with("$CMD,42"))
         .expect("the example command");
-    let line = format!("{}\n", line.trim_end_matches("\\n"));
-    let f = decode(line.as_bytes()).expect("the example decodes");
+    let body = line[1..].split(';').next().unwrap();
+    let f = rig::frame::decode_body(body).expect("the example decodes");
     assert_eq!(f.seq, 42);
+    let v1 = format!("${body}*{:08X}\n", rig::frame::crc32(body.as_bytes()));
+    assert!(doc.contains(v1.trim_end()), "{v1}");
+    assert_eq!(decode(v1.as_bytes()).unwrap(), f);
 }
