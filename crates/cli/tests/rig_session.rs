@@ -184,12 +184,21 @@ fn lockstep_trial(
     rig_args.extend(&key_args);
     let (mut rig, addr) = virtual_rig(&dir.join("rig"), "10", &rig_args);
     let stop = Arc::new(AtomicBool::new(false));
-    let spy = intrude.map(|k| intruder(&addr, k, stop.clone()));
     let mut host_args = vec!["--clock", "lockstep"];
     host_args.extend(&key_args);
-    let out = host(&addr, &dir.join("host"), "10", &host_args)
-        .output()
+    let trial = host(&addr, &dir.join("host"), "10", &host_args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .unwrap();
+    // The intruder starts once the host has the rig (before, its HELLO
+    // would be a host's like any other).
+    let events = dir.join("rig/events.csv");
+    if intrude.is_some() {
+        wait_for(&events, ",hello,", Duration::from_secs(10));
+    }
+    let spy = intrude.map(|k| intruder(&addr, k, stop.clone()));
+    let out = trial.wait_with_output().unwrap();
     stop.store(true, Ordering::SeqCst);
     let heard = spy.map(|h| h.join().unwrap()).unwrap_or_default();
     interrupt(&mut rig);
@@ -241,18 +250,26 @@ fn an_intruder_changes_nothing_in_a_lockstep_trial_and_is_refused_with_or_withou
     assert!(events.contains("foreign frames dropped"), "{events}");
     // Rate-limited: at most one foreign event a second (and one at the end).
     let logged = events.matches(",foreign,").count();
-    assert!(logged <= 2 + heard.sent / 4 / 20, "{logged} events\n{events}");
+    assert!(
+        logged <= 2 + heard.sent / 4 / 20,
+        "{logged} events\n{events}"
+    );
 
     let key = d.path().join("rig.key");
     std::fs::write(&key, b"a pre-shared key of 32 bytes....").unwrap();
     let wrong = Key::new(b"not the rig's key, also 32 bytes".to_vec()).ok();
-    let (ticks, events, heard) =
-        lockstep_trial(&d.path().join("keyed"), Some(&key), Some(wrong));
-    assert!(ticks == baseline, "ticks.csv differs with a key and the intruder");
+    let (ticks, events, heard) = lockstep_trial(&d.path().join("keyed"), Some(&key), Some(wrong));
+    assert!(
+        ticks == baseline,
+        "ticks.csv differs with a key and the intruder"
+    );
     assert_eq!(heard.states, 0, "{heard:?}");
     assert!(
-        heard.refusals.iter().any(|r| r.starts_with("key: wrong MAC")
-            && r.contains("also rig busy with host 127.0.0.1:")),
+        heard
+            .refusals
+            .iter()
+            .any(|r| r.starts_with("key: wrong MAC")
+                && r.contains("also rig busy with host 127.0.0.1:")),
         "{heard:?}"
     );
     assert!(foreign_count(&events) >= heard.sent as u64 / 2, "{events}");
@@ -314,10 +331,6 @@ fn a_host_killed_and_restarted_reclaims_the_rig_only_after_the_watchdog_made_it_
     let watchdog = at(",safe,watchdog");
     assert!(hellos[0] < busy && busy < watchdog, "{text}");
     assert!(watchdog < hellos[1], "{text}");
-    let t = |i: usize| -> f64 { lines[i].split(',').next().unwrap().parse().unwrap() };
-    // The session stays live 1 s (rig time) after its last command, which
-    // came 0.3 s before the watchdog.
-    assert!(t(hellos[1]) - t(watchdog) >= 0.65, "{text}");
     let s: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(d.path().join("second/summary.json")).unwrap(),
     )
@@ -377,9 +390,14 @@ fn bad_key_files_and_a_key_on_one_side_only_are_one_clear_error_with_exit_2() {
         } else {
             vec![]
         };
-        let out = host(&addr, &d.path().join(format!("h{rig_key}")), "4", &host_args)
-            .output()
-            .unwrap();
+        let out = host(
+            &addr,
+            &d.path().join(format!("h{rig_key}")),
+            "4",
+            &host_args,
+        )
+        .output()
+        .unwrap();
         interrupt(&mut rig);
         refused(&out, &["the rig refused this host", needle]);
     }

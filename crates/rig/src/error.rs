@@ -21,7 +21,9 @@ pub enum DecodeError {
     },
     /// A line of another protocol version (`1`: no `;VERSION;SESSION;MAC`
     /// trailer).
-    #[error("a frame of protocol version {found}; this side speaks version 2 (docs/rig-protocol.md)")]
+    #[error(
+        "a frame of protocol version {found}; this side speaks version 2 (docs/rig-protocol.md)"
+    )]
     Version { found: String },
     /// The trailer's session identifier is not 32 uppercase hex digits.
     #[error("session identifier {0:?} is not 32 uppercase hex digits")]

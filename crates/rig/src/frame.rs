@@ -1,5 +1,7 @@
-//! The rig protocol's frames (`docs/rig-protocol.md`): one ASCII line each,
-//! `$TYPE,SEQ,FIELDS...*CRC\n`, with a CRC-32 (IEEE 802.3, the one of zlib
+//! The rig protocol's frames (`docs/rig-protocol.md`): their bodies,
+//! `TYPE,SEQ,FIELDS...` ([`encode_body`], [`decode_body`]), and the line of
+//! a body alone, `$TYPE,SEQ,FIELDS...*CRC\n` (protocol version 1's layout;
+//! version 2 adds a trailer, [`crate::wire`]), with a CRC-32 (IEEE 802.3, the one of zlib
 //! and Ethernet) over the bytes between `$` and `*`, written as 8 uppercase
 //! hex digits. [`encode`] and [`decode`] convert one frame; [`LineReader`]
 //! cuts a byte stream into lines and resynchronises on the next newline;

@@ -148,12 +148,11 @@ pub fn wire(data: &[u8]) -> Verdict {
     }
     let verdicts: Vec<_> = sides.iter().map(|w| w.open(data)).collect();
     match &verdicts[0] {
-        Ok(s) => {
-            if s.mac.is_ok() {
-                re_encoded(&s.frame, s.session, &sides);
-            }
+        Ok(s) if s.mac.is_ok() => {
+            re_encoded(&s.frame, s.session, &sides);
             Verdict::Accepted
         }
+        Ok(_) => Verdict::Refused("mac"),
         Err(e) => Verdict::Refused(match e {
             DecodeError::Framing(_) => "framing",
             DecodeError::Crc { .. } => "crc",
@@ -222,5 +221,8 @@ fn re_encoded(frame: &Frame, session: SessionId, sides: &[Wire; 3]) {
         sides[1].open(&line).map(|s| s.mac),
         Ok(Err(MacFault::Unexpected))
     );
-    assert_eq!(sides[2].open(&line).map(|s| s.mac), Ok(Err(MacFault::Wrong)));
+    assert_eq!(
+        sides[2].open(&line).map(|s| s.mac),
+        Ok(Err(MacFault::Wrong))
+    );
 }

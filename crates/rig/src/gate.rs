@@ -306,7 +306,9 @@ impl Gate {
 fn key_advice(fault: MacFault) -> &'static str {
     match fault {
         MacFault::Missing => "this rig requires a key: give the host --key FILE with the rig's key",
-        MacFault::Unexpected => "this rig has no key: run the host without --key (or give the rig the same --key)",
+        MacFault::Unexpected => {
+            "this rig has no key: run the host without --key (or give the rig the same --key)"
+        }
         MacFault::Wrong => "wrong MAC: the host's key differs from the rig's",
     }
 }

@@ -1,7 +1,9 @@
 //! # rig — the hardware path
 //!
 //! The controller of the paper on a physical (or virtual) grasper: the rig
-//! protocol ([`frame`], `docs/rig-protocol.md`), its transports ([`link`]),
+//! protocol ([`frame`]: the frames' bodies; [`wire`]: version 2's lines with
+//! their session and MAC; [`gate`]: which host a rig obeys;
+//! `docs/rig-protocol.md`), its transports ([`link`]),
 //! the host's fixed-rate loop with Eq 12 and watchdogs ([`runner`]), the
 //! scenes a rig stands for and its sensor model ([`rig_scene`]), a virtual
 //! rig serving the Rapier scene over the protocol (`virtual_rig`), and the
@@ -36,9 +38,9 @@ pub use link::{
     SerialLink, UdpLink,
 };
 pub use rig_scene::RigScene;
-pub use wire::{Key, Sealed, SessionId, Wire};
 pub use runner::{
     replay, run_trial, run_trial_logged, write_trial, HostParams, RigSummary, RigTrial, Session,
 };
 #[cfg(feature = "virtual")]
 pub use virtual_rig::{VirtualParams, VirtualRig};
+pub use wire::{Key, Sealed, SessionId, Wire};

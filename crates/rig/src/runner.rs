@@ -25,9 +25,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
-use crate::wire::{Key, SessionId, Wire};
 use crate::link::Link;
 use crate::rig_scene::RigScene;
+use crate::wire::{Key, SessionId, Wire};
 
 /// How many times the host sends each `CMD` (same sequence number; the rig
 /// drops the later copies as duplicates). The rig's watchdog trips after
@@ -495,6 +495,11 @@ impl<L: Link> Session<L> {
         };
         let mut busy: Option<String> = None;
         let (every, give_up) = s.retry();
+        // In rig seconds, or in lockstep of the wall clock.
+        let give_up_s = match lockstep_tick_s {
+            Some(_) => give_up.as_secs_f64(),
+            None => give_up.as_secs_f64() * time_scale,
+        };
         let start = Instant::now();
         let mut next_hello = start;
         loop {
@@ -504,14 +509,13 @@ impl<L: Link> Session<L> {
                     Some(why) => RigError::Protocol {
                         address,
                         message: format!(
-                            "the rig refused this host: {why} (still after {} s)",
-                            give_up.as_secs_f64() * time_scale
+                            "the rig refused this host: {why} (still after {give_up_s} s)"
                         ),
                     },
                     None => RigError::Timeout {
                         address,
                         what: "HELLO",
-                        seconds: give_up.as_secs_f64() * time_scale,
+                        seconds: give_up_s,
                     },
                 });
             }

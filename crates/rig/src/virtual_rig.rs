@@ -10,7 +10,9 @@
 //! lag, pad and muscle pressure sensors in psi (offset, noise, 0.0023 psi
 //! counts, the mean of the samples since the last state), and the 300 ms
 //! command watchdog that makes it SAFE (jaws open, gantry stopped) until
-//! re-armed. It logs `events.csv` and every state it sent (`states.csv`).
+//! re-armed. It obeys one host at a time through a [`crate::gate::Gate`]
+//! (sessions, an optional key; foreign frames are counted and logged). It
+//! logs `events.csv` and every state it sent (`states.csv`).
 //!
 //! Not here: the physics (grasper) and the host (`crate::runner`).
 

@@ -56,7 +56,8 @@ impl Key {
             path: path.to_path_buf(),
             message: format!("--key: {message}"),
         };
-        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read the key file: {e}")))?;
+        let bytes =
+            std::fs::read(path).map_err(|e| err(format!("cannot read the key file: {e}")))?;
         Key::new(bytes).map_err(err)
     }
 

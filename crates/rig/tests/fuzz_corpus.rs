@@ -1,5 +1,5 @@
-//! Replays the stored fuzz corpora `fuzz/corpus/rig_frame` and
-//! `fuzz/corpus/rig_lines` through the checks the `cargo fuzz` targets run
+//! Replays the stored fuzz corpora `fuzz/corpus/rig_frame`,
+//! `fuzz/corpus/rig_lines` and `fuzz/corpus/rig_wire` through the checks the `cargo fuzz` targets run
 //! (`rig::fuzz`), on the stable toolchain: no file panics, each corpus holds
 //! accepted and refused files, the hand-made seeds get the verdict they were
 //! written for, and the valid frames are byte for byte what `encode` writes.
@@ -72,6 +72,29 @@ fn rig_lines_corpus() {
             ("empty_lines.lines", Verdict::Accepted),
             ("line_of_513.lines", Verdict::Refused("overlong")),
             ("garbage_then_frames.lines", Verdict::Refused("overlong")),
+        ],
+    );
+}
+
+#[test]
+fn rig_wire_corpus() {
+    Replay::run(&corpus("rig_wire"), rig::fuzz::wire).check(
+        "rig_wire",
+        &[
+            ("keyed_hello.line", Verdict::Accepted),
+            ("keyed_cmd.line", Verdict::Accepted),
+            ("keyed_state.line", Verdict::Accepted),
+            ("keyed_refused.line", Verdict::Accepted),
+            ("plain_cmd.line", Verdict::Refused("mac")),
+            ("other_key_safe.line", Verdict::Refused("mac")),
+            ("v1_hello.line", Verdict::Refused("version")),
+            ("version_3.line", Verdict::Refused("version")),
+            ("lowercase_session.line", Verdict::Refused("session")),
+            ("short_trailer.line", Verdict::Refused("framing")),
+            ("bad_body.line", Verdict::Refused("field")),
+            // Bodies without framing: refused as lines, checked once sealed.
+            ("payload_arm", Verdict::Refused("framing")),
+            ("payload_event", Verdict::Refused("framing")),
         ],
     );
 }

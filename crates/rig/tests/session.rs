@@ -342,7 +342,10 @@ fn a_version_1_hosts_hello_is_refused_in_version_1_layout() {
         panic!("{f:?}")
     };
     assert_eq!(name, "refused");
-    assert!(detail.contains("this rig speaks protocol version 2"), "{detail}");
+    assert!(
+        detail.contains("this rig speaks protocol version 2"),
+        "{detail}"
+    );
     assert!(gate.bound().is_none());
     // A version-1 decoder drops every version-2 line.
     assert!(rig::decode(&Wire::default().encode(&hello(1, Role::Host))).is_err());
