@@ -245,6 +245,12 @@ fn an_intruder_changes_nothing_in_a_lockstep_trial_and_is_refused_with_or_withou
         "{heard:?}"
     );
     let foreign = foreign_count(&events);
+    eprintln!(
+        "intruder: {} frames sent, {} refusals, {} states; rig: {foreign} foreign",
+        heard.sent,
+        heard.refusals.len(),
+        heard.states
+    );
     assert!(foreign >= heard.sent as u64 / 2, "{foreign} of {heard:?}");
     assert!(events.contains(",foreign,"), "{events}");
     assert!(events.contains("foreign frames dropped"), "{events}");
@@ -271,6 +277,13 @@ fn an_intruder_changes_nothing_in_a_lockstep_trial_and_is_refused_with_or_withou
             .any(|r| r.starts_with("key: wrong MAC")
                 && r.contains("also rig busy with host 127.0.0.1:")),
         "{heard:?}"
+    );
+    eprintln!(
+        "keyed intruder: {} frames sent, {} refusals, {} states; rig: {} foreign",
+        heard.sent,
+        heard.refusals.len(),
+        heard.states,
+        foreign_count(&events)
     );
     assert!(foreign_count(&events) >= heard.sent as u64 / 2, "{events}");
     assert!(events.contains(": MAC"), "{events}");
