@@ -530,17 +530,7 @@ impl<L: Link> Session<L> {
                 next_hello = now + every;
             }
             if let Some(f) = s.recv_fresh(next_hello.saturating_duration_since(Instant::now()))? {
-                if let Body::Event { name, detail } = &f.body {
-                    if name == "refused" {
-                        if !detail.starts_with("busy") {
-                            return Err(RigError::Protocol {
-                                address,
-                                message: format!("the rig refused this host: {detail}"),
-                            });
-                        }
-                        busy = Some(detail.clone());
-                    }
-                }
+                s.on_refusal(&f, &mut busy)?;
                 if let Body::Hello {
                     role: Role::Rig,
                     name,
@@ -549,29 +539,7 @@ impl<L: Link> Session<L> {
                     lockstep_tick_s: rig_tick,
                 } = f.body
                 {
-                    if ts.to_bits() != time_scale.to_bits() {
-                        return Err(RigError::Protocol {
-                            address,
-                            message: format!(
-                                "the rig runs at time scale {ts}, this host at {time_scale}: give both the same --time-scale"
-                            ),
-                        });
-                    }
-                    if rig_tick.map(f64::to_bits) != lockstep_tick_s.map(f64::to_bits) {
-                        let clock = |t: Option<f64>| {
-                            t.map_or("on the wall clock".to_string(), |t| {
-                                format!("in lockstep at {t} s ticks")
-                            })
-                        };
-                        return Err(RigError::Protocol {
-                            address,
-                            message: format!(
-                                "the rig runs {}, this host {}: give both the same --clock (and tick_s)",
-                                clock(rig_tick),
-                                clock(lockstep_tick_s)
-                            ),
-                        });
-                    }
+                    s.check_clock(ts, rig_tick)?;
                     s.rig_name = name;
                     s.rig_version = version;
                     s.open = true;
@@ -579,6 +547,52 @@ impl<L: Link> Session<L> {
                 }
             }
         }
+    }
+
+    /// A refusal of the rig (`EVENT refused`): an error at once, unless the
+    /// rig is busy (kept in `busy`: the `HELLO` is asked again).
+    fn on_refusal(&self, f: &Frame, busy: &mut Option<String>) -> Result<(), RigError> {
+        if let Body::Event { name, detail } = &f.body {
+            if name == "refused" {
+                if !detail.starts_with("busy") {
+                    return Err(RigError::Protocol {
+                        address: self.address.clone(),
+                        message: format!("the rig refused this host: {detail}"),
+                    });
+                }
+                *busy = Some(detail.clone());
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuses a rig whose `HELLO` gives another time scale or clock.
+    fn check_clock(&self, ts: f64, rig_tick: Option<f64>) -> Result<(), RigError> {
+        let (time_scale, lockstep_tick_s) = (self.time_scale, self.lockstep_tick_s);
+        if ts.to_bits() != time_scale.to_bits() {
+            return Err(RigError::Protocol {
+                address: self.address.clone(),
+                message: format!(
+                    "the rig runs at time scale {ts}, this host at {time_scale}: give both the same --time-scale"
+                ),
+            });
+        }
+        if rig_tick.map(f64::to_bits) != lockstep_tick_s.map(f64::to_bits) {
+            let clock = |t: Option<f64>| {
+                t.map_or("on the wall clock".to_string(), |t| {
+                    format!("in lockstep at {t} s ticks")
+                })
+            };
+            return Err(RigError::Protocol {
+                address: self.address.clone(),
+                message: format!(
+                    "the rig runs {}, this host {}: give both the same --clock (and tick_s)",
+                    clock(rig_tick),
+                    clock(lockstep_tick_s)
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// The link's address.
