@@ -1,7 +1,9 @@
 //! # rig — the hardware path
 //!
 //! The controller of the paper on a physical (or virtual) grasper: the rig
-//! protocol ([`frame`], `docs/rig-protocol.md`), its transports ([`link`]),
+//! protocol ([`frame`]: the frames' bodies; [`wire`]: version 2's lines with
+//! their session and MAC; [`gate`]: which host a rig obeys;
+//! `docs/rig-protocol.md`), its transports ([`link`]),
 //! the host's fixed-rate loop with Eq 12 and watchdogs ([`runner`]), the
 //! scenes a rig stands for and its sensor model ([`rig_scene`]), a virtual
 //! rig serving the Rapier scene over the protocol (`virtual_rig`), and the
@@ -20,14 +22,16 @@ pub mod error;
 pub mod experiment;
 pub mod frame;
 pub mod fuzz;
+pub mod gate;
 pub mod link;
 pub mod live;
 pub mod rig_scene;
 pub mod runner;
 #[cfg(feature = "virtual")]
 pub mod virtual_rig;
+pub mod wire;
 
-pub use error::{DecodeError, RigError};
+pub use error::{DecodeError, MacFault, RigError};
 pub use frame::{decode, encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 pub use link::{
     Address, Direction, Fate, FaultLink, FaultParams, FrameKey, Link, MemoryLink, Received,
@@ -39,3 +43,4 @@ pub use runner::{
 };
 #[cfg(feature = "virtual")]
 pub use virtual_rig::{run_lockstep_trial, VirtualParams, VirtualRig};
+pub use wire::{Key, Sealed, SessionId, Wire};
