@@ -36,6 +36,7 @@ from ._core import (
     controller_network,
     random_network,
 )
+from .calibration import calibrate
 from .sns_toolbox import from_sns_toolbox
 from .training import TrainResult, gradient, train
 from .trials import Trial, experiment, trial
@@ -53,6 +54,7 @@ __all__ = [
     "TrainResult",
     "Trial",
     "__version__",
+    "calibrate",
     "controller_network",
     "experiment",
     "from_sns_toolbox",

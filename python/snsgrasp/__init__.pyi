@@ -7,6 +7,7 @@ from ._core import __version__ as __version__
 from ._core import controller_network as controller_network
 from ._core import random_network as random_network
 from .env import GraspEnv as GraspEnv
+from .calibration import calibrate as calibrate
 from .sns_toolbox import from_sns_toolbox as from_sns_toolbox
 from .training import TrainResult as TrainResult
 from .training import gradient as gradient
@@ -28,6 +29,7 @@ __all__ = [
     "TrainResult",
     "Trial",
     "__version__",
+    "calibrate",
     "controller_network",
     "experiment",
     "from_sns_toolbox",

@@ -1,7 +1,7 @@
 """Type stubs of the extension module snsgrasp._core (crates/py)."""
 
 from os import PathLike
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -124,6 +124,12 @@ def experiment(
     shard: Optional[str] = None,
     network: Sequence[str] = ...,
 ) -> Tuple[List[Tuple[str, int, int]], int, int]: ...
+def calibrate(
+    spec_json: str,
+    out: Optional[str] = None,
+    evaluate: Optional[Callable[[List[List[float]]], List[float]]] = None,
+) -> str: ...
+def calibrate_eval(spec_json: str, candidate: Sequence[float]) -> float: ...
 def gradient(
     net: Union[Network, _Path], data: _Path, learn: str, data_text: Optional[str] = None
 ) -> str: ...

@@ -1,4 +1,4 @@
-//! `snsgrasp rig run|virtual|replay|experiment`: parse, call the rig crate,
+//! `snsgrasp rig run|virtual|replay|experiment|calibrate`: parse, call the rig crate,
 //! report. Ctrl-C sets a flag the loops watch (safe stop, logs flushed).
 
 use std::io::{BufRead, Write};
@@ -27,6 +27,33 @@ pub enum Rig {
     },
     /// The hardware rows of Table 1: conditions of k, blocked-random trials, table and plot.
     Experiment(ExperimentArgs),
+    /// Fit scene parameters to logged rig runs by replaying their commands; write scene.toml, report.json, fit.png/.svg.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct CalibrateArgs {
+    /// Folders written by `rig run` (or the trials/NNN_CONDITION folders of `rig experiment`).
+    #[arg(required = true, value_name = "RUN_DIR")]
+    runs: Vec<PathBuf>,
+    /// Scene parameters to fit, comma-separated, e.g. jaw_friction,muscle_tau_s,pad_psi_per_n (docs/rig.md lists which can be fitted).
+    #[arg(long, value_delimiter = ',', required = true, value_name = "NAME,NAME,...")]
+    fit: Vec<String>,
+    /// The scene the fit starts from: hardware or sim.
+    #[arg(long, default_value = "hardware")]
+    scene: String,
+    /// A scene config to start from instead (base = "hardware" and a [scene] table), e.g. an earlier calibration's scene.toml.
+    #[arg(long, value_name = "FILE")]
+    scene_config: Option<PathBuf>,
+    /// Seed of the search (CMA-ES) and of the bootstrap of the intervals.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Most evaluations of the objective (each replays every run).
+    #[arg(long, default_value_t = rig::calibrate::DEFAULT_BUDGET)]
+    budget: usize,
+    /// Output folder (new or empty): scene.toml, report.json, fit.png, fit.svg.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(clap::Args, Debug)]
@@ -248,7 +275,72 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Rig::Experiment(a) => experiment(a),
+        Rig::Calibrate(a) => calibrate(a),
     }
+}
+
+/// Fits the scene to the runs: progress on stderr, the fitted table on stdout.
+fn calibrate(a: &CalibrateArgs) -> Result<ExitCode> {
+    use rig::calibrate::{calibrate, check_out, outputs, CalibrationSpec, Problem};
+    check_out(&a.out)?;
+    let spec = CalibrationSpec {
+        runs: a.runs.clone(),
+        fit: a.fit.iter().map(|s| s.trim().to_string()).collect(),
+        scene: rig::RigScene::parse(&a.scene)?,
+        scene_config: a.scene_config.clone(),
+        seed: a.seed,
+        budget: a.budget,
+    };
+    let p = Problem::load(&spec)?;
+    eprintln!(
+        "calibrating {} on {} runs (budget {} evaluations)",
+        spec.fit.join(", "),
+        p.runs.len(),
+        spec.budget
+    );
+    let cal = calibrate(&p, &mut |xs| Ok(p.objectives(xs)), &mut |g| {
+        let x: Vec<String> = g.best_x.iter().map(|v| format!("{v:.5}")).collect();
+        eprintln!(
+            "generation {:>3}  evaluations {:>4}  best {:.6}  at {}",
+            g.generation,
+            g.evaluations,
+            g.best,
+            x.join(", ")
+        );
+    })?;
+    let files = outputs::write(&p, &cal, &a.out)?;
+    outln!("| parameter | start | fitted | ci95 |");
+    outln!("|---|---|---|---|");
+    for f in &cal.parameters {
+        outln!(
+            "| {} | {} | {:.5} | [{:.5}, {:.5}]{} |",
+            f.name,
+            f.start,
+            f.value,
+            f.ci95[0],
+            f.ci95[1],
+            if f.identified { "" } else { " (not identified)" }
+        );
+    }
+    let ch: Vec<String> = cal
+        .residual_before
+        .iter()
+        .map(|(k, b)| format!("{k} {b:.3} -> {:.3}", cal.residual_after.get(k).copied().unwrap_or(f64::NAN)))
+        .collect();
+    outln!("residual (RMS, scale units) {}", ch.join(", "));
+    outln!(
+        "objective {:.6} -> {:.6} in {} evaluations, {:.1} s",
+        cal.objective_before,
+        cal.objective_after,
+        cal.evaluations,
+        cal.seconds
+    );
+    let names: Vec<String> = files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    eprintln!("wrote {}/: {}", a.out.display(), names.join(", "));
+    Ok(ExitCode::SUCCESS)
 }
 
 struct Terminal;

@@ -772,6 +772,91 @@ fn trial_dict(py: Python<'_>, r: calls::TrialOut) -> PyResult<Bound<'_, PyDict>>
     Ok(d)
 }
 
+/// The calibrations loaded in this process, by their spec's JSON: a
+/// worker of an executor reads the runs once, not per evaluation.
+static PROBLEMS: std::sync::Mutex<Vec<(String, Arc<rig::calibrate::Problem>)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// The calibration of `spec_json` (a `rig::calibrate::CalibrationSpec`), read once.
+fn calibration_problem(spec_json: &str) -> PyResult<Arc<rig::calibrate::Problem>> {
+    let mut cache = PROBLEMS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, p)) = cache.iter().find(|(k, _)| k == spec_json) {
+        return Ok(p.clone());
+    }
+    let spec: rig::calibrate::CalibrationSpec = serde_json::from_str(spec_json)
+        .map_err(|e| PyValueError::new_err(format!("calibration spec: {e}")))?;
+    let p = Arc::new(
+        rig::calibrate::Problem::load(&spec).map_err(|e| value_error(anyhow::Error::new(e)))?,
+    );
+    cache.truncate(7);
+    cache.insert(0, (spec_json.to_string(), p.clone()));
+    Ok(p)
+}
+
+/// The calibration objective of `spec_json` at `candidate` (the fitted
+/// parameters' values in `fit` order): the call an executor runs.
+#[pyfunction]
+fn calibrate_eval(py: Python<'_>, spec_json: &str, candidate: Vec<f64>) -> PyResult<f64> {
+    guard(|| {
+        let p = py.detach(|| calibration_problem(spec_json))?;
+        if candidate.len() != p.fit.len() {
+            return Err(PyValueError::new_err(format!(
+                "candidate has {} values; the calibration fits {}",
+                candidate.len(),
+                p.fit.len()
+            )));
+        }
+        Ok(py.detach(|| p.objective(&candidate)))
+    })
+}
+
+/// Runs the calibration of `spec_json`; `evaluate`, given, is called with
+/// each generation's candidates (a list of lists) and returns their
+/// objectives (a list of floats), e.g. through an executor; `None`
+/// evaluates them here, in parallel. Writes the files into `out` when
+/// given; returns `report.json` as a string.
+#[pyfunction]
+#[pyo3(signature = (spec_json, out = None, evaluate = None))]
+fn calibrate(
+    py: Python<'_>,
+    spec_json: &str,
+    out: Option<PathBuf>,
+    evaluate: Option<Py<PyAny>>,
+) -> PyResult<String> {
+    use rig::calibrate::{check_out, outputs};
+    guard(|| {
+        let err = |e: rig::RigError| value_error(anyhow::Error::new(e));
+        if let Some(o) = &out {
+            check_out(o).map_err(err)?;
+        }
+        let p = py.detach(|| calibration_problem(spec_json))?;
+        let cal = py.detach(|| {
+            let mut remote = |xs: &[Vec<f64>]| -> Result<Vec<f64>, rig::RigError> {
+                Python::attach(|py| {
+                    let f = evaluate.as_ref().map(|f| f.bind(py));
+                    let r = f
+                        .map(|f| f.call1((xs.to_vec(),)).and_then(|v| v.extract::<Vec<f64>>()));
+                    match r {
+                        Some(Ok(v)) => Ok(v),
+                        Some(Err(e)) => Err(rig::RigError::param("executor", e, "an evaluation failed")),
+                        None => Ok(p.objectives(xs)),
+                    }
+                })
+            };
+            let mut local = |xs: &[Vec<f64>]| Ok(p.objectives(xs));
+            let eval: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, rig::RigError> =
+                if evaluate.is_some() { &mut remote } else { &mut local };
+            let cal = rig::calibrate::calibrate(&p, eval, &mut |_| {})?;
+            if let Some(o) = &out {
+                outputs::write(&p, &cal, o)?;
+            }
+            Ok(cal)
+        })
+        .map_err(err)?;
+        serde_json::to_string_pretty(&cal).map_err(|e| PyValueError::new_err(e.to_string()))
+    })
+}
+
 /// The Fig. 5 / Table 1 protocol into `out`; returns ([(label, trials,
 /// successes)], trials run now, trials resumed). `params` and `scene`:
 /// parameter settings (see `entry::settings`; a list value in `params` is
@@ -1034,6 +1119,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_function(wrap_pyfunction!(trial, m)?)?;
     m.add_function(wrap_pyfunction!(experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate_eval, m)?)?;
     m.add_function(wrap_pyfunction!(gradient, m)?)?;
     m.add_function(wrap_pyfunction!(train_net_py, m)?)?;
     m.add_function(wrap_pyfunction!(controller_network, m)?)?;

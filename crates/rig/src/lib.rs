@@ -16,6 +16,8 @@
 //! it the crate drives physical rigs only, and asking for a virtual rig
 //! (`RigTarget::Virtual`) is a [`RigError::Feature`].
 
+#[cfg(feature = "virtual")]
+pub mod calibrate;
 pub mod error;
 pub mod experiment;
 pub mod frame;

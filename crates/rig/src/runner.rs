@@ -1454,7 +1454,7 @@ pub struct ReplayReport {
 }
 
 /// The trial of a `run.toml`, validated.
-fn read_run(path: &Path) -> Result<RigTrial, RigError> {
+pub(crate) fn read_run(path: &Path) -> Result<RigTrial, RigError> {
     let err = |message: String| RigError::File {
         path: path.to_path_buf(),
         message,
@@ -1466,7 +1466,7 @@ fn read_run(path: &Path) -> Result<RigTrial, RigError> {
 }
 
 /// The rows of a `ticks.csv`; a bad row is an error naming it.
-fn read_ticks(path: &Path) -> Result<Vec<TickRow>, RigError> {
+pub(crate) fn read_ticks(path: &Path) -> Result<Vec<TickRow>, RigError> {
     let err = |message: String| RigError::File {
         path: path.to_path_buf(),
         message,

@@ -1,0 +1,281 @@
+//! `rig calibrate`: fits named scene parameters to logged `rig run`
+//! folders by replaying each run's logged commands through the scene
+//! ([`replay`]) and minimising the mismatch with the logged observations
+//! (gantry position, closure-muscle and pad pressures, object pose where
+//! the rig reports it) with CMA-ES, derivative-free, the runs replayed in
+//! parallel. `docs/rig.md` ("Calibrating the scene from rig logs")
+//! describes the objective, the interval and the files.
+//!
+//! The pieces: [`params`] (what can be fitted, the one function that
+//! builds a replay model), [`runs`] (reading the folders), [`replay`] (the
+//! open-loop replay and the residual), [`interval`] (the 95 % intervals),
+//! [`outputs`] (`scene.toml`, `report.json`, `fit.png/.svg`).
+
+pub mod cmaes;
+pub mod interval;
+pub mod outputs;
+pub mod params;
+pub mod replay;
+pub mod runs;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::RigError;
+use crate::rig_scene::RigScene;
+use params::{fittable, replay_model, Fittable, ReplayModel, StartScene};
+use runs::LoggedRun;
+
+/// Everything that defines a calibration (also what a remote evaluation
+/// needs, as JSON: `snsgrasp.calibrate(executor=...)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationSpec {
+    /// The logged `rig run` folders.
+    pub runs: Vec<PathBuf>,
+    /// The scene parameters to fit, by name.
+    pub fit: Vec<String>,
+    /// The scene the fit starts from (unless `scene_config` gives its base).
+    pub scene: RigScene,
+    /// A scene config (`base` and `[scene]`) to start from instead.
+    pub scene_config: Option<PathBuf>,
+    /// Seed of the search and of the bootstrap.
+    pub seed: u64,
+    /// Most evaluations of the objective the search may use (each one a
+    /// replay of every run).
+    pub budget: usize,
+}
+
+/// Default [`CalibrationSpec::budget`].
+pub const DEFAULT_BUDGET: usize = 300;
+/// The search's initial step, as a fraction of each parameter's range.
+pub const SIGMA0: f64 = 0.15;
+/// The search stops when its best has not improved by a relative 1e-6 in
+/// this many generations.
+pub const PATIENCE: usize = 12;
+
+/// A calibration ready to evaluate: the runs read, the parameters checked.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub spec: CalibrationSpec,
+    pub start: StartScene,
+    pub fit: Vec<Fittable>,
+    /// The starting values (the start scene's), inside their ranges.
+    pub x0: Vec<f64>,
+    pub runs: Vec<LoggedRun>,
+}
+
+impl Problem {
+    /// Checks the spec and reads the runs: an unknown, fixed or repeated
+    /// name in `fit`, a starting value outside its range, an empty budget,
+    /// a folder that is not a finished `rig run` folder are each an error
+    /// naming it.
+    pub fn load(spec: &CalibrationSpec) -> Result<Problem, RigError> {
+        if spec.fit.is_empty() {
+            return Err(RigError::param("--fit", "(none)", "name at least one scene parameter"));
+        }
+        if spec.budget < 2 {
+            return Err(RigError::param("--budget", spec.budget, "must be at least 2 evaluations"));
+        }
+        let mut fit = Vec::new();
+        for (i, n) in spec.fit.iter().enumerate() {
+            if spec.fit[..i].contains(n) {
+                return Err(RigError::param("--fit", n, "is named twice"));
+            }
+            fit.push(fittable(n)?);
+        }
+        let start = match &spec.scene_config {
+            Some(p) => params::read_scene_config(p)?,
+            None => StartScene {
+                scene: spec.scene,
+                values: Vec::new(),
+            },
+        };
+        let m = replay_model(&start, start.scene.default_mass_g(), &[])?;
+        let mut x0 = Vec::new();
+        for f in &fit {
+            let v = params::get_value(&m, f.name).unwrap_or(f64::NAN);
+            if !(f.lower..=f.upper).contains(&v) {
+                return Err(RigError::param(
+                    f.name,
+                    v,
+                    &format!(
+                        "the starting value is outside the calibration's range [{}, {}]",
+                        f.lower, f.upper
+                    ),
+                ));
+            }
+            x0.push(v);
+        }
+        let runs = runs::read_logged_runs(&spec.runs)?;
+        Ok(Problem {
+            spec: spec.clone(),
+            start,
+            fit,
+            x0,
+            runs,
+        })
+    }
+
+    /// The replay model of run `i` at the candidate `x`.
+    pub fn model(&self, i: usize, x: &[f64]) -> Result<ReplayModel, RigError> {
+        let values: Vec<(&str, f64)> = self.fit.iter().map(|f| f.name).zip(x.iter().copied()).collect();
+        replay_model(&self.start, self.runs[i].trial.mass_g, &values)
+    }
+
+    /// Run `i`'s normalised residuals at `x` (`replay::residuals`).
+    pub fn run_residuals(&self, i: usize, x: &[f64]) -> Result<Vec<Option<f64>>, RigError> {
+        let m = self.model(i, x)?;
+        let p = replay::simulate(&m, &self.runs[i])?;
+        Ok(replay::residuals(&self.runs[i], &p))
+    }
+
+    /// Run `i`'s per-channel sums at `x`; a candidate the scene refuses has none.
+    fn run_sums(&self, i: usize, x: &[f64]) -> Option<[replay::ChannelSums; 4]> {
+        self.run_residuals(i, x)
+            .ok()
+            .map(|r| replay::channel_sums(&r))
+    }
+
+    /// The objective at `x`: the mean Huber loss of every normalised
+    /// residual of every run (NaN for a candidate the scene refuses). The
+    /// runs are replayed in parallel and summed in order, so the value is
+    /// the same on any number of threads.
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        let sums: Vec<Option<[replay::ChannelSums; 4]>> = (0..self.runs.len())
+            .into_par_iter()
+            .map(|i| self.run_sums(i, x))
+            .collect();
+        objective_of(&sums)
+    }
+
+    /// The objective of every candidate, in order, all (candidate, run)
+    /// replays in parallel.
+    pub fn objectives(&self, xs: &[Vec<f64>]) -> Vec<f64> {
+        let n = self.runs.len();
+        let sums: Vec<Option<[replay::ChannelSums; 4]>> = (0..xs.len() * n)
+            .into_par_iter()
+            .map(|k| self.run_sums(k % n, &xs[k / n]))
+            .collect();
+        sums.chunks(n).map(objective_of).collect()
+    }
+}
+
+fn objective_of(sums: &[Option<[replay::ChannelSums; 4]>]) -> f64 {
+    let (mut h, mut n) = (0.0, 0usize);
+    for s in sums {
+        let Some(s) = s else {
+            return f64::NAN;
+        };
+        for c in s {
+            h += c.huber;
+            n += c.n;
+        }
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        h / n as f64
+    }
+}
+
+/// A generation done, for a progress line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    pub generation: usize,
+    pub evaluations: usize,
+    pub best: f64,
+    pub best_x: Vec<f64>,
+}
+
+/// What the search found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchResult {
+    pub x: Vec<f64>,
+    pub objective: f64,
+    pub evaluations: usize,
+    pub generations: usize,
+}
+
+/// CMA-ES from the start values within the ranges, seeded by the spec,
+/// until the budget is spent or the best stalls for [`PATIENCE`]
+/// generations. `evaluate` gives the objective of a generation's
+/// candidates (in process: [`Problem::objectives`]; from Python, an
+/// executor's); `progress` hears of every generation.
+pub fn search(
+    problem: &Problem,
+    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<SearchResult, RigError> {
+    let lower: Vec<f64> = problem.fit.iter().map(|f| f.lower).collect();
+    let upper: Vec<f64> = problem.fit.iter().map(|f| f.upper).collect();
+    let mut es = cmaes::CmaEs::new(&problem.x0, &lower, &upper, SIGMA0, None, problem.spec.seed)?;
+    let mut evaluations = 0;
+    let mut best = f64::INFINITY;
+    let mut stalled = 0;
+    while evaluations + es.popsize() <= problem.spec.budget && stalled < PATIENCE {
+        let xs = es.ask();
+        let f = evaluate(&xs)?;
+        if f.len() != xs.len() {
+            return Err(RigError::param("evaluations", f.len(), &format!("expected {}", xs.len())));
+        }
+        evaluations += xs.len();
+        es.tell(&f)?;
+        let (bx, bf) = es.best().unwrap_or((problem.x0.clone(), f64::NAN));
+        if bf < best - 1e-6 * best.abs().max(1e-12) {
+            best = bf;
+            stalled = 0;
+        } else {
+            stalled += 1;
+        }
+        progress(&Progress {
+            generation: es.generation(),
+            evaluations,
+            best: bf,
+            best_x: bx,
+        });
+    }
+    let (x, objective) = es
+        .best()
+        .ok_or_else(|| RigError::param("--budget", problem.spec.budget, "too small for one generation"))?;
+    Ok(SearchResult {
+        x,
+        objective,
+        evaluations,
+        generations: es.generation(),
+    })
+}
+
+/// The whole calibration in process: search, intervals, and the report.
+pub fn calibrate(
+    problem: &Problem,
+    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<outputs::Calibration, RigError> {
+    let t0 = Instant::now();
+    let found = search(problem, evaluate, progress)?;
+    let ci = interval::ci95(problem, &found.x)?;
+    outputs::Calibration::of(problem, &found, ci, t0.elapsed().as_secs_f64())
+}
+
+/// Refuses an `--out` that exists and is not an empty folder.
+pub fn check_out(out: &Path) -> Result<(), RigError> {
+    match std::fs::read_dir(out) {
+        Ok(mut d) => {
+            if d.next().is_some() {
+                return Err(RigError::File {
+                    path: out.to_path_buf(),
+                    message: "--out exists and is not empty; give a new folder".into(),
+                });
+            }
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(RigError::File {
+            path: out.to_path_buf(),
+            message: format!("--out: {e}"),
+        }),
+    }
+}
