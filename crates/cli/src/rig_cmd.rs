@@ -37,7 +37,12 @@ pub struct CalibrateArgs {
     #[arg(required = true, value_name = "RUN_DIR")]
     runs: Vec<PathBuf>,
     /// Scene parameters to fit, comma-separated, e.g. jaw_friction,muscle_tau_s,pad_psi_per_n (docs/rig.md lists which can be fitted).
-    #[arg(long, value_delimiter = ',', required = true, value_name = "NAME,NAME,...")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        required = true,
+        value_name = "NAME,NAME,..."
+    )]
     fit: Vec<String>,
     /// The scene the fit starts from: hardware or sim.
     #[arg(long, default_value = "hardware")]
@@ -319,13 +324,22 @@ fn calibrate(a: &CalibrateArgs) -> Result<ExitCode> {
             f.value,
             f.ci95[0],
             f.ci95[1],
-            if f.identified { "" } else { " (not identified)" }
+            if f.identified {
+                ""
+            } else {
+                " (not identified)"
+            }
         );
     }
     let ch: Vec<String> = cal
         .residual_before
         .iter()
-        .map(|(k, b)| format!("{k} {b:.3} -> {:.3}", cal.residual_after.get(k).copied().unwrap_or(f64::NAN)))
+        .map(|(k, b)| {
+            format!(
+                "{k} {b:.3} -> {:.3}",
+                cal.residual_after.get(k).copied().unwrap_or(f64::NAN)
+            )
+        })
         .collect();
     outln!("residual (RMS, scale units) {}", ch.join(", "));
     outln!(

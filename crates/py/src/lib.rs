@@ -830,29 +830,38 @@ fn calibrate(
             check_out(o).map_err(err)?;
         }
         let p = py.detach(|| calibration_problem(spec_json))?;
-        let cal = py.detach(|| {
-            let mut remote = |xs: &[Vec<f64>]| -> Result<Vec<f64>, rig::RigError> {
-                Python::attach(|py| {
-                    let f = evaluate.as_ref().map(|f| f.bind(py));
-                    let r = f
-                        .map(|f| f.call1((xs.to_vec(),)).and_then(|v| v.extract::<Vec<f64>>()));
-                    match r {
-                        Some(Ok(v)) => Ok(v),
-                        Some(Err(e)) => Err(rig::RigError::param("executor", e, "an evaluation failed")),
-                        None => Ok(p.objectives(xs)),
-                    }
-                })
-            };
-            let mut local = |xs: &[Vec<f64>]| Ok(p.objectives(xs));
-            let eval: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, rig::RigError> =
-                if evaluate.is_some() { &mut remote } else { &mut local };
-            let cal = rig::calibrate::calibrate(&p, eval, &mut |_| {})?;
-            if let Some(o) = &out {
-                outputs::write(&p, &cal, o)?;
-            }
-            Ok(cal)
-        })
-        .map_err(err)?;
+        let cal = py
+            .detach(|| {
+                let mut remote = |xs: &[Vec<f64>]| -> Result<Vec<f64>, rig::RigError> {
+                    Python::attach(|py| {
+                        let f = evaluate.as_ref().map(|f| f.bind(py));
+                        let r = f.map(|f| {
+                            f.call1((xs.to_vec(),))
+                                .and_then(|v| v.extract::<Vec<f64>>())
+                        });
+                        match r {
+                            Some(Ok(v)) => Ok(v),
+                            Some(Err(e)) => {
+                                Err(rig::RigError::param("executor", e, "an evaluation failed"))
+                            }
+                            None => Ok(p.objectives(xs)),
+                        }
+                    })
+                };
+                let mut local = |xs: &[Vec<f64>]| Ok(p.objectives(xs));
+                let eval: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, rig::RigError> =
+                    if evaluate.is_some() {
+                        &mut remote
+                    } else {
+                        &mut local
+                    };
+                let cal = rig::calibrate::calibrate(&p, eval, &mut |_| {})?;
+                if let Some(o) = &out {
+                    outputs::write(&p, &cal, o)?;
+                }
+                Ok(cal)
+            })
+            .map_err(err)?;
         serde_json::to_string_pretty(&cal).map_err(|e| PyValueError::new_err(e.to_string()))
     })
 }

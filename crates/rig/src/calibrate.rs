@@ -9,9 +9,9 @@
 //! The pieces: [`params`] (what can be fitted, the one function that
 //! builds a replay model), [`runs`] (reading the folders), [`replay`] (the
 //! open-loop replay and the residual), [`interval`] (the 95 % intervals),
-//! [`outputs`] (`scene.toml`, `report.json`, `fit.png/.svg`).
+//! [`outputs`] (`scene.toml`, `report.json`, `fit.png/.svg`); the search is
+//! `train::search::CmaEs`.
 
-pub mod cmaes;
 pub mod interval;
 pub mod outputs;
 pub mod params;
@@ -74,10 +74,11 @@ impl Problem {
     /// naming it.
     pub fn load(spec: &CalibrationSpec) -> Result<Problem, RigError> {
         if spec.fit.is_empty() {
-            return Err(RigError::param("--fit", "(none)", "name at least one scene parameter"));
-        }
-        if spec.budget < 2 {
-            return Err(RigError::param("--budget", spec.budget, "must be at least 2 evaluations"));
+            return Err(RigError::param(
+                "--fit",
+                "(none)",
+                "name at least one scene parameter",
+            ));
         }
         let mut fit = Vec::new();
         for (i, n) in spec.fit.iter().enumerate() {
@@ -85,6 +86,17 @@ impl Problem {
                 return Err(RigError::param("--fit", n, "is named twice"));
             }
             fit.push(fittable(n)?);
+        }
+        let least = 1 + train::search::default_popsize(fit.len());
+        if spec.budget < least {
+            return Err(RigError::param(
+                "--budget",
+                spec.budget,
+                &format!(
+                    "must be at least {least} evaluations (the start and one generation of {})",
+                    least - 1
+                ),
+            ));
         }
         let start = match &spec.scene_config {
             Some(p) => params::read_scene_config(p)?,
@@ -121,7 +133,12 @@ impl Problem {
 
     /// The replay model of run `i` at the candidate `x`.
     pub fn model(&self, i: usize, x: &[f64]) -> Result<ReplayModel, RigError> {
-        let values: Vec<(&str, f64)> = self.fit.iter().map(|f| f.name).zip(x.iter().copied()).collect();
+        let values: Vec<(&str, f64)> = self
+            .fit
+            .iter()
+            .map(|f| f.name)
+            .zip(x.iter().copied())
+            .collect();
         replay_model(&self.start, self.runs[i].trial.mass_g, &values)
     }
 
@@ -211,38 +228,62 @@ pub fn search(
 ) -> Result<SearchResult, RigError> {
     let lower: Vec<f64> = problem.fit.iter().map(|f| f.lower).collect();
     let upper: Vec<f64> = problem.fit.iter().map(|f| f.upper).collect();
-    let mut es = cmaes::CmaEs::new(&problem.x0, &lower, &upper, SIGMA0, None, problem.spec.seed)?;
-    let mut evaluations = 0;
-    let mut best = f64::INFINITY;
+    let search_error = |e: train::TrainError| RigError::param("search", e, "CMA-ES refused it");
+    let mut es = train::CmaEs::new(&problem.x0, &lower, &upper, SIGMA0, None, problem.spec.seed)
+        .map_err(search_error)?;
+    // The start is a candidate too: a search that finds nothing better
+    // reports the start, never a worse point.
+    let f0 = evaluate(std::slice::from_ref(&problem.x0))?;
+    let start_f = f0.first().copied().unwrap_or(f64::NAN);
+    let mut evaluations = 1;
+    let mut best = if start_f.is_nan() {
+        f64::INFINITY
+    } else {
+        start_f
+    };
+    let mut best_x = problem.x0.clone();
     let mut stalled = 0;
     while evaluations + es.popsize() <= problem.spec.budget && stalled < PATIENCE {
         let xs = es.ask();
         let f = evaluate(&xs)?;
         if f.len() != xs.len() {
-            return Err(RigError::param("evaluations", f.len(), &format!("expected {}", xs.len())));
+            return Err(RigError::param(
+                "evaluations",
+                f.len(),
+                &format!("expected {}", xs.len()),
+            ));
         }
         evaluations += xs.len();
-        es.tell(&f)?;
-        let (bx, bf) = es.best().unwrap_or((problem.x0.clone(), f64::NAN));
-        if bf < best - 1e-6 * best.abs().max(1e-12) {
-            best = bf;
-            stalled = 0;
-        } else {
-            stalled += 1;
-        }
+        es.tell(&f).map_err(search_error)?;
+        let improved = match es.best() {
+            Some((bx, bf)) if bf < best => {
+                let much = bf < best - 1e-6 * best.abs().max(1e-12);
+                (best, best_x) = (bf, bx);
+                much
+            }
+            _ => false,
+        };
+        stalled = if improved { 0 } else { stalled + 1 };
         progress(&Progress {
             generation: es.generation(),
             evaluations,
-            best: bf,
-            best_x: bx,
+            best,
+            best_x: best_x.clone(),
         });
     }
-    let (x, objective) = es
-        .best()
-        .ok_or_else(|| RigError::param("--budget", problem.spec.budget, "too small for one generation"))?;
+    if es.generation() == 0 {
+        return Err(RigError::param(
+            "--budget",
+            problem.spec.budget,
+            &format!(
+                "too small for the start and one generation of {}",
+                es.popsize()
+            ),
+        ));
+    }
     Ok(SearchResult {
-        x,
-        objective,
+        x: best_x,
+        objective: best,
         evaluations,
         generations: es.generation(),
     })

@@ -75,7 +75,12 @@ fn steps(p: &Problem, x: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn curvature(p: &Problem, i: usize, x: &[f64], st: &[(f64, f64)]) -> Result<RunCurvature, RigError> {
+fn curvature(
+    p: &Problem,
+    i: usize,
+    x: &[f64],
+    st: &[(f64, f64)],
+) -> Result<RunCurvature, RigError> {
     let r0 = p.run_residuals(i, x)?;
     let np = x.len();
     let mut cols = Vec::with_capacity(np);
@@ -127,18 +132,24 @@ pub fn ci95(p: &Problem, x: &[f64]) -> Result<Intervals, RigError> {
     let total = sum_a(curv.iter());
     let (mut lo, mut hi, method) = if curv.len() >= 2 {
         let (lo, hi) = bootstrap(&curv, x, p.spec.seed);
-        (lo, hi, format!(
-            "bootstrap over runs ({RESAMPLES} resamples) of the fit linearised at the optimum \
+        (
+            lo,
+            hi,
+            format!(
+                "bootstrap over runs ({RESAMPLES} resamples) of the fit linearised at the optimum \
              (one Gauss-Newton step per resample, Huber weights, central differences of \
              {STEP_FRACTION} x the value); percentile interval"
-        ))
+            ),
+        )
     } else {
         let c = &curv[0];
         let s2 = c.ssr / (c.n.saturating_sub(np).max(1)) as f64;
         let inv: Vec<Vec<f64>> = (0..np)
             .map(|j| solve(&total, &unit(np, j)).unwrap_or_else(|| vec![f64::INFINITY; np]))
             .collect();
-        let half: Vec<f64> = (0..np).map(|j| 1.96 * (s2 * inv[j][j]).max(0.0).sqrt()).collect();
+        let half: Vec<f64> = (0..np)
+            .map(|j| 1.96 * (s2 * inv[j][j]).max(0.0).sqrt())
+            .collect();
         (
             (0..np).map(|j| x[j] - half[j]).collect(),
             (0..np).map(|j| x[j] + half[j]).collect(),
@@ -193,7 +204,11 @@ fn plateau(p: &Problem, x: &[f64], j: usize, best: f64, h: f64) -> (f64, f64) {
         let (mut inside, mut step) = (x[j], h.max(1e-12));
         loop {
             let v = x[j] + dir * step;
-            let v = if dir < 0.0 { v.max(bound) } else { v.min(bound) };
+            let v = if dir < 0.0 {
+                v.max(bound)
+            } else {
+                v.min(bound)
+            };
             if worse(v) && inside == x[j] {
                 // Curvature at the first step: the difference step bounds it.
                 return v;
@@ -274,7 +289,10 @@ fn bootstrap(curv: &[RunCurvature], x: &[f64], seed: u64) -> (Vec<f64>, Vec<f64>
 /// ridge keeps an uninformed direction at 0); `None` if singular.
 pub fn solve(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
     let n = b.len();
-    let scale = (0..n).map(|i| a[i][i].abs()).fold(0.0, f64::max).max(1e-300);
+    let scale = (0..n)
+        .map(|i| a[i][i].abs())
+        .fold(0.0, f64::max)
+        .max(1e-300);
     let mut m: Vec<Vec<f64>> = (0..n)
         .map(|i| {
             let mut row = a[i].clone();

@@ -174,8 +174,14 @@ fn run_panels(p: &Problem, i: usize, x: &[f64], what: &str) -> Result<Vec<Panel>
             "rig time (s)",
             format!("{label} ({unit})"),
         );
-        panel.series.push(Series::new("logged", logged, SeriesStyle::Line));
-        panel.series.push(Series::new("replayed, fitted", replayed, SeriesStyle::Dashed));
+        panel
+            .series
+            .push(Series::new("logged", logged, SeriesStyle::Line));
+        panel.series.push(Series::new(
+            "replayed, fitted",
+            replayed,
+            SeriesStyle::Dashed,
+        ));
         panels.push(panel);
     }
     Ok(panels)

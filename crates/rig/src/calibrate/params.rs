@@ -54,7 +54,10 @@ pub const FIXED: &[(&str, &str)] = &[
     ("target_x_m", "the task's points are measured, not fitted"),
     ("target_y_m", "the task's points are measured, not fitted"),
     ("grasp_z_m", "the task's points are measured, not fitted"),
-    ("jaw_travel_m", "the grasper's geometry is measured, not fitted"),
+    (
+        "jaw_travel_m",
+        "the grasper's geometry is measured, not fitted",
+    ),
     (
         "jaw_open_radius_m",
         "the grasper's geometry is measured, not fitted",
@@ -120,11 +123,12 @@ pub fn fittable(name: &str) -> Result<Fittable, RigError> {
 /// Sets one named value on a replay model, validating it.
 fn set_value(m: &mut ReplayModel, name: &str, v: f64) -> Result<(), RigError> {
     if SENSOR_NAMES.contains(&name) {
-        let ok = v.is_finite() && if name == "pad_offset_psi" || name == "pad_noise_psi" {
-            v >= 0.0
-        } else {
-            v > 0.0
-        };
+        let ok = v.is_finite()
+            && if name == "pad_offset_psi" || name == "pad_noise_psi" {
+                v >= 0.0
+            } else {
+                v > 0.0
+            };
         if !ok {
             return Err(RigError::param(name, v, "must be finite and > 0"));
         }
@@ -200,7 +204,9 @@ pub fn read_scene_config(path: &std::path::Path) -> Result<StartScene, RigError>
         message,
     };
     let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
-    let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| err(e.to_string()))?;
+    let doc: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| err(e.to_string()))?;
     let base = match doc.get("base") {
         Some(toml::Value::String(s)) => RigScene::parse(s).map_err(|e| err(e.to_string()))?,
         Some(v) => return Err(err(format!("base = {v}: must be \"hardware\" or \"sim\""))),
@@ -208,7 +214,9 @@ pub fn read_scene_config(path: &std::path::Path) -> Result<StartScene, RigError>
     };
     for k in doc.keys() {
         if k != "base" && k != "scene" {
-            return Err(err(format!("unknown key {k:?} (expected base and [scene])")));
+            return Err(err(format!(
+                "unknown key {k:?} (expected base and [scene])"
+            )));
         }
     }
     let mut values = Vec::new();

@@ -148,9 +148,7 @@ impl Plant {
             self.closure_target_mm = 0.0;
         } else {
             self.target_mm = [r.cmd_x_mm, r.cmd_y_mm, r.cmd_z_mm];
-            self.feed_mm_s = r
-                .cmd_feed_mm_s
-                .clamp(0.0, self.model.sensors.feed_max_mm_s);
+            self.feed_mm_s = r.cmd_feed_mm_s.clamp(0.0, self.model.sensors.feed_max_mm_s);
             let travel = 1000.0 * self.model.scene.jaw_travel_m;
             self.closure_target_mm = r.cmd_closure_mm.clamp(0.0, travel);
         }

@@ -21,9 +21,10 @@ pub struct LoggedRun {
 impl LoggedRun {
     /// A short name for messages and figures: the folder's last component.
     pub fn name(&self) -> String {
-        self.dir
-            .file_name()
-            .map_or_else(|| self.dir.display().to_string(), |n| n.to_string_lossy().into_owned())
+        self.dir.file_name().map_or_else(
+            || self.dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )
     }
 }
 
@@ -60,12 +61,17 @@ pub fn read_logged_run(dir: &Path) -> Result<LoggedRun, RigError> {
     if let Some(why) = &summary.aborted {
         return Err(not_a_run(
             dir,
-            format!("the run was aborted ({why}); after an abort the rig ignores the logged commands"),
+            format!(
+                "the run was aborted ({why}); after an abort the rig ignores the logged commands"
+            ),
         ));
     }
     let rows = read_ticks(&dir.join("ticks.csv"))?;
     check_rows(dir, &rows)?;
-    let zeroing: Vec<&TickRow> = rows.iter().filter(|r| r.zeroing == 1 && r.fresh == 1).collect();
+    let zeroing: Vec<&TickRow> = rows
+        .iter()
+        .filter(|r| r.zeroing == 1 && r.fresh == 1)
+        .collect();
     let n = zeroing.len() as f64;
     let zero_psi = [0, 1, 2].map(|i| {
         zeroing
@@ -100,7 +106,9 @@ fn check_rows(dir: &Path, rows: &[TickRow]) -> Result<(), RigError> {
         message,
     };
     if !rows.iter().any(|r| r.zeroing == 1 && r.fresh == 1) {
-        return Err(bad("no fresh zeroing tick: the pads' offsets cannot be estimated".into()));
+        return Err(bad(
+            "no fresh zeroing tick: the pads' offsets cannot be estimated".into(),
+        ));
     }
     if !rows.iter().any(|r| r.zeroing == 0) {
         return Err(bad("no network tick after the zeroing".into()));
@@ -121,7 +129,11 @@ fn check_rows(dir: &Path, rows: &[TickRow]) -> Result<(), RigError> {
 /// Reads every folder of `dirs`; the first that is not a usable run is the error.
 pub fn read_logged_runs(dirs: &[PathBuf]) -> Result<Vec<LoggedRun>, RigError> {
     if dirs.is_empty() {
-        return Err(RigError::param("RUN_DIR", "(none)", "give at least one rig run folder"));
+        return Err(RigError::param(
+            "RUN_DIR",
+            "(none)",
+            "give at least one rig run folder",
+        ));
     }
     dirs.iter().map(|d| read_logged_run(d)).collect()
 }
