@@ -22,7 +22,7 @@ def runs(cli, tmp_path_factory):
 
 
 def test_an_executor_gives_the_in_process_result(runs, tmp_path):
-    kw = dict(fit=["muscle_tau_s", "gantry_accel_m_s2"], seed=4, budget=24)
+    kw = dict(fit=["muscle_tau_s"], seed=4, budget=53)
     here = snsgrasp.calibrate(runs, out=tmp_path / "here", **kw)
     with cf.ThreadPoolExecutor(2) as ex:
         threads = snsgrasp.calibrate(runs, executor=ex, **kw)

@@ -50,8 +50,9 @@ pub struct CalibrationSpec {
 
 /// Default [`CalibrationSpec::budget`].
 pub const DEFAULT_BUDGET: usize = 300;
-/// The search's initial step, as a fraction of each parameter's range.
-pub const SIGMA0: f64 = 0.15;
+/// The search's initial step after the scans, as a fraction of each
+/// parameter's range.
+pub const SIGMA0: f64 = 0.05;
 /// The search stops when its best has not improved by a relative 1e-6 in
 /// this many generations.
 pub const PATIENCE: usize = 12;
@@ -87,14 +88,15 @@ impl Problem {
             }
             fit.push(fittable(n)?);
         }
-        let least = 1 + train::search::default_popsize(fit.len());
+        let least = 1 + SCAN_POINTS * fit.len() + train::search::default_popsize(fit.len());
         if spec.budget < least {
             return Err(RigError::param(
                 "--budget",
                 spec.budget,
                 &format!(
-                    "must be at least {least} evaluations (the start and one generation of {})",
-                    least - 1
+                    "must be at least {least} evaluations (the start, {SCAN_POINTS} per \
+                     parameter's scan and one generation of {})",
+                    train::search::default_popsize(fit.len())
                 ),
             ));
         }
@@ -216,9 +218,58 @@ pub struct SearchResult {
     pub generations: usize,
 }
 
-/// CMA-ES from the start values within the ranges, seeded by the spec,
-/// until the budget is spent or the best stalls for [`PATIENCE`]
-/// generations. `evaluate` gives the objective of a generation's
+/// Points of each parameter's scan ([`scan`]), spaced evenly in log over
+/// its range: about 10 % apart for the widest ranges (0.05-2).
+pub const SCAN_POINTS: usize = 40;
+
+/// The start, then one sweep of 1-D scans: each parameter in `--fit` order
+/// over [`SCAN_POINTS`] values of its range, the others at the best so
+/// far, keeping the best. Why: a parameter seen through discrete events
+/// (the jaw friction, through whether a grip holds) makes the objective a
+/// staircase whose lowest step can be narrow (a few % of the range); CMA-ES
+/// started far from it wanders on the steps above, while a scan finds it
+/// and CMA-ES then refines all parameters together from there. Returns the
+/// best point, its objective and the evaluations spent.
+fn scan(
+    problem: &Problem,
+    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(Vec<f64>, f64, usize), RigError> {
+    let key = |f: f64| if f.is_nan() { f64::INFINITY } else { f };
+    let f0 = evaluate(std::slice::from_ref(&problem.x0))?;
+    let mut best = key(f0.first().copied().unwrap_or(f64::NAN));
+    let mut x = problem.x0.clone();
+    let mut evaluations = 1;
+    for (j, f) in problem.fit.iter().enumerate() {
+        let ratio = (f.upper / f.lower).ln();
+        let xs: Vec<Vec<f64>> = (0..SCAN_POINTS)
+            .map(|k| {
+                let mut y = x.clone();
+                let t = k as f64 / (SCAN_POINTS - 1) as f64;
+                y[j] = (f.lower * (ratio * t).exp()).clamp(f.lower, f.upper);
+                y
+            })
+            .collect();
+        let fs = evaluate(&xs)?;
+        evaluations += xs.len();
+        for (y, v) in xs.iter().zip(&fs) {
+            if key(*v) < best {
+                (best, x) = (key(*v), y.clone());
+            }
+        }
+        progress(&Progress {
+            generation: 0,
+            evaluations,
+            best,
+            best_x: x.clone(),
+        });
+    }
+    Ok((x, best, evaluations))
+}
+
+/// A scan of each parameter ([`scan`]), then CMA-ES from its best within
+/// the ranges, seeded by the spec, until the budget is spent or the best
+/// stalls for [`PATIENCE`] generations. `evaluate` gives the objective of a generation's
 /// candidates (in process: [`Problem::objectives`]; from Python, an
 /// executor's); `progress` hears of every generation.
 pub fn search(
@@ -229,19 +280,9 @@ pub fn search(
     let lower: Vec<f64> = problem.fit.iter().map(|f| f.lower).collect();
     let upper: Vec<f64> = problem.fit.iter().map(|f| f.upper).collect();
     let search_error = |e: train::TrainError| RigError::param("search", e, "CMA-ES refused it");
-    let mut es = train::CmaEs::new(&problem.x0, &lower, &upper, SIGMA0, None, problem.spec.seed)
+    let (mut best_x, mut best, mut evaluations) = scan(problem, evaluate, progress)?;
+    let mut es = train::CmaEs::new(&best_x, &lower, &upper, SIGMA0, None, problem.spec.seed)
         .map_err(search_error)?;
-    // The start is a candidate too: a search that finds nothing better
-    // reports the start, never a worse point.
-    let f0 = evaluate(std::slice::from_ref(&problem.x0))?;
-    let start_f = f0.first().copied().unwrap_or(f64::NAN);
-    let mut evaluations = 1;
-    let mut best = if start_f.is_nan() {
-        f64::INFINITY
-    } else {
-        start_f
-    };
-    let mut best_x = problem.x0.clone();
     let mut stalled = 0;
     while evaluations + es.popsize() <= problem.spec.budget && stalled < PATIENCE {
         let xs = es.ask();

@@ -19,7 +19,7 @@ fn log_run(dir: &Path, k: f64, mass_g: f64, seed: u64, max_time_s: f64) {
     t.host.lockstep = true;
     t.host.time_scale = 100.0;
     t.host.max_time_s = max_time_s;
-    t.host.sns_dt = 1.0 / 240.0;
+    t.host.sns_dt_s = 1.0 / 240.0;
     t.mass_g = mass_g;
     t.seed = seed;
     let (link, handle) = spawn_in_memory(
@@ -46,7 +46,7 @@ fn spec(runs: Vec<PathBuf>, fit: &[&str], config: Option<PathBuf>) -> Calibratio
         scene: RigScene::Hardware,
         scene_config: config,
         seed: 3,
-        budget: 120,
+        budget: 200,
     }
 }
 
@@ -153,7 +153,7 @@ fn bad_input_is_refused_by_name() {
     s.budget = 4;
     let e = err(s);
     assert!(
-        e.contains("--budget = 4: must be at least 5 evaluations"),
+        e.contains("--budget = 4: must be at least 45 evaluations"),
         "{e}"
     );
     let aborted = d.path().join("aborted");
