@@ -46,7 +46,7 @@ fn spec(runs: Vec<PathBuf>, fit: &[&str], config: Option<PathBuf>) -> Calibratio
         scene: RigScene::Hardware,
         scene_config: config,
         seed: 3,
-        budget: 200,
+        budget: 280,
     }
 }
 
