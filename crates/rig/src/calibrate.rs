@@ -26,7 +26,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::RigError;
 use crate::rig_scene::RigScene;
-use params::{fittable, replay_model, Fittable, ReplayModel, StartScene};
+use params::{fittable, replay_scene, Fittable, StartScene};
+use scene::SceneParams;
 use runs::LoggedRun;
 
 /// Everything that defines a calibration (also what a remote evaluation
@@ -55,7 +56,7 @@ pub const DEFAULT_BUDGET: usize = 300;
 pub const SIGMA0: f64 = 0.05;
 /// The search stops when its best has not improved by a relative 1e-6 in
 /// this many generations.
-pub const PATIENCE: usize = 12;
+pub const PATIENCE: usize = 4;
 
 /// A calibration ready to evaluate: the runs read, the parameters checked.
 #[derive(Debug, Clone)]
@@ -100,17 +101,15 @@ impl Problem {
                 ),
             ));
         }
+        let base = spec.scene.base();
         let start = match &spec.scene_config {
-            Some(p) => params::read_scene_config(p)?,
-            None => StartScene {
-                scene: spec.scene,
-                values: Vec::new(),
-            },
+            Some(p) => params::read_scene_config(p, base)?,
+            None => StartScene::of_base(base),
         };
-        let m = replay_model(&start, start.scene.default_mass_g(), &[])?;
+        let m = replay_scene(&start, base, start.base_or(base).default_mass_g(), &[])?;
         let mut x0 = Vec::new();
         for f in &fit {
-            let v = params::get_value(&m, f.name).unwrap_or(f64::NAN);
+            let v = m.get_named(f.name).unwrap_or(f64::NAN);
             if !(f.lower..=f.upper).contains(&v) {
                 return Err(RigError::param(
                     f.name,
@@ -133,15 +132,20 @@ impl Problem {
         })
     }
 
-    /// The replay model of run `i` at the candidate `x`.
-    pub fn model(&self, i: usize, x: &[f64]) -> Result<ReplayModel, RigError> {
+    /// The scene base the calibration starts from.
+    pub fn base(&self) -> scene::SceneBase {
+        self.start.base_or(self.spec.scene.base())
+    }
+
+    /// The scene run `i` is replayed in at the candidate `x`.
+    pub fn model(&self, i: usize, x: &[f64]) -> Result<SceneParams, RigError> {
         let values: Vec<(&str, f64)> = self
             .fit
             .iter()
             .map(|f| f.name)
             .zip(x.iter().copied())
             .collect();
-        replay_model(&self.start, self.runs[i].trial.mass_g, &values)
+        replay_scene(&self.start, self.base(), self.runs[i].trial.mass_g, &values)
     }
 
     /// Run `i`'s normalised residuals at `x` (`replay::residuals`).
@@ -220,7 +224,7 @@ pub struct SearchResult {
 
 /// Points of each parameter's scan ([`scan`]), spaced evenly in log over
 /// its range: about 10 % apart for the widest ranges (0.05-2).
-pub const SCAN_POINTS: usize = 40;
+pub const SCAN_POINTS: usize = 16;
 
 /// The start, then one sweep of 1-D scans: each parameter in `--fit` order
 /// over [`SCAN_POINTS`] values of its range, the others at the best so
@@ -284,7 +288,14 @@ pub fn search(
     let mut es = train::CmaEs::new(&best_x, &lower, &upper, SIGMA0, None, problem.spec.seed)
         .map_err(search_error)?;
     let mut stalled = 0;
-    while evaluations + es.popsize() <= problem.spec.budget && stalled < PATIENCE {
+    let cma_budget = problem.spec.budget
+        - (POLISH_SHARE * problem.spec.budget as f64) as usize;
+    // At least one generation (the budget's minimum allows it), then up to
+    // the share of the budget not kept for the polish.
+    while (es.generation() == 0 || evaluations + es.popsize() <= cma_budget)
+        && evaluations + es.popsize() <= problem.spec.budget
+        && stalled < PATIENCE
+    {
         let xs = es.ask();
         let f = evaluate(&xs)?;
         if f.len() != xs.len() {
@@ -322,12 +333,74 @@ pub fn search(
             ),
         ));
     }
+    let generations = es.generation();
+    let (x, objective, evaluations) =
+        polish(problem, evaluate, progress, (best_x, best, evaluations))?;
     Ok(SearchResult {
-        x: best_x,
-        objective: best,
+        x,
+        objective,
         evaluations,
-        generations: es.generation(),
+        generations,
     })
+}
+
+/// The share of the budget the search keeps for [`polish`].
+pub const POLISH_SHARE: f64 = 0.3;
+/// The polish's first step (a fraction of each value) and its last.
+pub const POLISH_STEP: f64 = 0.08;
+pub const POLISH_MIN_STEP: f64 = 0.0025;
+
+/// The finish after CMA-ES: a compass search from its best, each round
+/// trying every parameter alone at 1 and 2 steps either side (one batch),
+/// moving to the best of them if it improves and halving the step if
+/// none does, until the step is [`POLISH_MIN_STEP`] or the budget is
+/// spent. Why: CMA-ES's step shrinks with its population's spread, and on
+/// an objective with flat steps (a slip one tick earlier or later) it
+/// stalls some way from the minimum; a coordinate search with a fixed
+/// schedule of steps walks the rest of the way down the smooth
+/// parameters (the lag, the gain) and across the steps of the others.
+fn polish(
+    problem: &Problem,
+    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    progress: &mut dyn FnMut(&Progress),
+    (mut x, mut best, mut evaluations): (Vec<f64>, f64, usize),
+) -> Result<(Vec<f64>, f64, usize), RigError> {
+    let mut d = POLISH_STEP;
+    let mut round = 0;
+    while d >= POLISH_MIN_STEP {
+        let mut xs = Vec::new();
+        for (j, f) in problem.fit.iter().enumerate() {
+            for s in [-2.0, -1.0, 1.0, 2.0] {
+                let mut y = x.clone();
+                y[j] = (x[j] * (1.0 + s * d)).clamp(f.lower, f.upper);
+                if y[j] != x[j] {
+                    xs.push(y);
+                }
+            }
+        }
+        if xs.is_empty() || evaluations + xs.len() > problem.spec.budget {
+            break;
+        }
+        let fs = evaluate(&xs)?;
+        evaluations += xs.len();
+        round += 1;
+        let winner = xs
+            .iter()
+            .zip(&fs)
+            .filter(|(_, v)| v.is_finite())
+            .min_by(|a, b| a.1.total_cmp(b.1));
+        match winner {
+            Some((y, &v)) if v < best => (x, best) = (y.clone(), v),
+            _ => d *= 0.5,
+        }
+        progress(&Progress {
+            generation: round,
+            evaluations,
+            best,
+            best_x: x.clone(),
+        });
+    }
+    Ok((x, best, evaluations))
 }
 
 /// The whole calibration in process: search, intervals, and the report.

@@ -1,6 +1,7 @@
 //! `rig calibrate` recovers known scene parameters from runs logged on an
 //! in-process lockstep virtual rig, and refuses bad input by name.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -8,11 +9,22 @@ use rig::calibrate::{calibrate, check_out, outputs, CalibrationSpec, Problem};
 use rig::virtual_rig::{spawn_in_memory, VirtualParams};
 use rig::{run_trial, write_trial, RigScene, RigTrial, Session};
 
-/// Logs one lockstep trial of the hardware scene with controller gain `k`
-/// and an object of `mass_g` into `dir`, cut at `max_time_s` of rig time;
-/// the grasp closes in about 5 s (tau_grasp = 1 s) instead of 20 s, so a
-/// short run holds a grasp and a lift.
-fn log_run(dir: &Path, k: f64, mass_g: f64, seed: u64, max_time_s: f64) {
+/// The rig's scene that the calibration does not know: the hardware scene
+/// with the pad skin's friction, the closure muscle's lag and the pad
+/// sensors' gain 25-33 % away from the hardware defaults (0.66, 0.3 s,
+/// 0.04 psi/N).
+const TRUTH: [(&str, f64); 3] = [
+    ("jaw_friction", 0.85),
+    ("muscle_tau_s", 0.4),
+    ("pad_psi_per_n", 0.03),
+];
+
+/// Logs one lockstep trial on a virtual rig serving the hardware scene
+/// with `set` changed, with controller gain `k` and an object of `mass_g`,
+/// into `dir`, cut at `max_time_s` of rig time; the grasp closes in about
+/// 5 s (tau_grasp = 1 s) instead of 20 s, so a short run holds a grasp and
+/// a lift.
+fn log_run(dir: &Path, set: &[(&str, f64)], k: f64, mass_g: f64, seed: u64, max_time_s: f64) {
     let mut t = RigTrial::new(pnp::Variant::Modulated, RigScene::Hardware);
     rig::runner::apply_set(&mut t, &format!("k={k}")).unwrap();
     rig::runner::apply_set(&mut t, "tau_grasp=1").unwrap();
@@ -22,19 +34,26 @@ fn log_run(dir: &Path, k: f64, mass_g: f64, seed: u64, max_time_s: f64) {
     t.host.sns_dt_s = 1.0 / 240.0;
     t.mass_g = mass_g;
     t.seed = seed;
-    let (link, handle) = spawn_in_memory(
-        VirtualParams {
-            scene: RigScene::Hardware,
-            mass_g,
-            seed,
-            time_scale: 100.0,
-            lockstep: true,
-        },
-        None,
-    )
-    .unwrap();
+    let set: BTreeMap<String, f64> = set.iter().map(|&(n, v)| (n.to_string(), v)).collect();
+    let mut params = VirtualParams::of_scene(RigScene::Hardware, mass_g, seed, 100.0, true);
+    params.scene_params = RigScene::Hardware.with_set(&set, mass_g).unwrap();
+    let (link, handle) = spawn_in_memory(params, None).unwrap();
     let mut s = Session::open_clock(link, 100.0, t.host.lockstep_tick_s()).unwrap();
     let log = run_trial(&mut s, &t, &AtomicBool::new(false)).unwrap();
+    let lifted = log
+        .rows
+        .iter()
+        .map(|r| r.object_z_mm)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let up_at = log
+        .rows
+        .iter()
+        .find(|r| r.object_z_mm > 30.0)
+        .map_or(f64::NAN, |r| r.rig_time_s);
+    eprintln!(
+        "k = {k}, {mass_g} g: {} attempts, object up to z = {lifted:.1} mm, above 30 mm at {up_at:.1} s",
+        log.summary.attempts
+    );
     write_trial(dir, &t, &log).unwrap();
     handle.stop().unwrap();
 }
@@ -46,42 +65,64 @@ fn spec(runs: Vec<PathBuf>, fit: &[&str], config: Option<PathBuf>) -> Calibratio
         scene: RigScene::Hardware,
         scene_config: config,
         seed: 3,
-        budget: 280,
+        budget: 150,
+    }
+}
+
+/// Runs at the masses and gains of `RIG_CALIBRATE_MASSES` (`k:g,k:g,...`)
+/// or the test's own.
+fn plan() -> Vec<(f64, f64)> {
+    match std::env::var("RIG_CALIBRATE_MASSES") {
+        Ok(v) => v
+            .split(',')
+            .map(|kg| {
+                let (k, g) = kg.split_once(':').unwrap();
+                (k.parse().unwrap(), g.parse().unwrap())
+            })
+            .collect(),
+        Err(_) => vec![(0.0, 300.0), (29.0, 310.0), (0.0, 318.0), (29.0, 330.0)],
     }
 }
 
 #[test]
-fn a_calibration_recovers_the_rig_from_a_start_away_from_it() {
+fn a_calibration_recovers_a_rig_whose_scene_differs_from_the_start() {
     let d = tempfile::tempdir().unwrap();
-    // Masses either side of the heaviest the first grip holds (about
-    // 250 g), so that holding and slipping bracket the jaw friction.
-    let runs: Vec<PathBuf> = [(0.0, 235.0), (29.0, 250.0), (0.0, 262.0), (29.0, 275.0)]
+    let t0 = std::time::Instant::now();
+    // Masses either side of the heaviest the first grip holds, so that
+    // holding and slipping bracket the jaw friction.
+    let runs: Vec<PathBuf> = plan()
         .iter()
         .enumerate()
         .map(|(i, &(k, m))| {
             let dir = d.path().join(format!("run{i}"));
-            log_run(&dir, k, m, 10 + i as u64, 24.0);
+            log_run(&dir, &TRUTH, k, m, 10 + i as u64, 24.0);
             dir
         })
         .collect();
-    // The truth is the hardware scene; the fit starts 24-30 % away from it.
-    let start = d.path().join("start.toml");
-    std::fs::write(
-        &start,
-        "base = \"hardware\"\n[scene]\njaw_friction = 0.5\nmuscle_tau_s = 0.39\npad_psi_per_n = 0.05\n",
-    )
-    .unwrap();
-    let truth = [
-        ("jaw_friction", 0.66),
-        ("muscle_tau_s", 0.3),
-        ("pad_psi_per_n", 0.04),
-    ];
+    eprintln!("logged in {:.1} s", t0.elapsed().as_secs_f64());
+    // The start is the unmodified hardware scene.
+    let truth = TRUTH;
     let names: Vec<&str> = truth.iter().map(|t| t.0).collect();
-    let p = Problem::load(&spec(runs, &names, Some(start))).unwrap();
+    let p = Problem::load(&spec(runs, &names, None)).unwrap();
+    assert_eq!(p.x0, vec![0.66, 0.3, 0.04]);
+    let truth_objective = p.objective(&truth.map(|t| t.1));
+    eprintln!("objective at the truth {truth_objective}");
     let cal = calibrate(&p, &mut |xs| Ok(p.objectives(xs)), &mut |g| {
         eprintln!("{} {} {:?}", g.generation, g.best, g.best_x)
     })
     .unwrap();
+    eprintln!(
+        "objective: start {} fitted {} truth {truth_objective}; {:.1} s",
+        cal.objective_before,
+        cal.objective_after,
+        t0.elapsed().as_secs_f64()
+    );
+    for (f, (name, t)) in cal.parameters.iter().zip(truth) {
+        eprintln!(
+            "{name}: truth {t} start {} fitted {} ci95 {:?}",
+            f.start, f.value, f.ci95
+        );
+    }
     for (f, (name, t)) in cal.parameters.iter().zip(truth) {
         assert_eq!(f.name, name);
         assert!(
@@ -95,7 +136,8 @@ fn a_calibration_recovers_the_rig_from_a_start_away_from_it() {
             f.ci95
         );
     }
-    assert!(cal.objective_after < cal.objective_before);
+    // The fit reaches the noise floor: no worse than the truth's own mismatch.
+    assert!(cal.objective_after <= 1.05 * truth_objective);
     let out = d.path().join("out");
     outputs::write(&p, &cal, &out).unwrap();
     for f in ["scene.toml", "report.json", "fit.png", "fit.svg"] {
@@ -117,7 +159,7 @@ fn a_calibration_recovers_the_rig_from_a_start_away_from_it() {
 fn bad_input_is_refused_by_name() {
     let d = tempfile::tempdir().unwrap();
     let run = d.path().join("run");
-    log_run(&run, 0.0, 173.4, 1, 2.0);
+    log_run(&run, &[], 0.0, 173.4, 1, 2.0);
     let err = |s: CalibrationSpec| Problem::load(&s).unwrap_err().to_string();
     let e = err(spec(vec![d.path().to_path_buf()], &["jaw_friction"], None));
     assert!(
@@ -153,7 +195,7 @@ fn bad_input_is_refused_by_name() {
     s.budget = 4;
     let e = err(s);
     assert!(
-        e.contains("--budget = 4: must be at least 45 evaluations"),
+        e.contains("--budget = 4: must be at least 21 evaluations"),
         "{e}"
     );
     let aborted = d.path().join("aborted");

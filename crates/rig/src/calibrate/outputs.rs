@@ -108,7 +108,7 @@ impl Calibration {
         Ok(Calibration {
             program: "snsgrasp",
             version: env!("CARGO_PKG_VERSION"),
-            base: p.start.scene.name().to_string(),
+            base: p.base().name().to_string(),
             scene_config: p.spec.scene_config.clone(),
             seed: p.spec.seed,
             parameters,
@@ -231,7 +231,9 @@ pub fn write(p: &Problem, cal: &Calibration, out: &Path) -> Result<Vec<PathBuf>,
     let scene = out.join("scene.toml");
     report::files::write_atomic(
         &scene,
-        params::scene_config_text(&p.start, &cal.fitted()).as_bytes(),
+        params::fitted_config(&p.start, &cal.fitted())
+            .to_toml()
+            .as_bytes(),
     )?;
     let rep = out.join("report.json");
     report::files::write_json_atomic(&rep, cal)?;

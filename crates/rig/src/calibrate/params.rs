@@ -1,11 +1,10 @@
 //! Which scene parameters a calibration may fit, their search ranges, and
 //! the one function that turns a starting scene and a set of named values
-//! into the model a replay runs ([`replay_model`]).
+//! into the scene a replay runs ([`replay_scene`]).
 
-use scene::SceneParams;
+use scene::{SceneBase, SceneConfig, SceneParams};
 
 use crate::error::RigError;
-use crate::rig_scene::{RigScene, SensorModel};
 
 /// A parameter a calibration can fit and the box its search stays in (in
 /// the parameter's own units). The box is wider than any plausible rig and
@@ -77,25 +76,6 @@ pub const FIXED: &[(&str, &str)] = &[
     ),
 ];
 
-/// The rig-side parameters (`docs/scene.md`) that are not fields of
-/// [`SceneParams`] in this build and live in [`SensorModel`].
-const SENSOR_NAMES: &[&str] = &[
-    "gantry_accel_m_s2",
-    "muscle_tau_s",
-    "muscle_full_psi",
-    "pad_psi_per_n",
-    "pad_offset_psi",
-    "pad_noise_psi",
-];
-
-/// The model a replay runs: the scene's physics and the rig's servo,
-/// closure muscle and pad sensors.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReplayModel {
-    pub scene: SceneParams,
-    pub sensors: SensorModel,
-}
-
 /// The fittable entry of `name`, or an error naming it: unknown names and
 /// fixed ones (with the reason) are refused.
 pub fn fittable(name: &str) -> Result<Fittable, RigError> {
@@ -120,141 +100,44 @@ pub fn fittable(name: &str) -> Result<Fittable, RigError> {
     ))
 }
 
-/// Sets one named value on a replay model, validating it.
-fn set_value(m: &mut ReplayModel, name: &str, v: f64) -> Result<(), RigError> {
-    if SENSOR_NAMES.contains(&name) {
-        let ok = v.is_finite()
-            && if name == "pad_offset_psi" || name == "pad_noise_psi" {
-                v >= 0.0
-            } else {
-                v > 0.0
-            };
-        if !ok {
-            return Err(RigError::param(name, v, "must be finite and > 0"));
-        }
-        let s = &mut m.sensors;
-        match name {
-            "gantry_accel_m_s2" => s.accel_mm_s2 = 1000.0 * v,
-            "muscle_tau_s" => s.muscle_tau_s = v,
-            "muscle_full_psi" => s.muscle_full_psi = v,
-            "pad_psi_per_n" => s.pad_psi_per_n = v,
-            "pad_offset_psi" => s.offset_psi = v,
-            _ => s.noise_psi = v,
-        }
-        return Ok(());
-    }
-    match m.scene.set_named(name, v) {
-        Some(r) => r?,
-        None => return Err(RigError::param(name, v, "is not a scene parameter")),
-    }
-    if name == "gantry_max_speed_m_s" {
-        m.sensors.feed_max_mm_s = 1000.0 * v;
-    }
-    Ok(())
-}
+/// Where a calibration starts: a scene base and the values a scene config
+/// sets on it (the same file `--scene-config` reads and `scene.toml` is).
+pub type StartScene = SceneConfig;
 
-/// The value of a named parameter in a replay model.
-pub fn get_value(m: &ReplayModel, name: &str) -> Option<f64> {
-    let s = &m.sensors;
-    Some(match name {
-        "gantry_accel_m_s2" => s.accel_mm_s2 / 1000.0,
-        "muscle_tau_s" => s.muscle_tau_s,
-        "muscle_full_psi" => s.muscle_full_psi,
-        "pad_psi_per_n" => s.pad_psi_per_n,
-        "pad_offset_psi" => s.offset_psi,
-        "pad_noise_psi" => s.noise_psi,
-        _ => return m.scene.get_named(name),
-    })
-}
-
-/// Where a calibration starts: a rig scene and the values a scene config
-/// sets on it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StartScene {
-    pub scene: RigScene,
-    pub values: Vec<(String, f64)>,
-}
-
-/// The replay model of a run with an object of `mass_g`: the start scene,
-/// its config's values, then the candidate's `values`. The only place a
-/// replay model is built.
-pub fn replay_model(
+/// The scene a replay runs for a run with an object of `mass_g`: the start
+/// scene (its base, `default` if it names none, and its values), then the
+/// candidate's `values`, each set by name and validated as `--scene-set`
+/// validates it. The only place a replay's scene is built; the rig's
+/// models (servo, muscle lag, pad sensors) are its fields, as the virtual
+/// rig serves them.
+pub fn replay_scene(
     start: &StartScene,
+    default: SceneBase,
     mass_g: f64,
     values: &[(&str, f64)],
-) -> Result<ReplayModel, RigError> {
-    let mut m = ReplayModel {
-        scene: start.scene.scene_params(mass_g)?,
-        sensors: start.scene.sensors(),
-    };
-    for (n, v) in &start.values {
-        set_value(&mut m, n, *v)?;
-    }
+) -> Result<SceneParams, RigError> {
+    let mut cfg = start.clone();
     for (n, v) in values {
-        set_value(&mut m, n, *v)?;
+        cfg.set.insert((*n).to_string(), *v);
     }
-    Ok(m)
+    Ok(cfg.params_with_mass(default, mass_g)?)
 }
 
-/// Reads a scene config (`base = "hardware"` and a `[scene]` table of
-/// NAME = VALUE), every value checked on the base scene.
-pub fn read_scene_config(path: &std::path::Path) -> Result<StartScene, RigError> {
-    let err = |message: String| RigError::File {
-        path: path.to_path_buf(),
-        message,
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| err(e.to_string()))?;
-    let base = match doc.get("base") {
-        Some(toml::Value::String(s)) => RigScene::parse(s).map_err(|e| err(e.to_string()))?,
-        Some(v) => return Err(err(format!("base = {v}: must be \"hardware\" or \"sim\""))),
-        None => RigScene::Hardware,
-    };
-    for k in doc.keys() {
-        if k != "base" && k != "scene" {
-            return Err(err(format!(
-                "unknown key {k:?} (expected base and [scene])"
-            )));
-        }
-    }
-    let mut values = Vec::new();
-    if let Some(t) = doc.get("scene") {
-        let t = t
-            .as_table()
-            .ok_or_else(|| err("scene must be a table".into()))?;
-        for (k, v) in t {
-            let x = v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .ok_or_else(|| err(format!("[scene] {k} = {v}: not a number")))?;
-            values.push((k.clone(), x));
-        }
-    }
-    let start = StartScene {
-        scene: base,
-        values,
-    };
-    replay_model(&start, start.scene.default_mass_g(), &[])
-        .map_err(|e| err(format!("[scene]: {e}")))?;
-    Ok(start)
+/// Reads a scene config (`base` and a `[scene]` table of NAME = VALUE),
+/// every value checked on the base scene; a file without a base starts
+/// from `default`.
+pub fn read_scene_config(path: &std::path::Path, default: SceneBase) -> Result<StartScene, RigError> {
+    let mut cfg = SceneConfig::read(path)?;
+    cfg.base = Some(cfg.base_or(default));
+    Ok(cfg)
 }
 
-/// The text of a scene config: `base` and the `[scene]` table of the start
-/// scene's values with `fitted` over them, loadable by `--scene-config`.
-pub fn scene_config_text(start: &StartScene, fitted: &[(&str, f64)]) -> String {
-    let mut t = format!(
-        "# Written by snsgrasp rig calibrate.\nbase = \"{}\"\n\n[scene]\n",
-        start.scene.name()
-    );
-    let mut all: Vec<(String, f64)> = start.values.clone();
+/// The scene config of the start scene with `fitted` over its values,
+/// loadable by `--scene-config`.
+pub fn fitted_config(start: &StartScene, fitted: &[(&str, f64)]) -> StartScene {
+    let mut cfg = start.clone();
     for (n, v) in fitted {
-        all.retain(|(m, _)| m != n);
-        all.push(((*n).to_string(), *v));
+        cfg.set.insert((*n).to_string(), *v);
     }
-    for (n, v) in all {
-        t.push_str(&format!("{n} = {v:?}\n"));
-    }
-    t
+    cfg
 }

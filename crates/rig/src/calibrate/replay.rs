@@ -13,11 +13,12 @@ use std::collections::VecDeque;
 
 use grasper::{Command, Env};
 
-use super::params::ReplayModel;
+use scene::SceneParams;
+
 use super::runs::LoggedRun;
 use crate::error::RigError;
 use crate::runner::{TickRow, FLAG_ZEROING};
-use crate::virtual_rig::servo_axis_step;
+use crate::virtual_rig::{physics_of, sensor_reading, servo_accel_mm_s2, servo_axis_step};
 
 /// A group of observed numbers compared as one channel.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,7 +88,7 @@ pub fn logged(r: &TickRow) -> Observed {
 /// The rig as the replay simulates it.
 struct Plant {
     env: Env,
-    model: ReplayModel,
+    model: SceneParams,
     offsets_psi: [f64; 3],
     servo_mm: [f64; 3],
     servo_v_mm_s: [f64; 3],
@@ -109,14 +110,15 @@ struct Plant {
 const KEEP_SAMPLES: usize = 256;
 
 impl Plant {
-    fn new(model: &ReplayModel, run: &LoggedRun) -> Result<Plant, RigError> {
-        let mut env = Env::new(model.scene.clone())?;
+    fn new(model: &SceneParams, run: &LoggedRun) -> Result<Plant, RigError> {
+        // As the virtual rig: the servo and the lag are applied here, not by the physics.
+        let mut env = Env::new(physics_of(model))?;
         let obs = env.reset(run.trial.seed);
         let first_pad = run
             .rows
             .iter()
             .find(|r| r.zeroing == 1)
-            .map_or(model.scene.pressure_psi, |r| r.cmd_pad_psi);
+            .map_or(model.pressure_psi, |r| r.cmd_pad_psi);
         let gantry_mm = obs.gantry_m.map(|v| 1000.0 * v);
         Ok(Plant {
             env,
@@ -148,28 +150,35 @@ impl Plant {
             self.closure_target_mm = 0.0;
         } else {
             self.target_mm = [r.cmd_x_mm, r.cmd_y_mm, r.cmd_z_mm];
-            self.feed_mm_s = r.cmd_feed_mm_s.clamp(0.0, self.model.sensors.feed_max_mm_s);
-            let travel = 1000.0 * self.model.scene.jaw_travel_m;
+            self.feed_mm_s = r
+                .cmd_feed_mm_s
+                .clamp(0.0, 1000.0 * self.model.gantry_max_speed_m_s);
+            let travel = 1000.0 * self.model.jaw_travel_m;
             self.closure_target_mm = r.cmd_closure_mm.clamp(0.0, travel);
         }
     }
 
-    /// One physics step: servo, closure lag, scene, one noise-free sample.
+    /// One physics step as the virtual rig's: servo, closure lag, scene,
+    /// one noise-free sample.
     fn step(&mut self) {
-        let dt = self.model.scene.dt_s;
-        let s = self.model.sensors;
-        let lag = 1.0 - (-dt / s.muscle_tau_s.max(1e-9)).exp();
+        let dt = self.model.dt_s;
+        let accel = servo_accel_mm_s2(&self.model);
         for i in 0..3 {
             (self.servo_mm[i], self.servo_v_mm_s[i]) = servo_axis_step(
                 self.servo_mm[i],
                 self.servo_v_mm_s[i],
                 self.target_mm[i],
                 self.feed_mm_s,
-                s.accel_mm_s2,
+                accel,
                 dt,
             );
         }
-        self.closure_mm += (self.closure_target_mm - self.closure_mm) * lag;
+        self.closure_mm = scene::lag_step(
+            self.closure_mm,
+            self.closure_target_mm,
+            self.model.muscle_tau_s,
+            dt,
+        );
         let obs = self.env.step(&Command {
             gantry_m: self.servo_mm.map(|v| v / 1000.0),
             closure_m: self.closure_mm / 1000.0,
@@ -178,18 +187,21 @@ impl Plant {
         self.diverged |= obs.diverged;
         self.gantry_mm = obs.gantry_m.map(|v| 1000.0 * v);
         self.object_mm = obs.object_position_m.map(|v| 1000.0 * v);
-        let f = obs.jaw_contact_forces_n;
-        let muscle = s.muscle_full_psi * self.closure_mm / (1000.0 * self.model.scene.jaw_travel_m);
-        let pad = |i: usize| self.pad_psi + self.offsets_psi[i] + s.pad_psi_per_n * f[i].max(0.0);
         if self.samples.len() == KEEP_SAMPLES {
             self.samples.pop_front();
         }
-        self.samples.push_back([muscle, pad(0), pad(1), pad(2)]);
+        self.samples.push_back(sensor_reading(
+            &self.model,
+            self.closure_mm,
+            self.pad_psi,
+            self.offsets_psi,
+            obs.jaw_contact_forces_n,
+        ));
     }
 
     /// Steps to rig time `t` (s), whole physics steps.
     fn advance_to(&mut self, t: f64) {
-        let end = (t / self.model.scene.dt_s).round() as u64;
+        let end = (t / self.model.dt_s).round() as u64;
         while self.steps < end && !self.diverged {
             self.step();
         }
@@ -217,7 +229,7 @@ impl Plant {
 /// A command takes effect at its state's rig time; one sent on a stale
 /// state (a wall-clock host that got no new state that tick), a tick
 /// after the previous command. Non-finite where the physics diverged.
-pub fn simulate(model: &ReplayModel, run: &LoggedRun) -> Result<Vec<Observed>, RigError> {
+pub fn simulate(model: &SceneParams, run: &LoggedRun) -> Result<Vec<Observed>, RigError> {
     let mut plant = Plant::new(model, run)?;
     let tick = run.trial.host.tick_s;
     let mut out: Vec<Observed> = Vec::with_capacity(run.rows.len());
