@@ -896,12 +896,11 @@ fn calibrate(
                     })
                 };
                 let mut local = |xs: &[Vec<f64>]| Ok(p.objectives(xs));
-                let eval: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, rig::RigError> =
-                    if evaluate.is_some() {
-                        &mut remote
-                    } else {
-                        &mut local
-                    };
+                let eval: &mut rig::calibrate::Evaluate<'_> = if evaluate.is_some() {
+                    &mut remote
+                } else {
+                    &mut local
+                };
                 let cal = rig::calibrate::calibrate(&p, eval, &mut |_| {})?;
                 if let Some(o) = &out {
                     outputs::write(&p, &cal, o)?;

@@ -27,8 +27,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::RigError;
 use crate::rig_scene::RigScene;
 use params::{fittable, replay_scene, Fittable, StartScene};
-use scene::SceneParams;
 use runs::LoggedRun;
+use scene::SceneParams;
 
 /// Everything that defines a calibration (also what a remote evaluation
 /// needs, as JSON: `snsgrasp.calibrate(executor=...)`).
@@ -204,6 +204,10 @@ fn objective_of(sums: &[Option<[replay::ChannelSums; 4]>]) -> f64 {
     }
 }
 
+/// Gives the objective of each candidate of a batch, in order (in process:
+/// [`Problem::objectives`]; from Python, an executor's).
+pub type Evaluate<'a> = dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError> + 'a;
+
 /// A generation done, for a progress line.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Progress {
@@ -236,7 +240,7 @@ pub const SCAN_POINTS: usize = 16;
 /// best point, its objective and the evaluations spent.
 fn scan(
     problem: &Problem,
-    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    evaluate: &mut Evaluate<'_>,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<(Vec<f64>, f64, usize), RigError> {
     let key = |f: f64| if f.is_nan() { f64::INFINITY } else { f };
@@ -278,7 +282,7 @@ fn scan(
 /// executor's); `progress` hears of every generation.
 pub fn search(
     problem: &Problem,
-    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    evaluate: &mut Evaluate<'_>,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<SearchResult, RigError> {
     let lower: Vec<f64> = problem.fit.iter().map(|f| f.lower).collect();
@@ -288,8 +292,7 @@ pub fn search(
     let mut es = train::CmaEs::new(&best_x, &lower, &upper, SIGMA0, None, problem.spec.seed)
         .map_err(search_error)?;
     let mut stalled = 0;
-    let cma_budget = problem.spec.budget
-        - (POLISH_SHARE * problem.spec.budget as f64) as usize;
+    let cma_budget = problem.spec.budget - (POLISH_SHARE * problem.spec.budget as f64) as usize;
     // At least one generation (the budget's minimum allows it), then up to
     // the share of the budget not kept for the polish.
     while (es.generation() == 0 || evaluations + es.popsize() <= cma_budget)
@@ -345,7 +348,7 @@ pub fn search(
 }
 
 /// The share of the budget the search keeps for [`polish`].
-pub const POLISH_SHARE: f64 = 0.3;
+pub const POLISH_SHARE: f64 = 0.6;
 /// The polish's first step (a fraction of each value) and its last.
 pub const POLISH_STEP: f64 = 0.08;
 pub const POLISH_MIN_STEP: f64 = 0.0025;
@@ -361,7 +364,7 @@ pub const POLISH_MIN_STEP: f64 = 0.0025;
 /// parameters (the lag, the gain) and across the steps of the others.
 fn polish(
     problem: &Problem,
-    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    evaluate: &mut Evaluate<'_>,
     progress: &mut dyn FnMut(&Progress),
     (mut x, mut best, mut evaluations): (Vec<f64>, f64, usize),
 ) -> Result<(Vec<f64>, f64, usize), RigError> {
@@ -406,7 +409,7 @@ fn polish(
 /// The whole calibration in process: search, intervals, and the report.
 pub fn calibrate(
     problem: &Problem,
-    evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, RigError>,
+    evaluate: &mut Evaluate<'_>,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<outputs::Calibration, RigError> {
     let t0 = Instant::now();

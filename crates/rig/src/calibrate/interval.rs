@@ -198,7 +198,12 @@ fn plateau(p: &Problem, x: &[f64], j: usize, best: f64, h: f64) -> (f64, f64) {
         let mut y = x.to_vec();
         y[j] = v;
         let o = p.objective(&y);
-        !(o <= best + 1e-9 * best.abs() + 1e-15)
+        let tie = best + 1e-9 * best.abs() + 1e-15;
+        // NaN (a candidate the scene refuses) is worse too.
+        !matches!(
+            o.partial_cmp(&tie),
+            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+        )
     };
     let edge = |dir: f64, bound: f64| {
         let (mut inside, mut step) = (x[j], h.max(1e-12));
@@ -310,8 +315,9 @@ pub fn solve(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
         for r in 0..n {
             if r != c {
                 let f = m[r][c] / m[c][c];
-                for k in c..=n {
-                    m[r][k] -= f * m[c][k];
+                let pivot = m[c].clone();
+                for (a, b) in m[r].iter_mut().zip(&pivot).skip(c) {
+                    *a -= f * b;
                 }
             }
         }

@@ -126,7 +126,10 @@ pub fn replay_scene(
 /// Reads a scene config (`base` and a `[scene]` table of NAME = VALUE),
 /// every value checked on the base scene; a file without a base starts
 /// from `default`.
-pub fn read_scene_config(path: &std::path::Path, default: SceneBase) -> Result<StartScene, RigError> {
+pub fn read_scene_config(
+    path: &std::path::Path,
+    default: SceneBase,
+) -> Result<StartScene, RigError> {
     let mut cfg = SceneConfig::read(path)?;
     cfg.base = Some(cfg.base_or(default));
     Ok(cfg)

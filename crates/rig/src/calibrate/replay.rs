@@ -251,7 +251,9 @@ pub fn simulate(model: &SceneParams, run: &LoggedRun) -> Result<Vec<Observed>, R
         plant.apply(r);
         applied_at = at.max(applied_at);
         if plant.diverged {
-            out.last_mut().map(|o| *o = [f64::NAN; WIDTH]);
+            if let Some(o) = out.last_mut() {
+                *o = [f64::NAN; WIDTH];
+            }
         }
     }
     Ok(out)
