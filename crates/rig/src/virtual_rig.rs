@@ -340,15 +340,14 @@ impl VirtualRig {
     }
 
     fn sample(&mut self) -> [f64; 4] {
-        let s = &self.scene;
-        let f = self.obs.jaw_contact_forces_n;
-        let muscle = s.muscle_full_psi * self.closure_mm / (1000.0 * self.scene.jaw_travel_m);
-        let mut p = [muscle, 0.0, 0.0, 0.0];
-        for i in 0..3 {
-            // A pad cannot be pulled: contact force pushes only.
-            p[i + 1] = self.pad_psi + self.offsets_psi[i] + s.pad_psi_per_n * f[i].max(0.0);
-        }
-        let q = s.psi_quantum;
+        let p = sensor_reading(
+            &self.scene,
+            self.closure_mm,
+            self.pad_psi,
+            self.offsets_psi,
+            self.obs.jaw_contact_forces_n,
+        );
+        let q = self.scene.psi_quantum;
         p.map(|v| quantise(v + self.noise.sample(&mut self.rng), q))
     }
 
@@ -657,11 +656,7 @@ impl VirtualRig {
 
     /// Moves the gantry servo one physics step toward its set-point.
     fn servo_step(&mut self, dt: f64) {
-        // No limit (0) is an infinite acceleration in the servo law.
-        let a = match 1000.0 * self.scene.gantry_accel_m_s2 {
-            a if a > 0.0 => a,
-            _ => f64::INFINITY,
-        };
+        let a = servo_accel_mm_s2(&self.scene);
         for i in 0..3 {
             (self.servo_mm[i], self.servo_v_mm_s[i]) = servo_axis_step(
                 self.servo_mm[i],
@@ -849,12 +844,42 @@ fn with_mass(params: &SceneParams, mass_g: f64) -> Result<SceneParams, RigError>
 /// The scene the rig's physics steps: `scene` without the gantry's
 /// acceleration limit and the muscle's lag, which the rig applies itself
 /// (at the feed of each host command) before the physics sees a set-point.
-fn physics_of(scene: &SceneParams) -> SceneParams {
+pub(crate) fn physics_of(scene: &SceneParams) -> SceneParams {
     SceneParams {
         gantry_accel_m_s2: 0.0,
         muscle_tau_s: 0.0,
         ..scene.clone()
     }
+}
+
+/// The gantry servo's acceleration limit of `scene` in mm/s^2; no limit
+/// (0) is an infinite acceleration in the servo law.
+pub(crate) fn servo_accel_mm_s2(scene: &SceneParams) -> f64 {
+    match 1000.0 * scene.gantry_accel_m_s2 {
+        a if a > 0.0 => a,
+        _ => f64::INFINITY,
+    }
+}
+
+/// One noise-free, unquantised sensor reading (psi): the closure muscle
+/// (`muscle_full_psi` at full travel) and the three pads (the commanded
+/// pad pressure, the pad's offset and `pad_psi_per_n` per newton of
+/// contact force; a pad cannot be pulled, contact force pushes only).
+/// The virtual rig adds its noise and counts; a calibration's replay
+/// uses it as it is.
+pub(crate) fn sensor_reading(
+    scene: &SceneParams,
+    closure_mm: f64,
+    pad_psi: f64,
+    offsets_psi: [f64; 3],
+    forces_n: [f64; 3],
+) -> [f64; 4] {
+    let muscle = scene.muscle_full_psi * closure_mm / (1000.0 * scene.jaw_travel_m);
+    let mut p = [muscle, 0.0, 0.0, 0.0];
+    for i in 0..3 {
+        p[i + 1] = pad_psi + offsets_psi[i] + scene.pad_psi_per_n * forces_n[i].max(0.0);
+    }
+    p
 }
 
 /// A virtual rig running on its own thread, reached through an in-memory link.
