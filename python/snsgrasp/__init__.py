@@ -8,6 +8,7 @@ same Rust core as the ``snsgrasp`` command line.
 - :class:`GraspEnv`, the grasper as a Gymnasium environment (registered as
   ``snsgrasp/Grasp-v0``, :data:`ENV_ID`; present when Gymnasium is installed);
 - :func:`trial` and :func:`experiment`, as ``snsgrasp trial`` / ``experiment``;
+- :func:`tune`, as ``snsgrasp tune``, in-process or over any executor (a Dask cluster);
 - :func:`gradient` and :func:`train`, as ``snsgrasp gradient`` / ``train``;
 - :func:`from_sns_toolbox`, an SNS-Toolbox 1.5 network mapped exactly onto
   this model.
@@ -39,6 +40,7 @@ from ._core import (
 from .sns_toolbox import from_sns_toolbox
 from .training import TrainResult, gradient, train
 from .trials import Trial, experiment, trial
+from .tuning import TuneResult, tune
 
 #: The Gymnasium id of :class:`GraspEnv` (``gymnasium.make(snsgrasp.ENV_ID)``).
 ENV_ID = "snsgrasp/Grasp-v0"
@@ -52,6 +54,7 @@ __all__ = [
     "Simulator",
     "TrainResult",
     "Trial",
+    "TuneResult",
     "__version__",
     "controller_network",
     "experiment",
@@ -60,6 +63,7 @@ __all__ = [
     "random_network",
     "train",
     "trial",
+    "tune",
 ]
 
 try:

@@ -14,6 +14,8 @@ from .training import train as train
 from .trials import Trial as Trial
 from .trials import experiment as experiment
 from .trials import trial as trial
+from .tuning import TuneResult as TuneResult
+from .tuning import tune as tune
 
 ENV_ID: str
 
@@ -27,6 +29,7 @@ __all__ = [
     "Simulator",
     "TrainResult",
     "Trial",
+    "TuneResult",
     "__version__",
     "controller_network",
     "experiment",
@@ -35,4 +38,5 @@ __all__ = [
     "random_network",
     "train",
     "trial",
+    "tune",
 ]

@@ -137,6 +137,37 @@ def experiment(
     shard: Optional[str] = None,
     network: Sequence[str] = ...,
 ) -> Tuple[List[Tuple[str, int, int]], int, int]: ...
+def tune_spec(
+    controller: str,
+    fit: str,
+    *,
+    path: Optional[str] = None,
+    scene: Optional[str] = None,
+    scene_config: Optional[_Path] = None,
+    scene_set: _Settings = None,
+    config: Optional[_Path] = None,
+    params: _Settings = None,
+    masses_g: Optional[str] = None,
+    trials_per_eval: Optional[int] = None,
+    objective: Optional[str] = None,
+    seed: Optional[int] = None,
+    budget: Optional[int] = None,
+    popsize: Optional[int] = None,
+    sigma0: Optional[float] = None,
+    max_time: Optional[float] = None,
+    sns_dt: Optional[str] = None,
+    ranges: Sequence[str] = ...,
+) -> str: ...
+def tune_eval(spec: str, candidate: Sequence[float]) -> Dict[str, Any]: ...
+
+class TuneSession:
+    def __init__(self, spec: str, out: Optional[_Path] = None) -> None: ...
+    def finished(self) -> bool: ...
+    def pending(self) -> List[Tuple[int, List[float]]]: ...
+    def put(self, index: int, result: Mapping[str, Any]) -> None: ...
+    def evaluate_pending(self, threads: Optional[int] = None) -> None: ...
+    def finish(self) -> str: ...
+
 def gradient(
     net: Union[Network, _Path], data: _Path, learn: str, data_text: Optional[str] = None
 ) -> str: ...

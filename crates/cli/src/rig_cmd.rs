@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use crate::stdio::outln;
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::Subcommand;
 
 #[derive(Subcommand, Debug)]
@@ -37,9 +37,12 @@ pub struct RunArgs {
     /// velocity or modulated (the paper's hardware runs: modulated).
     #[arg(long, default_value = "modulated")]
     controller: String,
-    /// A controller or host parameter, NAME=VALUE (repeatable): k, tau_grasp, k_p, p_th_1, max_time_s, ...
+    /// A controller or host parameter, NAME=VALUE (repeatable; after --config): k, tau_grasp, k_p, p_th_1, max_time_s, ...
     #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
+    /// A config file whose [params] table sets controller parameters (e.g. the params.toml that `tune` writes); values equal to the lab's defaults are left at the rig's.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
     /// Network time step per tick: tick (default), SECONDS, or 1/240 (the authors' code).
     #[arg(long, default_value = "tick")]
     sns_dt: String,
@@ -231,6 +234,12 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
     match cmd {
         Rig::Run(a) => {
             let address = rig::Address::parse(&a.rig)?;
+            let mut sets = match &a.config {
+                Some(file) => lab::experiment::params_settings(file)
+                    .with_context(|| format!("--config {}", file.display()))?,
+                None => Vec::new(),
+            };
+            sets.extend(a.set.iter().cloned());
             let mut t = trial_of(
                 &a.controller,
                 &SceneArgs {
@@ -238,7 +247,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
                     config: a.scene_config.as_deref(),
                     sets: &a.scene_set,
                 },
-                &a.set,
+                &sets,
                 &a.sns_dt,
                 a.time_scale,
                 &[],

@@ -870,3 +870,71 @@ fn bad_rig_input_is_one_clear_error_with_exit_2() {
     );
     refused(&["rig", "replay", o], &[o]);
 }
+
+/// `rig run --config FILE` takes the `[params]` table of the `params.toml`
+/// that `tune` writes (a `--set` after it wins), against a lockstep virtual
+/// rig; the run's `run.toml` records the values run. A sweep is refused.
+#[test]
+fn rig_run_takes_the_params_toml_of_tune_as_config() {
+    let _one = one_at_a_time();
+    let d = tempfile::tempdir().unwrap();
+    let cfg = d.path().join("params.toml");
+    std::fs::write(
+        &cfg,
+        "# Tuned by `snsgrasp tune`\n[params]\nk = 12.5\ntau_grasp = 3.25\n",
+    )
+    .unwrap();
+    let addr = format!("udp:127.0.0.1:{}", free_port());
+    let log = d.path().join("rig");
+    let mut rig = bin()
+        .args(["rig", "virtual", "--listen", &addr, "--clock", "lockstep"])
+        .args(["--time-scale", "50", "--log"])
+        .arg(&log)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = host_at(
+        &addr,
+        &d.path().join("host"),
+        &["--clock", "lockstep", "--config"],
+        "50",
+    )
+    .arg(&cfg)
+    .args(["--set", "tau_grasp=4.5"])
+    .output()
+    .unwrap();
+    interrupt(&mut rig);
+    ok(&out);
+    let run = std::fs::read_to_string(d.path().join("host/run.toml")).unwrap();
+    let params = &run[run.find("[trial.params]").expect("a [trial.params] table")..];
+    let value = |name: &str| {
+        params
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{name} = ")))
+            .unwrap_or_else(|| panic!("{name} not in {params}"))
+            .to_string()
+    };
+    assert_eq!(value("k"), "12.5", "{run}");
+    assert_eq!(value("tau_grasp"), "4.5", "{run}");
+    std::fs::write(&cfg, "[params]\nk = [1.0, 2.0]\n").unwrap();
+    let o = d.path().join("o");
+    let (o, cfg) = (o.to_str().unwrap(), cfg.to_str().unwrap());
+    refused(
+        &[
+            "rig",
+            "run",
+            "--rig",
+            "udp:127.0.0.1:9",
+            "--config",
+            cfg,
+            "--out",
+            o,
+        ],
+        &[cfg, "k", "sweeps are for `snsgrasp experiment`"],
+    );
+    assert!(!Path::new(o).exists());
+}

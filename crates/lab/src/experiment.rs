@@ -34,8 +34,8 @@ mod plan;
 mod records;
 
 pub use config::{
-    configure_trial, heavy_fraction, parse_controllers, parse_single, parse_sweep, set_param,
-    ExperimentConfig, ExperimentOptions, NetworkFile, Shard, Sweep, GROUPS, MAX_THREADS,
+    configure_trial, heavy_fraction, params_settings, parse_controllers, parse_single, parse_sweep,
+    set_param, ExperimentConfig, ExperimentOptions, NetworkFile, Shard, Sweep, GROUPS, MAX_THREADS,
 };
 pub use lock::{FolderLock, LOCK};
 pub use outputs::{

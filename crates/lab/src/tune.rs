@@ -12,8 +12,9 @@
 //! journal. An interrupted run resumes by replaying the journaled fitness
 //! through CMA-ES ([`Tuner`]), whose candidates are a pure function of the
 //! seed and what it was told, so the result does not depend on
-//! interruptions, threads, or where evaluations ran (the Python package's
-//! executors use [`Tuner`] and [`evaluate`] the same way).
+//! interruptions, threads, or where evaluations ran. [`Session`] is the
+//! same loop driven from outside, a generation's evaluations done by the
+//! caller anywhere (the Python package's executors, `docs/python.md`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -28,10 +29,12 @@ use crate::LabError;
 
 mod eval;
 mod outputs;
+mod session;
 mod spec;
 
 pub use eval::{evaluate, EvalResult};
 pub use outputs::{convergence_figure, params_toml, TuneReport};
+pub use session::Session;
 pub use spec::{FitParam, Objective, TuneOptions, TunePath, TuneSpec, OBJECTIVE_PRESETS, TUNABLE};
 
 /// The journal of finished evaluations while a run is in progress.
@@ -169,34 +172,13 @@ pub fn run(
 ) -> Result<TuneReport, LabError> {
     let start = Instant::now();
     check_networks(spec)?;
-    if out.join(REPORT).exists() {
-        return Err(LabError::Usage(format!(
-            "{} holds a finished tuning run ({REPORT}); use another --out",
-            out.display()
-        )));
-    }
-    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let _lock = crate::experiment::FolderLock::acquire(out)?;
-    let manifest = Manifest {
-        program: "snsgrasp".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        spec: spec.clone(),
-    };
-    check_manifest(out, &manifest)?;
-    report::files::write_json_atomic(&out.join(MANIFEST), &manifest)?;
-    let journaled = read_journal(spec, &out.join(JOURNAL))?;
+    let (_lock, journaled, journal) = open_folder(spec, out)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| LabError::ThreadPool(e.to_string()))?;
     let mut tuner = Tuner::new(spec)?;
-    let journal = Mutex::new(report::journal::Journal::open(
-        &out.join(JOURNAL),
-        &outputs::header(spec),
-    )?);
+    let journal = Mutex::new(journal);
     let mut state = RunState {
         done: journaled.len(),
         started: 0,
@@ -221,6 +203,44 @@ pub fn run(
     outputs::write(out, spec, &tuner, &report)?;
     let _ = std::fs::remove_file(out.join(JOURNAL));
     Ok(report)
+}
+
+/// Opens `out` for a run of `spec`: refused when it holds a finished run,
+/// another spec or another process's lock; then `tune.json` is written and
+/// the journaled evaluations read, and the journal opened for appending.
+#[allow(clippy::type_complexity)]
+fn open_folder(
+    spec: &TuneSpec,
+    out: &Path,
+) -> Result<
+    (
+        crate::experiment::FolderLock,
+        BTreeMap<(u32, u32), EvalRow>,
+        report::journal::Journal,
+    ),
+    LabError,
+> {
+    if out.join(REPORT).exists() {
+        return Err(LabError::Usage(format!(
+            "{} holds a finished tuning run ({REPORT}); use another --out",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let lock = crate::experiment::FolderLock::acquire(out)?;
+    let manifest = Manifest {
+        program: "snsgrasp".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        spec: spec.clone(),
+    };
+    check_manifest(out, &manifest)?;
+    report::files::write_json_atomic(&out.join(MANIFEST), &manifest)?;
+    let journaled = read_journal(spec, &out.join(JOURNAL))?;
+    let journal = report::journal::Journal::open(&out.join(JOURNAL), &outputs::header(spec))?;
+    Ok((lock, journaled, journal))
 }
 
 /// Counts of a run in progress.

@@ -145,3 +145,42 @@ fn bad_options_get_one_clear_error() {
     assert_eq!(s.objective.value(0.5, 10.0, 2.0), 0.5 - 0.1 - 0.1);
     assert_eq!(s.objective, tune::Objective::parse("default").unwrap());
 }
+
+/// A session whose caller evaluates each generation's candidates in reverse
+/// order, stopping after one result and resuming in a new session from the
+/// journal, writes the same files as `tune::run`.
+#[test]
+fn a_session_driven_from_outside_equals_the_run() {
+    let spec = tiny();
+    let root = tempfile::tempdir().unwrap();
+    let (a, s) = (root.path().join("a"), root.path().join("s"));
+    let ra = tune::run(&spec, &a, &TuneRunOptions::default(), &|_| {}).unwrap();
+    {
+        let mut first = tune::Session::open(&spec, Some(&s)).unwrap();
+        let (i, c) = first.pending().unwrap().pop().unwrap();
+        first.put(i, tune::evaluate(&spec, &c).unwrap()).unwrap();
+        // A result put twice is refused.
+        let e = first.put(i, tune::evaluate(&spec, &c).unwrap());
+        assert!(e.unwrap_err().to_string().contains("not pending"));
+    }
+    let mut session = tune::Session::open(&spec, Some(&s)).unwrap();
+    while !session.finished() {
+        for (i, c) in session.pending().unwrap().into_iter().rev() {
+            session.put(i, tune::evaluate(&spec, &c).unwrap()).unwrap();
+        }
+    }
+    let rs = session.finish().unwrap();
+    assert_eq!((rs.resumed, rs.ran), (1, 3));
+    assert_eq!(files(&a), files(&s));
+    assert_eq!(ra.best, rs.best);
+    assert!(!s.join(tune::JOURNAL).exists());
+    // Without a folder: the same best, nothing written.
+    let mut mem = tune::Session::open(&spec, None).unwrap();
+    while !mem.finished() {
+        for (i, c) in mem.pending().unwrap() {
+            mem.put(i, tune::evaluate(&spec, &c).unwrap()).unwrap();
+        }
+    }
+    assert_eq!(mem.tuner().rows().len(), 4);
+    assert_eq!(mem.finish().unwrap().best, ra.best);
+}

@@ -537,3 +537,106 @@ pub fn train(
             .collect(),
     })
 }
+
+pub use lab::tune::{EvalResult, TuneOptions};
+
+/// The checked spec of `snsgrasp tune`'s options, as TOML text: what every
+/// evaluation needs, with no file left to read (the scene and the starting
+/// parameters are resolved), so it can be sent to another process or
+/// machine. TOML, not JSON: its numbers read back to the same bits (the
+/// `toml` crate parses floats with the standard library's correctly
+/// rounded parser), so every evaluation sees the spec `tune` checked.
+pub fn tune_spec(o: &TuneOptions) -> Result<String> {
+    let spec = o.spec().context("tune")?;
+    toml::to_string(&spec).context("tune: the spec as TOML")
+}
+
+/// A spec written by [`tune_spec`].
+pub fn parse_tune_spec(text: &str) -> Result<lab::tune::TuneSpec> {
+    toml::from_str(text).context("tune: spec is not a spec written by snsgrasp.tuning.tune_spec")
+}
+
+/// One evaluation (`lab::tune::evaluate`): a pure function of spec and candidate.
+pub fn tune_eval(spec: &str, candidate: &[f64]) -> Result<EvalResult> {
+    let spec = parse_tune_spec(spec)?;
+    Ok(lab::tune::evaluate(&spec, candidate).context("tune: evaluation")?)
+}
+
+/// A tuning run driven from Python (`lab::tune::Session`).
+pub struct TuneSession {
+    pub session: Option<lab::tune::Session>,
+}
+
+/// Opens a session of `spec`, resuming `out`'s journal when given.
+pub fn tune_open(spec: &str, out: Option<&Path>) -> Result<TuneSession> {
+    let spec = parse_tune_spec(spec)?;
+    let session = lab::tune::Session::open(&spec, out).with_context(|| match out {
+        Some(o) => format!("tune into {}", o.display()),
+        None => "tune".into(),
+    })?;
+    Ok(TuneSession {
+        session: Some(session),
+    })
+}
+
+impl TuneSession {
+    fn get(&mut self) -> Result<&mut lab::tune::Session> {
+        self.session
+            .as_mut()
+            .context("tune: this session is finished (finish() was called)")
+    }
+
+    pub fn finished(&mut self) -> Result<bool> {
+        Ok(self.get()?.finished())
+    }
+
+    pub fn pending(&mut self) -> Result<Vec<(usize, Vec<f64>)>> {
+        Ok(self.get()?.pending().context("tune")?)
+    }
+
+    pub fn put(&mut self, index: usize, r: EvalResult) -> Result<()> {
+        Ok(self.get()?.put(index, r).context("tune")?)
+    }
+
+    pub fn evaluate_pending(&mut self, threads: Option<usize>) -> Result<()> {
+        Ok(self.get()?.evaluate_pending(threads).context("tune")?)
+    }
+
+    /// Finishes (writing the folder's files) and returns JSON of `report`
+    /// (`report.json`), `evals` (the rows of `evals.csv`, by column) and
+    /// `params_toml` (the text of `params.toml`).
+    pub fn finish(&mut self) -> Result<String> {
+        let session = self
+            .session
+            .take()
+            .context("tune: finish() was called already")?;
+        let tuner = session.tuner();
+        let spec = tuner.spec().clone();
+        let evals: Vec<serde_json::Map<String, Value>> = tuner
+            .rows()
+            .iter()
+            .map(|r| {
+                let mut m = serde_json::Map::new();
+                m.insert("generation".into(), r.generation.into());
+                m.insert("index".into(), r.index.into());
+                for (f, &v) in spec.fit.iter().zip(&r.candidate) {
+                    m.insert(f.name.clone(), v.into());
+                }
+                if let Value::Object(res) = serde_json::to_value(r.result).unwrap_or(Value::Null) {
+                    m.extend(res);
+                }
+                m
+            })
+            .collect();
+        let params_toml = match tuner.best() {
+            Some(b) => Some(lab::tune::params_toml(&spec, &b.candidate)?),
+            None => None,
+        };
+        let report = session.finish().context("tune")?;
+        Ok(serde_json::to_string(&serde_json::json!({
+            "report": report,
+            "evals": evals,
+            "params_toml": params_toml,
+        }))?)
+    }
+}

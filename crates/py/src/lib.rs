@@ -108,6 +108,25 @@ fn value_error(e: anyhow::Error) -> PyErr {
     }
 }
 
+/// [`value_error`] of a call whose Python arguments name some settings
+/// otherwise than [`terms`] does: in the message in Python's terms, each
+/// `(from, to)` is replaced (e.g. `scene["` by `scene_set["` where `scene`
+/// is the base scene's name and `scene_set` the settings).
+fn value_error_renamed(e: anyhow::Error, renames: &[(&str, &str)]) -> PyErr {
+    let os = e
+        .chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .any(|io| io.raw_os_error().is_some());
+    if os {
+        return value_error(e);
+    }
+    let mut msg = terms::python_terms(&calls::chain(&e));
+    for (from, to) in renames {
+        msg = msg.replace(from, to);
+    }
+    PyValueError::new_err(msg)
+}
+
 trait OrValueError<T> {
     fn py(self) -> PyResult<T>;
 }
@@ -864,6 +883,185 @@ fn experiment(
     })
 }
 
+/// The checked spec (TOML text) of a tuning run, from `snsgrasp tune`'s options
+/// (see `snsgrasp.tune`); `params` and `scene_set`: parameter settings (see
+/// `entry::settings`), `ranges`: `NAME=LO:HI` strings. `scene` is the base
+/// scene (`--scene`), so a message's `--scene-set NAME` is `scene_set["NAME"]`.
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(signature = (controller, fit, *, path = None, scene = None, scene_config = None, scene_set = None, config = None, params = None, masses_g = None, trials_per_eval = None, objective = None, seed = None, budget = None, popsize = None, sigma0 = None, max_time = None, sns_dt = None, ranges = Vec::new()))]
+fn tune_spec(
+    py: Python<'_>,
+    controller: String,
+    fit: String,
+    path: Option<String>,
+    scene: Option<String>,
+    scene_config: Option<PathBuf>,
+    scene_set: Option<&Bound<'_, PyAny>>,
+    config: Option<PathBuf>,
+    params: Option<&Bound<'_, PyAny>>,
+    masses_g: Option<String>,
+    trials_per_eval: Option<&Bound<'_, PyAny>>,
+    objective: Option<String>,
+    seed: Option<&Bound<'_, PyAny>>,
+    budget: Option<&Bound<'_, PyAny>>,
+    popsize: Option<&Bound<'_, PyAny>>,
+    sigma0: Option<f64>,
+    max_time: Option<f64>,
+    sns_dt: Option<String>,
+    ranges: Vec<String>,
+) -> PyResult<String> {
+    guard(|| {
+        let budget = opt_count::<u32>("budget", budget)?
+            .ok_or_else(|| PyValueError::new_err("budget: give the number of evaluations"))?;
+        let mut o = calls::TuneOptions::new(&controller, &fit, budget);
+        o.ranges = ranges;
+        o.path = path;
+        o.scene = scene;
+        o.scene_config = scene_config;
+        o.scene_sets = settings("scene_set", scene_set)?;
+        o.config = config;
+        o.sets = settings("params", params)?;
+        o.masses_g = masses_g;
+        if let Some(n) = opt_count("trials_per_eval", trials_per_eval)? {
+            o.trials_per_eval = n;
+        }
+        if let Some(obj) = objective {
+            o.objective = obj;
+        }
+        if let Some(s) = opt_count("seed", seed)? {
+            o.seed = s;
+        }
+        o.popsize = opt_count("popsize", popsize)?;
+        if let Some(s) = sigma0 {
+            o.sigma0 = s;
+        }
+        o.max_time_s = max_time;
+        o.sns_dt = sns_dt;
+        py.detach(|| calls::tune_spec(&o))
+            .map_err(|e| value_error_renamed(e, &[("scene[\"", "scene_set[\"")]))
+    })
+}
+
+/// `EvalResult` as a dict (its fields by name).
+fn eval_dict(py: Python<'_>, r: calls::EvalResult) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("objective", r.objective)?;
+    d.set_item("success_rate", r.success_rate)?;
+    d.set_item("mean_max_force_n", r.mean_max_force_n)?;
+    d.set_item("mean_attempts", r.mean_attempts)?;
+    d.set_item("trials", r.trials)?;
+    d.set_item("failed_runs", r.failed_runs)?;
+    Ok(d)
+}
+
+/// A dict of [`eval_dict`]'s keys back as an `EvalResult`; a missing key or
+/// a value of the wrong type is refused naming it.
+fn eval_result(d: &Bound<'_, PyAny>) -> PyResult<calls::EvalResult> {
+    let f = |k: &str| -> PyResult<f64> {
+        d.get_item(k)
+            .and_then(|v| v.extract::<f64>().map_err(PyErr::from))
+            .map_err(|_| {
+                PyValueError::new_err(format!(
+                    "result[{k:?}]: missing or not a number (give tune_eval's dict)"
+                ))
+            })
+    };
+    let u = |k: &str| -> PyResult<u32> {
+        d.get_item(k)
+            .and_then(|v| v.extract::<u32>().map_err(PyErr::from))
+            .map_err(|_| {
+                PyValueError::new_err(format!(
+                    "result[{k:?}]: missing or not a count (give tune_eval's dict)"
+                ))
+            })
+    };
+    Ok(calls::EvalResult {
+        objective: f("objective")?,
+        success_rate: f("success_rate")?,
+        mean_max_force_n: f("mean_max_force_n")?,
+        mean_attempts: f("mean_attempts")?,
+        trials: u("trials")?,
+        failed_runs: u("failed_runs")?,
+    })
+}
+
+/// One evaluation of `candidate` under `spec` (from `tune_spec`): a
+/// pure function of its arguments, to be submitted to any executor.
+#[pyfunction]
+fn tune_eval<'py>(
+    py: Python<'py>,
+    spec: &str,
+    candidate: Vec<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let r = py.detach(|| calls::tune_eval(spec, &candidate)).py()?;
+        eval_dict(py, r)
+    })
+}
+
+/// A tuning run driven from Python: `pending()` gives the current
+/// generation's candidates to evaluate, `put(index, result)` takes each
+/// result back (journaled in `out` at once), `finish()` writes the files.
+#[pyclass(module = "snsgrasp._core")]
+struct TuneSession {
+    inner: calls::TuneSession,
+}
+
+#[pymethods]
+impl TuneSession {
+    /// A session of `spec` (from `tune_spec`), resuming `out`'s journal when given.
+    #[new]
+    #[pyo3(signature = (spec, out = None))]
+    fn new(py: Python<'_>, spec: &str, out: Option<PathBuf>) -> PyResult<TuneSession> {
+        guard(|| {
+            let inner = py.detach(|| calls::tune_open(spec, out.as_deref())).py()?;
+            Ok(TuneSession { inner })
+        })
+    }
+
+    /// Whether every generation of the budget is done.
+    fn finished(&mut self) -> PyResult<bool> {
+        guard(|| self.inner.finished().py())
+    }
+
+    /// The current generation's candidates still to evaluate, as (index,
+    /// candidate); journaled ones are taken from `out`'s journal.
+    fn pending(&mut self) -> PyResult<Vec<(usize, Vec<f64>)>> {
+        guard(|| self.inner.pending().py())
+    }
+
+    /// Puts `tune_eval`'s result of pending candidate `index`.
+    fn put(&mut self, index: usize, result: &Bound<'_, PyAny>) -> PyResult<()> {
+        guard(|| {
+            let r = eval_result(result)?;
+            self.inner.put(index, r).py()
+        })
+    }
+
+    /// Evaluates the pending candidates in this process, in parallel.
+    #[pyo3(signature = (threads = None))]
+    fn evaluate_pending(
+        &mut self,
+        py: Python<'_>,
+        threads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        guard(|| {
+            let threads = opt_count::<usize>("threads", threads)?;
+            let inner = &mut self.inner;
+            py.detach(|| inner.evaluate_pending(threads)).py()
+        })
+    }
+
+    /// JSON of `report`, `evals` and `params_toml` (see `calls::TuneSession::finish`).
+    fn finish(&mut self, py: Python<'_>) -> PyResult<String> {
+        guard(|| {
+            let inner = &mut self.inner;
+            py.detach(|| inner.finish()).py()
+        })
+    }
+}
+
 /// A training network argument: a `Network` (its description) or a path.
 fn train_net(net: &Bound<'_, PyAny>) -> PyResult<calls::TrainNet> {
     if let Ok(n) = net.cast::<Network>() {
@@ -1081,6 +1279,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_function(wrap_pyfunction!(trial, m)?)?;
     m.add_function(wrap_pyfunction!(experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(tune_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(tune_eval, m)?)?;
+    m.add_class::<TuneSession>()?;
     m.add_function(wrap_pyfunction!(gradient, m)?)?;
     m.add_function(wrap_pyfunction!(train_net_py, m)?)?;
     m.add_function(wrap_pyfunction!(controller_network, m)?)?;

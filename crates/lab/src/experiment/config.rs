@@ -595,6 +595,40 @@ pub fn configure_trial(
     Ok(spec)
 }
 
+/// The `[params]` table of config file `path` as `NAME=VALUE` settings:
+/// the values that differ from the defaults, in [`pnp::PARAM_NAMES`]'
+/// order, each written exactly (`{:?}`), for a command whose parameters
+/// start elsewhere and are set one by one (`rig run --config`, which reads
+/// the `params.toml` that `tune` writes). A sweep (a list value) is
+/// refused naming it: a run takes one value.
+pub fn params_settings(path: &Path) -> Result<Vec<String>, LabError> {
+    let cfg = ExperimentConfig::from_toml_file(path)?;
+    if let Some(s) = cfg.sweeps.first() {
+        let table = if s.is_scene() { "[scene]" } else { "[params]" };
+        return Err(LabError::ConfigFile {
+            path: path.to_path_buf(),
+            message: format!(
+                "{table} {} = {:?}: a run takes one value; sweeps are for `snsgrasp experiment`",
+                s.name, s.values
+            ),
+        });
+    }
+    if cfg.scene != SceneParams::default() || cfg.noise_m != 0.0 {
+        return Err(LabError::ConfigFile {
+            path: path.to_path_buf(),
+            message: "a [scene] table or noise: a rig run takes only [params] from --config; give the scene with --scene-config".into(),
+        });
+    }
+    let d = ControllerParams::default();
+    Ok(pnp::PARAM_NAMES
+        .iter()
+        .filter_map(|&(name, _)| {
+            let v = cfg.params.get(name)?;
+            (Some(v.to_bits()) != d.get(name).map(f64::to_bits)).then(|| format!("{name}={v:?}"))
+        })
+        .collect())
+}
+
 /// The options of `snsgrasp experiment` (and `snsgrasp.experiment` in
 /// Python): each one given overrides the config file's value.
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -172,13 +172,13 @@ impl TuneReport {
 
 /// `params.toml`: a `[params]` table of the best parameters (every
 /// controller parameter that differs from the defaults and acts on the
-/// controller), readable by `--config` of `trial` and `experiment` (`rig run` takes them as `--set`).
+/// controller), readable by `--config` of `trial`, `experiment` and `rig run`.
 pub fn params_toml(spec: &TuneSpec, candidate: &[f64]) -> Result<String, LabError> {
     let p = spec.params_of(candidate)?;
     let d = pnp::ControllerParams::default();
     let mut s = format!(
         "# Tuned by `snsgrasp tune` ({} controller, {} path, {} scene, objective {}).\n\
-         # Use as `--config params.toml` with trial and experiment (rig run: --set each).\n[params]\n",
+         # Use as `--config params.toml` with trial, experiment and rig run.\n[params]\n",
         spec.controller,
         match spec.path {
             super::TunePath::Sim => "sim",
