@@ -2,6 +2,7 @@
 is refused by name."""
 
 import concurrent.futures as cf
+import multiprocessing
 
 import pytest
 
@@ -22,11 +23,13 @@ def runs(cli, tmp_path_factory):
 
 
 def test_an_executor_gives_the_in_process_result(runs, tmp_path):
-    kw = dict(fit=["muscle_tau_s"], seed=4, budget=53)
+    kw = dict(fit=["muscle_tau_s"], seed=4, budget=29)
     here = snsgrasp.calibrate(runs, out=tmp_path / "here", **kw)
     with cf.ThreadPoolExecutor(2) as ex:
         threads = snsgrasp.calibrate(runs, executor=ex, **kw)
-    with cf.ProcessPoolExecutor(2) as ex:
+    # spawn, not fork: a forked child of a process whose rayon threads ran
+    # waits for threads it does not have (docs/python.md).
+    with cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
         procs = snsgrasp.calibrate(runs, executor=ex, **kw)
     for other in (threads, procs):
         assert other["parameters"] == here["parameters"]

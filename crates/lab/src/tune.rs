@@ -12,8 +12,9 @@
 //! journal. An interrupted run resumes by replaying the journaled fitness
 //! through CMA-ES ([`Tuner`]), whose candidates are a pure function of the
 //! seed and what it was told, so the result does not depend on
-//! interruptions, threads, or where evaluations ran (the Python package's
-//! executors use [`Tuner`] and [`evaluate`] the same way).
+//! interruptions, threads, or where evaluations ran. [`Session`] is the
+//! same loop driven from outside, a generation's evaluations done by the
+//! caller anywhere (the Python package's executors, `docs/python.md`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -22,24 +23,23 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use crate::LabError;
 
 mod eval;
+mod folder;
 mod outputs;
+mod session;
 mod spec;
 mod tuner;
 
 pub use eval::{evaluate, EvalResult};
+use folder::{check_candidate, check_networks, open_folder};
+pub use folder::{JOURNAL, MANIFEST};
 pub use outputs::{convergence_figure, params_toml, TuneReport, REPORT};
+pub use session::Session;
 pub use spec::{FitParam, Objective, TuneOptions, TunePath, TuneSpec, OBJECTIVE_PRESETS, TUNABLE};
 pub use tuner::{EvalRow, Tuner};
-
-/// The journal of finished evaluations while a run is in progress.
-pub const JOURNAL: &str = "evals.journal.csv";
-/// The spec a resume must match.
-pub const MANIFEST: &str = "tune.json";
 
 /// How to run (does not change the results).
 #[derive(Debug, Clone, Default)]
@@ -62,14 +62,6 @@ pub struct TuneProgress {
     pub best_objective: f64,
 }
 
-/// `tune.json`: program, version and spec.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct Manifest {
-    program: String,
-    version: String,
-    spec: TuneSpec,
-}
-
 /// Runs (or resumes) the search `spec` into `out`; see the module docs.
 /// Refused before anything is written: a finished folder, a folder with
 /// another spec (naming each difference), one another process holds.
@@ -81,34 +73,13 @@ pub fn run(
 ) -> Result<TuneReport, LabError> {
     let start = Instant::now();
     check_networks(spec)?;
-    if out.join(REPORT).exists() {
-        return Err(LabError::Usage(format!(
-            "{} holds a finished tuning run ({REPORT}); use another --out",
-            out.display()
-        )));
-    }
-    std::fs::create_dir_all(out).map_err(|source| LabError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let _lock = crate::experiment::FolderLock::acquire(out)?;
-    let manifest = Manifest {
-        program: "snsgrasp".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        spec: spec.clone(),
-    };
-    check_manifest(out, &manifest)?;
-    report::files::write_json_atomic(&out.join(MANIFEST), &manifest)?;
-    let journaled = read_journal(spec, &out.join(JOURNAL))?;
+    let (_lock, journaled, journal) = open_folder(spec, out)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| LabError::ThreadPool(e.to_string()))?;
     let mut tuner = Tuner::new(spec)?;
-    let journal = Mutex::new(report::journal::Journal::open(
-        &out.join(JOURNAL),
-        &outputs::header(spec),
-    )?);
+    let journal = Mutex::new(journal);
     let mut state = RunState {
         done: journaled.len(),
         started: 0,
@@ -215,82 +186,4 @@ fn generation(
         })
         .collect::<Result<_, _>>()?;
     Ok(results.into_iter().collect())
-}
-
-/// Refuses a journaled evaluation whose candidate is not the one asked now.
-fn check_candidate(journaled: &[f64], asked: &[f64], g: u32, i: usize) -> Result<(), LabError> {
-    let same = journaled.len() == asked.len()
-        && journaled
-            .iter()
-            .zip(asked)
-            .all(|(a, b)| a.to_bits() == b.to_bits());
-    if same {
-        return Ok(());
-    }
-    Err(LabError::Journal {
-        path: JOURNAL.into(),
-        line: 0,
-        message: format!(
-            "generation {g} candidate {i} was {journaled:?} there, {asked:?} now (another optimiser build?); use another --out"
-        ),
-    })
-}
-
-/// Compiles the network of the start and of both ends of every range, so
-/// a parameter value that makes the network impossible fails before files.
-fn check_networks(spec: &TuneSpec) -> Result<(), LabError> {
-    let dt = spec.scene.dt_s;
-    for c in [
-        spec.x0(),
-        spec.fit.iter().map(|f| f.lower).collect(),
-        spec.fit.iter().map(|f| f.upper).collect(),
-    ] {
-        let p = spec.params_of(&c)?;
-        sns::compile(&pnp::build(spec.controller, &p), dt)
-            .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
-    }
-    Ok(())
-}
-
-/// Refuses a folder whose `tune.json` holds another spec, naming each difference.
-fn check_manifest(out: &Path, now: &Manifest) -> Result<(), LabError> {
-    let path = out.join(MANIFEST);
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(());
-    };
-    let there: serde_json::Value =
-        serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
-            path: path.clone(),
-            source,
-        })?;
-    let now = serde_json::to_value(now).map_err(|e| LabError::Usage(e.to_string()))?;
-    let differences = report::diff::differences(&there, &now, "tune.json", &|_| false);
-    if differences.is_empty() {
-        return Ok(());
-    }
-    Err(LabError::ManifestMismatch {
-        dir: out.to_path_buf(),
-        differences,
-    })
-}
-
-/// The journaled evaluations by (generation, index).
-fn read_journal(spec: &TuneSpec, path: &Path) -> Result<BTreeMap<(u32, u32), EvalRow>, LabError> {
-    let Ok(bytes) = std::fs::read(path) else {
-        return Ok(BTreeMap::new());
-    };
-    let keep = report::journal::complete_lines(&bytes);
-    let mut rd = csv::Reader::from_reader(&bytes[..keep]);
-    let mut rows = BTreeMap::new();
-    for (n, rec) in rd.records().enumerate() {
-        let bad = |message: String| LabError::Journal {
-            path: path.to_path_buf(),
-            line: n + 2,
-            message,
-        };
-        let rec = rec.map_err(|e| bad(e.to_string()))?;
-        let row = outputs::parse_row(spec, &rec).map_err(bad)?;
-        rows.insert((row.generation, row.index), row);
-    }
-    Ok(rows)
 }

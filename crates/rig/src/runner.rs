@@ -27,8 +27,8 @@ use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::link::Link;
 use crate::rig_scene::RigScene;
-use scene::SceneParams;
 use crate::wire::{Key, SessionId, Wire};
+use scene::SceneParams;
 
 /// How many times the host sends each `CMD` (same sequence number; the rig
 /// drops the later copies as duplicates). The rig's watchdog trips after

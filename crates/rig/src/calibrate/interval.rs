@@ -26,8 +26,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::problem::Problem;
 use super::replay::huber_weight;
-use super::Problem;
 use crate::error::RigError;
 
 /// Bootstrap resamples.

@@ -9,8 +9,9 @@ use report::plot::{Figure, Panel, Series, SeriesStyle};
 use serde::Serialize;
 
 use super::interval::Intervals;
+use super::params;
+use super::problem::{Problem, SearchResult};
 use super::replay::{self, ChannelSums, CHANNELS};
-use super::{params, Problem, SearchResult};
 use crate::error::RigError;
 
 /// One fitted parameter in `report.json`.
