@@ -559,7 +559,7 @@ pub fn parse_tune_spec(text: &str) -> Result<lab::tune::TuneSpec> {
 /// One evaluation (`lab::tune::evaluate`): a pure function of spec and candidate.
 pub fn tune_eval(spec: &str, candidate: &[f64]) -> Result<EvalResult> {
     let spec = parse_tune_spec(spec)?;
-    Ok(lab::tune::evaluate(&spec, candidate).context("tune: evaluation")?)
+    lab::tune::evaluate(&spec, candidate).context("tune: evaluation")
 }
 
 /// A tuning run driven from Python (`lab::tune::Session`).
@@ -591,15 +591,15 @@ impl TuneSession {
     }
 
     pub fn pending(&mut self) -> Result<Vec<(usize, Vec<f64>)>> {
-        Ok(self.get()?.pending().context("tune")?)
+        self.get()?.pending().context("tune")
     }
 
     pub fn put(&mut self, index: usize, r: EvalResult) -> Result<()> {
-        Ok(self.get()?.put(index, r).context("tune")?)
+        self.get()?.put(index, r).context("tune")
     }
 
     pub fn evaluate_pending(&mut self, threads: Option<usize>) -> Result<()> {
-        Ok(self.get()?.evaluate_pending(threads).context("tune")?)
+        self.get()?.evaluate_pending(threads).context("tune")
     }
 
     /// Finishes (writing the folder's files) and returns JSON of `report`

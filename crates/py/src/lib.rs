@@ -1052,22 +1052,18 @@ fn eval_dict(py: Python<'_>, r: calls::EvalResult) -> PyResult<Bound<'_, PyDict>
 /// a value of the wrong type is refused naming it.
 fn eval_result(d: &Bound<'_, PyAny>) -> PyResult<calls::EvalResult> {
     let f = |k: &str| -> PyResult<f64> {
-        d.get_item(k)
-            .and_then(|v| v.extract::<f64>().map_err(PyErr::from))
-            .map_err(|_| {
-                PyValueError::new_err(format!(
-                    "result[{k:?}]: missing or not a number (give tune_eval's dict)"
-                ))
-            })
+        d.get_item(k).and_then(|v| v.extract::<f64>()).map_err(|_| {
+            PyValueError::new_err(format!(
+                "result[{k:?}]: missing or not a number (give tune_eval's dict)"
+            ))
+        })
     };
     let u = |k: &str| -> PyResult<u32> {
-        d.get_item(k)
-            .and_then(|v| v.extract::<u32>().map_err(PyErr::from))
-            .map_err(|_| {
-                PyValueError::new_err(format!(
-                    "result[{k:?}]: missing or not a count (give tune_eval's dict)"
-                ))
-            })
+        d.get_item(k).and_then(|v| v.extract::<u32>()).map_err(|_| {
+            PyValueError::new_err(format!(
+                "result[{k:?}]: missing or not a count (give tune_eval's dict)"
+            ))
+        })
     };
     Ok(calls::EvalResult {
         objective: f("objective")?,
