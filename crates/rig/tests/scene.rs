@@ -6,14 +6,19 @@ use std::collections::BTreeMap;
 use std::time::Duration;
 
 use rig::virtual_rig::spawn_in_memory;
-use rig::{Body, Frame, Link, Received, RigScene, Role, VirtualParams};
+use rig::{Body, Frame, Link, RigScene, Role, SessionId, VirtualParams, Wire};
 
-/// Waits for the next frame the test asks for and returns its body.
-fn next(link: &mut impl Link, want: impl Fn(&Body) -> bool) -> Body {
+/// Waits for the next frame the test asks for and returns its body; the
+/// host's wire takes the session the rig's frames name (protocol version 2,
+/// docs/rig-protocol.md section 4a).
+fn next(link: &mut impl Link, wire: &mut Wire, want: impl Fn(&Body) -> bool) -> Body {
     for _ in 0..1000 {
-        if let Received::Frame(f) = link.recv(Duration::from_secs(5)).unwrap() {
-            if want(&f.body) {
-                return f.body;
+        if let Some(line) = link.recv_line(Duration::from_secs(5)).unwrap() {
+            if let Ok(sealed) = wire.open(&line) {
+                wire.session = sealed.session;
+                if want(&sealed.frame.body) {
+                    return sealed.frame.body;
+                }
             }
         }
     }
@@ -24,13 +29,15 @@ fn next(link: &mut impl Link, want: impl Fn(&Body) -> bool) -> Body {
 /// ticks of 60 ms and returns each state's (rig time s, muscle psi, pad 1 psi).
 fn close_in_air(params: VirtualParams, ticks: usize) -> Vec<(f64, f64, f64)> {
     let (mut link, handle) = spawn_in_memory(params, None).unwrap();
+    let mut wire = Wire::new(None, SessionId { host: 7, rig: 0 });
     let mut seq = 0;
-    let mut send = |link: &mut rig::link::MemoryLink, body: Body| {
+    let mut send = |link: &mut rig::link::MemoryLink, wire: &Wire, body: Body| {
         seq += 1;
-        link.send(&Frame { seq, body }).unwrap();
+        link.send_line(&wire.encode(&Frame { seq, body })).unwrap();
     };
     send(
         &mut link,
+        &wire,
         Body::Hello {
             role: Role::Host,
             name: "test".into(),
@@ -39,9 +46,10 @@ fn close_in_air(params: VirtualParams, ticks: usize) -> Vec<(f64, f64, f64)> {
             lockstep_tick_s: Some(0.06),
         },
     );
-    next(&mut link, |b| matches!(b, Body::Hello { .. }));
+    next(&mut link, &mut wire, |b| matches!(b, Body::Hello { .. }));
     send(
         &mut link,
+        &wire,
         Body::Rearm {
             zero: false,
             reset_seed: Some(4),
@@ -50,12 +58,14 @@ fn close_in_air(params: VirtualParams, ticks: usize) -> Vec<(f64, f64, f64)> {
     );
     next(
         &mut link,
+        &mut wire,
         |b| matches!(b, Body::Event { name, .. } if name == "armed"),
     );
     let mut trace = Vec::new();
     for _ in 0..ticks {
         send(
             &mut link,
+            &wire,
             Body::Command {
                 gantry_mm: [0.0; 3],
                 feed_mm_s: 50.0,
@@ -68,7 +78,7 @@ fn close_in_air(params: VirtualParams, ticks: usize) -> Vec<(f64, f64, f64)> {
             rig_time_s,
             pressure_psi: p,
             ..
-        } = next(&mut link, |b| matches!(b, Body::State { .. }))
+        } = next(&mut link, &mut wire, |b| matches!(b, Body::State { .. }))
         {
             trace.push((rig_time_s, p[0], p[1]));
         }
