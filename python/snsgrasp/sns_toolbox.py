@@ -1,4 +1,6 @@
-"""Import of SNS-Toolbox 1.5 networks of non-spiking neurons.
+"""Import of SNS-Toolbox 1.5 networks of non-spiking neurons, with their
+chemical and electrical synapses, gated ion channels, populations, matrix
+and pattern connections.
 
 SNS-Toolbox steps, per neuron i (membrane potential U_i, absolute, mV)::
 
@@ -19,8 +21,20 @@ G_i = 1 / (G_m R_i) and h_0 = (U_0 - L_i) / R_i: this project's Eqs 1-5
 (no modulation). With L = E_r = 0 these are the familiar h = U/R,
 b = I_b/(G_m R), V = G_max/G_m, W = G_max dE/(G_m R).
 
+Electrical synapses and gated channels map the same way (docs/model.md,
+"Electrical synapses and gated channels"): an electrical conductance g
+becomes g / G_m in our units (both neurons of a pair must share G_m and
+their activation range L, R); a channel's G_ion becomes G_ion / G_m, its
+reversal (E_ion - L) / R, a gate's slope S becomes S R and its E (E - L) / R,
+tau_max goes from ms to s; gates of power 0 are left out (they are 1).
+
 SNS-Toolbox integrates by forward Euler, this project by backward Euler
-(stable at any dt): the two agree to O(dt) and converge as dt -> 0.
+(stable at any dt): the two agree to O(dt) and converge as dt -> 0. The
+slow gates too: SNS-Toolbox steps b += dt (b_inf - b) / tau_b, we step
+b = (tau_b b + dt b_inf) / (tau_b + dt), both from the last membrane.
+SNS-Toolbox 1.5.2 starts a slow gate at 1 / (1 + k exp(S (U_0 - E))) (the
+sign of its steady state flipped); the import sets that value as the gate's
+``init``, so both start alike.
 
 A quirk of SNS-Toolbox 1.5.2's backends (numpy, torch, sparse, iterative):
 they step ``U += dt/(C_m/G_m) * (-G_m (U - E_r) + I)``, which is the
@@ -33,11 +47,12 @@ SNS-Toolbox's backends compute. Everything else is the same either way.
 
 from __future__ import annotations
 
+import json
 from typing import Any, Dict, List
 
 import numpy as np
 
-from ._core import Builder, Network
+from ._core import Network
 
 
 def _unique(name: str, taken: set) -> str:
@@ -58,6 +73,248 @@ def _as_matrix(value: Any, rows: int, cols: int, what: str, label: str) -> np.nd
     return a
 
 
+def _kernel_1d(size: int, kernel: np.ndarray, fill: float) -> np.ndarray:
+    """SNS-Toolbox's 1-D pattern expansion (networks.__kernel_connections_1d__),
+    for a pattern whose kernel was stored unexpanded."""
+    kernel = np.asarray(kernel, dtype=np.float64).ravel()
+    if len(kernel) == 1:
+        return np.zeros((size, size)) + kernel[0]
+    pad = (len(kernel) - 1) // 2
+    out = np.zeros((size, size)) + fill
+    for row in range(size):
+        padded = np.zeros(size + 2 * pad)
+        padded[row : row + len(kernel)] = kernel
+        out[row, :] = padded[pad:-pad]
+    return out
+
+
+def _neurons(network: Any, problems: List[str]) -> Dict[str, Any]:
+    """Every neuron in SNS-Toolbox's order (populations, then members):
+    names, membrane parameters, initial values and gated channels."""
+    nr: Dict[str, Any] = {"names": [], "pop": [], "cm": [], "gm": [], "er": [], "ib": [], "u0": [], "chan": []}
+    taken: set = set()
+    for pop in network.populations:
+        ntype, label = pop["type"], pop["name"]
+        params = ntype.params
+        if params.get("spiking"):
+            problems.append(f"population {label!r}: spiking neurons cannot be mapped (non-spiking only)")
+        n = int(pop["number"])
+        init = pop["initial_value"]
+        init = np.broadcast_to(
+            np.asarray(params["resting_potential"] if init is None else init, dtype=np.float64).ravel(), (n,)
+        ) if n > 1 else [float(np.asarray(params["resting_potential"] if init is None else init).ravel()[0])]
+        idx = []
+        for k in range(n):
+            idx.append(len(nr["names"]))
+            nr["names"].append(_unique(label if n == 1 else f"{label}[{k}]", taken))
+            nr["cm"].append(float(params["membrane_capacitance"]))
+            nr["gm"].append(float(params["membrane_conductance"]))
+            nr["er"].append(float(params["resting_potential"]))
+            nr["ib"].append(float(params["bias"]))
+            nr["u0"].append(float(init[k]))
+            nr["chan"].append(_channels(params, label, problems) if params.get("gated") else [])
+        nr["pop"].append(idx)
+    nr["taken"] = taken
+    return nr
+
+
+def _channels(params: Dict[str, Any], label: str, problems: List[str]) -> List[Dict[str, Any]]:
+    """The gated channels of a neuron type, in mV and ms (gates of power 0 left out)."""
+    flat = lambda v: np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v, dtype=np.float64).ravel()
+    g, e = flat(params["Gion"]), flat(params["Eion"])
+    gates = {z: {k: flat(v) for k, v in params[f"params{z}"].items()} for z in "ABC"}
+    out = []
+    for j in range(len(g)):
+        if g[j] == 0:
+            continue
+        ch: Dict[str, Any] = {"g": g[j], "e": e[j]}
+        for z in "ABC":
+            p = gates[z]
+            if p["pow"][j] == 0:
+                continue
+            gate = {"k": p["k"][j], "slope": p["slope"][j], "e": p["reversal"][j], "pow": p["pow"][j]}
+            if z != "A":
+                gate["tau_max"] = p["TauMax"][j]
+                if not gate["tau_max"] > 0:
+                    problems.append(
+                        f"population {label!r}: channel {j + 1} gate {z}: tau_max = {gate['tau_max']} "
+                        "(SNS-Toolbox divides by it; it cannot simulate this gate)"
+                    )
+            if not gate["k"] > 0:
+                problems.append(f"population {label!r}: channel {j + 1} gate {z}: k = {gate['k']} must be > 0")
+            ch[z.lower()] = gate
+        out.append(ch)
+    return out
+
+
+def _connections(network: Any, nr: Dict[str, Any], problems: List[str]) -> Dict[str, np.ndarray]:
+    """The connection matrices ([post, pre]) as SNS-Toolbox's compiler builds
+    them: chemical (individual, matrix, pattern), electrical and rectified."""
+    nn = len(nr["names"])
+    m = {
+        "gmax": np.zeros((nn, nn)),
+        "rev": np.zeros((nn, nn)),
+        "lo": np.full((nn, nn), np.nan),
+        "hi": np.full((nn, nn), np.nan),
+        "elec": np.zeros((nn, nn)),
+        "rect": np.zeros((nn, nn)),
+    }
+    for c in network.connections:
+        label, params = c["name"], c["params"]
+        src, dst = nr["pop"][c["source"]], nr["pop"][c["destination"]]
+        if params.get("spiking"):
+            problems.append(f"connection {label!r}: spiking synapses cannot be mapped")
+            continue
+        if params.get("electrical"):
+            g = float(params["max_conductance"]) / len(src)
+            for s_ in src:
+                for d in dst:
+                    if params.get("rectified"):
+                        m["rect"][d, s_] = g
+                    else:
+                        m["elec"][d, s_] = m["elec"][s_, d] = g
+            continue
+        rows, cols = np.ix_(dst, src)
+        shape = (len(dst), len(src))
+        values = {k: params[k] for k in ("max_conductance", "reversal_potential", "e_lo", "e_hi")}
+        if params.get("pattern") and np.asarray(values["max_conductance"]).shape != shape:
+            rest = network.populations[c["source"]]["type"].params["resting_potential"]
+            fills = {"max_conductance": 0.0, "reversal_potential": 0.0, "e_lo": rest, "e_hi": rest + 1.0}
+            values = {k: _kernel_1d(len(src), v, fills[k]) for k, v in values.items()}
+        if params.get("matrix"):
+            g = _as_matrix(values["max_conductance"], *shape, "max_conductance", label)
+        else:
+            # An individual synapse between populations connects all to all,
+            # its conductance shared among the presynaptic neurons.
+            g = np.full(shape, float(values["max_conductance"]) / len(src))
+        m["gmax"][rows, cols] = g
+        m["rev"][rows, cols] = _as_matrix(values["reversal_potential"], *shape, "reversal_potential", label)
+        m["lo"][rows, cols] = _as_matrix(values["e_lo"], *shape, "e_lo", label)
+        m["hi"][rows, cols] = _as_matrix(values["e_hi"], *shape, "e_hi", label)
+    return m
+
+
+def _ranges(nr: Dict[str, Any], m: Dict[str, np.ndarray], R: float, problems: List[str]):
+    """Per neuron the offset L and scale R of its h (module doc): its
+    chemical synapses' e_lo and e_hi - e_lo, else its electrical partner's,
+    else E_r and ``R``."""
+    names, nn = nr["names"], len(nr["names"])
+    offset = np.array(nr["er"], dtype=np.float64)
+    scale = np.full(nn, float(R))
+    fixed = np.zeros(nn, dtype=bool)
+    for j in range(nn):
+        used = m["gmax"][:, j] > 0
+        if not used.any():
+            continue
+        lo, hi = np.unique(m["lo"][used, j]), np.unique(m["hi"][used, j])
+        if len(lo) != 1 or len(hi) != 1:
+            problems.append(
+                f"neuron {names[j]!r}: its synapses use different e_lo/e_hi ({sorted(lo)} / {sorted(hi)}); "
+                "one output per neuron needs one activation range"
+            )
+            continue
+        if not hi[0] > lo[0]:
+            problems.append(f"neuron {names[j]!r}: e_hi = {hi[0]} must be above e_lo = {lo[0]}")
+            continue
+        offset[j], scale[j], fixed[j] = lo[0], hi[0] - lo[0], True
+    coupled = (m["elec"] + m["rect"] + m["rect"].T) > 0
+    changed = True
+    while changed:  # a neuron without chemical synapses takes its electrical partner's range
+        changed = False
+        for i, j in zip(*np.nonzero(coupled)):
+            if fixed[j] and not fixed[i]:
+                offset[i], scale[i], fixed[i], changed = offset[j], scale[j], True, True
+    return offset, scale
+
+
+def _electrical(nr, m, offset, scale, problems: List[str]) -> List[Dict[str, Any]]:
+    """Our [[electrical]] entries: one per pair of a plain synapse, one per
+    (pre, post) of a rectified one; the pair must share G_m, L and R."""
+    names, gm, out = nr["names"], nr["gm"], []
+    pairs = [(i, j, m["elec"][i, j], False) for i in range(len(names)) for j in range(i + 1, len(names))]
+    pairs += [(s_, d, m["rect"][d, s_], True) for d in range(len(names)) for s_ in range(len(names)) if s_ != d]
+    for a, b, g, rect in pairs:
+        if not g > 0:
+            continue
+        if gm[a] != gm[b] or offset[a] != offset[b] or scale[a] != scale[b]:
+            problems.append(
+                f"electrical synapse {names[a]!r} - {names[b]!r}: its neurons differ in membrane_conductance "
+                f"({gm[a]} / {gm[b]}) or activation range (e_lo {offset[a]} / {offset[b]}, "
+                f"e_hi - e_lo {scale[a]} / {scale[b]}); one coupling g (h_a - h_b) needs them equal"
+            )
+            continue
+        out.append({"from": names[a], "to": names[b], "g": g / gm[a], "rectified": rect})
+    return out
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    return repr(float(v))
+
+
+def _toml_table(d: Dict[str, Any]) -> str:
+    return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in d.items()) + " }"
+
+
+def _gate_toml(gate: Dict[str, float], L: float, r: float, u0: float, slow: bool) -> Dict[str, float]:
+    t = {"k": gate["k"], "slope": gate["slope"] * r, "e": (gate["e"] - L) / r, "pow": gate["pow"]}
+    if slow:
+        t["tau_max"] = gate["tau_max"] / 1000.0  # ms -> s
+        # SNS-Toolbox 1.5.2's start value (the sign of its steady state flipped).
+        t["init"] = 1.0 / (1.0 + gate["k"] * np.exp(gate["slope"] * (u0 - gate["e"])))
+    return t
+
+
+def _network_toml(nr, m, offset, scale, electrical, inputs, dt_s: float, match_backend: bool) -> str:
+    names, nn = nr["names"], len(nr["names"])
+    lines = [f"dt = {dt_s!r}", ""]
+    for i in range(nn):
+        g, r, L = nr["gm"][i], scale[i], offset[i]
+        tau = (nr["cm"][i] / g / g if match_backend else nr["cm"][i] / g) / 1000.0  # ms -> s
+        lines += ["[[neuron]]", f"name = {_toml_value(names[i])}", f"tau = {_toml_value(tau)}"]
+        lines += [f"bias = {_toml_value((nr['ib'][i] + g * (nr['er'][i] - L)) / (g * r))}"]
+        lines += [f"init = {_toml_value((nr['u0'][i] - L) / r)}", ""]
+        for ch in nr["chan"][i]:
+            lines += ["[[neuron.channel]]", f"g = {_toml_value(ch['g'] / g)}", f"e = {_toml_value((ch['e'] - L) / r)}"]
+            for z in "abc":
+                if z in ch:
+                    lines.append(f"{z} = {_toml_table(_gate_toml(ch[z], L, r, nr['u0'][i], z != 'a'))}")
+            lines.append("")
+    for i in range(nn):
+        for j in range(nn):
+            if m["gmax"][i, j] > 0:
+                v = m["gmax"][i, j] / nr["gm"][i]
+                w = v * (m["rev"][i, j] - offset[i]) / scale[i]
+                lines += ["[[synapse]]", f"from = {_toml_value(names[j])}", f"to = {_toml_value(names[i])}"]
+                lines += [f"w = {_toml_value(w)}", f"v = {_toml_value(v)}", ""]
+    for e in electrical:
+        lines += ["[[electrical]]"] + [f"{k} = {_toml_value(v)}" for k, v in e.items()] + [""]
+    for name, i in inputs:
+        lines += ["[[input]]", f"name = {_toml_value(name)}", f"to = {_toml_value(names[i])}"]
+        lines += [f"gain = {_toml_value(1.0 / (nr['gm'][i] * scale[i]))}", ""]
+    return "\n".join(lines)
+
+
+def _inputs(network: Any, nr: Dict[str, Any]):
+    """(input name, destination neuron) pairs and the distinct names, in order."""
+    pairs, names = [], []
+    for inp in network.inputs:
+        dst = nr["pop"][inp["destination"]]
+        if int(inp["size"]) == 1:
+            name = _unique(inp["name"], nr["taken"])
+            names.append(name)
+            pairs += [(name, i) for i in dst]
+        else:
+            for k, i in enumerate(dst):
+                name = _unique(f"{inp['name']}[{k}]", nr["taken"])
+                names.append(name)
+                pairs.append((name, i))
+    return pairs, names
+
+
 def from_sns_toolbox(
     network: Any, dt_ms: float = 0.01, R: float = 20.0, match_backend: bool = False
 ) -> Network:
@@ -69,11 +326,16 @@ def from_sns_toolbox(
     1.5.2's simulated time constant C_m/G_m**2 instead of the documented
     C_m/G_m (they differ only where G_m != 1; see the module doc).
 
-    Supported: non-spiking neurons and populations, non-spiking chemical
-    synapses (individual and matrix connections), inputs and voltage outputs.
-    Refused, by name: spiking or gated neurons, electrical synapses, spiking
-    synapses, pattern connections, spiking outputs, and presynaptic neurons
-    whose outgoing synapses disagree on E_lo / E_hi (one output per neuron).
+    Supported: non-spiking neurons (also with gated ion channels, such as
+    persistent sodium), populations of any shape (a 2-D population's
+    neurons in SNS-Toolbox's flat order, ``name[k]``), non-spiking chemical
+    synapses (individual, matrix and pattern connections), electrical and
+    rectified electrical synapses, subnetworks (``add_network``), inputs and
+    voltage outputs. Everything that cannot be mapped is named at once in
+    one ``ValueError``: spiking neurons, synapses and outputs, presynaptic
+    neurons whose synapses disagree on E_lo / E_hi (one output per neuron),
+    e_hi <= e_lo (SNS-Toolbox's 0/0), electrical synapses between neurons
+    of different G_m or activation range, slow gates with tau_max <= 0.
 
     The result carries ``net.sns_toolbox``: ``offset_mv`` and ``scale_mv`` per
     neuron (U = offset + scale * h), ``outputs`` (neuron indices of
@@ -83,113 +345,28 @@ def from_sns_toolbox(
         raise ValueError(f"R = {R} must be > 0 mV")
     if not dt_ms > 0:
         raise ValueError(f"dt_ms = {dt_ms} must be > 0 ms")
-    # Neurons, in SNS-Toolbox's order (populations in order, then members).
-    names: List[str] = []
-    pop_index: List[List[int]] = []
-    taken: set = set()
-    cm, gm, er, ib, u0 = [], [], [], [], []
-    for p, pop in enumerate(network.populations):
-        ntype = pop["type"]
-        label = pop["name"]
-        params = ntype.params
-        if params.get("spiking"):
-            raise ValueError(f"population {label!r}: spiking neurons cannot be mapped (non-spiking only)")
-        if params.get("gated"):
-            raise ValueError(f"population {label!r}: neurons with gated ion channels cannot be mapped")
-        n = int(pop["number"])
-        init = np.broadcast_to(np.asarray(pop["initial_value"], dtype=np.float64).ravel(), (n,)) if n > 1 else [float(np.asarray(pop["initial_value"]).ravel()[0])]
-        idx = []
-        for k in range(n):
-            idx.append(len(names))
-            names.append(_unique(label if n == 1 else f"{label}[{k}]", taken))
-            cm.append(float(params["membrane_capacitance"]))
-            gm.append(float(params["membrane_conductance"]))
-            er.append(float(params["resting_potential"]))
-            ib.append(float(params["bias"]))
-            u0.append(float(init[k]))
-        pop_index.append(idx)
-    nn = len(names)
-    gmax = np.zeros((nn, nn))
-    rev = np.zeros((nn, nn))
-    lo = np.full((nn, nn), np.nan)
-    hi = np.full((nn, nn), np.nan)
-    for c in network.connections:
-        label = c["name"]
-        params = c["params"]
-        if params.get("electrical"):
-            raise ValueError(f"connection {label!r}: electrical synapses cannot be mapped")
-        if params.get("spiking"):
-            raise ValueError(f"connection {label!r}: spiking synapses cannot be mapped")
-        if params.get("pattern"):
-            raise ValueError(f"connection {label!r}: pattern connections are not supported (use a matrix connection)")
-        src, dst = pop_index[c["source"]], pop_index[c["destination"]]
-        rows, cols = np.ix_(dst, src)
-        if params.get("matrix"):
-            g = _as_matrix(params["max_conductance"], len(dst), len(src), "max_conductance", label)
-        else:
-            # An individual synapse between populations connects all to all,
-            # its conductance shared among the presynaptic neurons.
-            g = np.full((len(dst), len(src)), float(params["max_conductance"]) / len(src))
-        gmax[rows, cols] = g
-        rev[rows, cols] = _as_matrix(params["reversal_potential"], len(dst), len(src), "reversal_potential", label)
-        lo[rows, cols] = _as_matrix(params["e_lo"], len(dst), len(src), "e_lo", label)
-        hi[rows, cols] = _as_matrix(params["e_hi"], len(dst), len(src), "e_hi", label)
-    # Per presynaptic neuron j: the activation range of its synapses.
-    offset = np.array(er, dtype=np.float64)
-    scale = np.full(nn, float(R))
-    for j in range(nn):
-        used = gmax[:, j] > 0
-        if not used.any():
-            continue
-        l, h = np.unique(lo[used, j]), np.unique(hi[used, j])
-        if len(l) != 1 or len(h) != 1:
-            raise ValueError(
-                f"neuron {names[j]!r}: its synapses use different e_lo/e_hi ({sorted(l)} / {sorted(h)}); "
-                "one output per neuron needs one activation range"
-            )
-        if not h[0] > l[0]:
-            raise ValueError(f"neuron {names[j]!r}: e_hi = {h[0]} must be above e_lo = {l[0]}")
-        offset[j], scale[j] = l[0], h[0] - l[0]
-    b = Builder(dt=float(dt_ms) / 1000.0)
-    for i in range(nn):
-        if not gm[i] > 0:
-            raise ValueError(f"neuron {names[i]!r}: membrane_conductance = {gm[i]} must be > 0")
-        g, r, l = gm[i], scale[i], offset[i]
-        b.add_neuron(
-            names[i],
-            tau=(cm[i] / g / g if match_backend else cm[i] / g) / 1000.0,  # ms -> s
-            bias=(ib[i] + g * (er[i] - l)) / (g * r),
-            init=(u0[i] - l) / r,
-        )
-    for i in range(nn):
-        for j in range(nn):
-            if gmax[i, j] > 0:
-                g = gmax[i, j] / gm[i]
-                b.add_synapse(names[j], names[i], w=g * (rev[i, j] - offset[i]) / scale[i], v=g)
-    input_names: List[str] = []
-    for inp in network.inputs:
-        dst = pop_index[inp["destination"]]
-        size = int(inp["size"])
-        if size == 1:
-            name = _unique(inp["name"], taken)
-            input_names.append(name)
-            for i in dst:
-                b.add_input(name, names[i], gain=1.0 / (gm[i] * scale[i]))
-        else:
-            for k, i in enumerate(dst):
-                name = _unique(f"{inp['name']}[{k}]", taken)
-                input_names.append(name)
-                b.add_input(name, names[i], gain=1.0 / (gm[i] * scale[i]))
+    problems: List[str] = []
+    nr = _neurons(network, problems)
+    for i, g in enumerate(nr["gm"]):
+        if not g > 0:
+            problems.append(f"neuron {nr['names'][i]!r}: membrane_conductance = {g} must be > 0")
+    m = _connections(network, nr, problems)
+    offset, scale = _ranges(nr, m, R, problems)
+    electrical = _electrical(nr, m, offset, scale, problems)
+    pairs, input_names = _inputs(network, nr)
     outputs: List[int] = []
     output_names: List[str] = []
     for out in network.outputs:
         if out.get("spiking"):
-            raise ValueError(f"output {out['name']!r}: spiking outputs cannot be mapped")
-        members = pop_index[out["source"]]
+            problems.append(f"output {out['name']!r}: spiking outputs cannot be mapped")
+        members = nr["pop"][out["source"]]
         for k, i in enumerate(members):
             outputs.append(i)
             output_names.append(out["name"] if len(members) == 1 else f"{out['name']}[{k}]")
-    net = b.build()
+    if problems:
+        raise ValueError("this SNS-Toolbox network cannot be mapped: " + "; ".join(problems))
+    text = _network_toml(nr, m, offset, scale, electrical, pairs, float(dt_ms) / 1000.0, match_backend)
+    net = Network.from_toml_str(text)
     if list(net.input_names) != input_names:
         raise ValueError("inputs without a destination neuron cannot be mapped")
     net.sns_toolbox = {

@@ -37,6 +37,7 @@
 
 #[cfg(feature = "bench")]
 pub mod bench;
+pub mod channels;
 pub mod error;
 pub mod fuzz;
 pub mod io;
@@ -47,6 +48,7 @@ pub mod spec;
 pub mod subnet;
 mod validate;
 
+pub use channels::{ChannelSpec, ElectricalSpec, GateSpec};
 pub use error::{CsvError, CsvFault, FileError, ItemRef, SpecError, StateError};
 pub use network::{
     compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,

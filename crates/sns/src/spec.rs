@@ -10,6 +10,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::channels::{ChannelSpec, ElectricalSpec};
 use crate::error::{FileError, ItemRef, SpecError};
 use crate::plasticity::{self, PlasticitySpec, ShortTermSpec};
 
@@ -92,6 +93,10 @@ pub struct NeuronSpec {
     /// Override of [`ModulationSpec::beta`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
+    /// Voltage-gated ion channels (`[[neuron.channel]]`; docs/model.md,
+    /// "Electrical synapses and gated channels").
+    #[serde(default, rename = "channel", skip_serializing_if = "Vec::is_empty")]
+    pub channels: Vec<ChannelSpec>,
 }
 
 impl NeuronSpec {
@@ -107,6 +112,7 @@ impl NeuronSpec {
             tau_m: None,
             delay: None,
             beta: None,
+            channels: Vec::new(),
         }
     }
     /// Sets the bias.
@@ -204,6 +210,9 @@ pub struct NetworkSpec {
     /// Long-term plasticity of parameters by three-factor rules.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub plasticity: Vec<PlasticitySpec>,
+    /// Electrical synapses (docs/model.md, "Electrical synapses and gated channels").
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub electrical: Vec<ElectricalSpec>,
 }
 
 impl NetworkSpec {

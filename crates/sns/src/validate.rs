@@ -29,6 +29,7 @@ impl NetworkSpec {
         }
         let index = self.check_neurons()?;
         self.check_links(&index)?;
+        crate::channels::check(self, &index)?;
         check_plasticity(self, &index)
     }
 

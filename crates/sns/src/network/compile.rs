@@ -35,6 +35,18 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
     let mods = ModRows::of(spec, &index, dt)?;
     let mut net = assemble(spec, dt, input_names, rows, mods);
     net.plastic = super::plastic::compile_rules(spec, &index, &net);
+    net.gated = super::gated::compile_gated(spec, &index);
+    if net.gated.is_some() && net.plastic.is_some() {
+        return Err(SpecError::Plasticity {
+            item: ItemRef {
+                kind: "network",
+                index: 0,
+                label: String::new(),
+            },
+            field: "plasticity",
+            message: "plasticity with gated channels or electrical synapses is not supported (remove one or the other)".into(),
+        });
+    }
     net.validate_layout();
     net.detect_simd();
     net.refresh()?;
@@ -288,6 +300,7 @@ fn assemble(
         w32: Vec::new(),
         v32: Vec::new(),
         plastic: None,
+        gated: None,
     }
 }
 

@@ -173,6 +173,9 @@ pub struct Network {
     /// The plasticity rules; `None` for a network without any (which
     /// then steps in the kernel alone).
     pub(super) plastic: Option<Box<super::plastic_rules::Plastic>>,
+    /// Gated channels and electrical synapses; `None` for a network
+    /// without any (which then steps in the kernel alone).
+    pub(super) gated: Option<Box<super::gated::Gated>>,
 }
 
 /// Where the parts of a network with rows `row_ptr` begin and end

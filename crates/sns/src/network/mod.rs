@@ -73,6 +73,8 @@
 use std::ops::Range;
 
 mod compile;
+mod electrical;
+mod gated;
 mod kernel;
 mod layout;
 mod params;

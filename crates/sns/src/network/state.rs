@@ -24,9 +24,15 @@ impl Network {
             a: Lanes::new(n * len, 0.0),
             hist: Lanes::new(self.hist_neuron.len() * self.hist_depth * len, 0.0),
             pl: Lanes::new(0, 0.0),
+            gate: Lanes::new(0, 0.0),
             scratch: self.scratch(),
             t: 0,
         };
+        let gates = self.gated.as_ref().map_or(&[][..], |g| &g.init[..]);
+        b.gate = Lanes::new(gates.len() * len, 0.0);
+        for (slot, &v) in gates.iter().enumerate() {
+            b.gate[slot * len..][..len].fill(v);
+        }
         let start = self.plastic_start();
         b.pl = Lanes::new(start.len() * len, 0.0);
         for (slot, &v) in start.iter().enumerate() {
@@ -73,6 +79,8 @@ pub struct BatchState {
     /// The plastic values (learned values, traces, short-term u and x):
     /// `pl[slot * len + k]`; empty without plasticity.
     pub(super) pl: Lanes,
+    /// The slow gates of gated channels: `gate[slot * len + k]`; empty without any.
+    pub(super) gate: Lanes,
     /// One state's effective parameters while a network with plasticity
     /// steps (not part of the state); empty without plasticity.
     pub(super) scratch: Scratch,
@@ -87,11 +95,26 @@ pub(super) struct Scratch {
     pub(super) tau: Vec<f64>,
     pub(super) bias: Vec<f64>,
     pub(super) k: Vec<f64>,
+    /// A network with gated channels or electrical synapses: one state's
+    /// membranes of the last step and the extra numerator and
+    /// conductance terms per neuron (else empty).
+    pub(super) h: Vec<f64>,
+    pub(super) num: Vec<f64>,
+    pub(super) g: Vec<f64>,
 }
 
 impl Network {
     /// The scratch of a state: sized for a network with plasticity, else empty.
     fn scratch(&self) -> Scratch {
+        if self.gated.is_some() {
+            let n = self.len();
+            return Scratch {
+                h: vec![0.0; n],
+                num: vec![0.0; n],
+                g: vec![0.0; n],
+                ..Scratch::default()
+            };
+        }
         if self.plastic.is_none() {
             return Scratch::default();
         }
@@ -102,6 +125,7 @@ impl Network {
             tau: vec![0.0; n],
             bias: vec![0.0; n],
             k: vec![0.0; n],
+            ..Scratch::default()
         }
     }
 }
@@ -173,6 +197,7 @@ impl PartialEq for BatchState {
             && self.a == o.a
             && self.hist == o.hist
             && self.pl == o.pl
+            && self.gate == o.gate
             && self.t == o.t
     }
 }
@@ -249,6 +274,7 @@ impl BatchState {
             a: pick(&self.a, n),
             hist: pick(&self.hist, per),
             pl: pick(&self.pl, self.pl.len() / len),
+            gate: pick(&self.gate, self.gate.len() / len),
             scratch,
             t: self.t,
         }))
@@ -266,6 +292,7 @@ impl BatchState {
             || s.u.len() * self.len != self.u.len()
             || s.hist.len() * self.len != self.hist.len()
             || s.pl.len() * self.len != self.pl.len()
+            || s.gate.len() * self.len != self.gate.len()
         {
             return Err(StateError::OtherNetwork {
                 neurons: s.n,
@@ -283,6 +310,7 @@ impl BatchState {
         put(&mut self.a, &s.a);
         put(&mut self.hist, &s.hist);
         put(&mut self.pl, &s.pl);
+        put(&mut self.gate, &s.gate);
         Ok(())
     }
 }

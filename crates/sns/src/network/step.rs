@@ -265,7 +265,9 @@ impl Network {
                 && b.u.len() == (n + nin + 1) * nb
                 && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb
                 && b.pl.len() == self.plastic.as_ref().map_or(0, |p| p.slots()) * nb
-                && b.scratch.w.len() == self.plastic.as_ref().map_or(0, |_| self.col.len()),
+                && b.scratch.w.len() == self.plastic.as_ref().map_or(0, |_| self.col.len())
+                && b.gate.len() == self.gate_slots() * nb
+                && b.scratch.h.len() == self.gated.as_ref().map_or(0, |_| n),
             "Network::step_batch: a state of another network"
         );
         assert_eq!(
@@ -278,6 +280,9 @@ impl Network {
         );
         if let Some(pl) = &self.plastic {
             return self.step_plastic(pl, b, x);
+        }
+        if let Some(gt) = &self.gated {
+            return self.step_gated(gt, b, x);
         }
         // The same kernel; a batch of one gets its size as a constant, and
         // with AVX2 the whole kernel is compiled for it.

@@ -1,0 +1,257 @@
+//! Gated ion channels compiled and stepped, and the step of a network
+//! with channels or electrical synapses (docs/model.md, "Electrical
+//! synapses and gated channels").
+//!
+//! [`Gated`] holds every channel by neuron (gates `b` and `c` with a slot
+//! of the state: a [`BatchState`] of such a network carries each slow
+//! gate's value, `gate[slot * len + k]`) and the electrical synapses.
+//! Such a network steps each state on its own through the portable
+//! arithmetic of the kernel (`row_sums`, `eq5`, `mod_chunk`, the same
+//! operations in the same order as the row classes), the channel and
+//! electrical terms added to each neuron's numerator and conductance. A
+//! network without them never comes here.
+
+use std::collections::HashMap;
+
+use super::electrical::{compile_electrical, electrical_terms, Electrical};
+use super::kernel::{clip01, eq5, flush, mod_chunk, output_factor, row_sums};
+use super::layout::{Network, Row, LONG_ROW};
+use super::state::BatchState;
+use crate::channels::GateSpec;
+use crate::spec::NetworkSpec;
+
+/// A slow gate and its state slot.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct SlowGate {
+    pub(super) gate: GateSpec,
+    pub(super) slot: u32,
+}
+
+/// One channel of neuron `neuron`.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Channel {
+    pub(super) neuron: u32,
+    pub(super) g: f64,
+    pub(super) e: f64,
+    pub(super) a: Option<GateSpec>,
+    pub(super) b: Option<SlowGate>,
+    pub(super) c: Option<SlowGate>,
+}
+
+/// The channels (in neuron, then file order) and electrical synapses of a network.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Gated {
+    pub(super) channels: Vec<Channel>,
+    pub(super) electrical: Vec<Electrical>,
+    /// Each slow gate's value before the first step, by slot.
+    pub(super) init: Vec<f64>,
+    /// Each slot's name, `neuron.channel<j>.<b|c>`.
+    pub(super) names: Vec<String>,
+    /// Neurons with a channel or an electrical synapse (always stepped
+    /// in the conductance form).
+    pub(super) coupled: Vec<bool>,
+}
+
+/// The channels and electrical synapses of `spec` (validated); `None`
+/// without any.
+pub(super) fn compile_gated(
+    spec: &NetworkSpec,
+    index: &HashMap<&str, usize>,
+) -> Option<Box<Gated>> {
+    if !spec.has_gated() {
+        return None;
+    }
+    let mut g = Gated {
+        channels: Vec::new(),
+        electrical: compile_electrical(spec, index),
+        init: Vec::new(),
+        names: Vec::new(),
+        coupled: vec![false; spec.neurons.len()],
+    };
+    for (i, n) in spec.neurons.iter().enumerate() {
+        for (j, c) in n.channels.iter().enumerate() {
+            let mut slow = |z: &Option<GateSpec>, which: &str| {
+                z.as_ref().map(|z| {
+                    g.init.push(z.init.unwrap_or_else(|| z.steady(n.init)));
+                    g.names.push(format!("{}.channel{}.{which}", n.name, j + 1));
+                    SlowGate {
+                        gate: z.clone(),
+                        slot: g.init.len() as u32 - 1,
+                    }
+                })
+            };
+            let (b, c2) = (slow(&c.b, "b"), slow(&c.c, "c"));
+            g.channels.push(Channel {
+                neuron: i as u32,
+                g: c.g,
+                e: c.e,
+                a: c.a.clone(),
+                b,
+                c: c2,
+            });
+            g.coupled[i] = true;
+        }
+    }
+    for e in &g.electrical {
+        g.coupled[e.from as usize] = true;
+        g.coupled[e.to as usize] = true;
+    }
+    Some(Box::new(g))
+}
+
+/// `z^pow`, exactly `z` for pow 1 and 1 for pow 0.
+#[inline]
+fn power(z: f64, pow: f64) -> f64 {
+    if pow == 1.0 {
+        z
+    } else {
+        z.powf(pow)
+    }
+}
+
+/// A slow gate's backward-Euler step at membrane `h` (of the last step):
+/// `(tau_z z + dt z_inf) / (tau_z + dt)`.
+#[inline]
+fn gate_step(z: &GateSpec, value: f64, h: f64, dt: f64) -> f64 {
+    let tau = z.tau(h);
+    flush((tau * value + dt * z.steady(h)) / (tau + dt))
+}
+
+impl Network {
+    /// True when the network has gated channels or electrical synapses
+    /// (it then steps each state through the portable kernel; see `gated`).
+    pub fn has_gated(&self) -> bool {
+        self.gated.is_some()
+    }
+
+    /// The names of the slow gates (`neuron.channel<j>.<b|c>`), in the order of [`Network::gates`].
+    pub fn gate_names(&self) -> Vec<&str> {
+        self.gated
+            .iter()
+            .flat_map(|g| g.names.iter().map(|s| s.as_str()))
+            .collect()
+    }
+
+    /// Every slow gate's value in `s`, in the order of [`Network::gate_names`].
+    ///
+    /// Panics if `s` is a state of another network.
+    pub fn gates(&self, s: &super::State) -> Vec<f64> {
+        assert_eq!(
+            s.0.gate.len(),
+            self.gate_slots(),
+            "Network::gates: a state of another network"
+        );
+        s.0.gate.to_vec()
+    }
+
+    /// The number of slow-gate values of one state.
+    pub(super) fn gate_slots(&self) -> usize {
+        self.gated.as_ref().map_or(0, |g| g.init.len())
+    }
+
+    /// The step of every state of a batch of a network with gated
+    /// channels or electrical synapses.
+    pub(super) fn step_gated(&self, gt: &Gated, b: &mut BatchState, x: &[f64]) {
+        let (n, nin, nb) = (self.len(), self.input_names.len(), b.len);
+        for m in 0..nin {
+            for k in 0..nb {
+                b.u[(n + m) * nb + k] = x[k * nin + m];
+            }
+        }
+        for k in 0..nb {
+            self.gated_terms(gt, b, k);
+            self.gated_membranes(gt, b, k);
+            let depth = self.hist_depth;
+            for r in &self.mods {
+                let at = (b.t as usize + 1 + depth - r.delay as usize) % depth;
+                let a = &mut b.a[r.neuron as usize * nb..][..nb];
+                mod_chunk::<0, 1>(self, r, &b.hist, a, at, nb, k);
+            }
+            for i in 0..n {
+                b.u[i * nb + k] = clip01(b.h[i * nb + k]);
+            }
+            for r in self.mods.iter().filter(|r| r.scaled) {
+                let i = r.neuron as usize;
+                b.u[i * nb + k] *= output_factor(r.k, b.a[i * nb + k], r.divide);
+            }
+        }
+        b.t += 1;
+        let depth = self.hist_depth;
+        if depth > 0 {
+            let at = b.t as usize % depth;
+            for (slot, &j) in self.hist_neuron.iter().enumerate() {
+                let src = &b.u[j as usize * nb..][..nb];
+                b.hist[(slot * depth + at) * nb..][..nb].copy_from_slice(src);
+            }
+        }
+    }
+
+    /// State `k`'s membranes of the last step into the scratch, and the
+    /// electrical and channel terms (numerator, conductance) per neuron;
+    /// the slow gates step from the last membranes.
+    fn gated_terms(&self, gt: &Gated, b: &mut BatchState, k: usize) {
+        let (nb, dt) = (b.len, self.dt);
+        let sc = &mut b.scratch;
+        for (i, h) in sc.h.iter_mut().enumerate() {
+            *h = b.h[i * nb + k];
+        }
+        sc.num.fill(0.0);
+        sc.g.fill(0.0);
+        electrical_terms(&gt.electrical, &sc.h, &mut sc.num, &mut sc.g);
+        for c in &gt.channels {
+            let i = c.neuron as usize;
+            let h = sc.h[i];
+            let mut gc = c.g;
+            if let Some(a) = &c.a {
+                gc *= power(a.steady(h), a.pow);
+            }
+            for z in [&c.b, &c.c].into_iter().flatten() {
+                let at = z.slot as usize * nb + k;
+                let v = gate_step(&z.gate, b.gate[at], h, dt);
+                b.gate[at] = v;
+                gc *= power(v, z.gate.pow);
+            }
+            sc.num[i] = gc.mul_add(c.e, sc.num[i]);
+            sc.g[i] += gc;
+        }
+    }
+
+    /// Step 1 of every neuron of state `k` in the row classes'
+    /// arithmetic, with the terms of [`Network::gated_terms`] added to
+    /// `num` and `V y` of the coupled neurons.
+    fn gated_membranes(&self, gt: &Gated, b: &mut BatchState, k: usize) {
+        let (nb, dt, p) = (b.len, self.dt, &self.params);
+        for i in 0..self.len() {
+            let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
+            let (cols, w, v) = (&self.col[s..e], &p.w[s..e], &p.v[s..e]);
+            let has_v = gt.coupled[i] || v.iter().any(|&v| v != 0.0);
+            let tau = p.tau[i];
+            let z0 = dt / (tau + dt);
+            let row = Row {
+                neuron: i as u32,
+                start: s as u32,
+                end: e as u32,
+                bias: p.bias[i] + 0.0,
+                p: if has_v { tau } else { z0 },
+                q: 1.0 - z0,
+            };
+            let u = &b.u[..];
+            let (num, vy) = match (has_v, e - s > LONG_ROW) {
+                (false, false) => {
+                    row_sums::<0, 1, false, false, f64>(cols, w, v, u, nb, k, row.bias)
+                }
+                (true, false) => row_sums::<0, 1, true, false, f64>(cols, w, v, u, nb, k, row.bias),
+                (false, true) => row_sums::<0, 1, false, true, f64>(cols, w, v, u, nb, k, row.bias),
+                (true, true) => row_sums::<0, 1, true, true, f64>(cols, w, v, u, nb, k, row.bias),
+            };
+            let (num, vy) = (num[0] + b.scratch.num[i], vy[0] + b.scratch.g[i]);
+            let h = b.h[i * nb + k];
+            b.h[i * nb + k] = match (has_v, tau == 0.0) {
+                (false, false) => eq5::<false, false>(h, num, vy, &row, dt),
+                (true, false) => eq5::<true, false>(h, num, vy, &row, dt),
+                (false, true) => eq5::<false, true>(h, num, vy, &row, dt),
+                (true, true) => eq5::<true, true>(h, num, vy, &row, dt),
+            };
+        }
+    }
+}
