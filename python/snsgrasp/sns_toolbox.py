@@ -32,6 +32,10 @@ SNS-Toolbox integrates by forward Euler, this project by backward Euler
 (stable at any dt): the two agree to O(dt) and converge as dt -> 0. The
 slow gates too: SNS-Toolbox steps b += dt (b_inf - b) / tau_b, we step
 b = (tau_b b + dt b_inf) / (tau_b + dt), both from the last membrane.
+``forward_euler=True`` steps ours by forward Euler too (``integrator =
+"forward_euler"``): with ``match_backend=True`` the two then agree to
+rounding at any dt, for example at tutorial 8's dt = 1 ms, where the two
+integrators' periods of its half-centre oscillator differ by 4 %.
 SNS-Toolbox 1.5.2 starts a slow gate at 1 / (1 + k exp(S (U_0 - E))) (the
 sign of its steady state flipped); the import sets that value as the gate's
 ``init``, so both start alike.
@@ -268,9 +272,9 @@ def _gate_toml(gate: Dict[str, float], L: float, r: float, u0: float, slow: bool
     return t
 
 
-def _network_toml(nr, m, offset, scale, electrical, inputs, dt_s: float, match_backend: bool) -> str:
+def _network_toml(nr, m, offset, scale, electrical, inputs, dt_s: float, match_backend: bool, forward: bool) -> str:
     names, nn = nr["names"], len(nr["names"])
-    lines = [f"dt = {dt_s!r}", ""]
+    lines = [f"dt = {dt_s!r}"] + (['integrator = "forward_euler"'] if forward else []) + [""]
     for i in range(nn):
         g, r, L = nr["gm"][i], scale[i], offset[i]
         tau = (nr["cm"][i] / g / g if match_backend else nr["cm"][i] / g) / 1000.0  # ms -> s
@@ -316,7 +320,11 @@ def _inputs(network: Any, nr: Dict[str, Any]):
 
 
 def from_sns_toolbox(
-    network: Any, dt_ms: float = 0.01, R: float = 20.0, match_backend: bool = False
+    network: Any,
+    dt_ms: float = 0.01,
+    R: float = 20.0,
+    match_backend: bool = False,
+    forward_euler: bool = False,
 ) -> Network:
     """Maps an SNS-Toolbox 1.5 ``Network`` exactly onto this model (see the
     module doc for the derivation) and compiles it at ``dt_ms`` (ms, the
@@ -325,6 +333,10 @@ def from_sns_toolbox(
     neurons that have no outgoing synapse. ``match_backend``: use SNS-Toolbox
     1.5.2's simulated time constant C_m/G_m**2 instead of the documented
     C_m/G_m (they differ only where G_m != 1; see the module doc).
+    ``forward_euler``: step as SNS-Toolbox does (``integrator =
+    "forward_euler"``, docs/model.md): with ``match_backend`` too, the
+    result reproduces its numpy backend to rounding at any dt it is stable
+    at, instead of to O(dt).
 
     Supported: non-spiking neurons (also with gated ion channels, such as
     persistent sodium), populations of any shape (a 2-D population's
@@ -365,7 +377,7 @@ def from_sns_toolbox(
             output_names.append(out["name"] if len(members) == 1 else f"{out['name']}[{k}]")
     if problems:
         raise ValueError("this SNS-Toolbox network cannot be mapped: " + "; ".join(problems))
-    text = _network_toml(nr, m, offset, scale, electrical, pairs, float(dt_ms) / 1000.0, match_backend)
+    text = _network_toml(nr, m, offset, scale, electrical, pairs, float(dt_ms) / 1000.0, match_backend, forward_euler)
     net = Network.from_toml_str(text)
     if list(net.input_names) != input_names:
         raise ValueError("inputs without a destination neuron cannot be mapped")

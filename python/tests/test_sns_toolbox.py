@@ -22,11 +22,9 @@ import snsgrasp  # noqa: E402
 from snsgrasp.sns_toolbox import voltages  # noqa: E402
 
 from sns_toolbox.connections import (  # noqa: E402
-    ElectricalSynapse,
     NonSpikingMatrixConnection,
     NonSpikingSynapse,
     NonSpikingTransmissionSynapse,
-    NonSpikingPatternConnection,
 )
 from sns_toolbox.networks import Network  # noqa: E402
 from sns_toolbox.neurons import NonSpikingNeuron, SpikingNeuron  # noqa: E402
@@ -105,25 +103,11 @@ def test_documented_mapping_matches_where_membrane_conductance_is_one():
 
 
 def test_unmappable_parts_are_refused_by_name():
+    # Electrical synapses, gated neurons and patterns: test_sns_toolbox_gated.py.
     spiking = Network()
     spiking.add_neuron(SpikingNeuron(), name="spiker")
     with pytest.raises(ValueError, match="population 'spiker': spiking neurons"):
         snsgrasp.from_sns_toolbox(spiking)
-    elec = Network()
-    elec.add_neuron(NonSpikingNeuron(), name="p")
-    elec.add_neuron(NonSpikingNeuron(), name="q")
-    elec.add_connection(ElectricalSynapse(1.0), "p", "q", name="gap")
-    with pytest.raises(ValueError, match="connection 'gap': electrical synapses"):
-        snsgrasp.from_sns_toolbox(elec)
-    pattern = Network()
-    pattern.add_population(NonSpikingNeuron(), shape=[3], name="p")
-    pattern.add_population(NonSpikingNeuron(), shape=[3], name="q")
-    k = np.array([0.1, 0.5, 0.1])
-    conn = NonSpikingPatternConnection(k, k * 0 + 40.0, k * 0, k * 0 + 20.0)
-    # (SNS-Toolbox 1.5.2 cannot add a 1-D pattern itself; the entry is what add_connection stores.)
-    pattern.connections.append({"name": "kernel", "source": 0, "destination": 1, "params": conn.params})
-    with pytest.raises(ValueError, match="connection 'kernel': pattern connections"):
-        snsgrasp.from_sns_toolbox(pattern)
     mixed = Network()
     for n in "pqr":
         mixed.add_neuron(NonSpikingNeuron(), name=n)

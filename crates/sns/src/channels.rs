@@ -143,6 +143,27 @@ pub struct ElectricalSpec {
     pub rectified: bool,
 }
 
+/// How the membranes and slow gates are stepped (docs/model.md,
+/// "Electrical synapses and gated channels").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// The implicit step of docs/model.md: stable at every dt.
+    #[default]
+    BackwardEuler,
+    /// SNS-Toolbox's explicit step `h += dt/tau (num - g h)` (and
+    /// `z += dt (z_inf - z) / tau_z` for the slow gates), all from the last
+    /// step: reproduces its simulation; stable only for `dt` well below
+    /// `tau / g`. Needs every `tau > 0` and every slow gate's `tau_max > 0`.
+    ForwardEuler,
+}
+
+impl Integrator {
+    pub(crate) fn is_default(&self) -> bool {
+        *self == Integrator::BackwardEuler
+    }
+}
+
 const NONNEG: fn(f64) -> bool = |v| v >= 0.0;
 const ANY: fn(f64) -> bool = |_| true;
 
@@ -166,6 +187,24 @@ const fn gate_rules(f: [&'static str; 6]) -> [Rule; 6] {
 }
 const CHANNEL_G: Rule = Rule::new("g", NONNEG, "must be >= 0");
 const CHANNEL_E: Rule = Rule::new("e", ANY, "must be finite");
+/// Forward Euler divides by tau and by the gates' time constants.
+const FORWARD_TAU: Rule = Rule::new(
+    "tau",
+    |v| v > 0.0,
+    "must be > 0 s with integrator = \"forward_euler\"",
+);
+const FORWARD_TAU_MAX: [Rule; 2] = [
+    Rule::new(
+        "b.tau_max",
+        |v| v > 0.0,
+        "must be > 0 s with integrator = \"forward_euler\"",
+    ),
+    Rule::new(
+        "c.tau_max",
+        |v| v > 0.0,
+        "must be > 0 s with integrator = \"forward_euler\"",
+    ),
+];
 /// Gate `a` is instantaneous: no `tau_max`, no `init`.
 const A_TAU: Rule = Rule::new(
     "a.tau_max",
@@ -185,7 +224,23 @@ pub(crate) fn check(spec: &NetworkSpec, index: &HashMap<&str, usize>) -> Result<
                 label: format!("{} channel {}", n.name, j + 1),
             };
             check_channel(c, item)?;
+            if spec.integrator == Integrator::ForwardEuler {
+                for (gi, z) in [&c.b, &c.c].into_iter().enumerate() {
+                    if let Some(z) = z {
+                        FORWARD_TAU_MAX[gi].check(z.tau_max, item)?;
+                    }
+                }
+            }
             number += 1;
+        }
+    }
+    if spec.integrator == Integrator::ForwardEuler {
+        for (i, n) in spec.neurons.iter().enumerate() {
+            FORWARD_TAU.check(n.tau, || ItemRef {
+                kind: "neuron",
+                index: i,
+                label: n.name.clone(),
+            })?;
         }
     }
     for (i, s) in spec.electrical.iter().enumerate() {
@@ -259,6 +314,9 @@ impl NetworkSpec {
         for (i, e) in self.electrical.iter().enumerate() {
             items.push(format!("electrical #{} ({} -> {})", i + 1, e.from, e.to));
         }
+        if self.integrator == Integrator::ForwardEuler {
+            items.push("integrator = \"forward_euler\"".to_string());
+        }
         match items.len() {
             0 => Ok(()),
             1 => Err(SpecError::NotDifferentiableGated {
@@ -274,6 +332,12 @@ impl NetworkSpec {
     /// electrical synapse.
     pub fn has_gated(&self) -> bool {
         !self.electrical.is_empty() || self.neurons.iter().any(|n| !n.channels.is_empty())
+    }
+
+    /// True when the network steps outside the row-class kernel: with
+    /// gated channels, electrical synapses or forward Euler.
+    pub fn steps_per_state(&self) -> bool {
+        self.has_gated() || self.integrator == Integrator::ForwardEuler
     }
 
     /// Adds an electrical synapse between `from` and `to`.

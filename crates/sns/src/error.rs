@@ -82,7 +82,7 @@ pub enum SpecError {
     },
     /// A network with gated channels or electrical synapses given to
     /// gradient training, whose adjoint does not cover them yet.
-    #[error("{items} not differentiable here: train's gradients do not cover gated channels or electrical synapses yet (their dynamics are smooth, but the adjoint of their step is not written; remove them to train the network)")]
+    #[error("{items} not differentiable here: train's gradients do not cover gated channels, electrical synapses or forward Euler yet (their dynamics are smooth, but the adjoint of their step is not written; remove them to train the network)")]
     NotDifferentiableGated {
         /// Every such item, e.g. `neuron "hc" channel 1, electrical #1 (a -> b) are`.
         items: String,

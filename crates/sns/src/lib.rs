@@ -48,7 +48,7 @@ pub mod spec;
 pub mod subnet;
 mod validate;
 
-pub use channels::{ChannelSpec, ElectricalSpec, GateSpec};
+pub use channels::{ChannelSpec, ElectricalSpec, GateSpec, Integrator};
 pub use error::{CsvError, CsvFault, FileError, ItemRef, SpecError, StateError};
 pub use network::{
     compile, delay_steps, BatchState, ModRowView, Network, Params, RowView, State, Storage, Var,

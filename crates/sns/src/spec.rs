@@ -10,7 +10,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::channels::{ChannelSpec, ElectricalSpec};
+use crate::channels::{ChannelSpec, ElectricalSpec, Integrator};
 use crate::error::{FileError, ItemRef, SpecError};
 use crate::plasticity::{self, PlasticitySpec, ShortTermSpec};
 
@@ -213,6 +213,10 @@ pub struct NetworkSpec {
     /// Electrical synapses (docs/model.md, "Electrical synapses and gated channels").
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub electrical: Vec<ElectricalSpec>,
+    /// How membranes and slow gates are integrated (default backward
+    /// Euler; forward Euler reproduces SNS-Toolbox's step).
+    #[serde(default, skip_serializing_if = "Integrator::is_default")]
+    pub integrator: Integrator,
 }
 
 impl NetworkSpec {

@@ -269,7 +269,46 @@ fn gated_networks_refuse_plasticity_with_a_reason() {
     });
     let err = compile(&spec, DT).unwrap_err().to_string();
     assert!(
-        err.contains("plasticity with gated channels or electrical synapses"),
+        err.contains("plasticity with gated channels, electrical synapses or forward Euler"),
         "{err}"
     );
+}
+
+#[test]
+fn forward_euler_is_the_explicit_step_and_is_checked() {
+    let mut spec = pair(0.8, 0.0, 0.7, false);
+    spec.neurons[0].channels.push(sodium(0.5));
+    spec.integrator = sns::Integrator::ForwardEuler;
+    let text = spec.to_toml_string().unwrap();
+    assert!(text.contains("integrator = \"forward_euler\""), "{text}");
+    assert_eq!(NetworkSpec::from_toml_str(&text).unwrap(), spec);
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    let (h0, b0) = (s.h().to_vec(), net.gates(&s)[0]);
+    net.step(&mut s, &[]);
+    // By hand: the gate, the channel, then h + dt/tau (num - g h), all from step 0.
+    let c = sodium(0.5);
+    let (a, bg) = (c.a.unwrap(), c.b.unwrap());
+    let b1 = b0 + DT * ((bg.steady(h0[0]) - b0) / bg.tau(h0[0]));
+    let gc = 0.5 * a.steady(h0[0]) * b1;
+    let num = 0.8 + 0.7 * h0[1] + gc * 5.5;
+    let g = 1.0 + 0.7 + gc;
+    assert!((net.gates(&s)[0] - b1).abs() < 1e-15);
+    assert!((s.h()[0] - (h0[0] + DT / 0.01 * (num - g * h0[0]))).abs() < 1e-15);
+    // tau = 0 and tau_max = 0 have no explicit step.
+    let mut bad = spec.clone();
+    bad.neurons[1].tau = 0.0;
+    let e = compile(&bad, DT).unwrap_err().to_string();
+    assert!(e.contains("neuron #2 (q): tau = 0 is not allowed (must be > 0 s with integrator = \"forward_euler\")"), "{e}");
+    let mut bad = spec;
+    bad.neurons[0].channels[0].b.as_mut().unwrap().tau_max = 0.0;
+    let e = compile(&bad, DT).unwrap_err().to_string();
+    assert!(
+        e.contains("b.tau_max = 0 is not allowed (must be > 0 s with integrator"),
+        "{e}"
+    );
+    let e = NetworkSpec::from_toml_str("integrator = \"rk4\"\n[[neuron]]\nname = \"a\"\ntau = 1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown variant `rk4`"), "{e}");
 }

@@ -531,7 +531,7 @@ fn gated_channels_and_electrical_synapses_are_refused_by_name() {
     spec.add_electrical("n0", "n2", 0.5, true);
     let e = Model::new(&spec, DT).unwrap_err().to_string();
     assert!(
-        e.starts_with("neuron \"n1\" channel 1, electrical #1 (n0 -> n2) are not differentiable here: train's gradients do not cover gated channels or electrical synapses yet"),
+        e.starts_with("neuron \"n1\" channel 1, electrical #1 (n0 -> n2) are not differentiable here: train's gradients do not cover gated channels, electrical synapses or forward Euler yet"),
         "{e}"
     );
     let mut one = random_net(3, 6);

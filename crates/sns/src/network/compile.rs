@@ -44,7 +44,7 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
                 label: String::new(),
             },
             field: "plasticity",
-            message: "plasticity with gated channels or electrical synapses is not supported (remove one or the other)".into(),
+            message: "plasticity with gated channels, electrical synapses or forward Euler is not supported (remove one or the other)".into(),
         });
     }
     net.validate_layout();

@@ -50,6 +50,8 @@ pub(crate) struct Gated {
     /// Neurons with a channel or an electrical synapse (always stepped
     /// in the conductance form).
     pub(super) coupled: Vec<bool>,
+    /// Forward Euler (`integrator = "forward_euler"`).
+    pub(super) forward: bool,
 }
 
 /// The channels and electrical synapses of `spec` (validated); `None`
@@ -58,7 +60,7 @@ pub(super) fn compile_gated(
     spec: &NetworkSpec,
     index: &HashMap<&str, usize>,
 ) -> Option<Box<Gated>> {
-    if !spec.has_gated() {
+    if !spec.steps_per_state() {
         return None;
     }
     let mut g = Gated {
@@ -67,6 +69,7 @@ pub(super) fn compile_gated(
         init: Vec::new(),
         names: Vec::new(),
         coupled: vec![false; spec.neurons.len()],
+        forward: spec.integrator == crate::channels::Integrator::ForwardEuler,
     };
     for (i, n) in spec.neurons.iter().enumerate() {
         for (j, c) in n.channels.iter().enumerate() {
@@ -109,12 +112,19 @@ fn power(z: f64, pow: f64) -> f64 {
     }
 }
 
-/// A slow gate's backward-Euler step at membrane `h` (of the last step):
-/// `(tau_z z + dt z_inf) / (tau_z + dt)`.
+/// A slow gate's step at membrane `h` (of the last step): backward Euler
+/// `(tau_z z + dt z_inf) / (tau_z + dt)`, or forward Euler
+/// `z + dt (z_inf - z) / tau_z` (`z_inf` where `tau_z` is 0).
 #[inline]
-fn gate_step(z: &GateSpec, value: f64, h: f64, dt: f64) -> f64 {
+fn gate_step(z: &GateSpec, value: f64, h: f64, dt: f64, forward: bool) -> f64 {
     let tau = z.tau(h);
-    flush((tau * value + dt * z.steady(h)) / (tau + dt))
+    flush(if !forward {
+        (tau * value + dt * z.steady(h)) / (tau + dt)
+    } else if tau > 0.0 {
+        value + dt * ((z.steady(h) - value) / tau)
+    } else {
+        z.steady(h)
+    })
 }
 
 impl Network {
@@ -207,7 +217,7 @@ impl Network {
             }
             for z in [&c.b, &c.c].into_iter().flatten() {
                 let at = z.slot as usize * nb + k;
-                let v = gate_step(&z.gate, b.gate[at], h, dt);
+                let v = gate_step(&z.gate, b.gate[at], h, dt, gt.forward);
                 b.gate[at] = v;
                 gc *= power(v, z.gate.pow);
             }
@@ -224,7 +234,7 @@ impl Network {
         for i in 0..self.len() {
             let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
             let (cols, w, v) = (&self.col[s..e], &p.w[s..e], &p.v[s..e]);
-            let has_v = gt.coupled[i] || v.iter().any(|&v| v != 0.0);
+            let has_v = gt.forward || gt.coupled[i] || v.iter().any(|&v| v != 0.0);
             let tau = p.tau[i];
             let z0 = dt / (tau + dt);
             let row = Row {
@@ -246,6 +256,11 @@ impl Network {
             };
             let (num, vy) = (num[0] + b.scratch.num[i], vy[0] + b.scratch.g[i]);
             let h = b.h[i * nb + k];
+            if gt.forward {
+                // validated: tau > 0
+                b.h[i * nb + k] = flush(h + (dt / tau) * (num - (1.0 + vy) * h));
+                continue;
+            }
             b.h[i * nb + k] = match (has_v, tau == 0.0) {
                 (false, false) => eq5::<false, false>(h, num, vy, &row, dt),
                 (true, false) => eq5::<true, false>(h, num, vy, &row, dt),
