@@ -81,7 +81,7 @@ fn slow_gate_settles_on_its_activation_curve() {
     let gates = net.gates(&s);
     assert_eq!(net.gate_names()[3], "n3.channel1.b");
     for (i, &v) in levels.iter().enumerate() {
-        let want = 1.0 / (1.0 + 0.5 * (-1.0 * (0.0 - v)).exp());
+        let want = 1.0 / (1.0 + 0.5 * v.exp()); // slope -1, e 0: exp(-(0 - v))
         assert!(
             (gates[i] - want).abs() < 1e-12,
             "h = {v}: {} vs {want}",

@@ -39,7 +39,8 @@ pub(super) fn compile_electrical(
 pub(super) fn electrical_terms(syn: &[Electrical], h: &[f64], num: &mut [f64], g: &mut [f64]) {
     for s in syn {
         let (i, j) = (s.from as usize, s.to as usize);
-        if s.rectified && !(h[i] > h[j]) {
+        let forward = h[i].partial_cmp(&h[j]) == Some(std::cmp::Ordering::Greater);
+        if s.rectified && !forward {
             continue;
         }
         num[j] = s.g.mul_add(h[i], num[j]);
