@@ -177,6 +177,8 @@ enum Record {
     Y,
     H,
     A,
+    /// Spikes (1 at a step where the neuron spiked, else 0).
+    S,
 }
 
 #[derive(Subcommand, Debug)]
@@ -216,6 +218,10 @@ enum Bench {
         /// 0 = automatic (one per 2^17 synapses, at most one per core).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Step the random spiking network instead (sns::bench::random_spiking_spec,
+        /// dt = 0.1 ms; f64 storage).
+        #[arg(long)]
+        spiking: bool,
     },
     /// Wall time of the scripted 15 s pick-and-place (median over trials).
     Grasper {
@@ -332,12 +338,20 @@ fn bench(which: Bench) -> Result<()> {
             seed,
             storage,
             threads,
+            spiking,
         } => {
             let storage = match storage.as_str() {
                 "f32" => sns::Storage::F32,
                 _ => sns::Storage::F64,
             };
-            let r = lab::bench::sns_step(neurons, density, steps, batch, seed, storage, threads)?;
+            if spiking && storage == sns::Storage::F32 {
+                bail!("--spiking steps f64 storage only (drop --storage f32)");
+            }
+            let r = if spiking {
+                lab::bench::sns_spiking_step(neurons, density, steps, batch, seed, threads)?
+            } else {
+                lab::bench::sns_step(neurons, density, steps, batch, seed, storage, threads)?
+            };
             outln!("{}", serde_json::to_string(&r)?);
             Ok(())
         }
@@ -422,6 +436,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         Record::Y => sns::Var::Y,
         Record::H => sns::Var::H,
         Record::A => sns::Var::A,
+        Record::S => sns::Var::S,
     };
     if stdio::is_dash(&a.out) {
         let mut out = std::io::BufWriter::new(std::io::stdout().lock());

@@ -45,6 +45,51 @@ pub fn sns_step(
     storage: sns::Storage,
     threads: usize,
 ) -> Result<SnsBench, LabError> {
+    let size = (neurons, density, seed);
+    timed(NetKind::Random, size, steps, batch, storage, threads)
+}
+
+/// The time step of the spiking benchmark: 0.1 ms, SNS-Toolbox's.
+pub const SPIKING_DT: f64 = 1e-4;
+
+/// [`sns_step`] of [`sns::bench::random_spiking_spec`]`(neurons, density,
+/// seed)` at dt = [`SPIKING_DT`] (f64 storage); `synapses` counts its
+/// spiking synapse entries.
+pub fn sns_spiking_step(
+    neurons: usize,
+    density: f64,
+    steps: usize,
+    batch: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<SnsBench, LabError> {
+    let size = (neurons, density, seed);
+    timed(
+        NetKind::Spiking,
+        size,
+        steps,
+        batch,
+        sns::Storage::F64,
+        threads,
+    )
+}
+
+/// Which random network a benchmark steps.
+#[derive(Debug, Clone, Copy)]
+enum NetKind {
+    Random,
+    Spiking,
+}
+
+/// The timed run of [`sns_step`] and [`sns_spiking_step`].
+fn timed(
+    kind: NetKind,
+    (neurons, density, seed): (usize, f64, u64),
+    steps: usize,
+    batch: usize,
+    storage: sns::Storage,
+    threads: usize,
+) -> Result<SnsBench, LabError> {
     for (field, value) in [("neurons", neurons), ("steps", steps), ("batch", batch)] {
         if value == 0 {
             return Err(LabError::Bench {
@@ -64,8 +109,16 @@ pub fn sns_step(
         },
         other => LabError::Network(other),
     };
-    let spec = sns::bench::random_spec(neurons, density, seed).map_err(bad)?;
-    let mut net = sns::compile(&spec, 1.0 / 240.0).map_err(bad)?;
+    let spec = match kind {
+        NetKind::Random => sns::bench::random_spec(neurons, density, seed),
+        NetKind::Spiking => sns::bench::random_spiking_spec(neurons, density, seed),
+    }
+    .map_err(bad)?;
+    let dt = match kind {
+        NetKind::Random => 1.0 / 240.0,
+        NetKind::Spiking => SPIKING_DT,
+    };
+    let mut net = sns::compile(&spec, dt).map_err(bad)?;
     net.set_storage(storage).map_err(bad)?;
     net.set_threads(threads).map_err(bad)?;
     let nin = net.input_names().len();
@@ -98,7 +151,7 @@ pub fn sns_step(
     };
     Ok(SnsBench {
         neurons,
-        synapses: net.synapse_count(),
+        synapses: net.synapse_count() + net.spiking_synapse_count(),
         batch,
         storage: match storage {
             sns::Storage::F64 => "f64",

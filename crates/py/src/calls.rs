@@ -54,13 +54,14 @@ pub fn draw_network(spec: &NetworkSpec, path: &Path, title: &str) -> Result<()> 
         .with_context(|| format!("Network.draw({})", path.display()))
 }
 
-/// `y`, `h` or `a`.
+/// `y`, `h`, `a` or `s` (spikes).
 pub fn parse_var(name: &str) -> Result<Var> {
     match name {
         "y" => Ok(Var::Y),
         "h" => Ok(Var::H),
         "a" => Ok(Var::A),
-        _ => bail!("record = {name:?} is not a variable (choose y, h or a)"),
+        "s" => Ok(Var::S),
+        _ => bail!("record = {name:?} is not a variable (choose y, h, a or s)"),
     }
 }
 

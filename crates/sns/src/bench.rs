@@ -37,14 +37,8 @@ impl SplitMix64 {
     }
 }
 
-/// A random network of `n` neurons with connection `density` in [0, 1].
-/// Synapses: gain `g ~ U(0, 0.5)`, reversal `E ~ U(-1, 2)` (`V = g`,
-/// `W = g E`); tau ~ U(0.02, 0.2) s; bias ~ U(-0.2, 0.5). Every 20th
-/// neuron is modulated (k = 2, alpha alternating) by its predecessor with
-/// delay 0.05 s. Inputs `x0, x1, ...` feed every 10th neuron.
-///
 /// Refuses `n = 0` and a density outside [0, 1], naming the value.
-pub fn random_spec(n: usize, density: f64, seed: u64) -> Result<NetworkSpec, SpecError> {
+fn check_size(n: usize, density: f64) -> Result<(), SpecError> {
     let item = ItemRef {
         kind: "network",
         index: 0,
@@ -66,6 +60,18 @@ pub fn random_spec(n: usize, density: f64, seed: u64) -> Result<NetworkSpec, Spe
             rule: "must be in [0, 1]",
         });
     }
+    Ok(())
+}
+
+/// A random network of `n` neurons with connection `density` in [0, 1].
+/// Synapses: gain `g ~ U(0, 0.5)`, reversal `E ~ U(-1, 2)` (`V = g`,
+/// `W = g E`); tau ~ U(0.02, 0.2) s; bias ~ U(-0.2, 0.5). Every 20th
+/// neuron is modulated (k = 2, alpha alternating) by its predecessor with
+/// delay 0.05 s. Inputs `x0, x1, ...` feed every 10th neuron.
+///
+/// Refuses `n = 0` and a density outside [0, 1], naming the value.
+pub fn random_spec(n: usize, density: f64, seed: u64) -> Result<NetworkSpec, SpecError> {
+    check_size(n, density)?;
     let mut rng = SplitMix64::new(seed);
     let mut spec = NetworkSpec::default();
     spec.modulation.delay = 0.05;
@@ -91,6 +97,45 @@ pub fn random_spec(n: usize, density: f64, seed: u64) -> Result<NetworkSpec, Spe
         }
         if i % 10 == 0 {
             spec.add_input(&format!("x{}", i / 10), &format!("n{i}"), 1.0);
+        }
+    }
+    Ok(spec)
+}
+
+/// A random network of `n` spiking neurons with spiking synapses of
+/// connection `density` in [0, 1], in the units of SNS-Toolbox's spiking
+/// benchmark read with R = 20 mV: every neuron tau = 5 ms, bias 0.5
+/// (10 nA), threshold theta0 = 0.05 (1 mV), tau_theta = 5 ms, m = -1,
+/// floor 0, reset 0, h_0 ~ U(0, 0.05); each ordered pair `i != j`
+/// connected with probability `density` by a synapse of
+/// `g_max ~ U(0, 1) / (n density)`, reversal `e ~ U(-2, 9.7)`, tau_s =
+/// 1 ms, no delay, increment `g_max`. The draws, in order: each neuron's
+/// h_0, then for each target `i` and source `j` the connection draw and,
+/// when connected, g_max and e. No inputs.
+///
+/// Refuses `n = 0` and a density outside [0, 1], naming the value.
+pub fn random_spiking_spec(n: usize, density: f64, seed: u64) -> Result<NetworkSpec, SpecError> {
+    check_size(n, density)?;
+    let mut rng = SplitMix64::new(seed);
+    let mut spec = NetworkSpec::default();
+    let mut spike = crate::spiking::SpikeSpec::new(0.05, 0.005);
+    spike.m = -1.0;
+    spike.floor = Some(0.0);
+    for i in 0..n {
+        let neuron = NeuronSpec::new(format!("n{i}"), 0.005)
+            .bias(0.5)
+            .init(rng.uniform(0.0, 0.05))
+            .spiking(spike.clone());
+        spec.add_neuron(neuron);
+    }
+    let scale = 1.0 / (n as f64 * density.max(f64::MIN_POSITIVE));
+    for i in 0..n {
+        for j in 0..n {
+            if i != j && rng.next_f64() < density {
+                let g = rng.uniform(0.0, 1.0) * scale;
+                let e = rng.uniform(-2.0, 9.7);
+                spec.add_spiking_synapse(&format!("n{j}"), &format!("n{i}"), g, e, 0.001, 0);
+            }
         }
     }
     Ok(spec)

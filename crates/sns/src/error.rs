@@ -8,7 +8,7 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ItemRef {
     /// The TOML table name: `neuron`, `synapse`, `modulatory`, `input`,
-    /// `short_term`, `plasticity`, `modulation` or `network`.
+    /// `short_term`, `plasticity`, `spiking_synapse`, `modulation` or `network`.
     pub kind: &'static str,
     /// Zero-based position within its kind (0 for `modulation` and `network`).
     pub index: usize,
@@ -80,6 +80,21 @@ pub enum SpecError {
         /// The learned value's name, or the synapse `from -> to`.
         target: String,
     },
+    /// A spiking neuron or synapse (docs/model.md, "Spiking neurons and
+    /// synapses") that cannot be compiled: `message` names the field and
+    /// the value.
+    #[error("{item}: {message}")]
+    Spiking {
+        item: ItemRef,
+        field: &'static str,
+        message: String,
+    },
+    /// A spiking network given to gradient training.
+    #[error("{what} is not differentiable: a spike is a jump of h and of the synaptic conductances at a threshold crossing, whose derivative is 0 or undefined, so train's gradients cannot pass through spike events (train a network without spiking neurons and [[spiking_synapse]] entries)")]
+    SpikesNotDifferentiable {
+        /// The first spiking neuron, or the first spiking synapse.
+        what: String,
+    },
     /// The network has no neurons at all.
     #[error("the network has no neurons (add at least one [[neuron]])")]
     NoNeurons,
@@ -127,7 +142,8 @@ impl SpecError {
             SpecError::InvalidValue { field, .. }
             | SpecError::BadName { field, .. }
             | SpecError::UnknownNeuron { field, .. }
-            | SpecError::Plasticity { field, .. } => Some(field),
+            | SpecError::Plasticity { field, .. }
+            | SpecError::Spiking { field, .. } => Some(field),
             SpecError::DuplicateName { .. } => Some("name"),
             SpecError::DelayTooLong { .. } => Some("delay"),
             _ => None,
@@ -142,7 +158,8 @@ impl SpecError {
             | SpecError::DuplicateName { item, .. }
             | SpecError::BadName { item, .. }
             | SpecError::UnknownNeuron { item, .. }
-            | SpecError::Plasticity { item, .. } => Some(item),
+            | SpecError::Plasticity { item, .. }
+            | SpecError::Spiking { item, .. } => Some(item),
             _ => None,
         }
     }

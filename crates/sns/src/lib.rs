@@ -44,6 +44,7 @@ pub mod network;
 pub mod plasticity;
 mod rules;
 pub mod spec;
+pub mod spiking;
 pub mod subnet;
 mod validate;
 
@@ -53,3 +54,4 @@ pub use network::{
 };
 pub use plasticity::{PlasticParam, PlasticitySpec, ShortTermSpec};
 pub use spec::{InputSpec, ModulationSpec, ModulatorySpec, NetworkSpec, NeuronSpec, SynapseSpec};
+pub use spiking::{SpikeSpec, SpikingSynapseSpec};

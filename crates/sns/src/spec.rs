@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{FileError, ItemRef, SpecError};
 use crate::plasticity::{self, PlasticitySpec, ShortTermSpec};
+use crate::spiking::{SpikeSpec, SpikingSynapseSpec};
 
 /// Network-wide defaults of the modulation dynamics (Eqs 7-11); each neuron
 /// may override every field.
@@ -92,6 +93,10 @@ pub struct NeuronSpec {
     /// Override of [`ModulationSpec::beta`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
+    /// Makes the neuron spiking: its adaptive threshold (docs/model.md,
+    /// "Spiking neurons and synapses").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spike: Option<SpikeSpec>,
 }
 
 impl NeuronSpec {
@@ -107,6 +112,7 @@ impl NeuronSpec {
             tau_m: None,
             delay: None,
             beta: None,
+            spike: None,
         }
     }
     /// Sets the bias.
@@ -123,6 +129,11 @@ impl NeuronSpec {
     pub fn modulated(mut self, k: f64, alpha: i64) -> Self {
         self.k = k;
         self.alpha = alpha;
+        self
+    }
+    /// Makes the neuron spiking with threshold `spike`.
+    pub fn spiking(mut self, spike: SpikeSpec) -> Self {
+        self.spike = Some(spike);
         self
     }
     /// Overrides the modulation dynamics of this neuron (tau_m in s, delay in s, beta).
@@ -204,6 +215,13 @@ pub struct NetworkSpec {
     /// Long-term plasticity of parameters by three-factor rules.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub plasticity: Vec<PlasticitySpec>,
+    /// Spiking synapses (docs/model.md, "Spiking neurons and synapses").
+    #[serde(
+        default,
+        rename = "spiking_synapse",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub spiking_synapses: Vec<SpikingSynapseSpec>,
 }
 
 impl NetworkSpec {
@@ -228,6 +246,27 @@ impl NetworkSpec {
             from: from.into(),
             to: to.into(),
             weight,
+        });
+    }
+    /// Adds a spiking synapse `from -> to` (largest conductance `g_max`,
+    /// reversal `e`, decay `tau_s` in s, `delay` in steps, increment `g_max`).
+    pub fn add_spiking_synapse(
+        &mut self,
+        from: &str,
+        to: &str,
+        g_max: f64,
+        e: f64,
+        tau_s: f64,
+        delay: i64,
+    ) {
+        self.spiking_synapses.push(SpikingSynapseSpec {
+            from: from.into(),
+            to: to.into(),
+            g_max,
+            e,
+            tau_s,
+            delay,
+            increment: None,
         });
     }
     /// Feeds the named input into neuron `to` with `gain`.

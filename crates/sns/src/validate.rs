@@ -29,7 +29,8 @@ impl NetworkSpec {
         }
         let index = self.check_neurons()?;
         self.check_links(&index)?;
-        check_plasticity(self, &index)
+        check_plasticity(self, &index)?;
+        crate::spiking::check(self, &index)
     }
 
     /// The rules of each neuron, in file order; returns the index of the

@@ -232,6 +232,7 @@ pub fn train(
     params.validate()?;
     params.check_val(val.is_some())?;
     spec.refuse_plasticity()?;
+    spec.refuse_spiking()?;
     let net = sns::compile(spec, dt)?;
     let model = Model::from_network(&net, spec);
     let mut run = Run {

@@ -68,6 +68,7 @@ impl Model {
     /// rule: the gradients do not cover the plastic state.
     pub fn new(spec: &NetworkSpec, dt: f64) -> Result<Self, SpecError> {
         spec.refuse_plasticity()?;
+        spec.refuse_spiking()?;
         Ok(Self::from_network(&sns::compile(spec, dt)?, spec))
     }
 

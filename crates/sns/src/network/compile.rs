@@ -31,14 +31,41 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
         .enumerate()
         .map(|(i, s)| (s.name.as_str(), i))
         .collect();
-    let rows = Rows::of(spec, &index, &input_names);
+    let cols = spec.neurons.len() + input_names.len();
+    let (spiking, spike_entries) = match super::spiking::compile_spiking(spec, &index, dt, cols) {
+        Some((s, e)) => (Some(s), e),
+        None => (None, Vec::new()),
+    };
+    check_spike_history(spiking.as_deref())?;
+    let rows = Rows::of(spec, &index, &input_names, &spike_entries);
     let mods = ModRows::of(spec, &index, dt)?;
     let mut net = assemble(spec, dt, input_names, rows, mods);
+    net.spiking = spiking;
+    if let Some(s) = &net.spiking {
+        if s.channels() > 0 && net.columns() > u16::MAX as usize {
+            net.col16 = Vec::new();
+        }
+    }
     net.plastic = super::plastic::compile_rules(spec, &index, &net);
     net.validate_layout();
     net.detect_simd();
     net.refresh()?;
     Ok(net)
+}
+
+/// Refuses a ring of past spikes (delayed presynaptic neurons x the
+/// largest delay) of more than [`MAX_HISTORY`] values.
+fn check_spike_history(sp: Option<&super::spiking::Spiking>) -> Result<(), SpecError> {
+    let Some(sp) = sp else { return Ok(()) };
+    let values = sp.slots();
+    if values > MAX_HISTORY {
+        return Err(SpecError::TooLarge {
+            what: "past spikes to keep (delayed presynaptic neurons x the largest delay + 1)",
+            count: values,
+            max: MAX_HISTORY,
+        });
+    }
+    Ok(())
 }
 
 /// Refuses more neurons, entries or links than the layout's u32 indices hold.
@@ -48,7 +75,7 @@ fn check_sizes(spec: &NetworkSpec, inputs: usize) -> Result<(), SpecError> {
         ("neurons and inputs", spec.neurons.len() + inputs),
         (
             "synapses and inputs",
-            spec.synapses.len() + spec.inputs.len(),
+            spec.synapses.len() + spec.inputs.len() + spec.spiking_synapses.len(),
         ),
         ("modulatory links", spec.modulatory.len()),
     ] {
@@ -69,9 +96,15 @@ struct Rows {
 }
 
 impl Rows {
-    /// Synapses, then inputs as columns `n + m`; sorted by column (stable,
+    /// Synapses, then inputs as columns `n + m`, then the spiking
+    /// synapses' entries `(to, column, w, v)`; sorted by column (stable,
     /// so duplicates are summed in file order).
-    fn of(spec: &NetworkSpec, index: &HashMap<&str, usize>, input_names: &[String]) -> Rows {
+    fn of(
+        spec: &NetworkSpec,
+        index: &HashMap<&str, usize>,
+        input_names: &[String],
+        spiking: &[(usize, u32, f64, f64)],
+    ) -> Rows {
         let n = spec.neurons.len();
         let input_index: HashMap<&str, usize> = input_names
             .iter()
@@ -86,6 +119,9 @@ impl Rows {
         for s in &spec.inputs {
             let (to, m) = (index[s.to.as_str()], input_index[s.name.as_str()]);
             rows[to].push(((n + m) as u32, s.gain, 0.0));
+        }
+        for &(to, c, w, v) in spiking {
+            rows[to].push((c, w, v));
         }
         let mut csr = Rows {
             row_ptr: vec![0u32],
@@ -288,6 +324,7 @@ fn assemble(
         w32: Vec::new(),
         v32: Vec::new(),
         plastic: None,
+        spiking: None,
     }
 }
 
@@ -298,7 +335,7 @@ impl Network {
     fn detect_simd(&mut self) {
         #[cfg(target_arch = "x86_64")]
         {
-            let columns = self.names.len() + self.input_names.len();
+            let columns = self.columns();
             self.avx2 = std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
                 && columns < i32::MAX as usize;

@@ -173,6 +173,9 @@ pub struct Network {
     /// The plasticity rules; `None` for a network without any (which
     /// then steps in the kernel alone).
     pub(super) plastic: Option<Box<super::plastic_rules::Plastic>>,
+    /// The spiking neurons and the channels of the spiking synapses;
+    /// `None` for a network without any.
+    pub(super) spiking: Option<Box<super::spiking::Spiking>>,
 }
 
 /// Where the parts of a network with rows `row_ptr` begin and end
@@ -203,6 +206,14 @@ fn part_bounds(row_ptr: &[u32], threads: usize) -> Vec<u32> {
 }
 
 impl Network {
+    /// The columns of the rows before the zero column: the outputs, the
+    /// inputs and the channels of the spiking synapses (`[y; x; q]`).
+    pub(super) fn columns(&self) -> usize {
+        self.names.len()
+            + self.input_names.len()
+            + self.spiking.as_ref().map_or(0, |s| s.channels())
+    }
+
     /// Recomputes every value the step derives from the parameters (see
     /// [`Network::refresh`], which checks them first).
     pub(super) fn arrange(&mut self) {
@@ -281,7 +292,7 @@ impl Network {
             }
         }
         self.parts = parts;
-        let zero = (self.len() + self.input_names.len()) as u32;
+        let zero = self.columns() as u32;
         assert!(
             self.group_col.iter().all(|&c| c <= zero)
                 && self.parts.iter().all(|p| {
@@ -298,7 +309,7 @@ impl Network {
     /// padding is small), their entries appended row-interleaved to
     /// `group_col`, `group_w`, `group_v` (padding reads the zero column).
     fn class_groups(&mut self, rows: &[Row]) -> Vec<Group> {
-        let zero = (self.len() + self.input_names.len()) as u32;
+        let zero = self.columns() as u32;
         let mut rows = rows.to_vec();
         rows.sort_by_key(|r| std::cmp::Reverse(r.end - r.start));
         let mut groups = Vec::with_capacity(rows.len().div_ceil(4));
@@ -343,10 +354,11 @@ impl Network {
     }
 
     /// The invariants the `unsafe` gathers rely on, checked once, O(entries):
-    /// rows are ordered ranges of `col`, every column is `< n + inputs`.
+    /// rows are ordered ranges of `col`, every column is `< n + inputs +
+    /// channels` ([`Network::columns`]).
     /// A failure is a bug of `compile`, hence a panic.
     pub(super) fn validate_layout(&self) {
-        let (n, nin) = (self.len(), self.input_names.len());
+        let (n, columns) = (self.len(), self.columns());
         assert_eq!(self.row_ptr.len(), n + 1, "compile: row pointers");
         assert!(
             self.row_ptr.windows(2).all(|w| w[0] <= w[1])
@@ -354,7 +366,7 @@ impl Network {
             "compile: rows out of order"
         );
         assert!(
-            self.col.iter().all(|&c| (c as usize) < n + nin),
+            self.col.iter().all(|&c| (c as usize) < columns),
             "compile: a column out of range"
         );
         assert!(

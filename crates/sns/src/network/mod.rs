@@ -80,6 +80,7 @@ mod plastic;
 mod plastic_rules;
 #[cfg(target_arch = "x86_64")]
 mod simd;
+mod spiking;
 mod state;
 mod step;
 

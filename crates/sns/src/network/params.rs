@@ -100,8 +100,13 @@ impl Network {
         let (p, n) = (&self.params, self.names.len());
         for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
             let c = self.col[e] as usize;
+            let nin = self.input_names.len();
             let (kind, from, w, v) = if c < n {
                 ("synapse", &self.names[c], rules::W, rules::V)
+            } else if c >= n + nin {
+                let sp = self.spiking.as_ref().expect("a channel column");
+                let from = &self.names[sp.chan_from[c - n - nin] as usize];
+                ("spiking_synapse", from, rules::W, rules::V)
             } else {
                 (
                     "input",

@@ -15,18 +15,28 @@ impl Network {
 
     /// A batch of `len` independent copies of the initial state.
     pub fn batch_state(&self, len: usize) -> BatchState {
-        let (n, nin) = (self.len(), self.input_names.len());
+        let n = self.len();
         let mut b = BatchState {
             len,
             n,
             h: Lanes::new(n * len, 0.0),
-            u: Lanes::new((n + nin + 1) * len, 0.0),
+            u: Lanes::new((self.columns() + 1) * len, 0.0),
             a: Lanes::new(n * len, 0.0),
             hist: Lanes::new(self.hist_neuron.len() * self.hist_depth * len, 0.0),
             pl: Lanes::new(0, 0.0),
+            sp: Lanes::new(self.spiking.as_ref().map_or(n, |s| s.slots()) * len, 0.0),
+            qcols: self
+                .spiking
+                .as_ref()
+                .map_or((0, 0), |s| (s.col0, s.channels())),
             scratch: self.scratch(),
             t: 0,
         };
+        if let Some(s) = &self.spiking {
+            for (j, &th) in s.theta0.iter().enumerate() {
+                b.sp[s.theta_slot(j) * len..][..len].fill(th);
+            }
+        }
         let start = self.plastic_start();
         b.pl = Lanes::new(start.len() * len, 0.0);
         for (slot, &v) in start.iter().enumerate() {
@@ -53,6 +63,9 @@ pub enum Var {
     H,
     /// Modulation activity a.
     A,
+    /// Spikes: 1 where the neuron spiked in the last step, else 0
+    /// (always 0 in a network without spiking neurons).
+    S,
 }
 
 /// Many independent states of one network, stored neuron-major:
@@ -73,6 +86,13 @@ pub struct BatchState {
     /// The plastic values (learned values, traces, short-term u and x):
     /// `pl[slot * len + k]`; empty without plasticity.
     pub(super) pl: Lanes,
+    /// The spiking values (spike flags of every neuron, thresholds, past
+    /// spikes; see `spiking`): `sp[slot * len + k]`; only the spike flags
+    /// (all 0) without spiking.
+    pub(super) sp: Lanes,
+    /// The columns of `u` holding the spiking synapses' conductance
+    /// traces (state, unlike the inputs' columns): first, count.
+    pub(super) qcols: (usize, usize),
     /// One state's effective parameters while a network with plasticity
     /// steps (not part of the state); empty without plasticity.
     pub(super) scratch: Scratch,
@@ -173,11 +193,18 @@ impl PartialEq for BatchState {
             && self.a == o.a
             && self.hist == o.hist
             && self.pl == o.pl
+            && self.sp == o.sp
+            && self.qcols == o.qcols
+            && self.traces() == o.traces()
             && self.t == o.t
     }
 }
 
 impl BatchState {
+    /// The conductance traces of the spiking synapses' channels.
+    fn traces(&self) -> &[f64] {
+        &self.u[self.qcols.0 * self.len..][..self.qcols.1 * self.len]
+    }
     /// Number of states.
     pub fn len(&self) -> usize {
         self.len
@@ -208,6 +235,7 @@ impl BatchState {
             Var::Y => self.y(),
             Var::H => self.h(),
             Var::A => self.a(),
+            Var::S => &self.sp[..self.n * self.len],
         }
     }
     /// Neuron `i` of every state: `len` values.
@@ -249,6 +277,8 @@ impl BatchState {
             a: pick(&self.a, n),
             hist: pick(&self.hist, per),
             pl: pick(&self.pl, self.pl.len() / len),
+            sp: pick(&self.sp, self.sp.len() / len),
+            qcols: self.qcols,
             scratch,
             t: self.t,
         }))
@@ -266,6 +296,7 @@ impl BatchState {
             || s.u.len() * self.len != self.u.len()
             || s.hist.len() * self.len != self.hist.len()
             || s.pl.len() * self.len != self.pl.len()
+            || s.sp.len() * self.len != self.sp.len()
         {
             return Err(StateError::OtherNetwork {
                 neurons: s.n,
@@ -283,6 +314,7 @@ impl BatchState {
         put(&mut self.a, &s.a);
         put(&mut self.hist, &s.hist);
         put(&mut self.pl, &s.pl);
+        put(&mut self.sp, &s.sp);
         Ok(())
     }
 }

@@ -29,11 +29,11 @@ fn all_rows<const X86: bool, const NB: usize, W>(
     #[cfg(target_arch = "x86_64")]
     if X86 && NB == 1 {
         // SAFETY: `X86` only with AVX2 and FMA (`step_batch`); one state, whose `u`
-        // has `n + inputs + 1` values (asserted by `step_batch`) and `h` has
+        // has `columns + 1` values (asserted by `step_batch`) and `h` has
         // the part's `end - first` neurons (`rows`); `build_groups` checked
-        // every group column `<= n + inputs` and every group's neurons
+        // every group column `<= columns` and every group's neurons
         // (counted from `first`) and entries in range; `validate_layout`
-        // checked every column `< n + inputs` (also in `col16`) and every
+        // checked every column `< columns` (also in `col16`) and every
         // row's entries within `col`; `refresh` made `w32`, `v32` as long
         // as `col` when they are used.
         unsafe {
@@ -133,6 +133,10 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
             *d = x[k * nin + m];
         }
     }
+    // Spiking step 0: thresholds, decayed conductance traces.
+    if let Some(sp) = &net.spiking {
+        sp.before(b);
+    }
     // Eqs 2-5 from y_{t-1}: every row class, one loop each.
     let (u, h, p) = (&b.u[..], &mut b.h[..], &net.params);
     match net.storage {
@@ -158,6 +162,10 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
             k0 += 1;
         }
     }
+    // Spikes and resets.
+    if let Some(sp) = &net.spiking {
+        sp.spikes(b);
+    }
     // Eqs 1 and 6.
     let y = &mut b.u[..n * nb];
     for (y, &h) in y.iter_mut().zip(b.h.iter()) {
@@ -169,6 +177,10 @@ fn kernel<const X86: bool, const NB: usize>(net: &Network, b: &mut BatchState, x
         for (y, &a) in y.iter_mut().zip(a) {
             *y *= output_factor(r.k, a, r.divide);
         }
+    }
+    // The spiking synapses' conductance jumps.
+    if let Some(sp) = &net.spiking {
+        sp.channels_jump(b, b.t);
     }
     b.t += 1;
     if depth > 0 {
@@ -262,7 +274,8 @@ impl Network {
         let (nb, n, nin) = (b.len, self.len(), self.input_names.len());
         assert!(
             b.n == n
-                && b.u.len() == (n + nin + 1) * nb
+                && b.u.len() == (self.columns() + 1) * nb
+                && b.sp.len() == self.spiking.as_ref().map_or(n, |s| s.slots()) * nb
                 && b.hist.len() == self.hist_neuron.len() * self.hist_depth * nb
                 && b.pl.len() == self.plastic.as_ref().map_or(0, |p| p.slots()) * nb
                 && b.scratch.w.len() == self.plastic.as_ref().map_or(0, |_| self.col.len()),
