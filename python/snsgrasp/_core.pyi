@@ -99,6 +99,27 @@ class Builder:
     def add_synapse(self, from_: str, to: str, w: float = 0.0, v: float = 0.0) -> Builder: ...
     def add_modulatory(self, from_: str, to: str, weight: float = 1.0) -> Builder: ...
     def add_input(self, name: str, to: str, gain: float = 1.0) -> Builder: ...
+    def spike(
+        self,
+        name: str,
+        theta0: float,
+        tau_theta: float,
+        m: float = 0.0,
+        reset: float = 0.0,
+        leak: float = 1.0,
+        increment: float = 0.0,
+        floor: Optional[float] = None,
+    ) -> Builder: ...
+    def add_spiking_synapse(
+        self,
+        from_: str,
+        to: str,
+        g_max: float,
+        e: float,
+        tau_s: float,
+        delay: int = 0,
+        increment: Optional[float] = None,
+    ) -> Builder: ...
     def to_toml(self) -> str: ...
     def build(self, dt: Optional[float] = None) -> Network: ...
 

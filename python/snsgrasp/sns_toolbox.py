@@ -29,6 +29,23 @@ helpers use); otherwise the simulated time constant is C_m/G_m**2. The
 default mapping follows the documented equation (tau = C_m/G_m); with
 ``match_backend=True`` it uses tau = C_m/G_m**2 and so reproduces what
 SNS-Toolbox's backends compute. Everything else is the same either way.
+
+Spiking neurons and synapses (SNS-Toolbox 1.5's ``SpikingNeuron``,
+``SpikingSynapse``, ``SpikingMatrixConnection``) map onto the engine's
+``spike`` tables and ``[[spiking_synapse]]`` entries (docs/model.md,
+"Spiking neurons and synapses") in the same units: a threshold, reset,
+floor or increment in mV maps like U, a conductance g (uS) of the current
+g (E - U_i) becomes g / G_m,i with the reversal (E - L_i) / R_i, times in ms
+become s, delays stay in steps. SNS-Toolbox steps theta and the synaptic
+decay by forward Euler (``g *= 1 - dt/tau_s``), the engine by backward
+Euler (``g *= tau_s/(tau_s + dt)``), in the same order within a step (the
+threshold from the last membrane, the decayed conductance in the membrane
+step, then spikes, resets and the conductance jumps): spike times agree to
+O(dt). Two quirks of SNS-Toolbox 1.5.2 that this import does not copy: a
+``SpikingMatrixConnection`` has no ``conductance_increment`` key (its
+compiler then fails; here the increment is max_conductance, the documented
+default), and in a network with any delay its compiler reads a matrix
+connection's delays as 1 step (here each synapse keeps its own).
 """
 
 from __future__ import annotations
@@ -69,15 +86,20 @@ def from_sns_toolbox(
     1.5.2's simulated time constant C_m/G_m**2 instead of the documented
     C_m/G_m (they differ only where G_m != 1; see the module doc).
 
-    Supported: non-spiking neurons and populations, non-spiking chemical
-    synapses (individual and matrix connections), inputs and voltage outputs.
-    Refused, by name: spiking or gated neurons, electrical synapses, spiking
-    synapses, pattern connections, spiking outputs, and presynaptic neurons
-    whose outgoing synapses disagree on E_lo / E_hi (one output per neuron).
+    Supported: non-spiking and spiking neurons and populations (spiking:
+    docs/model.md "Spiking neurons and synapses"), non-spiking chemical
+    synapses (individual and matrix connections), spiking synapses
+    (individual and matrix, with transmission delays and conductance
+    increments), inputs, voltage and spiking outputs. Refused, by name:
+    gated neurons, electrical synapses, pattern connections, and
+    presynaptic neurons whose outgoing synapses disagree on E_lo / E_hi
+    (one output per neuron).
 
     The result carries ``net.sns_toolbox``: ``offset_mv`` and ``scale_mv`` per
     neuron (U = offset + scale * h), ``outputs`` (neuron indices of
-    SNS-Toolbox's output vector, in order) and ``output_names``.
+    SNS-Toolbox's output vector, in order), ``output_names`` and
+    ``output_spikes`` (True for a spiking output); :func:`outputs` puts the
+    vector together from a recording.
     """
     if not R > 0:
         raise ValueError(f"R = {R} must be > 0 mV")
@@ -88,12 +110,12 @@ def from_sns_toolbox(
     pop_index: List[List[int]] = []
     taken: set = set()
     cm, gm, er, ib, u0 = [], [], [], [], []
+    spiking: Dict[int, Dict[str, Any]] = {}  # neuron index -> SpikingNeuron params
+    spiking_conns: List[Dict[str, Any]] = []
     for p, pop in enumerate(network.populations):
         ntype = pop["type"]
         label = pop["name"]
         params = ntype.params
-        if params.get("spiking"):
-            raise ValueError(f"population {label!r}: spiking neurons cannot be mapped (non-spiking only)")
         if params.get("gated"):
             raise ValueError(f"population {label!r}: neurons with gated ion channels cannot be mapped")
         n = int(pop["number"])
@@ -107,6 +129,8 @@ def from_sns_toolbox(
             er.append(float(params["resting_potential"]))
             ib.append(float(params["bias"]))
             u0.append(float(init[k]))
+            if params.get("spiking"):
+                spiking[len(names) - 1] = params
         pop_index.append(idx)
     nn = len(names)
     gmax = np.zeros((nn, nn))
@@ -119,7 +143,10 @@ def from_sns_toolbox(
         if params.get("electrical"):
             raise ValueError(f"connection {label!r}: electrical synapses cannot be mapped")
         if params.get("spiking"):
-            raise ValueError(f"connection {label!r}: spiking synapses cannot be mapped")
+            if params.get("pattern"):
+                raise ValueError(f"connection {label!r}: spiking pattern connections are not supported (use a spiking matrix connection)")
+            spiking_conns.append(c)
+            continue
         if params.get("pattern"):
             raise ValueError(f"connection {label!r}: pattern connections are not supported (use a matrix connection)")
         src, dst = pop_index[c["source"]], pop_index[c["destination"]]
@@ -161,11 +188,15 @@ def from_sns_toolbox(
             bias=(ib[i] + g * (er[i] - l)) / (g * r),
             init=(u0[i] - l) / r,
         )
+        if i in spiking:
+            _add_spike(b, names[i], spiking[i], l, r, er[i])
     for i in range(nn):
         for j in range(nn):
             if gmax[i, j] > 0:
                 g = gmax[i, j] / gm[i]
                 b.add_synapse(names[j], names[i], w=g * (rev[i, j] - offset[i]) / scale[i], v=g)
+    for c in spiking_conns:
+        _add_spiking_connection(b, c, pop_index, names, gm, offset, scale, spiking)
     input_names: List[str] = []
     for inp in network.inputs:
         dst = pop_index[inp["destination"]]
@@ -182,13 +213,13 @@ def from_sns_toolbox(
                 b.add_input(name, names[i], gain=1.0 / (gm[i] * scale[i]))
     outputs: List[int] = []
     output_names: List[str] = []
+    output_spikes: List[bool] = []
     for out in network.outputs:
-        if out.get("spiking"):
-            raise ValueError(f"output {out['name']!r}: spiking outputs cannot be mapped")
         members = pop_index[out["source"]]
         for k, i in enumerate(members):
             outputs.append(i)
             output_names.append(out["name"] if len(members) == 1 else f"{out['name']}[{k}]")
+            output_spikes.append(bool(out.get("spiking")))
     net = b.build()
     if list(net.input_names) != input_names:
         raise ValueError("inputs without a destination neuron cannot be mapped")
@@ -197,8 +228,95 @@ def from_sns_toolbox(
         "scale_mv": scale,
         "outputs": outputs,
         "output_names": output_names,
+        "output_spikes": output_spikes,
     }
     return net
+
+
+def _add_spike(b: Builder, name: str, params: Dict[str, Any], offset: float, scale: float, rest: float) -> None:
+    """The ``spike`` table of an SNS-Toolbox ``SpikingNeuron`` (mV, ms) in
+    the neuron's units h = (U - offset) / scale: theta and the reset, floor
+    and increment map like U; m drives theta by m (U - E_r) / scale, which
+    is m h only with offset = E_r (a neuron whose outgoing non-spiking
+    synapses start elsewhere and m != 0 is refused)."""
+    m = float(params["threshold_proportionality_constant"])
+    if m != 0.0 and offset != rest:
+        raise ValueError(
+            f"neuron {name!r}: a spiking neuron with threshold_proportionality_constant = {m} "
+            f"needs its outgoing non-spiking synapses' e_lo ({offset}) at its resting potential ({rest})"
+        )
+    b.spike(
+        name,
+        theta0=(float(params["threshold_initial_value"]) - offset) / scale,
+        tau_theta=float(params["threshold_time_constant"]) / 1000.0,  # ms -> s
+        m=m,
+        reset=(float(params["reset_potential"]) - offset) / scale,
+        leak=float(params["threshold_leak_rate"]),
+        increment=float(params["threshold_increment"]) / scale,
+        floor=(float(params["threshold_floor"]) - offset) / scale,
+    )
+
+
+def _add_spiking_connection(
+    b: Builder,
+    c: Dict[str, Any],
+    pop_index: List[List[int]],
+    names: List[str],
+    gm: List[float],
+    offset: np.ndarray,
+    scale: np.ndarray,
+    spiking: Dict[int, Dict[str, Any]],
+) -> None:
+    """A ``SpikingSynapse`` or ``SpikingMatrixConnection`` as spiking
+    synapses: the conductance g (uS) of g (E - U_i) becomes g / G_m,i, the
+    reversal (E - offset_i) / scale_i, the time constant ms -> s; the delay
+    stays in steps. An individual synapse between populations connects all
+    to all with max_conductance / (presynaptic size), its increment kept,
+    as SNS-Toolbox compiles it."""
+    label, params = c["name"], c["params"]
+    src, dst = pop_index[c["source"]], pop_index[c["destination"]]
+    for j in src:
+        if j not in spiking:
+            raise ValueError(f"connection {label!r}: its presynaptic neuron {names[j]!r} does not spike")
+    shape = (len(dst), len(src))
+    if params.get("matrix"):
+        g = _as_matrix(params["max_conductance"], *shape, "max_conductance", label)
+        inc = _as_matrix(params.get("conductance_increment", g), *shape, "conductance_increment", label)
+        tau = _as_matrix(params["synapticTimeConstant"], *shape, "time_constant", label)
+        delay = _as_matrix(params["transmissionDelay"], *shape, "transmission_delay", label)
+    else:
+        g = np.full(shape, float(params["max_conductance"]) / len(src))
+        inc = np.full(shape, float(params["conductance_increment"]))
+        tau = np.full(shape, float(params["synapticTimeConstant"]))
+        delay = np.full(shape, float(params.get("synapticTransmissionDelay", params["transmissionDelay"])))
+    rev = _as_matrix(params["reversal_potential"], *shape, "reversal_potential", label)
+    for a, i in enumerate(dst):
+        for k, j in enumerate(src):
+            if not g[a, k] > 0:
+                continue
+            d = float(delay[a, k])
+            if d != int(d):
+                raise ValueError(f"connection {label!r}: transmission delay {d} is not a whole number of steps")
+            b.add_spiking_synapse(
+                names[j],
+                names[i],
+                g_max=g[a, k] / gm[i],
+                e=(rev[a, k] - offset[i]) / scale[i],
+                tau_s=tau[a, k] / 1000.0,  # ms -> s
+                delay=int(d),
+                increment=inc[a, k] / gm[i],
+            )
+
+
+def outputs(net: Network, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """SNS-Toolbox's output vector from recorded membranes ``h`` and spikes
+    ``s`` (``[..., neurons]``, ``simulate(record=("h", "s"))``) of a network
+    made by :func:`from_sns_toolbox`: voltages (mV) for its voltage outputs,
+    1/0 for its spiking outputs."""
+    m: Dict[str, Any] = net.sns_toolbox
+    v = voltages(net, h)
+    spikes = np.asarray(s)[..., m["outputs"]]
+    return np.where(np.asarray(m["output_spikes"], dtype=bool), spikes, v)
 
 
 def voltages(net: Network, h: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ use anyhow::{bail, Context, Result};
 use serde_json::Value;
 
 pub use grasper::{Command, Env, Observation, SceneParams};
-pub use sns::{Network, NetworkSpec, NeuronSpec, State, Var};
+pub use sns::{Network, NetworkSpec, NeuronSpec, SpikeSpec, SpikingSynapseSpec, State, Var};
 
 /// The error and its causes, once each, as the CLI prints them.
 pub fn chain(e: &anyhow::Error) -> String {

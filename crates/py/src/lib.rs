@@ -319,7 +319,7 @@ impl Network {
     /// Simulates from the initial state. `inputs`: an array `[steps, inputs]`
     /// or `[batch, steps, inputs]` (converted to float64); `steps`: fewer
     /// steps than rows, or the number of steps without inputs (zeros);
-    /// `record`: one of "y", "h", "a" (returns an array `[steps, neurons]` or
+    /// `record`: one of "y", "h", "a", "s" (spikes) (returns an array `[steps, neurons]` or
     /// `[batch, steps, neurons]`) or a sequence of them (returns a dict of
     /// such arrays, keyed by variable).
     #[pyo3(signature = (inputs = None, record = None, steps = None))]
@@ -649,6 +649,64 @@ impl Builder {
         weight: f64,
     ) -> PyRefMut<'a, Self> {
         slf.spec.add_modulatory(from_, to, weight);
+        slf
+    }
+
+    /// Makes neuron `name` spiking (its `spike` table, docs/model.md
+    /// "Spiking neurons and synapses"); `floor = None`: no floor.
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (name, theta0, tau_theta, m = 0.0, reset = 0.0, leak = 1.0, increment = 0.0, floor = None))]
+    fn spike<'a>(
+        mut slf: PyRefMut<'a, Self>,
+        name: &str,
+        theta0: f64,
+        tau_theta: f64,
+        m: f64,
+        reset: f64,
+        leak: f64,
+        increment: f64,
+        floor: Option<f64>,
+    ) -> PyResult<PyRefMut<'a, Self>> {
+        let Some(n) = slf.spec.neuron_mut(name) else {
+            return Err(PyValueError::new_err(format!(
+                "spike: name = {name:?} names no neuron added so far"
+            )));
+        };
+        n.spike = Some(calls::SpikeSpec {
+            theta0,
+            tau_theta,
+            m,
+            reset,
+            leak,
+            increment,
+            floor,
+        });
+        Ok(slf)
+    }
+
+    /// Adds a spiking synapse (`[[spiking_synapse]]`); `increment = None`:
+    /// g_max.
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (from_, to, g_max, e, tau_s, delay = 0, increment = None))]
+    fn add_spiking_synapse<'a>(
+        mut slf: PyRefMut<'a, Self>,
+        from_: &str,
+        to: &str,
+        g_max: f64,
+        e: f64,
+        tau_s: f64,
+        delay: i64,
+        increment: Option<f64>,
+    ) -> PyRefMut<'a, Self> {
+        slf.spec.spiking_synapses.push(calls::SpikingSynapseSpec {
+            from: from_.into(),
+            to: to.into(),
+            g_max,
+            e,
+            tau_s,
+            delay,
+            increment,
+        });
         slf
     }
 

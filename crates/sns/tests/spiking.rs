@@ -378,3 +378,27 @@ fn gradient_training_is_refused_for_spiking_networks_with_the_reason() {
     assert!(plain.refuse_spiking().is_ok());
     assert!(!compile(&plain, DT).unwrap().has_spiking());
 }
+
+#[test]
+fn golden_digest_of_a_spiking_trace() {
+    // h, y and the spikes of every step of a random spiking network with
+    // delayed synapses: any changed bit of the 360,000 values changes it.
+    let mut spec = sns::bench::random_spiking_spec(60, 0.2, 11).unwrap();
+    for (k, s) in spec.spiking_synapses.iter_mut().enumerate() {
+        s.delay = (k % 4) as i64 * 3;
+        s.tau_s = 0.001 * (1 + k % 3) as f64;
+    }
+    let net = compile(&spec, DT).unwrap();
+    let mut s = net.state();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for _ in 0..2000 {
+        net.step(&mut s, &[]);
+        for v in s.h().iter().chain(s.y()).chain(s.var(Var::S)) {
+            for b in v.to_bits().to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    assert_eq!(format!("{h:016x}"), "040b21bc95ec2d48");
+}

@@ -516,3 +516,27 @@ fn a_network_with_plasticity_is_refused_by_name() {
         "plasticity rule 1 (n1.bias) is not differentiable here: train's gradients do not cover plasticity (remove the network's [[plasticity]] and [[short_term]] entries to train it)"
     );
 }
+
+#[test]
+fn a_spiking_network_is_refused_by_name_with_the_reason() {
+    let mut spec = random_net(3, 6);
+    spec.neuron_mut("n4").unwrap().spike = Some(sns::SpikeSpec::new(0.5, 0.01));
+    let e = Model::new(&spec, DT).unwrap_err().to_string();
+    assert!(
+        e.starts_with("spiking neuron \"n4\" is not differentiable: a spike is a jump"),
+        "{e}"
+    );
+    assert!(e.contains("cannot pass through spike events"), "{e}");
+    // the fit refuses it as well, before any epoch
+    let plain = random_net(3, 6);
+    let model = Model::new(&plain, DT).unwrap();
+    let data = random_data(1, &plain, &[2, 3], &[15; 4]);
+    let learn = ParamSet::select(&model, "neuron.*.bias").unwrap();
+    let p = FitParams {
+        epochs: 1,
+        ..FitParams::default()
+    };
+    let mut s = spec.clone();
+    let e = train::train(&mut s, DT, &learn, &data, None, &p, |_| {}).unwrap_err();
+    assert!(e.to_string().contains("spiking neuron \"n4\""), "{e}");
+}
