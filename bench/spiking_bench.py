@@ -81,7 +81,7 @@ def random_spiking_spec(n, density, seed):
 
 def toml(net):
     out = []
-    for i, h in enumerate(net["h0"]):
+    for i, h in enumerate(float(v) for v in net["h0"]):
         out.append(f'[[neuron]]\nname = "n{i}"\ntau = 0.005\nbias = 0.5\ninit = {h!r}\n'
                    "spike = { theta0 = 0.05, tau_theta = 0.005, m = -1.0, floor = 0.0 }\n")
     for j, i, g, e in net["syn"]:
