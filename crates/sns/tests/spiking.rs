@@ -129,7 +129,12 @@ fn a_spiking_synapse_conducts_after_its_delay_with_the_hand_computed_conductance
             "g at step {t}"
         );
         assert!((s.h()[1] - h).abs() < 1e-12, "h at step {t}");
-        if t <= pre_spikes.first().copied().unwrap_or(usize::MAX) + delay - 1 {
+        if t < pre_spikes
+            .first()
+            .copied()
+            .unwrap_or(usize::MAX)
+            .saturating_add(delay)
+        {
             assert_eq!(s.h()[1], 0.0, "no conductance before the delay, step {t}");
         }
     }
