@@ -107,7 +107,7 @@ def test_documented_mapping_matches_where_membrane_conductance_is_one():
 def test_unmappable_parts_are_refused_by_name():
     spiking = Network()
     spiking.add_neuron(SpikingNeuron(), name="spiker")
-    assert "spike = {" in snsgrasp.from_sns_toolbox(spiking).to_toml()  # spiking neurons map (test_sns_toolbox_spiking.py)
+    assert "[neuron.spike]" in snsgrasp.from_sns_toolbox(spiking).to_toml()  # spiking neurons map (test_sns_toolbox_spiking.py)
     elec = Network()
     elec.add_neuron(NonSpikingNeuron(), name="p")
     elec.add_neuron(NonSpikingNeuron(), name="q")
