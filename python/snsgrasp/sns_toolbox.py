@@ -47,6 +47,23 @@ helpers use); otherwise the simulated time constant is C_m/G_m**2. The
 default mapping follows the documented equation (tau = C_m/G_m); with
 ``match_backend=True`` it uses tau = C_m/G_m**2 and so reproduces what
 SNS-Toolbox's backends compute. Everything else is the same either way.
+
+Spiking neurons and synapses (SNS-Toolbox 1.5's ``SpikingNeuron``,
+``SpikingSynapse``, ``SpikingMatrixConnection``) map onto the engine's
+``spike`` tables and ``[[spiking_synapse]]`` entries (docs/model.md,
+"Spiking neurons and synapses") in the same units: a threshold, reset,
+floor or increment in mV maps like U, a conductance g (uS) of the current
+g (E - U_i) becomes g / G_m,i with the reversal (E - L_i) / R_i, times in ms
+become s, delays stay in steps. SNS-Toolbox steps theta and the synaptic
+decay by forward Euler (``g *= 1 - dt/tau_s``), the engine by backward
+Euler (``g *= tau_s/(tau_s + dt)``), in the same order within a step (the
+threshold from the last membrane, the decayed conductance in the membrane
+step, then spikes, resets and the conductance jumps): spike times agree to
+O(dt). Two quirks of SNS-Toolbox 1.5.2 that this import does not copy: a
+``SpikingMatrixConnection`` has no ``conductance_increment`` key (its
+compiler then fails; here the increment is max_conductance, the documented
+default), and in a network with any delay its compiler reads a matrix
+connection's delays as 1 step (here each synapse keeps its own).
 """
 
 from __future__ import annotations
@@ -351,7 +368,9 @@ def from_sns_toolbox(
 
     The result carries ``net.sns_toolbox``: ``offset_mv`` and ``scale_mv`` per
     neuron (U = offset + scale * h), ``outputs`` (neuron indices of
-    SNS-Toolbox's output vector, in order) and ``output_names``.
+    SNS-Toolbox's output vector, in order), ``output_names`` and
+    ``output_spikes`` (True for a spiking output); :func:`outputs` puts the
+    vector together from a recording.
     """
     if not R > 0:
         raise ValueError(f"R = {R} must be > 0 mV")
@@ -368,6 +387,7 @@ def from_sns_toolbox(
     pairs, input_names = _inputs(network, nr)
     outputs: List[int] = []
     output_names: List[str] = []
+    output_spikes: List[bool] = []
     for out in network.outputs:
         if out.get("spiking"):
             problems.append(f"output {out['name']!r}: spiking outputs cannot be mapped")
@@ -386,8 +406,95 @@ def from_sns_toolbox(
         "scale_mv": scale,
         "outputs": outputs,
         "output_names": output_names,
+        "output_spikes": output_spikes,
     }
     return net
+
+
+def _add_spike(b: Builder, name: str, params: Dict[str, Any], offset: float, scale: float, rest: float) -> None:
+    """The ``spike`` table of an SNS-Toolbox ``SpikingNeuron`` (mV, ms) in
+    the neuron's units h = (U - offset) / scale: theta and the reset, floor
+    and increment map like U; m drives theta by m (U - E_r) / scale, which
+    is m h only with offset = E_r (a neuron whose outgoing non-spiking
+    synapses start elsewhere and m != 0 is refused)."""
+    m = float(params["threshold_proportionality_constant"])
+    if m != 0.0 and offset != rest:
+        raise ValueError(
+            f"neuron {name!r}: a spiking neuron with threshold_proportionality_constant = {m} "
+            f"needs its outgoing non-spiking synapses' e_lo ({offset}) at its resting potential ({rest})"
+        )
+    b.spike(
+        name,
+        theta0=(float(params["threshold_initial_value"]) - offset) / scale,
+        tau_theta=float(params["threshold_time_constant"]) / 1000.0,  # ms -> s
+        m=m,
+        reset=(float(params["reset_potential"]) - offset) / scale,
+        leak=float(params["threshold_leak_rate"]),
+        increment=float(params["threshold_increment"]) / scale,
+        floor=(float(params["threshold_floor"]) - offset) / scale,
+    )
+
+
+def _add_spiking_connection(
+    b: Builder,
+    c: Dict[str, Any],
+    pop_index: List[List[int]],
+    names: List[str],
+    gm: List[float],
+    offset: np.ndarray,
+    scale: np.ndarray,
+    spiking: Dict[int, Dict[str, Any]],
+) -> None:
+    """A ``SpikingSynapse`` or ``SpikingMatrixConnection`` as spiking
+    synapses: the conductance g (uS) of g (E - U_i) becomes g / G_m,i, the
+    reversal (E - offset_i) / scale_i, the time constant ms -> s; the delay
+    stays in steps. An individual synapse between populations connects all
+    to all with max_conductance / (presynaptic size), its increment kept,
+    as SNS-Toolbox compiles it."""
+    label, params = c["name"], c["params"]
+    src, dst = pop_index[c["source"]], pop_index[c["destination"]]
+    for j in src:
+        if j not in spiking:
+            raise ValueError(f"connection {label!r}: its presynaptic neuron {names[j]!r} does not spike")
+    shape = (len(dst), len(src))
+    if params.get("matrix"):
+        g = _as_matrix(params["max_conductance"], *shape, "max_conductance", label)
+        inc = _as_matrix(params.get("conductance_increment", g), *shape, "conductance_increment", label)
+        tau = _as_matrix(params["synapticTimeConstant"], *shape, "time_constant", label)
+        delay = _as_matrix(params["transmissionDelay"], *shape, "transmission_delay", label)
+    else:
+        g = np.full(shape, float(params["max_conductance"]) / len(src))
+        inc = np.full(shape, float(params["conductance_increment"]))
+        tau = np.full(shape, float(params["synapticTimeConstant"]))
+        delay = np.full(shape, float(params.get("synapticTransmissionDelay", params["transmissionDelay"])))
+    rev = _as_matrix(params["reversal_potential"], *shape, "reversal_potential", label)
+    for a, i in enumerate(dst):
+        for k, j in enumerate(src):
+            if not g[a, k] > 0:
+                continue
+            d = float(delay[a, k])
+            if d != int(d):
+                raise ValueError(f"connection {label!r}: transmission delay {d} is not a whole number of steps")
+            b.add_spiking_synapse(
+                names[j],
+                names[i],
+                g_max=g[a, k] / gm[i],
+                e=(rev[a, k] - offset[i]) / scale[i],
+                tau_s=tau[a, k] / 1000.0,  # ms -> s
+                delay=int(d),
+                increment=inc[a, k] / gm[i],
+            )
+
+
+def outputs(net: Network, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """SNS-Toolbox's output vector from recorded membranes ``h`` and spikes
+    ``s`` (``[..., neurons]``, ``simulate(record=("h", "s"))``) of a network
+    made by :func:`from_sns_toolbox`: voltages (mV) for its voltage outputs,
+    1/0 for its spiking outputs."""
+    m: Dict[str, Any] = net.sns_toolbox
+    v = voltages(net, h)
+    spikes = np.asarray(s)[..., m["outputs"]]
+    return np.where(np.asarray(m["output_spikes"], dtype=bool), spikes, v)
 
 
 def voltages(net: Network, h: np.ndarray) -> np.ndarray:

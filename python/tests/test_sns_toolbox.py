@@ -106,8 +106,7 @@ def test_unmappable_parts_are_refused_by_name():
     # Electrical synapses, gated neurons and patterns: test_sns_toolbox_gated.py.
     spiking = Network()
     spiking.add_neuron(SpikingNeuron(), name="spiker")
-    with pytest.raises(ValueError, match="population 'spiker': spiking neurons"):
-        snsgrasp.from_sns_toolbox(spiking)
+    assert "spike" in snsgrasp.from_sns_toolbox(spiking).to_toml()  # spiking neurons map (test_sns_toolbox_spiking.py)
     mixed = Network()
     for n in "pqr":
         mixed.add_neuron(NonSpikingNeuron(), name=n)

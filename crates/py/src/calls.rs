@@ -13,7 +13,7 @@ use anyhow::{bail, Context, Result};
 use serde_json::Value;
 
 pub use grasper::{Command, Env, Observation, SceneParams};
-pub use sns::{Network, NetworkSpec, NeuronSpec, State, Var};
+pub use sns::{Network, NetworkSpec, NeuronSpec, SpikeSpec, SpikingSynapseSpec, State, Var};
 
 /// The error and its causes, once each, as the CLI prints them.
 pub fn chain(e: &anyhow::Error) -> String {
@@ -54,13 +54,14 @@ pub fn draw_network(spec: &NetworkSpec, path: &Path, title: &str) -> Result<()> 
         .with_context(|| format!("Network.draw({})", path.display()))
 }
 
-/// `y`, `h` or `a`.
+/// `y`, `h`, `a` or `s` (spikes).
 pub fn parse_var(name: &str) -> Result<Var> {
     match name {
         "y" => Ok(Var::Y),
         "h" => Ok(Var::H),
         "a" => Ok(Var::A),
-        _ => bail!("record = {name:?} is not a variable (choose y, h or a)"),
+        "s" => Ok(Var::S),
+        _ => bail!("record = {name:?} is not a variable (choose y, h, a or s)"),
     }
 }
 

@@ -233,6 +233,7 @@ pub fn train(
     params.check_val(val.is_some())?;
     spec.refuse_plasticity()?;
     spec.refuse_gated()?;
+    spec.refuse_spiking()?;
     let net = sns::compile(spec, dt)?;
     let model = Model::from_network(&net, spec);
     let mut run = Run {

@@ -69,6 +69,7 @@ impl Model {
     pub fn new(spec: &NetworkSpec, dt: f64) -> Result<Self, SpecError> {
         spec.refuse_plasticity()?;
         spec.refuse_gated()?;
+        spec.refuse_spiking()?;
         Ok(Self::from_network(&sns::compile(spec, dt)?, spec))
     }
 
