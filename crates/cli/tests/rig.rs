@@ -938,3 +938,72 @@ fn rig_run_takes_the_params_toml_of_tune_as_config() {
     );
     assert!(!Path::new(o).exists());
 }
+
+/// `rig experiment` against a virtual rig over a link (not in process)
+/// asks it for a reset before every trial, with the trial's seed and mass:
+/// each trial starts with the object at its start and the box of
+/// `--mass-g`, as `rig calibrate`'s replay of the trial assumes.
+#[test]
+fn rig_experiment_resets_a_virtual_rig_over_a_link_before_every_trial() {
+    let _one = one_at_a_time();
+    let d = tempfile::tempdir().unwrap();
+    let addr = format!("udp:127.0.0.1:{}", free_port());
+    let log = d.path().join("rig");
+    let mut rig = bin()
+        .args(["rig", "virtual", "--listen", &addr, "--clock", "lockstep"])
+        .args(["--time-scale", "50", "--mass-g", "300", "--log"])
+        .arg(&log)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = bin()
+        .args(["rig", "experiment", "--rig", &addr, "--clock", "lockstep"])
+        .args([
+            "--time-scale",
+            "50",
+            "--conditions",
+            "k=29",
+            "--trials",
+            "2",
+        ])
+        .args(["--mass-g", "200", "--seed", "4", "--set", "max_time_s=45"])
+        .arg("--out")
+        .arg(d.path().join("x"))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    interrupt(&mut rig);
+    ok(&out);
+    let events = std::fs::read_to_string(log.join("events.csv")).unwrap();
+    let resets: Vec<&str> = events.lines().filter(|l| l.contains(",reset,")).collect();
+    assert_eq!(
+        resets,
+        [
+            "0.0,reset,seed 4000 mass 200 g",
+            "0.0,reset,seed 4001 mass 200 g"
+        ],
+        "{events}"
+    );
+    // The first trial moved the box (lifted and placed, or pushed), the
+    // second starts with it back at its start.
+    let first_pose = |n: &str| {
+        let text =
+            std::fs::read_to_string(d.path().join(format!("x/trials/{n}/ticks.csv"))).unwrap();
+        let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+        let col = |name: &str| rows[0].iter().position(|h| *h == name).unwrap();
+        let cols = [col("object_x_mm"), col("object_y_mm"), col("object_z_mm")];
+        let pose = |r: &[&str]| cols.map(|c| r[c].parse::<f64>().unwrap());
+        (pose(&rows[1]), pose(rows.last().unwrap()))
+    };
+    let (start_1, end_1) = first_pose("001_k29");
+    let (start_2, _) = first_pose("002_k29");
+    assert_eq!(start_1, start_2);
+    assert!(
+        (0..3).any(|i| (end_1[i] - start_1[i]).abs() > 1.0),
+        "the first trial did not move the box: {start_1:?} to {end_1:?}"
+    );
+}

@@ -92,6 +92,17 @@ pub enum LabError {
         dir: PathBuf,
         differences: Vec<(String, String, String)>,
     },
+    /// The output folder holds another tune: each field of its `tune.json`
+    /// that differs (a path such as `spec.seed`), its value there and now.
+    #[error(
+        "{} holds a different tune ({}); use another --out or the same options",
+        dir.display(),
+        list_differences(differences)
+    )]
+    TuneMismatch {
+        dir: PathBuf,
+        differences: Vec<(String, String, String)>,
+    },
     /// A row of a trials file or journal does not fit the experiment.
     #[error("{}, line {line}: {message}", path.display())]
     Journal {

@@ -108,6 +108,38 @@ fn a_changed_spec_is_refused_naming_the_difference() {
     let e = tune::run(&other, &out, &TuneRunOptions::default(), &|_| {}).unwrap_err();
     let text = e.to_string();
     assert!(text.contains("spec.seed: 1 there, 2 now"), "{text}");
+    assert!(text.contains("holds a different tune"), "{text}");
+}
+
+/// A value `serde_json`'s best-effort float parser reads back one ulp off
+/// (searched for, near `near`), if this version's parser has one.
+fn misread_float(near: f64) -> Option<f64> {
+    (1..200_000u64)
+        .map(|i| near + i as f64 * 1.2345678901234567e-7)
+        .find(|&x| serde_json::from_str::<f64>(&serde_json::to_string(&x).unwrap()).unwrap() != x)
+}
+
+#[test]
+fn a_resume_compares_what_was_written_not_what_the_parser_reads() {
+    let mut spec = tiny();
+    spec.sigma0 = misread_float(0.3).unwrap_or(0.3);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let opened = TuneRunOptions {
+        stop_after: Some(0),
+        ..Default::default()
+    };
+    tune::run(&spec, &out, &opened, &|_| {}).unwrap();
+    // The same spec again: its tune.json reads back one ulp off, still the same.
+    tune::run(&spec, &out, &opened, &|_| {}).unwrap();
+    let mut other = spec.clone();
+    other.sigma0 = f64::from_bits(spec.sigma0.to_bits() + 1);
+    let e = tune::run(&other, &out, &opened, &|_| {}).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("holds a different tune") && text.contains("sigma0"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -224,7 +224,11 @@ fn run_one(
         scene_set: spec.scene_set.clone(),
         mass_g: spec.mass_g,
         seed: spec.seed.wrapping_mul(1000).wrapping_add(i as u64),
-        reset: virtual_rig,
+        // Every trial asks for a reset (the trial's seed and mass): a
+        // virtual rig, in process or over a link, puts the object back at
+        // its start as a run's replay (`rig calibrate`) assumes; a real
+        // rig ignores it, the operator resets the object.
+        reset: true,
     };
     let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
     let dir = out.join(&folder);

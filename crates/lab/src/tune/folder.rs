@@ -104,23 +104,27 @@ pub(super) fn check_networks(spec: &TuneSpec) -> Result<(), LabError> {
     Ok(())
 }
 
-/// Refuses a folder whose `tune.json` holds another spec, naming each difference.
+/// Refuses a folder whose `tune.json` holds another spec, naming each
+/// difference. The comparison is of what was written: the file's text
+/// against the text `now` would be written as, so a value that the JSON
+/// parser reads back one ulp off (a fitted scene value) is still the
+/// same spec, and one that differs by one ulp is still another
+/// ([`report::diff::text_differences`]).
 pub(super) fn check_manifest(out: &Path, now: &Manifest) -> Result<(), LabError> {
     let path = out.join(MANIFEST);
     let Ok(text) = std::fs::read_to_string(&path) else {
         return Ok(());
     };
-    let there: serde_json::Value =
-        serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
+    let now = serde_json::to_string_pretty(now).map_err(|e| LabError::Usage(e.to_string()))?;
+    let differences = report::diff::text_differences(&text, &now, "tune.json", &|_| false)
+        .map_err(|source| LabError::JsonRead {
             path: path.clone(),
             source,
         })?;
-    let now = serde_json::to_value(now).map_err(|e| LabError::Usage(e.to_string()))?;
-    let differences = report::diff::differences(&there, &now, "tune.json", &|_| false);
     if differences.is_empty() {
         return Ok(());
     }
-    Err(LabError::ManifestMismatch {
+    Err(LabError::TuneMismatch {
         dir: out.to_path_buf(),
         differences,
     })

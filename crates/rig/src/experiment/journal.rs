@@ -69,9 +69,11 @@ pub fn check_plan(spec: &ExperimentSpec, out: &Path) -> Result<(), RigError> {
     };
     match std::fs::read_to_string(&path) {
         Ok(text) => {
-            let old: serde_json::Value =
-                serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
-            let diff: Vec<String> = report::diff::differences(&old, &new, "plan", &|_| true)
+            // What was written against what would be written now: a
+            // scene value read back one ulp off is not a difference.
+            let now = serde_json::to_string_pretty(&new).map_err(|e| err(e.to_string()))?;
+            let diff: Vec<String> = report::diff::text_differences(&text, &now, "plan", &|_| true)
+                .map_err(|e| err(e.to_string()))?
                 .into_iter()
                 .map(|(field, there, now)| format!("{field} is {there} there but {now} now"))
                 .collect();
