@@ -17,6 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use rapier3d::prelude::*;
 
+use crate::pad::PadPressure;
 use scene::{
     soft_jaw_secant_stiffness_n_m, Command, GrasperError, Observation, SceneParams, SoftJawLaw,
     JAW_ANGLES_RAD,
@@ -220,8 +221,11 @@ pub struct Env {
     fault_after_steps: Option<u64>,
     rng: ChaCha8Rng,
     noise: Option<Normal<f64>>,
-    /// The soft-jaw law at `params.pressure_psi` (evaluated every step).
+    /// The soft-jaw law at the pads' pressure now (evaluated every step).
     law: SoftJawLaw,
+    /// The pads' cavity pressure: `params.pressure_psi` until a controller
+    /// commands another ([`Env::set_pad_pressure_psi`]).
+    pad: PadPressure,
     /// [`radial`] of each jaw (used every step).
     radials: [Vec3; 3],
     /// Pad-face travel of each jaw (m) as of the last observation: the
@@ -246,6 +250,7 @@ impl Env {
         };
         let scene = build_scene(&params);
         let law = SoftJawLaw::new(params.pressure_psi);
+        let pad = PadPressure::new(&params);
         let mut env = Env {
             params,
             scene,
@@ -265,6 +270,7 @@ impl Env {
             rng: ChaCha8Rng::seed_from_u64(0),
             noise,
             law,
+            pad,
             radials: [0, 1, 2].map(radial),
             jaw_positions_m: [0.0; 3],
         };
@@ -302,7 +308,23 @@ impl Env {
         self.z_stalled = false;
         self.diverged = false;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.pad = PadPressure::new(&self.params);
+        self.law = SoftJawLaw::new(self.params.pressure_psi);
         self.observe()
+    }
+
+    /// Commands the pads' cavity pressure (psi) from the next step on: the
+    /// pressure follows it with the lag `pad_tau_s`, clamped to
+    /// [`SceneParams::pad_psi_range`] (a non-finite command keeps the last
+    /// one), and the pads' stiffness follows the soft-jaw law at it. Until
+    /// the first command (and after a reset) the pads are at `pressure_psi`.
+    pub fn set_pad_pressure_psi(&mut self, psi: f64) {
+        self.pad.command(&self.params, psi);
+    }
+
+    /// The pads' cavity pressure now (psi).
+    pub fn pad_pressure_psi(&self) -> f64 {
+        self.pad.psi()
     }
 
     /// Advances the scene by one step of `dt_s` under `cmd`. Never panics:
@@ -323,6 +345,9 @@ impl Env {
         }
         self.move_gantry(&cmd.gantry_m);
         self.move_carrier(cmd.closure_m);
+        if let Some(law) = self.pad.step(&self.params) {
+            self.law = law;
+        }
         let p = &self.params;
         let dt = p.dt_s;
         let home_z = p.home_height_m();

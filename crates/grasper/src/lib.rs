@@ -60,6 +60,7 @@
 
 mod env;
 pub mod grip;
+mod pad;
 pub mod scripted;
 
 pub use env::Env;

@@ -15,10 +15,16 @@ use crate::LabError;
 /// Which controllers a controller parameter changes. Scene parameters act on all.
 pub fn acts_on(name: &str) -> &'static [Variant] {
     match name {
-        "k" => &[Variant::Modulated],
-        "tau_m" | "delay" | "beta" => &[Variant::Modulated, Variant::Plastic],
+        "k" => &[Variant::Modulated, Variant::Stiffness],
+        "tau_m" | "delay" | "beta" => &[Variant::Modulated, Variant::Plastic, Variant::Stiffness],
         "k_start" | "k_max" | "eta_k" | "eta_tau" => &[Variant::Plastic],
-        "tau_grasp" | "open_gain" => &[Variant::Velocity, Variant::Modulated, Variant::Plastic],
+        "pad_soft_psi" | "pad_stiff_psi" | "tau_stiffen" => &[Variant::Stiffness],
+        "tau_grasp" | "open_gain" => &[
+            Variant::Velocity,
+            Variant::Modulated,
+            Variant::Plastic,
+            Variant::Stiffness,
+        ],
         _ => &Variant::EVERY,
     }
 }
@@ -58,6 +64,9 @@ fn controller_doc(name: &str) -> (&'static str, &'static str) {
         "k_max" => ("", "upper bound of the plastic controller's learned k"),
         "eta_k" => ("", "learning rate of k: raised by a failed lift (docs/controller.md)"),
         "eta_tau" => ("", "learning rate of tau_grasp: raised by a placed box, lowered by a failed lift"),
+        "pad_soft_psi" => ("psi", "the stiffness controller's pad pressure before a failed lift (soft pads, light grip)"),
+        "pad_stiff_psi" => ("psi", "the stiffness controller's pad pressure once a lift has failed"),
+        "tau_stiffen" => ("s", "time constant of the stiffness controller's memory of failed lifts"),
         _ => ("", ""),
     }
 }

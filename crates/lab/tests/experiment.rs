@@ -298,6 +298,7 @@ fn mean_and_sem_match_hand_computation() {
                 } else {
                     lab::Outcome::Timeout
                 },
+                stuck_on_top: false,
                 per_attempt: vec![(f, 20.0)],
             };
             (t, o)
@@ -850,6 +851,7 @@ fn a_two_parameter_sweep_figure_wraps_its_title_and_shares_one_legend() {
                 } else {
                     lab::Outcome::Timeout
                 },
+                stuck_on_top: false,
                 per_attempt: vec![(f, 20.0)],
             };
             (t, o)

@@ -8,6 +8,7 @@ use sns::{compile, Network, NetworkSpec, State};
 use crate::error::PnpError;
 use crate::network::{build, FORCE_NEURONS, INPUTS, JAW_SCALE_M, MOTORS, PHASES};
 use crate::params::{ControllerParams, Variant};
+use crate::stiffness::{PAD_MOTOR, PAD_SCALE_PSI};
 
 /// Nominal positions the network is given (m, gantry frame): the object is
 /// not tracked, as in the authors' controller.
@@ -65,6 +66,8 @@ pub struct Controller {
     phases: [NeuronId; PHASES.len()],
     motors: [NeuronId; MOTORS.len()],
     forces: [NeuronId; FORCE_NEURONS.len()],
+    /// The pad pressure motor neuron, in a network that has one.
+    pad: Option<NeuronId>,
     /// Where each [`INPUTS`] entry goes in the network's input vector.
     input_slots: [InputId; INPUTS.len()],
     /// The sensor values of the last step, in [`INPUTS`] order.
@@ -162,6 +165,7 @@ impl Controller {
             phases: neurons(&net, PHASES)?,
             motors: neurons(&net, MOTORS)?,
             forces: neurons(&net, FORCE_NEURONS)?,
+            pad: net.index_of(PAD_MOTOR).map(NeuronId),
             state: net.state(),
             spec,
             net,
@@ -215,6 +219,14 @@ impl Controller {
             gantry_m: [0.4 * mx - 0.2, 0.4 * my - 0.2, -mz],
             closure_m: JAW_SCALE_M * mj,
         }
+    }
+
+    /// The pads' cavity pressure the network commands now (psi,
+    /// [`PAD_SCALE_PSI`] times the output of `motor_pad`), `None` for a
+    /// network without that neuron (the pads keep the scene's pressure).
+    pub fn pad_pressure_psi(&self) -> Option<f64> {
+        self.pad
+            .map(|NeuronId(i)| PAD_SCALE_PSI * self.state.y()[i])
     }
 
     /// The most active command neuron (0..8): the current phase.

@@ -16,6 +16,8 @@ pub mod learned;
 pub mod network;
 pub mod params;
 pub mod score;
+pub mod stiffness;
+pub mod stuck;
 
 pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;

@@ -76,7 +76,9 @@ pub const LAYERS: [Layer; 7] = [
     },
     Layer {
         name: "interneuron layer 1",
-        prefixes: &["i0_", "i1_", "i2_", "i3_", "i4_", "i5_", "i6_", "i7_"],
+        prefixes: &[
+            "i0_", "i1_", "i2_", "i3_", "i4_", "i5_", "i6_", "i7_", "i8_", "i9_",
+        ],
     },
     Layer {
         name: "interneuron layer 2",
@@ -121,8 +123,10 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     command_layer(&mut spec, variant, p);
     interneurons(&mut spec, variant, p);
     motor_layer(&mut spec, variant, p);
-    if variant == Variant::Plastic {
-        experience(&mut spec, p);
+    match variant {
+        Variant::Plastic => experience(&mut spec, p),
+        Variant::Stiffness => crate::stiffness::pad_pressure(&mut spec, p),
+        _ => {}
     }
     order_inputs(&mut spec);
     spec
@@ -151,21 +155,7 @@ pub const TAU_GRASP_BOUNDS_S: [f64; 2] = [2.5, 4.5];
 /// failure, gated by a trace of the force neuron's output (the grip reached).
 fn experience(spec: &mut NetworkSpec, p: &ControllerParams) {
     let [memory, failure, placed] = EXPERIENCE;
-    spec.add_neuron(NeuronSpec::new(memory, LIFT_MEMORY_TAU_S));
-    subnet::transmission(spec, PHASES[3], memory, 1.0);
-    // Fires (output 1) at N0 + N1 + memory >= 1.5, silent below 1.25.
-    subnet::threshold(
-        spec,
-        failure,
-        p.tau_command,
-        1.25,
-        4.0,
-        &[
-            (Source::Neuron(PHASES[0]), 1.0),
-            (Source::Neuron(PHASES[1]), 1.0),
-            (Source::Neuron(memory), 1.0),
-        ],
-    );
+    failed_lift(spec, p);
     spec.add_neuron(NeuronSpec::new(placed, p.tau_command));
     subnet::transmission(spec, PHASES[6], placed, 1.0);
     let mut k = PlasticitySpec::neuron(
@@ -195,6 +185,30 @@ fn experience(spec: &mut NetworkSpec, p: &ControllerParams) {
     tau.down = Some(failure.into());
     tau.post = Some(FORCE_NEURONS[0].into());
     spec.plasticity.push(tau);
+}
+
+/// The failed-lift detector (interneuron layer 1): `i5_lift_memory`
+/// follows the lift neuron N3 with a 0.5 s lag, and `i6_failure` fires
+/// when the controller goes back to approaching the box (N0 or N1) while
+/// the lift is remembered: the box slipped. The plastic controller learns
+/// from it, the stiffness controller stiffens its pads on it.
+pub(crate) fn failed_lift(spec: &mut NetworkSpec, p: &ControllerParams) {
+    let [memory, failure, _] = EXPERIENCE;
+    spec.add_neuron(NeuronSpec::new(memory, LIFT_MEMORY_TAU_S));
+    subnet::transmission(spec, PHASES[3], memory, 1.0);
+    // Fires (output 1) at N0 + N1 + memory >= 1.5, silent below 1.25.
+    subnet::threshold(
+        spec,
+        failure,
+        p.tau_command,
+        1.25,
+        4.0,
+        &[
+            (Source::Neuron(PHASES[0]), 1.0),
+            (Source::Neuron(PHASES[1]), 1.0),
+            (Source::Neuron(memory), 1.0),
+        ],
+    );
 }
 
 /// Orders the input entries of `spec` so that its input names, in order
@@ -283,7 +297,7 @@ fn sensory_layer_2(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParam
     dist(spec, "s3_tgt_off", "t", p.near_m);
     // Force sensory neurons: h = F / f_max, divided by (1 + k a) when modulated.
     let k = match variant {
-        Variant::Modulated => p.k,
+        Variant::Modulated | Variant::Stiffness => p.k,
         Variant::Plastic => p.k_start,
         _ => 0.0,
     };
@@ -480,7 +494,7 @@ fn motor_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
     spec.add_neuron(NeuronSpec::new("motor_jaw", 0.0));
     match variant {
         Variant::Position => subnet::transmission(spec, "i3_close", "motor_jaw", 1.0),
-        Variant::Velocity | Variant::Modulated | Variant::Plastic => {
+        Variant::Velocity | Variant::Modulated | Variant::Plastic | Variant::Stiffness => {
             subnet::subtraction(spec, "jaw_int_pos", "jaw_int_neg", "motor_jaw")
         }
     }

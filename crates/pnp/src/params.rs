@@ -20,17 +20,23 @@ pub enum Variant {
     /// The modulated controller whose k and tau_grasp are learned online by
     /// three-factor plasticity rules (docs/controller.md, "The plastic controller").
     Plastic,
+    /// The modulated controller that also commands the pads' cavity
+    /// pressure through a motor neuron: soft pads for the first grip,
+    /// stiffer ones once a lift has failed (docs/controller.md, "The
+    /// stiffness controller").
+    Stiffness,
 }
 
 impl Variant {
     /// The paper's three controllers, in its order (an experiment's default).
     pub const ALL: [Variant; 3] = [Variant::Position, Variant::Velocity, Variant::Modulated];
-    /// Every controller: the paper's three and the plastic one.
-    pub const EVERY: [Variant; 4] = [
+    /// Every controller: the paper's three, the plastic and the stiffness one.
+    pub const EVERY: [Variant; 5] = [
         Variant::Position,
         Variant::Velocity,
         Variant::Modulated,
         Variant::Plastic,
+        Variant::Stiffness,
     ];
 
     /// The lowercase name used on the command line and in files.
@@ -40,6 +46,7 @@ impl Variant {
             Variant::Velocity => "velocity",
             Variant::Modulated => "modulated",
             Variant::Plastic => "plastic",
+            Variant::Stiffness => "stiffness",
         }
     }
 }
@@ -114,6 +121,15 @@ pub struct ControllerParams {
     /// Learning rate of the plastic controller's tau_grasp (s per s of
     /// signal times eligibility): raised by a placed box, lowered by a failed lift.
     pub eta_tau: f64,
+    /// The stiffness controller's pad pressure before any failed lift (psi,
+    /// in [1, 10], the soft-jaw law's valid range): soft pads for a light grip.
+    pub pad_soft_psi: f64,
+    /// The stiffness controller's pad pressure once a lift has failed (psi,
+    /// in [1, 10], >= `pad_soft_psi`).
+    pub pad_stiff_psi: f64,
+    /// Time constant of the stiffness controller's memory of failed lifts
+    /// (s): one failure pulse (about 0.5 s) raises it by about 0.5 s / this.
+    pub tau_stiffen: f64,
 }
 
 impl Default for ControllerParams {
@@ -142,6 +158,9 @@ impl Default for ControllerParams {
             k_max: 16.0,
             eta_k: 6.0,
             eta_tau: 0.02,
+            pad_soft_psi: 1.5,
+            pad_stiff_psi: 3.0,
+            tau_stiffen: 0.5,
         }
     }
 }
@@ -171,7 +190,14 @@ pub const PARAM_NAMES: &[(&str, &str)] = &[
     ("k_max", ">= 0"),
     ("eta_k", ">= 0"),
     ("eta_tau", ">= 0 s"),
+    ("pad_soft_psi", PAD_PSI_RULE),
+    ("pad_stiff_psi", PAD_PSI_RULE),
+    ("tau_stiffen", "> 0 s"),
 ];
+
+/// The rule of a commanded pad pressure: the soft-jaw law's valid range
+/// (docs/scene.md, "Pad pressure as an actuator").
+const PAD_PSI_RULE: &str = "in [1, 10] psi, where the soft-jaw law is valid";
 
 impl ControllerParams {
     /// The per-jaw force threshold the network applies (N).
@@ -204,6 +230,9 @@ impl ControllerParams {
             "k_max" => &mut self.k_max,
             "eta_k" => &mut self.eta_k,
             "eta_tau" => &mut self.eta_tau,
+            "pad_soft_psi" => &mut self.pad_soft_psi,
+            "pad_stiff_psi" => &mut self.pad_stiff_psi,
+            "tau_stiffen" => &mut self.tau_stiffen,
             _ => return None,
         })
     }
@@ -256,6 +285,7 @@ impl ControllerParams {
                 && match rule {
                     r if r.starts_with(">= 0") => v >= 0.0,
                     r if r.starts_with("> 0") => v > 0.0,
+                    PAD_PSI_RULE => (1.0..=10.0).contains(&v),
                     _ => (0.0..=1.0).contains(&v),
                 };
             if !ok {
@@ -271,6 +301,13 @@ impl ControllerParams {
                 name: "k_start".into(),
                 value: self.k_start,
                 rule: "<= k_max",
+            });
+        }
+        if self.pad_soft_psi > self.pad_stiff_psi {
+            return Err(PnpError::OutOfRange {
+                name: "pad_soft_psi".into(),
+                value: self.pad_soft_psi,
+                rule: "<= pad_stiff_psi",
             });
         }
         Ok(())

@@ -32,6 +32,7 @@ pub use journal::{PLAN, TRIALS};
 pub use outputs::{fig6, files, table, Completion, ConditionResult, ExperimentReport};
 pub use spec::{
     parse_conditions, Condition, ExperimentSpec, RigTarget, TrialRow, EXPERIMENT_MAX_TIME_S,
+    STUCK_EVENT,
 };
 pub use stats::{fisher_exact, paper_percent, wilson};
 
@@ -237,6 +238,13 @@ fn run_one(
         _ if s.aborted.is_some() => (None, "aborted"),
         _ => (operator.outcome(n, &cond.label), "operator"),
     };
+    let stuck = format!("seed {} at ", trial.seed);
+    let stuck_on_top = success == Some(false)
+        && s.rig_events.iter().any(|e| {
+            e.strip_prefix(STUCK_EVENT)
+                .and_then(|d| d.strip_prefix(": "))
+                .is_some_and(|d| d.starts_with(&stuck))
+        });
     let row = TrialRow {
         order: n,
         block: i / spec.conditions.len() + 1,
@@ -245,6 +253,7 @@ fn run_one(
         seed: trial.seed,
         success,
         scored_by: scored_by.into(),
+        stuck_on_top: u8::from(stuck_on_top),
         attempts: s.attempts,
         ticks: s.ticks,
         rate_hz: s.rate_hz,

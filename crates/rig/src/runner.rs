@@ -395,7 +395,9 @@ impl Mapper {
 
     /// One network step on `r` and the command it encodes: the set-point
     /// led by at most `lead_ticks` of travel from the reported position,
-    /// the closure clipped to the jaw travel.
+    /// the closure clipped to the jaw travel, the pad pressure the
+    /// network's `motor_pad` commands (the stiffness controller) or else
+    /// the host's fixed `pad_psi`.
     pub fn command(&self, ctl: &mut Controller, r: &Reading) -> ([f64; 3], CommandOut) {
         let f = self.forces(&r.pressure_psi);
         let g = r.gantry_mm.map(|v| v / 1000.0);
@@ -410,7 +412,7 @@ impl Mapper {
                 gantry_mm,
                 feed_mm_s: self.host.feed_mm_s,
                 closure_mm: (1000.0 * cmd.closure_m).clamp(0.0, self.jaw_travel_mm),
-                pad_psi: self.host.pad_psi,
+                pad_psi: ctl.pad_pressure_psi().unwrap_or(self.host.pad_psi),
             },
         )
     }

@@ -29,6 +29,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::Serialize;
 
+use pnp::stuck::StuckOnTop;
+
+use crate::experiment::STUCK_EVENT;
+
 use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::gate::{Admit, Gate};
@@ -175,6 +179,11 @@ pub struct VirtualRig {
     ticks_since_arm: u64,
     /// Who the rig answers: its session, its key (`crate::gate`).
     gate: Gate,
+    /// The Fig. 7 failure's detector on the physics (`pnp::stuck`), the
+    /// seed of the trial it watches, and whether the host was told.
+    stuck: StuckOnTop,
+    trial_seed: u64,
+    stuck_told: bool,
 }
 
 impl VirtualRig {
@@ -227,6 +236,9 @@ impl VirtualRig {
             armed_at_step: 0,
             ticks_since_arm: 0,
             gate: Gate::new(None, params.time_scale),
+            stuck: StuckOnTop::new(scene.dt_s),
+            trial_seed: params.seed,
+            stuck_told: false,
             params,
             scene,
             env,
@@ -544,6 +556,9 @@ impl VirtualRig {
             }
             self.obs = self.env.reset(seed);
             self.reset_sensors(seed);
+            self.stuck = StuckOnTop::new(self.scene.dt_s);
+            self.trial_seed = seed;
+            self.stuck_told = false;
             if self.params.lockstep {
                 // Each trial from rig time 0: the same whatever ran before it.
                 self.steps = 0;
@@ -584,6 +599,9 @@ impl VirtualRig {
             self.last_command_s = self.time_s();
             self.hold = flags & FLAG_ZEROING != 0;
             self.pad_psi = c.pad_psi;
+            // The command's pad pressure drives the pads (a pressure equal
+            // to the scene's changes nothing, bit for bit).
+            self.env.set_pad_pressure_psi(c.pad_psi);
             if self.hold {
                 self.target_mm = self.servo_mm;
                 self.servo_v_mm_s = [0.0; 3];
@@ -622,9 +640,33 @@ impl VirtualRig {
         Ok(())
     }
 
+    /// Once per trial, when the physics finds the jaws stuck on the box's
+    /// top (`pnp::stuck`): `EVENT stuck_on_top` with the trial's seed and
+    /// the scene time, so the rig experiment can count the cause (a virtual
+    /// rig's physics truth, as the object pose it reports).
+    fn tell_stuck<L: Link>(&mut self, link: &mut L) -> Result<(), RigError> {
+        let Some(at) = self.stuck.at_s() else {
+            return Ok(());
+        };
+        if self.stuck_told {
+            return Ok(());
+        }
+        self.stuck_told = true;
+        let detail = format!("seed {} at {at} s", self.trial_seed);
+        self.event("stuck_on_top", &detail)?;
+        self.send(
+            link,
+            Body::Event {
+                name: STUCK_EVENT.into(),
+                detail,
+            },
+        )
+    }
+
     /// Sends a state (the mean of the samples since the last one) and logs
     /// it in `states.csv` as sent.
     fn send_state<L: Link>(&mut self, link: &mut L) -> Result<(), RigError> {
+        self.tell_stuck(link)?;
         let body = self.state_body();
         if let Body::State {
             ack,
@@ -692,6 +734,9 @@ impl VirtualRig {
         };
         self.obs = self.env.step(&cmd);
         self.steps += 1;
+        let f = self.obs.jaw_contact_forces_n;
+        self.stuck
+            .sample(self.obs.time_s, f[0] + f[1] + f[2], self.obs.floor_push_n);
         let s = self.sample();
         for (a, v) in self.acc.iter_mut().zip(s) {
             *a += v;

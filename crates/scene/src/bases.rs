@@ -65,6 +65,9 @@ pub enum SceneBase {
 
 /// Pad pressure of the hardware scene (psi); see [`SceneBase::Hardware`].
 pub const HARDWARE_PAD_PSI: f64 = 1.5;
+/// Highest commandable pad pressure of the hardware scene (psi): the
+/// authors ran the pads at 0-2 psi (docs/scene.md, "Pad pressure as an actuator").
+pub const HARDWARE_PAD_PSI_MAX: f64 = 2.0;
 /// Friction coefficient of the hardware scene's pads: with the object's 0.5,
 /// jaw-object friction 0.33; see [`SceneBase::Hardware`].
 pub const HARDWARE_JAW_FRICTION: f64 = 0.66;
@@ -109,6 +112,7 @@ impl SceneBase {
             p.jaw_friction = HARDWARE_JAW_FRICTION;
             p.gantry_accel_m_s2 = 0.5;
             p.muscle_tau_s = 0.3;
+            p.pad_psi_max = HARDWARE_PAD_PSI_MAX;
         }
         p
     }

@@ -26,12 +26,12 @@ mod params;
 mod soft_jaw;
 
 pub use actuators::{lag_step, servo_axis_step};
-pub use bases::{SceneBase, HARDWARE_JAW_FRICTION, HARDWARE_PAD_PSI};
+pub use bases::{SceneBase, HARDWARE_JAW_FRICTION, HARDWARE_PAD_PSI, HARDWARE_PAD_PSI_MAX};
 pub use config::SceneConfig;
 pub use error::{check, GrasperError, Rule};
 pub use interface::{Command, Observation};
 pub use named::{SceneParamInfo, SCENE_PARAMS};
-pub use params::{SceneParams, JAW_ANGLES_RAD};
+pub use params::{SceneParams, JAW_ANGLES_RAD, PAD_PSI_MIN};
 pub use soft_jaw::{
     soft_jaw_compression_m, soft_jaw_force_n, soft_jaw_secant_stiffness_n_m,
     soft_jaw_stiffness_n_m, zero_root_mm, SoftJawLaw,

@@ -207,6 +207,18 @@ pub const SCENE_PARAMS: &[SceneParamInfo] = &[
         "(0, 0.1]",
         "one count of the pressure sensors; readings are rounded to it (a rig's reading)",
     ),
+    info(
+        "pad_tau_s",
+        "s",
+        "[0, 10] (0 = no lag)",
+        "time constant of the pads' cavity pressure when a controller commands it",
+    ),
+    info(
+        "pad_psi_max",
+        "psi",
+        "[1, 10]: where the soft-jaw law is valid",
+        "highest pad pressure a controller can command (the lowest is 1 psi)",
+    ),
 ];
 
 impl SceneParams {
@@ -244,6 +256,8 @@ impl SceneParams {
             "pad_offset_psi" => (&mut self.pad_offset_psi, "pad_offset_psi"),
             "pad_noise_psi" => (&mut self.pad_noise_psi, "pad_noise_psi"),
             "psi_quantum" => (&mut self.psi_quantum, "psi_quantum"),
+            "pad_tau_s" => (&mut self.pad_tau_s, "pad_tau_s"),
+            "pad_psi_max" => (&mut self.pad_psi_max, "pad_psi_max"),
             _ => return None,
         })
     }

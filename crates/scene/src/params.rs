@@ -98,7 +98,22 @@ pub struct SceneParams {
     /// rounded to it. Default 0.0023, the ELVH 0-30 psi 14-bit sensors'.
     /// A rig's reading only.
     pub psi_quantum: f64,
+    /// Time constant (s, in [0, 10]) of the pads' cavity pressure when a
+    /// controller commands it (`grasper::Env::set_pad_pressure_psi`): the
+    /// pressure follows the command as a first-order lag; 0 = none. Default
+    /// 0.2 (a small regulator feeding three pads; docs/scene.md, "Pad
+    /// pressure as an actuator"). Unused while no pressure is commanded.
+    pub pad_tau_s: f64,
+    /// Highest pad pressure a controller can command (psi, in [1, 10], the
+    /// soft-jaw law's valid range; see [`PAD_PSI_MIN`]). Default 3.5; the
+    /// hardware scene's regulator 2.0 (the authors ran 0-2 psi).
+    pub pad_psi_max: f64,
 }
+
+/// Lowest pad pressure a controller can command (psi): below about 0.92 psi
+/// the soft-jaw law has no zero (docs/scene.md), so 1 psi is the lower end
+/// of the law's valid range for a commanded pressure.
+pub const PAD_PSI_MIN: f64 = 1.0;
 
 impl Default for SceneParams {
     fn default() -> Self {
@@ -137,6 +152,8 @@ impl Default for SceneParams {
             pad_offset_psi: 0.05,
             pad_noise_psi: 0.002,
             psi_quantum: 0.0023,
+            pad_tau_s: 0.2,
+            pad_psi_max: 3.5,
         }
     }
 }
@@ -168,6 +185,12 @@ const GAIN_PSI_N: Rule = Rule::new(|v| v > 0.0 && v <= 1.0, "must be in (0, 1] p
 const SENSOR_PSI: Rule = Rule::new(|v| (0.0..=1.0).contains(&v), "must be in [0, 1] psi");
 /// A sensor count (psi).
 const QUANTUM_PSI: Rule = Rule::new(|v| v > 0.0 && v <= 0.1, "must be in (0, 0.1] psi");
+
+/// The top of the commanded pad pressure (psi): within the law's valid range.
+const PAD_MAX_PSI: Rule = Rule::new(
+    |v| (PAD_PSI_MIN..=10.0).contains(&v),
+    "must be in [1, 10] psi, where the soft-jaw law is valid",
+);
 
 /// Applies each rule to its parameter in order; the first failure is the error.
 fn check_each<const N: usize>(checks: [(&'static str, f64, Rule); N]) -> Result<(), GrasperError> {
@@ -326,6 +349,8 @@ impl SceneParams {
             ("pad_offset_psi", self.pad_offset_psi, SENSOR_PSI),
             ("pad_noise_psi", self.pad_noise_psi, SENSOR_PSI),
             ("psi_quantum", self.psi_quantum, QUANTUM_PSI),
+            ("pad_tau_s", self.pad_tau_s, LAG_S),
+            ("pad_psi_max", self.pad_psi_max, PAD_MAX_PSI),
         ])
     }
 
@@ -376,6 +401,16 @@ impl SceneParams {
     /// World height (m) of the gantry body (the pad centres) when the gantry z is 0.
     pub fn home_height_m(&self) -> f64 {
         0.5 * self.object_size_m[2] - self.grasp_z_m
+    }
+
+    /// The range a commanded pad pressure is clamped to (psi):
+    /// [`PAD_PSI_MIN`] to `pad_psi_max`, widened to hold `pressure_psi`
+    /// (where the pads start), so a scene's own pressure is always reachable.
+    pub fn pad_psi_range(&self) -> [f64; 2] {
+        [
+            PAD_PSI_MIN.min(self.pressure_psi),
+            self.pad_psi_max.max(self.pressure_psi),
+        ]
     }
 
     /// Lowest gantry z (m): the travel minimum or where the pad bottoms touch the floor.

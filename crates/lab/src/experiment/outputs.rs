@@ -83,6 +83,8 @@ pub struct SummaryRow {
     pub force_n_sem: Option<f64>,
     /// Trials of each outcome, in [`pnp::Outcome::ALL`] order.
     pub outcomes: [usize; 6],
+    /// Failed trials stuck on the box's top during a re-attempt (Fig. 7).
+    pub stuck_on_top: usize,
 }
 
 /// force_norm of each trial: max_force_n over the largest max_force_n of
@@ -116,6 +118,7 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
             for g in 0..GROUPS {
                 let (mut succ, mut force, mut newton) = (Vec::new(), Vec::new(), Vec::new());
                 let mut outcomes = [0usize; 6];
+                let mut stuck_on_top = 0;
                 for r in 1..=cfg.reps {
                     let cell: Vec<(f64, f64, f64)> = trials
                         .iter()
@@ -129,6 +132,7 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
                                 .position(|x| *x == o.outcome)
                                 .unwrap_or(0);
                             outcomes[k] += 1;
+                            stuck_on_top += usize::from(o.stuck_on_top);
                             (f64::from(u8::from(o.success)), f, o.max_force_n)
                         })
                         .collect();
@@ -158,6 +162,7 @@ pub fn summarize(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> 
                     force_n_mean,
                     force_n_sem,
                     outcomes,
+                    stuck_on_top,
                 });
             }
         }
@@ -251,6 +256,7 @@ pub fn write_outputs(
         .map(String::from),
     );
     h.extend(pnp::Outcome::ALL.iter().map(|o| o.name().to_string()));
+    h.push("stuck_on_top".into());
     let rows: Vec<Vec<String>> = summary
         .iter()
         .map(|r| {
@@ -267,6 +273,7 @@ pub fn write_outputs(
                 opt(r.force_n_sem),
             ]);
             c.extend(r.outcomes.iter().map(|n| n.to_string()));
+            c.push(r.stuck_on_top.to_string());
             c
         })
         .collect();
@@ -290,6 +297,7 @@ pub fn paper_table1(variant: Variant) -> &'static str {
         Variant::Velocity => "k 0, τ_grasp 3.3 s, K_SNS 10: 48.3 % (n = 660)",
         Variant::Modulated => "k 4, τ_grasp 3.3 s, K_SNS 10: 90.5 % (n = 660)",
         Variant::Plastic => "not in the paper (its next step: k and τ_grasp learned online)",
+        Variant::Stiffness => "not in the paper (its future work: real-time stiffness tuning)",
     }
 }
 
@@ -321,7 +329,9 @@ pub fn table1(
             let (k, tau) = match variant {
                 Variant::Position => ("—".to_string(), "—".to_string()),
                 Variant::Velocity => ("0".to_string(), params.tau_grasp.to_string()),
-                Variant::Modulated => (params.k.to_string(), params.tau_grasp.to_string()),
+                Variant::Modulated | Variant::Stiffness => {
+                    (params.k.to_string(), params.tau_grasp.to_string())
+                }
                 Variant::Plastic => (
                     format!("learned from {}", params.k_start),
                     format!("learned from {}", params.tau_grasp),

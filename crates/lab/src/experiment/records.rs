@@ -24,6 +24,9 @@ pub struct Outcome {
     pub max_force_n: f64,
     /// Why the trial ended as it did.
     pub outcome: pnp::Outcome,
+    /// A failed trial whose jaws were stuck on the box's top during a
+    /// re-attempt (the paper's Fig. 7 failure, `pnp::stuck`).
+    pub stuck_on_top: bool,
     /// Per attempt: max summed jaw force (N) and max commanded closure (mm).
     pub per_attempt: Vec<(f64, f64)>,
 }
@@ -37,6 +40,7 @@ impl Outcome {
             attempts: s.attempts,
             max_force_n: s.max_force_n,
             outcome: s.outcome,
+            stuck_on_top: s.stuck_on_top,
             per_attempt: s
                 .per_attempt
                 .iter()
@@ -68,6 +72,7 @@ pub fn header(cfg: &ExperimentConfig, force_norm: bool) -> Vec<String> {
             "attempts",
             "max_force_n",
             "outcome",
+            "stuck_on_top",
             "attempt_max_force_n",
             "attempt_max_closure_mm",
         ]
@@ -102,6 +107,7 @@ pub fn cells(
         o.attempts.to_string(),
         o.max_force_n.to_string(),
         o.outcome.to_string(),
+        u8::from(o.stuck_on_top).to_string(),
         join(o.per_attempt.iter().map(|a| a.0)),
         join(o.per_attempt.iter().map(|a| a.1)),
     ]);
@@ -347,6 +353,7 @@ impl<'r> Row<'r> {
             attempts: self.int("attempts")? as u32,
             max_force_n: self.num("max_force_n")?,
             outcome: self.cell("outcome")?.parse().map_err(|m| self.bad(m))?,
+            stuck_on_top: self.flag("stuck_on_top")?,
             per_attempt: forces.into_iter().zip(closures).collect(),
         })
     }

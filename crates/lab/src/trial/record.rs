@@ -39,6 +39,9 @@ pub struct TrialSummary {
     pub final_distance_m: f64,
     /// Per attempt: its start, max force and max commanded closure.
     pub per_attempt: Vec<AttemptStats>,
+    /// The paper's Fig. 7 failure happened: the jaws were stuck on the
+    /// box's top during a re-attempt (`pnp::stuck`, docs/experiment.md).
+    pub stuck_on_top: bool,
 }
 
 /// One row of `trace.csv`.

@@ -3,6 +3,7 @@
 
 use grasper::{Env, Observation};
 use pnp::score::{distance_xy, Sample, Scorer, RELEASED_FORCE_N};
+use pnp::stuck::StuckOnTop;
 use pnp::{Controller, Task, PHASES};
 
 use super::record::{AttemptStats, Pose, Recording, TraceRow, TrialSummary, FORCE_MEDIAN_STEPS};
@@ -57,12 +58,16 @@ pub fn run_controller(
         jaw_travel_m: scene.jaw_travel_m,
         recent: [0.0; FORCE_MEDIAN_STEPS],
         max_force_n: 0.0,
+        stuck: StuckOnTop::new(scene.dt_s),
         rec: record.then(Recording::default),
     };
     let steps = (spec.max_time_s / scene.dt_s).round() as usize;
     let mut diverged = false;
     for step in 0..steps {
         let cmd = trial.ctl.step(&obs);
+        if let Some(psi) = trial.ctl.pad_pressure_psi() {
+            env.set_pad_pressure_psi(psi);
+        }
         obs = env.step(&cmd);
         if obs.diverged {
             diverged = true;
@@ -86,6 +91,8 @@ struct Trial {
     /// The summed jaw forces of the last [`FORCE_MEDIAN_STEPS`] steps (N).
     recent: [f64; FORCE_MEDIAN_STEPS],
     max_force_n: f64,
+    /// The Fig. 7 failure's detector, on the physics truth.
+    stuck: StuckOnTop,
     rec: Option<Recording>,
 }
 
@@ -100,6 +107,7 @@ impl Trial {
         let force = median(&self.recent);
         self.max_force_n = self.max_force_n.max(force);
         let closure = closure_m.clamp(0.0, self.jaw_travel_m);
+        self.stuck.sample(obs.time_s, total, obs.floor_push_n);
         let phase = self.ctl.phase();
         self.scorer.sample(&Sample {
             time_s: obs.time_s,
@@ -182,6 +190,7 @@ impl Trial {
                     max_closure_mm: a.max_closure_mm,
                 })
                 .collect(),
+            stuck_on_top: score.success_at_s.is_none() && self.stuck.stuck(),
         };
         (summary, self.rec, self.ctl)
     }

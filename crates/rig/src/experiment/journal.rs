@@ -107,6 +107,7 @@ fn header() -> Result<Vec<String>, RigError> {
         seed: 0,
         success: None,
         scored_by: String::new(),
+        stuck_on_top: 0,
         attempts: 0,
         ticks: 0,
         rate_hz: 0.0,

@@ -31,6 +31,10 @@ pub struct ConditionResult {
     pub wilson_hi: f64,
     /// The paper's Table 1 value for this k (percent of 10), where it has one.
     pub paper_percent: Option<f64>,
+    /// Failed scored trials, and those of them stuck on the object's top
+    /// during a re-attempt (the paper's Fig. 7 failure).
+    pub failures: u32,
+    pub stuck_on_top: u32,
 }
 
 /// What [`super::run`] produced.
@@ -129,6 +133,8 @@ fn condition_results(
                 wilson_lo: 100.0 * lo,
                 wilson_hi: 100.0 * hi,
                 paper_percent: paper_percent(c.k),
+                failures: n - succ,
+                stuck_on_top: of.iter().filter(|r| r.stuck_on_top == 1).count() as u32,
             }
         })
         .collect()
@@ -179,21 +185,23 @@ pub fn table(
         ));
     }
     t.push_str(
-        "| condition | attempted | completed | aborted | successes/completed | success % (95 % Wilson) | paper (hardware) |\n\
-         |---|---|---|---|---|---|---|\n",
+        "| condition | attempted | completed | aborted | successes/completed | success % (95 % Wilson) | stuck on top/failures | paper (hardware) |\n\
+         |---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let rate = r.percent.map_or("- (no completed trial)".to_string(), |p| {
             format!("{p:.0} % ({:.0}-{:.0} %)", r.wilson_lo, r.wilson_hi)
         });
         t.push_str(&format!(
-            "| {} | {} | {} | {} | {}/{} | {rate} | {} |\n",
+            "| {} | {} | {} | {} | {}/{} | {rate} | {}/{} | {} |\n",
             r.condition,
             r.attempted,
             r.n,
             r.aborted,
             r.successes,
             r.n,
+            r.stuck_on_top,
+            r.failures,
             paper_cell(r.paper_percent)
         ));
     }
@@ -208,6 +216,11 @@ pub fn table(
         ),
         None => {}
     }
+    t.push_str(
+        "\nStuck on top: failed trials whose jaws pressed on the object's top without \
+         gripping it during a re-attempt (docs/experiment.md, \"Stuck on top\"); the paper \
+         gives this as the main cause of its k = 29 failures (Fig. 7).\n",
+    );
     if !done.aborted.is_empty() {
         t.push_str("\nAborted trials:\n\n");
         for (order, cond, why) in &done.aborted {

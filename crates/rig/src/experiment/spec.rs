@@ -17,6 +17,11 @@ use crate::runner::HostParams;
 /// leaves room for the repeated attempts the modulation acts on.
 pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
 
+/// The event a virtual rig sends when its physics finds the jaws stuck on
+/// the object's top (detail: `seed SEED at T s`, the trial's seed and the
+/// scene time); the experiment counts it as the trial's cause of failure.
+pub const STUCK_EVENT: &str = "stuck_on_top";
+
 /// One condition: a value of the modulation gain k.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Condition {
@@ -176,6 +181,10 @@ pub struct TrialRow {
     pub success: Option<bool>,
     /// Who scored it: `pose` (the rig's object pose) or `operator`.
     pub scored_by: String,
+    /// A failed trial whose jaws were stuck on the object's top during a
+    /// re-attempt (the paper's Fig. 7 failure), as a virtual rig's physics
+    /// reports it (`EVENT stuck_on_top`); always 0 on a rig that cannot tell.
+    pub stuck_on_top: u8,
     pub attempts: u32,
     pub ticks: u64,
     pub rate_hz: f64,
