@@ -102,7 +102,7 @@ struct SimulateArgs {
 /// Controller selection shared by `trial` and `export-network`.
 #[derive(clap::Args, Debug, Clone)]
 struct ControllerArgs {
-    /// position, velocity or modulated.
+    /// position, velocity, modulated, plastic or stiffness.
     #[arg(long)]
     controller: String,
     /// The experiment's config file: its [params] and [scene] tables and `noise` are used.

@@ -66,7 +66,7 @@ pub struct RunArgs {
     /// udp:HOST:PORT or serial:PATH[@BAUD].
     #[arg(long)]
     rig: String,
-    /// velocity or modulated (the paper's hardware runs: modulated).
+    /// velocity, modulated or stiffness (the paper's hardware runs: modulated; stiffness commands the pad pressure).
     #[arg(long, default_value = "modulated")]
     controller: String,
     /// A controller or host parameter, NAME=VALUE (repeatable; after --config): k, tau_grasp, k_p, p_th_1, max_time_s, ...
@@ -251,7 +251,7 @@ fn trial_of(
 ) -> Result<rig::RigTrial> {
     let variant: pnp::Variant = controller.parse()?;
     if variant == pnp::Variant::Position {
-        bail!("--controller position: the rig runs the velocity-control networks (velocity or modulated)");
+        bail!("--controller position: the rig runs the velocity-control networks (velocity, modulated or stiffness)");
     }
     let (scene, scene_set) = scene.resolve()?;
     let mut t = rig::RigTrial::new(variant, scene);
