@@ -100,7 +100,9 @@ fn the_controllers_are_drawn_layer_by_layer() {
         // (drawn red and thick), the velocity baseline's inert.
         let kind = |k| g.edges.iter().filter(|e| e.kind == k).count();
         match variant {
-            Variant::Modulated => assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (3, 0)),
+            Variant::Modulated | Variant::Stiffness => {
+                assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (3, 0))
+            }
             // The plastic controller starts at k = 0: inert until k is learned.
             Variant::Velocity | Variant::Plastic => {
                 assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (0, 3))

@@ -50,6 +50,8 @@ fn repair(p: &mut SceneParams, name: &str) {
         "pad_offset_psi" => p.pad_offset_psi = d.pad_offset_psi,
         "pad_noise_psi" => p.pad_noise_psi = d.pad_noise_psi,
         "psi_quantum" => p.psi_quantum = d.psi_quantum,
+        "pad_tau_s" => p.pad_tau_s = d.pad_tau_s,
+        "pad_psi_max" => p.pad_psi_max = d.pad_psi_max,
         other => panic!("an error named an unknown parameter {other:?}"),
     }
 }
@@ -111,6 +113,8 @@ fn non_finite_values_are_refused_in_order() {
         pad_offset_psi: n,
         pad_noise_psi: n,
         psi_quantum: n,
+        pad_tau_s: n,
+        pad_psi_max: n,
     };
     let got = walk(p);
     let expected: &[&str] = &[
@@ -154,6 +158,8 @@ fn non_finite_values_are_refused_in_order() {
         "invalid pad_offset_psi = NaN: must be in [0, 1] psi",
         "invalid pad_noise_psi = NaN: must be in [0, 1] psi",
         "invalid psi_quantum = NaN: must be in (0, 0.1] psi",
+        "invalid pad_tau_s = NaN: must be in [0, 10] s (0 = no lag)",
+        "invalid pad_psi_max = NaN: must be in [1, 10] psi, where the soft-jaw law is valid",
     ];
     assert_eq!(got, expected);
 }
@@ -193,6 +199,8 @@ fn out_of_range_values_are_refused_in_order() {
         pad_offset_psi: 1.5,
         pad_noise_psi: -0.002,
         psi_quantum: 0.0,
+        pad_tau_s: 11.0,
+        pad_psi_max: 0.5,
         ..SceneParams::default()
     };
     let got = walk(p);
@@ -233,6 +241,8 @@ fn out_of_range_values_are_refused_in_order() {
         "invalid pad_offset_psi = 1.5: must be in [0, 1] psi",
         "invalid pad_noise_psi = -0.002: must be in [0, 1] psi",
         "invalid psi_quantum = 0: must be in (0, 0.1] psi",
+        "invalid pad_tau_s = 11: must be in [0, 10] s (0 = no lag)",
+        "invalid pad_psi_max = 0.5: must be in [1, 10] psi, where the soft-jaw law is valid",
     ];
     assert_eq!(got, expected);
 }
