@@ -58,7 +58,19 @@ fn a_trial_folder_says_what_produced_it() {
     let v = lab::trial::TrialManifest::of(&TrialSpec::new(Variant::Velocity, 0.5));
     assert_eq!(
         v.not_acting,
-        ["k", "tau_m", "delay", "beta", "k_start", "k_max", "eta_k", "eta_tau"]
+        [
+            "k",
+            "tau_m",
+            "delay",
+            "beta",
+            "k_start",
+            "k_max",
+            "eta_k",
+            "eta_tau",
+            "pad_soft_psi",
+            "pad_stiff_psi",
+            "tau_stiffen"
+        ]
     );
     assert!(v.differs_from_defaults.is_empty());
 }
