@@ -59,7 +59,7 @@ impl Connected {
             RigTarget::Virtual => Connected::open_virtual(spec, out),
             RigTarget::At(a) => Ok(Connected {
                 session: Session::open_clock(
-                    a.open()?,
+                    a.open_scaled(spec.host.time_scale)?,
                     spec.host.time_scale,
                     spec.host.lockstep_tick_s(),
                 )?,

@@ -25,6 +25,7 @@ pub mod experiment;
 pub mod frame;
 pub mod fuzz;
 pub mod gate;
+pub mod legacy;
 pub mod link;
 pub mod live;
 pub mod rig_scene;

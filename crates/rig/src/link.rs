@@ -96,6 +96,10 @@ pub enum Address {
     Udp(String),
     /// `serial:PATH[@BAUD]` (default 460800 baud, the authors' Teensy).
     Serial { path: String, baud: u32 },
+    /// `legacy:gantry=serial:PATH[@BAUD],grasper=serial:PATH[@BAUD],...`:
+    /// the authors' Marlin gantry and Teensy board as they are
+    /// ([`crate::legacy`]).
+    Legacy(Box<crate::legacy::LegacySpec>),
 }
 
 /// Default serial speed (baud).
@@ -118,6 +122,10 @@ impl Address {
             port.parse::<u16>()
                 .map_err(|_| bad("the port must be a number 0-65535"))?;
             Ok(Address::Udp(rest.to_string()))
+        } else if let Some(rest) = s.strip_prefix("legacy:") {
+            Ok(Address::Legacy(Box::new(crate::legacy::LegacySpec::parse(
+                rest, s,
+            )?)))
         } else if let Some(rest) = s.strip_prefix("serial:") {
             let (path, baud) = match rest.rsplit_once('@') {
                 Some((p, b)) => (
@@ -137,15 +145,24 @@ impl Address {
                 baud,
             })
         } else {
-            Err(bad("expected udp:HOST:PORT or serial:PATH[@BAUD]"))
+            Err(bad(
+                "expected udp:HOST:PORT, serial:PATH[@BAUD] or legacy:gantry=serial:PATH,grasper=serial:PATH",
+            ))
         }
     }
 
     /// Opens the host's end of the link.
     pub fn open(&self) -> Result<Box<dyn Link>, RigError> {
+        self.open_scaled(1.0)
+    }
+
+    /// Opens the host's end of the link; a legacy link paces its device
+    /// polls and timeouts at `time_scale` (an emulator's).
+    pub fn open_scaled(&self, time_scale: f64) -> Result<Box<dyn Link>, RigError> {
         Ok(match self {
             Address::Udp(a) => Box::new(UdpLink::connect(a)?),
             Address::Serial { path, baud } => Box::new(SerialLink::open(path, *baud)?),
+            Address::Legacy(spec) => Box::new(crate::legacy::LegacyLink::open(spec, time_scale)?),
         })
     }
 }

@@ -1753,7 +1753,7 @@ pub fn run_at(
     out: &Path,
 ) -> Result<(RigSummary, Option<crate::link::FaultStats>), RigError> {
     trial.validate()?;
-    let link = address.open()?;
+    let link = address.open_scaled(trial.host.time_scale)?;
     let (link, stats): (Box<dyn Link>, _) = match faults {
         Some(f) => {
             let l = crate::link::FaultLink::new(link, f, trial.host.time_scale);

@@ -158,6 +158,8 @@ pub struct VirtualRig {
     hold: bool,
     acc: [f64; 4],
     n: u32,
+    /// The last physics step's sensor sample (psi).
+    last_sample: [f64; 4],
     ack: u64,
     steps: u64,
     tx_seq: u64,
@@ -213,6 +215,7 @@ impl VirtualRig {
             hold: true,
             acc: [0.0; 4],
             n: 0,
+            last_sample: [0.0; 4],
             ack: 0,
             steps: 0,
             tx_seq: 0,
@@ -693,6 +696,7 @@ impl VirtualRig {
         self.obs = self.env.step(&cmd);
         self.steps += 1;
         let s = self.sample();
+        self.last_sample = s;
         for (a, v) in self.acc.iter_mut().zip(s) {
             *a += v;
         }
@@ -824,6 +828,68 @@ impl VirtualRig {
     }
 }
 
+/// Direct drive, without the protocol: how the legacy emulators
+/// (`crate::legacy::emulate`) stand a Marlin gantry and a Teensy board
+/// in front of the scene. No watchdog: the devices they emulate have none.
+impl VirtualRig {
+    /// Sets the gantry set-point (mm, at most `feed_mm_s`), the closure
+    /// (mm, clipped to the jaw travel) and the pad pressure (psi).
+    pub fn drive(&mut self, target_mm: [f64; 3], feed_mm_s: f64, closure_mm: f64, pad_psi: f64) {
+        self.status = Status::Armed;
+        self.hold = false;
+        self.target_mm = target_mm;
+        self.feed_mm_s = feed_mm_s.clamp(0.0, 1000.0 * self.scene.gantry_max_speed_m_s);
+        self.closure_target_mm = closure_mm.clamp(0.0, 1000.0 * self.scene.jaw_travel_m);
+        self.pad_psi = pad_psi;
+    }
+
+    /// Stops the gantry servo where it is (a quick stop).
+    pub fn halt(&mut self) {
+        self.target_mm = self.servo_mm;
+        self.servo_v_mm_s = [0.0; 3];
+    }
+
+    /// One physics step (1/240 s of rig time).
+    pub fn step_physics(&mut self) {
+        if !self.obs.diverged {
+            self.physics_step();
+        }
+    }
+
+    /// The gantry's position (mm, controller frame) and speed (mm/s).
+    pub fn gantry_mm(&self) -> ([f64; 3], f64) {
+        let v = self.servo_v_mm_s.iter().map(|v| v * v).sum::<f64>().sqrt();
+        (self.obs.gantry_m.map(|v| 1000.0 * v), v)
+    }
+
+    /// The object's centre (mm, as a state reports it).
+    pub fn object_mm(&self) -> [f64; 3] {
+        self.obs.object_position_m.map(|v| 1000.0 * v)
+    }
+
+    /// The closure reached (mm, after the muscle's lag).
+    pub fn closure_mm(&self) -> f64 {
+        self.closure_mm
+    }
+
+    /// The last physics step's sensor sample (psi: muscle, pads 1-3).
+    pub fn last_sample(&self) -> [f64; 4] {
+        self.last_sample
+    }
+
+    /// Resets the scene (object back at its start) with `seed` and an
+    /// object of `mass_g`, and the sensors.
+    pub fn reset_scene(&mut self, seed: u64, mass_g: f64) -> Result<(), RigError> {
+        if mass_g.to_bits() != (1000.0 * self.scene.object_mass_kg).to_bits() {
+            self.scene = with_mass(&self.params.scene_params, mass_g)?;
+            self.env = Env::new(physics_of(&self.scene))?;
+        }
+        self.obs = self.env.reset(seed);
+        self.reset_sensors(seed);
+        self.event("reset", &format!("seed {seed} mass {mass_g} g"))
+    }
+}
+
 /// The servo law (in mm, mm/s and mm/s^2 here), shared with the lab's
 /// scene: [`scene::servo_axis_step`].
 pub use scene::servo_axis_step;
@@ -945,7 +1011,7 @@ pub fn serve_udp(
 ) -> Result<RigCounters, RigError> {
     let at = match crate::link::Address::parse(listen)? {
         crate::link::Address::Udp(a) => a,
-        crate::link::Address::Serial { .. } => {
+        crate::link::Address::Serial { .. } | crate::link::Address::Legacy(_) => {
             return Err(RigError::Address {
                 value: listen.to_string(),
                 rule: "a virtual rig listens on udp:HOST:PORT".into(),

@@ -87,9 +87,12 @@ impl RigTarget {
             }
         } else {
             Address::parse(s).map(RigTarget::At).map_err(|e| match e {
+                RigError::Address { value, rule } if value.starts_with("legacy:") => {
+                    RigError::Address { value, rule }
+                }
                 RigError::Address { value, .. } => RigError::Address {
                     value,
-                    rule: "expected virtual, udp:HOST:PORT or serial:PATH[@BAUD]".into(),
+                    rule: "expected virtual, udp:HOST:PORT, serial:PATH[@BAUD] or legacy:gantry=serial:PATH,grasper=serial:PATH".into(),
                 },
                 e => e,
             })
