@@ -62,3 +62,125 @@ fn a_trial_runs_over_the_emulators_at_16_7_hz() {
     assert!(has(&events, "board", "vent").is_some(), "{events:?}");
     assert!(has(&events, "gantry", "quick_stop").is_some(), "{events:?}");
 }
+
+/// Runs a trial against emulators failing as `failure` asks; returns the
+/// abort reason and the emulators' events.
+fn failing_trial(failure: &str) -> (String, Vec<EmuEvent>) {
+    let emu = emulator(&[failure]);
+    let dir = tempfile::tempdir().unwrap();
+    let address = Address::parse(&emu.address()).unwrap();
+    let (s, _) = run_at(
+        &address,
+        None,
+        None,
+        &trial(6.0),
+        &AtomicBool::new(false),
+        dir.path(),
+    )
+    .unwrap();
+    // The link is closed: the emulators have seen everything it sent.
+    let events = emu.stop();
+    (s.aborted.expect("the trial aborts"), events)
+}
+
+/// The first event `event` of `device` at or after `t0`.
+fn after(events: &[EmuEvent], device: &str, event: &str, t0: f64) -> f64 {
+    events
+        .iter()
+        .find(|e| e.device == device && e.event == event && e.time_s >= t0)
+        .unwrap_or_else(|| panic!("no {device} {event} after {t0}: {events:?}"))
+        .time_s
+}
+
+#[test]
+fn a_gantry_that_stops_answering_ends_the_trial_safely_within_its_timeout() {
+    let (why, ev) = failing_trial("gantry-silent@1.5");
+    assert!(why.contains("gantry") && why.contains("silent"), "{why}");
+    let t0 = has(&ev, "gantry", "silent").expect("went silent");
+    // The gantry's timeout (0.25 s) and a poll period.
+    let vent = after(&ev, "board", "vent", t0);
+    assert!(
+        vent - t0 <= 0.35,
+        "vented {:.3} s after the silence",
+        vent - t0
+    );
+}
+
+#[test]
+fn a_board_that_stops_answering_ends_the_trial_safely_within_its_timeout() {
+    let (why, ev) = failing_trial("board-silent@1.5");
+    assert!(
+        why.contains("grasper board") && why.contains("silent"),
+        "{why}"
+    );
+    let t0 = has(&ev, "board", "silent").expect("went silent");
+    // The board's timeout (0.05 s) and a gantry round (20 ms).
+    let stop = after(&ev, "gantry", "quick_stop", t0);
+    assert!(
+        stop - t0 <= 0.15,
+        "quick stop {:.3} s after the silence",
+        stop - t0
+    );
+}
+
+#[test]
+fn garbled_replies_of_either_device_end_the_trial_safely() {
+    for (fail, device) in [
+        ("gantry-garble@1.5", "board"),
+        ("board-garble@1.5", "gantry"),
+    ] {
+        let (why, ev) = failing_trial(fail);
+        assert!(why.contains("malformed"), "{fail}: {why}");
+        let event = if device == "board" {
+            "vent"
+        } else {
+            "quick_stop"
+        };
+        let t0 = ev[0].time_s;
+        after(&ev, device, event, t0);
+    }
+}
+
+#[test]
+fn bad_ports_and_foreign_devices_are_refused_by_name() {
+    let e = Address::parse("legacy:grasper=serial:/dev/null")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gantry= part is missing"), "{e}");
+    let gone =
+        Address::parse("legacy:gantry=serial:/dev/no-such-tty,grasper=serial:/dev/no-such-tty2")
+            .unwrap()
+            .open_scaled(1.0)
+            .err()
+            .expect("refused")
+            .to_string();
+    assert!(gone.contains("/dev/no-such-tty"), "{gone}");
+    // A device that answers every line with something else.
+    let other = rig::legacy::pty::Pty::open().unwrap();
+    let mut m = other.master.try_clone().unwrap();
+    std::thread::spawn(move || {
+        use std::io::{Read, Write};
+        let mut b = [0u8; 256];
+        while let Ok(n) = m.read(&mut b) {
+            if n > 0 && m.write_all(b"hello from a printer\nok\n").is_err() {
+                return;
+            }
+        }
+    });
+    let emu = emulator(&[]);
+    let a = format!(
+        "legacy:gantry=serial:{},grasper=serial:{}",
+        other.path, emu.grasper_path
+    );
+    let e = Address::parse(&a)
+        .unwrap()
+        .open_scaled(1.0)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains(&other.path) && e.contains("not a Marlin gantry"),
+        "{e}"
+    );
+    drop(emu);
+}
