@@ -14,6 +14,7 @@ mod experiment_cmd;
 mod grip_test;
 mod layer2_cmd;
 mod learn_cmd;
+mod legacy_cmd;
 mod rig_cmd;
 mod stdio;
 mod train_cmd;

@@ -29,6 +29,8 @@ pub enum Rig {
     Experiment(ExperimentArgs),
     /// Fit scene parameters to logged rig runs by replaying their commands; write scene.toml, report.json, fit.png/.svg.
     Calibrate(CalibrateArgs),
+    /// Emulate the authors' rig (--legacy: a Marlin gantry and the Teensy grasper board) on pseudo-terminals, serving the scene, until Ctrl-C.
+    Emulate(crate::legacy_cmd::EmulateArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -63,7 +65,7 @@ pub struct CalibrateArgs {
 
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// udp:HOST:PORT or serial:PATH[@BAUD].
+    /// udp:HOST:PORT, serial:PATH[@BAUD] or legacy:gantry=serial:PATH[@BAUD],grasper=serial:PATH[@BAUD][,NAME=VALUE...] (the authors' rig, docs/rig-protocol.md).
     #[arg(long)]
     rig: String,
     /// velocity or modulated (the paper's hardware runs: modulated).
@@ -158,7 +160,7 @@ pub struct VirtualArgs {
 
 #[derive(clap::Args, Debug)]
 pub struct ExperimentArgs {
-    /// virtual, udp:HOST:PORT or serial:PATH[@BAUD].
+    /// virtual, udp:HOST:PORT, serial:PATH[@BAUD] or legacy:gantry=serial:PATH,grasper=serial:PATH[,...] (the authors' rig).
     #[arg(long)]
     rig: String,
     /// Conditions, e.g. k=29,k=0.
@@ -214,7 +216,7 @@ fn lockstep_of(clock: &str) -> Result<bool> {
     }
 }
 
-fn stop_flag() -> Arc<AtomicBool> {
+pub(crate) fn stop_flag() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // A second handler cannot be installed; then Ctrl-C simply ends the process.
@@ -223,15 +225,17 @@ fn stop_flag() -> Arc<AtomicBool> {
 }
 
 /// The scene options of a rig command: `--scene`, `--scene-config`, `--scene-set`.
-struct SceneArgs<'a> {
-    scene: Option<&'a str>,
-    config: Option<&'a std::path::Path>,
-    sets: &'a [String],
+pub(crate) struct SceneArgs<'a> {
+    pub(crate) scene: Option<&'a str>,
+    pub(crate) config: Option<&'a std::path::Path>,
+    pub(crate) sets: &'a [String],
 }
 
 impl SceneArgs<'_> {
     /// The base and the changed values (hardware unless told otherwise).
-    fn resolve(&self) -> Result<(rig::RigScene, std::collections::BTreeMap<String, f64>)> {
+    pub(crate) fn resolve(
+        &self,
+    ) -> Result<(rig::RigScene, std::collections::BTreeMap<String, f64>)> {
         Ok(rig::rig_scene::scene_from_args(
             self.scene,
             self.config,
@@ -369,6 +373,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
         }
         Rig::Experiment(a) => experiment(a),
         Rig::Calibrate(a) => calibrate(a),
+        Rig::Emulate(a) => crate::legacy_cmd::emulate(a),
     }
 }
 

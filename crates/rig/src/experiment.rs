@@ -210,7 +210,9 @@ fn run_one(
 ) -> Result<(TrialRow, RigSummary), RigError> {
     let cond = &spec.conditions[c];
     let n = i + 1;
-    let virtual_rig = spec.rig == RigTarget::Virtual;
+    // A rig that resets its own scene: a virtual one, or the legacy emulators.
+    let virtual_rig =
+        spec.rig == RigTarget::Virtual || session.rig_name == crate::legacy::EMULATOR_NAME;
     if !virtual_rig {
         operator.prepare(n, &cond.label)?;
     }

@@ -451,8 +451,9 @@ impl GantryEmu {
         match code.as_deref() {
             Some("M115") => format!(
                 "FIRMWARE_NAME:Marlin 2.1.2 (snsgrasp emulator) SOURCE_CODE_URL:github.com/MarlinFirmware/Marlin \
-                 PROTOCOL_VERSION:1.0 MACHINE_TYPE:{} EXTRUDER_COUNT:0\nok\n",
-                gantry::EMULATOR_MACHINE
+                 PROTOCOL_VERSION:1.0 MACHINE_TYPE:{} EXTRUDER_COUNT:0 TIME_SCALE:{}\nok\n",
+                gantry::EMULATOR_MACHINE,
+                self.p.rig.time_scale
             ),
             Some("G0" | "G1") => self.on_move(&w),
             Some("M114") => self.position(garble),

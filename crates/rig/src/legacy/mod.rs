@@ -38,6 +38,11 @@ use crate::runner::FLAG_ZEROING;
 use devices::{lock, Board, BoardMode, Gantry, SerialPort, Shared};
 pub use spec::LegacySpec;
 
+/// The rig name in the `HELLO` of a legacy link to the emulators (whose
+/// gantry resets the scene and reports the object, so trials reset and
+/// score themselves as on a virtual rig); `legacy` otherwise.
+pub const EMULATOR_NAME: &str = "legacy-emulator";
+
 /// How long the start-up checks wait for each device (s of rig time).
 pub const STARTUP_WAIT_S: f64 = 5.0;
 /// Homing's longest wait (s of rig time).
@@ -59,6 +64,7 @@ pub struct LegacyLink {
     fault_reported: bool,
     name: String,
     firmware: String,
+    emulator: bool,
 }
 
 fn startup_error(port: &str, message: String) -> RigError {
@@ -93,6 +99,9 @@ impl LegacyLink {
         let mut g = Gantry::new(gport, wall(spec.gantry_timeout_s));
         g.identify(wall(STARTUP_WAIT_S))
             .map_err(|m| startup_error(&gname, format!("the gantry {m}")))?;
+        if g.emulator {
+            check_emulator_scale(&g.firmware, scale).map_err(|m| startup_error(&gname, m))?;
+        }
         let mut b = Board::new(bport, wall(spec.board_timeout_s));
         let p = b
             .identify(wall(STARTUP_WAIT_S))
@@ -117,6 +126,7 @@ impl LegacyLink {
             quit: false,
             counts: Default::default(),
         }));
+        let emulator = g.emulator;
         let firmware = format!(
             "{} + grasper board",
             text(g.firmware.split("SOURCE_CODE_URL").next().unwrap_or(""))
@@ -142,6 +152,7 @@ impl LegacyLink {
             fault_reported: false,
             name: format!("legacy:{gname}+{bname}"),
             firmware,
+            emulator,
         })
     }
 
@@ -244,7 +255,12 @@ impl LegacyLink {
                 role: Role::Host, ..
             } => self.push(Body::Hello {
                 role: Role::Rig,
-                name: "legacy".into(),
+                name: if self.emulator {
+                    EMULATOR_NAME
+                } else {
+                    "legacy"
+                }
+                .into(),
                 version: self.firmware.clone(),
                 time_scale: self.scale,
                 lockstep_tick_s: None,
@@ -299,6 +315,22 @@ impl LegacyLink {
             self.status = Status::Armed;
         }
         self.event("armed", "");
+    }
+}
+
+/// The emulators run at the time scale their `M115` names; the host must too.
+fn check_emulator_scale(m115: &str, scale: f64) -> Result<(), String> {
+    let theirs = m115
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("TIME_SCALE:"))
+        .and_then(|v| v.parse::<f64>().ok())
+        .unwrap_or(1.0);
+    if theirs.to_bits() == scale.to_bits() {
+        Ok(())
+    } else {
+        Err(format!(
+            "the emulators run at time scale {theirs}, this host at {scale}: give both the same --time-scale"
+        ))
     }
 }
 

@@ -1,0 +1,124 @@
+//! The legacy link from the command line: `rig emulate --legacy` serves
+//! the two devices, `rig run --rig legacy:...` drives them; a host killed
+//! with SIGKILL leaves at most the travel limit (9 mm) of motion queued;
+//! bad addresses are one clear error, exit 2.
+
+use std::io::{BufRead, BufReader, Read};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
+}
+
+fn interrupt(child: &mut Child) {
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(5) {
+        if child.try_wait().unwrap().is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+}
+
+/// Starts the emulators; returns the process and the `--rig` address it printed.
+fn emulate() -> (Child, String) {
+    let mut emu = bin()
+        .args(["rig", "emulate", "--legacy"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = emu.stdout.take().unwrap();
+    let mut lines = BufReader::new(out).lines();
+    let rig = loop {
+        let l = lines
+            .next()
+            .expect("the emulator prints its ports")
+            .unwrap();
+        if let Some(a) = l.strip_prefix("--rig ") {
+            break a.to_string();
+        }
+    };
+    (emu, rig)
+}
+
+#[test]
+fn a_host_killed_with_sigkill_leaves_at_most_the_travel_limit_queued() {
+    let (mut emu, rig) = emulate();
+    let dir = tempfile::tempdir().unwrap();
+    let mut host = bin()
+        .args([
+            "rig",
+            "run",
+            "--rig",
+            &rig,
+            "--set",
+            "max_time_s=30",
+            "--out",
+        ])
+        .arg(dir.path())
+        .stderr(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Past zeroing, the gantry on its way to the object.
+    std::thread::sleep(Duration::from_millis(2500));
+    host.kill().unwrap();
+    host.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    interrupt(&mut emu);
+    let mut err = String::new();
+    emu.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let line = err
+        .lines()
+        .find(|l| l.contains("host_silent"))
+        .unwrap_or_else(|| panic!("no host_silent report: {err}"));
+    let num = |key: &str| -> f64 {
+        let rest = &line[line.find(key).unwrap() + key.len()..];
+        rest.split(|c: char| c != '.' && !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (queued, moved) = (num("queued_mm="), num("moved_after_last_line_mm="));
+    assert!(moved > 0.0, "the gantry was moving: {line}");
+    assert!(queued <= 9.0 + 1e-6 && moved <= 9.0 + 0.05, "{line}");
+}
+
+#[test]
+fn bad_legacy_addresses_are_one_clear_error_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    for (rig, says) in [
+        (
+            "legacy:grasper=serial:/dev/ttyACM0",
+            "the gantry= part is missing",
+        ),
+        (
+            "legacy:gantry=serial:/dev/ttyUSB0",
+            "the grasper= part is missing",
+        ),
+        (
+            "legacy:gantry=serial:/dev/no-such-gantry,grasper=serial:/dev/no-such-board",
+            "/dev/no-such-gantry",
+        ),
+    ] {
+        for cmd in ["run", "experiment"] {
+            let out = bin()
+                .args(["rig", cmd, "--rig", rig, "--out"])
+                .arg(dir.path().join(cmd))
+                .stdin(Stdio::null())
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {rig}: {err}");
+            assert!(err.contains(says), "{cmd} {rig}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{err}");
+        }
+    }
+}
