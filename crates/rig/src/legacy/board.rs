@@ -266,14 +266,18 @@ impl CommandReader {
     }
 }
 
-/// The closure calibration of the authors' host: the closure (radial jaw
-/// travel, mm, 0 = open) gives the closure diameter D = max(66.16 - 2 c,
-/// 25) mm, and a cubic fit of D (clipped to 23-66.16 mm) gives the
-/// closure-muscle pressure, clipped to 0-13.5 psi.
+/// The closure calibration of the authors' host: the controller's closure
+/// c (mm, 0 = open, `full_mm` = closed) is the authors' radial change
+/// r = c (66.16 - 25) / 2 / `full_mm`, which gives the closure diameter
+/// D = max(66.16 - 2 r, 25) mm, and a cubic fit of D (clipped to
+/// 23-66.16 mm) gives the closure-muscle pressure, clipped to 0-13.5 psi.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClosureFit {
     /// Pressure (psi) = c[0] D^3 + c[1] D^2 + c[2] D + c[3].
     pub coeffs: [f64; 4],
+    /// The controller's closure at the authors' smallest diameter (mm):
+    /// the scene's jaw travel, 28 mm.
+    pub full_mm: f64,
 }
 
 /// The authors' fit (`SoftGrasper.GetPressureFromPosition`).
@@ -291,6 +295,7 @@ impl Default for ClosureFit {
     fn default() -> Self {
         ClosureFit {
             coeffs: AUTHORS_FIT,
+            full_mm: 28.0,
         }
     }
 }
@@ -303,7 +308,8 @@ impl ClosureFit {
         } else {
             0.0
         };
-        let d = (OPEN_DIAMETER_MM - 2.0 * c)
+        let r = c * (OPEN_DIAMETER_MM - MIN_DIAMETER_MM) / 2.0 / self.full_mm;
+        let d = (OPEN_DIAMETER_MM - 2.0 * r)
             .max(MIN_DIAMETER_MM)
             .clamp(FIT_MIN_DIAMETER_MM, OPEN_DIAMETER_MM);
         let [a, b, e, f] = self.coeffs;
@@ -311,15 +317,15 @@ impl ClosureFit {
     }
 
     /// The largest closure the fit distinguishes (mm): at the smallest diameter.
-    pub fn max_closure_mm() -> f64 {
-        (OPEN_DIAMETER_MM - MIN_DIAMETER_MM) / 2.0
+    pub fn max_closure_mm(&self) -> f64 {
+        self.full_mm
     }
 
     /// The closure (mm) whose pressure is `psi` (the emulator's grasper:
     /// the fit inverted by bisection; it must rise with the closure, as
     /// the authors' does over its range).
     pub fn closure_of_psi(&self, psi: f64) -> f64 {
-        let (mut lo, mut hi) = (0.0, ClosureFit::max_closure_mm());
+        let (mut lo, mut hi) = (0.0, self.max_closure_mm());
         if psi <= self.psi_of_closure(lo) {
             return lo;
         }
@@ -341,10 +347,13 @@ impl ClosureFit {
     /// (needed by [`ClosureFit::closure_of_psi`] and by a sane grasp).
     pub fn validate(&self) -> Result<(), String> {
         let n = 200;
-        let top = ClosureFit::max_closure_mm();
+        let top = self.max_closure_mm();
         let mut prev = self.psi_of_closure(0.0);
         if !self.coeffs.iter().all(|c| c.is_finite()) {
             return Err("the coefficients must be finite".into());
+        }
+        if !(self.full_mm.is_finite() && self.full_mm > 0.0) {
+            return Err("the full closure must be > 0 mm".into());
         }
         for i in 1..=n {
             let p = self.psi_of_closure(top * i as f64 / n as f64);
@@ -414,14 +423,15 @@ mod tests {
         let fit = ClosureFit::default();
         fit.validate().unwrap();
         // D = 66.16 mm (open) and 25 mm (the authors' smallest).
-        assert!((fit.psi_of_closure(0.0) - 0.879).abs() < 0.01);
+        assert!((fit.psi_of_closure(0.0) - 0.8688).abs() < 1e-3);
         assert!((fit.psi_of_closure(30.0) - 12.72).abs() < 0.01);
-        for c in [0.5, 5.0, 12.0, 20.0] {
+        for c in [0.5, 5.0, 12.0, 20.0, 27.0] {
             let back = fit.closure_of_psi(fit.psi_of_closure(c));
             assert!((back - c).abs() < 1e-9, "{c} -> {back}");
         }
         let falling = ClosureFit {
             coeffs: [0.0, 0.0, 1.0, 0.0],
+            full_mm: 28.0,
         };
         assert!(falling.validate().is_err());
     }

@@ -98,7 +98,7 @@ impl EmulatorParams {
         EmulatorParams {
             rig,
             fit: ClosureFit::default(),
-            origin_mm: [226.0, 252.0, 200.0],
+            origin_mm: [226.0, 252.0, 300.0],
             steps_per_mm: [80.0, 80.0, 400.0],
             gantry_baud: crate::legacy::spec::GANTRY_BAUD,
             grasper_baud: crate::legacy::spec::GRASPER_BAUD,

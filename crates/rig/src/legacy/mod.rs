@@ -43,6 +43,10 @@ pub use spec::LegacySpec;
 /// score themselves as on a virtual rig); `legacy` otherwise.
 pub const EMULATOR_NAME: &str = "legacy-emulator";
 
+/// The pads' pressure at the first `ARM`, before a command gives one
+/// (psi: the hardware scene's).
+pub const DEFAULT_PAD_PSI: f64 = 1.5;
+
 /// How long the start-up checks wait for each device (s of rig time).
 pub const STARTUP_WAIT_S: f64 = 5.0;
 /// Homing's longest wait (s of rig time).
@@ -112,7 +116,7 @@ impl LegacyLink {
             want_machine_mm: None,
             feed_mm_s: 50.0,
             closure_psi: 0.0,
-            pad_psi: 0.0,
+            pad_psi: DEFAULT_PAD_PSI,
             mode: BoardMode::Idle,
             quick_stop: false,
             reset: None,
@@ -311,6 +315,7 @@ impl LegacyLink {
                 s.p_n = 0;
             }
         }
+        self.settle_pads();
         if !self.fault_reported {
             self.status = Status::Armed;
         }
@@ -333,6 +338,31 @@ fn check_emulator_scale(m115: &str, scale: f64) -> Result<(), String> {
         ))
     }
 }
+
+impl LegacyLink {
+    /// Before answering an `ARM`: the pads inflated to their last
+    /// commanded pressure (at most [`PAD_SETTLE_S`]), so the host's
+    /// zeroing averages inflated pads; then the sums start afresh.
+    fn settle_pads(&mut self) {
+        let until = Instant::now() + Duration::from_secs_f64(PAD_SETTLE_S / self.scale);
+        loop {
+            let done = {
+                let s = lock(&self.shared);
+                s.fault.is_some() || s.p_last[1..].iter().all(|&p| p >= s.pad_psi - 0.05)
+            };
+            if done || Instant::now() >= until {
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+        let mut s = lock(&self.shared);
+        s.p_sum = [0.0; 4];
+        s.p_n = 0;
+    }
+}
+
+/// Longest wait for the pads to inflate at an `ARM` (s of rig time).
+pub const PAD_SETTLE_S: f64 = 2.0;
 
 /// `G90` (absolute), homing if asked, the first position.
 fn start_gantry(g: &mut Gantry, spec: &LegacySpec, homing: Duration) -> Result<[f64; 3], String> {

@@ -55,7 +55,7 @@ impl LegacySpec {
             tick_s: 0.06,
             full_psi: FIRMWARE_FULL_PSI,
             travel_mm: 9.0,
-            origin_mm: [226.0, 252.0, 200.0],
+            origin_mm: [226.0, 252.0, 300.0],
             size_mm: [450.0, 480.0, 300.0],
             steps_per_mm: [80.0, 80.0, 400.0],
             gantry_timeout_s: 0.25,
@@ -117,7 +117,10 @@ impl LegacySpec {
                 let c = triple_or_more::<4>(v).ok_or_else(|| {
                     RigError::param(&name, v, "expected four numbers C3/C2/C1/C0")
                 })?;
-                let fit = ClosureFit { coeffs: c };
+                let fit = ClosureFit {
+                    coeffs: c,
+                    ..self.fit
+                };
                 fit.validate().map_err(|r| RigError::param(&name, v, &r))?;
                 self.fit = fit;
             }
@@ -127,6 +130,14 @@ impl LegacySpec {
                     return Err(RigError::param(&name, v, "an integer in [1, 100]"));
                 }
                 self.polls = x as u32;
+            }
+            "closure_full_mm" => {
+                let fit = ClosureFit {
+                    full_mm: positive(num("> 0 mm")?, "> 0 mm")?,
+                    ..self.fit
+                };
+                fit.validate().map_err(|r| RigError::param(&name, v, &r))?;
+                self.fit = fit;
             }
             "tick_s" => self.tick_s = positive(num("> 0 s")?, "> 0 s")?,
             "full_psi" => self.full_psi = positive(num("> 0 psi")?, "> 0 psi")?,
@@ -154,7 +165,7 @@ impl LegacySpec {
                 return Err(RigError::param(
                     "legacy",
                     k,
-                    "unknown part (gantry, grasper, fit, polls, tick_s, full_psi, travel_mm, \
+                    "unknown part (gantry, grasper, fit, closure_full_mm, polls, tick_s, full_psi, travel_mm, \
                      origin, size, steps, gantry_timeout, board_timeout, home)",
                 ))
             }
