@@ -30,7 +30,7 @@ pub enum Rig {
     /// Fit scene parameters to logged rig runs by replaying their commands; write scene.toml, report.json, fit.png/.svg.
     Calibrate(CalibrateArgs),
     /// Emulate the authors' rig (--legacy: a Marlin gantry and the Teensy grasper board) on pseudo-terminals, serving the scene, until Ctrl-C.
-    Emulate(crate::legacy_cmd::EmulateArgs),
+    Emulate(super::legacy_cmd::EmulateArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -373,7 +373,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
         }
         Rig::Experiment(a) => experiment(a),
         Rig::Calibrate(a) => calibrate(a),
-        Rig::Emulate(a) => crate::legacy_cmd::emulate(a),
+        Rig::Emulate(a) => super::legacy_cmd::emulate(a),
     }
 }
 

@@ -363,14 +363,13 @@ fn gantry_round(
 ) -> Result<(), String> {
     let (stop, reset, want, feed, pos) = {
         let mut s = lock(shared);
-        let r = (
+        (
             std::mem::take(&mut s.quick_stop),
             s.reset.take(),
             s.want_machine_mm,
             s.feed_mm_s,
             s.pos_machine_mm,
-        );
-        r
+        )
     };
     if stop {
         g.command(gantry::QUICK_STOP)?;
