@@ -60,7 +60,7 @@ impl Connected {
             RigTarget::Virtual => Connected::open_virtual(spec, out),
             RigTarget::At(a) => Ok(Connected {
                 session: Session::open_clock(
-                    a.open()?,
+                    a.open_scaled(spec.host.time_scale)?,
                     spec.host.time_scale,
                     spec.host.lockstep_tick_s(),
                 )?,
@@ -211,7 +211,9 @@ fn run_one(
 ) -> Result<(TrialRow, RigSummary), RigError> {
     let cond = &spec.conditions[c];
     let n = i + 1;
-    let virtual_rig = spec.rig == RigTarget::Virtual;
+    // A rig that resets its own scene: a virtual one, or the legacy emulators.
+    let virtual_rig =
+        spec.rig == RigTarget::Virtual || session.rig_name == crate::legacy::EMULATOR_NAME;
     if !virtual_rig {
         operator.prepare(n, &cond.label)?;
     }
