@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-use super::rig_cmd::{stop_flag, SceneArgs};
+use crate::rig_args::{stop_flag, SceneArgs};
 use crate::stdio::outln;
 use anyhow::{bail, Result};
 

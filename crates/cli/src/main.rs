@@ -15,6 +15,7 @@ mod grip_test;
 mod layer2_cmd;
 mod learn_cmd;
 mod legacy_cmd;
+mod rig_args;
 mod rig_cmd;
 mod stdio;
 mod train_cmd;

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use crate::rig_args::{stop_flag, SceneArgs};
 use crate::stdio::outln;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
@@ -213,35 +214,6 @@ fn lockstep_of(clock: &str) -> Result<bool> {
         "wall" => Ok(false),
         "lockstep" => Ok(true),
         other => Err(rig::RigError::param("--clock", other, "expected wall or lockstep").into()),
-    }
-}
-
-pub(crate) fn stop_flag() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    // A second handler cannot be installed; then Ctrl-C simply ends the process.
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    stop
-}
-
-/// The scene options of a rig command: `--scene`, `--scene-config`, `--scene-set`.
-pub(crate) struct SceneArgs<'a> {
-    pub(crate) scene: Option<&'a str>,
-    pub(crate) config: Option<&'a std::path::Path>,
-    pub(crate) sets: &'a [String],
-}
-
-impl SceneArgs<'_> {
-    /// The base and the changed values (hardware unless told otherwise).
-    pub(crate) fn resolve(
-        &self,
-    ) -> Result<(rig::RigScene, std::collections::BTreeMap<String, f64>)> {
-        Ok(rig::rig_scene::scene_from_args(
-            self.scene,
-            self.config,
-            self.sets,
-            rig::RigScene::Hardware,
-        )?)
     }
 }
 

@@ -456,7 +456,7 @@ fn rows_deserialize_with_serde_and_sweeps_add_columns() {
     let summary = fs::read_to_string(tmp.path().join("summary.csv")).unwrap();
     assert!(summary.starts_with(
         "controller,k,heavy_fraction,success_mean,success_sem,force_mean,force_sem,\
-         force_n_mean,force_n_sem,placed,dropped,timeout,not_released,missed_target,diverged\n"
+         force_n_mean,force_n_sem,placed,dropped,timeout,not_released,missed_target,diverged,stuck_on_top\n"
     ));
     assert_eq!(summary.lines().count(), 1 + 22);
     // One repetition: every SEM cell is empty (undefined), never 0.

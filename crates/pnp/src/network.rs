@@ -21,6 +21,7 @@ use sns::subnet::{self, Source};
 use sns::{NetworkSpec, NeuronSpec, PlasticitySpec};
 
 use crate::params::{ControllerParams, Variant};
+use crate::stiffness::{PAD_MOTOR, PAD_SCALE_PSI, STIFFEN};
 
 /// The command (phase) neurons, in order N0..N7.
 pub const PHASES: [&str; 8] = [
@@ -125,7 +126,7 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     motor_layer(&mut spec, variant, p);
     match variant {
         Variant::Plastic => experience(&mut spec, p),
-        Variant::Stiffness => crate::stiffness::pad_pressure(&mut spec, p),
+        Variant::Stiffness => pad_pressure(&mut spec, p),
         _ => {}
     }
     order_inputs(&mut spec);
@@ -208,6 +209,26 @@ pub(crate) fn failed_lift(spec: &mut NetworkSpec, p: &ControllerParams) {
             (Source::Neuron(PHASES[1]), 1.0),
             (Source::Neuron(memory), 1.0),
         ],
+    );
+}
+
+/// Adds the failed-lift detector, the memory `i8_stiffen` (a neuron that
+/// excites itself with weight 1, so it integrates the failure neuron with
+/// time constant `tau_stiffen` and holds what it reached, between 0 and 1)
+/// and `motor_pad` (tau 0): h = (pad_soft_psi + (pad_stiff_psi -
+/// pad_soft_psi) y(i8_stiffen)) / [`PAD_SCALE_PSI`](crate::stiffness::PAD_SCALE_PSI).
+pub(crate) fn pad_pressure(spec: &mut NetworkSpec, p: &ControllerParams) {
+    failed_lift(spec, p);
+    let failure = EXPERIENCE[1];
+    spec.add_neuron(NeuronSpec::new(STIFFEN, p.tau_stiffen));
+    subnet::transmission(spec, STIFFEN, STIFFEN, 1.0);
+    subnet::transmission(spec, failure, STIFFEN, 1.0);
+    spec.add_neuron(NeuronSpec::new(PAD_MOTOR, 0.0).bias(p.pad_soft_psi / PAD_SCALE_PSI));
+    subnet::transmission(
+        spec,
+        STIFFEN,
+        PAD_MOTOR,
+        (p.pad_stiff_psi - p.pad_soft_psi) / PAD_SCALE_PSI,
     );
 }
 

@@ -19,6 +19,7 @@
 //! (`RigTarget::Virtual`) is a [`RigError::Feature`].
 
 #[cfg(feature = "virtual")]
+pub mod address;
 pub mod calibrate;
 pub mod error;
 pub mod experiment;
@@ -34,11 +35,12 @@ pub mod runner;
 pub mod virtual_rig;
 pub mod wire;
 
+pub use address::{Address, DEFAULT_BAUD};
 pub use error::{DecodeError, MacFault, RigError};
 pub use frame::{decode, encode, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 pub use link::{
-    Address, Direction, Fate, FaultLink, FaultParams, FrameKey, Link, MemoryLink, Received,
-    SerialLink, UdpLink,
+    Direction, Fate, FaultLink, FaultParams, FrameKey, Link, MemoryLink, Received, SerialLink,
+    UdpLink,
 };
 pub use rig_scene::RigScene;
 pub use runner::{

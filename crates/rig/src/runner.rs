@@ -1747,7 +1747,7 @@ pub fn apply_set(trial: &mut RigTrial, assignment: &str) -> Result<(), RigError>
 /// host's link when given, every frame authenticated with `key` when
 /// given) and writes its folder `out`.
 pub fn run_at(
-    address: &crate::link::Address,
+    address: &crate::address::Address,
     faults: Option<crate::link::FaultParams>,
     key: Option<Key>,
     trial: &RigTrial,

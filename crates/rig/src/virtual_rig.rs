@@ -1054,9 +1054,9 @@ pub fn serve_udp(
     log_dir: &Path,
     stop: &AtomicBool,
 ) -> Result<RigCounters, RigError> {
-    let at = match crate::link::Address::parse(listen)? {
-        crate::link::Address::Udp(a) => a,
-        crate::link::Address::Serial { .. } | crate::link::Address::Legacy(_) => {
+    let at = match crate::address::Address::parse(listen)? {
+        crate::address::Address::Udp(a) => a,
+        crate::address::Address::Serial { .. } | crate::address::Address::Legacy(_) => {
             return Err(RigError::Address {
                 value: listen.to_string(),
                 rule: "a virtual rig listens on udp:HOST:PORT".into(),

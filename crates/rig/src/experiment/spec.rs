@@ -6,8 +6,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::address::Address;
 use crate::error::RigError;
-use crate::link::Address;
 use crate::rig_scene::RigScene;
 use crate::runner::HostParams;
 
