@@ -86,6 +86,7 @@ pub enum SpecError {
     NotDifferentiableGated {
         /// Every such item, e.g. `neuron "hc" channel 1, electrical #1 (a -> b) are`.
         items: String,
+    },
     /// A spiking neuron or synapse (docs/model.md, "Spiking neurons and
     /// synapses") that cannot be compiled: `message` names the field and
     /// the value.
