@@ -1,6 +1,6 @@
-"""Import of SNS-Toolbox 1.5 networks of non-spiking neurons, with their
-chemical and electrical synapses, gated ion channels, populations, matrix
-and pattern connections.
+"""Import of SNS-Toolbox 1.5 networks of non-spiking and spiking neurons,
+with their chemical, spiking and electrical synapses, gated ion channels,
+populations, matrix and pattern connections.
 
 SNS-Toolbox steps, per neuron i (membrane potential U_i, absolute, mV)::
 
@@ -111,14 +111,15 @@ def _kernel_1d(size: int, kernel: np.ndarray, fill: float) -> np.ndarray:
 
 def _neurons(network: Any, problems: List[str]) -> Dict[str, Any]:
     """Every neuron in SNS-Toolbox's order (populations, then members):
-    names, membrane parameters, initial values and gated channels."""
-    nr: Dict[str, Any] = {"names": [], "pop": [], "cm": [], "gm": [], "er": [], "ib": [], "u0": [], "chan": []}
+    names, membrane parameters, initial values, gated channels and, for a
+    spiking neuron, its ``SpikingNeuron`` parameters (else None)."""
+    nr: Dict[str, Any] = {
+        "names": [], "pop": [], "cm": [], "gm": [], "er": [], "ib": [], "u0": [], "chan": [], "spike": []
+    }
     taken: set = set()
     for pop in network.populations:
         ntype, label = pop["type"], pop["name"]
         params = ntype.params
-        if params.get("spiking"):
-            problems.append(f"population {label!r}: spiking neurons cannot be mapped (non-spiking only)")
         n = int(pop["number"])
         init = pop["initial_value"]
         init = np.broadcast_to(
@@ -134,6 +135,7 @@ def _neurons(network: Any, problems: List[str]) -> Dict[str, Any]:
             nr["ib"].append(float(params["bias"]))
             nr["u0"].append(float(init[k]))
             nr["chan"].append(_channels(params, label, problems) if params.get("gated") else [])
+            nr["spike"].append(params if params.get("spiking") else None)
         nr["pop"].append(idx)
     nr["taken"] = taken
     return nr
@@ -170,7 +172,8 @@ def _channels(params: Dict[str, Any], label: str, problems: List[str]) -> List[D
 
 def _connections(network: Any, nr: Dict[str, Any], problems: List[str]) -> Dict[str, np.ndarray]:
     """The connection matrices ([post, pre]) as SNS-Toolbox's compiler builds
-    them: chemical (individual, matrix, pattern), electrical and rectified."""
+    them: chemical (individual, matrix, pattern), electrical and rectified;
+    ``spiking``: the spiking synapses, in SNS-Toolbox's units."""
     nn = len(nr["names"])
     m = {
         "gmax": np.zeros((nn, nn)),
@@ -179,12 +182,13 @@ def _connections(network: Any, nr: Dict[str, Any], problems: List[str]) -> Dict[
         "hi": np.full((nn, nn), np.nan),
         "elec": np.zeros((nn, nn)),
         "rect": np.zeros((nn, nn)),
+        "spiking": [],
     }
     for c in network.connections:
         label, params = c["name"], c["params"]
         src, dst = nr["pop"][c["source"]], nr["pop"][c["destination"]]
         if params.get("spiking"):
-            problems.append(f"connection {label!r}: spiking synapses cannot be mapped")
+            m["spiking"] += _spiking_connection(c, nr, problems)
             continue
         if params.get("electrical"):
             g = float(params["max_conductance"]) / len(src)
@@ -268,11 +272,129 @@ def _electrical(nr, m, offset, scale, problems: List[str]) -> List[Dict[str, Any
     return out
 
 
+def _spiking_connection(c: Dict[str, Any], nr: Dict[str, Any], problems: List[str]) -> List[Dict[str, Any]]:
+    """A ``SpikingSynapse`` or ``SpikingMatrixConnection`` as spiking
+    synapses (uS, mV, ms, delays in steps), one per nonzero conductance. An
+    individual synapse between populations connects all to all with
+    max_conductance / (presynaptic size), its increment kept, as
+    SNS-Toolbox compiles it."""
+    label, params = c["name"], c["params"]
+    src, dst = nr["pop"][c["source"]], nr["pop"][c["destination"]]
+    if params.get("pattern"):
+        problems.append(
+            f"connection {label!r}: spiking pattern connections cannot be mapped (use a spiking matrix connection)"
+        )
+        return []
+    quiet = [nr["names"][j] for j in src if nr["spike"][j] is None]
+    if quiet:
+        problems.append(f"connection {label!r}: its presynaptic neurons {quiet} do not spike")
+        return []
+    shape = (len(dst), len(src))
+    if params.get("matrix"):
+        g = _as_matrix(params["max_conductance"], *shape, "max_conductance", label)
+        inc = _as_matrix(params.get("conductance_increment", g), *shape, "conductance_increment", label)
+        tau = _as_matrix(params["synapticTimeConstant"], *shape, "time_constant", label)
+        delay = _as_matrix(params["transmissionDelay"], *shape, "transmission_delay", label)
+    else:
+        g = np.full(shape, float(params["max_conductance"]) / len(src))
+        inc = np.full(shape, float(params["conductance_increment"]))
+        tau = np.full(shape, float(params["synapticTimeConstant"]))
+        delay = np.full(shape, float(params.get("synapticTransmissionDelay", params["transmissionDelay"])))
+    rev = _as_matrix(params["reversal_potential"], *shape, "reversal_potential", label)
+    out = []
+    for a, i in enumerate(dst):
+        for k, j in enumerate(src):
+            if not g[a, k] > 0:
+                continue
+            d = float(delay[a, k])
+            if d != int(d):
+                problems.append(f"connection {label!r}: transmission delay {d} is not a whole number of steps")
+                return []
+            out.append(
+                {"pre": j, "post": i, "g": g[a, k], "e": rev[a, k], "tau": tau[a, k], "delay": int(d), "inc": inc[a, k]}
+            )
+    return out
+
+
+def _spikes(nr: Dict[str, Any], offset: np.ndarray, scale: np.ndarray, problems: List[str]) -> List[Any]:
+    """Per neuron its ``spike`` table (None if it does not spike) in its
+    units h = (U - offset) / scale: theta and the reset, floor and increment
+    map like U; m drives theta by m (U - E_r) / scale, which is m h only
+    with offset = E_r (a neuron whose outgoing non-spiking synapses start
+    elsewhere and m != 0 is refused)."""
+    out: List[Any] = []
+    for i, params in enumerate(nr["spike"]):
+        if params is None:
+            out.append(None)
+            continue
+        L, r, m = offset[i], scale[i], float(params["threshold_proportionality_constant"])
+        if m != 0.0 and L != nr["er"][i]:
+            problems.append(
+                f"neuron {nr['names'][i]!r}: a spiking neuron with threshold_proportionality_constant = {m} "
+                f"needs its outgoing non-spiking synapses' e_lo ({L}) at its resting potential ({nr['er'][i]})"
+            )
+        out.append(
+            {
+                "theta0": (float(params["threshold_initial_value"]) - L) / r,
+                "tau_theta": float(params["threshold_time_constant"]) / 1000.0,  # ms -> s
+                "m": m,
+                "reset": (float(params["reset_potential"]) - L) / r,
+                "leak": float(params["threshold_leak_rate"]),
+                "increment": float(params["threshold_increment"]) / r,
+                "floor": (float(params["threshold_floor"]) - L) / r,
+            }
+        )
+    return out
+
+
+def _spiking_synapses(nr, m, offset, scale) -> List[Dict[str, Any]]:
+    """Our [[spiking_synapse]] entries: the conductance g (uS) of
+    g (E - U_i) and its increment become g / G_m,i, the reversal
+    (E - offset_i) / scale_i, the time constant ms -> s; the delay stays
+    in steps."""
+    names, gm = nr["names"], nr["gm"]
+    return [
+        {
+            "from": names[s["pre"]],
+            "to": names[s["post"]],
+            "g_max": s["g"] / gm[s["post"]],
+            "e": (s["e"] - offset[s["post"]]) / scale[s["post"]],
+            "tau_s": s["tau"] / 1000.0,  # ms -> s
+            "delay": s["delay"],
+            "increment": s["inc"] / gm[s["post"]],
+        }
+        for s in m["spiking"]
+    ]
+
+
+def _spiking_mix(nr, m, forward: bool) -> List[str]:
+    """The engine steps spiking parts and gated channels, electrical
+    synapses or forward Euler in different kernels and refuses a network
+    with both when compiled (docs/model.md): that problem, named."""
+    spiking = [n for n, s in zip(nr["names"], nr["spike"]) if s is not None]
+    if not spiking and not m["spiking"]:
+        return []
+    other = [f"gated neuron {n!r}" for n, ch in zip(nr["names"], nr["chan"]) if ch]
+    pairs = list(zip(*np.nonzero(np.triu(m["elec"], 1) > 0))) + [(j, i) for i, j in zip(*np.nonzero(m["rect"] > 0))]
+    other += [f"electrical synapse {nr['names'][a]!r} - {nr['names'][b]!r}" for a, b in pairs]
+    other += ["forward_euler=True"] if forward else []
+    if not other:
+        return []
+    first = f"neuron {spiking[0]!r}" if spiking else "a spiking synapse"
+    shown = ", ".join(other[:3]) + (f" and {len(other) - 3} more" if len(other) > 3 else "")
+    return [
+        f"spiking neurons or synapses ({first}) together with {shown}: the engine steps the two in "
+        "different kernels and cannot compile both in one network (docs/model.md)"
+    ]
+
+
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
         return json.dumps(v)
+    if isinstance(v, int):
+        return str(v)
     return repr(float(v))
 
 
@@ -289,7 +411,9 @@ def _gate_toml(gate: Dict[str, float], L: float, r: float, u0: float, slow: bool
     return t
 
 
-def _network_toml(nr, m, offset, scale, electrical, inputs, dt_s: float, match_backend: bool, forward: bool) -> str:
+def _network_toml(nr, m, offset, scale, parts, inputs, dt_s: float, match_backend: bool, forward: bool) -> str:
+    """The network file; ``parts``: the ``spike`` tables, ``[[electrical]]``
+    and ``[[spiking_synapse]]`` entries."""
     names, nn = nr["names"], len(nr["names"])
     lines = [f"dt = {dt_s!r}"] + (['integrator = "forward_euler"'] if forward else []) + [""]
     for i in range(nn):
@@ -297,7 +421,9 @@ def _network_toml(nr, m, offset, scale, electrical, inputs, dt_s: float, match_b
         tau = (nr["cm"][i] / g / g if match_backend else nr["cm"][i] / g) / 1000.0  # ms -> s
         lines += ["[[neuron]]", f"name = {_toml_value(names[i])}", f"tau = {_toml_value(tau)}"]
         lines += [f"bias = {_toml_value((nr['ib'][i] + g * (nr['er'][i] - L)) / (g * r))}"]
-        lines += [f"init = {_toml_value((nr['u0'][i] - L) / r)}", ""]
+        lines += [f"init = {_toml_value((nr['u0'][i] - L) / r)}"]
+        lines += [f"spike = {_toml_table(parts['spike'][i])}"] if parts["spike"][i] else []
+        lines += [""]
         for ch in nr["chan"][i]:
             lines += ["[[neuron.channel]]", f"g = {_toml_value(ch['g'] / g)}", f"e = {_toml_value((ch['e'] - L) / r)}"]
             for z in "abc":
@@ -311,8 +437,9 @@ def _network_toml(nr, m, offset, scale, electrical, inputs, dt_s: float, match_b
                 w = v * (m["rev"][i, j] - offset[i]) / scale[i]
                 lines += ["[[synapse]]", f"from = {_toml_value(names[j])}", f"to = {_toml_value(names[i])}"]
                 lines += [f"w = {_toml_value(w)}", f"v = {_toml_value(v)}", ""]
-    for e in electrical:
-        lines += ["[[electrical]]"] + [f"{k} = {_toml_value(v)}" for k, v in e.items()] + [""]
+    for key in ("electrical", "spiking_synapse"):
+        for e in parts[key]:
+            lines += [f"[[{key}]]"] + [f"{k} = {_toml_value(v)}" for k, v in e.items()] + [""]
     for name, i in inputs:
         lines += ["[[input]]", f"name = {_toml_value(name)}", f"to = {_toml_value(names[i])}"]
         lines += [f"gain = {_toml_value(1.0 / (nr['gm'][i] * scale[i]))}", ""]
@@ -356,15 +483,24 @@ def from_sns_toolbox(
     at, instead of to O(dt).
 
     Supported: non-spiking neurons (also with gated ion channels, such as
-    persistent sodium), populations of any shape (a 2-D population's
-    neurons in SNS-Toolbox's flat order, ``name[k]``), non-spiking chemical
-    synapses (individual, matrix and pattern connections), electrical and
-    rectified electrical synapses, subnetworks (``add_network``), inputs and
-    voltage outputs. Everything that cannot be mapped is named at once in
-    one ``ValueError``: spiking neurons, synapses and outputs, presynaptic
-    neurons whose synapses disagree on E_lo / E_hi (one output per neuron),
-    e_hi <= e_lo (SNS-Toolbox's 0/0), electrical synapses between neurons
-    of different G_m or activation range, slow gates with tau_max <= 0.
+    persistent sodium) and spiking neurons (``SpikingNeuron``, with 1.5's
+    threshold leak, increment, floor and reset potential), populations of
+    any shape (a 2-D population's neurons in SNS-Toolbox's flat order,
+    ``name[k]``), non-spiking chemical synapses (individual, matrix and
+    pattern connections), spiking synapses (individual and matrix, with
+    transmission delays and conductance increments), electrical and
+    rectified electrical synapses, subnetworks (``add_network``), inputs,
+    voltage and spiking outputs. Everything that cannot be mapped is named
+    at once in one ``ValueError``: presynaptic neurons whose synapses
+    disagree on E_lo / E_hi (one output per neuron), e_hi <= e_lo
+    (SNS-Toolbox's 0/0), electrical synapses between neurons of different
+    G_m or activation range, slow gates with tau_max <= 0, spiking pattern
+    connections, spiking synapses from non-spiking neurons or with a delay
+    that is not a whole number of steps, a spiking neuron with m != 0 whose
+    outgoing non-spiking synapses' e_lo is away from its resting potential
+    (its threshold would need an offset), and spiking parts in one network
+    with gated channels, electrical synapses or ``forward_euler`` (the
+    engine steps them in different kernels and refuses the mix).
 
     The result carries ``net.sns_toolbox``: ``offset_mv`` and ``scale_mv`` per
     neuron (U = offset + scale * h), ``outputs`` (neuron indices of
@@ -383,21 +519,25 @@ def from_sns_toolbox(
             problems.append(f"neuron {nr['names'][i]!r}: membrane_conductance = {g} must be > 0")
     m = _connections(network, nr, problems)
     offset, scale = _ranges(nr, m, R, problems)
-    electrical = _electrical(nr, m, offset, scale, problems)
+    parts = {
+        "electrical": _electrical(nr, m, offset, scale, problems),
+        "spike": _spikes(nr, offset, scale, problems),
+        "spiking_synapse": _spiking_synapses(nr, m, offset, scale),
+    }
+    problems += _spiking_mix(nr, m, forward_euler)
     pairs, input_names = _inputs(network, nr)
     outputs: List[int] = []
     output_names: List[str] = []
     output_spikes: List[bool] = []
     for out in network.outputs:
-        if out.get("spiking"):
-            problems.append(f"output {out['name']!r}: spiking outputs cannot be mapped")
         members = nr["pop"][out["source"]]
         for k, i in enumerate(members):
             outputs.append(i)
             output_names.append(out["name"] if len(members) == 1 else f"{out['name']}[{k}]")
+            output_spikes.append(bool(out.get("spiking")))
     if problems:
         raise ValueError("this SNS-Toolbox network cannot be mapped: " + "; ".join(problems))
-    text = _network_toml(nr, m, offset, scale, electrical, pairs, float(dt_ms) / 1000.0, match_backend, forward_euler)
+    text = _network_toml(nr, m, offset, scale, parts, pairs, float(dt_ms) / 1000.0, match_backend, forward_euler)
     net = Network.from_toml_str(text)
     if list(net.input_names) != input_names:
         raise ValueError("inputs without a destination neuron cannot be mapped")
@@ -409,81 +549,6 @@ def from_sns_toolbox(
         "output_spikes": output_spikes,
     }
     return net
-
-
-def _add_spike(b: Builder, name: str, params: Dict[str, Any], offset: float, scale: float, rest: float) -> None:
-    """The ``spike`` table of an SNS-Toolbox ``SpikingNeuron`` (mV, ms) in
-    the neuron's units h = (U - offset) / scale: theta and the reset, floor
-    and increment map like U; m drives theta by m (U - E_r) / scale, which
-    is m h only with offset = E_r (a neuron whose outgoing non-spiking
-    synapses start elsewhere and m != 0 is refused)."""
-    m = float(params["threshold_proportionality_constant"])
-    if m != 0.0 and offset != rest:
-        raise ValueError(
-            f"neuron {name!r}: a spiking neuron with threshold_proportionality_constant = {m} "
-            f"needs its outgoing non-spiking synapses' e_lo ({offset}) at its resting potential ({rest})"
-        )
-    b.spike(
-        name,
-        theta0=(float(params["threshold_initial_value"]) - offset) / scale,
-        tau_theta=float(params["threshold_time_constant"]) / 1000.0,  # ms -> s
-        m=m,
-        reset=(float(params["reset_potential"]) - offset) / scale,
-        leak=float(params["threshold_leak_rate"]),
-        increment=float(params["threshold_increment"]) / scale,
-        floor=(float(params["threshold_floor"]) - offset) / scale,
-    )
-
-
-def _add_spiking_connection(
-    b: Builder,
-    c: Dict[str, Any],
-    pop_index: List[List[int]],
-    names: List[str],
-    gm: List[float],
-    offset: np.ndarray,
-    scale: np.ndarray,
-    spiking: Dict[int, Dict[str, Any]],
-) -> None:
-    """A ``SpikingSynapse`` or ``SpikingMatrixConnection`` as spiking
-    synapses: the conductance g (uS) of g (E - U_i) becomes g / G_m,i, the
-    reversal (E - offset_i) / scale_i, the time constant ms -> s; the delay
-    stays in steps. An individual synapse between populations connects all
-    to all with max_conductance / (presynaptic size), its increment kept,
-    as SNS-Toolbox compiles it."""
-    label, params = c["name"], c["params"]
-    src, dst = pop_index[c["source"]], pop_index[c["destination"]]
-    for j in src:
-        if j not in spiking:
-            raise ValueError(f"connection {label!r}: its presynaptic neuron {names[j]!r} does not spike")
-    shape = (len(dst), len(src))
-    if params.get("matrix"):
-        g = _as_matrix(params["max_conductance"], *shape, "max_conductance", label)
-        inc = _as_matrix(params.get("conductance_increment", g), *shape, "conductance_increment", label)
-        tau = _as_matrix(params["synapticTimeConstant"], *shape, "time_constant", label)
-        delay = _as_matrix(params["transmissionDelay"], *shape, "transmission_delay", label)
-    else:
-        g = np.full(shape, float(params["max_conductance"]) / len(src))
-        inc = np.full(shape, float(params["conductance_increment"]))
-        tau = np.full(shape, float(params["synapticTimeConstant"]))
-        delay = np.full(shape, float(params.get("synapticTransmissionDelay", params["transmissionDelay"])))
-    rev = _as_matrix(params["reversal_potential"], *shape, "reversal_potential", label)
-    for a, i in enumerate(dst):
-        for k, j in enumerate(src):
-            if not g[a, k] > 0:
-                continue
-            d = float(delay[a, k])
-            if d != int(d):
-                raise ValueError(f"connection {label!r}: transmission delay {d} is not a whole number of steps")
-            b.add_spiking_synapse(
-                names[j],
-                names[i],
-                g_max=g[a, k] / gm[i],
-                e=(rev[a, k] - offset[i]) / scale[i],
-                tau_s=tau[a, k] / 1000.0,  # ms -> s
-                delay=int(d),
-                increment=inc[a, k] / gm[i],
-            )
 
 
 def outputs(net: Network, h: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -23,6 +23,7 @@ from sns_toolbox.connections import (  # noqa: E402
     NonSpikingPatternConnection,
     NonSpikingSynapse,
     NonSpikingTransmissionSynapse,
+    SpikingPatternConnection,
     SpikingSynapse,
 )
 from sns_toolbox.networks import Network  # noqa: E402
@@ -284,15 +285,22 @@ def test_tutorial_6_5s_zero_ranges_and_every_other_unmappable_item_are_named_at_
     g01, g10 = np.random.default_rng(1).random((3, 5)), np.random.default_rng(2).random((5, 3))
     net.add_connection(NonSpikingMatrixConnection(g01, g01 * 0, g01 * 0, g01 * 0), 0, 1)
     net.add_connection(NonSpikingMatrixConnection(g10, g10 * 0, g10 * 0, g10 * 0), 1, 0)
-    net.add_neuron(SpikingNeuron(), name="spiker")
-    net.add_connection(SpikingSynapse(), "spiker", 0, name="spikes")
+    # Spiking parts map (test_sns_toolbox_spiking.py), but not a spiking
+    # pattern connection, nor spiking parts next to a gated neuron.
+    net.add_population(SpikingNeuron(), np.array([3]), name="spikers")
+    net.add_connection(SpikingSynapse(), "spikers", 0, name="spikes")
+    k = np.ones(3)
+    pattern = SpikingPatternConnection(k, k, k, k * 0)
+    pattern.params["conductanceIncrement"] = k  # SNS-Toolbox 1.5.2's add_connection reads this key
+    net.add_connection(pattern, "spikers", "spikers", name="spike pattern")
+    net.add_neuron(sodium_neuron(), name="gated")
     with pytest.raises(ValueError) as e:
         snsgrasp.from_sns_toolbox(net)
     msg = str(e.value)
     for k in range(5):
         assert f"neuron 'Neuron[{k}]': e_hi = 0.0 must be above e_lo = 0.0" in msg, msg
-    assert "population 'spiker': spiking neurons" in msg
-    assert "connection 'spikes': spiking synapses" in msg
+    assert "connection 'spike pattern': spiking pattern connections cannot be mapped" in msg
+    assert "spiking neurons or synapses (neuron 'spikers[0]') together with gated neuron 'gated'" in msg
     assert msg.count(";") == 5 + 3 + 2 - 1, msg
 
 

@@ -19,7 +19,12 @@ sns_toolbox = pytest.importorskip("sns_toolbox")
 import snsgrasp  # noqa: E402
 from snsgrasp.sns_toolbox import outputs  # noqa: E402
 
-from sns_toolbox.connections import SpikingSynapse  # noqa: E402
+from sns_toolbox.connections import (  # noqa: E402
+    ElectricalSynapse,
+    NonSpikingSynapse,
+    SpikingPatternConnection,
+    SpikingSynapse,
+)
 from sns_toolbox.networks import Network  # noqa: E402
 from sns_toolbox.neurons import NonSpikingNeuron, SpikingNeuron  # noqa: E402
 
@@ -219,3 +224,49 @@ def test_delayed_spiking_synapse_conductance_matches_sns_toolbox_to_first_order(
         diffs.append(np.abs(ours[:, 0] - theirs[:, 0]).max())
     assert diffs[0] < 0.5, diffs
     assert diffs[1] < 0.7 * diffs[0], diffs
+
+
+def test_unmappable_spiking_parts_are_named_at_once():
+    # m != 0 with e_lo away from rest, a spiking synapse from a non-spiking
+    # neuron and a spiking pattern connection: one error names all three.
+    net = Network()
+    net.add_neuron(SpikingNeuron(threshold_proportionality_constant=1.0), name="adapt")
+    net.add_neuron(NonSpikingNeuron(), name="quiet")
+    net.add_population(SpikingNeuron(), [3], name="row")
+    net.add_connection(NonSpikingSynapse(e_lo=5.0, e_hi=25.0), "adapt", "quiet", name="graded")
+    net.add_connection(SpikingSynapse(), "quiet", "adapt", name="from quiet")
+    k = np.ones(3)
+    pattern = SpikingPatternConnection(k, k, k, k * 0)
+    pattern.params["conductanceIncrement"] = k  # SNS-Toolbox 1.5.2's add_connection reads this key
+    net.add_connection(pattern, "row", "row", name="pattern")
+    with pytest.raises(ValueError) as e:
+        snsgrasp.from_sns_toolbox(net)
+    msg = str(e.value)
+    assert "neuron 'adapt': a spiking neuron with threshold_proportionality_constant = 1.0" in msg, msg
+    assert "connection 'from quiet': its presynaptic neurons ['quiet'] do not spike" in msg, msg
+    assert "connection 'pattern': spiking pattern connections cannot be mapped" in msg, msg
+    assert msg.count(";") == 2, msg
+
+
+def test_spiking_with_forward_euler_or_electrical_synapses_is_refused_with_the_reason():
+    # The engine steps the two in different kernels (docs/model.md).
+    net = tutorial_5()
+    with pytest.raises(ValueError, match=r"spiking neurons or synapses \(neuron 'Source'\) together with "
+                                         r"forward_euler=True: the engine steps the two in different kernels"):
+        snsgrasp.from_sns_toolbox(net, forward_euler=True)
+    net.add_neuron(NonSpikingNeuron(), name="a")
+    net.add_neuron(NonSpikingNeuron(), name="b")
+    net.add_connection(ElectricalSynapse(1.0), "a", "b")
+    with pytest.raises(ValueError, match="together with electrical synapse 'a' - 'b'"):
+        snsgrasp.from_sns_toolbox(net)
+
+
+def test_imported_spiking_file_carries_delays_increments_and_thresholds_in_our_units():
+    net = tutorial_9_synapses()
+    text = snsgrasp.from_sns_toolbox(net, dt_ms=0.01).to_toml()
+    # Pre's outgoing synapses are spiking only: L = E_r = 0, R = 20 mV.
+    assert text.count("[[spiking_synapse]]") == 2, text
+    assert "e = 9.7" in text and "tau_s = 0.001" in text, text
+    assert "increment = 0.2" in text, text
+    net5 = snsgrasp.from_sns_toolbox(tutorial_5()).to_toml()
+    assert [f"delay = {d}" in net5 for d in (5, 10, 20)] == [True] * 3, net5
