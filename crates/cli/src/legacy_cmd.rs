@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-use crate::rig_args::{stop_flag, SceneArgs};
+use super::rig_args::{stop_flag, SceneArgs};
 use crate::stdio::outln;
 use anyhow::{bail, Result};
 

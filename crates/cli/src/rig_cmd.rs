@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::rig_args::{stop_flag, SceneArgs};
+use super::rig_args::{stop_flag, SceneArgs};
 use crate::stdio::outln;
 use anyhow::{bail, Context, Result};
 use clap::Subcommand;
