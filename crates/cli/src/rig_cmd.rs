@@ -4,8 +4,6 @@
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use super::rig_args::{stop_flag, SceneArgs};
 use crate::stdio::outln;

@@ -14,6 +14,11 @@ use std::collections::HashSet;
 
 use crate::error::DecodeError;
 
+/// Command flag bits: the pads are being zeroed (hold the gantry still).
+pub const FLAG_ZEROING: u32 = 1;
+/// Command flag bits: the trial's last command.
+pub const FLAG_LAST: u32 = 2;
+
 /// Longest accepted line, newline included (bytes). A longer line is dropped
 /// as corrupt and the reader waits for the next newline.
 pub const MAX_LINE: usize = 512;

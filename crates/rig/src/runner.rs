@@ -418,9 +418,7 @@ impl Mapper {
     }
 }
 
-/// Command flag bits.
-pub const FLAG_ZEROING: u32 = 1;
-pub const FLAG_LAST: u32 = 2;
+pub use crate::frame::{FLAG_LAST, FLAG_ZEROING};
 
 /// An open conversation with a rig.
 pub struct Session<L: Link> {

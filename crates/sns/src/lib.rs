@@ -38,6 +38,7 @@
 #[cfg(feature = "bench")]
 pub mod bench;
 pub mod channels;
+mod channels_check;
 pub mod error;
 pub mod fuzz;
 pub mod io;
@@ -46,6 +47,7 @@ pub mod plasticity;
 mod rules;
 pub mod spec;
 pub mod spiking;
+mod spiking_check;
 pub mod subnet;
 mod validate;
 

@@ -29,9 +29,9 @@ impl NetworkSpec {
         }
         let index = self.check_neurons()?;
         self.check_links(&index)?;
-        crate::channels::check(self, &index)?;
+        crate::channels_check::check(self, &index)?;
         check_plasticity(self, &index)?;
-        crate::spiking::check(self, &index)
+        crate::spiking_check::check(self, &index)
     }
 
     /// The rules of each neuron, in file order; returns the index of the

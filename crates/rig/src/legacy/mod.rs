@@ -31,10 +31,10 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::error::RigError;
+use crate::frame::FLAG_ZEROING;
 use crate::frame::{text_char_ok, Body, Frame, Role, SeqTracker, SeqVerdict, Status};
 use crate::gate::{Admit, Gate};
 use crate::link::Link;
-use crate::runner::FLAG_ZEROING;
 use devices::{lock, Board, BoardMode, Gantry, SerialPort, Shared};
 pub use spec::LegacySpec;
 

@@ -78,7 +78,7 @@ pub fn compile(spec: &NetworkSpec, dt: f64) -> Result<Network, SpecError> {
 
 /// Refuses a ring of past spikes (delayed presynaptic neurons x the
 /// largest delay) of more than [`MAX_HISTORY`] values.
-fn check_spike_history(sp: Option<&super::spiking::Spiking>) -> Result<(), SpecError> {
+fn check_spike_history(sp: Option<&super::spiking_rules::Spiking>) -> Result<(), SpecError> {
     let Some(sp) = sp else { return Ok(()) };
     let values = sp.slots();
     if values > MAX_HISTORY {

@@ -7,16 +7,8 @@
 
 use std::collections::HashMap;
 
+use super::gated_rules::Electrical;
 use crate::spec::NetworkSpec;
-
-/// One electrical synapse by neuron index.
-#[derive(Debug, Clone, PartialEq)]
-pub(super) struct Electrical {
-    pub(super) from: u32,
-    pub(super) to: u32,
-    pub(super) g: f64,
-    pub(super) rectified: bool,
-}
 
 /// The electrical synapses of `spec` (validated), in file order.
 pub(super) fn compile_electrical(

@@ -13,46 +13,13 @@
 
 use std::collections::HashMap;
 
-use super::electrical::{compile_electrical, electrical_terms, Electrical};
+use super::electrical::{compile_electrical, electrical_terms};
+use super::gated_rules::{Channel, Gated, SlowGate};
 use super::kernel::{clip01, eq5, flush, mod_chunk, output_factor, row_sums};
 use super::layout::{Network, Row, LONG_ROW};
 use super::state::BatchState;
 use crate::channels::GateSpec;
 use crate::spec::NetworkSpec;
-
-/// A slow gate and its state slot.
-#[derive(Debug, Clone, PartialEq)]
-pub(super) struct SlowGate {
-    pub(super) gate: GateSpec,
-    pub(super) slot: u32,
-}
-
-/// One channel of neuron `neuron`.
-#[derive(Debug, Clone, PartialEq)]
-pub(super) struct Channel {
-    pub(super) neuron: u32,
-    pub(super) g: f64,
-    pub(super) e: f64,
-    pub(super) a: Option<GateSpec>,
-    pub(super) b: Option<SlowGate>,
-    pub(super) c: Option<SlowGate>,
-}
-
-/// The channels (in neuron, then file order) and electrical synapses of a network.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Gated {
-    pub(super) channels: Vec<Channel>,
-    pub(super) electrical: Vec<Electrical>,
-    /// Each slow gate's value before the first step, by slot.
-    pub(super) init: Vec<f64>,
-    /// Each slot's name, `neuron.channel<j>.<b|c>`.
-    pub(super) names: Vec<String>,
-    /// Neurons with a channel or an electrical synapse (always stepped
-    /// in the conductance form).
-    pub(super) coupled: Vec<bool>,
-    /// Forward Euler (`integrator = "forward_euler"`).
-    pub(super) forward: bool,
-}
 
 /// The channels and electrical synapses of `spec` (validated); `None`
 /// without any.

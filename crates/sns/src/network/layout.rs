@@ -175,10 +175,10 @@ pub struct Network {
     pub(super) plastic: Option<Box<super::plastic_rules::Plastic>>,
     /// Gated channels and electrical synapses; `None` for a network
     /// without any (which then steps in the kernel alone).
-    pub(super) gated: Option<Box<super::gated::Gated>>,
+    pub(super) gated: Option<Box<super::gated_rules::Gated>>,
     /// The spiking neurons and the channels of the spiking synapses;
     /// `None` for a network without any.
-    pub(super) spiking: Option<Box<super::spiking::Spiking>>,
+    pub(super) spiking: Option<Box<super::spiking_rules::Spiking>>,
 }
 
 /// Where the parts of a network with rows `row_ptr` begin and end

@@ -75,6 +75,7 @@ use std::ops::Range;
 mod compile;
 mod electrical;
 mod gated;
+mod gated_rules;
 mod kernel;
 mod layout;
 mod params;
@@ -83,6 +84,7 @@ mod plastic_rules;
 #[cfg(target_arch = "x86_64")]
 mod simd;
 mod spiking;
+mod spiking_rules;
 mod state;
 mod step;
 

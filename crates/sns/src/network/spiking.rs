@@ -20,43 +20,9 @@
 use std::collections::HashMap;
 
 use super::kernel::flush;
+use super::spiking_rules::Spiking;
 use super::state::BatchState;
 use crate::spec::NetworkSpec;
-
-/// The compiled spiking part of a network.
-#[derive(Debug, Clone, Default)]
-pub(super) struct Spiking {
-    /// The spiking neurons, in file order.
-    pub(super) neuron: Vec<u32>,
-    /// Per spiking neuron: `tau_theta / (tau_theta + dt leak)`.
-    keep: Vec<f64>,
-    /// Per spiking neuron: `dt / (tau_theta + dt leak)`.
-    gain: Vec<f64>,
-    /// Per spiking neuron: `leak theta0`, `m`, `reset`, `increment`, `floor` (-inf for none).
-    lt0: Vec<f64>,
-    m: Vec<f64>,
-    reset: Vec<f64>,
-    increment: Vec<f64>,
-    floor: Vec<f64>,
-    /// Per spiking neuron: theta_0, the initial threshold.
-    pub(super) theta0: Vec<f64>,
-    /// The first channel column (`n + inputs`).
-    pub(super) col0: usize,
-    /// Per channel: its presynaptic neuron, delay (steps), decay factor
-    /// `tau_s / (tau_s + dt)` and jump `increment / g_max`.
-    pub(super) chan_from: Vec<u32>,
-    chan_delay: Vec<u32>,
-    chan_decay: Vec<f64>,
-    chan_jump: Vec<f64>,
-    /// Per channel: the ring slot of its presynaptic neuron (delayed channels only).
-    chan_ring: Vec<u32>,
-    /// The neurons whose past spikes are kept, by ring slot.
-    ring_neuron: Vec<u32>,
-    /// Steps kept per ring slot: the largest delay + 1 (0 without delays).
-    pub(super) depth: usize,
-    /// Neurons of the network.
-    n: usize,
-}
 
 /// A channel's key: presynaptic neuron and the bits of tau_s, delay and jump.
 type Key = (usize, u64, i64, u64);
