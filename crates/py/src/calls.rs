@@ -394,7 +394,7 @@ pub fn random_network(neurons: usize, density: f64, seed: u64) -> Result<Compile
 /// description built in Python (named `<network>` in messages).
 pub enum TrainNet {
     File(PathBuf),
-    Spec(NetworkSpec),
+    Spec(Box<NetworkSpec>),
 }
 
 /// Training data: a CSV file, or CSV text (from numpy arrays) named `path`.
@@ -466,7 +466,7 @@ fn train_plan(
             let spec = NetworkSpec::load(&p)?;
             (p, spec)
         }
-        TrainNet::Spec(s) => (PathBuf::from("<network>"), s),
+        TrainNet::Spec(s) => (PathBuf::from("<network>"), *s),
     };
     let val = val.map(TrainData::source);
     Ok(lab::fit::TrainPlan::from_parts(

@@ -1212,7 +1212,7 @@ impl TuneSession {
 /// A training network argument: a `Network` (its description) or a path.
 fn train_net(net: &Bound<'_, PyAny>) -> PyResult<calls::TrainNet> {
     if let Ok(n) = net.cast::<Network>() {
-        return Ok(calls::TrainNet::Spec(n.borrow().spec.clone()));
+        return Ok(calls::TrainNet::Spec(Box::new(n.borrow().spec.clone())));
     }
     Ok(calls::TrainNet::File(fspath(net)?))
 }
