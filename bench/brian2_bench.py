@@ -37,26 +37,9 @@ import tomllib
 
 import numpy as np
 
+from bench_common import SplitMix64, bench_sns, brian2_time_network_run, brian2_wall_seconds
+
 DT = 1.0 / 240.0  # lab::bench::sns_step compiles with this step
-MASK = (1 << 64) - 1
-
-
-class SplitMix64:
-    def __init__(self, seed):
-        self.s = seed & MASK
-
-    def next_u64(self):
-        self.s = (self.s + 0x9E3779B97F4A7C15) & MASK
-        z = self.s
-        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK
-        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK
-        return z ^ (z >> 31)
-
-    def next_f64(self):
-        return (self.next_u64() >> 11) * (1.0 / (1 << 53))
-
-    def uniform(self, lo, hi):
-        return lo + (hi - lo) * self.next_f64()
 
 
 def random_spec(n, density, seed):
@@ -172,10 +155,7 @@ def build_brian(net, steps, directory, threads, record=False, unmodulated=False,
     mon = b2.StateMonitor(G, "y", record=True, when="end", order=1) if record else None
     if not record:
         b2.run(max(1, steps // 10) * DT * b2.second, namespace=ns)  # warm-up, as bench sns
-        b2.device.insert_code("before_network_run", "timespec _t0, _t1; clock_gettime(CLOCK_MONOTONIC, &_t0);")
-        b2.device.insert_code("after_network_run", "clock_gettime(CLOCK_MONOTONIC, &_t1);"
-                              ' { std::ofstream _f("wall.txt"); _f.precision(17);'
-                              " _f << (_t1.tv_sec - _t0.tv_sec) + 1e-9 * (_t1.tv_nsec - _t0.tv_nsec); }")
+        brian2_time_network_run(b2)
     b2.run(steps * DT * b2.second, namespace=ns)
     t0 = time.perf_counter()
     b2.device.build(directory=directory, compile=True, run=False)
@@ -184,7 +164,7 @@ def build_brian(net, steps, directory, threads, record=False, unmodulated=False,
 
 def brian_seconds(device, directory):
     device.run(directory=directory, with_output=False)
-    return float(open(os.path.join(directory, "wall.txt")).read())
+    return brian2_wall_seconds(directory)
 
 
 def check(exe, tmp, n, density, seed, steps, generator_python, order):
@@ -215,12 +195,6 @@ def check(exe, tmp, n, density, seed, steps, generator_python, order):
     return dict(check_neurons=n, check_steps=steps, check_max_abs_diff=float(np.abs(yb - sim["y"]).max()),
                 check_max_abs_diff_modulated=float(np.abs(yb[:, mod] - sim["y"][:, mod]).max()),
                 check_max_a_engine=float(sim["a"].max()), generator_identical=same)
-
-
-def bench_sns(exe, n, density, steps, seed, threads):
-    out = subprocess.run([exe, "bench", "sns", "--neurons", str(n), "--density", str(density), "--steps", str(steps),
-                          "--seed", str(seed), "--threads", str(threads)], capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
 
 
 def main():

@@ -41,27 +41,10 @@ import time
 
 import numpy as np
 
+from bench_common import SplitMix64, bench_sns, brian2_time_network_run, brian2_wall_seconds
+
 DT = 1e-4  # s, lab::bench::SPIKING_DT
-MASK = (1 << 64) - 1
 R = 20.0  # mV per unit of h
-
-
-class SplitMix64:
-    def __init__(self, seed):
-        self.s = seed & MASK
-
-    def next_u64(self):
-        self.s = (self.s + 0x9E3779B97F4A7C15) & MASK
-        z = self.s
-        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK
-        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK
-        return z ^ (z >> 31)
-
-    def next_f64(self):
-        return (self.next_u64() >> 11) * (1.0 / (1 << 53))
-
-    def uniform(self, lo, hi):
-        return lo + (hi - lo) * self.next_f64()
 
 
 def random_spiking_spec(n, density, seed):
@@ -79,12 +62,26 @@ def random_spiking_spec(n, density, seed):
     return dict(h0=np.array(h0), syn=syn, n=n)
 
 
+def save_net(net, path):
+    """The generated network as .npz, so the baselines' interpreters load it
+    instead of drawing 16 M pairs in Python again every round."""
+    pre, post, g, e = (np.array(c) for c in zip(*net["syn"]))
+    np.savez(path + ".tmp.npz", h0=net["h0"], pre=pre.astype(np.int64), post=post.astype(np.int64), g=g, e=e)
+    os.replace(path + ".tmp.npz", path)
+
+
+def load_net(path):
+    """The network of `save_net`: h0, n and the synapses as arrays (pre, post, g, e)."""
+    z = np.load(path)
+    return dict(h0=z["h0"], n=len(z["h0"]), arrays=(z["pre"], z["post"], z["g"], z["e"]))
+
+
 def toml(net):
     out = []
     for i, h in enumerate(float(v) for v in net["h0"]):
         out.append(f'[[neuron]]\nname = "n{i}"\ntau = 0.005\nbias = 0.5\ninit = {h!r}\n'
                    "spike = { theta0 = 0.05, tau_theta = 0.005, m = -1.0, floor = 0.0 }\n")
-    for j, i, g, e in net["syn"]:
+    for j, i, g, e in zip(*(c.tolist() for c in net["arrays"])):
         out.append(f'[[spiking_synapse]]\nfrom = "n{j}"\nto = "n{i}"\ng_max = {g!r}\ne = {e!r}\ntau_s = 0.001\n')
     return "\n".join(out)
 
@@ -98,9 +95,9 @@ def snstb_model(net, backend):
     from sns_toolbox.neurons import SpikingNeuron
 
     n = net["n"]
+    pre, post, gs, es = net["arrays"]
     g, e = np.zeros((n, n)), np.zeros((n, n))
-    for j, i, gg, ee in net["syn"]:
-        g[i, j], e[i, j] = gg, ee * R
+    g[post, pre], e[post, pre] = gs, es * R
     neuron = SpikingNeuron(membrane_capacitance=5.0, membrane_conductance=1.0, bias=0.5 * R,
                            threshold_initial_value=0.05 * R, threshold_time_constant=5.0,
                            threshold_proportionality_constant=-1.0, threshold_floor=0.0, reset_potential=0.0)
@@ -119,43 +116,39 @@ def snstb_model(net, backend):
 
 
 def snstb_part(a):
-    """Runs in the SNS-Toolbox interpreter: steps/s per backend (JSON)."""
-    net = random_spiking_spec(a.n, a.density, a.seed)
-    out = {}
+    """Runs in the SNS-Toolbox interpreter. Timing: steps/s per backend
+    (after a warm-up of steps/10). With --count K instead: each backend's
+    spike count over the first K steps from the initial state (JSON)."""
+    import torch
+
+    net = load_net(a.net)
+    out = dict(torch_threads=torch.get_num_threads())
     for backend in a.backends.split(","):
         model = snstb_model(net, backend)
+        if a.count:
+            out[backend + "_spikes"] = float(sum(float(np.asarray(model()).sum()) for _ in range(a.count)))
+            continue
         for _ in range(max(1, a.steps // 10)):
             model()
         t0 = time.perf_counter()
-        spikes = 0.0
         for _ in range(a.steps):
-            spikes += float(np.asarray(model()).sum())
+            model()
         out[backend] = a.steps / (time.perf_counter() - t0)
-        out[backend + "_spikes"] = spikes
-    if a.count:
-        model = snstb_model(net, "numpy")
-        out["count"] = float(sum(np.asarray(model()).sum() for _ in range(a.count)))
     print(json.dumps(out))
 
 
 # ---------------------------------------------------------------- Brian2
 
 
-def brian2_part(a):
-    """Runs in the Brian2 interpreter: builds the standalone project in
-    `a.dir` (steps `a.steps`, after a warm-up of steps/10) and prints its
-    compile time (JSON)."""
-    import brian2 as b2
-
-    net = random_spiking_spec(a.n, a.density, a.seed)
-    b2.set_device("cpp_standalone", directory=a.dir, build_on_run=False)
-    b2.prefs.devices.cpp_standalone.openmp_threads = 0
-    b2.defaultclock.dt = DT * b2.second
+def brian2_model(b2, net, count):
+    """The engine's spiking step as Brian2 code; with `count`, a per-neuron
+    spike counter `c` (only in the check's project, not in the timed one)."""
     n = net["n"]
-    G = b2.NeuronGroup(n, "h : 1\ntheta : 1\nq : 1\nWq : 1\nVq : 1\ns : 1")
+    G = b2.NeuronGroup(n, "h : 1\ntheta : 1\nq : 1\nWq : 1\nVq : 1\ns : 1" + ("\nc : 1" if count else ""))
     G.h = net["h0"]
     G.theta = 0.05
-    pre, post, g, e = (np.array(c) for c in zip(*sorted(net["syn"], key=lambda s: s[0])))
+    order = np.argsort(net["arrays"][0], kind="stable")  # grouped by presynaptic neuron, as brian2_bench.py
+    pre, post, g, e = (c[order] for c in net["arrays"])
     S = b2.Synapses(G, G, "w : 1 (constant)\nv : 1 (constant)\n"
                     "Wq_post = w * q_pre : 1 (summed)\nVq_post = v * q_pre : 1 (summed)")
     S.connect(i=pre.astype(int), j=post.astype(int))
@@ -169,32 +162,41 @@ def brian2_part(a):
         "h = h * (1 - s)",
         "theta = s * clip(theta, 0, inf) + (1 - s) * theta",
         "q = s * 1.0 + (1 - s) * q",
-    ]), when="end", order=0)
+    ] + (["c += s"] if count else [])), when="end", order=0)
+    return G, S
+
+
+def brian2_part(a):
+    """Runs in the Brian2 interpreter. Timing: builds the standalone project
+    in `a.dir` (steps `a.steps`, after a warm-up of steps/10) and prints its
+    compile time. With --count K: builds, runs K steps and prints the spike
+    count (JSON)."""
+    import brian2 as b2
+
+    net = load_net(a.net)
+    b2.set_device("cpp_standalone", directory=a.dir, build_on_run=False)
+    b2.prefs.devices.cpp_standalone.openmp_threads = 0
+    b2.defaultclock.dt = DT * b2.second
+    G, _ = brian2_model(b2, net, a.count > 0)
+    if a.count:
+        b2.run(a.count * DT * b2.second)
+        b2.device.build(directory=a.dir, compile=True, run=True, with_output=False)
+        print(json.dumps(dict(brian2_spikes=float(np.sum(G.c[:])))))
+        return
     b2.run(max(1, a.steps // 10) * DT * b2.second)
-    b2.device.insert_code("before_network_run", "timespec _t0, _t1; clock_gettime(CLOCK_MONOTONIC, &_t0);")
-    b2.device.insert_code("after_network_run", "clock_gettime(CLOCK_MONOTONIC, &_t1);"
-                          ' { std::ofstream _f("wall.txt"); _f.precision(17);'
-                          " _f << (_t1.tv_sec - _t0.tv_sec) + 1e-9 * (_t1.tv_nsec - _t0.tv_nsec); }")
+    brian2_time_network_run(b2)
     b2.run(a.steps * DT * b2.second)
     t0 = time.perf_counter()
     b2.device.build(directory=a.dir, compile=True, run=False)
-    res = dict(compile_s=time.perf_counter() - t0)
-    print(json.dumps(res))
+    print(json.dumps(dict(compile_s=time.perf_counter() - t0)))
 
 
 def brian2_seconds(directory):
     subprocess.run(["./main"], cwd=directory, check=True, stdout=subprocess.DEVNULL)
-    return float(open(os.path.join(directory, "wall.txt")).read())
+    return brian2_wall_seconds(directory)
 
 
 # ---------------------------------------------------------------- driver
-
-
-def sns_bench(exe, n, density, steps, seed, threads):
-    out = subprocess.run([exe, "bench", "sns", "--spiking", "--neurons", str(n), "--density", str(density),
-                          "--steps", str(steps), "--seed", str(seed), "--threads", str(threads)],
-                         capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
 
 
 def part(python, *args):
@@ -203,72 +205,105 @@ def part(python, *args):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def check(a, tmp):
-    """Spike counts of snsgrasp and SNS-Toolbox (numpy) over 2000 steps of the 60-neuron network."""
-    n, steps = 60, 2000
-    net = random_spiking_spec(n, a.density, a.seed)
-    path = os.path.join(tmp, "net.toml")
-    open(path, "w").write(toml(net))
-    sim = os.path.join(tmp, "s.csv")
+def check(a, net, npz, steps, tmp):
+    """Spike counts over the first `steps` steps of the network: snsgrasp
+    (`simulate` of it written as TOML), Brian2 (the same discrete step,
+    so equal but for -ffast-math rounding), SNS-Toolbox numpy and torch
+    (forward Euler, torch in float32: within about 1 %)."""
+    n = net["n"]
+    path = npz[:-len(".npz")] + ".toml"
+    if not os.path.exists(path):
+        with open(path + ".tmp", "w") as f:
+            f.write(toml(net))
+        os.replace(path + ".tmp", path)
+    sim = os.path.join(tmp, f"s{n}.csv")
     subprocess.run([a.snsgrasp, "simulate", path, "--dt", repr(DT), "--steps", str(steps), "--record", "s",
                     "--out", sim], check=True)
-    ours = float(np.loadtxt(sim, delimiter=",", skiprows=1)[:, 1:].sum())
-    theirs = part(a.snstb_python, "--part", "snstb", "--n", str(n), "--density", str(a.density), "--seed",
-                  str(a.seed), "--steps", "1", "--backends", "numpy", "--count", str(steps))["count"]
-    return dict(check_neurons=n, check_steps=steps, snsgrasp_spikes=ours, sns_toolbox_numpy_spikes=theirs,
-                synapses=len(net["syn"]))
+    ours = float(np.loadtxt(sim, delimiter=",", skiprows=1, ndmin=2)[:, 1:].sum())
+    res = dict(check_neurons=n, check_steps=steps, snsgrasp_spikes=ours)
+    res.update(part(a.brian2_python, "--part", "brian2", "--net", npz, "--count", str(steps),
+                    "--dir", os.path.join(tmp, f"brian_count{n}")))
+    tb = part(a.snstb_python, "--part", "snstb", "--net", npz, "--backends", a.backends, "--count", str(steps))
+    res.update({f"sns_toolbox_{k}": v for k, v in tb.items() if k.endswith("_spikes")})
+    for k in list(res):
+        if k.endswith("_spikes") and k != "snsgrasp_spikes":
+            res[k.replace("_spikes", "_rel_diff")] = res[k] / ours - 1.0
+    return res
+
+
+def one_round(a, r, n, tb_steps, steps, npz, d, rows, net):
+    """One interleaved round; the order of the four runs rotates with `r`."""
+    def snstb():
+        tb = part(a.snstb_python, "--part", "snstb", "--net", npz, "--steps", str(tb_steps), "--backends", a.backends)
+        for b in a.backends.split(","):
+            rows[b].append(tb[b])
+
+    def brian():
+        rows["brian2"].append(steps / brian2_seconds(d))
+
+    def ours(threads, key):
+        res = bench_sns(a.snsgrasp, n, a.density, steps, a.seed, threads, spiking=True)
+        assert res["synapses"] == net["synapses"], (res["synapses"], net["synapses"])
+        rows[key].append(res["steps_per_s"])
+        rows["threads"] = res["threads"] if threads == 0 else rows.get("threads", 0)
+
+    runs = [snstb, brian, lambda: ours(1, "sns1"), lambda: ours(0, "sns")]
+    rows["load"].append(os.getloadavg()[0])
+    for f in runs[r % 4:] + runs[:r % 4]:
+        f()
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--part", choices=["snstb", "brian2"])
-    ap.add_argument("--n", type=int)
-    ap.add_argument("--steps", type=int)
-    ap.add_argument("--count", type=int, default=0)
-    ap.add_argument("--dir")
-    ap.add_argument("--backends", default="numpy,torch")
-    ap.add_argument("--snsgrasp")
-    ap.add_argument("--snstb-python")
-    ap.add_argument("--brian2-python")
-    ap.add_argument("--sizes", default="60:2000:20000,4000:20:300")
+    ap.add_argument("--part", choices=["snstb", "brian2"], help="internal: run one side in its interpreter")
+    ap.add_argument("--net", help="internal: the network's .npz")
+    ap.add_argument("--steps", type=int, help="internal: steps timed")
+    ap.add_argument("--count", type=int, default=0, help="internal: count spikes over this many steps instead")
+    ap.add_argument("--dir", help="internal: Brian2's project folder")
+    ap.add_argument("--backends", default="numpy,torch", help="SNS-Toolbox backends, comma-separated")
+    ap.add_argument("--snsgrasp", help="the snsgrasp binary")
+    ap.add_argument("--snstb-python", help="a python with sns-toolbox==1.5.2 (and torch)")
+    ap.add_argument("--brian2-python", help="a python with brian2")
+    ap.add_argument("--sizes", default="60:2000:20000,4000:20:300",
+                    help="n:snstb_steps:steps[:check_steps],...; check_steps defaults to snstb_steps")
     ap.add_argument("--density", type=float, default=0.1)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--cache", help="a folder to keep the generated networks in (4000 neurons take minutes)")
     a = ap.parse_args()
     if a.part == "snstb":
         return snstb_part(a)
     if a.part == "brian2":
         return brian2_part(a)
     tmp = tempfile.mkdtemp(prefix="spiking_bench_")
-    print(json.dumps(check(a, tmp)), flush=True)
     for size in a.sizes.split(","):
-        n, tb_steps, steps = (int(s) for s in size.split(":"))
-        net = random_spiking_spec(n, a.density, a.seed)
+        n, tb_steps, steps, *rest = (int(s) for s in size.split(":"))
+        npz = os.path.join(a.cache or tmp, f"spiking_net_{n}_{a.density!r}_{a.seed}.npz")
+        if not os.path.exists(npz):
+            save_net(random_spiking_spec(n, a.density, a.seed), npz)
+        net = load_net(npz)
+        net["synapses"] = len(net["arrays"][0])
+        print(json.dumps(check(a, net, npz, rest[0] if rest else tb_steps, tmp)), flush=True)
         d = os.path.join(tmp, f"brian{n}")
-        comp = part(a.brian2_python, "--part", "brian2", "--n", str(n), "--density", str(a.density), "--seed",
-                    str(a.seed), "--steps", str(steps), "--dir", d)
-        rows = {k: [] for k in ("numpy", "torch", "brian2", "sns1", "sns")}
-        for _ in range(a.rounds):
-            tb = part(a.snstb_python, "--part", "snstb", "--n", str(n), "--density", str(a.density), "--seed",
-                      str(a.seed), "--steps", str(tb_steps))
-            rows["numpy"].append(tb["numpy"])
-            rows["torch"].append(tb["torch"])
-            rows["brian2"].append(steps / brian2_seconds(d))
-            r1 = sns_bench(a.snsgrasp, n, a.density, steps, a.seed, 1)
-            r0 = sns_bench(a.snsgrasp, n, a.density, steps, a.seed, 0)
-            assert r1["synapses"] == len(net["syn"]), (r1["synapses"], len(net["syn"]))
-            rows["sns1"].append(r1["steps_per_s"])
-            rows["sns"].append(r0["steps_per_s"])
-            threads = r0["threads"]
+        comp = part(a.brian2_python, "--part", "brian2", "--net", npz, "--steps", str(steps), "--dir", d)
+        rows = {k: [] for k in a.backends.split(",") + ["brian2", "sns1", "sns", "load"]}
+        for r in range(a.rounds):
+            one_round(a, r, n, tb_steps, steps, npz, d, rows, net)
+            print(json.dumps(dict(neurons=n, round=r + 1, **{k: v[-1] for k, v in rows.items() if k != "threads"})),
+                  file=sys.stderr, flush=True)
+        threads = rows.pop("threads")
         med = {k: float(np.median(v)) for k, v in rows.items()}
-        res = dict(neurons=n, density=a.density, synapses=len(net["syn"]), rounds=a.rounds,
+        best = max(a.backends.split(","), key=lambda b: med[b])
+        res = dict(neurons=n, density=a.density, synapses=net["synapses"], rounds=a.rounds,
                    sns_toolbox_steps=tb_steps, steps=steps, brian2_compile_s=comp["compile_s"],
-                   sns_toolbox_numpy_steps_per_s=med["numpy"], sns_toolbox_torch_steps_per_s=med["torch"],
-                   brian2_steps_per_s=med["brian2"], snsgrasp_threads1_steps_per_s=med["sns1"],
-                   snsgrasp_default_threads=threads, snsgrasp_default_steps_per_s=med["sns"],
-                   ratio_threads1_vs_best_sns_toolbox=med["sns1"] / max(med["numpy"], med["torch"]),
+                   **{f"sns_toolbox_{b}_steps_per_s": med[b] for b in a.backends.split(",")},
+                   sns_toolbox_fastest=best, brian2_steps_per_s=med["brian2"],
+                   snsgrasp_threads1_steps_per_s=med["sns1"], snsgrasp_default_threads=threads,
+                   snsgrasp_default_steps_per_s=med["sns"],
+                   ratio_threads1_vs_best_sns_toolbox=med["sns1"] / med[best],
                    ratio_threads1_vs_brian2=med["sns1"] / med["brian2"],
-                   all=rows)
+                   ratio_default_vs_brian2=med["sns"] / med["brian2"],
+                   load_1min=[min(rows["load"]), max(rows["load"])], all=rows)
         print(json.dumps(res), flush=True)
 
 
