@@ -209,7 +209,9 @@ def check(a, net, npz, steps, tmp):
     """Spike counts over the first `steps` steps of the network: snsgrasp
     (`simulate` of it written as TOML), Brian2 (the same discrete step,
     so equal but for -ffast-math rounding), SNS-Toolbox numpy and torch
-    (forward Euler, torch in float32: within about 1 %)."""
+    (forward Euler, torch in float32; 0.6 % more spikes over 2000 steps of
+    60 neurons, 7.7 % over the first 20 of 4000, whose neurons fire
+    nearly in step, so a shift of the first spikes counts for all)."""
     n = net["n"]
     path = npz[:-len(".npz")] + ".toml"
     if not os.path.exists(path):
@@ -303,6 +305,10 @@ def main():
                    ratio_threads1_vs_best_sns_toolbox=med["sns1"] / med[best],
                    ratio_threads1_vs_brian2=med["sns1"] / med["brian2"],
                    ratio_default_vs_brian2=med["sns"] / med["brian2"],
+                   **{f"{k}_of_rounds": float(np.median(np.array(rows[x]) / np.array(rows[y])))
+                      for k, x, y in (("ratio_threads1_vs_best_sns_toolbox", "sns1", best),
+                                      ("ratio_threads1_vs_brian2", "sns1", "brian2"),
+                                      ("ratio_default_vs_brian2", "sns", "brian2"))},
                    load_1min=[min(rows["load"]), max(rows["load"])], all=rows)
         print(json.dumps(res), flush=True)
 
