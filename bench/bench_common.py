@@ -54,6 +54,14 @@ def brian2_wall_seconds(directory):
         return float(f.read())
 
 
+def add_network_args(ap, rounds):
+    """The options every script shares: the random network's density and
+    seed (`bench sns`'s defaults) and the number of interleaved rounds."""
+    ap.add_argument("--density", type=float, default=0.1, help="connection probability of each ordered pair")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the random network")
+    ap.add_argument("--rounds", type=int, default=rounds, help="interleaved rounds")
+
+
 def bench_sns(exe, n, density, steps, seed, threads, spiking=False):
     """One `snsgrasp bench sns` run of the random network; its JSON object."""
     cmd = [exe, "bench", "sns", "--neurons", str(n), "--density", str(density), "--steps", str(steps),

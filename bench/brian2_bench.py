@@ -37,7 +37,7 @@ import tomllib
 
 import numpy as np
 
-from bench_common import SplitMix64, bench_sns, brian2_time_network_run, brian2_wall_seconds
+from bench_common import SplitMix64, add_network_args, bench_sns, brian2_time_network_run, brian2_wall_seconds
 
 DT = 1.0 / 240.0  # lab::bench::sns_step compiles with this step
 
@@ -201,9 +201,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--snsgrasp", required=True, help="comma-separated binaries; the first is the headline")
     ap.add_argument("--sizes", default="60:1000000,4000:300", help="neurons:steps,...")
-    ap.add_argument("--density", type=float, default=0.1)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rounds", type=int, default=5)
+    add_network_args(ap, rounds=5)
     ap.add_argument("--check-neurons", type=int, default=60)
     ap.add_argument("--check-steps", type=int, default=2000)
     ap.add_argument("--generator-python", help="a python with the snsgrasp package, to compare the generated network")

@@ -19,16 +19,14 @@ import os
 import statistics
 import sys
 
-from bench_common import bench_sns
+from bench_common import add_network_args, bench_sns
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--snsgrasp", required=True, help="comma-separated binaries; ratios are to the first")
     ap.add_argument("--cases", default="60:200000:1,4000:500:1,4000:500:0", help="neurons:steps:threads,...")
-    ap.add_argument("--density", type=float, default=0.1)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rounds", type=int, default=7)
+    add_network_args(ap, rounds=7)
     a = ap.parse_args()
     exes = a.snsgrasp.split(",")
     cases = [tuple(int(v) for v in c.split(":")) for c in a.cases.split(",")]

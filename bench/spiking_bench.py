@@ -41,7 +41,7 @@ import time
 
 import numpy as np
 
-from bench_common import SplitMix64, bench_sns, brian2_time_network_run, brian2_wall_seconds
+from bench_common import SplitMix64, add_network_args, bench_sns, brian2_time_network_run, brian2_wall_seconds
 
 DT = 1e-4  # s, lab::bench::SPIKING_DT
 R = 20.0  # mV per unit of h
@@ -268,9 +268,7 @@ def main():
     ap.add_argument("--brian2-python", help="a python with brian2")
     ap.add_argument("--sizes", default="60:2000:20000,4000:20:300",
                     help="n:snstb_steps:steps[:check_steps],...; check_steps defaults to snstb_steps")
-    ap.add_argument("--density", type=float, default=0.1)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rounds", type=int, default=5)
+    add_network_args(ap, rounds=5)
     ap.add_argument("--cache", help="a folder to keep the generated networks in (4000 neurons take minutes)")
     a = ap.parse_args()
     if a.part == "snstb":
