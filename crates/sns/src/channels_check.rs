@@ -30,7 +30,7 @@ const fn gate_rules(f: [&'static str; 6]) -> [Rule; 6] {
         Rule::new(f[5], |v| (0.0..=1.0).contains(&v), "must be in [0, 1]"),
     ]
 }
-const CHANNEL_G: Rule = Rule::new("g", NONNEG, "must be >= 0");
+pub(crate) const CHANNEL_G: Rule = Rule::new("g", NONNEG, "must be >= 0");
 const CHANNEL_E: Rule = Rule::new("e", ANY, "must be finite");
 /// Forward Euler divides by tau and by the gates' time constants.
 const FORWARD_TAU: Rule = Rule::new(
@@ -118,7 +118,7 @@ pub(crate) fn check(spec: &NetworkSpec, index: &HashMap<&str, usize>) -> Result<
     Ok(())
 }
 
-fn check_channel(c: &ChannelSpec, item: impl Fn() -> ItemRef) -> Result<(), SpecError> {
+pub(crate) fn check_channel(c: &ChannelSpec, item: impl Fn() -> ItemRef) -> Result<(), SpecError> {
     CHANNEL_G.check(c.g, &item)?;
     CHANNEL_E.check(c.e, &item)?;
     for (gi, gate) in [&c.a, &c.b, &c.c].into_iter().enumerate() {
@@ -147,30 +147,16 @@ fn check_channel(c: &ChannelSpec, item: impl Fn() -> ItemRef) -> Result<(), Spec
 }
 
 impl NetworkSpec {
-    /// `Ok` without gated channels and electrical synapses; else the
-    /// refusal of gradient training naming every one (`train` calls it).
-    pub fn refuse_gated(&self) -> Result<(), SpecError> {
-        let mut items: Vec<String> = Vec::new();
-        for n in &self.neurons {
-            for j in 0..n.channels.len() {
-                items.push(format!("neuron {:?} channel {}", n.name, j + 1));
-            }
-        }
-        for (i, e) in self.electrical.iter().enumerate() {
-            items.push(format!("electrical #{} ({} -> {})", i + 1, e.from, e.to));
-        }
+    /// `Ok` unless the network steps by forward Euler, which gradient
+    /// training refuses by name (`train` calls it): its adjoint covers
+    /// the implicit step, channels and electrical synapses included.
+    pub fn refuse_forward_euler(&self) -> Result<(), SpecError> {
         if self.integrator == Integrator::ForwardEuler {
-            items.push("integrator = \"forward_euler\"".to_string());
+            return Err(SpecError::NotDifferentiableIntegrator {
+                what: "integrator = \"forward_euler\"".to_string(),
+            });
         }
-        match items.len() {
-            0 => Ok(()),
-            1 => Err(SpecError::NotDifferentiableGated {
-                items: format!("{} is", items[0]),
-            }),
-            _ => Err(SpecError::NotDifferentiableGated {
-                items: format!("{} are", items.join(", ")),
-            }),
-        }
+        Ok(())
     }
 
     /// True when a neuron has a gated channel or the network an

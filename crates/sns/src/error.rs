@@ -80,12 +80,12 @@ pub enum SpecError {
         /// The learned value's name, or the synapse `from -> to`.
         target: String,
     },
-    /// A network with gated channels or electrical synapses given to
-    /// gradient training, whose adjoint does not cover them yet.
-    #[error("{items} not differentiable here: train's gradients do not cover gated channels, electrical synapses or forward Euler yet (their dynamics are smooth, but the adjoint of their step is not written; remove them to train the network)")]
-    NotDifferentiableGated {
-        /// Every such item, e.g. `neuron "hc" channel 1, electrical #1 (a -> b) are`.
-        items: String,
+    /// A network stepped by forward Euler given to gradient training,
+    /// whose adjoint is written for the implicit step only.
+    #[error("{what} is not differentiable here: train's adjoint is written for the default implicit (backward Euler) step, not for forward Euler (its dynamics are smooth: the adjoint of the explicit step is a missing piece, not a limit); remove the integrator key to train the network")]
+    NotDifferentiableIntegrator {
+        /// The item, `integrator = "forward_euler"`.
+        what: String,
     },
     /// A spiking neuron or synapse (docs/model.md, "Spiking neurons and
     /// synapses") that cannot be compiled: `message` names the field and
@@ -97,9 +97,9 @@ pub enum SpecError {
         message: String,
     },
     /// A spiking network given to gradient training.
-    #[error("{what} is not differentiable: a spike is a jump of h and of the synaptic conductances at a threshold crossing, whose derivative is 0 or undefined, so train's gradients cannot pass through spike events (train a network without spiking neurons and [[spiking_synapse]] entries)")]
+    #[error("{what} not differentiable: a spike is a jump of h and of the synaptic conductances at a threshold crossing, whose derivative is 0 or undefined, so train's gradients cannot pass through spike events (train a network without spiking neurons and [[spiking_synapse]] entries)")]
     SpikesNotDifferentiable {
-        /// The first spiking neuron, or the first spiking synapse.
+        /// Every spiking neuron and synapse, with `is` or `are`.
         what: String,
     },
     /// The network has no neurons at all.

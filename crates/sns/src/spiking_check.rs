@@ -27,19 +27,31 @@ impl NetworkSpec {
     }
 
     /// `Ok` without spiking neurons and synapses; else the refusal of
-    /// gradient training naming the first spiking neuron (or synapse).
+    /// gradient training naming every spiking neuron and synapse.
     pub fn refuse_spiking(&self) -> Result<(), SpecError> {
-        if let Some(n) = self.neurons.iter().find(|n| n.spike.is_some()) {
-            return Err(SpecError::SpikesNotDifferentiable {
-                what: format!("spiking neuron {:?}", n.name),
-            });
+        let mut items: Vec<String> = self
+            .neurons
+            .iter()
+            .filter(|n| n.spike.is_some())
+            .map(|n| format!("spiking neuron {:?}", n.name))
+            .collect();
+        for (i, s) in self.spiking_synapses.iter().enumerate() {
+            items.push(format!(
+                "spiking_synapse #{} ({} -> {})",
+                i + 1,
+                s.from,
+                s.to
+            ));
         }
-        if let Some(s) = self.spiking_synapses.first() {
-            return Err(SpecError::SpikesNotDifferentiable {
-                what: format!("spiking_synapse #1 ({} -> {})", s.from, s.to),
-            });
+        match items.len() {
+            0 => Ok(()),
+            1 => Err(SpecError::SpikesNotDifferentiable {
+                what: format!("{} is", items[0]),
+            }),
+            _ => Err(SpecError::SpikesNotDifferentiable {
+                what: format!("{} are", items.join(", ")),
+            }),
         }
-        Ok(())
     }
 }
 

@@ -67,7 +67,12 @@ impl Engine {
             p.w[e] = model.in_gain[k];
         }
         p.wm.copy_from_slice(&model.mod_w);
-        self.net.refresh()
+        self.net.refresh()?;
+        if !model.gated.is_empty() {
+            let g = &model.gated;
+            self.net.set_gated(&g.channels, &g.electrical_g())?;
+        }
+        Ok(())
     }
 
     /// Number of neurons.
@@ -105,6 +110,11 @@ impl Engine {
     /// `h`, `y`, `a` of every state, neuron-major, in place.
     pub fn views<'a>(&self, b: &'a Batch) -> (&'a [f64], &'a [f64], &'a [f64]) {
         (b.state.h(), b.state.y(), b.state.a())
+    }
+
+    /// The slow gates of every state, slot-major (`z[slot * b.len() + k]`).
+    pub fn gates<'a>(&self, b: &'a Batch) -> &'a [f64] {
+        b.state.gates()
     }
 
     /// Copies `h`, `y`, `a` of every state into neuron-major slices of

@@ -39,6 +39,7 @@ use std::ops::Range;
 
 use crate::data::{Dataset, Sequence};
 use crate::engine::{Batch, Engine};
+use crate::gated::{self as gated, StepRows, CHANNEL_PARAMS};
 use crate::model::Model;
 use crate::params::{ParamId, ParamKind};
 
@@ -58,6 +59,11 @@ pub struct Gradient {
     pub w: Vec<f64>,
     pub v: Vec<f64>,
     pub gain: Vec<f64>,
+    /// Per electrical synapse (file order): its g.
+    pub electrical: Vec<f64>,
+    /// Per channel, [`CHANNEL_PARAMS`] values: g, e, then k, slope, e,
+    /// tau_max of gates a, b, c (0 where the channel has no such value).
+    pub channel: Vec<f64>,
 }
 
 impl Gradient {
@@ -75,6 +81,8 @@ impl Gradient {
             w: vec![0.0; model.syn_w.len()],
             v: vec![0.0; model.syn_v.len()],
             gain: vec![0.0; model.in_gain.len()],
+            electrical: vec![0.0; model.gated.electrical.len()],
+            channel: vec![0.0; model.gated.channel_params()],
         }
     }
 
@@ -90,6 +98,8 @@ impl Gradient {
             ParamKind::W => self.w[i],
             ParamKind::V => self.v[i],
             ParamKind::Gain => self.gain[i],
+            ParamKind::ElectricalG => self.electrical[i],
+            k => self.channel[i * CHANNEL_PARAMS + k.channel_offset().expect("a channel's kind")],
         }
     }
 
@@ -156,6 +166,8 @@ pub struct Need {
     pub w: bool,
     pub v: bool,
     pub gain: bool,
+    /// The electrical synapses' and channels' values.
+    pub gated: bool,
 }
 
 impl Need {
@@ -169,6 +181,7 @@ impl Need {
         w: true,
         v: true,
         gain: true,
+        gated: true,
     };
 
     /// The kinds of `ids`.
@@ -183,6 +196,9 @@ impl Need {
             w: has(ParamKind::W),
             v: has(ParamKind::V),
             gain: has(ParamKind::Gain),
+            gated: ids
+                .iter()
+                .any(|id| id.kind == ParamKind::ElectricalG || id.kind.channel_offset().is_some()),
         }
     }
 }
@@ -334,12 +350,16 @@ const SUM_CHUNK: usize = 16;
 
 /// Sizes of one batch's forward and backward passes.
 struct Layout {
-    /// Sequences (lanes), neurons, inputs, presynaptic modulators, targets.
+    /// Sequences (lanes), neurons, inputs, presynaptic modulators, targets,
+    /// slow-gate slots.
     nb: usize,
     n: usize,
     nin: usize,
     ns: usize,
     nt: usize,
+    ng: usize,
+    /// Electrical synapses plus [`CHANNEL_PARAMS`] per channel.
+    gated_params: usize,
     /// Steps of the longest sequence.
     steps: usize,
     /// The modulated neurons.
@@ -406,8 +426,9 @@ impl Layout {
             vrow_ptr.push(vrow_from.len());
         }
         // Tape bytes per step: h, y, lnum; a of the modulated neurons; x
-        // transposed.
-        let step_bytes = (3 * n * nb + modulated.len() * nb + nb * nin) * 8;
+        // transposed; the slow gates.
+        let ng = model.gated.slots;
+        let step_bytes = (3 * n * nb + modulated.len() * nb + nb * nin + ng * nb) * 8;
         // One segment when the whole tape fits in `tape_bytes`; else
         // segments of ~sqrt(T) steps, shorter when that keeps a segment's
         // tape in cache (SEGMENT_BYTES), with at most ~sqrt(T) + 1000
@@ -426,6 +447,8 @@ impl Layout {
             nin,
             ns: model.slots.len(),
             nt: data.targets.len(),
+            ng,
+            gated_params: model.gated.electrical.len() + model.gated.channel_params(),
             steps,
             modulated,
             ne,
@@ -458,6 +481,8 @@ struct Tape {
     xt: Vec<f64>,
     /// dL/d(numerator) of each neuron, `lnum = lambda_h dt / (tau + dt g)`.
     lnum: Vec<f64>,
+    /// The slow gates, `gate[(r * ng + slot) * nb + k]`.
+    gate: Vec<f64>,
 }
 
 impl Tape {
@@ -470,6 +495,7 @@ impl Tape {
             a: vec![0.0; rows * lay.modulated.len() * nb],
             xt: vec![0.0; rows * nb * lay.nin],
             lnum: vec![0.0; rows * nn],
+            gate: vec![0.0; rows * lay.ng * nb],
         }
     }
 
@@ -483,6 +509,8 @@ impl Tape {
         for (p, &i) in lay.modulated.iter().enumerate() {
             self.a[(r * nm + p) * nb..][..nb].copy_from_slice(&a[i * nb..][..nb]);
         }
+        let ng = lay.ng * nb;
+        self.gate[r * ng..(r + 1) * ng].copy_from_slice(engine.gates(b));
     }
 }
 
@@ -606,19 +634,23 @@ fn forward(
     }
 }
 
-/// Adjoint state of one step: lambda of h, y and a of every neuron and lane.
+/// Adjoint state of one step: lambda of h, y and a of every neuron and
+/// lane, and of every slow gate (`z[slot * nb + k]`).
 struct Adjoint {
     h: Vec<f64>,
     y: Vec<f64>,
     a: Vec<f64>,
+    z: Vec<f64>,
 }
 
 impl Adjoint {
-    fn zeros(nn: usize) -> Self {
+    fn zeros(lay: &Layout) -> Self {
+        let nn = lay.nn();
         Adjoint {
             h: vec![0.0; nn],
             y: vec![0.0; nn],
             a: vec![0.0; nn],
+            z: vec![0.0; lay.ng * lay.nb],
         }
     }
 }
@@ -675,7 +707,7 @@ fn backward<const W: usize>(
         xs,
     } = fwd;
     let mut lam_ymod = vec![0.0; (steps + 1) * ns * nb];
-    let (mut next, mut prev) = (Adjoint::zeros(lay.nn()), Adjoint::zeros(lay.nn()));
+    let (mut next, mut prev) = (Adjoint::zeros(lay), Adjoint::zeros(lay));
     let mut s = Scratch::new(lay);
     let segments = if lay.full { 1 } else { checkpoints.len() };
     for c in (0..segments).rev() {
@@ -734,6 +766,19 @@ fn backward<const W: usize>(
         g.k[i] += sum(&s.dk[l.clone()]);
         g.tau_m[i] += sum(&s.dtm[l.clone()]);
         g.beta[i] += sum(&s.dbeta[l]);
+    }
+    // The gated values: per lane over every step (and the slow gates'
+    // default start), then over the lanes.
+    if need.gated {
+        let gv = &model.gated;
+        gated::initial_gates(gv, &next.z, nb, &mut s.gsum);
+        let ne = gv.electrical.len();
+        for (p, e) in g.electrical.iter_mut().enumerate() {
+            *e += sum(&s.gsum[p * nb..(p + 1) * nb]);
+        }
+        for (p, c) in g.channel.iter_mut().enumerate() {
+            *c += sum(&s.gsum[(ne + p) * nb..(ne + p + 1) * nb]);
+        }
     }
 }
 
@@ -803,7 +848,18 @@ fn back_step<const W: usize>(
     }
     // Eqs 2-5: h_t = (tau h_{t-1} + dt num) / (tau + dt g); lh / (tau +
     // dt g), then the adjoints of num, g and h_{t-1}.
+    // With channels or electrical synapses, g also holds their
+    // conductance (from h_{t-1} and the gates of step t).
     let yp = &tape.y[(r - 1) * nn..r * nn];
+    let gv = &model.gated;
+    let (ng, gated) = (lay.ng * nb, !gv.is_empty());
+    if gated {
+        let (hp, z) = (
+            &tape.h[(r - 1) * nn..r * nn],
+            &tape.gate[r * ng..(r + 1) * ng],
+        );
+        gated::extra_conductance(gv, hp, z, nb, &mut s.gx);
+    }
     let lnum_t = &mut tape.lnum[r * nn..(r + 1) * nn];
     for i in 0..lay.n {
         let x = i * nb..(i + 1) * nb;
@@ -811,12 +867,18 @@ fn back_step<const W: usize>(
         let (lh, h) = (&s.lh[x.clone()], &hc[x.clone()]);
         let (lnum, lhp) = (&mut lnum_t[x.clone()], &mut prev.h[x.clone()]);
         let (vs, ve) = (lay.vrow_ptr[i], lay.vrow_ptr[i + 1]);
-        if vs < ve {
+        let coupled = gated && gv.coupled[i];
+        if vs < ve || coupled {
             s.g.fill(1.0);
             for e in vs..ve {
                 let (v, yj) = (lay.vrow_v[e], &yp[lay.vrow_from[e] * nb..][..nb]);
                 for (g, &y) in s.g.iter_mut().zip(yj) {
                     *g += v * y;
+                }
+            }
+            if coupled {
+                for (g, &gx) in s.g.iter_mut().zip(&s.gx[x.clone()]) {
+                    *g += gx;
                 }
             }
             let lg = &mut s.lg[x];
@@ -835,8 +897,29 @@ fn back_step<const W: usize>(
             }
         }
     }
-    // lambda_y(t-1)_j = sum over synapses j -> i of w lnum_i + v lg_i.
+    // The electrical synapses' and channels' paths into h_{t-1}, the
+    // gates' adjoints and their values' per-lane sums.
     let lnum_t = &tape.lnum[r * nn..(r + 1) * nn];
+    if gated {
+        let rows = StepRows {
+            hp: &tape.h[(r - 1) * nn..r * nn],
+            z: &tape.gate[r * ng..(r + 1) * ng],
+            zp: &tape.gate[(r - 1) * ng..r * ng],
+            lnum: lnum_t,
+            lg: &s.lg,
+        };
+        gated::adjoint(
+            gv,
+            dt,
+            &rows,
+            nb,
+            &next.z,
+            &mut prev.h,
+            &mut prev.z,
+            &mut s.gsum,
+        );
+    }
+    // lambda_y(t-1)_j = sum over synapses j -> i of w lnum_i + v lg_i.
     for j in 0..lay.n {
         let out = &mut prev.y[j * nb..(j + 1) * nb];
         let mut k0 = 0;
@@ -1205,6 +1288,11 @@ struct Scratch {
 
     /// A block of per-step terms, `blk[q * nb + k]`.
     blk: Vec<f64>,
+    /// The electrical and channel conductance of every neuron and lane at
+    /// one step, and the per-lane sums of the gated values
+    /// (`gsum[p * nb + k]`, electrical synapses first).
+    gx: Vec<f64>,
+    gsum: Vec<f64>,
 }
 
 impl Scratch {
@@ -1222,6 +1310,8 @@ impl Scratch {
             wsum: vec![0.0; lay.ne * nb],
 
             blk: vec![0.0; BLOCK * nb],
+            gx: vec![0.0; lay.nn()],
+            gsum: vec![0.0; lay.gated_params * nb],
         }
     }
 }

@@ -24,6 +24,7 @@ pub mod data;
 pub mod engine;
 pub mod error;
 pub mod fit;
+pub mod gated;
 pub mod grad;
 pub mod model;
 pub mod optim;

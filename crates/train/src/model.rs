@@ -14,6 +14,8 @@ use std::collections::HashMap;
 
 use sns::{Network, NetworkSpec, SpecError};
 
+use crate::gated::GatedView;
+
 /// Parameter values of one network, laid out for the adjoint.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -60,15 +62,19 @@ pub struct Model {
     pub slot_of: Vec<Option<usize>>,
     /// The presynaptic modulators, by slot.
     pub slots: Vec<usize>,
+    /// The gated channels and electrical synapses (empty without any).
+    pub gated: GatedView,
 }
 
 impl Model {
     /// Validates and compiles `spec` (`sns::compile`) and builds its view at
-    /// `dt` (s). A network with plasticity is refused, naming its first
-    /// rule: the gradients do not cover the plastic state.
+    /// `dt` (s). Refused, by name and with the reason: plasticity (the
+    /// gradients do not cover the plastic state), forward Euler (the
+    /// adjoint is the implicit step's) and spiking (spike events have no
+    /// derivative).
     pub fn new(spec: &NetworkSpec, dt: f64) -> Result<Self, SpecError> {
         spec.refuse_plasticity()?;
-        spec.refuse_gated()?;
+        spec.refuse_forward_euler()?;
         spec.refuse_spiking()?;
         Ok(Self::from_network(&sns::compile(spec, dt)?, spec))
     }
@@ -82,6 +88,7 @@ impl Model {
         for i in 0..net.len() {
             model.push_rows(net, i, &mut items);
         }
+        model.gated = GatedView::of(spec, net);
         model
     }
 
@@ -117,6 +124,7 @@ impl Model {
             mod_w: Vec::new(),
             slot_of: vec![None; n],
             slots: Vec::new(),
+            gated: GatedView::default(),
         }
     }
 

@@ -1,20 +1,54 @@
 //! Learnable parameters by name.
 //!
 //! Ids: `neuron.NAME.tau|bias|k|tau_m|beta`, `synapse.FROM->TO.w|v`,
-//! `input.INPUT->TO.gain`. `k`, `tau_m` and `beta` exist for neurons with a
+//! `input.INPUT->TO.gain`, `electrical.FROM->TO.g` (`electrical.FROM->TO#k.g`,
+//! k = 1, 2, ..., for a pair named by several items), and per gated
+//! channel `neuron.NAME.channelJ.g|e` and `neuron.NAME.channelJ.G.k|slope|e`
+//! for each of its gates G (`a`, `b`, `c`), with `.tau_max` for `b` and `c`. `k`, `tau_m` and `beta` exist for neurons with a
 //! modulatory link (elsewhere `a` stays 0 and they do nothing). Duplicate
 //! `[[synapse]]` (or `[[input]]`) items of one pair are one parameter, their
 //! sum, as the engine sums them. `--learn` takes a comma list of ids, each
 //! may use `*` (any run of characters); a pattern matching nothing is an
 //! error.
 
-use sns::NetworkSpec;
+use sns::{ChannelSpec, NetworkSpec};
 
 use crate::error::TrainError;
 use crate::model::Model;
 
 /// The smallest `tau_m` (s) projection keeps (the format requires > 0).
 pub const TAU_M_MIN: f64 = 1e-6;
+
+/// The smallest gate `k` projection keeps (the format requires > 0).
+pub const GATE_K_MIN: f64 = 1e-12;
+
+/// Which value of a gate of a channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum GateField {
+    K,
+    Slope,
+    E,
+    /// Largest time constant (s); gates b and c only.
+    TauMax,
+}
+
+impl GateField {
+    const ALL: [GateField; 4] = [
+        GateField::K,
+        GateField::Slope,
+        GateField::E,
+        GateField::TauMax,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            GateField::K => "k",
+            GateField::Slope => "slope",
+            GateField::E => "e",
+            GateField::TauMax => "tau_max",
+        }
+    }
+}
 
 /// Which quantity a parameter is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -35,10 +69,32 @@ pub enum ParamKind {
     V,
     /// Gain G of an input entry.
     Gain,
+    /// Conductance g of an electrical synapse (index: its file position).
+    ElectricalG,
+    /// Conductance g of a gated channel (index: the channel in the
+    /// engine's order, neuron by neuron).
+    ChannelG,
+    /// Reversal potential e of a gated channel.
+    ChannelE,
+    /// A value of gate 0 (`a`), 1 (`b`) or 2 (`c`) of a channel.
+    Gate(u8, GateField),
 }
 
-/// One parameter: its kind and the neuron (Tau..Beta), synapse entry (W, V)
-/// or input entry (Gain) index of the [`Model`].
+impl ParamKind {
+    /// The position of a channel's value among its
+    /// [`crate::gated::CHANNEL_PARAMS`] (None for other kinds).
+    pub fn channel_offset(self) -> Option<usize> {
+        match self {
+            ParamKind::ChannelG => Some(0),
+            ParamKind::ChannelE => Some(1),
+            ParamKind::Gate(q, f) => Some(2 + 4 * q as usize + f as usize),
+            _ => None,
+        }
+    }
+}
+
+/// One parameter: its kind and the neuron (Tau..Beta), synapse entry (W, V),
+/// input entry (Gain), electrical synapse or channel index of the [`Model`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ParamId {
     pub kind: ParamKind,
@@ -79,7 +135,46 @@ pub fn all_params(model: &Model) -> Vec<(ParamId, String)> {
             out.push((p(ParamKind::Gain, e), format!("input.{pair}.gain")));
         }
     }
+    gated_params(model, &mut out);
     out
+}
+
+/// The ids of the electrical synapses and gated channels.
+fn gated_params(model: &Model, out: &mut Vec<(ParamId, String)>) {
+    let p = |kind, index| ParamId { kind, index };
+    let v = &model.gated;
+    let pair =
+        |e: &crate::gated::Electrical| format!("{}->{}", model.names[e.from], model.names[e.to]);
+    for (i, e) in v.electrical.iter().enumerate() {
+        let same = |o: &&crate::gated::Electrical| o.from == e.from && o.to == e.to;
+        let name = if v.electrical.iter().filter(same).count() > 1 {
+            let k = v.electrical[..=i].iter().filter(same).count();
+            format!("electrical.{}#{k}.g", pair(e))
+        } else {
+            format!("electrical.{}.g", pair(e))
+        };
+        out.push((p(ParamKind::ElectricalG, i), name));
+    }
+    for c in 0..v.channels.len() {
+        let at = format!(
+            "neuron.{}.channel{}",
+            model.names[v.chan_neuron[c]],
+            v.chan_number[c] + 1
+        );
+        out.push((p(ParamKind::ChannelG, c), format!("{at}.g")));
+        out.push((p(ParamKind::ChannelE, c), format!("{at}.e")));
+        for (q, gate) in ["a", "b", "c"].into_iter().enumerate() {
+            if v.gate(c, q).is_none() {
+                continue;
+            }
+            for f in GateField::ALL {
+                if q > 0 || f != GateField::TauMax {
+                    let kind = ParamKind::Gate(q as u8, f);
+                    out.push((p(kind, c), format!("{at}.{gate}.{}", f.name())));
+                }
+            }
+        }
+    }
 }
 
 /// True when `text` matches `pattern`, where `*` stands for any run of
@@ -167,14 +262,41 @@ impl ParamSet {
     }
 }
 
-/// The value projected to the range the format allows: tau, v, k >= 0,
-/// tau_m >= [`TAU_M_MIN`], beta in [0, 1]; others unchanged.
+/// The value projected to the range the format allows: tau, v, k and
+/// every conductance g >= 0, tau_m >= [`TAU_M_MIN`], beta in [0, 1], a
+/// gate's k >= [`GATE_K_MIN`] and tau_max >= 0; others unchanged.
 pub fn project(kind: ParamKind, v: f64) -> f64 {
     match kind {
         ParamKind::Tau | ParamKind::V | ParamKind::K => v.max(0.0),
+        ParamKind::ElectricalG | ParamKind::ChannelG => v.max(0.0),
+        ParamKind::Gate(_, GateField::TauMax) => v.max(0.0),
+        ParamKind::Gate(_, GateField::K) => v.max(GATE_K_MIN),
         ParamKind::TauM => v.max(TAU_M_MIN),
         ParamKind::Beta => v.clamp(0.0, 1.0),
-        ParamKind::Bias | ParamKind::W | ParamKind::Gain => v,
+        ParamKind::Bias | ParamKind::W | ParamKind::Gain | ParamKind::ChannelE => v,
+        ParamKind::Gate(_, GateField::Slope | GateField::E) => v,
+    }
+}
+
+/// The value of `kind` (a channel's kind) in channel `ch`.
+fn channel_value(ch: &mut ChannelSpec, kind: ParamKind) -> &mut f64 {
+    match kind {
+        ParamKind::ChannelG => &mut ch.g,
+        ParamKind::ChannelE => &mut ch.e,
+        ParamKind::Gate(q, f) => {
+            let gate = [&mut ch.a, &mut ch.b, &mut ch.c]
+                .into_iter()
+                .nth(q as usize)
+                .and_then(|z| z.as_mut())
+                .expect("the id of a gate the channel has");
+            match f {
+                GateField::K => &mut gate.k,
+                GateField::Slope => &mut gate.slope,
+                GateField::E => &mut gate.e,
+                GateField::TauMax => &mut gate.tau_max,
+            }
+        }
+        _ => unreachable!("not a channel's value"),
     }
 }
 
@@ -190,6 +312,8 @@ pub fn get(model: &Model, id: ParamId) -> f64 {
         ParamKind::W => model.syn_w[i],
         ParamKind::V => model.syn_v[i],
         ParamKind::Gain => model.in_gain[i],
+        ParamKind::ElectricalG => model.gated.electrical[i].g,
+        k => *channel_value(&mut model.gated.channels[i].clone(), k),
     }
 }
 
@@ -248,6 +372,16 @@ pub fn set(model: &mut Model, spec: &mut NetworkSpec, id: ParamId, v: f64) {
             let items = &model.in_items[i];
             let r = rest(items, &|e| spec.inputs[e].gain);
             spec.inputs[items[0]].gain = v - r;
+        }
+        ParamKind::ElectricalG => {
+            model.gated.electrical[i].g = v;
+            spec.electrical[i].g = v;
+        }
+        k => {
+            let g = &mut model.gated;
+            *channel_value(&mut g.channels[i], k) = v;
+            let (n, j) = (g.chan_neuron[i], g.chan_number[i]);
+            *channel_value(&mut spec.neurons[n].channels[j], k) = v;
         }
     }
 }

@@ -518,32 +518,6 @@ fn a_network_with_plasticity_is_refused_by_name() {
 }
 
 #[test]
-fn gated_channels_and_electrical_synapses_are_refused_by_name() {
-    let mut spec = random_net(3, 6);
-    spec.neurons[1]
-        .channels
-        .push(sns::ChannelSpec::persistent_sodium(
-            1.0,
-            5.5,
-            sns::GateSpec::new(1.0, 1.0, 1.0),
-            sns::GateSpec::new(0.5, -1.0, 0.0).tau_max(0.3),
-        ));
-    spec.add_electrical("n0", "n2", 0.5, true);
-    let e = Model::new(&spec, DT).unwrap_err().to_string();
-    assert!(
-        e.starts_with("neuron \"n1\" channel 1, electrical #1 (n0 -> n2) are not differentiable here: train's gradients do not cover gated channels, electrical synapses or forward Euler yet"),
-        "{e}"
-    );
-    let mut one = random_net(3, 6);
-    one.add_electrical("n0", "n1", 0.5, false);
-    let e = Model::new(&one, DT).unwrap_err().to_string();
-    assert!(
-        e.starts_with("electrical #1 (n0 -> n1) is not differentiable here"),
-        "{e}"
-    );
-}
-
-#[test]
 fn a_spiking_network_is_refused_by_name_with_the_reason() {
     let mut spec = random_net(3, 6);
     spec.neuron_mut("n4").unwrap().spike = Some(sns::SpikeSpec::new(0.5, 0.01));

@@ -121,6 +121,71 @@ impl Network {
         s.0.gate.to_vec()
     }
 
+    /// Sets the values of the gated channels and electrical synapses
+    /// without recompiling (training updates them so): `channels` in the
+    /// compiled order (neuron by neuron, each neuron's `[[neuron.channel]]`
+    /// in file order), `electrical` the conductances of the
+    /// `[[electrical]]` items in file order. Each must keep its channel's
+    /// gates (which of `a`, `b`, `c` it has); the values are checked as
+    /// the file's are, and a slow gate without an explicit `init` starts
+    /// again at `z_inf(h_0)` of its new parameters.
+    ///
+    /// Panics if the counts or the gates present differ from the
+    /// network's (a programming error, like a state of another network).
+    pub fn set_gated(
+        &mut self,
+        channels: &[crate::ChannelSpec],
+        electrical: &[f64],
+    ) -> Result<(), crate::SpecError> {
+        let Some(gt) = self.gated.as_deref_mut() else {
+            assert!(
+                channels.is_empty() && electrical.is_empty(),
+                "set_gated: no gated parts"
+            );
+            return Ok(());
+        };
+        assert!(
+            channels.len() == gt.channels.len() && electrical.len() == gt.electrical.len(),
+            "set_gated: other channels or electrical synapses than the network's"
+        );
+        let (mut j, mut last) = (0, usize::MAX);
+        for (number, (c, s)) in gt.channels.iter_mut().zip(channels).enumerate() {
+            let i = c.neuron as usize;
+            j = if last == i { j + 1 } else { 1 };
+            last = i;
+            let label = format!("{} channel {j}", self.names[i]);
+            crate::channels_check::check_channel(s, || crate::ItemRef {
+                kind: "neuron.channel",
+                index: number,
+                label: label.clone(),
+            })?;
+            assert!(
+                c.a.is_some() == s.a.is_some()
+                    && c.b.is_some() == s.b.is_some()
+                    && c.c.is_some() == s.c.is_some(),
+                "set_gated: a channel with other gates"
+            );
+            (c.g, c.e, c.a) = (s.g, s.e, s.a.clone());
+            let h0 = self.params.init[i];
+            for (z, spec) in [(&mut c.b, &s.b), (&mut c.c, &s.c)] {
+                if let (Some(z), Some(spec)) = (z, spec) {
+                    z.gate = spec.clone();
+                    gt.init[z.slot as usize] = spec.init.unwrap_or_else(|| spec.steady(h0));
+                }
+            }
+        }
+        for (number, (e, &g)) in gt.electrical.iter_mut().zip(electrical).enumerate() {
+            let (from, to) = (&self.names[e.from as usize], &self.names[e.to as usize]);
+            crate::channels_check::CHANNEL_G.check(g, || crate::ItemRef {
+                kind: "electrical",
+                index: number,
+                label: format!("{from} -> {to}"),
+            })?;
+            e.g = g;
+        }
+        Ok(())
+    }
+
     /// The number of slow-gate values of one state.
     pub(super) fn gate_slots(&self) -> usize {
         self.gated.as_ref().map_or(0, |g| g.init.len())

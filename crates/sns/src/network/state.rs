@@ -254,6 +254,12 @@ impl BatchState {
     pub fn a(&self) -> &[f64] {
         &self.a
     }
+    /// The slow gates of the gated channels, slot-major
+    /// (`[slot * len + k]`, slots in the order of
+    /// [`Network::gate_names`](super::Network::gate_names)); empty without any.
+    pub fn gates(&self) -> &[f64] {
+        &self.gate
+    }
     /// The chosen variable, neuron-major.
     pub fn var(&self, var: Var) -> &[f64] {
         match var {
