@@ -147,18 +147,6 @@ pub(crate) fn check_channel(c: &ChannelSpec, item: impl Fn() -> ItemRef) -> Resu
 }
 
 impl NetworkSpec {
-    /// `Ok` unless the network steps by forward Euler, which gradient
-    /// training refuses by name (`train` calls it): its adjoint covers
-    /// the implicit step, channels and electrical synapses included.
-    pub fn refuse_forward_euler(&self) -> Result<(), SpecError> {
-        if self.integrator == Integrator::ForwardEuler {
-            return Err(SpecError::NotDifferentiableIntegrator {
-                what: "integrator = \"forward_euler\"".to_string(),
-            });
-        }
-        Ok(())
-    }
-
     /// True when a neuron has a gated channel or the network an
     /// electrical synapse.
     pub fn has_gated(&self) -> bool {

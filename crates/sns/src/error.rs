@@ -80,13 +80,6 @@ pub enum SpecError {
         /// The learned value's name, or the synapse `from -> to`.
         target: String,
     },
-    /// A network stepped by forward Euler given to gradient training,
-    /// whose adjoint is written for the implicit step only.
-    #[error("{what} is not differentiable here: train's adjoint is written for the default implicit (backward Euler) step, not for forward Euler (its dynamics are smooth: the adjoint of the explicit step is a missing piece, not a limit); remove the integrator key to train the network")]
-    NotDifferentiableIntegrator {
-        /// The item, `integrator = "forward_euler"`.
-        what: String,
-    },
     /// A spiking neuron or synapse (docs/model.md, "Spiking neurons and
     /// synapses") that cannot be compiled: `message` names the field and
     /// the value.

@@ -232,7 +232,6 @@ pub fn train(
     params.validate()?;
     params.check_val(val.is_some())?;
     spec.refuse_plasticity()?;
-    spec.refuse_forward_euler()?;
     spec.refuse_spiking()?;
     let net = sns::compile(spec, dt)?;
     let model = Model::from_network(&net, spec);

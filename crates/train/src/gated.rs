@@ -8,7 +8,8 @@
 //! of `j` and `g` to both conductances (a rectified one only while
 //! `h_i > h_j`); a channel of neuron `i` adds `gc e` and `gc`, with
 //! `gc = g a_inf(h)^pa b_t^pb c_t^pc`, its slow gates stepped first,
-//! `z_t = (tau_z(h) z_{t-1} + dt z_inf(h)) / (tau_z(h) + dt)`. Given
+//! `z_t = (tau_z(h) z_{t-1} + dt z_inf(h)) / (tau_z(h) + dt)` (forward
+//! Euler: `z_t = z_{t-1} + dt (z_inf(h) - z_{t-1}) / tau_z(h)`). Given
 //! `lnum = dL/dnum` and `lg = dL/dG` of every neuron at step t (from the
 //! membrane's adjoint), this module adds their paths to `dL/dh_{t-1}`,
 //! carries `dL/dz` of every slow gate one step back and sums the
@@ -56,6 +57,8 @@ pub struct GatedView {
     pub coupled: Vec<bool>,
     /// Per neuron: h_0 (a slow gate without `init` starts at z_inf(h_0)).
     pub h0: Vec<f64>,
+    /// The slow gates step by forward Euler (`integrator = "forward_euler"`).
+    pub forward: bool,
 }
 
 impl GatedView {
@@ -66,6 +69,7 @@ impl GatedView {
         let mut v = GatedView {
             coupled: vec![false; n],
             h0: net.params().init.clone(),
+            forward: spec.integrator == sns::Integrator::ForwardEuler,
             ..GatedView::default()
         };
         for (i, nr) in spec.neurons.iter().enumerate() {
@@ -253,9 +257,16 @@ pub(crate) fn adjoint(
                 let others = f[0] * f[2 - q];
                 let lz = lz_next[zs] + lgc * ch.g * others * dpower(z[zs], gate.pow);
                 let (tau, zin) = (gate.tau(h), gate.steady(h));
-                let l = lz / (tau + dt);
-                lz_prev[zs] = l * tau;
-                // dz_t/d(ln r) = (dtau/dln r (z_{t-1} - z_t) + dt dz_inf/dln r) / (tau + dt).
+                // Backward Euler: dz_t/dz_{t-1} = tau / (tau + dt), and
+                // dz_t/d(ln r) = (dtau/dln r (z_{t-1} - z_t) + dt dz_inf/dln r) / (tau + dt);
+                // forward Euler (tau > 0): (tau - dt) / tau and the same
+                // numerator over tau.
+                let (l, keep) = if v.forward && tau > 0.0 {
+                    (lz / tau, tau - dt)
+                } else {
+                    (lz / (tau + dt), tau)
+                };
+                lz_prev[zs] = l * keep;
                 let dz = zp[zs] - z[zs];
                 let m = l * (tau * (zin - 0.5) * dz - dt * zin * (1.0 - zin));
                 lh_prev[at] += m * -gate.slope;

@@ -846,57 +846,9 @@ fn back_step<const W: usize>(
             k0 += 1;
         }
     }
-    // Eqs 2-5: h_t = (tau h_{t-1} + dt num) / (tau + dt g); lh / (tau +
-    // dt g), then the adjoints of num, g and h_{t-1}.
-    // With channels or electrical synapses, g also holds their
-    // conductance (from h_{t-1} and the gates of step t).
-    let yp = &tape.y[(r - 1) * nn..r * nn];
     let gv = &model.gated;
     let (ng, gated) = (lay.ng * nb, !gv.is_empty());
-    if gated {
-        let (hp, z) = (
-            &tape.h[(r - 1) * nn..r * nn],
-            &tape.gate[r * ng..(r + 1) * ng],
-        );
-        gated::extra_conductance(gv, hp, z, nb, &mut s.gx);
-    }
-    let lnum_t = &mut tape.lnum[r * nn..(r + 1) * nn];
-    for i in 0..lay.n {
-        let x = i * nb..(i + 1) * nb;
-        let tau = model.tau[i];
-        let (lh, h) = (&s.lh[x.clone()], &hc[x.clone()]);
-        let (lnum, lhp) = (&mut lnum_t[x.clone()], &mut prev.h[x.clone()]);
-        let (vs, ve) = (lay.vrow_ptr[i], lay.vrow_ptr[i + 1]);
-        let coupled = gated && gv.coupled[i];
-        if vs < ve || coupled {
-            s.g.fill(1.0);
-            for e in vs..ve {
-                let (v, yj) = (lay.vrow_v[e], &yp[lay.vrow_from[e] * nb..][..nb]);
-                for (g, &y) in s.g.iter_mut().zip(yj) {
-                    *g += v * y;
-                }
-            }
-            if coupled {
-                for (g, &gx) in s.g.iter_mut().zip(&s.gx[x.clone()]) {
-                    *g += gx;
-                }
-            }
-            let lg = &mut s.lg[x];
-            for k in 0..nb {
-                let l = lh[k] * (1.0 / (tau + dt * s.g[k]));
-                lnum[k] = l * dt;
-                lg[k] = -l * dt * h[k];
-                lhp[k] = l * tau;
-            }
-        } else {
-            let inv = 1.0 / (tau + dt);
-            for k in 0..nb {
-                let l = lh[k] * inv;
-                lnum[k] = l * dt;
-                lhp[k] = l * tau;
-            }
-        }
-    }
+    membranes(model, lay, tape, r, prev, s);
     // The electrical synapses' and channels' paths into h_{t-1}, the
     // gates' adjoints and their values' per-lane sums.
     let lnum_t = &tape.lnum[r * nn..(r + 1) * nn];
@@ -934,6 +886,82 @@ fn back_step<const W: usize>(
         while k0 < nb {
             out[k0] = pull::<1>(lay, j, lnum_t, &s.lg, k0)[0];
             k0 += 1;
+        }
+    }
+}
+
+/// Eqs 2-5 of step t (tape row r) backwards for every neuron: from `lh`
+/// (in `s`), `lnum` of step t into the tape, `lg` into `s`, and
+/// `dL/dh_{t-1}` through the membrane into `prev.h` (overwritten).
+/// Implicit: `h_t = (tau h_{t-1} + dt num) / (tau + dt g)`, so
+/// `lnum = lh dt / (tau + dt g)`, `lg = -lnum h_t`, `dh_{t-1} = lh tau /
+/// (tau + dt g)`. Forward Euler: `h_t = h_{t-1} + (dt / tau) (num - g
+/// h_{t-1})`, so `lnum = lh dt / tau`, `lg = -lnum h_{t-1}`, `dh_{t-1} = lh -
+/// lnum g`. With channels or electrical synapses, g also holds their
+/// conductance (from h_{t-1} and the gates of step t).
+#[inline(always)]
+fn membranes(
+    model: &Model,
+    lay: &Layout,
+    tape: &mut Tape,
+    r: usize,
+    prev: &mut Adjoint,
+    s: &mut Scratch,
+) {
+    let (nb, nn, dt) = (lay.nb, lay.nn(), model.dt);
+    let hc = &tape.h[r * nn..(r + 1) * nn];
+    let hp = &tape.h[(r - 1) * nn..r * nn];
+    let yp = &tape.y[(r - 1) * nn..r * nn];
+    let gv = &model.gated;
+    let (ng, gated, fe) = (lay.ng * nb, !gv.is_empty(), model.forward_euler);
+    if gated {
+        gated::extra_conductance(gv, hp, &tape.gate[r * ng..(r + 1) * ng], nb, &mut s.gx);
+    }
+    let lnum_t = &mut tape.lnum[r * nn..(r + 1) * nn];
+    for i in 0..lay.n {
+        let x = i * nb..(i + 1) * nb;
+        let tau = model.tau[i];
+        let lh = &s.lh[x.clone()];
+        let (lnum, lhp) = (&mut lnum_t[x.clone()], &mut prev.h[x.clone()]);
+        let (vs, ve) = (lay.vrow_ptr[i], lay.vrow_ptr[i + 1]);
+        let coupled = gated && gv.coupled[i];
+        if !(vs < ve || coupled || fe) {
+            let inv = 1.0 / (tau + dt);
+            for k in 0..nb {
+                let l = lh[k] * inv;
+                lnum[k] = l * dt;
+                lhp[k] = l * tau;
+            }
+            continue;
+        }
+        s.g.fill(1.0);
+        for e in vs..ve {
+            let (v, yj) = (lay.vrow_v[e], &yp[lay.vrow_from[e] * nb..][..nb]);
+            for (g, &y) in s.g.iter_mut().zip(yj) {
+                *g += v * y;
+            }
+        }
+        if coupled {
+            for (g, &gx) in s.g.iter_mut().zip(&s.gx[x.clone()]) {
+                *g += gx;
+            }
+        }
+        let lg = &mut s.lg[x.clone()];
+        if fe {
+            let (h, z) = (&hp[x], dt / tau);
+            for k in 0..nb {
+                lnum[k] = lh[k] * z;
+                lg[k] = -lnum[k] * h[k];
+                lhp[k] = lh[k] - lnum[k] * s.g[k];
+            }
+        } else {
+            let h = &hc[x];
+            for k in 0..nb {
+                let l = lh[k] * (1.0 / (tau + dt * s.g[k]));
+                lnum[k] = l * dt;
+                lg[k] = -l * dt * h[k];
+                lhp[k] = l * tau;
+            }
         }
     }
 }
@@ -1130,12 +1158,14 @@ fn block_sums(
             }
             g.tau[i] += block_dot(Rows::new(&s.blk, 0, nb), None, len, &mut s.lane_sums) / dt;
         }
-        // lambda_g = -lnum h_t, kept as lnum h_t (the sums' signs flipped).
+        // lambda_g = -lnum h_t (h_{t-1} with forward Euler), kept as
+        // lnum h (the sums' signs flipped).
         if need.v {
+            let back = if model.forward_euler { nn } else { 0 };
             for q in 0..len {
                 let at = (ra + q) * nn + idx;
                 for k in 0..nb {
-                    s.blk[q * nb + k] = tape.lnum[at + k] * tape.h[at + k];
+                    s.blk[q * nb + k] = tape.lnum[at + k] * tape.h[at - back + k];
                 }
             }
         }

@@ -64,17 +64,17 @@ pub struct Model {
     pub slots: Vec<usize>,
     /// The gated channels and electrical synapses (empty without any).
     pub gated: GatedView,
+    /// The membranes step by forward Euler (`integrator = "forward_euler"`).
+    pub forward_euler: bool,
 }
 
 impl Model {
     /// Validates and compiles `spec` (`sns::compile`) and builds its view at
     /// `dt` (s). Refused, by name and with the reason: plasticity (the
-    /// gradients do not cover the plastic state), forward Euler (the
-    /// adjoint is the implicit step's) and spiking (spike events have no
-    /// derivative).
+    /// gradients do not cover the plastic state) and spiking (spike
+    /// events have no derivative).
     pub fn new(spec: &NetworkSpec, dt: f64) -> Result<Self, SpecError> {
         spec.refuse_plasticity()?;
-        spec.refuse_forward_euler()?;
         spec.refuse_spiking()?;
         Ok(Self::from_network(&sns::compile(spec, dt)?, spec))
     }
@@ -89,6 +89,7 @@ impl Model {
             model.push_rows(net, i, &mut items);
         }
         model.gated = GatedView::of(spec, net);
+        model.forward_euler = spec.integrator == sns::Integrator::ForwardEuler;
         model
     }
 
@@ -125,6 +126,7 @@ impl Model {
             slot_of: vec![None; n],
             slots: Vec::new(),
             gated: GatedView::default(),
+            forward_euler: false,
         }
     }
 

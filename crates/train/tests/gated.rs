@@ -37,13 +37,14 @@ fn nap(g: f64) -> ChannelSpec {
 /// Four neurons: n0 and n1 joined by a plain electrical synapse, n1 -> n2
 /// a rectified one, persistent sodium on n2 (default gate start), a
 /// three-gate channel with powers on n3 (b with an explicit start, c at
-/// its steady state), chemical synapses, a tau = 0 neuron, two inputs.
+/// its steady state), chemical synapses, a tau = 0 neuron, n4 without
+/// channels or electrical synapses, two inputs.
 fn net() -> NetworkSpec {
     let mut spec = NetworkSpec {
         dt: Some(DT),
         ..NetworkSpec::default()
     };
-    for (i, tau) in [0.02, 0.03, 0.025, 0.0].into_iter().enumerate() {
+    for (i, tau) in [0.02, 0.03, 0.025, 0.0, 0.04].into_iter().enumerate() {
         spec.add_neuron(
             NeuronSpec::new(format!("n{i}"), tau)
                 .bias(0.1 + 0.05 * i as f64)
@@ -70,6 +71,8 @@ fn net() -> NetworkSpec {
     spec.add_synapse("n2", "n3", 0.5, 0.3);
     spec.add_synapse("n3", "n0", -0.3, 0.0);
     spec.add_synapse("n1", "n3", 0.2, 0.0);
+    spec.add_synapse("n3", "n4", 0.7, 0.0);
+    spec.add_synapse("n4", "n1", 0.3, 0.0);
     spec.add_input("x0", "n0", 0.8);
     spec.add_input("x0", "n1", 1.2);
     spec.add_input("x1", "n2", 0.5);
@@ -136,9 +139,26 @@ fn loss_at(spec: &NetworkSpec, d: &Dataset) -> f64 {
     )
 }
 
+/// The network of [`net`] stepped by forward Euler (every tau > 0).
+fn net_forward_euler() -> NetworkSpec {
+    let mut spec = net();
+    spec.neurons[3].tau = 0.01;
+    spec.integrator = sns::Integrator::ForwardEuler;
+    spec
+}
+
 #[test]
 fn gated_gradients_match_central_finite_differences() {
-    let spec = net();
+    check_against_finite_differences(&net());
+}
+
+#[test]
+fn forward_euler_gradients_match_central_finite_differences() {
+    check_against_finite_differences(&net_forward_euler());
+}
+
+fn check_against_finite_differences(spec: &NetworkSpec) {
+    let spec = spec.clone();
     let model = Model::new(&spec, DT).unwrap();
     let engine = Engine::build(&spec, DT).unwrap();
     let d = data(5, &spec, &[70, 51, 33], None);
@@ -206,6 +226,8 @@ fn gated_gradients_match_central_finite_differences() {
         "neuron.n2.bias",
         "synapse.n2->n3.v",
         "input.x1->n2.gain",
+        "neuron.n4.tau",
+        "synapse.n3->n4.w",
     ] {
         assert!(checked.contains(&name), "{name} not checked");
         let i = all.iter().position(|p| p.1 == name).unwrap();
@@ -236,7 +258,12 @@ fn the_rectified_synapse_switches_during_the_data() {
 
 #[test]
 fn every_kernel_and_tape_gives_the_same_gated_bits() {
-    let spec = net();
+    same_bits(&net());
+    same_bits(&net_forward_euler());
+}
+
+fn same_bits(spec: &NetworkSpec) {
+    let spec = spec.clone();
     let model = Model::new(&spec, DT).unwrap();
     let engine = Engine::build(&spec, DT).unwrap();
     let lens: Vec<usize> = (0..37).map(|s| 20 + (s * 7) % 23).collect();
@@ -283,7 +310,7 @@ fn the_forward_pass_is_the_engines_step_bit_for_bit() {
         let want: Vec<Vec<f64>> = d
             .sequences
             .iter()
-            .map(|s| outputs(spec, &s.x, s.steps, &[0, 1, 2, 3]))
+            .map(|s| outputs(spec, &s.x, s.steps, &[0, 1, 2, 3, 4]))
             .collect();
         for t in 0..60 {
             let x: Vec<f64> = d
@@ -293,8 +320,8 @@ fn the_forward_pass_is_the_engines_step_bit_for_bit() {
                 .collect();
             engine.step(&mut b, &x);
             for k in 0..2 {
-                for i in 0..4 {
-                    let (got, w) = (engine.y(&b)[i * 2 + k], want[k][t * 4 + i]);
+                for i in 0..5 {
+                    let (got, w) = (engine.y(&b)[i * 2 + k], want[k][t * 5 + i]);
                     assert_eq!(got.to_bits(), w.to_bits(), "step {t}, state {k}, n{i}");
                 }
             }
@@ -373,7 +400,7 @@ fn ids_name_every_gated_value() {
 }
 
 #[test]
-fn spiking_networks_and_forward_euler_are_refused_by_name_with_the_reason() {
+fn spiking_networks_are_refused_by_name_with_the_reason() {
     let mut spec = net();
     spec.electrical.clear();
     for n in &mut spec.neurons {
@@ -387,12 +414,20 @@ fn spiking_networks_and_forward_euler_are_refused_by_name_with_the_reason() {
         "{e}"
     );
     assert!(e.contains("cannot pass through spike events"), "{e}");
-    let mut fe = net();
-    fe.neurons[3].tau = 0.01;
-    fe.integrator = sns::Integrator::ForwardEuler;
-    let e = Model::new(&fe, DT).unwrap_err().to_string();
+    spec.neurons[2].spike = None;
+    spec.add_spiking_synapse("n1", "n3", 0.5, 1.0, 0.01, 0);
+    let e = Model::new(&spec, DT).unwrap_err().to_string();
     assert!(
-        e.starts_with("integrator = \"forward_euler\" is not differentiable here"),
+        e.starts_with(
+            "spiking neuron \"n1\", spiking_synapse #1 (n1 -> n3) are not differentiable"
+        ),
         "{e}"
     );
+    // train itself refuses it before any epoch.
+    let model = Model::new(&net(), DT).unwrap();
+    let learn = ParamSet::select(&model, "electrical.*").unwrap();
+    let d = data(1, &spec, &[5], None);
+    let p = FitParams::default();
+    let e = train::train(&mut spec.clone(), DT, &learn, &d, None, &p, |_| {}).unwrap_err();
+    assert!(e.to_string().contains("spike events"), "{e}");
 }
