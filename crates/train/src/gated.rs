@@ -190,98 +190,108 @@ pub(crate) fn extra_conductance(v: &GatedView, hp: &[f64], z: &[f64], nb: usize,
 }
 
 /// One step's rows of what [`adjoint`] reads: the membranes of step t-1,
-/// the slow gates of steps t and t-1, and `lnum`, `lg` of step t.
+/// the slow gates of steps t and t-1, `lnum`, `lg` of step t, and
+/// `dL/dz_t` through the later steps (`lz_next`); `nb` lanes, time step `dt`.
 pub(crate) struct StepRows<'a> {
     pub hp: &'a [f64],
     pub z: &'a [f64],
     pub zp: &'a [f64],
     pub lnum: &'a [f64],
     pub lg: &'a [f64],
+    pub lz_next: &'a [f64],
+    pub nb: usize,
+    pub dt: f64,
 }
 
-/// The adjoint of the electrical and channel terms of one step for every
-/// lane: adds to `lh_prev` (dL/dh_{t-1}), sets `lz_prev` (dL/dz_{t-1})
-/// from `lz_next` (dL/dz_t through the later steps), and adds the
-/// parameters' terms to the per-lane sums `gsum[p * nb + k]` (electrical
-/// synapses first, then [`CHANNEL_PARAMS`] per channel).
-pub(crate) fn adjoint(
-    v: &GatedView,
-    dt: f64,
-    rows: &StepRows,
-    nb: usize,
-    lz_next: &[f64],
-    lh_prev: &mut [f64],
-    lz_prev: &mut [f64],
-    gsum: &mut [f64],
-) {
-    let StepRows {
-        hp,
-        z,
-        zp,
-        lnum,
-        lg,
-    } = *rows;
-    let ne = v.electrical.len();
-    for k in 0..nb {
-        for (p, e) in v.electrical.iter().enumerate() {
-            if !conducts(e, hp, nb, k) {
-                continue;
-            }
-            let (i, j) = (e.from * nb + k, e.to * nb + k);
-            lh_prev[i] += e.g * lnum[j];
-            lh_prev[j] += e.g * lnum[i];
-            gsum[p * nb + k] += (lnum[j] * hp[i] + lg[j]) + (lnum[i] * hp[j] + lg[i]);
-        }
+/// What [`adjoint`] writes: `dL/dh_{t-1}` (added to), `dL/dz_{t-1}`
+/// (set), and the per-lane sums of the values' gradients,
+/// `gsum[p * nb + k]` (electrical synapses first, then [`CHANNEL_PARAMS`]
+/// per channel).
+pub(crate) struct StepOut<'a> {
+    pub lh_prev: &'a mut [f64],
+    pub lz_prev: &'a mut [f64],
+    pub gsum: &'a mut [f64],
+}
+
+/// The adjoint of the electrical and channel terms of one step, every lane.
+pub(crate) fn adjoint(v: &GatedView, rows: &StepRows, out: &mut StepOut) {
+    for k in 0..rows.nb {
+        electrical_adjoint(v, rows, k, out);
         for c in 0..v.channels.len() {
-            let ch = &v.channels[c];
-            let at = v.chan_neuron[c] * nb + k;
-            let h = hp[at];
-            let (za, f) = factors(v, c, h, z, nb, k);
-            let gc = ch.g * f[0] * f[1] * f[2];
-            let lgc = lnum[at] * ch.e + lg[at];
-            let base = (ne + c * CHANNEL_PARAMS) * nb + k;
-            gsum[base] += lgc * f[0] * f[1] * f[2];
-            gsum[base + nb] += lnum[at] * gc;
-            if let Some(a) = &ch.a {
-                // dL/d(a_inf), then through a_inf(h) = 1 / (1 + r).
-                let la = lgc * ch.g * f[1] * f[2] * dpower(za, a.pow);
-                let m = la * -(za * (1.0 - za));
-                lh_prev[at] += m * -a.slope;
-                gate_terms(gsum, base + 2 * nb, nb, a, h, m, 0.0);
-            }
-            for q in 0..2 {
-                let (Some(gate), Some(s)) = ([&ch.b, &ch.c][q], v.chan_slot[c][q]) else {
-                    continue;
-                };
-                let zs = s * nb + k;
-                let others = f[0] * f[2 - q];
-                let lz = lz_next[zs] + lgc * ch.g * others * dpower(z[zs], gate.pow);
-                let (tau, zin) = (gate.tau(h), gate.steady(h));
-                // Backward Euler: dz_t/dz_{t-1} = tau / (tau + dt), and
-                // dz_t/d(ln r) = (dtau/dln r (z_{t-1} - z_t) + dt dz_inf/dln r) / (tau + dt);
-                // forward Euler (tau > 0): (tau - dt) / tau and the same
-                // numerator over tau.
-                let (l, keep) = if v.forward && tau > 0.0 {
-                    (lz / tau, tau - dt)
-                } else {
-                    (lz / (tau + dt), tau)
-                };
-                lz_prev[zs] = l * keep;
-                let dz = zp[zs] - z[zs];
-                let m = l * (tau * (zin - 0.5) * dz - dt * zin * (1.0 - zin));
-                lh_prev[at] += m * -gate.slope;
-                let dtau_max = l * zin * gate.ratio(h).sqrt() * dz;
-                gate_terms(
-                    gsum,
-                    base + (2 + 4 * (q + 1)) * nb,
-                    nb,
-                    gate,
-                    h,
-                    m,
-                    dtau_max,
-                );
-            }
+            channel_adjoint(v, c, rows, k, out);
         }
+    }
+}
+
+/// Lane k of every electrical synapse: `num_j += g h_i`, `num_i += g h_j`,
+/// `G_i += g`, `G_j += g` when it conducts.
+#[inline]
+fn electrical_adjoint(v: &GatedView, rows: &StepRows, k: usize, out: &mut StepOut) {
+    let (hp, lnum, lg, nb) = (rows.hp, rows.lnum, rows.lg, rows.nb);
+    for (p, e) in v.electrical.iter().enumerate() {
+        if !conducts(e, hp, nb, k) {
+            continue;
+        }
+        let (i, j) = (e.from * nb + k, e.to * nb + k);
+        out.lh_prev[i] += e.g * lnum[j];
+        out.lh_prev[j] += e.g * lnum[i];
+        out.gsum[p * nb + k] += (lnum[j] * hp[i] + lg[j]) + (lnum[i] * hp[j] + lg[i]);
+    }
+}
+
+/// Lane k of channel c: `num += gc e`, `G += gc`, through gate a's
+/// steady state and the slow gates' step.
+#[inline]
+fn channel_adjoint(v: &GatedView, c: usize, rows: &StepRows, k: usize, out: &mut StepOut) {
+    let (z, nb, dt) = (rows.z, rows.nb, rows.dt);
+    let ch = &v.channels[c];
+    let at = v.chan_neuron[c] * nb + k;
+    let h = rows.hp[at];
+    let (za, f) = factors(v, c, h, z, nb, k);
+    let gc = ch.g * f[0] * f[1] * f[2];
+    let lnum = rows.lnum[at];
+    let lgc = lnum * ch.e + rows.lg[at];
+    let base = (v.electrical.len() + c * CHANNEL_PARAMS) * nb + k;
+    out.gsum[base] += lgc * f[0] * f[1] * f[2];
+    out.gsum[base + nb] += lnum * gc;
+    if let Some(a) = &ch.a {
+        // dL/d(a_inf), then through a_inf(h) = 1 / (1 + r).
+        let la = lgc * ch.g * f[1] * f[2] * dpower(za, a.pow);
+        let m = la * -(za * (1.0 - za));
+        out.lh_prev[at] += m * -a.slope;
+        gate_terms(out.gsum, base + 2 * nb, nb, a, h, m, 0.0);
+    }
+    for q in 0..2 {
+        let (Some(gate), Some(s)) = ([&ch.b, &ch.c][q], v.chan_slot[c][q]) else {
+            continue;
+        };
+        let zs = s * nb + k;
+        let others = f[0] * f[2 - q];
+        let lz = rows.lz_next[zs] + lgc * ch.g * others * dpower(z[zs], gate.pow);
+        let (tau, zin) = (gate.tau(h), gate.steady(h));
+        // Backward Euler: dz_t/dz_{t-1} = tau / (tau + dt), and
+        // dz_t/d(ln r) = (dtau/dln r (z_{t-1} - z_t) + dt dz_inf/dln r) / (tau + dt);
+        // forward Euler (tau > 0): (tau - dt) / tau and the same
+        // numerator over tau.
+        let (l, keep) = if v.forward && tau > 0.0 {
+            (lz / tau, tau - dt)
+        } else {
+            (lz / (tau + dt), tau)
+        };
+        out.lz_prev[zs] = l * keep;
+        let dz = rows.zp[zs] - z[zs];
+        let m = l * (tau * (zin - 0.5) * dz - dt * zin * (1.0 - zin));
+        out.lh_prev[at] += m * -gate.slope;
+        let dtau_max = l * zin * gate.ratio(h).sqrt() * dz;
+        gate_terms(
+            out.gsum,
+            base + (2 + 4 * (q + 1)) * nb,
+            nb,
+            gate,
+            h,
+            m,
+            dtau_max,
+        );
     }
 }
 

@@ -39,7 +39,7 @@ use std::ops::Range;
 
 use crate::data::{Dataset, Sequence};
 use crate::engine::{Batch, Engine};
-use crate::gated::{self as gated, StepRows, CHANNEL_PARAMS};
+use crate::gated::{self as gated, StepOut, StepRows, CHANNEL_PARAMS};
 use crate::model::Model;
 use crate::params::{ParamId, ParamKind};
 
@@ -859,17 +859,16 @@ fn back_step<const W: usize>(
             zp: &tape.gate[(r - 1) * ng..r * ng],
             lnum: lnum_t,
             lg: &s.lg,
-        };
-        gated::adjoint(
-            gv,
-            dt,
-            &rows,
+            lz_next: &next.z,
             nb,
-            &next.z,
-            &mut prev.h,
-            &mut prev.z,
-            &mut s.gsum,
-        );
+            dt,
+        };
+        let mut out = StepOut {
+            lh_prev: &mut prev.h,
+            lz_prev: &mut prev.z,
+            gsum: &mut s.gsum,
+        };
+        gated::adjoint(gv, &rows, &mut out);
     }
     // lambda_y(t-1)_j = sum over synapses j -> i of w lnum_i + v lg_i.
     for j in 0..lay.n {

@@ -319,9 +319,9 @@ fn the_forward_pass_is_the_engines_step_bit_for_bit() {
                 .flat_map(|s| s.x[t * nin..(t + 1) * nin].to_vec())
                 .collect();
             engine.step(&mut b, &x);
-            for k in 0..2 {
+            for (k, want) in want.iter().enumerate() {
                 for i in 0..5 {
-                    let (got, w) = (engine.y(&b)[i * 2 + k], want[k][t * 5 + i]);
+                    let (got, w) = (engine.y(&b)[i * 2 + k], want[t * 5 + i]);
                     assert_eq!(got.to_bits(), w.to_bits(), "step {t}, state {k}, n{i}");
                 }
             }
