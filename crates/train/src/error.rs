@@ -74,7 +74,7 @@ pub enum TrainError {
         expected: String,
     },
     /// A `--learn` pattern that matches no parameter.
-    #[error("--learn {pattern:?} matches no parameter of the network (ids: neuron.NAME.tau|bias|k|tau_m|beta, synapse.FROM->TO.w|v, input.INPUT->TO.gain; k, tau_m, beta exist for neurons with a modulatory link)")]
+    #[error("--learn {pattern:?} matches no parameter of the network (ids: neuron.NAME.tau|bias|k|tau_m|beta, synapse.FROM->TO.w|v, input.INPUT->TO.gain, electrical.FROM->TO.g, neuron.NAME.channelJ.g|e, neuron.NAME.channelJ.a|b|c.k|slope|e|tau_max; k, tau_m, beta exist for neurons with a modulatory link)")]
     NoMatch { pattern: String },
     /// An empty `--learn` list or item.
     #[error("--learn {list:?}: empty parameter pattern")]
