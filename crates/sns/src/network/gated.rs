@@ -15,8 +15,8 @@ use std::collections::HashMap;
 
 use super::electrical::{compile_electrical, electrical_terms};
 use super::gated_rules::{Channel, Gated, SlowGate};
-use super::kernel::{clip01, eq5, flush, mod_chunk, output_factor, row_sums};
-use super::layout::{Network, Row, LONG_ROW};
+use super::kernel::{clip01, flush, output_factor};
+use super::layout::Network;
 use super::state::BatchState;
 use crate::channels::GateSpec;
 use crate::spec::NetworkSpec;
@@ -194,21 +194,12 @@ impl Network {
     /// The step of every state of a batch of a network with gated
     /// channels or electrical synapses.
     pub(super) fn step_gated(&self, gt: &Gated, b: &mut BatchState, x: &[f64]) {
-        let (n, nin, nb) = (self.len(), self.input_names.len(), b.len);
-        for m in 0..nin {
-            for k in 0..nb {
-                b.u[(n + m) * nb + k] = x[k * nin + m];
-            }
-        }
+        let (n, nb) = (self.len(), b.len);
+        self.inputs_of_states(b, x);
         for k in 0..nb {
             self.gated_terms(gt, b, k);
             self.gated_membranes(gt, b, k);
-            let depth = self.hist_depth;
-            for r in &self.mods {
-                let at = (b.t as usize + 1 + depth - r.delay as usize) % depth;
-                let a = &mut b.a[r.neuron as usize * nb..][..nb];
-                mod_chunk::<0, 1>(self, r, &b.hist, a, at, nb, k);
-            }
+            self.modulation_of_state(b, k);
             for i in 0..n {
                 b.u[i * nb + k] = clip01(b.h[i * nb + k]);
             }
@@ -217,15 +208,7 @@ impl Network {
                 b.u[i * nb + k] *= output_factor(r.k, b.a[i * nb + k], r.divide);
             }
         }
-        b.t += 1;
-        let depth = self.hist_depth;
-        if depth > 0 {
-            let at = b.t as usize % depth;
-            for (slot, &j) in self.hist_neuron.iter().enumerate() {
-                let src = &b.u[j as usize * nb..][..nb];
-                b.hist[(slot * depth + at) * nb..][..nb].copy_from_slice(src);
-            }
-        }
+        self.history_of_states(b);
     }
 
     /// State `k`'s membranes of the last step into the scratch, and the
@@ -265,39 +248,17 @@ impl Network {
         let (nb, dt, p) = (b.len, self.dt, &self.params);
         for i in 0..self.len() {
             let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
-            let (cols, w, v) = (&self.col[s..e], &p.w[s..e], &p.v[s..e]);
+            let (w, v) = (&p.w[s..e], &p.v[s..e]);
             let has_v = gt.forward || gt.coupled[i] || v.iter().any(|&v| v != 0.0);
             let tau = p.tau[i];
-            let z0 = dt / (tau + dt);
-            let row = Row {
-                neuron: i as u32,
-                start: s as u32,
-                end: e as u32,
-                bias: p.bias[i] + 0.0,
-                p: if has_v { tau } else { z0 },
-                q: 1.0 - z0,
-            };
-            let u = &b.u[..];
-            let (num, vy) = match (has_v, e - s > LONG_ROW) {
-                (false, false) => {
-                    row_sums::<0, 1, false, false, f64>(cols, w, v, u, nb, k, row.bias)
-                }
-                (true, false) => row_sums::<0, 1, true, false, f64>(cols, w, v, u, nb, k, row.bias),
-                (false, true) => row_sums::<0, 1, false, true, f64>(cols, w, v, u, nb, k, row.bias),
-                (true, true) => row_sums::<0, 1, true, true, f64>(cols, w, v, u, nb, k, row.bias),
-            };
-            let (num, vy) = (num[0] + b.scratch.num[i], vy[0] + b.scratch.g[i]);
+            let (row, num, vy) = self.row_of_state(i, (w, v), (tau, p.bias[i]), has_v, &b.u, nb, k);
+            let (num, vy) = (num + b.scratch.num[i], vy + b.scratch.g[i]);
             let h = b.h[i * nb + k];
-            if gt.forward {
+            b.h[i * nb + k] = if gt.forward {
                 // validated: tau > 0
-                b.h[i * nb + k] = flush(h + (dt / tau) * (num - (1.0 + vy) * h));
-                continue;
-            }
-            b.h[i * nb + k] = match (has_v, tau == 0.0) {
-                (false, false) => eq5::<false, false>(h, num, vy, &row, dt),
-                (true, false) => eq5::<true, false>(h, num, vy, &row, dt),
-                (false, true) => eq5::<false, true>(h, num, vy, &row, dt),
-                (true, true) => eq5::<true, true>(h, num, vy, &row, dt),
+                flush(h + (dt / tau) * (num - (1.0 + vy) * h))
+            } else {
+                self.membrane_of_state(h, num, vy, &row, has_v, tau)
             };
         }
     }

@@ -79,6 +79,7 @@ mod gated_rules;
 mod kernel;
 mod layout;
 mod params;
+mod per_state;
 mod plastic;
 mod plastic_rules;
 #[cfg(target_arch = "x86_64")]

@@ -15,8 +15,8 @@
 
 use std::collections::HashMap;
 
-use super::kernel::{clip01, eq5, flush, mod_chunk, output_factor, row_sums};
-use super::layout::{Network, Row, LONG_ROW};
+use super::kernel::{clip01, flush, output_factor};
+use super::layout::Network;
 use super::plastic_rules::{Ltp, Plastic, Stp, Target};
 use super::state::BatchState;
 use crate::plasticity::PlasticParam;
@@ -68,29 +68,16 @@ impl Network {
 
     /// The step of every state of a batch of a network with plasticity.
     pub(super) fn step_plastic(&self, pl: &Plastic, b: &mut BatchState, x: &[f64]) {
-        let (n, nin, nb) = (self.len(), self.input_names.len(), b.len);
-        for m in 0..nin {
-            for k in 0..nb {
-                b.u[(n + m) * nb + k] = x[k * nin + m];
-            }
-        }
-        for k in 0..nb {
+        self.inputs_of_states(b, x);
+        for k in 0..b.len {
             self.short_term(pl, b, k);
             self.effective(pl, b, k);
             self.membranes(b, k);
-            self.modulation(b, k);
+            self.modulation_of_state(b, k);
             self.outputs(b, k);
             self.learn(pl, b, k);
         }
-        b.t += 1;
-        let depth = self.hist_depth;
-        if depth > 0 {
-            let at = b.t as usize % depth;
-            for (slot, &j) in self.hist_neuron.iter().enumerate() {
-                let src = &b.u[j as usize * nb..][..nb];
-                b.hist[(slot * depth + at) * nb..][..nb].copy_from_slice(src);
-            }
-        }
+        self.history_of_states(b);
     }
 
     /// Step 0: u and x of every short-term rule from the presynaptic y_{t-1}.
@@ -147,49 +134,17 @@ impl Network {
     /// Step 1 (Eqs 2-5) of every neuron of state `k`, with the scratch's
     /// parameters, in the row classes' arithmetic.
     fn membranes(&self, b: &mut BatchState, k: usize) {
-        let (nb, dt) = (b.len, self.dt);
+        let nb = b.len;
         let sc = &b.scratch;
         for i in 0..self.len() {
             let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
-            let (cols, w, v) = (&self.col[s..e], &sc.w[s..e], &sc.v[s..e]);
+            let (w, v) = (&sc.w[s..e], &sc.v[s..e]);
             let has_v = v.iter().any(|&v| v != 0.0);
             let tau = sc.tau[i];
-            let z0 = dt / (tau + dt);
-            let row = Row {
-                neuron: i as u32,
-                start: s as u32,
-                end: e as u32,
-                bias: sc.bias[i] + 0.0,
-                p: if has_v { tau } else { z0 },
-                q: 1.0 - z0,
-            };
-            let long = e - s > LONG_ROW;
-            let u = &b.u[..];
-            let (num, vy) = match (has_v, long) {
-                (false, false) => {
-                    row_sums::<0, 1, false, false, f64>(cols, w, v, u, nb, k, row.bias)
-                }
-                (true, false) => row_sums::<0, 1, true, false, f64>(cols, w, v, u, nb, k, row.bias),
-                (false, true) => row_sums::<0, 1, false, true, f64>(cols, w, v, u, nb, k, row.bias),
-                (true, true) => row_sums::<0, 1, true, true, f64>(cols, w, v, u, nb, k, row.bias),
-            };
+            let (row, num, vy) =
+                self.row_of_state(i, (w, v), (tau, sc.bias[i]), has_v, &b.u, nb, k);
             let h = b.h[i * nb + k];
-            b.h[i * nb + k] = match (has_v, tau == 0.0) {
-                (false, false) => eq5::<false, false>(h, num[0], vy[0], &row, dt),
-                (true, false) => eq5::<true, false>(h, num[0], vy[0], &row, dt),
-                (false, true) => eq5::<false, true>(h, num[0], vy[0], &row, dt),
-                (true, true) => eq5::<true, true>(h, num[0], vy[0], &row, dt),
-            };
-        }
-    }
-
-    /// Step 2 (Eqs 7-11) of every modulated neuron of state `k`.
-    fn modulation(&self, b: &mut BatchState, k: usize) {
-        let (nb, depth) = (b.len, self.hist_depth);
-        for r in &self.mods {
-            let at = (b.t as usize + 1 + depth - r.delay as usize) % depth;
-            let a = &mut b.a[r.neuron as usize * nb..][..nb];
-            mod_chunk::<0, 1>(self, r, &b.hist, a, at, nb, k);
+            b.h[i * nb + k] = self.membrane_of_state(h, num, vy, &row, has_v, tau);
         }
     }
 
