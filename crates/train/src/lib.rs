@@ -2,11 +2,13 @@
 //!
 //! The forward pass is the engine's own kernel ([`sns::compile`],
 //! `Network::step_batch`), reached through one adapter ([`engine`]); the
-//! backward pass is the exact, hand-written f64 adjoint of Eqs 1-11
+//! backward pass is the exact, hand-written f64 adjoint of Eqs 1-11 and of
+//! the electrical synapses, gated channels and forward Euler ([`gated`])
 //! (docs/model.md states the equations, docs/training.md the adjoint) over
 //! a sparse view of the [`sns::NetworkSpec`] ([`model`]), so
-//! gradients exist only for the synapses, inputs and modulatory links that
-//! are in the file. Long sequences are checkpointed: the forward pass keeps
+//! gradients exist only for the synapses, inputs, modulatory links,
+//! electrical synapses and channels that are in the file. Spiking networks
+//! and plasticity are refused by name, with the reason. Long sequences are checkpointed: the forward pass keeps
 //! the batch state every `K ~ sqrt(T)` steps and the backward pass recomputes
 //! one segment at a time ([`grad`]).
 //!

@@ -5,24 +5,15 @@
 //! in-place update), a fit that recovers the truth, and the refusals of
 //! what has no gradient.
 
+mod common;
+use common::{finite_difference, Rng};
 use sns::{ChannelSpec, GateSpec, NetworkSpec, NeuronSpec};
 use train::engine::Engine;
 use train::grad::{accumulate_with, gradient, loss, Gradient, Kernel, Need};
-use train::params::{all_params, get, project, set, ParamKind};
+use train::params::{all_params, get, set};
 use train::{Dataset, FitParams, Model, ParamSet, Sequence};
 
 const DT: f64 = 0.002;
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// Tutorial 8's persistent-sodium gates in normalized units.
 fn nap(g: f64) -> ChannelSpec {
@@ -173,27 +164,13 @@ fn check_against_finite_differences(spec: &NetworkSpec) {
             set(&mut m, &mut s, *id, p0 + e);
             loss_at(&s, &d)
         };
-        // One-sided at a range boundary (tau = 0, v = 0), as in train.rs.
-        let on_edge = project(id.kind, p0 - 1e-3) != p0 - 1e-3;
-        let fd = |e: f64| {
-            if on_edge {
-                (-2.5 * at(e) + 4.0 * at(2.0 * e) - 1.5 * at(3.0 * e)) / e
-            } else {
-                (at(e) - at(-e)) / (2.0 * e)
-            }
-        };
-        let floor = if id.kind == ParamKind::Tau { 0.01 } else { 1.0 };
-        let e = 1e-5 * p0.abs().max(floor);
-        let (f1, f2) = (fd(e), fd(e / 2.0));
-        let scale = f1.abs().max(f2.abs()).max(1e-8);
         // A clip or a rectified synapse switching within the step shows as
         // disagreeing differences.
-        if (f1 - f2).abs() > 1e-7 * scale + 1e-10 {
+        let Some(fdv) = finite_difference(*id, p0, at) else {
             skipped += 1;
-            eprintln!("skipped {name}: {f1:e} vs {f2:e}");
+            eprintln!("skipped {name}");
             continue;
-        }
-        let fdv = (4.0 * f2 - f1) / 3.0;
+        };
         let err = (g - fdv).abs();
         assert!(
             err <= 1e-6 * g.abs().max(fdv.abs()) + 1e-10,

@@ -4,26 +4,14 @@
 
 use std::path::Path;
 
+mod common;
+use common::{finite_difference, Rng};
+
 use sns::{NetworkSpec, NeuronSpec};
 use train::engine::Engine;
 use train::grad::{accumulate_tape, accumulate_with, gradient, loss, Gradient, Kernel, Need};
-use train::params::{all_params, glob_match, project, set, ParamKind};
+use train::params::{all_params, glob_match, set, ParamKind};
 use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, Sequence, TrainError};
-
-/// A small deterministic generator (SplitMix64) for test networks and data.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
 
 const DT: f64 = 0.01;
 
@@ -149,31 +137,10 @@ fn every_gradient_matches_central_finite_differences() {
                 set(&mut m, &mut s, *id, p0 + d);
                 loss_at(&s, &data)
             };
-            // At a range boundary (tau = 0, v = 0) the one-sided derivative,
-            // from the quadratic through p0 + e, p0 + 2e, p0 + 3e (not p0
-            // itself: at v = 0 the engine takes its exact g = 1 path, whose
-            // rounding differs); elsewhere the central difference.
-            let on_edge = project(id.kind, p0 - 1e-3) != p0 - 1e-3;
-            let fd = |e: f64| {
-                if on_edge {
-                    (-2.5 * at(e) + 4.0 * at(2.0 * e) - 1.5 * at(3.0 * e)) / e
-                } else {
-                    (at(e) - at(-e)) / (2.0 * e)
-                }
-            };
-            // The loss varies with tau on the scale of dt (0.01 s).
-            let floor = if id.kind == ParamKind::Tau { 0.01 } else { 1.0 };
-            let e = 1e-5 * p0.abs().max(floor);
-            let (f1, f2) = (fd(e), fd(e / 2.0));
-            let scale = f1.abs().max(f2.abs()).max(1e-8);
-            // A clip pattern crossed within the step shows as disagreeing differences.
-            // (1e-10 absolute: the rounding of the loss over e.)
-            if (f1 - f2).abs() > 1e-7 * scale + 1e-10 {
+            let Some(fdv) = finite_difference(*id, p0, at) else {
                 skipped += 1;
                 continue;
-            }
-            // Richardson: central differences err as e^2, the one-sided as e^2 too.
-            let fdv = (4.0 * f2 - f1) / 3.0;
+            };
             let err = (g - fdv).abs();
             assert!(
                 err <= 1e-6 * g.abs().max(fdv.abs()) + 1e-10,
