@@ -79,6 +79,16 @@ impl GateSpec {
     pub fn steady(&self, h: f64) -> f64 {
         1.0 / (1.0 + self.ratio(h))
     }
+    /// `z^pow`, the gate's factor in the channel's conductance: exactly
+    /// `z` for pow 1 (and 1 for pow 0).
+    #[inline]
+    pub fn raised(&self, z: f64) -> f64 {
+        if self.pow == 1.0 {
+            z
+        } else {
+            z.powf(self.pow)
+        }
+    }
     /// The time constant `tau_z(h)` (s).
     #[inline]
     pub fn tau(&self, h: f64) -> f64 {

@@ -255,7 +255,11 @@ fn error_of(spike: &str, syn: &str) -> String {
     );
     let dir = std::env::temp_dir().join(format!("sns-spiking-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("net{}.toml", text.len()));
+    // One file per call: the tests run in parallel, and two texts of one
+    // length would otherwise share a name.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = dir.join(format!("net{call}.toml"));
     std::fs::write(&path, &text).unwrap();
     let e = NetworkSpec::load(&path).unwrap_err().to_string();
     std::fs::remove_file(&path).unwrap();

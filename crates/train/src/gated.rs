@@ -125,16 +125,6 @@ impl GatedView {
     }
 }
 
-/// `z^pow` as the engine computes it (exactly `z` for pow 1).
-#[inline]
-fn power(z: f64, pow: f64) -> f64 {
-    if pow == 1.0 {
-        z
-    } else {
-        z.powf(pow)
-    }
-}
-
 /// d(z^pow)/dz.
 #[inline]
 fn dpower(z: f64, pow: f64) -> f64 {
@@ -160,10 +150,10 @@ fn conducts(e: &Electrical, h: &[f64], nb: usize, k: usize) -> bool {
 fn factors(v: &GatedView, c: usize, h: f64, z: &[f64], nb: usize, k: usize) -> (f64, [f64; 3]) {
     let ch = &v.channels[c];
     let za = ch.a.as_ref().map_or(1.0, |a| a.steady(h));
-    let mut f = [ch.a.as_ref().map_or(1.0, |a| power(za, a.pow)), 1.0, 1.0];
+    let mut f = [ch.a.as_ref().map_or(1.0, |a| a.raised(za)), 1.0, 1.0];
     for (q, gate) in [&ch.b, &ch.c].into_iter().enumerate() {
         if let (Some(gate), Some(s)) = (gate, v.chan_slot[c][q]) {
-            f[q + 1] = power(z[s * nb + k], gate.pow);
+            f[q + 1] = gate.raised(z[s * nb + k]);
         }
     }
     (za, f)

@@ -69,16 +69,6 @@ pub(super) fn compile_gated(
     Some(Box::new(g))
 }
 
-/// `z^pow`, exactly `z` for pow 1 and 1 for pow 0.
-#[inline]
-fn power(z: f64, pow: f64) -> f64 {
-    if pow == 1.0 {
-        z
-    } else {
-        z.powf(pow)
-    }
-}
-
 /// A slow gate's step at membrane `h` (of the last step): backward Euler
 /// `(tau_z z + dt z_inf) / (tau_z + dt)`, or forward Euler
 /// `z + dt (z_inf - z) / tau_z` (`z_inf` where `tau_z` is 0).
@@ -228,13 +218,13 @@ impl Network {
             let h = sc.h[i];
             let mut gc = c.g;
             if let Some(a) = &c.a {
-                gc *= power(a.steady(h), a.pow);
+                gc *= a.raised(a.steady(h));
             }
             for z in [&c.b, &c.c].into_iter().flatten() {
                 let at = z.slot as usize * nb + k;
                 let v = gate_step(&z.gate, b.gate[at], h, dt, gt.forward);
                 b.gate[at] = v;
-                gc *= power(v, z.gate.pow);
+                gc *= z.gate.raised(v);
             }
             sc.num[i] = gc.mul_add(c.e, sc.num[i]);
             sc.g[i] += gc;
