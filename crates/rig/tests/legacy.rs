@@ -11,11 +11,16 @@ use rig::runner::run_at;
 use rig::{Address, RigScene, RigTrial, VirtualParams};
 
 fn emulator(failures: &[&str]) -> Emulator {
+    emulator_at(failures, 1.0)
+}
+
+/// Emulators running `time_scale` times faster than real time.
+fn emulator_at(failures: &[&str], time_scale: f64) -> Emulator {
     let mut p = EmulatorParams::new(VirtualParams::of_scene(
         RigScene::Hardware,
         173.4,
         1,
-        1.0,
+        time_scale,
         false,
     ));
     p.failures = failures
@@ -131,13 +136,16 @@ fn garbled_replies_of_either_device_end_the_trial_safely() {
     ] {
         let (why, ev) = failing_trial(fail);
         assert!(why.contains("malformed"), "{fail}: {why}");
-        let event = if device == "board" {
-            "vent"
+        let (event, garbled) = if device == "board" {
+            ("vent", "gantry")
         } else {
-            "quick_stop"
+            ("quick_stop", "board")
         };
-        let t0 = ev[0].time_s;
-        after(&ev, device, event, t0);
+        let t0 = has(&ev, garbled, "garble").expect("garbled");
+        // At once: the next poll of the garbling device, then the other's
+        // next frame (board) or gantry round (20 ms).
+        let safe = after(&ev, device, event, t0);
+        assert!(safe - t0 <= 0.1, "{fail}: {event} {:.3} s after", safe - t0);
     }
 }
 
@@ -183,4 +191,59 @@ fn bad_ports_and_foreign_devices_are_refused_by_name() {
         "{e}"
     );
     drop(emu);
+}
+
+/// A column of `ticks.csv` as numbers.
+fn column(ticks_csv: &str, name: &str) -> Vec<f64> {
+    let mut lines = ticks_csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_k29_trial_over_the_emulators_grasps_lifts_and_places_the_box() {
+    // Ten times faster than real time: the whole trial in a few seconds.
+    let scale = 10.0;
+    let emu = emulator_at(&[], scale);
+    let dir = tempfile::tempdir().unwrap();
+    // The timeouts are rig time: wide enough for a loaded machine's
+    // wall clock at ten times real time.
+    let address = format!("{},polls=5,board_timeout=2,gantry_timeout=5", emu.address());
+    let address = Address::parse(&address).unwrap();
+    let mut t = trial(60.0);
+    t.host.time_scale = scale;
+    let (s, _) = run_at(
+        &address,
+        None,
+        None,
+        &t,
+        &AtomicBool::new(false),
+        dir.path(),
+    )
+    .unwrap();
+    emu.stop();
+    let ticks = std::fs::read_to_string(dir.path().join("ticks.csv")).unwrap();
+    let force: f64 = ["force_1", "force_2", "force_3"]
+        .iter()
+        .map(|f| column(&ticks, f).into_iter().fold(0.0, f64::max))
+        .sum();
+    let z = column(&ticks, "object_z_mm");
+    let lifted = z.iter().fold(f64::MIN, |a, &b| a.max(b)) - z[0];
+    let gantry_z = column(&ticks, "gantry_z_mm");
+    let lowest = gantry_z.iter().fold(f64::MAX, |a, &b| a.min(b));
+    assert!(s.aborted.is_none(), "{:?}", s.aborted);
+    assert!(
+        force > 0.0,
+        "no contact with the box (lowest gantry z {lowest:.1} mm)"
+    );
+    assert!(lifted > 20.0, "the box rose {lifted:.1} mm");
+    assert_eq!(
+        s.success,
+        Some(true),
+        "{}",
+        serde_json::to_string(&s).unwrap()
+    );
 }

@@ -16,6 +16,10 @@ use crate::legacy::board::{self, Action, Reply, ReplyReader};
 use crate::legacy::gantry::{self, MoveQueue};
 use crate::legacy::spec::{LegacySpec, Port};
 
+/// Longest wait for the emulator's reset (s of rig time): it answers
+/// once its gantry is back at its start, as `G28` does after homing.
+pub const RESET_WAIT_S: f64 = 30.0;
+
 /// What the board is told.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BoardMode {
@@ -40,6 +44,8 @@ pub struct Shared {
     pub quick_stop: bool,
     /// An emulator reset to send (seed, mass g).
     pub reset: Option<(u64, f64)>,
+    /// A reset asked and not yet answered with its first position poll.
+    pub resetting: bool,
     /// Measured position (machine mm) and when it was polled.
     pub pos_machine_mm: [f64; 3],
     pub pos_at: Instant,
@@ -340,7 +346,7 @@ pub fn run_gantry(mut g: Gantry, spec: LegacySpec, scale: f64, shared: Arc<Mutex
         if lock(&shared).quit {
             break Ok(());
         }
-        if let Err(e) = gantry_round(&mut g, &spec, &mut queue, &shared) {
+        if let Err(e) = gantry_round(&mut g, &spec, scale, &mut queue, &shared) {
             break Err(e);
         }
         pace.wait();
@@ -358,6 +364,7 @@ pub fn run_gantry(mut g: Gantry, spec: LegacySpec, scale: f64, shared: Arc<Mutex
 fn gantry_round(
     g: &mut Gantry,
     spec: &LegacySpec,
+    scale: f64,
     queue: &mut MoveQueue,
     shared: &Mutex<Shared>,
 ) -> Result<(), String> {
@@ -376,8 +383,10 @@ fn gantry_round(
         queue.clear(pos);
     }
     if let (Some((seed, mass)), true) = (reset, g.emulator) {
-        g.command(&gantry::emulator_reset(seed, mass))?;
+        let wait = Duration::from_secs_f64(RESET_WAIT_S / scale);
+        g.command_within(&gantry::emulator_reset(seed, mass), wait)?;
         queue.clear(poll_position(g, spec, shared)?);
+        lock(shared).resetting = false;
     }
     let moved = match want.filter(|_| !stop) {
         Some(w) => {

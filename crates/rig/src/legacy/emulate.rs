@@ -82,7 +82,11 @@ pub struct EmulatorParams {
     /// The scene (its `time_scale` paces everything; `lockstep` is ignored).
     pub rig: VirtualParams,
     pub fit: ClosureFit,
+    /// Machine coordinates (mm) of the scene's gantry origin (its home).
     pub origin_mm: [f64; 3],
+    /// The machine's travel (mm): targets are clipped to [0, size], as
+    /// Marlin's software endstops do, and the gantry rests within it.
+    pub size_mm: [f64; 3],
     pub steps_per_mm: [f64; 3],
     pub gantry_baud: u32,
     pub grasper_baud: u32,
@@ -98,8 +102,9 @@ impl EmulatorParams {
         EmulatorParams {
             rig,
             fit: ClosureFit::default(),
-            origin_mm: [226.0, 252.0, 300.0],
-            steps_per_mm: [80.0, 80.0, 400.0],
+            origin_mm: crate::legacy::spec::ORIGIN_MM,
+            size_mm: crate::legacy::spec::SIZE_MM,
+            steps_per_mm: crate::legacy::spec::STEPS_PER_MM,
             gantry_baud: crate::legacy::spec::GANTRY_BAUD,
             grasper_baud: crate::legacy::spec::GRASPER_BAUD,
             gantry_latency_s: 0.002,
@@ -165,6 +170,35 @@ impl State {
         total
     }
 
+    /// Drives the gantry from the scene's home (where a reset puts it) to
+    /// the nearest point within the machine's travel, stepping the physics
+    /// at once (not paced: part of the reset, which a real rig does not
+    /// have), jaws open.
+    fn go_to_start(&mut self, p: &EmulatorParams) {
+        let home = self.rig.gantry_mm().0;
+        let start: [f64; 3] = std::array::from_fn(|i| {
+            (home[i] + p.origin_mm[i]).clamp(0.0, p.size_mm[i]) - p.origin_mm[i]
+        });
+        self.target = home;
+        self.closure_mm = 0.0;
+        self.queue.clear();
+        self.queue.push_back((start, START_FEED_MM_S));
+        // At most a minute of rig time (the drive takes under a second).
+        for _ in 0..240 * 60 {
+            plan(self);
+            if self.queue.is_empty() && self.rig.gantry_mm().1 < 1e-6 {
+                break;
+            }
+            self.rig.step_physics();
+        }
+    }
+
+    fn has_event(&self, device: &str, event: &str) -> bool {
+        self.events
+            .iter()
+            .any(|e| e.device == device && e.event == event)
+    }
+
     fn failing(&self, kind: FailKind, failures: &[Failure]) -> bool {
         self.first_move_s.is_some_and(|t0| {
             failures
@@ -173,6 +207,9 @@ impl State {
         })
     }
 }
+
+/// The feed of the drive to the start after a reset (mm/s).
+const START_FEED_MM_S: f64 = 50.0;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
@@ -205,7 +242,7 @@ impl Emulator {
         let mut rig = VirtualRig::new(params.rig.clone(), None)?;
         rig.step_physics();
         let target = rig.gantry_mm().0;
-        let state = Arc::new(Mutex::new(State {
+        let mut st = State {
             rig,
             queue: VecDeque::new(),
             target,
@@ -219,7 +256,9 @@ impl Emulator {
             moved_since_last_line: 0.0,
             host_gone_reported: true,
             events: Vec::new(),
-        }));
+        };
+        st.go_to_start(&params);
+        let state = Arc::new(Mutex::new(st));
         let stop = Arc::new(AtomicBool::new(false));
         let scale = params.rig.time_scale;
         let mut threads = Vec::new();
@@ -426,6 +465,13 @@ impl GantryEmu {
             if r.0 && !s.events.iter().any(|e| e.event == "silent") {
                 s.event("gantry", "silent", "stopped answering (as asked)".into());
             }
+            if r.1 && !r.0 && !s.has_event("gantry", "garble") {
+                s.event(
+                    "gantry",
+                    "garble",
+                    "garbling position reports (as asked)".into(),
+                );
+            }
             r
         };
         if silent || line.is_empty() {
@@ -494,7 +540,8 @@ impl GantryEmu {
                 _ => {}
             }
         }
-        let t: [f64; 3] = std::array::from_fn(|i| m[i] - self.p.origin_mm[i]);
+        let t: [f64; 3] =
+            std::array::from_fn(|i| m[i].clamp(0.0, self.p.size_mm[i]) - self.p.origin_mm[i]);
         s.queue.push_back((t, feed));
         if s.first_move_s.is_none() {
             s.first_move_s = Some(s.time_s());
@@ -546,17 +593,17 @@ impl GantryEmu {
         let get = |c: char| w.iter().find(|x| x.0 == c).map(|x| x.1);
         let seed = get('S').unwrap_or(0.0).max(0.0) as u64;
         let mass = get('P').unwrap_or(self.p.rig.mass_g);
-        let mut s = lock(&self.state);
-        s.queue.clear();
-        match s.rig.reset_scene(seed, mass) {
-            Ok(()) => {
-                s.rig.step_physics();
-                s.target = s.rig.gantry_mm().0;
-                s.first_move_s = None;
-                "ok\n".into()
+        {
+            let mut s = lock(&self.state);
+            s.queue.clear();
+            if let Err(e) = s.rig.reset_scene(seed, mass) {
+                return format!("Error:{e}\nok\n");
             }
-            Err(e) => format!("Error:{e}\nok\n"),
+            s.rig.step_physics();
+            s.go_to_start(&self.p);
+            s.first_move_s = None;
         }
+        "ok\n".into()
     }
 }
 
@@ -630,6 +677,13 @@ fn on_frame(p: &EmulatorParams, state: &Mutex<State>, cmd: &BoardCommand) -> Opt
     let r = [muscle, sample[1], sample[2], sample[3]].map(|v| v as f32);
     let mut reply = board::encode_pressures(r);
     if s.failing(FailKind::BoardGarble, &p.failures) {
+        if !s.has_event("board", "garble") {
+            s.event(
+                "board",
+                "garble",
+                "losing a byte of every reply (as asked)".into(),
+            );
+        }
         // A lost byte: the trailer no longer where the size says.
         reply.remove(10);
         reply.push(b'?');

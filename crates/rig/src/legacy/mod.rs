@@ -120,6 +120,7 @@ impl LegacyLink {
             mode: BoardMode::Idle,
             quick_stop: false,
             reset: None,
+            resetting: false,
             pos_machine_mm: pos,
             pos_at: Instant::now(),
             object_mm: None,
@@ -306,6 +307,7 @@ impl LegacyLink {
             let mut s = lock(&self.shared);
             if let Some((seed, mass)) = reset {
                 s.reset = Some((seed, mass.unwrap_or(173.4)));
+                s.resetting = self.emulator;
             }
             if s.fault.is_none() {
                 s.mode = BoardMode::Armed;
@@ -315,6 +317,7 @@ impl LegacyLink {
                 s.p_n = 0;
             }
         }
+        self.await_reset();
         self.settle_pads();
         if !self.fault_reported {
             self.status = Status::Armed;
@@ -340,6 +343,22 @@ fn check_emulator_scale(m115: &str, scale: f64) -> Result<(), String> {
 }
 
 impl LegacyLink {
+    /// Before answering an `ARM` with a reset: the emulator's gantry back
+    /// at its start and polled there (at most [`devices::RESET_WAIT_S`]),
+    /// so the trial's first state is of the reset scene.
+    fn await_reset(&mut self) {
+        let wait = Duration::from_secs_f64(devices::RESET_WAIT_S / self.scale);
+        let until = Instant::now() + wait;
+        while Instant::now() < until {
+            let s = lock(&self.shared);
+            if !s.resetting || s.fault.is_some() {
+                break;
+            }
+            drop(s);
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+
     /// Before answering an `ARM`: the pads inflated to their last
     /// commanded pressure (at most [`PAD_SETTLE_S`]), so the host's
     /// zeroing averages inflated pads; then the sums start afresh.
@@ -369,7 +388,8 @@ fn start_gantry(g: &mut Gantry, spec: &LegacySpec, homing: Duration) -> Result<[
     g.command("G90\n")?;
     if spec.home {
         g.command_within("G28\n", homing)?;
-        g.command(&gantry::move_line(spec.to_machine([0.0; 3]), 25.0))?;
+        let start = spec.clip_machine(spec.to_machine([0.0; 3]));
+        g.command(&gantry::move_line(start, 25.0))?;
         g.command_within("M400\n", homing)?;
     }
     let c = g.counts()?;

@@ -16,6 +16,22 @@ pub const GANTRY_BAUD: u32 = 115_200;
 /// The grasper board's default speed (the authors' Teensy).
 pub const GRASPER_BAUD: u32 = 460_800;
 
+/// Machine coordinates (mm) of the controller frame's origin, `origin`:
+/// in x and y the authors' start point (`initPos` 226/252 of their
+/// `GantryController`, above their object). In z the controller's home
+/// (z = 0) lies `-grasp_z_m` = 315 mm above its grasp height on both
+/// scenes, and the authors grasped at machine z 16 mm (their start height
+/// 200 mm less the 184 mm they descend to, `max_z_height` of their
+/// `Hardware_SNS.py`), so z is 16 + 315 = 331 mm: the grasp height of the
+/// controller frame is the authors'. The machine's z travel is 300 mm,
+/// so the controller frame's top 31 mm are out of reach (clipped to the
+/// top, where a trial starts); a trial lifts to about -45 mm.
+pub const ORIGIN_MM: [f64; 3] = [226.0, 252.0, 331.0];
+/// The authors' machine travel (mm, their `maxPos_mm`), `size`.
+pub const SIZE_MM: [f64; 3] = [450.0, 480.0, 300.0];
+/// The authors' steps per mm (their `M114` counts over 80, 80, 400), `steps`.
+pub const STEPS_PER_MM: [f64; 3] = [80.0, 80.0, 400.0];
+
 /// The legacy link: its two ports and parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegacySpec {
@@ -55,9 +71,9 @@ impl LegacySpec {
             tick_s: 0.06,
             full_psi: FIRMWARE_FULL_PSI,
             travel_mm: 9.0,
-            origin_mm: [226.0, 252.0, 300.0],
-            size_mm: [450.0, 480.0, 300.0],
-            steps_per_mm: [80.0, 80.0, 400.0],
+            origin_mm: ORIGIN_MM,
+            size_mm: SIZE_MM,
+            steps_per_mm: STEPS_PER_MM,
             gantry_timeout_s: 0.25,
             board_timeout_s: 0.05,
             home: false,
@@ -173,7 +189,7 @@ impl LegacySpec {
         Ok(())
     }
 
-    /// Controller frame (mm) -> machine coordinates (mm).
+    /// Controller frame (mm) -> machine coordinates (mm), not clipped.
     pub fn to_machine(&self, p: [f64; 3]) -> [f64; 3] {
         std::array::from_fn(|i| p[i] + self.origin_mm[i])
     }
