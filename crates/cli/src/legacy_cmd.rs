@@ -16,19 +16,8 @@ pub struct EmulateArgs {
     /// Emulate the authors' rig: a Marlin G-code gantry (115200 baud) and the Teensy grasper board (460800 baud), each on a pseudo-terminal whose path is printed.
     #[arg(long)]
     legacy: bool,
-    /// The scene served: sim or hardware [default: the --scene-config file's base, else hardware].
-    #[arg(long)]
-    scene: Option<String>,
-    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config), e.g. jaw_friction=0.7.
-    #[arg(
-        long = "scene-set",
-        value_name = "NAME=VALUE",
-        allow_hyphen_values = true
-    )]
-    scene_set: Vec<String>,
-    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table (docs/scene.md).
-    #[arg(long, value_name = "FILE")]
-    scene_config: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Object mass (g) until a host's reset gives another [default: the scene's].
     #[arg(long, allow_hyphen_values = true)]
     mass_g: Option<f64>,
@@ -51,12 +40,7 @@ pub fn emulate(a: &EmulateArgs) -> Result<ExitCode> {
     if !a.legacy {
         bail!("rig emulate: only the authors' rig is emulated: give --legacy");
     }
-    let (scene, set) = SceneArgs {
-        scene: a.scene.as_deref(),
-        config: a.scene_config.as_deref(),
-        sets: &a.scene_set,
-    }
-    .resolve()?;
+    let (scene, set) = a.scene.resolve()?;
     let mass_g = a.mass_g.unwrap_or(scene.default_mass_g());
     let mut p = rig::legacy::emulate::EmulatorParams::new(rig::VirtualParams {
         scene,

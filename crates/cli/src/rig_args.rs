@@ -14,22 +14,34 @@ pub(crate) fn stop_flag() -> Arc<AtomicBool> {
     stop
 }
 
-/// The scene options of a rig command: `--scene`, `--scene-config`, `--scene-set`.
-pub(crate) struct SceneArgs<'a> {
-    pub(crate) scene: Option<&'a str>,
-    pub(crate) config: Option<&'a std::path::Path>,
-    pub(crate) sets: &'a [String],
+/// The scene options every rig command takes (`rig run`, `virtual`,
+/// `experiment`, `emulate`), with one help text each.
+#[derive(clap::Args, Debug)]
+pub(crate) struct SceneArgs {
+    /// The scene, sim or hardware: what a virtual rig or the emulators serve, and whose grasp and release points the network is given [default: the --scene-config file's base, else hardware].
+    #[arg(long)]
+    pub(crate) scene: Option<String>,
+    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
+    #[arg(
+        long = "scene-set",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    pub(crate) scene_set: Vec<String>,
+    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) scene_config: Option<std::path::PathBuf>,
 }
 
-impl SceneArgs<'_> {
+impl SceneArgs {
     /// The base and the changed values (hardware unless told otherwise).
     pub(crate) fn resolve(
         &self,
     ) -> Result<(rig::RigScene, std::collections::BTreeMap<String, f64>)> {
         Ok(rig::rig_scene::scene_from_args(
-            self.scene,
-            self.config,
-            self.sets,
+            self.scene.as_deref(),
+            self.scene_config.as_deref(),
+            &self.scene_set,
             rig::RigScene::Hardware,
         )?)
     }

@@ -79,19 +79,8 @@ pub struct RunArgs {
     /// Network time step per tick: tick (default), SECONDS, or 1/240 (the authors' code).
     #[arg(long, default_value = "tick")]
     sns_dt: String,
-    /// The scene whose grasp and release points the network is given: hardware or sim [default: the --scene-config file's base, else hardware].
-    #[arg(long)]
-    scene: Option<String>,
-    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
-    #[arg(
-        long = "scene-set",
-        value_name = "NAME=VALUE",
-        allow_hyphen_values = true
-    )]
-    scene_set: Vec<String>,
-    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
-    #[arg(long, value_name = "FILE")]
-    scene_config: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Object mass for a virtual rig's reset (g) [default: the scene's].
     #[arg(long, allow_hyphen_values = true)]
     mass_g: Option<f64>,
@@ -122,19 +111,8 @@ pub struct VirtualArgs {
     /// udp:HOST:PORT to listen on.
     #[arg(long)]
     listen: String,
-    /// The scene served: sim or hardware [default: the --scene-config file's base, else hardware].
-    #[arg(long)]
-    scene: Option<String>,
-    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
-    #[arg(
-        long = "scene-set",
-        value_name = "NAME=VALUE",
-        allow_hyphen_values = true
-    )]
-    scene_set: Vec<String>,
-    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
-    #[arg(long, value_name = "FILE")]
-    scene_config: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Object mass (g) [default: the scene's].
     #[arg(long, allow_hyphen_values = true)]
     mass_g: Option<f64>,
@@ -174,19 +152,8 @@ pub struct ExperimentArgs {
     /// Seed of the order and of the virtual rig.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// hardware or sim (a virtual rig's scene; the grasp points given to the network) [default: the --scene-config file's base, else hardware].
-    #[arg(long)]
-    scene: Option<String>,
-    /// A scene parameter, NAME=VALUE (repeatable; after --scene-config): gantry_accel_m_s2, muscle_tau_s, pad_psi_per_n, jaw_friction, ... (`snsgrasp params`).
-    #[arg(
-        long = "scene-set",
-        value_name = "NAME=VALUE",
-        allow_hyphen_values = true
-    )]
-    scene_set: Vec<String>,
-    /// A scene config file: an optional base = "sim" | "hardware" and a [scene] table of NAME = VALUE (docs/scene.md; `rig calibrate` writes one).
-    #[arg(long, value_name = "FILE")]
-    scene_config: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// A controller or host parameter, NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
@@ -252,18 +219,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
                 None => Vec::new(),
             };
             sets.extend(a.set.iter().cloned());
-            let mut t = trial_of(
-                &a.controller,
-                &SceneArgs {
-                    scene: a.scene.as_deref(),
-                    config: a.scene_config.as_deref(),
-                    sets: &a.scene_set,
-                },
-                &sets,
-                &a.sns_dt,
-                a.time_scale,
-                &[],
-            )?;
+            let mut t = trial_of(&a.controller, &a.scene, &sets, &a.sns_dt, a.time_scale, &[])?;
             if let Some(m) = a.mass_g {
                 t.mass_g = m;
             }
@@ -291,12 +247,7 @@ pub fn run(cmd: &Rig) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Rig::Virtual(a) => {
-            let (scene, set) = SceneArgs {
-                scene: a.scene.as_deref(),
-                config: a.scene_config.as_deref(),
-                sets: &a.scene_set,
-            }
-            .resolve()?;
+            let (scene, set) = a.scene.resolve()?;
             let mass_g = a.mass_g.unwrap_or(scene.default_mass_g());
             let scene_params = scene.with_set(&set, mass_g)?;
             let key = a.key.as_deref().map(rig::Key::read).transpose()?;
@@ -456,11 +407,7 @@ fn experiment_spec(a: &ExperimentArgs) -> Result<rig::experiment::ExperimentSpec
     let defaults = [("max_time_s", rig::experiment::EXPERIMENT_MAX_TIME_S)];
     let mut t = trial_of(
         "modulated",
-        &SceneArgs {
-            scene: a.scene.as_deref(),
-            config: a.scene_config.as_deref(),
-            sets: &a.scene_set,
-        },
+        &a.scene,
         &a.set,
         &a.sns_dt,
         a.time_scale,
