@@ -3,49 +3,13 @@
 //! with SIGKILL leaves at most the travel limit (9 mm) of motion queued;
 //! bad addresses are one clear error, exit 2.
 
-use std::io::{BufRead, BufReader, Read};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
-}
+use std::io::Read;
+use std::process::Stdio;
+use std::time::Duration;
 
-fn interrupt(child: &mut Child) {
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(5) {
-        if child.try_wait().unwrap().is_some() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-}
-
-/// Starts the emulators; returns the process and the `--rig` address it printed.
-fn emulate() -> (Child, String) {
-    let mut emu = bin()
-        .args(["rig", "emulate", "--legacy"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let out = emu.stdout.take().unwrap();
-    let mut lines = BufReader::new(out).lines();
-    let rig = loop {
-        let l = lines
-            .next()
-            .expect("the emulator prints its ports")
-            .unwrap();
-        if let Some(a) = l.strip_prefix("--rig ") {
-            break a.to_string();
-        }
-    };
-    (emu, rig)
-}
+use common::{bin, emulate, interrupt};
 
 #[test]
 fn a_host_killed_with_sigkill_leaves_at_most_the_travel_limit_queued() {

@@ -15,87 +15,16 @@
 //! test at a time (the watchdogs are 75 and 125 ms of wall clock: running
 //! four rig-host pairs at once on a busy 2-core machine would trip them).
 
+mod common;
+
 use std::net::UdpSocket;
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+use common::{bin, free_port, host, interrupt, ok, one_at_a_time, virtual_rig, wait_for};
+
 const SCALE: &str = "4";
-
-/// One process test at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
-}
-
-fn free_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-/// A virtual rig process on a free loopback port, logging into `log`.
-fn virtual_rig(log: &Path) -> (Child, String) {
-    virtual_rig_at(log, SCALE)
-}
-
-fn virtual_rig_at(log: &Path, scale: &str) -> (Child, String) {
-    let addr = format!("udp:127.0.0.1:{}", free_port());
-    let child = bin()
-        .args([
-            "rig",
-            "virtual",
-            "--listen",
-            &addr,
-            "--time-scale",
-            scale,
-            "--log",
-        ])
-        .arg(log)
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("the virtual rig starts");
-    // Until its first event is on disk, it is not listening yet.
-    let t0 = Instant::now();
-    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    (child, addr)
-}
-
-fn host(addr: &str, out: &Path, extra: &[&str]) -> Command {
-    host_at(addr, out, extra, SCALE)
-}
-
-fn host_at(addr: &str, out: &Path, extra: &[&str], scale: &str) -> Command {
-    let mut c = bin();
-    c.args(["rig", "run", "--rig", addr, "--time-scale", scale])
-        .args(["--set", "max_time_s=45", "--seed", "2", "--out"])
-        .arg(out)
-        .args(extra);
-    c
-}
-
-fn interrupt(child: &mut Child) {
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(5) {
-        if child.try_wait().unwrap().is_some() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-}
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -117,21 +46,14 @@ fn col(head: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name}"))
 }
 
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 #[test]
 fn two_processes_complete_a_trial_that_replays_bit_for_bit() {
     let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
-    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
-    let out = host(&addr, &d.path().join("host"), &[]).output().unwrap();
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"), SCALE, &[]);
+    let out = host(&addr, &d.path().join("host"), SCALE, &[])
+        .output()
+        .unwrap();
     interrupt(&mut rig);
     ok(&out);
     let s = json(&d.path().join("host/summary.json"));
@@ -287,8 +209,8 @@ fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
     assert!(m.commands_lost_in_a_row <= 1 && m.rig_gap <= 2.0, "{m:?}");
     assert!(m.host_gap <= 5.0, "{m:?}");
     let d = tempfile::tempdir().unwrap();
-    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
-    let out = host(&addr, &d.path().join("host"), &["--faults", FAULTS])
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"), SCALE, &[]);
+    let out = host(&addr, &d.path().join("host"), SCALE, &["--faults", FAULTS])
         .output()
         .unwrap();
     interrupt(&mut rig);
@@ -421,18 +343,6 @@ fn faults_are_survived_counted_exactly_and_never_reach_the_network() {
     }
 }
 
-/// Waits until `path` contains `needle` (or `limit` passes); returns the text.
-fn wait_for(path: &Path, needle: &str, limit: Duration) -> String {
-    let t0 = Instant::now();
-    loop {
-        let text = std::fs::read_to_string(path).unwrap_or_default();
-        if text.contains(needle) || t0.elapsed() > limit {
-            return text;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
 /// A UDP relay between a host and a rig (`rig_addr` = `udp:IP:PORT`): it
 /// forwards every datagram and notes when it last passed one of the host's
 /// commands. Returns the address the host should use.
@@ -474,9 +384,9 @@ fn killing_the_host_puts_the_rig_safe_within_300_ms_of_the_kill() {
     let events = d.path().join("rig/events.csv");
     // At time scale 1, so that the 300 ms are 300 ms of the wall clock on
     // which the kill and the SAFE are compared.
-    let (mut rig, rig_addr) = virtual_rig_at(&d.path().join("rig"), "1");
+    let (mut rig, rig_addr) = virtual_rig(&d.path().join("rig"), "1", &[]);
     let (addr, last_cmd) = relay(&rig_addr);
-    let mut h = host_at(&addr, &d.path().join("host"), &[], "1")
+    let mut h = host(&addr, &d.path().join("host"), "1", &[])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -604,8 +514,8 @@ fn killing_the_rig_makes_the_host_abort_within_500_ms_and_a_tick() {
     let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let events = d.path().join("rig/events.csv");
-    let (mut rig, addr) = virtual_rig(&d.path().join("rig"));
-    let mut h = host(&addr, &d.path().join("host"), &[])
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"), SCALE, &[]);
+    let mut h = host(&addr, &d.path().join("host"), SCALE, &[])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -884,24 +794,12 @@ fn rig_run_takes_the_params_toml_of_tune_as_config() {
         "# Tuned by `snsgrasp tune`\n[params]\nk = 12.5\ntau_grasp = 3.25\n",
     )
     .unwrap();
-    let addr = format!("udp:127.0.0.1:{}", free_port());
-    let log = d.path().join("rig");
-    let mut rig = bin()
-        .args(["rig", "virtual", "--listen", &addr, "--clock", "lockstep"])
-        .args(["--time-scale", "50", "--log"])
-        .arg(&log)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let out = host_at(
+    let (mut rig, addr) = virtual_rig(&d.path().join("rig"), "50", &["--clock", "lockstep"]);
+    let out = host(
         &addr,
         &d.path().join("host"),
-        &["--clock", "lockstep", "--config"],
         "50",
+        &["--clock", "lockstep", "--config"],
     )
     .arg(&cfg)
     .args(["--set", "tau_grasp=4.5"])
@@ -947,19 +845,9 @@ fn rig_run_takes_the_params_toml_of_tune_as_config() {
 fn rig_experiment_resets_a_virtual_rig_over_a_link_before_every_trial() {
     let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
-    let addr = format!("udp:127.0.0.1:{}", free_port());
     let log = d.path().join("rig");
-    let mut rig = bin()
-        .args(["rig", "virtual", "--listen", &addr, "--clock", "lockstep"])
-        .args(["--time-scale", "50", "--mass-g", "300", "--log"])
-        .arg(&log)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let rig_args = ["--clock", "lockstep", "--mass-g", "300"];
+    let (mut rig, addr) = virtual_rig(&log, "50", &rig_args);
     let out = bin()
         .args(["rig", "experiment", "--rig", &addr, "--clock", "lockstep"])
         .args([

@@ -11,82 +11,17 @@
 //! Lockstep trials run at `--time-scale 10` (a trial is the same at any
 //! speed); the restart test at 4 on the wall clock, like `tests/rig.rs`.
 
+mod common;
+
 use std::net::UdpSocket;
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use common::{bin, host, interrupt, ok, one_at_a_time, virtual_rig, wait_for};
 use rig::{Body, Frame, Key, Role, SessionId, Wire};
-
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_snsgrasp"))
-}
-
-fn free_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-/// A virtual rig process (`extra`: clock, key) on a free port.
-fn virtual_rig(log: &Path, scale: &str, extra: &[&str]) -> (Child, String) {
-    let addr = format!("udp:127.0.0.1:{}", free_port());
-    let child = bin()
-        .args(["rig", "virtual", "--listen", &addr, "--time-scale", scale])
-        .args(extra)
-        .arg("--log")
-        .arg(log)
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("the virtual rig starts");
-    let t0 = Instant::now();
-    while !log.join("events.csv").exists() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    (child, addr)
-}
-
-fn host(addr: &str, out: &Path, scale: &str, extra: &[&str]) -> Command {
-    let mut c = bin();
-    c.args(["rig", "run", "--rig", addr, "--time-scale", scale])
-        .args(["--set", "max_time_s=45", "--seed", "2", "--out"])
-        .arg(out)
-        .args(extra);
-    c
-}
-
-fn interrupt(child: &mut Child) {
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(5) {
-        if child.try_wait().unwrap().is_some() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 /// What the intruder received.
 #[derive(Debug, Default)]
@@ -287,18 +222,6 @@ fn an_intruder_changes_nothing_in_a_lockstep_trial_and_is_refused_with_or_withou
     );
     assert!(foreign_count(&events) >= heard.sent as u64 / 2, "{events}");
     assert!(events.contains(": MAC"), "{events}");
-}
-
-/// Waits until `path` contains `needle` (or `limit` passes).
-fn wait_for(path: &Path, needle: &str, limit: Duration) -> String {
-    let t0 = Instant::now();
-    loop {
-        let text = std::fs::read_to_string(path).unwrap_or_default();
-        if text.contains(needle) || t0.elapsed() > limit {
-            return text;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
 }
 
 #[test]
