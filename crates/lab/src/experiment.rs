@@ -23,7 +23,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::LabError;
+use crate::{resume, LabError};
 use grasper::SceneParams;
 use report::files::write_json_atomic;
 pub use report::BuildInfo;
@@ -484,14 +484,7 @@ fn finish(
         })
     };
     written.map_err(|e| interrupted(e, &out.join(JOURNAL), done.len()))?;
-    let journal = out.join(JOURNAL);
-    if journal.exists() {
-        std::fs::remove_file(&journal).map_err(|source| LabError::Io {
-            path: journal,
-            source,
-        })?;
-    }
-    Ok(())
+    resume::remove_journal(&out.join(JOURNAL))
 }
 
 /// The error a full disk gives (see [`RunOptions::full_disk_after`]).
@@ -603,7 +596,7 @@ pub fn merge(
 /// The manifest of folder `dir`, typed and as JSON.
 fn read_manifest(dir: &Path) -> Result<(Manifest, serde_json::Value), LabError> {
     let path = dir.join(MANIFEST);
-    let value = read_json(&path)?;
+    let value = resume::read_json(&path)?;
     let m: Manifest =
         serde_json::from_value(value.clone()).map_err(|source| LabError::JsonRead {
             path: path.clone(),
@@ -685,18 +678,6 @@ fn describe(cfg: &ExperimentConfig, points: &[Vec<f64>], t: &PlannedTrial) -> St
     )
 }
 
-/// Reads and parses a JSON file (a manifest); errors name the path.
-fn read_json(path: &Path) -> Result<serde_json::Value, LabError> {
-    let text = std::fs::read_to_string(path).map_err(|source| LabError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
 /// Fills the scene fields a manifest lacks with their defaults (a manifest
 /// written before a scene parameter existed ran with its default), so that
 /// such a folder still resumes and merges; a manifest whose scene does not
@@ -712,48 +693,27 @@ fn with_scene_defaults(manifest: &mut serde_json::Value) {
     }
 }
 
-/// Refuses a folder whose existing manifest differs from `manifest`, or that
-/// holds trial files without a manifest.
+/// Refuses a folder whose existing manifest differs from `manifest` (its
+/// scene filled with defaults, the output keys set aside), or that holds
+/// trial files without a manifest.
 fn check_manifest(out: &Path, manifest: &Manifest) -> Result<(), LabError> {
-    let path = out.join(MANIFEST);
-    if !path.exists() {
-        for f in ["trials.csv", JOURNAL] {
-            if out.join(f).exists() {
-                return Err(LabError::ManifestMismatch {
-                    dir: out.to_path_buf(),
-                    differences: vec![(
-                        MANIFEST.into(),
-                        "missing".into(),
-                        format!("present, since {f} exists"),
-                    )],
-                });
+    let prepare = |there: &mut serde_json::Value, now: &mut serde_json::Value| {
+        with_scene_defaults(there);
+        for v in [there, now] {
+            if let Some(o) = v.as_object_mut() {
+                for k in OUTPUT_KEYS {
+                    o.remove(k);
+                }
             }
         }
-        return Ok(());
-    }
-    let mut existing = read_json(&path)?;
-    let mut requested =
-        serde_json::to_value(manifest).map_err(|source| report::ReportError::Json {
-            path: path.clone(),
-            source,
-        })?;
-    with_scene_defaults(&mut existing);
-    for v in [&mut existing, &mut requested] {
-        if let Some(o) = v.as_object_mut() {
-            for k in OUTPUT_KEYS {
-                o.remove(k);
-            }
-        }
-    }
-    let differences = manifest_differences(&existing, &requested);
-    if differences.is_empty() {
-        Ok(())
-    } else {
-        Err(LabError::ManifestMismatch {
-            dir: out.to_path_buf(),
-            differences,
-        })
-    }
+    };
+    let check = resume::ManifestCheck {
+        manifest: MANIFEST,
+        results: &["trials.csv", JOURNAL],
+        prepare: &prepare,
+        whole: &whole_values,
+    };
+    check.check(out, manifest)
 }
 
 /// Where two manifests differ ([`report::diff::differences`]); a sweep's
@@ -762,5 +722,10 @@ fn manifest_differences(
     a: &serde_json::Value,
     b: &serde_json::Value,
 ) -> Vec<(String, String, String)> {
-    report::diff::differences(a, b, "manifest", &|path| path.ends_with("values"))
+    report::diff::differences(a, b, "manifest", &whole_values)
+}
+
+/// The arrays of a manifest compared as one value: a sweep's `values`.
+fn whole_values(path: &str) -> bool {
+    path.ends_with("values")
 }

@@ -23,7 +23,7 @@ use grasper::Env;
 use pnp::{Controller, Task};
 
 use crate::experiment::FolderLock;
-use crate::LabError;
+use crate::{resume, LabError};
 use report::files::write_json_atomic;
 pub use report::BuildInfo;
 
@@ -229,44 +229,11 @@ fn start_values(cfg: &LearnConfig, initial: &sns::NetworkSpec) -> Result<Vec<f64
 /// Refuses a folder that holds another run (its manifest differs), or
 /// trial files without a manifest.
 fn check_manifest(out: &Path, manifest: &LearnManifest) -> Result<(), LabError> {
-    let path = out.join(MANIFEST);
-    if !path.exists() {
-        for f in [CURVE, JOURNAL] {
-            if out.join(f).exists() {
-                return Err(LabError::ManifestMismatch {
-                    dir: out.to_path_buf(),
-                    differences: vec![(
-                        MANIFEST.into(),
-                        "missing".into(),
-                        format!("present, since {f} exists"),
-                    )],
-                });
-            }
-        }
-        return Ok(());
-    }
-    let text = std::fs::read_to_string(&path).map_err(|source| LabError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    let existing: serde_json::Value =
-        serde_json::from_str(&text).map_err(|source| LabError::JsonRead {
-            path: path.clone(),
-            source,
-        })?;
-    let requested = serde_json::to_value(manifest).map_err(|source| {
-        LabError::Report(report::ReportError::Json {
-            path: path.clone(),
-            source,
-        })
-    })?;
-    let differences = report::diff::differences(&existing, &requested, "manifest", &|_| false);
-    if differences.is_empty() {
-        Ok(())
-    } else {
-        Err(LabError::ManifestMismatch {
-            dir: out.to_path_buf(),
-            differences,
-        })
-    }
+    let check = resume::ManifestCheck {
+        manifest: MANIFEST,
+        results: &[CURVE, JOURNAL],
+        prepare: &|_, _| {},
+        whole: &|_| false,
+    };
+    check.check(out, manifest)
 }

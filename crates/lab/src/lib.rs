@@ -24,6 +24,7 @@ pub mod learn;
 pub mod network_doc;
 pub mod network_figure;
 pub mod params;
+mod resume;
 pub mod simulate;
 pub mod trial;
 pub mod tune;

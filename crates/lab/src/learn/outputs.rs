@@ -205,14 +205,7 @@ pub fn finish(
         .map_err(|e| LabError::Pnp(pnp::PnpError::Network(e)))?;
     write_file(out, LEARNED, crate::network_doc::annotate(&text).as_bytes())?;
     curve_figure(cfg, &manifest.learned, rows).render(&out.join("curve"))?;
-    let journal = out.join(JOURNAL);
-    if journal.exists() {
-        std::fs::remove_file(&journal).map_err(|source| LabError::Io {
-            path: journal,
-            source,
-        })?;
-    }
-    Ok(())
+    crate::resume::remove_journal(&out.join(JOURNAL))
 }
 
 /// The moving average of success over the last [`MOVING_AVERAGE`] trials
