@@ -512,28 +512,18 @@ fn interrupted(e: LabError, journal: &Path, done: usize) -> LabError {
 }
 
 fn lines(cfg: &ExperimentConfig, done: &[(PlannedTrial, Outcome)]) -> Vec<LineResult> {
-    let points = cfg.sweep_points();
     let mut out = Vec::new();
-    for (c, &v) in cfg.controllers.iter().enumerate() {
-        for (p, point) in points.iter().enumerate() {
-            if cfg.representative(c, p) != p {
-                continue;
-            }
-            let of: Vec<&Outcome> = done
+    for (c, v, p, point) in cfg.shown_points() {
+        let of = outputs::outcomes_at(done, c, p);
+        out.push(LineResult {
+            label: label(cfg, v, &point),
+            trials: of.len(),
+            successes: of.iter().filter(|o| o.success).count(),
+            diverged: of
                 .iter()
-                .filter(|(t, _)| t.controller == c && t.point == p)
-                .map(|(_, o)| o)
-                .collect();
-            out.push(LineResult {
-                label: label(cfg, v, point),
-                trials: of.len(),
-                successes: of.iter().filter(|o| o.success).count(),
-                diverged: of
-                    .iter()
-                    .filter(|o| o.outcome == pnp::Outcome::Diverged)
-                    .count(),
-            });
-        }
+                .filter(|o| o.outcome == pnp::Outcome::Diverged)
+                .count(),
+        });
     }
     out
 }

@@ -467,6 +467,22 @@ impl ExperimentConfig {
         points.iter().position(|q| *q == rep).unwrap_or(p)
     }
 
+    /// What a run's tables and figures show a line for, in order: each
+    /// controller (its index and variant) at each sweep point (its index
+    /// and values) that is its own [`representative`](Self::representative).
+    pub fn shown_points(&self) -> Vec<(usize, Variant, usize, Vec<f64>)> {
+        let points = self.sweep_points();
+        let mut out = Vec::new();
+        for (c, &variant) in self.controllers.iter().enumerate() {
+            for (p, point) in points.iter().enumerate() {
+                if self.representative(c, p) == p {
+                    out.push((c, variant, p, point.clone()));
+                }
+            }
+        }
+        out
+    }
+
     /// The points of the sweeps' cartesian product (first sweep outermost),
     /// each a value per sweep; one empty point without sweeps.
     pub fn sweep_points(&self) -> Vec<Vec<f64>> {

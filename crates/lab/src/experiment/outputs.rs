@@ -308,47 +308,41 @@ pub fn table1(
     cfg: &ExperimentConfig,
     trials: &[(PlannedTrial, Outcome)],
 ) -> Result<String, LabError> {
-    let points = cfg.sweep_points();
     let mut s = String::from(
         "# Table 1: controller parameters and success rate\n\n\
          | Controller | k | τ_grasp (s) | K_SNS | K_p | Success rate | The paper's Table 1 |\n\
          |---|---|---|---|---|---|---|\n",
     );
-    for (c, &variant) in cfg.controllers.iter().enumerate() {
-        for (p, point) in points.iter().enumerate() {
-            if cfg.representative(c, p) != p {
-                continue;
+    for (c, variant, p, point) in cfg.shown_points() {
+        let params = cfg.params_at(&point)?;
+        let (n, ok) = trials
+            .iter()
+            .filter(|(t, _)| t.controller == c && t.point == p)
+            .fold((0usize, 0usize), |(n, ok), (_, o)| {
+                (n + 1, ok + usize::from(o.success))
+            });
+        let (k, tau) = match variant {
+            Variant::Position => ("—".to_string(), "—".to_string()),
+            Variant::Velocity => ("0".to_string(), params.tau_grasp.to_string()),
+            Variant::Modulated | Variant::Stiffness => {
+                (params.k.to_string(), params.tau_grasp.to_string())
             }
-            let params = cfg.params_at(point)?;
-            let (n, ok) = trials
-                .iter()
-                .filter(|(t, _)| t.controller == c && t.point == p)
-                .fold((0usize, 0usize), |(n, ok), (_, o)| {
-                    (n + 1, ok + usize::from(o.success))
-                });
-            let (k, tau) = match variant {
-                Variant::Position => ("—".to_string(), "—".to_string()),
-                Variant::Velocity => ("0".to_string(), params.tau_grasp.to_string()),
-                Variant::Modulated | Variant::Stiffness => {
-                    (params.k.to_string(), params.tau_grasp.to_string())
-                }
-                Variant::Plastic => (
-                    format!("learned from {}", params.k_start),
-                    format!("learned from {}", params.tau_grasp),
-                ),
-            };
-            let rate = if n > 0 {
-                format!("{:.1} % (n = {n})", 100.0 * ok as f64 / n as f64)
-            } else {
-                "— (n = 0)".to_string()
-            };
-            s.push_str(&format!(
-                "| {} | {k} | {tau} | {} | — | {rate} | {} |\n",
-                label(cfg, variant, point),
-                params.k_sns,
-                paper_table1(variant)
-            ));
-        }
+            Variant::Plastic => (
+                format!("learned from {}", params.k_start),
+                format!("learned from {}", params.tau_grasp),
+            ),
+        };
+        let rate = if n > 0 {
+            format!("{:.1} % (n = {n})", 100.0 * ok as f64 / n as f64)
+        } else {
+            "— (n = 0)".to_string()
+        };
+        s.push_str(&format!(
+            "| {} | {k} | {tau} | {} | — | {rate} | {} |\n",
+            label(cfg, variant, &point),
+            params.k_sns,
+            paper_table1(variant)
+        ));
     }
     s.push_str(&table1_notes(cfg, trials));
     Ok(s)
@@ -396,7 +390,6 @@ pub fn fig5(
     units: ForceUnits,
     normaliser_n: f64,
 ) -> Figure {
-    let points = cfg.sweep_points();
     let mut force = match units {
         ForceUnits::Norm => Panel::new(
             "A: max force, normalized by the run's largest",
@@ -414,33 +407,28 @@ pub fn fig5(
         "fraction of heavy objects P_h",
         "success rate",
     );
-    for (c, &variant) in cfg.controllers.iter().enumerate() {
-        for (p, point) in points.iter().enumerate() {
-            if cfg.representative(c, p) != p {
-                continue;
-            }
-            let rows: Vec<&SummaryRow> = summary
-                .iter()
-                .filter(|r| r.controller == variant && r.sweep == *point)
-                .collect();
-            let name = label(cfg, variant, point);
-            // An undefined SEM (one repetition) draws no error bar.
-            let line = |f: &dyn Fn(&SummaryRow) -> (f64, Option<f64>)| {
-                Series::new(
-                    name.clone(),
-                    rows.iter().map(|r| (r.heavy_fraction, f(r).0)).collect(),
-                    SeriesStyle::LineMarkers,
-                )
-                .with_y_err(rows.iter().map(|r| f(r).1.unwrap_or(0.0)).collect())
-            };
-            force.series.push(match units {
-                ForceUnits::Norm => line(&|r| (r.force_mean, r.force_sem)),
-                ForceUnits::N => line(&|r| (r.force_n_mean, r.force_n_sem)),
-            });
-            success
-                .series
-                .push(line(&|r| (r.success_mean, r.success_sem)));
-        }
+    for (_, variant, _, point) in cfg.shown_points() {
+        let rows: Vec<&SummaryRow> = summary
+            .iter()
+            .filter(|r| r.controller == variant && r.sweep == point)
+            .collect();
+        let name = label(cfg, variant, &point);
+        // An undefined SEM (one repetition) draws no error bar.
+        let line = |f: &dyn Fn(&SummaryRow) -> (f64, Option<f64>)| {
+            Series::new(
+                name.clone(),
+                rows.iter().map(|r| (r.heavy_fraction, f(r).0)).collect(),
+                SeriesStyle::LineMarkers,
+            )
+            .with_y_err(rows.iter().map(|r| f(r).1.unwrap_or(0.0)).collect())
+        };
+        force.series.push(match units {
+            ForceUnits::Norm => line(&|r| (r.force_mean, r.force_sem)),
+            ForceUnits::N => line(&|r| (r.force_n_mean, r.force_n_sem)),
+        });
+        success
+            .series
+            .push(line(&|r| (r.success_mean, r.success_sem)));
     }
     force.x_range = Some((-0.05, 1.05));
     success.x_range = Some((-0.05, 1.05));
@@ -477,12 +465,21 @@ fn top(panel: &Panel) -> f64 {
 /// Most attempts shown in Fig. 6.
 pub const FIG6_MAX_ATTEMPTS: usize = 8;
 
+/// The outcomes of controller `c` at sweep point `p` among `trials`, in
+/// their order.
+pub(super) fn outcomes_at(trials: &[(PlannedTrial, Outcome)], c: usize, p: usize) -> Vec<&Outcome> {
+    trials
+        .iter()
+        .filter(|(t, _)| t.controller == c && t.point == p)
+        .map(|(_, o)| o)
+        .collect()
+}
+
 /// Fig. 6 of the paper over an experiment: per controller line, the mean
 /// (SEM bars) over trials of the max summed jaw force and of the max
 /// commanded closure of attempt 1, 2, ... (trials with that many attempts;
 /// the last attempt of a failed trial, cut by the time limit, is left out).
 pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figure {
-    let points = cfg.sweep_points();
     let mut force = Panel::new(
         "A: max force per attempt",
         "attempt",
@@ -494,26 +491,16 @@ pub fn fig6(cfg: &ExperimentConfig, trials: &[(PlannedTrial, Outcome)]) -> Figur
         "max closure (mm)",
     );
     let mut most = 1usize;
-    for (c, &variant) in cfg.controllers.iter().enumerate() {
-        for (p, point) in points.iter().enumerate() {
-            if cfg.representative(c, p) != p {
-                continue;
-            }
-            let of: Vec<&Outcome> = trials
-                .iter()
-                .filter(|(t, _)| t.controller == c && t.point == p)
-                .map(|(_, o)| o)
-                .collect();
-            let [(fp, fe), (cp, ce)] = per_attempt(&of);
-            most = most.max(fp.len());
-            let name = label(cfg, variant, point);
-            force
-                .series
-                .push(Series::new(name.clone(), fp, SeriesStyle::LineMarkers).with_y_err(fe));
-            closure
-                .series
-                .push(Series::new(name, cp, SeriesStyle::LineMarkers).with_y_err(ce));
-        }
+    for (c, variant, p, point) in cfg.shown_points() {
+        let [(fp, fe), (cp, ce)] = per_attempt(&outcomes_at(trials, c, p));
+        most = most.max(fp.len());
+        let name = label(cfg, variant, &point);
+        force
+            .series
+            .push(Series::new(name.clone(), fp, SeriesStyle::LineMarkers).with_y_err(fe));
+        closure
+            .series
+            .push(Series::new(name, cp, SeriesStyle::LineMarkers).with_y_err(ce));
     }
     force.x_range = Some((0.5, most as f64 + 0.5));
     closure.x_range = Some((0.5, most as f64 + 0.5));
