@@ -255,6 +255,24 @@ fn bad_configurations_give_clear_errors() {
     assert!(msg.contains("controllers = pos"), "{msg}");
 }
 
+/// A trial's outcome made up for a summary or figure test: one attempt
+/// with the largest force `max_force_n`, placed at 8 s or timed out.
+fn made_up(success: bool, max_force_n: f64) -> Outcome {
+    Outcome {
+        success,
+        time_to_success_s: success.then_some(8.0),
+        attempts: 1,
+        max_force_n,
+        outcome: if success {
+            lab::Outcome::Placed
+        } else {
+            lab::Outcome::Timeout
+        },
+        stuck_on_top: false,
+        per_attempt: vec![(max_force_n, 20.0)],
+    }
+}
+
 #[test]
 fn mean_and_sem_match_hand_computation() {
     // 2, 4, 9: mean 5, sample variance (9 + 1 + 16) / 2 = 13, SEM sqrt(13 / 3).
@@ -288,20 +306,7 @@ fn mean_and_sem_match_hand_computation() {
                 (0, 2, o) => (o == 1, 20.0 + 10.0 * f64::from(o)),
                 _ => (false, 0.0),
             };
-            let o = Outcome {
-                success,
-                time_to_success_s: success.then_some(8.0),
-                attempts: 1,
-                max_force_n: f,
-                outcome: if success {
-                    lab::Outcome::Placed
-                } else {
-                    lab::Outcome::Timeout
-                },
-                stuck_on_top: false,
-                per_attempt: vec![(f, 20.0)],
-            };
-            (t, o)
+            (t, made_up(success, f))
         })
         .collect();
     let rows = summarize(&cfg, &trials);
@@ -840,20 +845,7 @@ fn a_two_parameter_sweep_figure_wraps_its_title_and_shares_one_legend() {
     let trials: Vec<(experiment::PlannedTrial, Outcome)> = plan(&cfg)
         .into_iter()
         .map(|t| {
-            let f = 5.0 + t.point as f64;
-            let o = Outcome {
-                success: t.object % 2 == 1,
-                time_to_success_s: (t.object % 2 == 1).then_some(8.0),
-                attempts: 1,
-                max_force_n: f,
-                outcome: if t.object % 2 == 1 {
-                    lab::Outcome::Placed
-                } else {
-                    lab::Outcome::Timeout
-                },
-                stuck_on_top: false,
-                per_attempt: vec![(f, 20.0)],
-            };
+            let o = made_up(t.object % 2 == 1, 5.0 + t.point as f64);
             (t, o)
         })
         .collect();

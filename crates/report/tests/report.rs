@@ -274,17 +274,19 @@ fn csv_and_json_writers_produce_the_expected_text() {
     );
 }
 
+/// An sRGB channel (0-255) in linear light (0-1).
+fn linear(v: f64) -> f64 {
+    let v = v / 255.0;
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
 /// CIELAB (D65) of an sRGB colour.
 fn lab(c: [f64; 3]) -> [f64; 3] {
-    let lin = |v: f64| {
-        let v = v / 255.0;
-        if v <= 0.04045 {
-            v / 12.92
-        } else {
-            ((v + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    let [r, g, b] = c.map(lin);
+    let [r, g, b] = c.map(linear);
     let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.95047;
     let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
     let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.08883;
@@ -302,14 +304,6 @@ fn lab(c: [f64; 3]) -> [f64; 3] {
 /// `c` as seen with a full-severity colour-vision deficiency (Machado,
 /// Oliveira & Fernandes 2009 matrices, applied in linear RGB).
 fn simulate_cvd(c: [f64; 3], m: &[[f64; 3]; 3]) -> [f64; 3] {
-    let lin = |v: f64| {
-        let v = v / 255.0;
-        if v <= 0.04045 {
-            v / 12.92
-        } else {
-            ((v + 0.055) / 1.055).powf(2.4)
-        }
-    };
     let gamma = |v: f64| {
         let v = v.clamp(0.0, 1.0);
         255.0
@@ -319,7 +313,7 @@ fn simulate_cvd(c: [f64; 3], m: &[[f64; 3]; 3]) -> [f64; 3] {
                 1.055 * v.powf(1.0 / 2.4) - 0.055
             }
     };
-    let l = c.map(lin);
+    let l = c.map(linear);
     std::array::from_fn(|i| gamma(m[i][0] * l[0] + m[i][1] * l[1] + m[i][2] * l[2]))
 }
 
