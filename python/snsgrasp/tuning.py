@@ -4,6 +4,7 @@ cluster): ``docs/python.md`` ("Tuning on a cluster") and ``docs/tuning.md``."""
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 from dataclasses import dataclass, field
@@ -132,34 +133,21 @@ def tune(
     fit: Union[str, Sequence[str]],
     *,
     budget: int,
-    path: Optional[str] = None,
-    scene: Optional[str] = None,
-    scene_config: Optional[PathLike] = None,
-    scene_set: Settings = None,
-    config: Optional[PathLike] = None,
-    params: Settings = None,
-    masses_g: Union[None, str, Sequence[float]] = None,
-    trials_per_eval: int = 10,
-    objective: str = "default",
-    seed: int = 1,
-    popsize: Optional[int] = None,
-    sigma0: float = 0.3,
-    max_time: Optional[float] = None,
-    sns_dt: Optional[str] = None,
-    ranges: Ranges = None,
     out: Optional[PathLike] = None,
     executor: Any = None,
     threads: Optional[int] = None,
+    **options: Any,
 ) -> TuneResult:
     """CMA-ES over controller parameters, as ``snsgrasp tune`` (``docs/tuning.md``).
 
-    The options are the CLI's: ``fit`` a list of names or ``"k,tau_grasp"``;
-    ``params`` the starting controller parameters (``--set``, as in
-    :func:`trial`), ``scene_set`` scene parameter settings (``--scene-set``),
-    both a dict ``{name: value}``, a list of ``"name=value"`` strings or one
-    such string; ``scene`` is ``"sim"`` or ``"hardware"`` (``--scene``);
-    ``scene_config`` a scene file (``--scene-config``); ``masses_g`` a list of grams;
-    ``ranges`` ``{name: (lower, upper)}`` (``--range``).
+    The options are the CLI's, those of :func:`tune_spec`: ``fit`` a list of
+    names or ``"k,tau_grasp"``; ``params`` the starting controller parameters
+    (``--set``, as in :func:`trial`), ``scene_set`` scene parameter settings
+    (``--scene-set``), both a dict ``{name: value}``, a list of
+    ``"name=value"`` strings or one such string; ``scene`` is ``"sim"`` or
+    ``"hardware"`` (``--scene``); ``scene_config`` a scene file
+    (``--scene-config``); ``masses_g`` a list of grams; ``ranges``
+    ``{name: (lower, upper)}`` (``--range``).
 
     Without ``executor`` the evaluations run in this process, in parallel on
     ``threads`` threads. With one (any :class:`concurrent.futures.Executor`:
@@ -170,26 +158,10 @@ def tune(
     CLI's files are written there, each finished evaluation journaled at
     once, and an interrupted run resumes there (with or without executor).
     """
-    spec = tune_spec(
-        controller,
-        fit,
-        path=path,
-        scene=scene,
-        scene_config=scene_config,
-        scene_set=scene_set,
-        config=config,
-        params=params,
-        masses_g=masses_g,
-        trials_per_eval=trials_per_eval,
-        objective=objective,
-        seed=seed,
-        budget=budget,
-        popsize=popsize,
-        sigma0=sigma0,
-        max_time=max_time,
-        sns_dt=sns_dt,
-        ranges=ranges,
-    )
+    unknown = [k for k in options if k not in _SPEC_OPTIONS]
+    if unknown:
+        raise TypeError(f"tune() got an unexpected keyword argument {unknown[0]!r}")
+    spec = tune_spec(controller, fit, budget=budget, **options)
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor = {executor!r}: give a concurrent.futures.Executor (with submit)")
     session = _core.TuneSession(spec, os.fspath(out) if out is not None else None)
@@ -202,6 +174,25 @@ def tune(
         for (index, _), future in zip(pending, futures):
             session.put(index, future.result())
     return _result(json.loads(session.finish()))
+
+
+#: The options :func:`tune` passes on to :func:`tune_spec`.
+_SPEC_OPTIONS = {
+    n: p for n, p in inspect.signature(tune_spec).parameters.items() if p.kind is p.KEYWORD_ONLY
+}
+
+
+def _tune_signature() -> inspect.Signature:
+    """:func:`tune`'s own parameters with :func:`tune_spec`'s options, so
+    that ``help(tune)`` and ``inspect.signature(tune)`` name them all."""
+    own = inspect.signature(tune).parameters
+    spec = [p for n, p in _SPEC_OPTIONS.items() if n not in own]
+    first = [own["controller"], own["fit"], own["budget"]]
+    rest = [p for n, p in own.items() if n not in ("controller", "fit", "budget", "options")]
+    return inspect.signature(tune).replace(parameters=first + spec + rest)
+
+
+tune.__signature__ = _tune_signature()  # type: ignore[attr-defined]
 
 
 def _result(done: Dict[str, Any]) -> TuneResult:

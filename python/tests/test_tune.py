@@ -2,6 +2,7 @@
 LocalCluster the result is the same bit for bit; with ``out`` the CLI's
 files are written; bad input is a ValueError naming it."""
 
+import inspect
 import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
@@ -96,6 +97,19 @@ def test_an_executor_run_resumes_from_the_journal(here, tmp_path):
     _same(here, r)
     assert (r.report["resumed"], r.report["ran"]) == (1, 3)
     assert not (tmp_path / "evals.journal.csv").exists()
+
+
+def test_tune_takes_every_option_of_tune_spec_by_name():
+    tune = inspect.signature(snsgrasp.tune).parameters
+    spec = inspect.signature(snsgrasp.tuning.tune_spec).parameters
+    assert list(tune)[:3] == ["controller", "fit", "budget"]
+    assert list(tune)[-3:] == ["out", "executor", "threads"]
+    assert tune["budget"].default is inspect.Parameter.empty
+    for name, p in spec.items():
+        if name != "budget":
+            assert tune[name].default == p.default, name
+    with pytest.raises(TypeError, match=r"^tune\(\) got an unexpected keyword argument 'sigma'$"):
+        snsgrasp.tune("velocity", "tau_grasp", budget=4, sigma=0.5)
 
 
 def test_bad_input_is_a_value_error_naming_it(tmp_path):
