@@ -129,6 +129,13 @@ impl Frame {
             Body::Event { .. } => "EVENT",
         }
     }
+
+    /// A `HELLO` numbered 1 from `sender`: the sender has started a new
+    /// session and numbers its frames from 1 again, so the receiver's
+    /// sequence check restarts.
+    pub fn opens_session(&self, sender: Role) -> bool {
+        self.seq == 1 && matches!(&self.body, Body::Hello { role, .. } if *role == sender)
+    }
 }
 
 /// CRC-32 (IEEE) of `bytes`.

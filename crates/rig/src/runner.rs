@@ -681,14 +681,7 @@ impl<L: Link> Session<L> {
             Some(Admitted::Refusal(f)) => Some(f),
             Some(Admitted::Frame(f)) => {
                 // A rig restarts its numbering with its HELLO.
-                if matches!(
-                    f.body,
-                    Body::Hello {
-                        role: Role::Rig,
-                        ..
-                    }
-                ) && f.seq == 1
-                {
+                if f.opens_session(Role::Rig) {
                     self.rx.restart();
                 }
                 match self.rx.check(f.seq) {

@@ -499,14 +499,7 @@ impl VirtualRig {
     /// one (counted). A host's `HELLO` numbered 1 starts a new session,
     /// numbered from 1 again.
     fn accept(&mut self, f: &Frame) -> bool {
-        if matches!(
-            f.body,
-            Body::Hello {
-                role: Role::Host,
-                ..
-            }
-        ) && f.seq == 1
-        {
+        if f.opens_session(Role::Host) {
             self.rx.restart();
         }
         match self.rx.check(f.seq) {

@@ -241,14 +241,7 @@ impl LegacyLink {
     }
 
     fn handle(&mut self, f: Frame) {
-        if matches!(
-            f.body,
-            Body::Hello {
-                role: Role::Host,
-                ..
-            }
-        ) && f.seq == 1
-        {
+        if f.opens_session(Role::Host) {
             self.rx.restart();
             self.tx_seq = 0;
         }
