@@ -6,12 +6,12 @@
 //! what has no gradient.
 
 mod common;
-use common::{finite_difference, Rng};
+use common::{finite_difference, piecewise_data, Truth};
 use sns::{ChannelSpec, GateSpec, NetworkSpec, NeuronSpec};
 use train::engine::Engine;
 use train::grad::{accumulate_with, gradient, loss, Gradient, Kernel, Need};
 use train::params::{all_params, get, set};
-use train::{Dataset, FitParams, Model, ParamSet, Sequence};
+use train::{Dataset, FitParams, Model, ParamSet};
 
 const DT: f64 = 0.002;
 
@@ -71,42 +71,20 @@ fn net() -> NetworkSpec {
     spec
 }
 
-/// Inputs stepping every 9 steps; targets on `targets` (every 5th cell
+/// Inputs stepping every 9 steps; targets on n1..n3 (every 5th cell
 /// unscored), or the network's own outputs with `truth`.
 fn data(seed: u64, spec: &NetworkSpec, lens: &[usize], truth: Option<&NetworkSpec>) -> Dataset {
-    let mut r = Rng(seed);
     let targets = [1usize, 2, 3];
-    let nin = spec.input_names().len();
-    let sequences = lens
-        .iter()
-        .enumerate()
-        .map(|(s, &steps)| {
-            let (mut x, mut cur) = (Vec::new(), vec![0.0; nin]);
-            for t in 0..steps {
-                if t % 9 == 0 {
-                    cur.iter_mut().for_each(|c| *c = 0.8 * r.next());
-                }
-                x.extend_from_slice(&cur);
-            }
-            let y = match truth {
-                Some(t) => outputs(t, &x, steps, &targets),
-                None => (0..steps * targets.len())
-                    .map(|c| if c % 5 == 3 { f64::NAN } else { r.next() })
-                    .collect(),
-            };
-            Sequence {
-                label: format!("s{s}"),
-                steps,
-                x,
-                y,
-            }
-        })
-        .collect();
-    Dataset {
-        targets: targets.to_vec(),
-        target_names: targets.iter().map(|&i| format!("n{i}")).collect(),
-        sequences,
-    }
+    let own = truth.map(|t| move |x: &[f64], steps: usize| outputs(t, x, steps, &targets));
+    let own = own.as_ref().map(|f| f as Truth);
+    piecewise_data(
+        seed,
+        spec.input_names().len(),
+        &targets,
+        lens,
+        (9, 0.8),
+        own,
+    )
 }
 
 /// The outputs of `targets` stepped by sns alone, one state.

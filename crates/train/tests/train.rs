@@ -5,13 +5,13 @@
 use std::path::Path;
 
 mod common;
-use common::{finite_difference, Rng};
+use common::{finite_difference, piecewise_data, Rng};
 
 use sns::{NetworkSpec, NeuronSpec};
 use train::engine::Engine;
 use train::grad::{accumulate_tape, accumulate_with, gradient, loss, Gradient, Kernel, Need};
 use train::params::{all_params, glob_match, set, ParamKind};
-use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, Sequence, TrainError};
+use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, TrainError};
 
 const DT: f64 = 0.01;
 
@@ -67,39 +67,16 @@ fn random_net(seed: u64, n: usize) -> NetworkSpec {
     spec
 }
 
-/// Random data: piecewise-constant inputs, random targets for `targets`.
+/// Random data: inputs redrawn every 7 steps, random targets for `targets`.
 fn random_data(seed: u64, spec: &NetworkSpec, targets: &[usize], lens: &[usize]) -> Dataset {
-    let mut r = Rng(seed);
-    let nin = spec.input_names().len();
-    let sequences = lens
-        .iter()
-        .enumerate()
-        .map(|(s, &steps)| {
-            let mut x = Vec::new();
-            let mut cur = vec![0.0; nin];
-            for t in 0..steps {
-                if t % 7 == 0 {
-                    cur.iter_mut().for_each(|c| *c = r.next());
-                }
-                x.extend_from_slice(&cur);
-            }
-            // Every 5th cell unscored (empty in a file).
-            let y = (0..steps * targets.len())
-                .map(|c| if c % 5 == 3 { f64::NAN } else { r.next() })
-                .collect();
-            Sequence {
-                label: format!("s{s}"),
-                steps,
-                x,
-                y,
-            }
-        })
-        .collect();
-    Dataset {
-        targets: targets.to_vec(),
-        target_names: targets.iter().map(|&i| format!("n{i}")).collect(),
-        sequences,
-    }
+    piecewise_data(
+        seed,
+        spec.input_names().len(),
+        targets,
+        lens,
+        (7, 1.0),
+        None,
+    )
 }
 
 fn loss_at(spec: &NetworkSpec, data: &Dataset) -> f64 {

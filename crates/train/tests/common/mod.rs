@@ -1,7 +1,9 @@
-//! Shared by the integration tests: a small deterministic generator and
-//! the finite-difference derivative the gradient checks compare with.
+//! Shared by the integration tests: a small deterministic generator, the
+//! data sets drawn from it, and the finite-difference derivative the
+//! gradient checks compare with.
 
 use train::params::{project, ParamId, ParamKind};
+use train::{Dataset, Sequence};
 
 /// A small deterministic generator (SplitMix64) for test networks and data.
 pub struct Rng(pub u64);
@@ -48,4 +50,54 @@ pub fn finite_difference(id: ParamId, p0: f64, at: impl Fn(f64) -> f64) -> Optio
         return None;
     }
     Some((4.0 * f2 - f1) / 3.0)
+}
+
+/// A network's targets for inputs `x` over `steps` steps (row-major).
+pub type Truth<'a> = &'a dyn Fn(&[f64], usize) -> Vec<f64>;
+
+/// Piecewise-constant data: `nin` inputs redrawn as `amplitude x U(0, 1)`
+/// every `hold` steps, one sequence per entry of `lens`. The targets on
+/// `targets` are `truth(x, steps)` (row-major, `steps x targets.len()`), or
+/// with no truth random in (0, 1) with every 5th cell unscored (NaN, an
+/// empty cell in a file).
+#[allow(dead_code)]
+pub fn piecewise_data(
+    seed: u64,
+    nin: usize,
+    targets: &[usize],
+    lens: &[usize],
+    (hold, amplitude): (usize, f64),
+    truth: Option<Truth>,
+) -> Dataset {
+    let mut r = Rng(seed);
+    let sequences = lens
+        .iter()
+        .enumerate()
+        .map(|(s, &steps)| {
+            let (mut x, mut cur) = (Vec::new(), vec![0.0; nin]);
+            for t in 0..steps {
+                if t % hold == 0 {
+                    cur.iter_mut().for_each(|c| *c = amplitude * r.next());
+                }
+                x.extend_from_slice(&cur);
+            }
+            let y = match truth {
+                Some(truth) => truth(&x, steps),
+                None => (0..steps * targets.len())
+                    .map(|c| if c % 5 == 3 { f64::NAN } else { r.next() })
+                    .collect(),
+            };
+            Sequence {
+                label: format!("s{s}"),
+                steps,
+                x,
+                y,
+            }
+        })
+        .collect();
+    Dataset {
+        targets: targets.to_vec(),
+        target_names: targets.iter().map(|&i| format!("n{i}")).collect(),
+        sequences,
+    }
 }
