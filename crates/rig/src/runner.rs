@@ -1048,6 +1048,10 @@ pub fn run_trial_logged<L: Link>(
     run.finish()
 }
 
+/// The abort of a SAFE state without the rig's reason (its safe stop, when
+/// it arrives, names one).
+const BARE_SAFE: &str = "the rig went SAFE";
+
 /// The live `ticks.csv` is flushed every this many ticks (0.24 s of rig time).
 pub const LIVE_FLUSH_TICKS: u64 = 4;
 
@@ -1242,11 +1246,17 @@ impl<'a, L: Link> TrialRun<'a, L> {
 
     /// Keeps a state as the newest (a SAFE one answering this trial's
     /// commands aborts); a safe stop the rig sent of its own accord aborts.
+    /// A reason, once given, stays: the SAFE states answering the commands
+    /// sent after the rig's safe stop do not replace it (a legacy link
+    /// whose device fails while the host ticks sends both in one wait).
     fn on_frame(&mut self, f: &Frame) {
         match (snap(f), &f.body) {
             (Some((s, status)), _) => {
-                if status == Status::Safe && self.first_cmd.is_some_and(|c| s.ack >= c) {
-                    self.aborted = Some("the rig went SAFE".into());
+                if status == Status::Safe
+                    && self.first_cmd.is_some_and(|c| s.ack >= c)
+                    && self.aborted.is_none()
+                {
+                    self.aborted = Some(BARE_SAFE.into());
                 }
                 if self.last_cmd.is_some_and(|c| s.ack >= c) {
                     self.answered = true;
@@ -1256,8 +1266,11 @@ impl<'a, L: Link> TrialRun<'a, L> {
                 self.last_valid = Instant::now();
                 self.last_valid_tick = self.clock.k;
             }
-            (None, Body::SafeStop { reason }) if !reason.starts_with("host:") => {
-                self.aborted = Some(format!("the rig went SAFE ({reason})"));
+            (None, Body::SafeStop { reason })
+                if !reason.starts_with("host:")
+                    && self.aborted.as_deref().is_none_or(|a| a == BARE_SAFE) =>
+            {
+                self.aborted = Some(format!("{BARE_SAFE} ({reason})"));
             }
             _ => {}
         }

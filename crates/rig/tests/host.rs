@@ -26,6 +26,9 @@ enum Then {
     Silence,
     /// Sends `SAFE,...,watchdog` of its own accord (and stops answering).
     GoSafe,
+    /// As `GoSafe`, then a SAFE state answering the same command (as a
+    /// legacy link does when a device fails while the host ticks).
+    GoSafeThenSafeState,
 }
 
 /// The pad pressures the rig reports with its `n`-th state (1-based):
@@ -103,12 +106,27 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                             object_mm: None,
                         },
                     );
-                    if states == answer && matches!(then, Then::GoSafe) {
+                    if states == answer && !matches!(then, Then::Silence) {
                         send(
                             &mut end,
                             &wire,
                             Body::SafeStop {
                                 reason: "watchdog".into(),
+                            },
+                        );
+                    }
+                    if states == answer && matches!(then, Then::GoSafeThenSafeState) {
+                        send(
+                            &mut end,
+                            &wire,
+                            Body::State {
+                                ack: f.seq,
+                                rig_time_s: 0.06 * states as f64,
+                                gantry_mm: GANTRY_MM,
+                                pressure_psi: pads(states),
+                                samples: 0,
+                                status: rig::Status::Safe,
+                                object_mm: None,
                             },
                         );
                     }
@@ -243,6 +261,15 @@ fn a_rig_that_goes_safe_of_its_own_accord_aborts_the_trial() {
         s.aborted.as_deref(),
         Some("the rig went SAFE (watchdog)"),
         "{s:?}"
+    );
+    // The SAFE state that follows the safe stop in the same wait keeps
+    // its reason.
+    let (log, _, _, _) = run(30, Then::GoSafeThenSafeState);
+    assert_eq!(
+        log.summary.aborted.as_deref(),
+        Some("the rig went SAFE (watchdog)"),
+        "{:?}",
+        log.summary
     );
     assert_eq!(s.silent_s, None);
     assert!(
