@@ -247,3 +247,103 @@ fn a_k29_trial_over_the_emulators_grasps_lifts_and_places_the_box() {
         serde_json::to_string(&s).unwrap()
     );
 }
+
+/// What the legacy link answers to `f` sent on `wire` (everything it sends
+/// until it is quiet for 0.3 s), decoded; the wire takes the session the
+/// rig's HELLO names.
+fn answers(link: &mut dyn rig::Link, wire: &mut rig::Wire, f: &rig::Frame) -> Vec<rig::Frame> {
+    link.send_line(&wire.encode(f)).unwrap();
+    let mut got = Vec::new();
+    while let Some(l) = link
+        .recv_line(std::time::Duration::from_millis(300))
+        .unwrap()
+    {
+        let s = wire.decode(&l).unwrap();
+        if matches!(s.frame.body, rig::Body::Hello { .. }) {
+            wire.session = s.session;
+        }
+        got.push(s.frame);
+    }
+    got
+}
+
+#[test]
+fn only_a_hosts_hello_numbered_1_restarts_the_legacy_links_numbering() {
+    use rig::wire::SessionId;
+    use rig::{Body, Frame, Role, Wire};
+    let hello = |seq| Frame {
+        seq,
+        body: Body::Hello {
+            role: Role::Host,
+            name: "snsgrasp".into(),
+            version: "0.1.0".into(),
+            time_scale: 1.0,
+            lockstep_tick_s: None,
+        },
+    };
+    let hold = |seq| Frame {
+        seq,
+        body: Body::Command {
+            gantry_mm: [0.0; 3],
+            feed_mm_s: 50.0,
+            closure_mm: 0.0,
+            pad_psi: 1.5,
+            flags: rig::runner::FLAG_ZEROING,
+        },
+    };
+    let is_hello = |f: &Frame| {
+        matches!(
+            f.body,
+            Body::Hello {
+                role: Role::Rig,
+                ..
+            }
+        )
+    };
+    let is_state = |f: &Frame| matches!(f.body, Body::State { .. });
+    let emu = emulator(&[]);
+    let mut link = Address::parse(&emu.address())
+        .unwrap()
+        .open_scaled(1.0)
+        .unwrap();
+    let mut wire = Wire::new(None, SessionId { host: 9, rig: 0 });
+    let a = answers(link.as_mut(), &mut wire, &hello(1));
+    assert!(a.len() == 1 && is_hello(&a[0]) && a[0].seq == 1, "{a:?}");
+    let a = answers(link.as_mut(), &mut wire, &hold(2));
+    assert!(a.iter().any(is_state), "{a:?}");
+    // A HELLO numbered otherwise is a frame of the session like any other:
+    // the command it follows, sent again, stays a duplicate.
+    let a = answers(link.as_mut(), &mut wire, &hello(3));
+    assert!(a.iter().all(|f| f.seq > 2), "{a:?}");
+    let a = answers(link.as_mut(), &mut wire, &hold(2));
+    assert!(a.is_empty(), "a replayed command was answered: {a:?}");
+    // The host's HELLO numbered 1 opens a new session: both sides number
+    // from 1 again.
+    let a = answers(link.as_mut(), &mut wire, &hello(1));
+    assert!(a.len() == 1 && is_hello(&a[0]) && a[0].seq == 1, "{a:?}");
+    let a = answers(link.as_mut(), &mut wire, &hold(2));
+    assert!(a.iter().any(is_state), "{a:?}");
+    drop(link);
+    drop(emu);
+}
+
+#[test]
+fn a_reply_waiting_in_the_port_is_read_even_when_the_reader_is_late() {
+    use std::io::Write;
+    use std::time::{Duration, Instant};
+    let pty = rig::legacy::pty::Pty::open().unwrap();
+    let mut port = rig::legacy::devices::SerialPort::open(&rig::legacy::spec::Port {
+        path: pty.path.clone(),
+        baud: 115_200,
+    })
+    .unwrap();
+    let mut m = pty.master.try_clone().unwrap();
+    m.write_all(b"ok\n").unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    // The deadline passed while this thread was away: the reply came in
+    // time, so it is no silence.
+    let got = port.read(Instant::now()).unwrap();
+    assert_eq!(got, b"ok\n");
+    // With nothing waiting, a late read is silence at once.
+    assert!(port.read(Instant::now()).unwrap().is_empty());
+}

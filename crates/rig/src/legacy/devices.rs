@@ -109,12 +109,12 @@ impl SerialPort {
             .map_err(|e| format!("write failed: {e}"))
     }
 
-    /// Bytes that arrive before `deadline` (at least one, or none at the deadline).
+    /// Bytes that arrive before `deadline` (at least one, or none at the
+    /// deadline). Past the deadline it still takes what already waits in
+    /// the port: a reply that came in time is not silence because this
+    /// thread was scheduled late.
     pub fn read(&mut self, deadline: Instant) -> Result<Vec<u8>, String> {
         let left = deadline.saturating_duration_since(Instant::now());
-        if left.is_zero() {
-            return Ok(Vec::new());
-        }
         let _ = self.port.set_timeout(left);
         let mut buf = [0u8; 512];
         match self.port.read(&mut buf) {
