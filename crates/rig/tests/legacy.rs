@@ -37,6 +37,30 @@ fn trial(max_time_s: f64) -> RigTrial {
     t
 }
 
+/// Stops the emulators once they have logged each of `safe` (a device and
+/// an event) at or after the last failure they played (if any). The link
+/// sent them before the trial returned, but on a loaded machine the
+/// emulators may not have read them yet; at most 5 s of wall clock.
+fn stop_after(emu: Emulator, safe: &[(&str, &str)]) -> Vec<EmuEvent> {
+    let give_up = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    loop {
+        let ev = emu.events();
+        let t0 = ev
+            .iter()
+            .filter(|e| e.event == "silent" || e.event == "garble")
+            .map(|e| e.time_s)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let seen = |(d, n): &(&str, &str)| {
+            ev.iter()
+                .any(|e| e.device == *d && e.event == *n && e.time_s >= t0)
+        };
+        if safe.iter().all(seen) || std::time::Instant::now() >= give_up {
+            return emu.stop();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
 fn has(events: &[EmuEvent], device: &str, event: &str) -> Option<f64> {
     events
         .iter()
@@ -59,7 +83,7 @@ fn a_trial_runs_over_the_emulators_at_16_7_hz() {
         dir.path(),
     )
     .unwrap();
-    let events = emu.stop();
+    let events = stop_after(emu, &[("board", "vent"), ("gantry", "quick_stop")]);
     eprintln!("{}", serde_json::to_string_pretty(&s).unwrap());
     assert!(s.aborted.is_none(), "{:?}", s.aborted);
     assert!((s.rate_hz - 16.667).abs() < 0.2, "{}", s.rate_hz);
@@ -83,8 +107,13 @@ fn failing_trial(failure: &str) -> (String, Vec<EmuEvent>) {
         dir.path(),
     )
     .unwrap();
-    // The link is closed: the emulators have seen everything it sent.
-    let events = emu.stop();
+    // The other device's safe action.
+    let safe = if failure.starts_with("gantry") {
+        ("board", "vent")
+    } else {
+        ("gantry", "quick_stop")
+    };
+    let events = stop_after(emu, &[safe]);
     (s.aborted.expect("the trial aborts"), events)
 }
 
