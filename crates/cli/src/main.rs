@@ -104,7 +104,7 @@ struct SimulateArgs {
 /// Controller selection shared by `trial` and `export-network`.
 #[derive(clap::Args, Debug, Clone)]
 struct ControllerArgs {
-    /// position, velocity, modulated, plastic or stiffness.
+    /// position, velocity, modulated, plastic, stiffness or touch.
     #[arg(long)]
     controller: String,
     /// The experiment's config file: its [params] and [scene] tables and `noise` are used.

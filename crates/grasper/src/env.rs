@@ -18,6 +18,7 @@ use rand_distr::{Distribution, Normal};
 use rapier3d::prelude::*;
 
 use crate::pad::PadPressure;
+use crate::touch::{touch_forces_n, TouchNoise, TOUCH_READINGS};
 use scene::{
     soft_jaw_secant_stiffness_n_m, Command, GrasperError, Observation, SceneParams, SoftJawLaw,
     JAW_ANGLES_RAD,
@@ -231,6 +232,10 @@ pub struct Env {
     /// Pad-face travel of each jaw (m) as of the last observation: the
     /// bodies have not moved since, so the next step reads it from here.
     jaw_positions_m: [f64; 3],
+    /// The carriage's offset below the jaws (m, `crate::body_yield`).
+    give_m: f64,
+    /// The touch sensors' noise (`crate::touch`; drawn only when fitted).
+    touch_noise: TouchNoise,
 }
 
 impl Env {
@@ -251,6 +256,7 @@ impl Env {
         let scene = build_scene(&params);
         let law = SoftJawLaw::new(params.pressure_psi);
         let pad = PadPressure::new(&params);
+        let touch_noise = TouchNoise::new(&params, 0);
         let mut env = Env {
             params,
             scene,
@@ -273,6 +279,8 @@ impl Env {
             pad,
             radials: [0, 1, 2].map(radial),
             jaw_positions_m: [0.0; 3],
+            give_m: 0.0,
+            touch_noise,
         };
         env.jaw_positions_m = env.read_jaw_positions_m();
         Ok(env)
@@ -310,6 +318,8 @@ impl Env {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.pad = PadPressure::new(&self.params);
         self.law = SoftJawLaw::new(self.params.pressure_psi);
+        self.give_m = 0.0;
+        self.touch_noise = TouchNoise::new(&self.params, seed);
         self.observe()
     }
 
@@ -430,12 +440,21 @@ impl Env {
             }
             self.gantry_m[axis] = (self.gantry_m[axis] + mv).clamp(lo[axis], hi[axis]);
         }
+        self.give_m = crate::body_yield::give_step(
+            self.give_m,
+            p.grasper_z_yield_m,
+            self.z_stalled,
+            self.gantry_setpoint_m[2],
+            self.gantry_m[2],
+            max_move,
+        );
     }
 
     /// Moves the jaw carriers one step toward the closure (the last valid
     /// command, clamped to the travel), after the closure muscle's
-    /// first-order lag when one is set (`muscle_tau_s` > 0,
-    /// `scene::lag_step`), at most at the jaw speed limit.
+    /// first-order lag when one is set (`muscle_tau_s` or
+    /// `muscle_vent_tau_s` > 0, `scene::lag_step`; the vent's while
+    /// opening), at most at the jaw speed limit.
     fn move_carrier(&mut self, closure_m: f64) {
         let p = &self.params;
         let dt = p.dt_s;
@@ -443,13 +462,10 @@ impl Env {
             self.closure_setpoint_m = closure_m.clamp(0.0, p.jaw_travel_m);
         }
         let max_jaw_move = p.jaw_max_speed_m_s * dt;
-        let closure = if p.muscle_tau_s > 0.0 {
-            self.muscle_closure_m = scene::lag_step(
-                self.muscle_closure_m,
-                self.closure_setpoint_m,
-                p.muscle_tau_s,
-                dt,
-            );
+        let closure = if p.muscle_lags() {
+            let (x, target) = (self.muscle_closure_m, self.closure_setpoint_m);
+            self.muscle_closure_m =
+                scene::lag_step(x, target, p.muscle_tau_toward_s(x, target), dt);
             self.muscle_closure_m
         } else {
             self.closure_setpoint_m
@@ -538,6 +554,22 @@ impl Env {
         }
     }
 
+    /// The touch sensors' truth and readings (`crate::touch`); zeros, and
+    /// no draw, without them.
+    fn touch(&mut self) -> ([f64; TOUCH_READINGS], [f64; TOUCH_READINGS]) {
+        if !self.params.has_touch_sensors() {
+            return ([0.0; TOUCH_READINGS], [0.0; TOUCH_READINGS]);
+        }
+        let f = touch_forces_n(
+            &self.scene.world.narrow_phase,
+            &self.scene.jaw_colliders,
+            self.scene.object_collider,
+            &self.radials,
+            1.0 / self.params.dt_s,
+        );
+        (f, self.touch_noise.sense(&f, self.params.jaw_max_force_n))
+    }
+
     /// Whether every body's position, rotation and velocities are finite.
     fn bodies_finite(&self) -> bool {
         let world = &self.scene.world;
@@ -580,6 +612,10 @@ impl Env {
         self.floor_push_n = push;
         self.touching = touched;
         let mut sensed_gantry_m = self.gantry_m;
+        if self.give_m != 0.0 {
+            sensed_gantry_m[2] += self.give_m;
+        }
+        let (touch_n, sensed_touch_n) = self.touch();
         if let Some(noise) = &self.noise {
             for g in &mut sensed_gantry_m {
                 *g += noise.sample(&mut self.rng);
@@ -597,6 +633,8 @@ impl Env {
             object_position_m: [pos.x, pos.y, pos.z].map(f64::from),
             object_rotation: [rot.x, rot.y, rot.z, rot.w].map(f64::from),
             floor_push_n: push,
+            touch_n,
+            sensed_touch_n,
             z_stalled: self.z_stalled,
             diverged: self.diverged,
         }

@@ -58,10 +58,14 @@
 //! assert!(obs2.time_s > obs.time_s);
 //! ```
 
+mod body_yield;
 mod env;
 pub mod grip;
 mod pad;
 pub mod scripted;
+mod touch;
+
+pub use touch::TOUCH_READINGS;
 
 pub use env::Env;
 pub use scene::{

@@ -15,8 +15,13 @@ use crate::LabError;
 /// Which controllers a controller parameter changes. Scene parameters act on all.
 pub fn acts_on(name: &str) -> &'static [Variant] {
     match name {
-        "k" => &[Variant::Modulated, Variant::Stiffness],
-        "tau_m" | "delay" | "beta" => &[Variant::Modulated, Variant::Plastic, Variant::Stiffness],
+        "k" => &[Variant::Modulated, Variant::Stiffness, Variant::Touch],
+        "tau_m" | "delay" | "beta" => &[
+            Variant::Modulated,
+            Variant::Plastic,
+            Variant::Stiffness,
+            Variant::Touch,
+        ],
         "k_start" | "k_max" | "eta_k" | "eta_tau" => &[Variant::Plastic],
         "pad_soft_psi" | "pad_stiff_psi" | "tau_stiffen" => &[Variant::Stiffness],
         "tau_grasp" | "open_gain" => &[
@@ -24,6 +29,7 @@ pub fn acts_on(name: &str) -> &'static [Variant] {
             Variant::Modulated,
             Variant::Plastic,
             Variant::Stiffness,
+            Variant::Touch,
         ],
         _ => &Variant::EVERY,
     }

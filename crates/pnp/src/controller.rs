@@ -9,6 +9,7 @@ use crate::error::PnpError;
 use crate::network::{build, FORCE_NEURONS, INPUTS, JAW_SCALE_M, MOTORS, PHASES};
 use crate::params::{ControllerParams, Variant};
 use crate::stiffness::{PAD_MOTOR, PAD_SCALE_PSI};
+use crate::touch::TOUCH_INPUTS;
 
 /// Nominal positions the network is given (m, gantry frame): the object is
 /// not tracked, as in the authors' controller.
@@ -74,6 +75,10 @@ pub struct Controller {
     last_inputs: [f64; INPUTS.len()],
     /// The network's input vector, as long as the network has inputs.
     net_inputs: Vec<f64>,
+    /// Where each [`TOUCH_INPUTS`] entry goes, in a network that has it.
+    touch_slots: [Option<InputId>; TOUCH_INPUTS.len()],
+    /// The touch readings the next step feeds (N; 0 where none is given).
+    touch_n: [f64; TOUCH_INPUTS.len()],
 }
 
 /// Refuses a network that lacks an input or neuron the controller reads or
@@ -101,7 +106,7 @@ pub fn check_network(spec: &NetworkSpec) -> Result<(), PnpError> {
     }
     let mut extra: Vec<&str> = Vec::new();
     for n in inputs {
-        if !INPUTS.contains(&n) && !extra.contains(&n) {
+        if !INPUTS.contains(&n) && !TOUCH_INPUTS.contains(&n) && !extra.contains(&n) {
             extra.push(n);
         }
     }
@@ -166,6 +171,8 @@ impl Controller {
             motors: neurons(&net, MOTORS)?,
             forces: neurons(&net, FORCE_NEURONS)?,
             pad: net.index_of(PAD_MOTOR).map(NeuronId),
+            touch_slots: TOUCH_INPUTS.map(|n| net.input_index(n).map(InputId)),
+            touch_n: [0.0; TOUCH_INPUTS.len()],
             state: net.state(),
             spec,
             net,
@@ -197,7 +204,16 @@ impl Controller {
 
     /// One control step: observation in, command out.
     pub fn step(&mut self, obs: &Observation) -> Command {
+        self.set_touch_n(obs.sensed_touch_n);
         self.step_sensed(obs.sensed_gantry_m, obs.sensed_jaw_forces_n)
+    }
+
+    /// The touch readings (N, in [`TOUCH_INPUTS`] order) the next
+    /// [`Controller::step_sensed`] feeds to a network that has the touch
+    /// inputs (the touch controller); others ignore them. A rig without
+    /// touch sensors leaves them at 0.
+    pub fn set_touch_n(&mut self, touch_n: [f64; TOUCH_INPUTS.len()]) {
+        self.touch_n = touch_n;
     }
 
     /// One control step from sensor values alone (see [`sensed_inputs`]):
@@ -206,6 +222,11 @@ impl Controller {
         self.last_inputs = sensed_inputs(gantry_m, forces_n, &self.task);
         for (&InputId(slot), &x) in self.input_slots.iter().zip(&self.last_inputs) {
             self.net_inputs[slot] = x;
+        }
+        for (slot, &x) in self.touch_slots.iter().zip(&self.touch_n) {
+            if let Some(InputId(slot)) = *slot {
+                self.net_inputs[slot] = x;
+            }
         }
         self.net.step(&mut self.state, &self.net_inputs);
         self.command()

@@ -18,6 +18,7 @@ pub mod params;
 pub mod score;
 pub mod stiffness;
 pub mod stuck;
+pub mod touch;
 
 pub use controller::{check_network, inputs, sensed_inputs, Controller, Task};
 pub use error::PnpError;

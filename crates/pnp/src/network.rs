@@ -69,7 +69,9 @@ pub const LAYERS: [Layer; 7] = [
     },
     Layer {
         name: "sensory layer 2",
-        prefixes: &["s0_", "s1_", "s2_", "s3_", "s4_", "s5_", "s6_", "s7_"],
+        prefixes: &[
+            "s0_", "s1_", "s2_", "s3_", "s4_", "s5_", "s6_", "s7_", "s8_",
+        ],
     },
     Layer {
         name: "command (phase) neurons",
@@ -127,6 +129,7 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     match variant {
         Variant::Plastic => experience(&mut spec, p),
         Variant::Stiffness => pad_pressure(&mut spec, p),
+        Variant::Touch => crate::touch::touch_layer(&mut spec, p),
         _ => {}
     }
     order_inputs(&mut spec);
@@ -318,7 +321,7 @@ fn sensory_layer_2(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParam
     dist(spec, "s3_tgt_off", "t", p.near_m);
     // Force sensory neurons: h = F / f_max, divided by (1 + k a) when modulated.
     let k = match variant {
-        Variant::Modulated | Variant::Stiffness => p.k,
+        Variant::Modulated | Variant::Stiffness | Variant::Touch => p.k,
         Variant::Plastic => p.k_start,
         _ => 0.0,
     };
@@ -515,7 +518,11 @@ fn motor_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
     spec.add_neuron(NeuronSpec::new("motor_jaw", 0.0));
     match variant {
         Variant::Position => subnet::transmission(spec, "i3_close", "motor_jaw", 1.0),
-        Variant::Velocity | Variant::Modulated | Variant::Plastic | Variant::Stiffness => {
+        Variant::Velocity
+        | Variant::Modulated
+        | Variant::Plastic
+        | Variant::Stiffness
+        | Variant::Touch => {
             subnet::subtraction(spec, "jaw_int_pos", "jaw_int_neg", "motor_jaw")
         }
     }

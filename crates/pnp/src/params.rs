@@ -25,18 +25,25 @@ pub enum Variant {
     /// stiffer ones once a lift has failed (docs/controller.md, "The
     /// stiffness controller").
     Stiffness,
+    /// The modulated controller with touch beyond the pads: contact sensors
+    /// on the jaws' top and outer faces end a grasp stuck on the object's
+    /// top (back off, open, re-descend; docs/controller.md, "The touch
+    /// controller").
+    Touch,
 }
 
 impl Variant {
     /// The paper's three controllers, in its order (an experiment's default).
     pub const ALL: [Variant; 3] = [Variant::Position, Variant::Velocity, Variant::Modulated];
-    /// Every controller: the paper's three, the plastic and the stiffness one.
-    pub const EVERY: [Variant; 5] = [
+    /// Every controller: the paper's three, the plastic, the stiffness and
+    /// the touch one.
+    pub const EVERY: [Variant; 6] = [
         Variant::Position,
         Variant::Velocity,
         Variant::Modulated,
         Variant::Plastic,
         Variant::Stiffness,
+        Variant::Touch,
     ];
 
     /// The lowercase name used on the command line and in files.
@@ -47,6 +54,7 @@ impl Variant {
             Variant::Modulated => "modulated",
             Variant::Plastic => "plastic",
             Variant::Stiffness => "stiffness",
+            Variant::Touch => "touch",
         }
     }
 }

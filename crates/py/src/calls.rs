@@ -173,6 +173,8 @@ fn visit_observation(
         object_position_m,
         object_rotation,
         floor_push_n,
+        touch_n,
+        sensed_touch_n,
         z_stalled,
         diverged,
     } = obs;
@@ -185,6 +187,8 @@ fn visit_observation(
     num("object_position_m", object_position_m);
     num("object_rotation", object_rotation);
     num("floor_push_n", std::slice::from_ref(floor_push_n));
+    num("touch_n", touch_n);
+    num("sensed_touch_n", sensed_touch_n);
     flag("z_stalled", *z_stalled);
     flag("diverged", *diverged);
 }

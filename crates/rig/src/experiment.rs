@@ -17,8 +17,6 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use pnp::Variant;
-
 use crate::error::RigError;
 use crate::link::Link;
 use crate::runner::{run_trial_logged, write_trial, RigSummary, RigTrial, Session};
@@ -220,7 +218,7 @@ fn run_one(
     let mut params = spec.params.clone();
     params.k = cond.k;
     let trial = RigTrial {
-        variant: Variant::Modulated,
+        variant: cond.variant,
         params,
         host: spec.host.clone(),
         scene: spec.scene,
@@ -233,7 +231,10 @@ fn run_one(
         // rig ignores it, the operator resets the object.
         reset: true,
     };
-    let folder = format!("trials/{n:03}_{}", cond.label.replace('=', ""));
+    let folder = format!(
+        "trials/{n:03}_{}",
+        cond.label.replace('=', "").replace(':', "_")
+    );
     let dir = out.join(&folder);
     clear_unfinished(&dir)?;
     let log = run_trial_logged(session, &trial, stop, Some(&dir))?;

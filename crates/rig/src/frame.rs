@@ -85,7 +85,9 @@ pub enum Body {
     /// sequence acted on, rig time (s), gantry position (mm), the four
     /// pressures (psi; port 0 closure muscle, 1-3 jaw pads) as the mean of
     /// the `n` samples since the previous state, status, and the object's
-    /// centre (mm; `-` where the rig cannot see it).
+    /// centre (mm; `-` where the rig cannot see it), then, from a rig with
+    /// touch sensors only, their six readings (N: the top faces of jaws
+    /// 1-3, then their outer faces; absent on a rig without them).
     State {
         ack: u64,
         rig_time_s: f64,
@@ -94,6 +96,7 @@ pub enum Body {
         samples: u32,
         status: Status,
         object_mm: Option<[f64; 3]>,
+        touch_n: Option<[f64; 6]>,
     },
     /// `SAFE,seq,reason`: go safe now (host to rig), or "I went safe" (rig).
     SafeStop { reason: String },
@@ -221,6 +224,7 @@ pub fn encode_body(frame: &Frame) -> String {
             samples,
             status,
             object_mm,
+            touch_n,
         } => {
             push_num(&mut p, ack);
             push_num(&mut p, rig_time_s);
@@ -232,6 +236,9 @@ pub fn encode_body(frame: &Frame) -> String {
             p.push_str(status.word());
             for i in 0..3 {
                 push_opt(&mut p, object_mm.map(|o| o[i]));
+            }
+            for v in touch_n.iter().flatten() {
+                push_num(&mut p, v);
             }
         }
         Body::SafeStop { reason } => push_text(&mut p, reason),
@@ -451,6 +458,18 @@ impl Fields<'_> {
             [None, None, None] => None,
             _ => return Err(self.bad("a partial object pose")),
         };
+        // The touch readings: all six, or none (a rig without touch sensors).
+        let touch_n = match self.it.clone().next() {
+            None => None,
+            Some(_) => Some([
+                self.f64()?,
+                self.f64()?,
+                self.f64()?,
+                self.f64()?,
+                self.f64()?,
+                self.f64()?,
+            ]),
+        };
         Ok(Body::State {
             ack,
             rig_time_s,
@@ -459,6 +478,7 @@ impl Fields<'_> {
             samples,
             status,
             object_mm,
+            touch_n,
         })
     }
 

@@ -357,6 +357,9 @@ impl RigTrial {
 pub struct Reading {
     pub gantry_mm: [f64; 3],
     pub pressure_psi: [f64; 4],
+    /// The touch sensors' readings (N; docs/rig-protocol.md, `STATE`),
+    /// zeros from a rig without them.
+    pub touch_n: [f64; 6],
 }
 
 /// A command's numbers.
@@ -401,6 +404,7 @@ impl Mapper {
     pub fn command(&self, ctl: &mut Controller, r: &Reading) -> ([f64; 3], CommandOut) {
         let f = self.forces(&r.pressure_psi);
         let g = r.gantry_mm.map(|v| v / 1000.0);
+        ctl.set_touch_n(r.touch_n);
         let cmd = ctl.step_sensed(g, f);
         let lead = self.host.lead_ticks * self.host.feed_mm_s * self.host.tick_s;
         let gantry_mm = std::array::from_fn(|i| {
@@ -982,6 +986,7 @@ fn snap(f: &Frame) -> Option<(StateSnap, Status)> {
             samples,
             status,
             object_mm,
+            touch_n,
         } => Some((
             StateSnap {
                 seq: f.seq,
@@ -990,6 +995,7 @@ fn snap(f: &Frame) -> Option<(StateSnap, Status)> {
                 reading: Reading {
                     gantry_mm: *gantry_mm,
                     pressure_psi: *pressure_psi,
+                    touch_n: touch_n.unwrap_or([0.0; 6]),
                 },
                 samples: *samples,
                 object_mm: *object_mm,
@@ -1663,6 +1669,7 @@ pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
         let reading = Reading {
             gantry_mm: [r.gantry_x_mm, r.gantry_y_mm, r.gantry_z_mm],
             pressure_psi: [r.p0_psi, r.p1_psi, r.p2_psi, r.p3_psi],
+            touch_n: [0.0; 6],
         };
         let (f, out) = mapper.command(&mut ctl, &reading);
         let pairs = [

@@ -164,6 +164,8 @@ pub struct VirtualRig {
     n: u32,
     /// The last physics step's sensor sample (psi).
     last_sample: [f64; 4],
+    /// The sum of the touch sensors' readings since the last state (N).
+    touch_acc: [f64; 6],
     ack: u64,
     steps: u64,
     tx_seq: u64,
@@ -225,6 +227,7 @@ impl VirtualRig {
             acc: [0.0; 4],
             n: 0,
             last_sample: [0.0; 4],
+            touch_acc: [0.0; 6],
             ack: 0,
             steps: 0,
             tx_seq: 0,
@@ -274,6 +277,7 @@ impl VirtualRig {
         self.closure_mm = 0.0;
         self.closure_target_mm = 0.0;
         self.acc = [0.0; 4];
+        self.touch_acc = [0.0; 6];
         self.n = 0;
     }
 
@@ -369,6 +373,7 @@ impl VirtualRig {
     fn state_body(&mut self) -> Body {
         if self.n == 0 {
             self.acc = self.sample();
+            self.touch_acc = self.obs.sensed_touch_n;
             self.n = 1;
         }
         let n = f64::from(self.n);
@@ -376,12 +381,17 @@ impl VirtualRig {
         let body = Body::State {
             ack: self.ack,
             rig_time_s: self.time_s(),
-            gantry_mm: self.obs.gantry_m.map(|v| 1000.0 * v),
+            gantry_mm: self.obs.sensed_gantry_m.map(|v| 1000.0 * v),
             pressure_psi,
             samples: self.n,
             status: self.status,
             object_mm: Some(self.obs.object_position_m.map(|v| 1000.0 * v)),
+            touch_n: self
+                .scene
+                .has_touch_sensors()
+                .then(|| self.touch_acc.map(|a| a / n)),
         };
+        self.touch_acc = [0.0; 6];
         self.acc = [0.0; 4];
         self.n = 0;
         body
@@ -725,12 +735,8 @@ impl VirtualRig {
     fn physics_step(&mut self) {
         let dt = self.scene.dt_s;
         self.servo_step(dt);
-        self.closure_mm = scene::lag_step(
-            self.closure_mm,
-            self.closure_target_mm,
-            self.scene.muscle_tau_s,
-            dt,
-        );
+        let (x, target) = (self.closure_mm, self.closure_target_mm);
+        self.closure_mm = scene::lag_step(x, target, self.scene.muscle_tau_toward_s(x, target), dt);
         let cmd = Command {
             gantry_m: self.servo_mm.map(|v| v / 1000.0),
             closure_m: self.closure_mm / 1000.0,
@@ -743,6 +749,9 @@ impl VirtualRig {
         let s = self.sample();
         self.last_sample = s;
         for (a, v) in self.acc.iter_mut().zip(s) {
+            *a += v;
+        }
+        for (a, v) in self.touch_acc.iter_mut().zip(self.obs.sensed_touch_n) {
             *a += v;
         }
         self.n += 1;
@@ -959,6 +968,7 @@ pub(crate) fn physics_of(scene: &SceneParams) -> SceneParams {
     SceneParams {
         gantry_accel_m_s2: 0.0,
         muscle_tau_s: 0.0,
+        muscle_vent_tau_s: 0.0,
         ..scene.clone()
     }
 }

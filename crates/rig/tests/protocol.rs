@@ -78,6 +78,7 @@ fn body() -> impl Strategy<Value = Body> {
                         samples,
                         status: if safe { Status::Safe } else { Status::Armed },
                         object_mm,
+                        touch_n: None,
                     }
                 }
             ),
@@ -143,6 +144,7 @@ fn state(seq: u64, ack: u64) -> Frame {
             samples: 14,
             status: Status::Armed,
             object_mm: None,
+ touch_n: None,
         },
     }
 }

@@ -44,6 +44,13 @@ pub struct Observation {
     /// the floor's normal force on the box less the box's weight, >= 0.
     /// This is the load that stalls the gantry's vertical axis.
     pub floor_push_n: f64,
+    /// Per jaw, the force (N) on its top face (jaws 1-3) and on its outer
+    /// face (jaws 1-3) from the object, as the solver has it: the touch
+    /// sensors' truth (docs/scene.md, "Touch sensors"); all 0 without them.
+    pub touch_n: [f64; 6],
+    /// What the touch sensors report (N): [`Observation::touch_n`] plus
+    /// noise, clipped to [0, `jaw_max_force_n`]; all 0 without them.
+    pub sensed_touch_n: [f64; 6],
     /// True while the gantry's vertical axis is stalled (the push exceeded
     /// `gantry_z_max_force_n`).
     pub z_stalled: bool,

@@ -219,6 +219,30 @@ pub const SCENE_PARAMS: &[SceneParamInfo] = &[
         "[1, 10]: where the soft-jaw law is valid",
         "highest pad pressure a controller can command (the lowest is 1 psi)",
     ),
+    info(
+        "muscle_vent_tau_s",
+        "s",
+        "[0, 10] (0 = muscle_tau_s)",
+        "time constant of the closure muscle while it deflates (the jaws opening)",
+    ),
+    info(
+        "grasper_z_yield_m",
+        "m",
+        "[0, 0.1] (0 = rigid)",
+        "vertical give of the soft grasper's body: a stalled z axis's carriage still moves on by up to this",
+    ),
+    info(
+        "touch_sensors",
+        "",
+        "0 or 1",
+        "contact sensors on the jaws' top and outer faces (1 = fitted)",
+    ),
+    info(
+        "touch_noise_n",
+        "N",
+        "[0, 10]",
+        "standard deviation of the noise of one touch-sensor reading",
+    ),
 ];
 
 impl SceneParams {
@@ -258,6 +282,10 @@ impl SceneParams {
             "psi_quantum" => (&mut self.psi_quantum, "psi_quantum"),
             "pad_tau_s" => (&mut self.pad_tau_s, "pad_tau_s"),
             "pad_psi_max" => (&mut self.pad_psi_max, "pad_psi_max"),
+            "muscle_vent_tau_s" => (&mut self.muscle_vent_tau_s, "muscle_vent_tau_s"),
+            "grasper_z_yield_m" => (&mut self.grasper_z_yield_m, "grasper_z_yield_m"),
+            "touch_sensors" => (&mut self.touch_sensors, "touch_sensors"),
+            "touch_noise_n" => (&mut self.touch_noise_n, "touch_noise_n"),
             _ => return None,
         })
     }

@@ -108,6 +108,25 @@ pub struct SceneParams {
     /// soft-jaw law's valid range; see [`PAD_PSI_MIN`]). Default 3.5; the
     /// hardware scene's regulator 2.0 (the authors ran 0-2 psi).
     pub pad_psi_max: f64,
+    /// Time constant (s, in [0, 10]) of the closure muscle while it deflates
+    /// (the jaws opening: the muscle vents to ambient, where it inflates
+    /// from the supply); 0 = the same as `muscle_tau_s`. Default 0 (a
+    /// symmetric lag). The Fig. 7 scene preset (docs/scene.md, "The Fig. 7
+    /// preset") sets a slow vent.
+    pub muscle_vent_tau_s: f64,
+    /// How far (m, in [0, 0.1]) the soft grasper's body gives vertically
+    /// between the gantry carriage and the jaws: while the vertical axis is
+    /// stalled on the box, the carriage, whose position the gantry sensor
+    /// reports, still moves on toward its set-point by up to this. Default
+    /// 0 (a rigid body: the sensor reports where the jaws are).
+    pub grasper_z_yield_m: f64,
+    /// Contact sensors on the jaws' top and outer faces (docs/scene.md,
+    /// "Touch sensors"): 1 = fitted, 0 = none (default; every observation's
+    /// touch readings are then 0 and nothing is drawn for them).
+    pub touch_sensors: f64,
+    /// Standard deviation (N, in [0, 10]) of the Gaussian noise of one
+    /// touch-sensor reading. Default 0.05.
+    pub touch_noise_n: f64,
 }
 
 /// Lowest pad pressure a controller can command (psi): below about 0.92 psi
@@ -154,6 +173,10 @@ impl Default for SceneParams {
             psi_quantum: 0.0023,
             pad_tau_s: 0.2,
             pad_psi_max: 3.5,
+            muscle_vent_tau_s: 0.0,
+            grasper_z_yield_m: 0.0,
+            touch_sensors: 0.0,
+            touch_noise_n: 0.05,
         }
     }
 }
@@ -191,6 +214,13 @@ const PAD_MAX_PSI: Rule = Rule::new(
     |v| (PAD_PSI_MIN..=10.0).contains(&v),
     "must be in [1, 10] psi, where the soft-jaw law is valid",
 );
+
+/// The body's vertical give (m).
+const YIELD_M: Rule = Rule::new(|v| (0.0..=0.1).contains(&v), "must be in [0, 0.1] m");
+/// A switch: 0 (off) or 1 (on).
+const SWITCH: Rule = Rule::new(|v| v == 0.0 || v == 1.0, "must be 0 (none) or 1 (fitted)");
+/// A touch sensor's noise (N).
+const TOUCH_NOISE_N: Rule = Rule::new(|v| (0.0..=10.0).contains(&v), "must be in [0, 10] N");
 
 /// Applies each rule to its parameter in order; the first failure is the error.
 fn check_each<const N: usize>(checks: [(&'static str, f64, Rule); N]) -> Result<(), GrasperError> {
@@ -351,6 +381,10 @@ impl SceneParams {
             ("psi_quantum", self.psi_quantum, QUANTUM_PSI),
             ("pad_tau_s", self.pad_tau_s, LAG_S),
             ("pad_psi_max", self.pad_psi_max, PAD_MAX_PSI),
+            ("muscle_vent_tau_s", self.muscle_vent_tau_s, LAG_S),
+            ("grasper_z_yield_m", self.grasper_z_yield_m, YIELD_M),
+            ("touch_sensors", self.touch_sensors, SWITCH),
+            ("touch_noise_n", self.touch_noise_n, TOUCH_NOISE_N),
         ])
     }
 
@@ -411,6 +445,27 @@ impl SceneParams {
             PAD_PSI_MIN.min(self.pressure_psi),
             self.pad_psi_max.max(self.pressure_psi),
         ]
+    }
+
+    /// The closure muscle's time constant toward `target` from `x` (s):
+    /// `muscle_tau_s` while closing, `muscle_vent_tau_s` (when set) while
+    /// opening.
+    pub fn muscle_tau_toward_s(&self, x: f64, target: f64) -> f64 {
+        if target < x && self.muscle_vent_tau_s > 0.0 {
+            self.muscle_vent_tau_s
+        } else {
+            self.muscle_tau_s
+        }
+    }
+
+    /// Whether the closure muscle lags at all (either time constant > 0).
+    pub fn muscle_lags(&self) -> bool {
+        self.muscle_tau_s > 0.0 || self.muscle_vent_tau_s > 0.0
+    }
+
+    /// Whether the jaws carry the touch sensors (`touch_sensors` = 1).
+    pub fn has_touch_sensors(&self) -> bool {
+        self.touch_sensors == 1.0
     }
 
     /// Lowest gantry z (m): the travel minimum or where the pad bottoms touch the floor.

@@ -52,6 +52,10 @@ fn repair(p: &mut SceneParams, name: &str) {
         "psi_quantum" => p.psi_quantum = d.psi_quantum,
         "pad_tau_s" => p.pad_tau_s = d.pad_tau_s,
         "pad_psi_max" => p.pad_psi_max = d.pad_psi_max,
+        "muscle_vent_tau_s" => p.muscle_vent_tau_s = d.muscle_vent_tau_s,
+        "grasper_z_yield_m" => p.grasper_z_yield_m = d.grasper_z_yield_m,
+        "touch_sensors" => p.touch_sensors = d.touch_sensors,
+        "touch_noise_n" => p.touch_noise_n = d.touch_noise_n,
         other => panic!("an error named an unknown parameter {other:?}"),
     }
 }
@@ -115,6 +119,10 @@ fn non_finite_values_are_refused_in_order() {
         psi_quantum: n,
         pad_tau_s: n,
         pad_psi_max: n,
+        muscle_vent_tau_s: n,
+        grasper_z_yield_m: n,
+        touch_sensors: n,
+        touch_noise_n: n,
     };
     let got = walk(p);
     let expected: &[&str] = &[
@@ -160,6 +168,10 @@ fn non_finite_values_are_refused_in_order() {
         "invalid psi_quantum = NaN: must be in (0, 0.1] psi",
         "invalid pad_tau_s = NaN: must be in [0, 10] s (0 = no lag)",
         "invalid pad_psi_max = NaN: must be in [1, 10] psi, where the soft-jaw law is valid",
+        "invalid muscle_vent_tau_s = NaN: must be in [0, 10] s (0 = no lag)",
+        "invalid grasper_z_yield_m = NaN: must be in [0, 0.1] m",
+        "invalid touch_sensors = NaN: must be 0 (none) or 1 (fitted)",
+        "invalid touch_noise_n = NaN: must be in [0, 10] N",
     ];
     assert_eq!(got, expected);
 }
@@ -201,6 +213,10 @@ fn out_of_range_values_are_refused_in_order() {
         psi_quantum: 0.0,
         pad_tau_s: 11.0,
         pad_psi_max: 0.5,
+        muscle_vent_tau_s: -1.0,
+        grasper_z_yield_m: 0.2,
+        touch_sensors: 2.0,
+        touch_noise_n: -0.1,
         ..SceneParams::default()
     };
     let got = walk(p);
@@ -243,6 +259,10 @@ fn out_of_range_values_are_refused_in_order() {
         "invalid psi_quantum = 0: must be in (0, 0.1] psi",
         "invalid pad_tau_s = 11: must be in [0, 10] s (0 = no lag)",
         "invalid pad_psi_max = 0.5: must be in [1, 10] psi, where the soft-jaw law is valid",
+        "invalid muscle_vent_tau_s = -1: must be in [0, 10] s (0 = no lag)",
+        "invalid grasper_z_yield_m = 0.2: must be in [0, 0.1] m",
+        "invalid touch_sensors = 2: must be 0 (none) or 1 (fitted)",
+        "invalid touch_noise_n = -0.1: must be in [0, 10] N",
     ];
     assert_eq!(got, expected);
 }

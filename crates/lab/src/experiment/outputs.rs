@@ -298,6 +298,7 @@ pub fn paper_table1(variant: Variant) -> &'static str {
         Variant::Modulated => "k 4, τ_grasp 3.3 s, K_SNS 10: 90.5 % (n = 660)",
         Variant::Plastic => "not in the paper (its next step: k and τ_grasp learned online)",
         Variant::Stiffness => "not in the paper (its future work: real-time stiffness tuning)",
+        Variant::Touch => "not in the paper (its future work: contact sensors beyond the pads)",
     }
 }
 
@@ -329,7 +330,7 @@ pub fn table1(
             let (k, tau) = match variant {
                 Variant::Position => ("—".to_string(), "—".to_string()),
                 Variant::Velocity => ("0".to_string(), params.tau_grasp.to_string()),
-                Variant::Modulated | Variant::Stiffness => {
+                Variant::Modulated | Variant::Stiffness | Variant::Touch => {
                     (params.k.to_string(), params.tau_grasp.to_string())
                 }
                 Variant::Plastic => (

@@ -173,19 +173,15 @@ impl Plant {
                 dt,
             );
         }
-        self.closure_mm = scene::lag_step(
-            self.closure_mm,
-            self.closure_target_mm,
-            self.model.muscle_tau_s,
-            dt,
-        );
+        let (x, target) = (self.closure_mm, self.closure_target_mm);
+        self.closure_mm = scene::lag_step(x, target, self.model.muscle_tau_toward_s(x, target), dt);
         let obs = self.env.step(&Command {
             gantry_m: self.servo_mm.map(|v| v / 1000.0),
             closure_m: self.closure_mm / 1000.0,
         });
         self.steps += 1;
         self.diverged |= obs.diverged;
-        self.gantry_mm = obs.gantry_m.map(|v| 1000.0 * v);
+        self.gantry_mm = obs.sensed_gantry_m.map(|v| 1000.0 * v);
         self.object_mm = obs.object_position_m.map(|v| 1000.0 * v);
         if self.samples.len() == KEEP_SAMPLES {
             self.samples.pop_front();

@@ -132,7 +132,9 @@ fn condition_results(
                 percent: (n > 0).then(|| 100.0 * f64::from(succ) / f64::from(n)),
                 wilson_lo: 100.0 * lo,
                 wilson_hi: 100.0 * hi,
-                paper_percent: paper_percent(c.k),
+                paper_percent: (c.variant == pnp::Variant::Modulated)
+                    .then(|| paper_percent(c.k))
+                    .flatten(),
                 failures: n - succ,
                 stuck_on_top: of.iter().filter(|r| r.stuck_on_top == 1).count() as u32,
             }

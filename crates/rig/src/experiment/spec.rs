@@ -22,45 +22,73 @@ pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
 /// scene time); the experiment counts it as the trial's cause of failure.
 pub const STUCK_EVENT: &str = "stuck_on_top";
 
-/// One condition: a value of the modulation gain k.
+/// One condition: a controller (the modulated one, or the touch
+/// controller) and a value of the modulation gain k.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Condition {
-    /// As given, e.g. `k=29`.
+    /// As given, e.g. `k=29` or `touch`.
     pub label: String,
     pub k: f64,
+    /// The controller: `modulated` for `k=VALUE`, `touch` for `touch` /
+    /// `touch:k=VALUE`.
+    pub variant: pnp::Variant,
 }
 
-/// Parses `k=29,k=0`: at least one condition, each `k=VALUE` with VALUE >= 0, no repeats.
+/// Parses `k=29,k=0,touch`: at least one condition, each `k=VALUE` (the
+/// modulated controller) or `touch` / `touch:k=VALUE` (the touch controller,
+/// docs/controller.md; k of the paper's hardware row, 29, unless given),
+/// VALUE >= 0, no repeats.
 pub fn parse_conditions(s: &str) -> Result<Vec<Condition>, RigError> {
     let bad = |item: &str, rule: &str| RigError::param("--conditions", item, rule);
     let mut out: Vec<Condition> = Vec::new();
     for item in s.split(',') {
         let item = item.trim();
-        let (name, value) = item
-            .split_once('=')
-            .ok_or_else(|| bad(item, "each condition is k=VALUE, e.g. k=29,k=0"))?;
-        if name.trim() != "k" {
-            return Err(bad(
-                item,
-                "only the modulation gain k can be varied (k=VALUE)",
-            ));
-        }
-        let k: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| bad(item, "the value of k is not a number"))?;
-        if !(k.is_finite() && k >= 0.0) {
-            return Err(bad(item, "k must be a finite number >= 0"));
-        }
-        if out.iter().any(|c| c.k.to_bits() == k.to_bits()) {
+        let (variant, rest) = match item.split_once(':') {
+            Some(("touch", rest)) => (pnp::Variant::Touch, Some(rest)),
+            None if item == "touch" => (pnp::Variant::Touch, None),
+            None => (pnp::Variant::Modulated, Some(item)),
+            Some(_) => {
+                return Err(bad(
+                    item,
+                    "each condition is k=VALUE, touch or touch:k=VALUE, e.g. k=29,touch",
+                ))
+            }
+        };
+        let k = match rest {
+            None => crate::runner::hardware_controller_params().k,
+            Some(rest) => parse_k(rest).map_err(|rule| bad(item, rule))?,
+        };
+        if out
+            .iter()
+            .any(|c| c.k.to_bits() == k.to_bits() && c.variant == variant)
+        {
             return Err(bad(item, "a condition is given twice"));
         }
         out.push(Condition {
-            label: format!("k={}", value.trim()),
+            label: item.to_string(),
             k,
+            variant,
         });
     }
     Ok(out)
+}
+
+/// `k=VALUE`'s value (>= 0), or the rule it breaks.
+fn parse_k(item: &str) -> Result<f64, &'static str> {
+    let (name, value) = item
+        .split_once('=')
+        .ok_or("each condition is k=VALUE, touch or touch:k=VALUE, e.g. k=29,touch")?;
+    if name.trim() != "k" {
+        return Err("only the modulation gain k can be varied (k=VALUE)");
+    }
+    let k: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| "the value of k is not a number")?;
+    if !(k.is_finite() && k >= 0.0) {
+        return Err("k must be a finite number >= 0");
+    }
+    Ok(k)
 }
 
 /// Where the trials run.

@@ -236,6 +236,7 @@ impl LegacyLink {
             samples: n,
             status: self.status,
             object_mm: s.object_mm,
+            touch_n: None,
         }
     }
 
