@@ -72,7 +72,11 @@ impl TouchNoise {
 
     /// The sensed readings of the true forces `f` (N): plus noise, clipped
     /// to the jaw's force range.
-    pub(crate) fn sense(&mut self, f: &[f64; TOUCH_READINGS], limit_n: f64) -> [f64; TOUCH_READINGS] {
+    pub(crate) fn sense(
+        &mut self,
+        f: &[f64; TOUCH_READINGS],
+        limit_n: f64,
+    ) -> [f64; TOUCH_READINGS] {
         f.map(|v| {
             let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
             (v + n).clamp(0.0, limit_n)

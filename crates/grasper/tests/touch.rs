@@ -49,7 +49,11 @@ fn jaws_on_the_box_top_are_felt_by_the_top_sensors_and_not_by_the_pads() {
 fn open_jaws_around_the_box_feel_nothing_on_top_and_no_sensors_read_zero() {
     let p = with_touch();
     let obs = descend(p, 0.0);
-    assert!(obs.touch_n[..3].iter().all(|&f| f < 0.1), "{:?}", obs.touch_n);
+    assert!(
+        obs.touch_n[..3].iter().all(|&f| f < 0.1),
+        "{:?}",
+        obs.touch_n
+    );
     let off = descend(SceneParams::default(), 0.026);
     assert_eq!(off.touch_n, [0.0; 6]);
     assert_eq!(off.sensed_touch_n, [0.0; 6]);
@@ -65,5 +69,9 @@ fn the_soft_body_gives_so_the_sensed_gantry_reaches_the_set_point_on_top() {
     let obs = descend(p.clone(), p.contact_closure_m() + 0.005);
     assert!(obs.z_stalled);
     assert!(obs.gantry_m[2] > g[2] + 0.02, "{:?}", obs.gantry_m);
-    assert!((obs.sensed_gantry_m[2] - g[2]).abs() < 1e-9, "{:?}", obs.sensed_gantry_m);
+    assert!(
+        (obs.sensed_gantry_m[2] - g[2]).abs() < 1e-9,
+        "{:?}",
+        obs.sensed_gantry_m
+    );
 }

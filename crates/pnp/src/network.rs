@@ -522,9 +522,7 @@ fn motor_layer(spec: &mut NetworkSpec, variant: Variant, p: &ControllerParams) {
         | Variant::Modulated
         | Variant::Plastic
         | Variant::Stiffness
-        | Variant::Touch => {
-            subnet::subtraction(spec, "jaw_int_pos", "jaw_int_neg", "motor_jaw")
-        }
+        | Variant::Touch => subnet::subtraction(spec, "jaw_int_pos", "jaw_int_neg", "motor_jaw"),
     }
     // The modulatory links: lift -> force neurons (present in every
     // velocity network; k = 0 makes them inert in the baseline).

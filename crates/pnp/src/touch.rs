@@ -37,8 +37,10 @@ pub const BACK_OFF_M: f64 = 0.05;
 /// the grasp phase (W = -3, which silences it), the open interneuron
 /// (W = 1) and the z motor (W = -[`BACK_OFF_M`], up).
 pub(crate) fn touch_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
-    let sources: Vec<(Source<'_>, f64)> =
-        TOUCH_INPUTS.iter().map(|n| (Source::Input(n), 1.0)).collect();
+    let sources: Vec<(Source<'_>, f64)> = TOUCH_INPUTS
+        .iter()
+        .map(|n| (Source::Input(n), 1.0))
+        .collect();
     subnet::threshold(
         spec,
         TOUCH,

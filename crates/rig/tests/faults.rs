@@ -95,7 +95,7 @@ fn rig_lines() -> Vec<Vec<u8>> {
                 samples: 14,
                 status: Status::Armed,
                 object_mm: None,
- touch_n: None,
+                touch_n: None,
             },
         ));
     }

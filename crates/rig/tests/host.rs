@@ -101,7 +101,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                             samples: 1,
                             status: rig::Status::Armed,
                             object_mm: None,
- touch_n: None,
+                            touch_n: None,
                         },
                     );
                     if states == answer && matches!(then, Then::GoSafe) {

@@ -144,7 +144,7 @@ fn state(seq: u64, ack: u64) -> Frame {
             samples: 14,
             status: Status::Armed,
             object_mm: None,
- touch_n: None,
+            touch_n: None,
         },
     }
 }

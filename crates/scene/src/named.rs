@@ -222,7 +222,7 @@ pub const SCENE_PARAMS: &[SceneParamInfo] = &[
     info(
         "muscle_vent_tau_s",
         "s",
-        "[0, 10] (0 = muscle_tau_s)",
+        "[0, 60] (0 = muscle_tau_s)",
         "time constant of the closure muscle while it deflates (the jaws opening)",
     ),
     info(

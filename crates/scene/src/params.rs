@@ -108,7 +108,7 @@ pub struct SceneParams {
     /// soft-jaw law's valid range; see [`PAD_PSI_MIN`]). Default 3.5; the
     /// hardware scene's regulator 2.0 (the authors ran 0-2 psi).
     pub pad_psi_max: f64,
-    /// Time constant (s, in [0, 10]) of the closure muscle while it deflates
+    /// Time constant (s, in [0, 60]) of the closure muscle while it deflates
     /// (the jaws opening: the muscle vents to ambient, where it inflates
     /// from the supply); 0 = the same as `muscle_tau_s`. Default 0 (a
     /// symmetric lag). The Fig. 7 scene preset (docs/scene.md, "The Fig. 7
@@ -215,6 +215,12 @@ const PAD_MAX_PSI: Rule = Rule::new(
     "must be in [1, 10] psi, where the soft-jaw law is valid",
 );
 
+/// The muscle's venting time constant (s): 0 (as `muscle_tau_s`) to 60; a
+/// passive vent through a small orifice may be much slower than the supply.
+const VENT_S: Rule = Rule::new(
+    |v| (0.0..=60.0).contains(&v),
+    "must be in [0, 60] s (0 = muscle_tau_s)",
+);
 /// The body's vertical give (m).
 const YIELD_M: Rule = Rule::new(|v| (0.0..=0.1).contains(&v), "must be in [0, 0.1] m");
 /// A switch: 0 (off) or 1 (on).
@@ -381,7 +387,7 @@ impl SceneParams {
             ("psi_quantum", self.psi_quantum, QUANTUM_PSI),
             ("pad_tau_s", self.pad_tau_s, LAG_S),
             ("pad_psi_max", self.pad_psi_max, PAD_MAX_PSI),
-            ("muscle_vent_tau_s", self.muscle_vent_tau_s, LAG_S),
+            ("muscle_vent_tau_s", self.muscle_vent_tau_s, VENT_S),
             ("grasper_z_yield_m", self.grasper_z_yield_m, YIELD_M),
             ("touch_sensors", self.touch_sensors, SWITCH),
             ("touch_noise_n", self.touch_noise_n, TOUCH_NOISE_N),
