@@ -21,8 +21,9 @@ use crate::params::ControllerParams;
 pub const TOUCH_INPUTS: [&str; 6] = ["top1", "top2", "top3", "out1", "out2", "out3"];
 /// The touch threshold neuron (sensory layer 2).
 pub const TOUCH: &str = "s8_touch";
-/// The back-off memory (interneuron layer 1).
-pub const BACK_OFF: &str = "i9_back_off";
+/// The back-off memory (sensory layer 2, after the touch neuron, so every
+/// synapse runs forward).
+pub const BACK_OFF: &str = "s8_back_off";
 /// Summed touch force (N) above which the touch neuron starts to fire (the
 /// pads' contact threshold, `contact_threshold_n`'s default).
 pub const TOUCH_THRESHOLD_N: f64 = 0.5;
@@ -33,7 +34,7 @@ pub const BACK_OFF_TAU_S: f64 = 1.0;
 /// How far the gripper backs off upward at full memory (m).
 pub const BACK_OFF_M: f64 = 0.05;
 
-/// Adds the touch inputs, `s8_touch` and `i9_back_off` with their links to
+/// Adds the touch inputs, `s8_touch` and `s8_back_off` with their links to
 /// the grasp phase (W = -3, which silences it), the open interneuron
 /// (W = 1) and the z motor (W = -[`BACK_OFF_M`], up).
 pub(crate) fn touch_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
