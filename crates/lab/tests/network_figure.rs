@@ -81,7 +81,12 @@ fn check_structure(spec: &NetworkSpec, g: &LayeredGraph, l: &Layout) {
 
 #[test]
 fn the_controllers_are_drawn_layer_by_layer() {
-    for variant in [Variant::Position, Variant::Velocity, Variant::Modulated] {
+    for variant in [
+        Variant::Position,
+        Variant::Velocity,
+        Variant::Modulated,
+        Variant::Touch,
+    ] {
         let spec = pnp::build(variant, &ControllerParams::default());
         let g = network_graph(&spec, "");
         let l = g.layout();
@@ -100,7 +105,7 @@ fn the_controllers_are_drawn_layer_by_layer() {
         // (drawn red and thick), the velocity baseline's inert.
         let kind = |k| g.edges.iter().filter(|e| e.kind == k).count();
         match variant {
-            Variant::Modulated | Variant::Stiffness => {
+            Variant::Modulated | Variant::Stiffness | Variant::Touch => {
                 assert_eq!((kind(MODULATORY), kind(MODULATORY_INERT)), (3, 0))
             }
             // The plastic controller starts at k = 0: inert until k is learned.

@@ -834,6 +834,22 @@ pub struct TickRow {
     pub object_x_mm: f64,
     pub object_y_mm: f64,
     pub object_z_mm: f64,
+    /// The touch sensors' readings given to the network (N; the top faces
+    /// of jaws 1-3, then their outer faces; 0 from a rig without them).
+    /// Optional columns: a log written before they existed reads as 0,
+    /// which is what its network was given.
+    #[serde(default)]
+    pub touch_top1_n: f64,
+    #[serde(default)]
+    pub touch_top2_n: f64,
+    #[serde(default)]
+    pub touch_top3_n: f64,
+    #[serde(default)]
+    pub touch_out1_n: f64,
+    #[serde(default)]
+    pub touch_out2_n: f64,
+    #[serde(default)]
+    pub touch_out3_n: f64,
     /// Eq 12 forces given to the network (force units).
     pub force_1: f64,
     pub force_2: f64,
@@ -1453,6 +1469,12 @@ impl<'a, L: Link> TrialRun<'a, L> {
             object_x_mm: o[0],
             object_y_mm: o[1],
             object_z_mm: o[2],
+            touch_top1_n: s.reading.touch_n[0],
+            touch_top2_n: s.reading.touch_n[1],
+            touch_top3_n: s.reading.touch_n[2],
+            touch_out1_n: s.reading.touch_n[3],
+            touch_out2_n: s.reading.touch_n[4],
+            touch_out3_n: s.reading.touch_n[5],
             force_1: t.forces[0],
             force_2: t.forces[1],
             force_3: t.forces[2],
@@ -1662,7 +1684,14 @@ pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
         let reading = Reading {
             gantry_mm: [r.gantry_x_mm, r.gantry_y_mm, r.gantry_z_mm],
             pressure_psi: [r.p0_psi, r.p1_psi, r.p2_psi, r.p3_psi],
-            touch_n: [0.0; 6],
+            touch_n: [
+                r.touch_top1_n,
+                r.touch_top2_n,
+                r.touch_top3_n,
+                r.touch_out1_n,
+                r.touch_out2_n,
+                r.touch_out3_n,
+            ],
         };
         let (f, out) = mapper.command(&mut ctl, &reading);
         let pairs = [
