@@ -8,8 +8,13 @@ use pnp::stuck::StuckOnTop;
 
 /// Grips a light box, lifts it 2 cm, drops it (jaws open), then comes back
 /// down to the grasp height with the jaws at `redescent_closure_m` and
-/// stays 1.5 s; the detector after every step.
+/// stays 1.5 s; with `recover`, then backs off (up, jaws open), comes back
+/// down open and grips again; the detector after every step.
 fn scripted(redescent_closure_m: f64) -> StuckOnTop {
+    scripted_then(redescent_closure_m, false)
+}
+
+fn scripted_then(redescent_closure_m: f64, recover: bool) -> StuckOnTop {
     let p = SceneParams {
         object_mass_kg: 0.05,
         ..SceneParams::default()
@@ -21,7 +26,7 @@ fn scripted(redescent_closure_m: f64) -> StuckOnTop {
     let up = [g[0], g[1], g[2] + 0.02];
     let high = [g[0], g[1], g[2] + 0.08];
     // (seconds, gantry set-point, closure)
-    let script = [
+    let mut script = vec![
         (3.0, g, 0.0),
         (1.0, g, grip),
         (1.0, up, grip),
@@ -30,6 +35,14 @@ fn scripted(redescent_closure_m: f64) -> StuckOnTop {
         (0.5, high, redescent_closure_m),
         (2.5, g, redescent_closure_m),
     ];
+    if recover {
+        script.extend([
+            (1.0, high, redescent_closure_m),
+            (1.0, high, 0.0),
+            (3.0, g, 0.0),
+            (1.0, g, grip),
+        ]);
+    }
     let mut d = StuckOnTop::new(p.dt_s);
     for (secs, gantry_m, closure_m) in script {
         for _ in 0..(secs / p.dt_s).round() as usize {
@@ -56,5 +69,14 @@ fn jaws_coming_down_too_closed_on_a_re_attempt_are_stuck_on_top() {
 #[test]
 fn an_ordinary_failed_lift_is_not_stuck_on_top() {
     let d = scripted(0.0);
+    assert!(!d.stuck(), "{:?}", d.at_s());
+}
+
+#[test]
+fn a_grasper_that_backs_off_the_top_and_grips_again_was_not_stuck() {
+    let p = SceneParams::default();
+    let closed = p.contact_closure_m() + 0.005;
+    assert!(scripted_then(closed, false).stuck());
+    let d = scripted_then(closed, true);
     assert!(!d.stuck(), "{:?}", d.at_s());
 }

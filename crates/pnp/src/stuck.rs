@@ -7,7 +7,13 @@
 //! the floor by more than [`TOP_PUSH_N`] while the radial force stays below
 //! [`GRIPPED_N`], for [`STUCK_S`] without a break. A pad pushing down on the
 //! box without squeezing it is a pad on its top: the pads sense radial
-//! force only, so they report nearly nothing there.
+//! force only, so they report nearly nothing there. A grasper that gets
+//! off the top and grips the box again (the radial force at [`GRIPPED_N`]
+//! or more for [`STUCK_S`] without a break) was not stuck there: the
+//! detection is cleared, and a later push without a grip is detected
+//! afresh. So a failed trial counts as stuck on top when its last grasp
+//! ended on the top (the touch controller's backed-off presses, followed
+//! by a grip that slipped, are slips).
 
 /// Summed radial pad force (N) that counts as a grip: the controller's
 /// contact threshold (`contact_threshold_n`, 0.5 N).
@@ -24,6 +30,8 @@ pub struct StuckOnTop {
     need: usize,
     gripped: bool,
     run: usize,
+    /// Samples in a row with a grip.
+    grip_run: usize,
     since_s: f64,
     at_s: Option<f64>,
 }
@@ -35,6 +43,7 @@ impl StuckOnTop {
             need: ((STUCK_S / step_s).round() as usize).max(1),
             gripped: false,
             run: 0,
+            grip_run: 0,
             since_s: 0.0,
             at_s: None,
         }
@@ -47,7 +56,14 @@ impl StuckOnTop {
         if radial_n >= GRIPPED_N {
             self.gripped = true;
             self.run = 0;
-        } else if self.gripped && floor_push_n > TOP_PUSH_N {
+            self.grip_run += 1;
+            if self.grip_run >= self.need {
+                self.at_s = None;
+            }
+            return;
+        }
+        self.grip_run = 0;
+        if self.gripped && floor_push_n > TOP_PUSH_N {
             if self.run == 0 {
                 self.since_s = time_s;
             }
@@ -97,5 +113,20 @@ mod tests {
             d.sample(f64::from(161 + i) * DT, 0.1, 5.0);
         }
         assert_eq!(d.at_s(), Some(161.0 * DT));
+        // A grip of 59 samples (< 0.25 s) leaves it; one of 60 clears it.
+        for i in 0..59 {
+            d.sample(f64::from(221 + i) * DT, 3.0, 0.0);
+        }
+        assert_eq!(d.at_s(), Some(161.0 * DT));
+        d.sample(280.0 * DT, 0.0, 0.0);
+        for i in 0..60 {
+            d.sample(f64::from(281 + i) * DT, 3.0, 0.0);
+        }
+        assert!(!d.stuck());
+        // Stuck again afterwards: detected afresh.
+        for i in 0..60 {
+            d.sample(f64::from(341 + i) * DT, 0.1, 5.0);
+        }
+        assert_eq!(d.at_s(), Some(341.0 * DT));
     }
 }

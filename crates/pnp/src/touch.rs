@@ -27,10 +27,19 @@ pub const BACK_OFF: &str = "s8_back_off";
 /// Summed touch force (N) above which the touch neuron starts to fire (the
 /// pads' contact threshold, `contact_threshold_n`'s default).
 pub const TOUCH_THRESHOLD_N: f64 = 0.5;
-/// Time constant of the back-off memory (s of network time): it charges
-/// toward 2 while touched, so its output holds at 1 for about ln 2 of this
-/// after the touch ends, then fades.
-pub const BACK_OFF_TAU_S: f64 = 1.0;
+/// Time constant of the back-off memory (s of network time): short, so a
+/// touch raises the gripper at once (it charges toward 2 + [`BACK_OFF_HOLD`]
+/// while touched, reaching 0.8 within 0.03 s: the soft body's 4 cm of
+/// give, `grasper_z_yield_m`, taken back within about a second of rig time
+/// at the hardware's stepping).
+pub const BACK_OFF_TAU_S: f64 = 0.05;
+/// Weight of the memory's synapse onto itself: it holds what it reached,
+/// fading after the touch ends with time constant `BACK_OFF_TAU_S / (1 -
+/// BACK_OFF_HOLD)` = 0.25 s of network time (about 3.6 s of rig time at
+/// the hardware's stepping): the jaws, commanded open, vent while the
+/// gripper is up, and the re-descent comes soon enough that the lift's
+/// modulation (tau_m 1.2 s) still stiffens the next grasp.
+pub const BACK_OFF_HOLD: f64 = 0.8;
 /// How far the gripper backs off upward at full memory (m).
 pub const BACK_OFF_M: f64 = 0.05;
 
@@ -52,6 +61,7 @@ pub(crate) fn touch_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
     );
     spec.add_neuron(NeuronSpec::new(BACK_OFF, BACK_OFF_TAU_S));
     subnet::transmission(spec, TOUCH, BACK_OFF, 2.0);
+    subnet::transmission(spec, BACK_OFF, BACK_OFF, BACK_OFF_HOLD);
     subnet::transmission(spec, BACK_OFF, PHASES[2], -3.0);
     subnet::transmission(spec, BACK_OFF, "i4_open", 1.0);
     subnet::transmission(spec, BACK_OFF, "motor_z", -BACK_OFF_M);

@@ -30,7 +30,7 @@ pub use journal::{PLAN, TRIALS};
 pub use outputs::{fig6, files, table, Completion, ConditionResult, ExperimentReport};
 pub use spec::{
     parse_conditions, Condition, ExperimentSpec, RigTarget, TrialRow, EXPERIMENT_MAX_TIME_S,
-    STUCK_EVENT,
+    STUCK_EVENT, UNSTUCK_EVENT,
 };
 pub use stats::{fisher_exact, paper_percent, wilson};
 
@@ -246,12 +246,26 @@ fn run_one(
         _ => (operator.outcome(n, &cond.label), "operator"),
     };
     let stuck = format!("seed {} at ", trial.seed);
+    // The last word of this trial's stuck / cleared events.
+    let of_trial = |e: &str, name: &str| {
+        e.strip_prefix(name)
+            .and_then(|d| d.strip_prefix(": "))
+            .is_some_and(|d| d.starts_with(&stuck))
+    };
     let stuck_on_top = success == Some(false)
-        && s.rig_events.iter().any(|e| {
-            e.strip_prefix(STUCK_EVENT)
-                .and_then(|d| d.strip_prefix(": "))
-                .is_some_and(|d| d.starts_with(&stuck))
-        });
+        && s.rig_events
+            .iter()
+            .rev()
+            .find_map(|e| {
+                if of_trial(e, UNSTUCK_EVENT) {
+                    Some(false)
+                } else if of_trial(e, STUCK_EVENT) {
+                    Some(true)
+                } else {
+                    None
+                }
+            })
+            .unwrap_or(false);
     let row = TrialRow {
         order: n,
         block: i / spec.conditions.len() + 1,

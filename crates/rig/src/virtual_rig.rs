@@ -31,7 +31,7 @@ use serde::Serialize;
 
 use pnp::stuck::StuckOnTop;
 
-use crate::experiment::STUCK_EVENT;
+use crate::experiment::{STUCK_EVENT, UNSTUCK_EVENT};
 
 use crate::error::RigError;
 use crate::frame::{Body, Frame, Role, SeqTracker, SeqVerdict, Status};
@@ -646,24 +646,28 @@ impl VirtualRig {
         Ok(())
     }
 
-    /// Once per trial, when the physics finds the jaws stuck on the box's
+    /// When the physics finds the jaws stuck on the box's
     /// top (`pnp::stuck`): `EVENT stuck_on_top` with the trial's seed and
     /// the scene time, so the rig experiment can count the cause (a virtual
     /// rig's physics truth, as the object pose it reports).
+    /// When the grasper gets off the top and grips again (the detector
+    /// clears), `EVENT stuck_on_top_cleared` (detail `seed SEED at T s`,
+    /// the scene time), and a later press is told afresh.
     fn tell_stuck<L: Link>(&mut self, link: &mut L) -> Result<(), RigError> {
-        let Some(at) = self.stuck.at_s() else {
-            return Ok(());
+        let (name, detail) = match (self.stuck.at_s(), self.stuck_told) {
+            (Some(at), false) => (STUCK_EVENT, format!("seed {} at {at} s", self.trial_seed)),
+            (None, true) => (
+                UNSTUCK_EVENT,
+                format!("seed {} at {} s", self.trial_seed, self.obs.time_s),
+            ),
+            _ => return Ok(()),
         };
-        if self.stuck_told {
-            return Ok(());
-        }
-        self.stuck_told = true;
-        let detail = format!("seed {} at {at} s", self.trial_seed);
-        self.event("stuck_on_top", &detail)?;
+        self.stuck_told = !self.stuck_told;
+        self.event(name, &detail)?;
         self.send(
             link,
             Body::Event {
-                name: STUCK_EVENT.into(),
+                name: name.into(),
                 detail,
             },
         )

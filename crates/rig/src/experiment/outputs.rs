@@ -220,8 +220,9 @@ pub fn table(
     }
     t.push_str(
         "\nStuck on top: failed trials whose jaws pressed on the object's top without \
-         gripping it during a re-attempt (docs/experiment.md, \"Stuck on top\"); the paper \
-         gives this as the main cause of its k = 29 failures (Fig. 7).\n",
+         gripping it during a re-attempt, and did not grip it again after \
+         (docs/experiment.md, \"Stuck on top\"); the paper gives this as the main cause \
+         of its k = 29 failures (Fig. 7).\n",
     );
     if !done.aborted.is_empty() {
         t.push_str("\nAborted trials:\n\n");

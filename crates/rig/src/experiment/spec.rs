@@ -21,6 +21,10 @@ pub const EXPERIMENT_MAX_TIME_S: f64 = 240.0;
 /// the object's top (detail: `seed SEED at T s`, the trial's seed and the
 /// scene time); the experiment counts it as the trial's cause of failure.
 pub const STUCK_EVENT: &str = "stuck_on_top";
+/// The event a virtual rig sends when the grasper, after [`STUCK_EVENT`],
+/// got off the top and gripped the object again (`pnp::stuck` clears its
+/// detection; same detail): the trial's failure, if any, is not that one.
+pub const UNSTUCK_EVENT: &str = "stuck_on_top_cleared";
 
 /// One condition: a controller (the modulated one, or the touch
 /// controller) and a value of the modulation gain k.
