@@ -323,7 +323,7 @@ mod tests {
         let e = check_acting(&["k"], &[Variant::Velocity]).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "parameter k does not act on the velocity controller (it acts on modulated, stiffness); it would be ignored"
+            "parameter k does not act on the velocity controller (it acts on modulated, stiffness, touch); it would be ignored"
         );
         let e = check_acting(&["k"], &[Variant::Position, Variant::Velocity]).unwrap_err();
         assert!(

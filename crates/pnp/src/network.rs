@@ -129,7 +129,7 @@ pub fn build(variant: Variant, p: &ControllerParams) -> NetworkSpec {
     match variant {
         Variant::Plastic => experience(&mut spec, p),
         Variant::Stiffness => pad_pressure(&mut spec, p),
-        Variant::Touch => crate::touch::touch_layer(&mut spec, p),
+        Variant::Touch => crate::touch::touch_layer(&mut spec, p, PHASES[2]),
         _ => {}
     }
     order_inputs(&mut spec);

@@ -13,7 +13,6 @@
 use sns::subnet::{self, Source};
 use sns::{NetworkSpec, NeuronSpec};
 
-use crate::network::PHASES;
 use crate::params::ControllerParams;
 
 /// The touch inputs, in order: the top faces of jaws 1-3, then their outer
@@ -44,9 +43,9 @@ pub const BACK_OFF_HOLD: f64 = 0.8;
 pub const BACK_OFF_M: f64 = 0.05;
 
 /// Adds the touch inputs, `s8_touch` and `s8_back_off` with their links to
-/// the grasp phase (W = -3, which silences it), the open interneuron
+/// the grasp phase `grasp` (N2) (W = -3, which silences it), the open interneuron
 /// (W = 1) and the z motor (W = -[`BACK_OFF_M`], up).
-pub(crate) fn touch_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
+pub(crate) fn touch_layer(spec: &mut NetworkSpec, p: &ControllerParams, grasp: &str) {
     let sources: Vec<(Source<'_>, f64)> = TOUCH_INPUTS
         .iter()
         .map(|n| (Source::Input(n), 1.0))
@@ -62,7 +61,7 @@ pub(crate) fn touch_layer(spec: &mut NetworkSpec, p: &ControllerParams) {
     spec.add_neuron(NeuronSpec::new(BACK_OFF, BACK_OFF_TAU_S));
     subnet::transmission(spec, TOUCH, BACK_OFF, 2.0);
     subnet::transmission(spec, BACK_OFF, BACK_OFF, BACK_OFF_HOLD);
-    subnet::transmission(spec, BACK_OFF, PHASES[2], -3.0);
+    subnet::transmission(spec, BACK_OFF, grasp, -3.0);
     subnet::transmission(spec, BACK_OFF, "i4_open", 1.0);
     subnet::transmission(spec, BACK_OFF, "motor_z", -BACK_OFF_M);
 }

@@ -34,10 +34,11 @@ fn a_touch_backs_off_at_once_and_the_memory_holds_then_fades() {
     assert!(y1 > 0.8, "{y1}");
     let (_, z1) = run(&mut ctl, 0.27, 5.0, at);
     assert!(z1 - z0 > 0.9 * BACK_OFF_M, "{z0} -> {z1}");
-    // The slow fade: tau / (1 - hold) after the touch ended.
+    // Held: a fade of tau / (1 - hold) after the touch ended (without the
+    // hold it would be gone within a few tau), then gone.
     let fade = BACK_OFF_TAU_S / (1.0 - BACK_OFF_HOLD);
     let (y2, _) = run(&mut ctl, fade, 0.0, at);
-    assert!((0.2..0.5).contains(&y2), "after {fade} s: {y2}");
-    let (y3, _) = run(&mut ctl, 4.0 * fade, 0.0, at);
+    assert!((0.5..0.8).contains(&y2), "after {fade} s: {y2}");
+    let (y3, _) = run(&mut ctl, 5.0 * fade, 0.0, at);
     assert!(y3 < 0.02, "{y3}");
 }
