@@ -357,6 +357,9 @@ impl RigTrial {
 pub struct Reading {
     pub gantry_mm: [f64; 3],
     pub pressure_psi: [f64; 4],
+    /// The touch sensors' readings (N; docs/rig-protocol.md, `STATE`),
+    /// zeros from a rig without them.
+    pub touch_n: [f64; 6],
 }
 
 /// A command's numbers.
@@ -401,6 +404,7 @@ impl Mapper {
     pub fn command(&self, ctl: &mut Controller, r: &Reading) -> ([f64; 3], CommandOut) {
         let f = self.forces(&r.pressure_psi);
         let g = r.gantry_mm.map(|v| v / 1000.0);
+        ctl.set_touch_n(r.touch_n);
         let cmd = ctl.step_sensed(g, f);
         let lead = self.host.lead_ticks * self.host.feed_mm_s * self.host.tick_s;
         let gantry_mm = std::array::from_fn(|i| {
@@ -830,6 +834,22 @@ pub struct TickRow {
     pub object_x_mm: f64,
     pub object_y_mm: f64,
     pub object_z_mm: f64,
+    /// The touch sensors' readings given to the network (N; the top faces
+    /// of jaws 1-3, then their outer faces; 0 from a rig without them).
+    /// Optional columns: a log written before they existed reads as 0,
+    /// which is what its network was given.
+    #[serde(default)]
+    pub touch_top1_n: f64,
+    #[serde(default)]
+    pub touch_top2_n: f64,
+    #[serde(default)]
+    pub touch_top3_n: f64,
+    #[serde(default)]
+    pub touch_out1_n: f64,
+    #[serde(default)]
+    pub touch_out2_n: f64,
+    #[serde(default)]
+    pub touch_out3_n: f64,
     /// Eq 12 forces given to the network (force units).
     pub force_1: f64,
     pub force_2: f64,
@@ -975,6 +995,7 @@ fn snap(f: &Frame) -> Option<(StateSnap, Status)> {
             samples,
             status,
             object_mm,
+            touch_n,
         } => Some((
             StateSnap {
                 seq: f.seq,
@@ -983,6 +1004,7 @@ fn snap(f: &Frame) -> Option<(StateSnap, Status)> {
                 reading: Reading {
                     gantry_mm: *gantry_mm,
                     pressure_psi: *pressure_psi,
+                    touch_n: touch_n.unwrap_or([0.0; 6]),
                 },
                 samples: *samples,
                 object_mm: *object_mm,
@@ -1460,6 +1482,12 @@ impl<'a, L: Link> TrialRun<'a, L> {
             object_x_mm: o[0],
             object_y_mm: o[1],
             object_z_mm: o[2],
+            touch_top1_n: s.reading.touch_n[0],
+            touch_top2_n: s.reading.touch_n[1],
+            touch_top3_n: s.reading.touch_n[2],
+            touch_out1_n: s.reading.touch_n[3],
+            touch_out2_n: s.reading.touch_n[4],
+            touch_out3_n: s.reading.touch_n[5],
             force_1: t.forces[0],
             force_2: t.forces[1],
             force_3: t.forces[2],
@@ -1669,6 +1697,14 @@ pub fn replay(dir: &Path) -> Result<ReplayReport, RigError> {
         let reading = Reading {
             gantry_mm: [r.gantry_x_mm, r.gantry_y_mm, r.gantry_z_mm],
             pressure_psi: [r.p0_psi, r.p1_psi, r.p2_psi, r.p3_psi],
+            touch_n: [
+                r.touch_top1_n,
+                r.touch_top2_n,
+                r.touch_top3_n,
+                r.touch_out1_n,
+                r.touch_out2_n,
+                r.touch_out3_n,
+            ],
         };
         let (f, out) = mapper.command(&mut ctl, &reading);
         let pairs = [

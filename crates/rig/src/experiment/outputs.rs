@@ -132,7 +132,9 @@ fn condition_results(
                 percent: (n > 0).then(|| 100.0 * f64::from(succ) / f64::from(n)),
                 wilson_lo: 100.0 * lo,
                 wilson_hi: 100.0 * hi,
-                paper_percent: paper_percent(c.k),
+                paper_percent: (c.variant == pnp::Variant::Modulated)
+                    .then(|| paper_percent(c.k))
+                    .flatten(),
                 failures: n - succ,
                 stuck_on_top: of.iter().filter(|r| r.stuck_on_top == 1).count() as u32,
             }
@@ -218,8 +220,9 @@ pub fn table(
     }
     t.push_str(
         "\nStuck on top: failed trials whose jaws pressed on the object's top without \
-         gripping it during a re-attempt (docs/experiment.md, \"Stuck on top\"); the paper \
-         gives this as the main cause of its k = 29 failures (Fig. 7).\n",
+         gripping it during a re-attempt, and did not grip it again after \
+         (docs/experiment.md, \"Stuck on top\"); the paper gives this as the main cause \
+         of its k = 29 failures (Fig. 7).\n",
     );
     if !done.aborted.is_empty() {
         t.push_str("\nAborted trials:\n\n");

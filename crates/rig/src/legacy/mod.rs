@@ -237,6 +237,7 @@ impl LegacyLink {
             samples: n,
             status: self.status,
             object_mm: s.object_mm,
+            touch_n: None,
         }
     }
 
