@@ -128,6 +128,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                                 samples: 0,
                                 status: rig::Status::Safe,
                                 object_mm: None,
+                                touch_n: None,
                             },
                         );
                     }
