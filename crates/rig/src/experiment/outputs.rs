@@ -149,6 +149,21 @@ fn paper_cell(p: Option<f64>) -> String {
     })
 }
 
+/// The scene's base name, with the values set over it (`--scene-config`,
+/// `--scene-set`) in brackets, so a table says which scene it is of.
+fn scene_label(spec: &ExperimentSpec) -> String {
+    let name = spec.scene.name();
+    if spec.scene_set.is_empty() {
+        return name.to_string();
+    }
+    let set: Vec<String> = spec
+        .scene_set
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect();
+    format!("{name} [{}]", set.join(", "))
+}
+
 /// `table_hw.md`: per condition the trials attempted, completed (scored)
 /// and aborted, the success rate beside the paper's, Fisher's p where the
 /// experiment is complete enough to give one, and every aborted trial with
@@ -163,7 +178,7 @@ pub fn table(
         "# Hardware rows of Table 1 ({} g object, {} trials per condition planned, scene {}, seed {})\n\n",
         spec.mass_g,
         spec.trials,
-        spec.scene.name(),
+        scene_label(spec),
         spec.seed
     );
     if done.done < done.planned {
