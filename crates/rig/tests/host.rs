@@ -31,6 +31,21 @@ enum Then {
     GoSafeThenSafeState,
 }
 
+/// The scripted rig's `n`-th state, answering command `ack`: one sample
+/// averaged while armed, none once safe.
+fn state(ack: u64, n: u64, status: rig::Status) -> Body {
+    Body::State {
+        ack,
+        rig_time_s: 0.06 * n as f64,
+        gantry_mm: GANTRY_MM,
+        pressure_psi: pads(n),
+        samples: u32::from(matches!(status, rig::Status::Armed)),
+        status,
+        object_mm: None,
+        touch_n: None,
+    }
+}
+
 /// The pad pressures the rig reports with its `n`-th state (1-based):
 /// different every state, 0.05 psi more from state 15 on (after zeroing).
 fn pads(n: u64) -> [f64; 4] {
@@ -93,20 +108,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                 ),
                 Body::Command { .. } if states < answer => {
                     states += 1;
-                    send(
-                        &mut end,
-                        &wire,
-                        Body::State {
-                            ack: f.seq,
-                            rig_time_s: 0.06 * states as f64,
-                            gantry_mm: GANTRY_MM,
-                            pressure_psi: pads(states),
-                            samples: 1,
-                            status: rig::Status::Armed,
-                            object_mm: None,
-                            touch_n: None,
-                        },
-                    );
+                    send(&mut end, &wire, state(f.seq, states, rig::Status::Armed));
                     if states == answer && !matches!(then, Then::Silence) {
                         send(
                             &mut end,
@@ -117,20 +119,7 @@ fn scripted_rig(mut end: MemoryLink, answer: u64, then: Then) -> JoinHandle<(Vec
                         );
                     }
                     if states == answer && matches!(then, Then::GoSafeThenSafeState) {
-                        send(
-                            &mut end,
-                            &wire,
-                            Body::State {
-                                ack: f.seq,
-                                rig_time_s: 0.06 * states as f64,
-                                gantry_mm: GANTRY_MM,
-                                pressure_psi: pads(states),
-                                samples: 0,
-                                status: rig::Status::Safe,
-                                object_mm: None,
-                                touch_n: None,
-                            },
-                        );
+                        send(&mut end, &wire, state(f.seq, states, rig::Status::Safe));
                     }
                 }
                 Body::SafeStop { .. } => return (got, rx.duplicate),
