@@ -62,7 +62,8 @@ def trial(
 ) -> Trial:
     """One closed-loop pick-and-place trial (``snsgrasp trial``).
 
-    ``controller``: position, velocity or modulated; ``params``: controller
+    ``controller``: position, velocity, modulated, stiffness, plastic or
+    touch (docs/controller.md); ``params``: controller
     parameters (``--set NAME=VALUE``): ``{"k": 8}``, ``["k=8"]`` or
     ``"k=8"``; a bad name or value raises ``ValueError`` naming it; ``config``: a TOML file of them
     (``--config``); ``noise``: std of the sensed gripper position (m); ``out``:
