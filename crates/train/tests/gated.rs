@@ -6,7 +6,7 @@
 //! what has no gradient.
 
 mod common;
-use common::{finite_difference, piecewise_data, Truth};
+use common::{piecewise_data, Truth};
 use sns::{ChannelSpec, GateSpec, NetworkSpec, NeuronSpec};
 use train::engine::Engine;
 use train::grad::{accumulate_with, gradient, loss, Gradient, Kernel, Need};
@@ -134,28 +134,8 @@ fn check_against_finite_differences(spec: &NetworkSpec) {
     let all = all_params(&model);
     let ids: Vec<_> = all.iter().map(|p| p.0).collect();
     let (_, grad) = gradient(&engine, &model, &d, &ids);
-    let (mut checked, mut skipped) = (Vec::new(), 0);
-    for ((id, name), &g) in all.iter().zip(&grad) {
-        let p0 = get(&model, *id);
-        let at = |e: f64| {
-            let (mut m, mut s) = (model.clone(), spec.clone());
-            set(&mut m, &mut s, *id, p0 + e);
-            loss_at(&s, &d)
-        };
-        // A clip or a rectified synapse switching within the step shows as
-        // disagreeing differences.
-        let Some(fdv) = finite_difference(*id, p0, at) else {
-            skipped += 1;
-            eprintln!("skipped {name}");
-            continue;
-        };
-        let err = (g - fdv).abs();
-        assert!(
-            err <= 1e-6 * g.abs().max(fdv.abs()) + 1e-10,
-            "{name}: analytic {g:e}, finite differences {fdv:e}"
-        );
-        checked.push(name.as_str());
-    }
+    let (checked, skipped) =
+        common::compare_with_finite_differences(&model, &spec, &all, &grad, |s| loss_at(s, &d), "");
     eprintln!("{} matched, {skipped} skipped", checked.len());
     // Every gated value is checked, not skipped, and moves the loss.
     for name in [
@@ -184,7 +164,7 @@ fn check_against_finite_differences(spec: &NetworkSpec) {
         "neuron.n4.tau",
         "synapse.n3->n4.w",
     ] {
-        assert!(checked.contains(&name), "{name} not checked");
+        assert!(checked.iter().any(|c| c == name), "{name} not checked");
         let i = all.iter().position(|p| p.1 == name).unwrap();
         assert!(grad[i].abs() > 1e-9, "{name}: gradient {}", grad[i]);
     }

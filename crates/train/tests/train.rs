@@ -5,12 +5,12 @@
 use std::path::Path;
 
 mod common;
-use common::{finite_difference, piecewise_data, Rng};
+use common::{piecewise_data, Rng};
 
 use sns::{NetworkSpec, NeuronSpec};
 use train::engine::Engine;
 use train::grad::{accumulate_tape, accumulate_with, gradient, loss, Gradient, Kernel, Need};
-use train::params::{all_params, glob_match, set, ParamKind};
+use train::params::{all_params, glob_match, ParamKind};
 use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, TrainError};
 
 const DT: f64 = 0.01;
@@ -107,24 +107,16 @@ fn every_gradient_matches_central_finite_differences() {
         accumulate_tape(&engine, &model, &data, &seqs, &mut whole, need, usize::MAX);
         accumulate_tape(&engine, &model, &data, &seqs, &mut ckpt, need, 0);
         assert_eq!(whole, ckpt);
-        for ((id, name), &g) in all.iter().zip(&grad) {
-            let p0 = train::params::get(&model, *id);
-            let at = |d: f64| {
-                let (mut m, mut s) = (model.clone(), spec.clone());
-                set(&mut m, &mut s, *id, p0 + d);
-                loss_at(&s, &data)
-            };
-            let Some(fdv) = finite_difference(*id, p0, at) else {
-                skipped += 1;
-                continue;
-            };
-            let err = (g - fdv).abs();
-            assert!(
-                err <= 1e-6 * g.abs().max(fdv.abs()) + 1e-10,
-                "seed {seed}, {name}: analytic {g:e}, finite differences {fdv:e}"
-            );
-            checked += 1;
-        }
+        let (ok, skip) = common::compare_with_finite_differences(
+            &model,
+            &spec,
+            &all,
+            &grad,
+            |s| loss_at(s, &data),
+            &format!("seed {seed}, "),
+        );
+        checked += ok.len();
+        skipped += skip;
     }
     eprintln!(
         "gradient check: {checked} parameters matched, {skipped} skipped (clip pattern unstable)"

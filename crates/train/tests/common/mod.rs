@@ -2,8 +2,9 @@
 //! data sets drawn from it, and the finite-difference derivative the
 //! gradient checks compare with.
 
-use train::params::{project, ParamId, ParamKind};
-use train::{Dataset, Sequence};
+use sns::NetworkSpec;
+use train::params::{get, project, set, ParamId, ParamKind};
+use train::{Dataset, Model, Sequence};
 
 /// A small deterministic generator (SplitMix64) for test networks and data.
 pub struct Rng(pub u64);
@@ -100,4 +101,42 @@ pub fn piecewise_data(
         target_names: targets.iter().map(|&i| format!("n{i}")).collect(),
         sequences,
     }
+}
+
+/// Checks every parameter of `params` (with its analytic derivative in
+/// `grad`) against [`finite_difference`] of `loss` (the loss of the
+/// network with that one value moved): each must agree to 1e-6 relative
+/// (1e-10 absolute). Returns the names checked and how many were skipped
+/// (disagreeing differences: a clip or a rectified synapse switching
+/// within the step). `context` prefixes a failure's message.
+#[allow(dead_code)]
+pub fn compare_with_finite_differences(
+    model: &Model,
+    spec: &NetworkSpec,
+    params: &[(ParamId, String)],
+    grad: &[f64],
+    loss: impl Fn(&NetworkSpec) -> f64,
+    context: &str,
+) -> (Vec<String>, usize) {
+    let (mut checked, mut skipped) = (Vec::new(), 0);
+    for ((id, name), &g) in params.iter().zip(grad) {
+        let p0 = get(model, *id);
+        let at = |e: f64| {
+            let (mut m, mut s) = (model.clone(), spec.clone());
+            set(&mut m, &mut s, *id, p0 + e);
+            loss(&s)
+        };
+        let Some(fdv) = finite_difference(*id, p0, at) else {
+            skipped += 1;
+            eprintln!("{context}skipped {name}");
+            continue;
+        };
+        let err = (g - fdv).abs();
+        assert!(
+            err <= 1e-6 * g.abs().max(fdv.abs()) + 1e-10,
+            "{context}{name}: analytic {g:e}, finite differences {fdv:e}"
+        );
+        checked.push(name.clone());
+    }
+    (checked, skipped)
 }
