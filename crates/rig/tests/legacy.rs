@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use pnp::Variant;
 use rig::legacy::emulate::{EmuEvent, Emulator, EmulatorParams, Failure};
 use rig::runner::run_at;
-use rig::{Address, RigScene, RigTrial, VirtualParams};
+use rig::{Address, RigScene, RigSummary, RigTrial, VirtualParams};
 
 fn emulator(failures: &[&str]) -> Emulator {
     emulator_at(failures, 1.0)
@@ -61,6 +61,14 @@ fn stop_after(emu: Emulator, safe: &[(&str, &str)]) -> Vec<EmuEvent> {
     }
 }
 
+/// Runs `t` over the link at `address` (no faults, no key, never stopped),
+/// its files in `dir`.
+fn run(address: &Address, t: &RigTrial, dir: &std::path::Path) -> RigSummary {
+    run_at(address, None, None, t, &AtomicBool::new(false), dir)
+        .unwrap()
+        .0
+}
+
 fn has(events: &[EmuEvent], device: &str, event: &str) -> Option<f64> {
     events
         .iter()
@@ -74,15 +82,7 @@ fn a_trial_runs_over_the_emulators_at_16_7_hz() {
     let dir = tempfile::tempdir().unwrap();
     let address = Address::parse(&emu.address()).unwrap();
     let t = trial(4.0);
-    let (s, _) = run_at(
-        &address,
-        None,
-        None,
-        &t,
-        &AtomicBool::new(false),
-        dir.path(),
-    )
-    .unwrap();
+    let s = run(&address, &t, dir.path());
     let events = stop_after(emu, &[("board", "vent"), ("gantry", "quick_stop")]);
     eprintln!("{}", serde_json::to_string_pretty(&s).unwrap());
     assert!(s.aborted.is_none(), "{:?}", s.aborted);
@@ -98,15 +98,7 @@ fn failing_trial(failure: &str) -> (String, Vec<EmuEvent>) {
     let emu = emulator(&[failure]);
     let dir = tempfile::tempdir().unwrap();
     let address = Address::parse(&emu.address()).unwrap();
-    let (s, _) = run_at(
-        &address,
-        None,
-        None,
-        &trial(6.0),
-        &AtomicBool::new(false),
-        dir.path(),
-    )
-    .unwrap();
+    let s = run(&address, &trial(6.0), dir.path());
     // The other device's safe action.
     let safe = if failure.starts_with("gantry") {
         ("board", "vent")
@@ -244,15 +236,7 @@ fn a_k29_trial_over_the_emulators_grasps_lifts_and_places_the_box() {
     let address = Address::parse(&address).unwrap();
     let mut t = trial(60.0);
     t.host.time_scale = scale;
-    let (s, _) = run_at(
-        &address,
-        None,
-        None,
-        &t,
-        &AtomicBool::new(false),
-        dir.path(),
-    )
-    .unwrap();
+    let s = run(&address, &t, dir.path());
     emu.stop();
     let ticks = std::fs::read_to_string(dir.path().join("ticks.csv")).unwrap();
     let force: f64 = ["force_1", "force_2", "force_3"]
