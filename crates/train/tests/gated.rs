@@ -9,7 +9,7 @@ mod common;
 use common::{piecewise_data, Truth};
 use sns::{ChannelSpec, GateSpec, NetworkSpec, NeuronSpec};
 use train::engine::Engine;
-use train::grad::{accumulate_with, gradient, loss, Gradient, Kernel, Need};
+use train::grad::{gradient, loss};
 use train::params::{all_params, get, set};
 use train::{Dataset, FitParams, Model, ParamSet};
 
@@ -203,34 +203,12 @@ fn same_bits(spec: &NetworkSpec) {
     let engine = Engine::build(&spec, DT).unwrap();
     let lens: Vec<usize> = (0..37).map(|s| 20 + (s * 7) % 23).collect();
     let d = data(8, &spec, &lens, None);
-    let seqs: Vec<usize> = (0..lens.len()).collect();
-    let need = Some(Need::ALL);
-    let mut whole = Gradient::zeros(&model);
-    accumulate_with(
-        Kernel::Portable,
-        &engine,
-        &model,
-        &d,
-        &seqs,
-        &mut whole,
-        need,
-        usize::MAX,
-    );
+    let (whole, _) = common::same_bits_from_every_kernel(&engine, &model, &d);
     assert!(whole
         .electrical
         .iter()
         .chain(&whole.channel)
         .any(|&g| g != 0.0));
-    for k in [Kernel::Portable, Kernel::Avx512] {
-        if !k.is_supported() {
-            continue;
-        }
-        for tape in [0, usize::MAX] {
-            let mut g = Gradient::zeros(&model);
-            accumulate_with(k, &engine, &model, &d, &seqs, &mut g, need, tape);
-            assert_eq!(g, whole, "{k:?}, tape {tape}");
-        }
-    }
 }
 
 #[test]

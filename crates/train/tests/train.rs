@@ -9,7 +9,7 @@ use common::{piecewise_data, Rng};
 
 use sns::{NetworkSpec, NeuronSpec};
 use train::engine::Engine;
-use train::grad::{accumulate_tape, accumulate_with, gradient, loss, Gradient, Kernel, Need};
+use train::grad::{accumulate_tape, gradient, loss, Gradient, Need};
 use train::params::{all_params, glob_match, ParamKind};
 use train::{Dataset, FitParams, Model, Optimizer, OptimizerKind, ParamSet, TrainError};
 
@@ -136,32 +136,8 @@ fn every_kernel_and_tape_gives_the_same_bits() {
     let engine = Engine::build(&spec, DT).unwrap();
     let lens: Vec<usize> = (0..37).map(|s| 20 + (s * 7) % 23).collect();
     let data = random_data(41, &spec, &[0, 2, 3, 7], &lens);
-    let seqs: Vec<usize> = (0..lens.len()).collect();
-    let need = Some(Need::ALL);
-    let mut whole = Gradient::zeros(&model);
-    accumulate_with(
-        Kernel::Portable,
-        &engine,
-        &model,
-        &data,
-        &seqs,
-        &mut whole,
-        need,
-        usize::MAX,
-    );
+    let (whole, ran) = common::same_bits_from_every_kernel(&engine, &model, &data);
     assert!(whole.w.iter().chain(&whole.v).any(|&g| g != 0.0));
-    let mut ran = 0;
-    for k in [Kernel::Portable, Kernel::Avx512] {
-        if !k.is_supported() {
-            continue;
-        }
-        for tape in [0, usize::MAX] {
-            let mut g = Gradient::zeros(&model);
-            accumulate_with(k, &engine, &model, &data, &seqs, &mut g, need, tape);
-            assert_eq!(g, whole, "{k:?}, tape {tape}");
-            ran += 1;
-        }
-    }
     eprintln!("{ran} kernel and tape combinations agree");
 }
 

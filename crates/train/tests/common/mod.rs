@@ -3,6 +3,8 @@
 //! gradient checks compare with.
 
 use sns::NetworkSpec;
+use train::engine::Engine;
+use train::grad::{accumulate_with, Gradient, Kernel, Need};
 use train::params::{get, project, set, ParamId, ParamKind};
 use train::{Dataset, Model, Sequence};
 
@@ -139,4 +141,42 @@ pub fn compare_with_finite_differences(
         checked.push(name.clone());
     }
     (checked, skipped)
+}
+
+/// The gradient of every sequence of `data` from the portable kernel with a
+/// whole tape, after asserting that every kernel this machine supports
+/// gives the same bits, with checkpoints (tape 0) and without. Returns it
+/// and how many kernel and tape combinations ran.
+#[allow(dead_code)]
+pub fn same_bits_from_every_kernel(
+    engine: &Engine,
+    model: &Model,
+    data: &Dataset,
+) -> (Gradient, usize) {
+    let seqs: Vec<usize> = (0..data.sequences.len()).collect();
+    let need = Some(Need::ALL);
+    let mut whole = Gradient::zeros(model);
+    accumulate_with(
+        Kernel::Portable,
+        engine,
+        model,
+        data,
+        &seqs,
+        &mut whole,
+        need,
+        usize::MAX,
+    );
+    let mut ran = 0;
+    for k in [Kernel::Portable, Kernel::Avx512] {
+        if !k.is_supported() {
+            continue;
+        }
+        for tape in [0, usize::MAX] {
+            let mut g = Gradient::zeros(model);
+            accumulate_with(k, engine, model, data, &seqs, &mut g, need, tape);
+            assert_eq!(g, whole, "{k:?}, tape {tape}");
+            ran += 1;
+        }
+    }
+    (whole, ran)
 }
