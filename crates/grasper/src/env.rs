@@ -18,6 +18,7 @@ use rand_distr::{Distribution, Normal};
 use rapier3d::prelude::*;
 
 use crate::pad::PadPressure;
+use crate::sleep;
 use scene::{
     soft_jaw_secant_stiffness_n_m, Command, GrasperError, Observation, SceneParams, SoftJawLaw,
     JAW_ANGLES_RAD,
@@ -71,8 +72,9 @@ fn radial(i: usize) -> Vec3 {
     Vec3::new(a.cos() as f32, a.sin() as f32, 0.0)
 }
 
-/// Builds the scene of `p` (assumed valid) with the gantry at home and jaws open.
-fn build_scene(p: &SceneParams) -> Scene {
+/// Builds the scene of `p` (assumed valid) with the gantry at home and jaws
+/// open; the box and jaws may fall asleep if `sleeping` ([`crate::sleep`]).
+fn build_scene(p: &SceneParams, sleeping: bool) -> Scene {
     let mut world = PhysicsWorld::new();
     world.gravity = Vec3::new(0.0, 0.0, -p.gravity_m_s2 as f32);
     let ip = &mut world.integration_parameters;
@@ -85,6 +87,11 @@ fn build_scene(p: &SceneParams) -> Scene {
     ip.contact_softness = soft;
     ip.static_contact_softness = soft;
     ip.contact_recycling = false;
+    // No continuous collision detection: nothing here moves fast enough to
+    // tunnel (the gantry and jaws at 0.1 m/s, 0.4 mm per step, against
+    // 17 mm pads and a 34.5 mm box), and its pass was 2 % of a trial's
+    // time (docs/performance.md). Bit-identical on the golden scenes.
+    ip.max_ccd_substeps = 0;
 
     // Floor: top face at world z = 0.
     let floor_collider = world.insert_collider(
@@ -124,6 +131,11 @@ fn build_scene(p: &SceneParams) -> Scene {
     let gantry = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(home));
 
     let jaws = [0, 1, 2].map(|i| add_jaw(&mut world, p, gantry, i));
+    sleep::set_activation(
+        &mut world,
+        &[object, jaws[0].0, jaws[1].0, jaws[2].0],
+        sleeping,
+    );
     Scene {
         gantry,
         jaws: jaws.map(|j| j.0),
@@ -231,6 +243,12 @@ pub struct Env {
     /// Pad-face travel of each jaw (m) as of the last observation: the
     /// bodies have not moved since, so the next step reads it from here.
     jaw_positions_m: [f64; 3],
+    /// Resting bodies may fall asleep ([`crate::sleep`]; on by default).
+    sleeping: bool,
+    /// The gantry target and carrier of the last step: the jaws are woken
+    /// when either changes.
+    last_target: Vec3,
+    last_carrier_m: f64,
 }
 
 impl Env {
@@ -248,7 +266,7 @@ impl Env {
         } else {
             None
         };
-        let scene = build_scene(&params);
+        let scene = build_scene(&params, true);
         let law = SoftJawLaw::new(params.pressure_psi);
         let pad = PadPressure::new(&params);
         let mut env = Env {
@@ -273,6 +291,9 @@ impl Env {
             pad,
             radials: [0, 1, 2].map(radial),
             jaw_positions_m: [0.0; 3],
+            sleeping: true,
+            last_target: Vec3::NAN,
+            last_carrier_m: f64::NAN,
         };
         env.jaw_positions_m = env.read_jaw_positions_m();
         Ok(env)
@@ -285,6 +306,33 @@ impl Env {
         self.fault_after_steps = Some(steps);
     }
 
+    /// Lets resting bodies fall asleep (`true`, the default) or never
+    /// (`false`: every body is solved at every step), from now on and after
+    /// every reset. See [`crate::sleep`].
+    pub fn set_sleeping(&mut self, sleeping: bool) {
+        self.sleeping = sleeping;
+        let s = &self.scene;
+        let bodies = [s.object, s.jaws[0], s.jaws[1], s.jaws[2]];
+        sleep::set_activation(&mut self.scene.world, &bodies, sleeping);
+    }
+
+    /// Whether the box is asleep (Rapier does not solve it) after the last step.
+    pub fn object_sleeping(&self) -> bool {
+        let w = &self.scene.world;
+        w.bodies
+            .get(self.scene.object)
+            .is_some_and(|b| b.is_sleeping())
+    }
+
+    /// Whether every jaw is asleep after the last step.
+    pub fn jaws_sleeping(&self) -> bool {
+        let w = &self.scene.world;
+        self.scene
+            .jaws
+            .iter()
+            .all(|&h| w.bodies.get(h).is_some_and(|b| b.is_sleeping()))
+    }
+
     /// The parameters this environment was built from.
     pub fn params(&self) -> &SceneParams {
         &self.params
@@ -294,7 +342,9 @@ impl Env {
     /// at rest on the floor at `object_start_m`, time 0. `seed` drives the
     /// sensor noise.
     pub fn reset(&mut self, seed: u64) -> Observation {
-        self.scene = build_scene(&self.params);
+        self.scene = build_scene(&self.params, self.sleeping);
+        self.last_target = Vec3::NAN;
+        self.last_carrier_m = f64::NAN;
         self.gantry_m = [0.0; 3];
         self.gantry_setpoint_m = [0.0; 3];
         self.gantry_v_m_s = [0.0; 3];
@@ -358,6 +408,11 @@ impl Env {
         );
         let (positions, carrier) = (self.jaw_positions_m, self.carrier_m);
         let world = &mut self.scene.world;
+        if target != self.last_target || carrier != self.last_carrier_m {
+            sleep::wake(world, &self.scene.jaws);
+            self.last_target = target;
+            self.last_carrier_m = carrier;
+        }
         if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
             gantry.set_next_kinematic_translation(target);
         }

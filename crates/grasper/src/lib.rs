@@ -19,12 +19,12 @@
 //! force capped at `jaw_max_force_n`. Contacts are stiff (300 Hz) with
 //! recycling off. One cuboid collider per pad, none on the gantry, and
 //! collision groups so the pads test only against the box (never each other
-//! or the floor). Nothing sleeps: the jaws are jointed to a moving gantry,
-//! and the box rests only while the gantry travels to it.
+//! or the floor). The box and the jaws fall asleep while they rest and
+//! wake when the commands move them or a jaw touches the box ([`sleep`]).
 //!
 //! # Speed
-//! A trial is bound by the physics, and the physics by the jaw joints. Two
-//! choices keep both small:
+//! A trial is bound by the physics, and the physics by the jaw joints and
+//! the contacts. These choices keep both small:
 //! - The jaw bodies lock their own rotations
 //!   (`RigidBodyBuilder::lock_rotations`: infinite angular inertia), so the
 //!   joints have no angular constraint rows at all: each keeps only its two
@@ -38,6 +38,14 @@
 //!   assumes 1.5e5 N/m for it (see `stall_stiffness_n_m` in `env.rs`). One
 //!   substep would change the grasp of the heaviest boxes, which the static
 //!   slip test does not see.
+//!
+//! - Resting bodies sleep ([`sleep`]): the box rests on the floor for most
+//!   of a trial (while the gantry travels to it, and once it is placed) and
+//!   the jaws rest with a resting gantry, and Rapier skips what sleeps.
+//!   This halves a scripted trial's physics; with [`Env::set_sleeping`]
+//!   `(false)` the scene is the one from before, bit for bit.
+//! - No continuous collision detection pass: nothing moves fast enough to
+//!   tunnel.
 //!
 //! Reduced-coordinate (multibody) jaws cannot carry the servo pads in
 //! rapier3d 0.36: a kinematic multibody root does not follow its kinematic
@@ -62,6 +70,7 @@ mod env;
 pub mod grip;
 mod pad;
 pub mod scripted;
+pub mod sleep;
 
 pub use env::Env;
 pub use scene::{

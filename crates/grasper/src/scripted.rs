@@ -72,6 +72,17 @@ pub fn pick_and_place(
     squeeze_n: f64,
     seed: u64,
 ) -> Result<ScriptedOutcome, GrasperError> {
+    pick_and_place_in(&mut Env::new(params.clone())?, squeeze_n, seed)
+}
+
+/// [`pick_and_place`] in a given environment (reset first), e.g. one with
+/// sleeping turned off ([`Env::set_sleeping`]).
+pub fn pick_and_place_in(
+    env: &mut Env,
+    squeeze_n: f64,
+    seed: u64,
+) -> Result<ScriptedOutcome, GrasperError> {
+    let params = &env.params().clone();
     let limit = params.jaw_max_force_n;
     check(
         "squeeze_n",
@@ -79,7 +90,6 @@ pub fn pick_and_place(
         |v| v > 0.0 && v <= limit,
         "must be > 0 N and <= jaw_max_force_n",
     )?;
-    let mut env = Env::new(params.clone())?;
     let mut obs = env.reset(seed);
     let moves = script(params, squeeze_closure_m(params, squeeze_n));
     let steps = (TRIAL_S / params.dt_s).round() as usize;

@@ -256,12 +256,18 @@ fn record(seed: u64) -> Vec<Observation> {
 
 /// The scripted-style run with sensor noise `noise_m`, recorded.
 fn record_with(noise_m: f64, seed: u64) -> Vec<Observation> {
+    record_scene(noise_m, seed, true)
+}
+
+/// [`record_with`], with resting bodies falling asleep or never (`sleeping`).
+fn record_scene(noise_m: f64, seed: u64, sleeping: bool) -> Vec<Observation> {
     let params = SceneParams {
         gripper_noise_m: noise_m,
         object_mass_kg: 0.3,
         ..SceneParams::default()
     };
     let mut env = Env::new(params.clone()).expect("valid params");
+    env.set_sleeping(sleeping);
     let mut out = vec![env.reset(seed)];
     let g = params.object_grasp_point();
     for k in 0..1500 {
@@ -575,7 +581,15 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0xb4e5_64a2_3b7c_d2d1,
+        d, 0xcfd2_7a6b_ba94_44a9,
         "the scene's physics changed (see the doc comment to re-record)"
     );
+}
+
+/// With sleeping off, the golden scene is the scene from before sleeping
+/// (the digest recorded then), bit for bit: sleeping is the only change.
+#[test]
+fn golden_digest_without_sleeping_is_the_scene_before_sleeping() {
+    let d = digest(&record_scene(0.0, 0, false));
+    assert_eq!(d, 0xb4e5_64a2_3b7c_d2d1, "got {d:#018x}");
 }
