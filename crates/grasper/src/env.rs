@@ -131,11 +131,7 @@ fn build_scene(p: &SceneParams, sleeping: bool) -> Scene {
     let gantry = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(home));
 
     let jaws = [0, 1, 2].map(|i| add_jaw(&mut world, p, gantry, i));
-    sleep::set_activation(
-        &mut world,
-        &[object, jaws[0].0, jaws[1].0, jaws[2].0],
-        sleeping,
-    );
+    sleep::set_activation(&mut world, object, &jaws.map(|j| j.0), sleeping);
     Scene {
         gantry,
         jaws: jaws.map(|j| j.0),
@@ -311,9 +307,8 @@ impl Env {
     /// every reset. See [`crate::sleep`].
     pub fn set_sleeping(&mut self, sleeping: bool) {
         self.sleeping = sleeping;
-        let s = &self.scene;
-        let bodies = [s.object, s.jaws[0], s.jaws[1], s.jaws[2]];
-        sleep::set_activation(&mut self.scene.world, &bodies, sleeping);
+        let (object, jaws) = (self.scene.object, self.scene.jaws);
+        sleep::set_activation(&mut self.scene.world, object, &jaws, sleeping);
     }
 
     /// Whether the box is asleep (Rapier does not solve it) after the last step.
@@ -433,7 +428,13 @@ impl Env {
                 b.set_translation(Vec3::splat(f32::NAN), true);
             }
         }
-        self.observe()
+        let obs = self.observe();
+        if self.sleeping && self.touching {
+            // A box the pads touch is held, pushed or slipping: neither it
+            // nor the jaws touching it may fall asleep ([`crate::sleep`]).
+            sleep::keep_awake(&mut self.scene.world, self.scene.object);
+        }
+        obs
     }
 
     /// Moves each gantry axis one step toward its set-point (the last

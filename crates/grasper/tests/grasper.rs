@@ -581,7 +581,7 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0xcfd2_7a6b_ba94_44a9,
+        d, 0xdbaa_53e7_7ac2_0c22,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }

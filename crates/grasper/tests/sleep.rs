@@ -114,3 +114,50 @@ fn a_trial_with_sleeping_equals_one_without_within_tolerance() {
     let f = (asleep.max_force_n / awake.max_force_n - 1.0).abs();
     assert!(f < 0.02, "peak forces differ by {:.2} %", 100.0 * f);
 }
+
+/// A box the pads touch never falls asleep, not even when it and the
+/// commands rest: a held box may be slipping slowly, and sleep would
+/// freeze the slip. Once released and resting it sleeps again.
+#[test]
+fn a_held_box_never_sleeps() {
+    let p = scene();
+    let mut env = Env::new(p.clone()).unwrap();
+    env.reset(0);
+    let g = p.object_grasp_point();
+    let open = Command {
+        gantry_m: g,
+        closure_m: 0.0,
+    };
+    hold(&mut env, &open, 900);
+    let close = Command {
+        closure_m: p.contact_closure_m() + 0.003,
+        ..open
+    };
+    hold(&mut env, &close, 240);
+    let lift = Command {
+        gantry_m: [g[0], g[1], g[2] + 0.03],
+        ..close
+    };
+    let mut o = env.step(&lift);
+    for k in 0..960 {
+        o = env.step(&lift);
+        let touched = o.jaw_contact_forces_n.iter().any(|f| *f > 0.0);
+        assert!(
+            !(touched && env.object_sleeping()),
+            "held box asleep at step {k}"
+        );
+    }
+    assert!(
+        o.object_position_m[2] > 0.5 * 0.0345 + 0.02,
+        "not held: {o:?}"
+    );
+    let release = Command {
+        closure_m: 0.0,
+        ..lift
+    };
+    hold(&mut env, &release, 720);
+    assert!(
+        env.object_sleeping(),
+        "the released, resting box should sleep"
+    );
+}
