@@ -19,8 +19,9 @@
 //! force capped at `jaw_max_force_n`. Contacts are stiff (300 Hz) with
 //! recycling off. One cuboid collider per pad, none on the gantry, and
 //! collision groups so the pads test only against the box (never each other
-//! or the floor). The box and the jaws fall asleep while they rest and
-//! wake when the commands move them or a jaw touches the box ([`sleep`]).
+//! or the floor). The box (while no pad touches it) and the jaws fall
+//! asleep while they rest and wake when the commands move them or a jaw
+//! touches the box ([`sleep`]).
 //!
 //! # Speed
 //! A trial is bound by the physics, and the physics by the jaw joints and
@@ -42,7 +43,7 @@
 //! - Resting bodies sleep ([`sleep`]): the box rests on the floor for most
 //!   of a trial (while the gantry travels to it, and once it is placed) and
 //!   the jaws rest with a resting gantry, and Rapier skips what sleeps.
-//!   This halves a scripted trial's physics; with [`Env::set_sleeping`]
+//!   This cuts a scripted trial's time by about a third; with [`Env::set_sleeping`]
 //!   `(false)` the scene is the one from before, bit for bit.
 //! - No continuous collision detection pass: nothing moves fast enough to
 //!   tunnel.
