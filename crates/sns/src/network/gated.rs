@@ -15,8 +15,8 @@ use std::collections::HashMap;
 
 use super::electrical::{compile_electrical, electrical_terms};
 use super::gated_rules::{Channel, Gated, SlowGate};
-use super::kernel::{clip01, eq5, flush, mod_chunk, output_factor, row_sums};
-use super::layout::{Network, Row, LONG_ROW};
+use super::kernel::{clip01, flush, output_factor};
+use super::layout::Network;
 use super::state::BatchState;
 use crate::channels::GateSpec;
 use crate::spec::NetworkSpec;
@@ -69,16 +69,6 @@ pub(super) fn compile_gated(
     Some(Box::new(g))
 }
 
-/// `z^pow`, exactly `z` for pow 1 and 1 for pow 0.
-#[inline]
-fn power(z: f64, pow: f64) -> f64 {
-    if pow == 1.0 {
-        z
-    } else {
-        z.powf(pow)
-    }
-}
-
 /// A slow gate's step at membrane `h` (of the last step): backward Euler
 /// `(tau_z z + dt z_inf) / (tau_z + dt)`, or forward Euler
 /// `z + dt (z_inf - z) / tau_z` (`z_inf` where `tau_z` is 0).
@@ -121,6 +111,71 @@ impl Network {
         s.0.gate.to_vec()
     }
 
+    /// Sets the values of the gated channels and electrical synapses
+    /// without recompiling (training updates them so): `channels` in the
+    /// compiled order (neuron by neuron, each neuron's `[[neuron.channel]]`
+    /// in file order), `electrical` the conductances of the
+    /// `[[electrical]]` items in file order. Each must keep its channel's
+    /// gates (which of `a`, `b`, `c` it has); the values are checked as
+    /// the file's are, and a slow gate without an explicit `init` starts
+    /// again at `z_inf(h_0)` of its new parameters.
+    ///
+    /// Panics if the counts or the gates present differ from the
+    /// network's (a programming error, like a state of another network).
+    pub fn set_gated(
+        &mut self,
+        channels: &[crate::ChannelSpec],
+        electrical: &[f64],
+    ) -> Result<(), crate::SpecError> {
+        let Some(gt) = self.gated.as_deref_mut() else {
+            assert!(
+                channels.is_empty() && electrical.is_empty(),
+                "set_gated: no gated parts"
+            );
+            return Ok(());
+        };
+        assert!(
+            channels.len() == gt.channels.len() && electrical.len() == gt.electrical.len(),
+            "set_gated: other channels or electrical synapses than the network's"
+        );
+        let (mut j, mut last) = (0, usize::MAX);
+        for (number, (c, s)) in gt.channels.iter_mut().zip(channels).enumerate() {
+            let i = c.neuron as usize;
+            j = if last == i { j + 1 } else { 1 };
+            last = i;
+            let label = format!("{} channel {j}", self.names[i]);
+            crate::channels_check::check_channel(s, || crate::ItemRef {
+                kind: "neuron.channel",
+                index: number,
+                label: label.clone(),
+            })?;
+            assert!(
+                c.a.is_some() == s.a.is_some()
+                    && c.b.is_some() == s.b.is_some()
+                    && c.c.is_some() == s.c.is_some(),
+                "set_gated: a channel with other gates"
+            );
+            (c.g, c.e, c.a) = (s.g, s.e, s.a.clone());
+            let h0 = self.params.init[i];
+            for (z, spec) in [(&mut c.b, &s.b), (&mut c.c, &s.c)] {
+                if let (Some(z), Some(spec)) = (z, spec) {
+                    z.gate = spec.clone();
+                    gt.init[z.slot as usize] = spec.init.unwrap_or_else(|| spec.steady(h0));
+                }
+            }
+        }
+        for (number, (e, &g)) in gt.electrical.iter_mut().zip(electrical).enumerate() {
+            let (from, to) = (&self.names[e.from as usize], &self.names[e.to as usize]);
+            crate::channels_check::CHANNEL_G.check(g, || crate::ItemRef {
+                kind: "electrical",
+                index: number,
+                label: format!("{from} -> {to}"),
+            })?;
+            e.g = g;
+        }
+        Ok(())
+    }
+
     /// The number of slow-gate values of one state.
     pub(super) fn gate_slots(&self) -> usize {
         self.gated.as_ref().map_or(0, |g| g.init.len())
@@ -129,21 +184,12 @@ impl Network {
     /// The step of every state of a batch of a network with gated
     /// channels or electrical synapses.
     pub(super) fn step_gated(&self, gt: &Gated, b: &mut BatchState, x: &[f64]) {
-        let (n, nin, nb) = (self.len(), self.input_names.len(), b.len);
-        for m in 0..nin {
-            for k in 0..nb {
-                b.u[(n + m) * nb + k] = x[k * nin + m];
-            }
-        }
+        let (n, nb) = (self.len(), b.len);
+        self.inputs_of_states(b, x);
         for k in 0..nb {
             self.gated_terms(gt, b, k);
             self.gated_membranes(gt, b, k);
-            let depth = self.hist_depth;
-            for r in &self.mods {
-                let at = (b.t as usize + 1 + depth - r.delay as usize) % depth;
-                let a = &mut b.a[r.neuron as usize * nb..][..nb];
-                mod_chunk::<0, 1>(self, r, &b.hist, a, at, nb, k);
-            }
+            self.modulation_of_state(b, k);
             for i in 0..n {
                 b.u[i * nb + k] = clip01(b.h[i * nb + k]);
             }
@@ -152,15 +198,7 @@ impl Network {
                 b.u[i * nb + k] *= output_factor(r.k, b.a[i * nb + k], r.divide);
             }
         }
-        b.t += 1;
-        let depth = self.hist_depth;
-        if depth > 0 {
-            let at = b.t as usize % depth;
-            for (slot, &j) in self.hist_neuron.iter().enumerate() {
-                let src = &b.u[j as usize * nb..][..nb];
-                b.hist[(slot * depth + at) * nb..][..nb].copy_from_slice(src);
-            }
-        }
+        self.history_of_states(b);
     }
 
     /// State `k`'s membranes of the last step into the scratch, and the
@@ -180,13 +218,13 @@ impl Network {
             let h = sc.h[i];
             let mut gc = c.g;
             if let Some(a) = &c.a {
-                gc *= power(a.steady(h), a.pow);
+                gc *= a.raised(a.steady(h));
             }
             for z in [&c.b, &c.c].into_iter().flatten() {
                 let at = z.slot as usize * nb + k;
                 let v = gate_step(&z.gate, b.gate[at], h, dt, gt.forward);
                 b.gate[at] = v;
-                gc *= power(v, z.gate.pow);
+                gc *= z.gate.raised(v);
             }
             sc.num[i] = gc.mul_add(c.e, sc.num[i]);
             sc.g[i] += gc;
@@ -200,39 +238,17 @@ impl Network {
         let (nb, dt, p) = (b.len, self.dt, &self.params);
         for i in 0..self.len() {
             let (s, e) = (self.row_ptr[i] as usize, self.row_ptr[i + 1] as usize);
-            let (cols, w, v) = (&self.col[s..e], &p.w[s..e], &p.v[s..e]);
+            let (w, v) = (&p.w[s..e], &p.v[s..e]);
             let has_v = gt.forward || gt.coupled[i] || v.iter().any(|&v| v != 0.0);
             let tau = p.tau[i];
-            let z0 = dt / (tau + dt);
-            let row = Row {
-                neuron: i as u32,
-                start: s as u32,
-                end: e as u32,
-                bias: p.bias[i] + 0.0,
-                p: if has_v { tau } else { z0 },
-                q: 1.0 - z0,
-            };
-            let u = &b.u[..];
-            let (num, vy) = match (has_v, e - s > LONG_ROW) {
-                (false, false) => {
-                    row_sums::<0, 1, false, false, f64>(cols, w, v, u, nb, k, row.bias)
-                }
-                (true, false) => row_sums::<0, 1, true, false, f64>(cols, w, v, u, nb, k, row.bias),
-                (false, true) => row_sums::<0, 1, false, true, f64>(cols, w, v, u, nb, k, row.bias),
-                (true, true) => row_sums::<0, 1, true, true, f64>(cols, w, v, u, nb, k, row.bias),
-            };
-            let (num, vy) = (num[0] + b.scratch.num[i], vy[0] + b.scratch.g[i]);
+            let (row, num, vy) = self.row_of_state(i, (w, v), (tau, p.bias[i]), has_v, &b.u, nb, k);
+            let (num, vy) = (num + b.scratch.num[i], vy + b.scratch.g[i]);
             let h = b.h[i * nb + k];
-            if gt.forward {
+            b.h[i * nb + k] = if gt.forward {
                 // validated: tau > 0
-                b.h[i * nb + k] = flush(h + (dt / tau) * (num - (1.0 + vy) * h));
-                continue;
-            }
-            b.h[i * nb + k] = match (has_v, tau == 0.0) {
-                (false, false) => eq5::<false, false>(h, num, vy, &row, dt),
-                (true, false) => eq5::<true, false>(h, num, vy, &row, dt),
-                (false, true) => eq5::<false, true>(h, num, vy, &row, dt),
-                (true, true) => eq5::<true, true>(h, num, vy, &row, dt),
+                flush(h + (dt / tau) * (num - (1.0 + vy) * h))
+            } else {
+                self.membrane_of_state(h, num, vy, &row, has_v, tau)
             };
         }
     }
