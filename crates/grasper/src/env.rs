@@ -19,6 +19,7 @@ use rapier3d::prelude::*;
 
 use crate::pad::PadPressure;
 use crate::touch::{touch_forces_n, TouchNoise, TOUCH_READINGS};
+use crate::sleep;
 use scene::{
     soft_jaw_secant_stiffness_n_m, Command, GrasperError, Observation, SceneParams, SoftJawLaw,
     JAW_ANGLES_RAD,
@@ -72,8 +73,9 @@ fn radial(i: usize) -> Vec3 {
     Vec3::new(a.cos() as f32, a.sin() as f32, 0.0)
 }
 
-/// Builds the scene of `p` (assumed valid) with the gantry at home and jaws open.
-fn build_scene(p: &SceneParams) -> Scene {
+/// Builds the scene of `p` (assumed valid) with the gantry at home and jaws
+/// open; the box and jaws may fall asleep if `sleeping` ([`crate::sleep`]).
+fn build_scene(p: &SceneParams, sleeping: bool) -> Scene {
     let mut world = PhysicsWorld::new();
     world.gravity = Vec3::new(0.0, 0.0, -p.gravity_m_s2 as f32);
     let ip = &mut world.integration_parameters;
@@ -86,6 +88,11 @@ fn build_scene(p: &SceneParams) -> Scene {
     ip.contact_softness = soft;
     ip.static_contact_softness = soft;
     ip.contact_recycling = false;
+    // No continuous collision detection: nothing here moves fast enough to
+    // tunnel (the gantry and jaws at 0.1 m/s, 0.4 mm per step, against
+    // 17 mm pads and a 34.5 mm box), and its pass was 2 % of a trial's
+    // time (docs/performance.md). Bit-identical on the golden scenes.
+    ip.max_ccd_substeps = 0;
 
     // Floor: top face at world z = 0.
     let floor_collider = world.insert_collider(
@@ -125,6 +132,7 @@ fn build_scene(p: &SceneParams) -> Scene {
     let gantry = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(home));
 
     let jaws = [0, 1, 2].map(|i| add_jaw(&mut world, p, gantry, i));
+    sleep::set_activation(&mut world, object, &jaws.map(|j| j.0), sleeping);
     Scene {
         gantry,
         jaws: jaws.map(|j| j.0),
@@ -236,6 +244,12 @@ pub struct Env {
     give_m: f64,
     /// The touch sensors' noise (`crate::touch`; drawn only when fitted).
     touch_noise: TouchNoise,
+    /// Resting bodies may fall asleep ([`crate::sleep`]; on by default).
+    sleeping: bool,
+    /// The gantry target and carrier of the last step: the jaws are woken
+    /// when either changes.
+    last_target: Vec3,
+    last_carrier_m: f64,
 }
 
 impl Env {
@@ -253,7 +267,7 @@ impl Env {
         } else {
             None
         };
-        let scene = build_scene(&params);
+        let scene = build_scene(&params, true);
         let law = SoftJawLaw::new(params.pressure_psi);
         let pad = PadPressure::new(&params);
         let touch_noise = TouchNoise::new(&params, 0);
@@ -281,6 +295,9 @@ impl Env {
             jaw_positions_m: [0.0; 3],
             give_m: 0.0,
             touch_noise,
+            sleeping: true,
+            last_target: Vec3::NAN,
+            last_carrier_m: f64::NAN,
         };
         env.jaw_positions_m = env.read_jaw_positions_m();
         Ok(env)
@@ -293,6 +310,32 @@ impl Env {
         self.fault_after_steps = Some(steps);
     }
 
+    /// Lets resting bodies fall asleep (`true`, the default) or never
+    /// (`false`: every body is solved at every step), from now on and after
+    /// every reset. See [`crate::sleep`].
+    pub fn set_sleeping(&mut self, sleeping: bool) {
+        self.sleeping = sleeping;
+        let (object, jaws) = (self.scene.object, self.scene.jaws);
+        sleep::set_activation(&mut self.scene.world, object, &jaws, sleeping);
+    }
+
+    /// Whether the box is asleep (Rapier does not solve it) after the last step.
+    pub fn object_sleeping(&self) -> bool {
+        let w = &self.scene.world;
+        w.bodies
+            .get(self.scene.object)
+            .is_some_and(|b| b.is_sleeping())
+    }
+
+    /// Whether every jaw is asleep after the last step.
+    pub fn jaws_sleeping(&self) -> bool {
+        let w = &self.scene.world;
+        self.scene
+            .jaws
+            .iter()
+            .all(|&h| w.bodies.get(h).is_some_and(|b| b.is_sleeping()))
+    }
+
     /// The parameters this environment was built from.
     pub fn params(&self) -> &SceneParams {
         &self.params
@@ -302,7 +345,9 @@ impl Env {
     /// at rest on the floor at `object_start_m`, time 0. `seed` drives the
     /// sensor noise.
     pub fn reset(&mut self, seed: u64) -> Observation {
-        self.scene = build_scene(&self.params);
+        self.scene = build_scene(&self.params, self.sleeping);
+        self.last_target = Vec3::NAN;
+        self.last_carrier_m = f64::NAN;
         self.gantry_m = [0.0; 3];
         self.gantry_setpoint_m = [0.0; 3];
         self.gantry_v_m_s = [0.0; 3];
@@ -368,6 +413,11 @@ impl Env {
         );
         let (positions, carrier) = (self.jaw_positions_m, self.carrier_m);
         let world = &mut self.scene.world;
+        if target != self.last_target || carrier != self.last_carrier_m {
+            sleep::wake(world, &self.scene.jaws);
+            self.last_target = target;
+            self.last_carrier_m = carrier;
+        }
         if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
             gantry.set_next_kinematic_translation(target);
         }
@@ -388,7 +438,13 @@ impl Env {
                 b.set_translation(Vec3::splat(f32::NAN), true);
             }
         }
-        self.observe()
+        let obs = self.observe();
+        if self.sleeping && self.touching {
+            // A box the pads touch is held, pushed or slipping: neither it
+            // nor the jaws touching it may fall asleep ([`crate::sleep`]).
+            sleep::keep_awake(&mut self.scene.world, self.scene.object);
+        }
+        obs
     }
 
     /// Moves each gantry axis one step toward its set-point (the last
