@@ -17,6 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use rapier3d::prelude::*;
 
+use crate::flight::{self, Flight, JawLimits, Servo};
 use crate::pad::PadPressure;
 use crate::touch::{touch_forces_n, TouchNoise, TOUCH_READINGS};
 use crate::sleep;
@@ -246,6 +247,17 @@ pub struct Env {
     touch_noise: TouchNoise,
     /// Resting bodies may fall asleep ([`crate::sleep`]; on by default).
     sleeping: bool,
+    /// Steps in which nothing can touch are integrated here instead of by
+    /// Rapier ([`crate::flight`]; on by default, and only while sleeping).
+    free_flight: bool,
+    /// The jaws' state while flying (`None` while Rapier steps them).
+    flight: Option<Flight>,
+    /// The gantry body's target of the last step (m, world).
+    prev_target: Vec3,
+    /// The gantry's velocity over the last step (m/s, world).
+    gantry_vel: [f64; 3],
+    /// Steps flown since reset.
+    flight_steps: u64,
     /// The gantry target and carrier of the last step: the jaws are woken
     /// when either changes.
     last_target: Vec3,
@@ -296,10 +308,16 @@ impl Env {
             give_m: 0.0,
             touch_noise,
             sleeping: true,
+            free_flight: true,
+            flight: None,
+            prev_target: Vec3::ZERO,
+            gantry_vel: [0.0; 3],
+            flight_steps: 0,
             last_target: Vec3::NAN,
             last_carrier_m: f64::NAN,
         };
         env.jaw_positions_m = env.read_jaw_positions_m();
+        env.prev_target = env.home_target();
         Ok(env)
     }
 
@@ -336,6 +354,23 @@ impl Env {
             .all(|&h| w.bodies.get(h).is_some_and(|b| b.is_sleeping()))
     }
 
+    /// Lets the steps in which nothing can touch fly (`true`, the default)
+    /// or has Rapier solve every step (`false`), from now on. See
+    /// [`crate::flight`]; flight needs sleeping ([`Env::set_sleeping`]).
+    pub fn set_free_flight(&mut self, free_flight: bool) {
+        self.free_flight = free_flight;
+    }
+
+    /// Steps since the last reset that flew ([`crate::flight`]).
+    pub fn flight_steps(&self) -> u64 {
+        self.flight_steps
+    }
+
+    /// The gantry body's position at home (m, world).
+    fn home_target(&self) -> Vec3 {
+        Vec3::new(0.0, 0.0, self.params.home_height_m() as f32)
+    }
+
     /// The parameters this environment was built from.
     pub fn params(&self) -> &SceneParams {
         &self.params
@@ -348,6 +383,10 @@ impl Env {
         self.scene = build_scene(&self.params, self.sleeping);
         self.last_target = Vec3::NAN;
         self.last_carrier_m = f64::NAN;
+        self.flight = None;
+        self.prev_target = self.home_target();
+        self.gantry_vel = [0.0; 3];
+        self.flight_steps = 0;
         self.gantry_m = [0.0; 3];
         self.gantry_setpoint_m = [0.0; 3];
         self.gantry_v_m_s = [0.0; 3];
@@ -412,25 +451,28 @@ impl Env {
             (home_z + self.gantry_m[2]) as f32,
         );
         let (positions, carrier) = (self.jaw_positions_m, self.carrier_m);
-        let world = &mut self.scene.world;
-        if target != self.last_target || carrier != self.last_carrier_m {
-            sleep::wake(world, &self.scene.jaws);
-            self.last_target = target;
-            self.last_carrier_m = carrier;
-        }
-        if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
-            gantry.set_next_kinematic_translation(target);
-        }
-        for (i, handle) in self.scene.joints.iter().enumerate() {
+        let servos = [0, 1, 2].map(|i| {
             let k = self.law.secant_stiffness_n_m(carrier - positions[i]);
-            let c = servo_damping(&self.params, k);
-            if let Some(joint) = world.impulse_joints.get_mut(*handle, false) {
-                joint
-                    .data
-                    .set_motor_position(JointAxis::LinX, carrier as f32, k as f32, c as f32);
+            Servo {
+                target_m: carrier,
+                stiffness_n_m: k,
+                damping_n_s_m: servo_damping(p, k),
             }
+        });
+        let vel = [
+            target.x - self.prev_target.x,
+            target.y - self.prev_target.y,
+            target.z - self.prev_target.z,
+        ]
+        .map(|d| f64::from(d) / dt);
+        if self.can_fly(target) {
+            self.fly(target, &servos, vel);
+        } else {
+            self.flight = None;
+            self.solve(target, &servos);
         }
-        world.step();
+        self.prev_target = target;
+        self.gantry_vel = vel;
         self.time_s += dt;
         self.steps += 1;
         if self.fault_after_steps.is_some_and(|n| self.steps >= n) {
@@ -445,6 +487,110 @@ impl Env {
             sleep::keep_awake(&mut self.scene.world, self.scene.object);
         }
         obs
+    }
+
+    /// Whether the step to `target` (the gantry body's next position) can
+    /// fly ([`crate::flight`]): free flight and sleeping on, the box asleep
+    /// and untouched, and every pad, where its jaw is now on the gantry's
+    /// next position, clear of the box.
+    fn can_fly(&self, target: Vec3) -> bool {
+        if !(self.free_flight && self.sleeping && !self.touching && self.object_sleeping()) {
+            return false;
+        }
+        let world = &self.scene.world;
+        let Some(object) = world.colliders.get(self.scene.object_collider) else {
+            return false;
+        };
+        let [sx, sy, sz] = self.params.object_size_m.map(|v| 0.5 * v as f32);
+        let object = flight::Cube::at(object.position(), Vec3::new(sx, sy, sz));
+        let [pw, ph, pt] = self.params.pad_size_m.map(|v| 0.5 * v as f32);
+        let pad_half = Vec3::new(pt, pw, ph);
+        let rc = pad_centre_radius_m(&self.params);
+        let prediction = f64::from(world.integration_parameters.prediction_distance());
+        let clearance = flight::clearance_m(&self.params, prediction);
+        (0..3).all(|i| {
+            // The pad collider as `add_jaw` builds it: at the jaw body's
+            // centre, turned about z to face the axis.
+            let r = self.radials[i];
+            let along = (rc - self.jaw_positions_m[i]) as f32;
+            let turn = Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32);
+            let at = Pose::from_translation(target + along * r) * Pose::rotation(turn);
+            flight::gap_m(&object, &flight::Cube::at(&at, pad_half)) > clearance
+        })
+    }
+
+    /// One flown step: the jaws' servos integrated here, the gantry and jaw
+    /// bodies set to where they are after it (their velocities too), so
+    /// Rapier can take over at any step.
+    fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: [f64; 3]) {
+        let p = &self.params;
+        let radials = self
+            .radials
+            .map(|r| [f64::from(r.x), f64::from(r.y), f64::from(r.z)]);
+        let world = &mut self.scene.world;
+        let mut f = self.flight.unwrap_or_else(|| {
+            // From the bodies as Rapier left them.
+            let rate = [0, 1, 2].map(|i| {
+                let v = world
+                    .bodies
+                    .get(self.scene.jaws[i])
+                    .map_or(Vec3::ZERO, |b| b.linvel());
+                let v = [v.x, v.y, v.z].map(f64::from);
+                let rel = [0, 1, 2].map(|a| v[a] - self.gantry_vel[a]);
+                -flight::dot(rel, radials[i])
+            });
+            Flight {
+                travel_m: self.jaw_positions_m,
+                rate_m_s: rate,
+            }
+        });
+        let dv = [0, 1, 2].map(|a| vel[a] - self.gantry_vel[a]);
+        let jaw = JawLimits {
+            mass_kg: p.jaw_mass_kg,
+            max_force_n: p.jaw_max_force_n,
+            travel_m: p.jaw_travel_m,
+        };
+        f.step(servos, &jaw, dv, &radials, p.dt_s, p.solver_iterations);
+        if let Some(g) = world.bodies.get_mut(self.scene.gantry) {
+            g.set_translation(target, false);
+        }
+        let rc = pad_centre_radius_m(p);
+        for (i, &h) in self.scene.jaws.iter().enumerate() {
+            let r = self.radials[i];
+            let v = vel.map(|x| x as f32);
+            let rate = f.rate_m_s[i] as f32;
+            if let Some(b) = world.bodies.get_mut(h) {
+                b.set_translation(target + (rc - f.travel_m[i]) as f32 * r, true);
+                b.set_linvel(Vec3::new(v[0], v[1], v[2]) - rate * r, true);
+            }
+        }
+        self.flight = Some(f);
+        self.flight_steps += 1;
+    }
+
+    /// One step solved by Rapier, the servos set to `servos`.
+    fn solve(&mut self, target: Vec3, servos: &[Servo; 3]) {
+        let carrier = self.carrier_m;
+        let world = &mut self.scene.world;
+        if target != self.last_target || carrier != self.last_carrier_m {
+            sleep::wake(world, &self.scene.jaws);
+            self.last_target = target;
+            self.last_carrier_m = carrier;
+        }
+        if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
+            gantry.set_next_kinematic_translation(target);
+        }
+        for (handle, s) in self.scene.joints.iter().zip(servos) {
+            if let Some(joint) = world.impulse_joints.get_mut(*handle, false) {
+                joint.data.set_motor_position(
+                    JointAxis::LinX,
+                    s.target_m as f32,
+                    s.stiffness_n_m as f32,
+                    s.damping_n_s_m as f32,
+                );
+            }
+        }
+        world.step();
     }
 
     /// Moves each gantry axis one step toward its set-point (the last

@@ -256,11 +256,12 @@ fn record(seed: u64) -> Vec<Observation> {
 
 /// The scripted-style run with sensor noise `noise_m`, recorded.
 fn record_with(noise_m: f64, seed: u64) -> Vec<Observation> {
-    record_scene(noise_m, seed, true)
+    record_scene(noise_m, seed, true, true)
 }
 
-/// [`record_with`], with resting bodies falling asleep or never (`sleeping`).
-fn record_scene(noise_m: f64, seed: u64, sleeping: bool) -> Vec<Observation> {
+/// [`record_with`], with resting bodies falling asleep or never
+/// (`sleeping`), and free flight on or off (`flight`).
+fn record_scene(noise_m: f64, seed: u64, sleeping: bool, flight: bool) -> Vec<Observation> {
     let params = SceneParams {
         gripper_noise_m: noise_m,
         object_mass_kg: 0.3,
@@ -268,6 +269,7 @@ fn record_scene(noise_m: f64, seed: u64, sleeping: bool) -> Vec<Observation> {
     };
     let mut env = Env::new(params.clone()).expect("valid params");
     env.set_sleeping(sleeping);
+    env.set_free_flight(flight);
     let mut out = vec![env.reset(seed)];
     let g = params.object_grasp_point();
     for k in 0..1500 {
@@ -581,15 +583,24 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0xdbaa_53e7_7ac2_0c22,
+        d, 0x527e_fc85_8444_a21a,
         "the scene's physics changed (see the doc comment to re-record)"
     );
+}
+
+/// With free flight off, the golden scene is the sleeping scene from before
+/// flight (the digest recorded then), bit for bit: flight is the only
+/// change (its jaws differ from Rapier's in the last bits of f32).
+#[test]
+fn golden_digest_without_flight_is_the_sleeping_scene() {
+    let d = digest(&record_scene(0.0, 0, true, false));
+    assert_eq!(d, 0xdbaa_53e7_7ac2_0c22, "got {d:#018x}");
 }
 
 /// With sleeping off, the golden scene is the scene from before sleeping
 /// (the digest recorded then), bit for bit: sleeping is the only change.
 #[test]
 fn golden_digest_without_sleeping_is_the_scene_before_sleeping() {
-    let d = digest(&record_scene(0.0, 0, false));
+    let d = digest(&record_scene(0.0, 0, false, false));
     assert_eq!(d, 0xb4e5_64a2_3b7c_d2d1, "got {d:#018x}");
 }

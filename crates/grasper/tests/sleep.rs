@@ -68,6 +68,9 @@ fn a_sleeping_box_wakes_when_a_jaw_touches_it() {
 fn resting_jaws_sleep_and_follow_a_new_command() {
     let p = scene();
     let mut env = Env::new(p.clone()).unwrap();
+    // Far from the box the steps would fly (`grasper::flight`), and Rapier,
+    // not stepped, would never put the jaws to sleep.
+    env.set_free_flight(false);
     env.reset(0);
     let home = Command {
         gantry_m: [0.0, 0.0, -0.1],

@@ -89,10 +89,12 @@ fn a_touch_trial_replays_bit_for_bit_and_needs_its_touch_columns() {
     assert!(e.contains("replays as") && e.contains("ticks.csv"), "{e}");
 }
 
-/// A trial whose jaws come down on the box's top during a re-attempt (the
-/// seventh trial of `rig experiment --conditions k=29,touch` on this scene,
-/// found by reading its ticks.csv).
-const TOUCH_SEED: u64 = 1006;
+/// A trial whose jaws come down on the box's top during a re-attempt.
+/// Chosen by running the seeds 1000-1019 once the scene's box and jaws
+/// sleep and fly (docs/performance.md): 1004 and 1017 press on the top,
+/// 1006 (the choice before, found in a `rig experiment --conditions
+/// k=29,touch` run's ticks.csv) no longer does.
+const TOUCH_SEED: u64 = 1004;
 
 #[test]
 fn a_log_without_touch_columns_still_replays() {

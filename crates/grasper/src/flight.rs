@@ -1,0 +1,310 @@
+//! Free flight: the steps in which nothing can touch anything are not
+//! handed to Rapier. While the box sleeps on the floor ([`crate::sleep`])
+//! and every pad is farther from it than [`clearance_m`], the only bodies that
+//! move are the kinematic gantry and the three jaws riding on it, and what
+//! moves a jaw then is its servo alone: the pad law's spring toward the
+//! carrier, its damping and force cap, the travel limits, and the gantry's
+//! velocity changes, which the joint's lateral locks pass on to the jaw
+//! while its travel keeps its own momentum. [`Flight::step`] integrates
+//! exactly that (implicit Euler over the same substeps as the solver) and
+//! writes the poses and velocities into the Rapier bodies, so the world
+//! stays what it would be and Rapier takes over again, from those states,
+//! as soon as a pad comes near the box or the box wakes.
+//!
+//! Why: the box sleeps for most of the approach to it and after it is
+//! placed, while the gantry moves the jaws through the air; Rapier solves
+//! the three jaw joints at every substep of those steps (docs/performance.md).
+//! The box is bit for bit what Rapier would leave (a sleeping body is not
+//! integrated); the jaws differ from Rapier's solution of their joints by
+//! its constraint softness, micrometres (the tests in `tests/flight.rs`
+//! bound it). [`crate::Env::set_free_flight`] turns it off.
+
+use rapier3d::prelude::*;
+use scene::SceneParams;
+
+/// The least gap (m) between a pad and the box for a step to fly in the
+/// scene `p` whose contact prediction distance is `prediction_m`: Rapier
+/// builds contacts (and wakes a sleeping box) within the prediction
+/// distance, and a pad can close on the box by at most the gantry's and the
+/// jaw's speed limits times a step (0.83 mm at the defaults) before Rapier
+/// would next look. So a step flies only where Rapier would have found no
+/// contact to build.
+pub fn clearance_m(p: &SceneParams, prediction_m: f64) -> f64 {
+    prediction_m + (p.gantry_max_speed_m_s + p.jaw_max_speed_m_s) * p.dt_s
+}
+
+/// The jaws' state while flying: travel (m, inward from open) and its rate
+/// (m/s) relative to the gantry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Flight {
+    pub(crate) travel_m: [f64; 3],
+    pub(crate) rate_m_s: [f64; 3],
+}
+
+/// What the servo of one jaw is at for a step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Servo {
+    /// The carrier position = servo target (m of travel).
+    pub(crate) target_m: f64,
+    /// Stiffness (N/m) and damping (N s/m) set for this step.
+    pub(crate) stiffness_n_m: f64,
+    pub(crate) damping_n_s_m: f64,
+}
+
+/// The jaw constants a flight needs.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct JawLimits {
+    pub(crate) mass_kg: f64,
+    pub(crate) max_force_n: f64,
+    pub(crate) travel_m: f64,
+}
+
+impl Flight {
+    /// Advances every jaw one step of `dt_s` in `substeps` substeps, after
+    /// the gantry's velocity changed by `dv_gantry` (m/s, world) at the
+    /// step's start; `radials` are the jaws' outward unit vectors.
+    pub(crate) fn step(
+        &mut self,
+        servos: &[Servo; 3],
+        jaw: &JawLimits,
+        dv_gantry: [f64; 3],
+        radials: &[[f64; 3]; 3],
+        dt_s: f64,
+        substeps: usize,
+    ) {
+        let h = dt_s / substeps.max(1) as f64;
+        for i in 0..3 {
+            let r = radials[i];
+            // The travel axis points inward (-r): the jaw's world velocity
+            // along it is unchanged by the gantry's change, so its rate
+            // relative to the gantry takes the opposite change.
+            let mut v = self.rate_m_s[i] + dot(dv_gantry, r);
+            let mut q = self.travel_m[i];
+            let (s, m) = (servos[i], jaw.mass_kg);
+            for _ in 0..substeps.max(1) {
+                let k = s.stiffness_n_m;
+                let c = s.damping_n_s_m;
+                // Implicit Euler of m v' = k (target - q - h v') - c v'.
+                let mut next = (v + h * k * (s.target_m - q) / m) / (1.0 + h * c / m + h * h * k / m);
+                let cap = jaw.max_force_n * h / m;
+                next = v + (next - v).clamp(-cap, cap);
+                q += h * next;
+                v = next;
+                if q < 0.0 {
+                    q = 0.0;
+                    v = v.max(0.0);
+                } else if q > jaw.travel_m {
+                    q = jaw.travel_m;
+                    v = v.min(0.0);
+                }
+            }
+            self.travel_m[i] = q;
+            self.rate_m_s[i] = v;
+        }
+    }
+}
+
+/// The dot product of two 3-vectors.
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// A box (cuboid) in the world: centre (m), unit axes, half extents (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Cube {
+    pub(crate) centre: [f64; 3],
+    pub(crate) axes: [[f64; 3]; 3],
+    pub(crate) half_m: [f64; 3],
+}
+
+impl Cube {
+    /// The cuboid of half extents `half_m` at `pose`.
+    pub(crate) fn at(pose: &Pose, half_m: Vec3) -> Cube {
+        let axis = |v: Vec3| {
+            let w = pose.rotation * v;
+            [w.x, w.y, w.z].map(f64::from)
+        };
+        let t = pose.translation;
+        Cube {
+            centre: [t.x, t.y, t.z].map(f64::from),
+            axes: [axis(Vec3::X), axis(Vec3::Y), axis(Vec3::Z)],
+            half_m: [half_m.x, half_m.y, half_m.z].map(f64::from),
+        }
+    }
+
+    /// Half the length of this cuboid's projection on the unit axis `l`.
+    fn reach(&self, l: [f64; 3]) -> f64 {
+        (0..3).map(|i| self.half_m[i] * dot(self.axes[i], l).abs()).sum()
+    }
+}
+
+/// A lower bound on the distance (m) between two cuboids: the largest gap
+/// between their projections on the separating-axis candidates (the six
+/// face normals and the nine edge cross products). Exact when a face
+/// separates them; never more than the distance, so a pad it clears is
+/// clear. Negative when they overlap.
+pub(crate) fn gap_m(a: &Cube, b: &Cube) -> f64 {
+    let d = [0, 1, 2].map(|k| b.centre[k] - a.centre[k]);
+    let mut axes: Vec<[f64; 3]> = a.axes.iter().chain(&b.axes).copied().collect();
+    for u in &a.axes {
+        for v in &b.axes {
+            let c = cross(*u, *v);
+            let n = dot(c, c).sqrt();
+            // Parallel edges add nothing the face normals do not.
+            if n > 1e-9 {
+                axes.push(c.map(|x| x / n));
+            }
+        }
+    }
+    axes.iter()
+        .map(|&l| dot(d, l).abs() - a.reach(l) - b.reach(l))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The cross product of two 3-vectors.
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn jaw() -> JawLimits {
+        JawLimits {
+            mass_kg: 0.05,
+            max_force_n: 20.0,
+            travel_m: 0.028,
+        }
+    }
+
+    #[test]
+    fn a_free_jaw_settles_on_its_target_and_stays_in_its_travel() {
+        let servo = Servo {
+            target_m: 0.01,
+            stiffness_n_m: 1000.0,
+            damping_n_s_m: 2.0 * (1000.0f64 * 0.05).sqrt(),
+        };
+        let radials = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut f = Flight {
+            travel_m: [0.0; 3],
+            rate_m_s: [0.0; 3],
+        };
+        for _ in 0..480 {
+            f.step(&[servo; 3], &jaw(), [0.0; 3], &radials, 1.0 / 240.0, 2);
+        }
+        for q in f.travel_m {
+            assert!((q - 0.01).abs() < 1e-9, "{q}");
+        }
+        // The gantry speeding up by 0.5 m/s along jaw 0's outward axis
+        // leaves the jaw behind, so its travel (inward) grows; the other
+        // way it shrinks; the other jaws are not moved.
+        let kick = |dv: f64, substeps: usize| {
+            let mut g = f;
+            g.step(&[servo; 3], &jaw(), [dv, 0.0, 0.0], &radials, 1.0 / 240.0, substeps);
+            g
+        };
+        let (left, ahead) = (kick(0.5, 2), kick(-0.5, 2));
+        assert!(left.rate_m_s[0] > 0.0 && left.travel_m[0] > 0.01, "{left:?}");
+        assert!(ahead.rate_m_s[0] < 0.0 && ahead.travel_m[0] < 0.01, "{ahead:?}");
+        assert_eq!(ahead.travel_m[1], f.travel_m[1]);
+        // Twenty times harder, the travel stops at its limits (in one
+        // substep; with two the servo then pulls it back from there).
+        let (left, ahead) = (kick(10.0, 1), kick(-10.0, 1));
+        assert_eq!((left.travel_m[0], ahead.travel_m[0]), (0.028, 0.0));
+        assert_eq!((left.rate_m_s[0], ahead.rate_m_s[0]), (0.0, 0.0));
+        let (left, ahead) = (kick(10.0, 2), kick(-10.0, 2));
+        assert!(left.travel_m[0] < 0.028 && ahead.travel_m[0] > 0.0);
+    }
+
+    #[test]
+    fn the_force_cap_limits_the_servo() {
+        let servo = Servo {
+            target_m: 0.028,
+            stiffness_n_m: 1.0e6,
+            damping_n_s_m: 0.0,
+        };
+        let radials = [[1.0, 0.0, 0.0]; 3];
+        let mut f = Flight {
+            travel_m: [0.0; 3],
+            rate_m_s: [0.0; 3],
+        };
+        f.step(&[servo; 3], &jaw(), [0.0; 3], &radials, 1.0 / 240.0, 2);
+        // At most 20 N on 0.05 kg for 1/240 s: 1.67 m/s.
+        assert!((f.rate_m_s[0] - 20.0 / 0.05 / 240.0).abs() < 1e-9, "{:?}", f.rate_m_s);
+    }
+
+    /// The distance of two cuboids by brute force: the least distance from
+    /// a grid of points on `a`'s surface to `b` (exact for a vertex or
+    /// edge of `a` nearest `b`, to the grid's spacing otherwise).
+    fn brute_gap(a: &Cube, b: &Cube) -> f64 {
+        let n = 40;
+        let mut best = f64::INFINITY;
+        for i in 0..=n {
+            for j in 0..=n {
+                for k in 0..=n {
+                    let on_face = [i, j, k].iter().any(|&c| c == 0 || c == n);
+                    if !on_face {
+                        continue;
+                    }
+                    let t = [i, j, k].map(|c| 2.0 * c as f64 / n as f64 - 1.0);
+                    let p: [f64; 3] = [0, 1, 2].map(|x| {
+                        a.centre[x] + (0..3).map(|m| t[m] * a.half_m[m] * a.axes[m][x]).sum::<f64>()
+                    });
+                    // Distance from p to b: clamp in b's frame.
+                    let q = [0, 1, 2].map(|x| p[x] - b.centre[x]);
+                    let out: [f64; 3] = [0, 1, 2].map(|m| {
+                        let c = dot(q, b.axes[m]);
+                        (c.abs() - b.half_m[m]).max(0.0)
+                    });
+                    best = best.min(dot(out, out).sqrt());
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn the_gap_bounds_the_distance_between_turned_cuboids_from_below() {
+        let pad_half = Vec3::new(0.0085, 0.0175, 0.0165);
+        let object = Cube::at(&Pose::from_translation(Vec3::new(0.0, 0.0, 0.05)), Vec3::new(0.1, 0.1, 0.05));
+        let pad = |x: f32, turn: f32| {
+            Cube::at(
+                &(Pose::from_translation(Vec3::new(x, 0.01, 0.06)) * Pose::rotation(Vec3::new(0.0, 0.0, turn))),
+                pad_half,
+            )
+        };
+        // Face to face: exact.
+        assert!((gap_m(&object, &pad(0.1195, 0.0)) - 0.011).abs() < 1e-6);
+        // Turned (the jaws sit at 120 and 240 degrees), the nearer edge
+        // counts: 45 degrees brings it to 1.1 mm, where parry's cuboid
+        // distance (rapier3d 0.36.1, parry3d 0.31.1) reports 25.9 mm with
+        // the pad first.
+        for turn in [0.3f32, 0.785, 2.094, 4.189] {
+            for x in [0.105f32, 0.1195, 0.13, 0.16] {
+                let (a, b) = (object, pad(x, turn));
+                let (g, brute) = (gap_m(&a, &b), brute_gap(&b, &a).min(brute_gap(&a, &b)));
+                assert!(g <= brute + 1e-9, "turn {turn} x {x}: gap {g} above the distance {brute}");
+                if brute > 0.0 {
+                    // And not far below it (the grid's spacing is 0.9 mm).
+                    assert!(g >= brute - 0.002, "turn {turn} x {x}: gap {g}, distance {brute}");
+                } else {
+                    assert!(g <= 0.0, "turn {turn} x {x}: overlapping, gap {g}");
+                }
+            }
+        }
+        // Overlapping: negative.
+        assert!(gap_m(&object, &pad(0.09, 0.5)) < 0.0);
+    }
+
+    #[test]
+    fn the_clearance_is_the_prediction_distance_and_a_steps_closing() {
+        let p = SceneParams::default();
+        let c = clearance_m(&p, 0.02);
+        assert!((c - (0.02 + 0.2 / 240.0)).abs() < 1e-12, "{c}");
+    }
+}
