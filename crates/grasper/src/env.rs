@@ -19,8 +19,8 @@ use rapier3d::prelude::*;
 
 use crate::flight::{self, Flight, JawLimits, Servo};
 use crate::pad::PadPressure;
-use crate::touch::{touch_forces_n, TouchNoise, TOUCH_READINGS};
 use crate::sleep;
+use crate::touch::{touch_forces_n, TouchNoise, TOUCH_READINGS};
 use scene::{
     soft_jaw_secant_stiffness_n_m, Command, GrasperError, Observation, SceneParams, SoftJawLaw,
     JAW_ANGLES_RAD,

@@ -85,7 +85,8 @@ impl Flight {
                 let k = s.stiffness_n_m;
                 let c = s.damping_n_s_m;
                 // Implicit Euler of m v' = k (target - q - h v') - c v'.
-                let mut next = (v + h * k * (s.target_m - q) / m) / (1.0 + h * c / m + h * h * k / m);
+                let mut next =
+                    (v + h * k * (s.target_m - q) / m) / (1.0 + h * c / m + h * h * k / m);
                 let cap = jaw.max_force_n * h / m;
                 next = v + (next - v).clamp(-cap, cap);
                 q += h * next;
@@ -134,7 +135,9 @@ impl Cube {
 
     /// Half the length of this cuboid's projection on the unit axis `l`.
     fn reach(&self, l: [f64; 3]) -> f64 {
-        (0..3).map(|i| self.half_m[i] * dot(self.axes[i], l).abs()).sum()
+        (0..3)
+            .map(|i| self.half_m[i] * dot(self.axes[i], l).abs())
+            .sum()
     }
 }
 
@@ -205,12 +208,25 @@ mod tests {
         // way it shrinks; the other jaws are not moved.
         let kick = |dv: f64, substeps: usize| {
             let mut g = f;
-            g.step(&[servo; 3], &jaw(), [dv, 0.0, 0.0], &radials, 1.0 / 240.0, substeps);
+            g.step(
+                &[servo; 3],
+                &jaw(),
+                [dv, 0.0, 0.0],
+                &radials,
+                1.0 / 240.0,
+                substeps,
+            );
             g
         };
         let (left, ahead) = (kick(0.5, 2), kick(-0.5, 2));
-        assert!(left.rate_m_s[0] > 0.0 && left.travel_m[0] > 0.01, "{left:?}");
-        assert!(ahead.rate_m_s[0] < 0.0 && ahead.travel_m[0] < 0.01, "{ahead:?}");
+        assert!(
+            left.rate_m_s[0] > 0.0 && left.travel_m[0] > 0.01,
+            "{left:?}"
+        );
+        assert!(
+            ahead.rate_m_s[0] < 0.0 && ahead.travel_m[0] < 0.01,
+            "{ahead:?}"
+        );
         assert_eq!(ahead.travel_m[1], f.travel_m[1]);
         // Twenty times harder, the travel stops at its limits (in one
         // substep; with two the servo then pulls it back from there).
@@ -235,7 +251,11 @@ mod tests {
         };
         f.step(&[servo; 3], &jaw(), [0.0; 3], &radials, 1.0 / 240.0, 2);
         // At most 20 N on 0.05 kg for 1/240 s: 1.67 m/s.
-        assert!((f.rate_m_s[0] - 20.0 / 0.05 / 240.0).abs() < 1e-9, "{:?}", f.rate_m_s);
+        assert!(
+            (f.rate_m_s[0] - 20.0 / 0.05 / 240.0).abs() < 1e-9,
+            "{:?}",
+            f.rate_m_s
+        );
     }
 
     /// The distance of two cuboids by brute force: the least distance from
@@ -253,7 +273,10 @@ mod tests {
                     }
                     let t = [i, j, k].map(|c| 2.0 * c as f64 / n as f64 - 1.0);
                     let p: [f64; 3] = [0, 1, 2].map(|x| {
-                        a.centre[x] + (0..3).map(|m| t[m] * a.half_m[m] * a.axes[m][x]).sum::<f64>()
+                        a.centre[x]
+                            + (0..3)
+                                .map(|m| t[m] * a.half_m[m] * a.axes[m][x])
+                                .sum::<f64>()
                     });
                     // Distance from p to b: clamp in b's frame.
                     let q = [0, 1, 2].map(|x| p[x] - b.centre[x]);
@@ -271,10 +294,14 @@ mod tests {
     #[test]
     fn the_gap_bounds_the_distance_between_turned_cuboids_from_below() {
         let pad_half = Vec3::new(0.0085, 0.0175, 0.0165);
-        let object = Cube::at(&Pose::from_translation(Vec3::new(0.0, 0.0, 0.05)), Vec3::new(0.1, 0.1, 0.05));
+        let object = Cube::at(
+            &Pose::from_translation(Vec3::new(0.0, 0.0, 0.05)),
+            Vec3::new(0.1, 0.1, 0.05),
+        );
         let pad = |x: f32, turn: f32| {
             Cube::at(
-                &(Pose::from_translation(Vec3::new(x, 0.01, 0.06)) * Pose::rotation(Vec3::new(0.0, 0.0, turn))),
+                &(Pose::from_translation(Vec3::new(x, 0.01, 0.06))
+                    * Pose::rotation(Vec3::new(0.0, 0.0, turn))),
                 pad_half,
             )
         };
@@ -288,10 +315,16 @@ mod tests {
             for x in [0.105f32, 0.1195, 0.13, 0.16] {
                 let (a, b) = (object, pad(x, turn));
                 let (g, brute) = (gap_m(&a, &b), brute_gap(&b, &a).min(brute_gap(&a, &b)));
-                assert!(g <= brute + 1e-9, "turn {turn} x {x}: gap {g} above the distance {brute}");
+                assert!(
+                    g <= brute + 1e-9,
+                    "turn {turn} x {x}: gap {g} above the distance {brute}"
+                );
                 if brute > 0.0 {
                     // And not far below it (the grid's spacing is 0.9 mm).
-                    assert!(g >= brute - 0.002, "turn {turn} x {x}: gap {g}, distance {brute}");
+                    assert!(
+                        g >= brute - 0.002,
+                        "turn {turn} x {x}: gap {g}, distance {brute}"
+                    );
                 } else {
                     assert!(g <= 0.0, "turn {turn} x {x}: overlapping, gap {g}");
                 }

@@ -73,7 +73,10 @@ fn steps_far_from_a_sleeping_box_fly_and_the_jaws_move_as_rapier_moves_them() {
     assert!(worst < JAW_BOUND_M, "jaws differ by {worst} m");
     // And they went where they were sent.
     let last = flown.last().unwrap();
-    assert!(last.jaw_positions_m.iter().all(|q| q.abs() < 1e-4), "{last:?}");
+    assert!(
+        last.jaw_positions_m.iter().all(|q| q.abs() < 1e-4),
+        "{last:?}"
+    );
 }
 
 #[test]

@@ -260,7 +260,11 @@ fn a_closed_loop_trial_with_free_flight_equals_one_without() {
             (a, b) => assert_eq!(a, b),
         }
         let f = (flown.max_force_n / solved.max_force_n - 1.0).abs();
-        assert!(f < 1e-3, "{variant:?}: peak forces differ by {:.3} %", 100.0 * f);
+        assert!(
+            f < 1e-3,
+            "{variant:?}: peak forces differ by {:.3} %",
+            100.0 * f
+        );
     }
 }
 
