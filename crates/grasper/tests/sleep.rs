@@ -21,17 +21,25 @@ fn hold(env: &mut Env, cmd: &Command, steps: usize) -> Observation {
     obs
 }
 
-#[test]
-fn a_sleeping_box_wakes_when_a_jaw_touches_it() {
+/// The scene, an environment whose open jaws have stood around the box at
+/// the grasp point for 900 steps (3.75 s: the box has come to rest), and
+/// the command that holds them there.
+fn open_jaws_around_the_resting_box() -> (SceneParams, Env, Command) {
     let p = scene();
     let mut env = Env::new(p.clone()).unwrap();
     env.reset(0);
-    let g = p.object_grasp_point();
     let open = Command {
-        gantry_m: g,
+        gantry_m: p.object_grasp_point(),
         closure_m: 0.0,
     };
     hold(&mut env, &open, 900);
+    (p, env, open)
+}
+
+#[test]
+fn a_sleeping_box_wakes_when_a_jaw_touches_it() {
+    let (p, mut env, open) = open_jaws_around_the_resting_box();
+    let g = open.gantry_m;
     assert!(env.object_sleeping(), "the resting box should be asleep");
     let rest = env.step(&open).object_position_m;
     let close = Command {
@@ -123,15 +131,8 @@ fn a_trial_with_sleeping_equals_one_without_within_tolerance() {
 /// freeze the slip. Once released and resting it sleeps again.
 #[test]
 fn a_held_box_never_sleeps() {
-    let p = scene();
-    let mut env = Env::new(p.clone()).unwrap();
-    env.reset(0);
-    let g = p.object_grasp_point();
-    let open = Command {
-        gantry_m: g,
-        closure_m: 0.0,
-    };
-    hold(&mut env, &open, 900);
+    let (p, mut env, open) = open_jaws_around_the_resting_box();
+    let g = open.gantry_m;
     let close = Command {
         closure_m: p.contact_closure_m() + 0.003,
         ..open
