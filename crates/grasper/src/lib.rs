@@ -48,7 +48,7 @@
 //! - Steps in which nothing can touch fly ([`flight`]): while the box
 //!   sleeps and every pad is farther from it than [`flight::clearance_m`], the
 //!   jaws' servos are integrated here and Rapier is not stepped at all.
-//!   About 60 % of a scripted trial's steps and 15-20 % of a closed-loop
+//!   About 60 % of a scripted trial's steps and 20 % of a closed-loop
 //!   trial's fly; with [`Env::set_free_flight`]`(false)` Rapier solves
 //!   every step.
 //! - No continuous collision detection pass: nothing moves fast enough to
