@@ -15,9 +15,9 @@
 //! placed, while the gantry moves the jaws through the air; Rapier solves
 //! the three jaw joints at every substep of those steps (docs/performance.md).
 //! The box is bit for bit what Rapier would leave (a sleeping body is not
-//! integrated); the jaws differ from Rapier's solution of their joints by
-//! its constraint softness, micrometres (the tests in `tests/flight.rs`
-//! bound it). [`crate::Env::set_free_flight`] turns it off.
+//! integrated); the jaws differ from Rapier's solution of their joints in
+//! the last bits of f32, 2e-8 m (`tests/flight.rs` bounds it at 1e-6 m).
+//! [`crate::Env::set_free_flight`] turns it off.
 
 use rapier3d::prelude::*;
 use scene::SceneParams;
