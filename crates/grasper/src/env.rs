@@ -498,24 +498,28 @@ impl Env {
             return false;
         }
         let world = &self.scene.world;
-        let Some(object) = world.colliders.get(self.scene.object_collider) else {
+        // A box's or pad's collider as a cuboid: its half extents and the
+        // pose of the collider relative to its body.
+        let cuboid = |h: ColliderHandle| {
+            let c = world.colliders.get(h)?;
+            let rel = c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+            Some((c.shape().as_cuboid()?.half_extents, *c.position(), rel))
+        };
+        let Some((object_half, object_at, _)) = cuboid(self.scene.object_collider) else {
             return false;
         };
-        let [sx, sy, sz] = self.params.object_size_m.map(|v| 0.5 * v as f32);
-        let object = flight::Cube::at(object.position(), Vec3::new(sx, sy, sz));
-        let [pw, ph, pt] = self.params.pad_size_m.map(|v| 0.5 * v as f32);
-        let pad_half = Vec3::new(pt, pw, ph);
+        let object = flight::Cube::at(&object_at, object_half);
         let rc = pad_centre_radius_m(&self.params);
         let prediction = f64::from(world.integration_parameters.prediction_distance());
         let clearance = flight::clearance_m(&self.params, prediction);
         (0..3).all(|i| {
-            // The pad collider as `add_jaw` builds it: at the jaw body's
-            // centre, turned about z to face the axis.
-            let r = self.radials[i];
+            let Some((pad_half, _, rel)) = cuboid(self.scene.jaw_colliders[i]) else {
+                return false;
+            };
+            // The jaw body where it is now on the gantry's next position.
             let along = (rc - self.jaw_positions_m[i]) as f32;
-            let turn = Vec3::new(0.0, 0.0, JAW_ANGLES_RAD[i] as f32);
-            let at = Pose::from_translation(target + along * r) * Pose::rotation(turn);
-            flight::gap_m(&object, &flight::Cube::at(&at, pad_half)) > clearance
+            let body = Pose::from_translation(target + along * self.radials[i]);
+            flight::gap_m(&object, &flight::Cube::at(&(body * rel), pad_half)) > clearance
         })
     }
 
