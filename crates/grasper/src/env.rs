@@ -15,6 +15,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use rapier3d::glamx::DVec3;
 use rapier3d::prelude::*;
 
 use crate::flight::{self, Flight, JawLimits, Servo};
@@ -255,7 +256,7 @@ pub struct Env {
     /// The gantry body's target of the last step (m, world).
     prev_target: Vec3,
     /// The gantry's velocity over the last step (m/s, world).
-    gantry_vel: [f64; 3],
+    gantry_vel: DVec3,
     /// Steps flown since reset.
     flight_steps: u64,
     /// The gantry target and carrier of the last step: the jaws are woken
@@ -311,7 +312,7 @@ impl Env {
             free_flight: true,
             flight: None,
             prev_target: Vec3::ZERO,
-            gantry_vel: [0.0; 3],
+            gantry_vel: DVec3::ZERO,
             flight_steps: 0,
             last_target: Vec3::NAN,
             last_carrier_m: f64::NAN,
@@ -385,7 +386,7 @@ impl Env {
         self.last_carrier_m = f64::NAN;
         self.flight = None;
         self.prev_target = self.home_target();
-        self.gantry_vel = [0.0; 3];
+        self.gantry_vel = DVec3::ZERO;
         self.flight_steps = 0;
         self.gantry_m = [0.0; 3];
         self.gantry_setpoint_m = [0.0; 3];
@@ -459,12 +460,7 @@ impl Env {
                 damping_n_s_m: servo_damping(p, k),
             }
         });
-        let vel = [
-            target.x - self.prev_target.x,
-            target.y - self.prev_target.y,
-            target.z - self.prev_target.z,
-        ]
-        .map(|d| f64::from(d) / dt);
+        let vel = (target - self.prev_target).as_dvec3() / dt;
         if self.can_fly(target) {
             self.fly(target, &servos, vel);
         } else {
@@ -526,11 +522,9 @@ impl Env {
     /// One flown step: the jaws' servos integrated here, the gantry and jaw
     /// bodies set to where they are after it (their velocities too), so
     /// Rapier can take over at any step.
-    fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: [f64; 3]) {
+    fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: DVec3) {
         let p = &self.params;
-        let radials = self
-            .radials
-            .map(|r| [f64::from(r.x), f64::from(r.y), f64::from(r.z)]);
+        let radials = self.radials.map(|r| r.as_dvec3());
         let world = &mut self.scene.world;
         let mut f = self.flight.unwrap_or_else(|| {
             // From the bodies as Rapier left them.
@@ -539,16 +533,14 @@ impl Env {
                     .bodies
                     .get(self.scene.jaws[i])
                     .map_or(Vec3::ZERO, |b| b.linvel());
-                let v = [v.x, v.y, v.z].map(f64::from);
-                let rel = [0, 1, 2].map(|a| v[a] - self.gantry_vel[a]);
-                -flight::dot(rel, radials[i])
+                -(v.as_dvec3() - self.gantry_vel).dot(radials[i])
             });
             Flight {
                 travel_m: self.jaw_positions_m,
                 rate_m_s: rate,
             }
         });
-        let dv = [0, 1, 2].map(|a| vel[a] - self.gantry_vel[a]);
+        let dv = vel - self.gantry_vel;
         let jaw = JawLimits {
             mass_kg: p.jaw_mass_kg,
             max_force_n: p.jaw_max_force_n,
@@ -561,11 +553,10 @@ impl Env {
         let rc = pad_centre_radius_m(p);
         for (i, &h) in self.scene.jaws.iter().enumerate() {
             let r = self.radials[i];
-            let v = vel.map(|x| x as f32);
             let rate = f.rate_m_s[i] as f32;
             if let Some(b) = world.bodies.get_mut(h) {
                 b.set_translation(target + (rc - f.travel_m[i]) as f32 * r, true);
-                b.set_linvel(Vec3::new(v[0], v[1], v[2]) - rate * r, true);
+                b.set_linvel(vel.as_vec3() - rate * r, true);
             }
         }
         self.flight = Some(f);

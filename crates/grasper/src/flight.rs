@@ -19,6 +19,7 @@
 //! the last bits of f32, 2e-8 m (`tests/flight.rs` bounds it at 1e-6 m).
 //! [`crate::Env::set_free_flight`] turns it off.
 
+use rapier3d::glamx::DVec3;
 use rapier3d::prelude::*;
 use scene::SceneParams;
 
@@ -67,8 +68,8 @@ impl Flight {
         &mut self,
         servos: &[Servo; 3],
         jaw: &JawLimits,
-        dv_gantry: [f64; 3],
-        radials: &[[f64; 3]; 3],
+        dv_gantry: DVec3,
+        radials: &[DVec3; 3],
         dt_s: f64,
         substeps: usize,
     ) {
@@ -78,7 +79,7 @@ impl Flight {
             // The travel axis points inward (-r): the jaw's world velocity
             // along it is unchanged by the gantry's change, so its rate
             // relative to the gantry takes the opposite change.
-            let mut v = self.rate_m_s[i] + dot(dv_gantry, r);
+            let mut v = self.rate_m_s[i] + dv_gantry.dot(r);
             let mut q = self.travel_m[i];
             let (s, m) = (servos[i], jaw.mass_kg);
             for _ in 0..substeps.max(1) {
@@ -105,38 +106,29 @@ impl Flight {
     }
 }
 
-/// The dot product of two 3-vectors.
-pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// A box (cuboid) in the world: centre (m), unit axes, half extents (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Cube {
-    pub(crate) centre: [f64; 3],
-    pub(crate) axes: [[f64; 3]; 3],
-    pub(crate) half_m: [f64; 3],
+    pub(crate) centre: DVec3,
+    pub(crate) axes: [DVec3; 3],
+    pub(crate) half_m: DVec3,
 }
 
 impl Cube {
     /// The cuboid of half extents `half_m` at `pose`.
     pub(crate) fn at(pose: &Pose, half_m: Vec3) -> Cube {
-        let axis = |v: Vec3| {
-            let w = pose.rotation * v;
-            [w.x, w.y, w.z].map(f64::from)
-        };
-        let t = pose.translation;
+        let axis = |v: Vec3| (pose.rotation * v).as_dvec3();
         Cube {
-            centre: [t.x, t.y, t.z].map(f64::from),
+            centre: pose.translation.as_dvec3(),
             axes: [axis(Vec3::X), axis(Vec3::Y), axis(Vec3::Z)],
-            half_m: [half_m.x, half_m.y, half_m.z].map(f64::from),
+            half_m: half_m.as_dvec3(),
         }
     }
 
     /// Half the length of this cuboid's projection on the unit axis `l`.
-    fn reach(&self, l: [f64; 3]) -> f64 {
+    fn reach(&self, l: DVec3) -> f64 {
         (0..3)
-            .map(|i| self.half_m[i] * dot(self.axes[i], l).abs())
+            .map(|i| self.half_m[i] * self.axes[i].dot(l).abs())
             .sum()
     }
 }
@@ -147,30 +139,21 @@ impl Cube {
 /// separates them; never more than the distance, so a pad it clears is
 /// clear. Negative when they overlap.
 pub(crate) fn gap_m(a: &Cube, b: &Cube) -> f64 {
-    let d = [0, 1, 2].map(|k| b.centre[k] - a.centre[k]);
-    let mut axes: Vec<[f64; 3]> = a.axes.iter().chain(&b.axes).copied().collect();
-    for u in &a.axes {
-        for v in &b.axes {
-            let c = cross(*u, *v);
-            let n = dot(c, c).sqrt();
+    let d = b.centre - a.centre;
+    let gap = |l: DVec3| d.dot(l).abs() - a.reach(l) - b.reach(l);
+    let faces = a.axes.iter().chain(&b.axes).copied();
+    let edges = a.axes.iter().flat_map(|&u| {
+        b.axes.iter().filter_map(move |&v| {
+            let c = u.cross(v);
+            let n = c.length();
             // Parallel edges add nothing the face normals do not.
-            if n > 1e-9 {
-                axes.push(c.map(|x| x / n));
-            }
-        }
-    }
-    axes.iter()
-        .map(|&l| dot(d, l).abs() - a.reach(l) - b.reach(l))
+            (n > 1e-9).then(|| c / n)
+        })
+    });
+    faces
+        .chain(edges)
+        .map(gap)
         .fold(f64::NEG_INFINITY, f64::max)
-}
-
-/// The cross product of two 3-vectors.
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 #[cfg(test)]
@@ -192,13 +175,13 @@ mod tests {
             stiffness_n_m: 1000.0,
             damping_n_s_m: 2.0 * (1000.0f64 * 0.05).sqrt(),
         };
-        let radials = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let radials = [DVec3::X, DVec3::Y, DVec3::Z];
         let mut f = Flight {
             travel_m: [0.0; 3],
             rate_m_s: [0.0; 3],
         };
         for _ in 0..480 {
-            f.step(&[servo; 3], &jaw(), [0.0; 3], &radials, 1.0 / 240.0, 2);
+            f.step(&[servo; 3], &jaw(), DVec3::ZERO, &radials, 1.0 / 240.0, 2);
         }
         for q in f.travel_m {
             assert!((q - 0.01).abs() < 1e-9, "{q}");
@@ -211,7 +194,7 @@ mod tests {
             g.step(
                 &[servo; 3],
                 &jaw(),
-                [dv, 0.0, 0.0],
+                DVec3::new(dv, 0.0, 0.0),
                 &radials,
                 1.0 / 240.0,
                 substeps,
@@ -244,12 +227,12 @@ mod tests {
             stiffness_n_m: 1.0e6,
             damping_n_s_m: 0.0,
         };
-        let radials = [[1.0, 0.0, 0.0]; 3];
+        let radials = [DVec3::X; 3];
         let mut f = Flight {
             travel_m: [0.0; 3],
             rate_m_s: [0.0; 3],
         };
-        f.step(&[servo; 3], &jaw(), [0.0; 3], &radials, 1.0 / 240.0, 2);
+        f.step(&[servo; 3], &jaw(), DVec3::ZERO, &radials, 1.0 / 240.0, 2);
         // At most 20 N on 0.05 kg for 1/240 s: 1.67 m/s.
         assert!(
             (f.rate_m_s[0] - 20.0 / 0.05 / 240.0).abs() < 1e-9,
@@ -272,19 +255,13 @@ mod tests {
                         continue;
                     }
                     let t = [i, j, k].map(|c| 2.0 * c as f64 / n as f64 - 1.0);
-                    let p: [f64; 3] = [0, 1, 2].map(|x| {
-                        a.centre[x]
-                            + (0..3)
-                                .map(|m| t[m] * a.half_m[m] * a.axes[m][x])
-                                .sum::<f64>()
-                    });
+                    let p = (0..3).fold(a.centre, |p, m| p + t[m] * a.half_m[m] * a.axes[m]);
                     // Distance from p to b: clamp in b's frame.
-                    let q = [0, 1, 2].map(|x| p[x] - b.centre[x]);
-                    let out: [f64; 3] = [0, 1, 2].map(|m| {
-                        let c = dot(q, b.axes[m]);
-                        (c.abs() - b.half_m[m]).max(0.0)
-                    });
-                    best = best.min(dot(out, out).sqrt());
+                    let q = p - b.centre;
+                    let out = DVec3::from_array(
+                        [0, 1, 2].map(|m| (q.dot(b.axes[m]).abs() - b.half_m[m]).max(0.0)),
+                    );
+                    best = best.min(out.length());
                 }
             }
         }
