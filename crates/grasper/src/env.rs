@@ -259,10 +259,9 @@ pub struct Env {
     gantry_vel: DVec3,
     /// Steps flown since reset.
     flight_steps: u64,
-    /// The gantry target and carrier of the last step: the jaws are woken
-    /// when either changes.
-    last_target: Vec3,
-    last_carrier_m: f64,
+    /// The jaw carrier of the last step: the jaws are woken when it or the
+    /// gantry target (`prev_target`) changes.
+    prev_carrier_m: f64,
 }
 
 impl Env {
@@ -314,8 +313,7 @@ impl Env {
             prev_target: Vec3::ZERO,
             gantry_vel: DVec3::ZERO,
             flight_steps: 0,
-            last_target: Vec3::NAN,
-            last_carrier_m: f64::NAN,
+            prev_carrier_m: 0.0,
         };
         env.jaw_positions_m = env.read_jaw_positions_m();
         env.prev_target = env.home_target();
@@ -382,8 +380,7 @@ impl Env {
     /// sensor noise.
     pub fn reset(&mut self, seed: u64) -> Observation {
         self.scene = build_scene(&self.params, self.sleeping);
-        self.last_target = Vec3::NAN;
-        self.last_carrier_m = f64::NAN;
+        self.prev_carrier_m = 0.0;
         self.flight = None;
         self.prev_target = self.home_target();
         self.gantry_vel = DVec3::ZERO;
@@ -468,6 +465,7 @@ impl Env {
             self.solve(target, &servos);
         }
         self.prev_target = target;
+        self.prev_carrier_m = carrier;
         self.gantry_vel = vel;
         self.time_s += dt;
         self.steps += 1;
@@ -567,10 +565,8 @@ impl Env {
     fn solve(&mut self, target: Vec3, servos: &[Servo; 3]) {
         let carrier = self.carrier_m;
         let world = &mut self.scene.world;
-        if target != self.last_target || carrier != self.last_carrier_m {
+        if target != self.prev_target || carrier != self.prev_carrier_m {
             sleep::wake(world, &self.scene.jaws);
-            self.last_target = target;
-            self.last_carrier_m = carrier;
         }
         if let Some(gantry) = world.bodies.get_mut(self.scene.gantry) {
             gantry.set_next_kinematic_translation(target);
