@@ -197,6 +197,28 @@ fn add_jaw(
     (jaw, collider, handle)
 }
 
+/// Takes the jaws out of Rapier while they fly (kinematic bodies, their
+/// joints and pad colliders disabled), or puts them back.
+fn set_jaws_flying(scene: &mut Scene, flying: bool) {
+    let world = &mut scene.world;
+    let body_type = if flying {
+        RigidBodyType::KinematicPositionBased
+    } else {
+        RigidBodyType::Dynamic
+    };
+    for i in 0..3 {
+        if let Some(b) = world.bodies.get_mut(scene.jaws[i]) {
+            b.set_body_type(body_type, !flying);
+        }
+        if let Some(joint) = world.impulse_joints.get_mut(scene.joints[i], !flying) {
+            joint.data.set_enabled(!flying);
+        }
+        if let Some(c) = world.colliders.get_mut(scene.jaw_colliders[i]) {
+            c.set_enabled(!flying);
+        }
+    }
+}
+
 /// Servo damping (N s/m) for stiffness `k` (N/m): `jaw_damping_ratio` x critical.
 fn servo_damping(p: &SceneParams, k: f64) -> f64 {
     2.0 * p.jaw_damping_ratio * (k * p.jaw_mass_kg).sqrt()
@@ -460,8 +482,12 @@ impl Env {
         let vel = (target - self.prev_target).as_dvec3() / dt;
         if self.can_fly(target) {
             self.fly(target, &servos, vel);
+            if !self.object_sleeping() {
+                // The awake box alone: the flying jaws are out of the solver.
+                self.scene.world.step();
+            }
         } else {
-            self.flight = None;
+            self.land();
             self.solve(target, &servos);
         }
         self.prev_target = target;
@@ -484,13 +510,22 @@ impl Env {
     }
 
     /// Whether the step to `target` (the gantry body's next position) can
-    /// fly ([`crate::flight`]): free flight and sleeping on, the box asleep
-    /// and untouched, and every pad, where its jaw is now on the gantry's
-    /// next position, clear of the box.
+    /// fly ([`crate::flight`]): free flight and sleeping on, the box
+    /// untouched, and every pad, where its jaw is now on the gantry's next
+    /// position, farther from the box than [`flight::clearance_m`].
     fn can_fly(&self, target: Vec3) -> bool {
-        if !(self.free_flight && self.sleeping && !self.touching && self.object_sleeping()) {
+        if !(self.free_flight && self.sleeping && !self.touching) {
             return false;
         }
+        let world = &self.scene.world;
+        let prediction = f64::from(world.integration_parameters.prediction_distance());
+        let clearance = flight::clearance_m(&self.params, prediction);
+        self.pad_gap_m(target).is_some_and(|gap| gap > clearance)
+    }
+
+    /// The least gap (m) between a pad and the box with every jaw where it
+    /// is now on the gantry's next position `target`.
+    fn pad_gap_m(&self, target: Vec3) -> Option<f64> {
         let world = &self.scene.world;
         // A box's or pad's collider as a cuboid: its half extents and the
         // pose of the collider relative to its body.
@@ -499,22 +534,21 @@ impl Env {
             let rel = c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
             Some((c.shape().as_cuboid()?.half_extents, *c.position(), rel))
         };
-        let Some((object_half, object_at, _)) = cuboid(self.scene.object_collider) else {
-            return false;
-        };
+        let (object_half, object_at, _) = cuboid(self.scene.object_collider)?;
         let object = flight::Cube::at(&object_at, object_half);
         let rc = pad_centre_radius_m(&self.params);
-        let prediction = f64::from(world.integration_parameters.prediction_distance());
-        let clearance = flight::clearance_m(&self.params, prediction);
-        (0..3).all(|i| {
-            let Some((pad_half, _, rel)) = cuboid(self.scene.jaw_colliders[i]) else {
-                return false;
-            };
+        let mut least = f64::INFINITY;
+        for i in 0..3 {
+            let (pad_half, _, rel) = cuboid(self.scene.jaw_colliders[i])?;
             // The jaw body where it is now on the gantry's next position.
             let along = (rc - self.jaw_positions_m[i]) as f32;
             let body = Pose::from_translation(target + along * self.radials[i]);
-            flight::gap_m(&object, &flight::Cube::at(&(body * rel), pad_half)) > clearance
-        })
+            least = least.min(flight::gap_m(
+                &object,
+                &flight::Cube::at(&(body * rel), pad_half),
+            ));
+        }
+        Some(least)
     }
 
     /// One flown step: the jaws' servos integrated here, the gantry and jaw
@@ -523,6 +557,7 @@ impl Env {
     fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: DVec3) {
         let p = &self.params;
         let radials = self.radials.map(|r| r.as_dvec3());
+        let starting = self.flight.is_none();
         let world = &mut self.scene.world;
         let mut f = self.flight.unwrap_or_else(|| {
             // From the bodies as Rapier left them.
@@ -538,6 +573,10 @@ impl Env {
                 rate_m_s: rate,
             }
         });
+        if starting {
+            set_jaws_flying(&mut self.scene, true);
+        }
+        let world = &mut self.scene.world;
         let dv = vel - self.gantry_vel;
         let jaw = JawLimits {
             mass_kg: p.jaw_mass_kg,
@@ -553,12 +592,28 @@ impl Env {
             let r = self.radials[i];
             let rate = f.rate_m_s[i] as f32;
             if let Some(b) = world.bodies.get_mut(h) {
-                b.set_translation(target + (rc - f.travel_m[i]) as f32 * r, true);
-                b.set_linvel(vel.as_vec3() - rate * r, true);
+                b.set_translation(target + (rc - f.travel_m[i]) as f32 * r, false);
+                b.set_linvel(vel.as_vec3() - rate * r, false);
             }
         }
         self.flight = Some(f);
         self.flight_steps += 1;
+    }
+
+    /// Ends a flight, if one is under way: the jaws are dynamic again, with
+    /// the velocities the flight left them.
+    fn land(&mut self) {
+        let Some(f) = self.flight.take() else {
+            return;
+        };
+        let vel = self.gantry_vel.as_vec3();
+        set_jaws_flying(&mut self.scene, false);
+        let world = &mut self.scene.world;
+        for (i, &h) in self.scene.jaws.iter().enumerate() {
+            if let Some(b) = world.bodies.get_mut(h) {
+                b.set_linvel(vel - f.rate_m_s[i] as f32 * self.radials[i], true);
+            }
+        }
     }
 
     /// One step solved by Rapier, the servos set to `servos`.

@@ -1,23 +1,26 @@
-//! Free flight: the steps in which nothing can touch anything are not
-//! handed to Rapier. While the box sleeps on the floor ([`crate::sleep`])
-//! and every pad is farther from it than [`clearance_m`], the only bodies that
-//! move are the kinematic gantry and the three jaws riding on it, and what
-//! moves a jaw then is its servo alone: the pad law's spring toward the
-//! carrier, its damping and force cap, the travel limits, and the gantry's
-//! velocity changes, which the joint's lateral locks pass on to the jaw
-//! while its travel keeps its own momentum. [`Flight::step`] integrates
-//! exactly that (implicit Euler over the same substeps as the solver) and
-//! writes the poses and velocities into the Rapier bodies, so the world
-//! stays what it would be and Rapier takes over again, from those states,
-//! as soon as a pad comes near the box or the box wakes.
+//! Free flight: the jaws of a step in which no pad can touch the box are
+//! not handed to Rapier. What moves a jaw then is its servo alone: the pad
+//! law's spring toward the carrier, its damping and force cap, the travel
+//! limits, and the gantry's velocity changes, which the joint's lateral
+//! locks pass on to the jaw while its travel keeps its own momentum.
+//! [`Flight::step`] integrates exactly that (implicit Euler over the same
+//! substeps as the solver). A step flies when no pad touched the box at
+//! the last step and every pad is farther from it than [`clearance_m`]:
+//! there Rapier would build no contact between them, so the box's island
+//! is the box alone. While they fly the jaws are out of Rapier (kinematic
+//! bodies, their joints and pad colliders disabled) and `Env::step` sets
+//! their poses; Rapier steps the box alone while it is awake and nothing
+//! while it sleeps, and takes the jaws over again, from the flight's
+//! states, as soon as a pad comes near the box.
 //!
 //! Why: the box sleeps for most of the approach to it and after it is
-//! placed, while the gantry moves the jaws through the air; Rapier solves
-//! the three jaw joints at every substep of those steps (docs/performance.md).
-//! The box is bit for bit what Rapier would leave (a sleeping body is not
-//! integrated); the jaws differ from Rapier's solution of their joints in
-//! the last bits of f32, 2e-8 m (`tests/flight.rs` bounds it at 1e-6 m).
-//! [`crate::Env::set_free_flight`] turns it off.
+//! placed, and rests awake for its first second and after a release,
+//! while the gantry moves the jaws through the air; Rapier solves the
+//! three jaw joints at every substep of those steps (docs/performance.md).
+//! The box is bit for bit what Rapier would leave (`tests/flight.rs`); the
+//! jaws differ from Rapier's solution of their joints in the last bits of
+//! f32, 2e-8 m (bounded there at 1e-6 m). [`crate::Env::set_free_flight`]
+//! turns it off.
 
 use rapier3d::glamx::DVec3;
 use rapier3d::prelude::*;

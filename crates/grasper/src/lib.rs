@@ -45,12 +45,12 @@
 //!   the jaws rest with a resting gantry, and Rapier skips what sleeps.
 //!   This cuts a scripted trial's time by about a third; with [`Env::set_sleeping`]
 //!   `(false)` the scene is the one from before, bit for bit.
-//! - Steps in which nothing can touch fly ([`flight`]): while the box
-//!   sleeps and every pad is farther from it than [`flight::clearance_m`], the
-//!   jaws' servos are integrated here and Rapier is not stepped at all.
-//!   About 60 % of a scripted trial's steps and 20 % of a closed-loop
-//!   trial's fly; with [`Env::set_free_flight`]`(false)` Rapier solves
-//!   every step.
+//! - Steps in which no pad can touch the box fly ([`flight`]): while every
+//!   pad is farther from the box than [`flight::clearance_m`], the jaws'
+//!   servos are integrated here and the jaws are out of Rapier, which steps
+//!   the box alone while it is awake and nothing while it sleeps. About
+//!   40 % of a closed-loop trial's steps fly; with
+//!   [`Env::set_free_flight`]`(false)` Rapier solves every step.
 //! - No continuous collision detection pass: nothing moves fast enough to
 //!   tunnel.
 //!

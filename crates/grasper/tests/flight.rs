@@ -1,7 +1,8 @@
-//! Free flight (`grasper::flight`): steps far from a sleeping box are
-//! integrated without Rapier, the jaws then move as Rapier moves them, a pad
-//! nearing the box is Rapier's steps before it could touch, and a scripted
-//! trial with flight equals one without.
+//! Free flight (`grasper::flight`): steps far from the box are integrated
+//! without Rapier's jaws, the jaws then move as Rapier moves them and the
+//! box, asleep or awake, as Rapier moves it, a pad nearing the box is
+//! Rapier's steps before it could touch, and a scripted trial with flight
+//! equals one without.
 
 use grasper::flight::clearance_m;
 use grasper::scripted::pick_and_place_in;
@@ -21,8 +22,9 @@ fn env(flight: bool) -> Env {
     env
 }
 
-/// Through the air beside the box: a rest (the box falls asleep), then
-/// gantry moves with accelerations, the jaws closing and opening on the way.
+/// Through the air beside the box: a rest (the box, awake for its first
+/// second, falls asleep), then gantry moves with accelerations, the jaws
+/// closing and opening on the way.
 fn moves() -> Vec<Command> {
     let legs = [
         ([0.0, 0.0, -0.05], 0.0, 300),
@@ -50,7 +52,7 @@ fn moves() -> Vec<Command> {
 const JAW_BOUND_M: f64 = 1.0e-6;
 
 #[test]
-fn steps_far_from_a_sleeping_box_fly_and_the_jaws_move_as_rapier_moves_them() {
+fn steps_far_from_the_box_fly_and_the_jaws_and_box_move_as_rapier_moves_them() {
     let run = |flight: bool| {
         let mut env = env(flight);
         let obs: Vec<Observation> = moves().iter().map(|c| env.step(c)).collect();
@@ -58,13 +60,20 @@ fn steps_far_from_a_sleeping_box_fly_and_the_jaws_move_as_rapier_moves_them() {
     };
     let ((flown, n), (solved, m)) = (run(true), run(false));
     assert_eq!(m, 0, "flight off, yet {m} steps flew");
-    // All but the box's first second of rest, before it falls asleep.
-    assert!(n >= 1100, "only {n} of {} steps flew", flown.len());
+    // Every step, the box's first second awake included.
+    assert_eq!(
+        n as usize,
+        flown.len(),
+        "only {n} of {} steps flew",
+        flown.len()
+    );
     let mut worst = 0.0f64;
     for (k, (a, b)) in flown.iter().zip(&solved).enumerate() {
         assert_eq!(a.gantry_m, b.gantry_m, "step {k}");
-        // A sleeping box is not integrated: bit for bit the same.
+        // A sleeping box is not integrated, and an awake one is the only
+        // body of its island either way: bit for bit the same.
         assert_eq!(a.object_position_m, b.object_position_m, "step {k}");
+        assert_eq!(a.object_rotation, b.object_rotation, "step {k}");
         assert_eq!(a.jaw_contact_forces_n, [0.0; 3], "step {k}");
         for (x, y) in a.jaw_positions_m.iter().zip(b.jaw_positions_m) {
             worst = worst.max((x - y).abs());

@@ -583,7 +583,7 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0x527e_fc85_8444_a21a,
+        d, 0xb4f8_497a_187b_880a,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }
