@@ -557,25 +557,24 @@ impl Env {
     fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: DVec3) {
         let p = &self.params;
         let radials = self.radials.map(|r| r.as_dvec3());
-        let starting = self.flight.is_none();
-        let world = &mut self.scene.world;
-        let mut f = self.flight.unwrap_or_else(|| {
-            // From the bodies as Rapier left them.
-            let rate = [0, 1, 2].map(|i| {
-                let v = world
-                    .bodies
-                    .get(self.scene.jaws[i])
-                    .map_or(Vec3::ZERO, |b| b.linvel());
-                -(v.as_dvec3() - self.gantry_vel).dot(radials[i])
-            });
-            Flight {
-                travel_m: self.jaw_positions_m,
-                rate_m_s: rate,
+        let mut f = match self.flight {
+            Some(f) => f,
+            None => {
+                // From the bodies as Rapier left them; then the jaws leave it.
+                let bodies = &self.scene.world.bodies;
+                let rate = [0, 1, 2].map(|i| {
+                    let v = bodies
+                        .get(self.scene.jaws[i])
+                        .map_or(Vec3::ZERO, |b| b.linvel());
+                    -(v.as_dvec3() - self.gantry_vel).dot(radials[i])
+                });
+                set_jaws_flying(&mut self.scene, true);
+                Flight {
+                    travel_m: self.jaw_positions_m,
+                    rate_m_s: rate,
+                }
             }
-        });
-        if starting {
-            set_jaws_flying(&mut self.scene, true);
-        }
+        };
         let world = &mut self.scene.world;
         let dv = vel - self.gantry_vel;
         let jaw = JawLimits {
