@@ -518,15 +518,6 @@ impl Env {
             return false;
         }
         let world = &self.scene.world;
-        let prediction = f64::from(world.integration_parameters.prediction_distance());
-        let clearance = flight::clearance_m(&self.params, prediction);
-        self.pad_gap_m(target).is_some_and(|gap| gap > clearance)
-    }
-
-    /// The least gap (m) between a pad and the box with every jaw where it
-    /// is now on the gantry's next position `target`.
-    fn pad_gap_m(&self, target: Vec3) -> Option<f64> {
-        let world = &self.scene.world;
         // A box's or pad's collider as a cuboid: its half extents and the
         // pose of the collider relative to its body.
         let cuboid = |h: ColliderHandle| {
@@ -534,26 +525,27 @@ impl Env {
             let rel = c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
             Some((c.shape().as_cuboid()?.half_extents, *c.position(), rel))
         };
-        let (object_half, object_at, _) = cuboid(self.scene.object_collider)?;
+        let Some((object_half, object_at, _)) = cuboid(self.scene.object_collider) else {
+            return false;
+        };
         let object = flight::Cube::at(&object_at, object_half);
         let rc = pad_centre_radius_m(&self.params);
-        let mut least = f64::INFINITY;
-        for i in 0..3 {
-            let (pad_half, _, rel) = cuboid(self.scene.jaw_colliders[i])?;
+        let prediction = f64::from(world.integration_parameters.prediction_distance());
+        let clearance = flight::clearance_m(&self.params, prediction);
+        (0..3).all(|i| {
+            let Some((pad_half, _, rel)) = cuboid(self.scene.jaw_colliders[i]) else {
+                return false;
+            };
             // The jaw body where it is now on the gantry's next position.
             let along = (rc - self.jaw_positions_m[i]) as f32;
             let body = Pose::from_translation(target + along * self.radials[i]);
-            least = least.min(flight::gap_m(
-                &object,
-                &flight::Cube::at(&(body * rel), pad_half),
-            ));
-        }
-        Some(least)
+            flight::gap_m(&object, &flight::Cube::at(&(body * rel), pad_half)) > clearance
+        })
     }
 
-    /// One flown step: the jaws' servos integrated here, the gantry and jaw
-    /// bodies set to where they are after it (their velocities too), so
-    /// Rapier can take over at any step.
+    /// One flown step: the jaws' servos integrated here and the gantry and
+    /// jaw bodies set to where they are after it, so Rapier can take over
+    /// at any step ([`Env::land`]).
     fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: DVec3) {
         let p = &self.params;
         let radials = self.radials.map(|r| r.as_dvec3());
@@ -586,13 +578,15 @@ impl Env {
         if let Some(g) = world.bodies.get_mut(self.scene.gantry) {
             g.set_translation(target, false);
         }
+        // Kinematic while they fly: their poses only (`Env::land` gives
+        // them the flight's velocities back).
         let rc = pad_centre_radius_m(p);
         for (i, &h) in self.scene.jaws.iter().enumerate() {
-            let r = self.radials[i];
-            let rate = f.rate_m_s[i] as f32;
             if let Some(b) = world.bodies.get_mut(h) {
-                b.set_translation(target + (rc - f.travel_m[i]) as f32 * r, false);
-                b.set_linvel(vel.as_vec3() - rate * r, false);
+                b.set_translation(
+                    target + (rc - f.travel_m[i]) as f32 * self.radials[i],
+                    false,
+                );
             }
         }
         self.flight = Some(f);
