@@ -480,8 +480,13 @@ impl Env {
             }
         });
         let vel = (target - self.prev_target).as_dvec3() / dt;
-        if self.can_fly(target) {
-            self.fly(target, &servos, vel);
+        let (near, flight) = self.plan(target, &servos, vel);
+        if near {
+            // A pad near the box: it may not fall asleep ([`crate::sleep`]).
+            sleep::keep_awake(&mut self.scene.world, self.scene.object);
+        }
+        if let Some(f) = flight {
+            self.fly(target, f);
             if !self.object_sleeping() {
                 // The awake box alone: the flying jaws are out of the solver.
                 self.scene.world.step();
@@ -509,13 +514,16 @@ impl Env {
         obs
     }
 
-    /// Whether the step to `target` (the gantry body's next position) can
-    /// fly ([`crate::flight`]): free flight and sleeping on, the box
-    /// untouched, and every pad, where its jaw is now on the gantry's next
-    /// position, farther from the box than [`flight::clearance_m`].
-    fn can_fly(&self, target: Vec3) -> bool {
-        if !(self.free_flight && self.sleeping && !self.touching) {
-            return false;
+    /// What this step to `target` (the gantry body's next position) is,
+    /// with sleeping on: whether a pad is near the box (within
+    /// [`flight::clearance_m`], so the box is kept awake), and the jaws'
+    /// flight over it if the step flies ([`crate::flight`]): free flight
+    /// on, the box untouched at the last step, and every pad apart from the
+    /// box by more than it moves over the step, the box's motion and
+    /// [`flight::margin_m`].
+    fn plan(&self, target: Vec3, servos: &[Servo; 3], vel: DVec3) -> (bool, Option<Flight>) {
+        if !self.sleeping {
+            return (false, None);
         }
         let world = &self.scene.world;
         // A box's or pad's collider as a cuboid: its half extents and the
@@ -526,61 +534,101 @@ impl Env {
             Some((c.shape().as_cuboid()?.half_extents, *c.position(), rel))
         };
         let Some((object_half, object_at, _)) = cuboid(self.scene.object_collider) else {
-            return false;
+            return (false, None);
         };
         let object = flight::Cube::at(&object_at, object_half);
-        let rc = pad_centre_radius_m(&self.params);
+        let p = &self.params;
         let prediction = f64::from(world.integration_parameters.prediction_distance());
-        let clearance = flight::clearance_m(&self.params, prediction);
-        (0..3).all(|i| {
+        let clearance = flight::clearance_m(p, prediction);
+        let flight = (self.free_flight && !self.touching).then(|| self.flight_after(servos, vel));
+        let box_move = world
+            .bodies
+            .get(self.scene.object)
+            .map_or(f64::INFINITY, |b| {
+                flight::body_move_m(
+                    b.linvel().as_dvec3(),
+                    b.angvel().as_dvec3(),
+                    object_half.as_dvec3().length(),
+                    p.gravity_m_s2,
+                    p.dt_s,
+                )
+            });
+        let margin = flight::margin_m(p);
+        let rc = pad_centre_radius_m(p);
+        let (mut near, mut apart) = (false, flight.is_some());
+        for i in 0..3 {
             let Some((pad_half, _, rel)) = cuboid(self.scene.jaw_colliders[i]) else {
-                return false;
+                return (true, None);
             };
-            // The jaw body where it is now on the gantry's next position.
-            let along = (rc - self.jaw_positions_m[i]) as f32;
-            let body = Pose::from_translation(target + along * self.radials[i]);
-            flight::gap_m(&object, &flight::Cube::at(&(body * rel), pad_half)) > clearance
-        })
+            // The pad where it is now, and the gap it must keep to fly:
+            // its sweep over the step, the box's motion and the margin.
+            let start = self.prev_target + (rc - self.jaw_positions_m[i]) as f32 * self.radials[i];
+            let need = flight.map_or(f64::INFINITY, |f| {
+                let end = target + (rc - f.travel_m[i]) as f32 * self.radials[i];
+                f64::from((end - start).length()) + box_move + margin
+            });
+            let pad = flight::Cube::at(&(Pose::from_translation(start) * rel), pad_half);
+            // The centres' distance less both reaches bounds the gap from
+            // below; where it already clears both tests, the exact gap
+            // decides nothing more.
+            let spheres = (pad.centre - object.centre).length()
+                - pad_half.as_dvec3().length()
+                - object_half.as_dvec3().length();
+            let gap = if spheres > clearance && spheres > need {
+                spheres
+            } else {
+                flight::gap_m(&object, &pad)
+            };
+            near |= !(gap > clearance);
+            apart &= gap > need;
+        }
+        (near, flight.filter(|_| apart))
     }
 
-    /// One flown step: the jaws' servos integrated here and the gantry and
-    /// jaw bodies set to where they are after it, so Rapier can take over
-    /// at any step ([`Env::land`]).
-    fn fly(&mut self, target: Vec3, servos: &[Servo; 3], vel: DVec3) {
+    /// The jaws' flight after this step under `servos`, the gantry moving
+    /// at `vel` (m/s, world) over it: from the flight under way, or from
+    /// the bodies as Rapier left them.
+    fn flight_after(&self, servos: &[Servo; 3], vel: DVec3) -> Flight {
         let p = &self.params;
         let radials = self.radials.map(|r| r.as_dvec3());
-        let mut f = match self.flight {
-            Some(f) => f,
-            None => {
-                // From the bodies as Rapier left them; then the jaws leave it.
-                let bodies = &self.scene.world.bodies;
-                let rate = [0, 1, 2].map(|i| {
-                    let v = bodies
-                        .get(self.scene.jaws[i])
-                        .map_or(Vec3::ZERO, |b| b.linvel());
-                    -(v.as_dvec3() - self.gantry_vel).dot(radials[i])
-                });
-                set_jaws_flying(&mut self.scene, true);
-                Flight {
-                    travel_m: self.jaw_positions_m,
-                    rate_m_s: rate,
-                }
+        let mut f = self.flight.unwrap_or_else(|| {
+            let bodies = &self.scene.world.bodies;
+            let rate = [0, 1, 2].map(|i| {
+                let v = bodies
+                    .get(self.scene.jaws[i])
+                    .map_or(Vec3::ZERO, |b| b.linvel());
+                -(v.as_dvec3() - self.gantry_vel).dot(radials[i])
+            });
+            Flight {
+                travel_m: self.jaw_positions_m,
+                rate_m_s: rate,
             }
-        };
-        let world = &mut self.scene.world;
-        let dv = vel - self.gantry_vel;
+        });
         let jaw = JawLimits {
             mass_kg: p.jaw_mass_kg,
             max_force_n: p.jaw_max_force_n,
             travel_m: p.jaw_travel_m,
         };
+        let dv = vel - self.gantry_vel;
         f.step(servos, &jaw, dv, &radials, p.dt_s, p.solver_iterations);
+        f
+    }
+
+    /// One flown step, the jaws' flight `f` after it ([`Env::flight_after`]):
+    /// the gantry and jaw bodies set to where they are after it, so Rapier
+    /// can take over at any step ([`Env::land`]).
+    fn fly(&mut self, target: Vec3, f: Flight) {
+        if self.flight.is_none() {
+            // The jaws leave Rapier.
+            set_jaws_flying(&mut self.scene, true);
+        }
+        let world = &mut self.scene.world;
         if let Some(g) = world.bodies.get_mut(self.scene.gantry) {
             g.set_translation(target, false);
         }
         // Kinematic while they fly: their poses only (`Env::land` gives
         // them the flight's velocities back).
-        let rc = pad_centre_radius_m(p);
+        let rc = pad_centre_radius_m(&self.params);
         for (i, &h) in self.scene.jaws.iter().enumerate() {
             if let Some(b) = world.bodies.get_mut(h) {
                 b.set_translation(

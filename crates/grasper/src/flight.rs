@@ -26,15 +26,34 @@ use rapier3d::glamx::DVec3;
 use rapier3d::prelude::*;
 use scene::SceneParams;
 
-/// The least gap (m) between a pad and the box for a step to fly in the
-/// scene `p` whose contact prediction distance is `prediction_m`: Rapier
-/// builds contacts (and wakes a sleeping box) within the prediction
-/// distance, and a pad can close on the box by at most the gantry's and the
-/// jaw's speed limits times a step (0.83 mm at the defaults) before Rapier
-/// would next look. So a step flies only where Rapier would have found no
-/// contact to build.
+/// The gap (m) between a pad and the box within which the box is kept
+/// awake, in the scene `p` whose contact prediction distance is
+/// `prediction_m`: Rapier builds contacts (and joins the box to the jaws'
+/// island) within the prediction distance, and a pad can close on the box
+/// by at most the gantry's and the jaw's speed limits times a step (0.83 mm
+/// at the defaults) before Rapier would next look.
 pub fn clearance_m(p: &SceneParams, prediction_m: f64) -> f64 {
-    prediction_m + (p.gantry_max_speed_m_s + p.jaw_max_speed_m_s) * p.dt_s
+    prediction_m + closing_m(p)
+}
+
+/// The most (m) a pad closes on the box in one step under the gantry's and
+/// the jaw's speed limits (0.83 mm at the defaults).
+fn closing_m(p: &SceneParams) -> f64 {
+    (p.gantry_max_speed_m_s + p.jaw_max_speed_m_s) * p.dt_s
+}
+
+/// The margin (m) a flying pad keeps from the box beyond its own sweep
+/// over the step and the box's motion: a step's closing.
+pub fn margin_m(p: &SceneParams) -> f64 {
+    closing_m(p)
+}
+
+/// A bound (m) on how far any point of a body moves over a step of `dt_s`
+/// that starts at velocity `v` and angular velocity `w`, `reach_m` the
+/// largest distance of a point from its centre: twice its speed (the step
+/// may change it) and a free fall.
+pub fn body_move_m(v: DVec3, w: DVec3, reach_m: f64, gravity_m_s2: f64, dt_s: f64) -> f64 {
+    2.0 * (v.length() + w.length() * reach_m) * dt_s + gravity_m_s2 * dt_s * dt_s
 }
 
 /// The jaws' state while flying: travel (m, inward from open) and its rate
@@ -319,5 +338,24 @@ mod tests {
         let p = SceneParams::default();
         let c = clearance_m(&p, 0.02);
         assert!((c - (0.02 + 0.2 / 240.0)).abs() < 1e-12, "{c}");
+        assert!((margin_m(&p) - 0.2 / 240.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_bodys_move_bounds_its_points_over_a_step() {
+        let dt = 1.0 / 240.0;
+        // At rest: a free fall only.
+        let rest = body_move_m(DVec3::ZERO, DVec3::ZERO, 0.03, 9.81, dt);
+        assert!((rest - 9.81 * dt * dt).abs() < 1e-15);
+        // A point 3 cm out on a body turning at 2 rad/s and moving at
+        // 0.1 m/s moves 0.16 m/s at most: twice that over the step.
+        let m = body_move_m(
+            DVec3::new(0.1, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 2.0),
+            0.03,
+            0.0,
+            dt,
+        );
+        assert!((m - 2.0 * 0.16 * dt).abs() < 1e-12, "{m}");
     }
 }

@@ -4,7 +4,6 @@
 //! Rapier's steps before it could touch, and a scripted trial with flight
 //! equals one without.
 
-use grasper::flight::clearance_m;
 use grasper::scripted::pick_and_place_in;
 use grasper::*;
 
@@ -88,46 +87,102 @@ fn steps_far_from_the_box_fly_and_the_jaws_and_box_move_as_rapier_moves_them() {
     );
 }
 
-#[test]
-fn a_pad_nearing_the_box_is_solved_by_rapier_steps_before_it_could_touch() {
+/// Down to the box, the jaws open, then closing to `short_m` short of
+/// the box (m of travel) and holding there, then opening and up again.
+fn hover(short_m: f64) -> Vec<Command> {
     let p = scene();
-    let mut env = env(true);
     let g = p.object_grasp_point();
-    // From home down to the grasp point, jaws open, then close on the box.
-    let descend = Command {
-        gantry_m: g,
-        closure_m: 0.0,
-    };
-    let close = Command {
-        closure_m: p.contact_closure_m() + 0.003,
-        ..descend
-    };
-    let mut last_flown = None;
-    let mut first_touch = None;
-    for k in 0..1500 {
-        let before = env.flight_steps();
-        let cmd = if k < 900 { &descend } else { &close };
-        let o = env.step(cmd);
-        if env.flight_steps() > before {
-            assert!(first_touch.is_none(), "step {k} flew after the touch");
-            last_flown = Some(k);
-        }
-        if first_touch.is_none() && o.jaw_contact_forces_n.iter().any(|f| *f > 0.0) {
-            first_touch = Some(k);
+    let mut up = g;
+    up[2] += 0.03;
+    let legs = [
+        (g, 0.0, 700),
+        (g, p.contact_closure_m() - short_m, 700),
+        (g, 0.0, 200),
+        (up, 0.0, 400),
+    ];
+    legs.iter()
+        .flat_map(|&(gantry_m, closure_m, n)| {
+            std::iter::repeat_n(
+                Command {
+                    gantry_m,
+                    closure_m,
+                },
+                n,
+            )
+        })
+        .collect()
+}
+
+/// Each step's observation and whether it flew.
+fn run_flights(flight: bool, cmds: &[Command]) -> Vec<(Observation, bool)> {
+    let mut env = env(flight);
+    cmds.iter()
+        .map(|c| {
+            let before = env.flight_steps();
+            let o = env.step(c);
+            (o, env.flight_steps() > before)
+        })
+        .collect()
+}
+
+#[test]
+fn pads_hovering_near_the_awake_box_fly_and_the_box_moves_as_rapier_moves_it() {
+    let cmds = hover(0.004);
+    let (flown, solved) = (run_flights(true, &cmds), run_flights(false, &cmds));
+    assert!(
+        solved.iter().all(|(_, f)| !f),
+        "flight off, yet a step flew"
+    );
+    let p = scene();
+    // Where every pad sits within Rapier's prediction distance of the box
+    // (2 cm, its contacts there speculative) and 4 mm from it: the hold.
+    let held = 1000..1400;
+    assert!(
+        held.clone().all(|k| flown[k].1),
+        "a step of the hold was solved by Rapier"
+    );
+    for k in held.clone() {
+        let travel = flown[k].0.jaw_positions_m;
+        let gap = p.contact_closure_m() - travel[0];
+        assert!(
+            (0.003..0.005).contains(&gap),
+            "step {k}: {gap} m from the box"
+        );
+    }
+    // The box, awake beside the pads the whole time (they keep it awake),
+    // is bit for bit Rapier's at every step, flown or not.
+    for (k, ((a, _), (b, _))) in flown.iter().zip(&solved).enumerate() {
+        assert_eq!(a.object_position_m, b.object_position_m, "step {k}");
+        assert_eq!(a.object_rotation, b.object_rotation, "step {k}");
+        assert_eq!(a.jaw_contact_forces_n, b.jaw_contact_forces_n, "step {k}");
+        for (x, y) in a.jaw_positions_m.iter().zip(b.jaw_positions_m) {
+            assert!((x - y).abs() < JAW_BOUND_M, "step {k}: jaws {x} and {y}");
         }
     }
-    let (flown, touch) = (last_flown.unwrap(), first_touch.unwrap());
-    // A pad closes on the box by at most the gantry's and the jaw's speed
-    // limits times a step, so the last flown step comes at least the
-    // clearance (Rapier's default prediction distance, 2 cm, and a step's
-    // closing) over that many steps before the touch: 24 at the defaults.
-    let closing = (p.gantry_max_speed_m_s + p.jaw_max_speed_m_s) * p.dt_s;
-    let steps = (clearance_m(&p, 0.02) / closing).floor() as usize;
-    assert!(steps >= 24, "{steps}");
+}
+
+#[test]
+fn a_pad_closing_on_the_box_is_solved_by_rapier_before_it_touches() {
+    let p = scene();
+    // Closing through the box: the pads reach it in the second leg.
+    let flown = run_flights(true, &hover(-0.003));
+    let touch = flown
+        .iter()
+        .position(|(o, _)| o.jaw_contact_forces_n.iter().any(|f| *f > 0.0))
+        .expect("the pads never touched the box");
+    let last_flown = flown[..touch].iter().rposition(|(_, f)| *f).unwrap();
+    // The last flown step leaves the pads apart from the box by more than
+    // their sweep, the box's motion and a step's closing: Rapier solves at
+    // least the step before the touch.
     assert!(
-        touch >= flown + steps,
-        "flew at step {flown}, touched at {touch}: fewer than {steps} steps apart"
+        last_flown + 1 < touch,
+        "flew at {last_flown}, touched at {touch}"
     );
+    // And not much earlier: within 3 mm of the box (a step's closing is
+    // 0.83 mm at the defaults).
+    let travel = flown[last_flown].0.jaw_positions_m;
+    let gap = p.contact_closure_m() - travel.iter().cloned().fold(0.0, f64::max);
+    assert!(gap < 0.003, "last flown {gap} m from the box");
 }
 
 /// A scripted trial with flight and one without: the same verdict, the

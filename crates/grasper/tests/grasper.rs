@@ -583,18 +583,20 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0xb4f8_497a_187b_880a,
+        d, 0x6033_b4a9_199e_221f,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }
 
-/// With free flight off, the golden scene is the sleeping scene from before
-/// flight (the digest recorded then), bit for bit: flight is the only
-/// change (its jaws differ from Rapier's in the last bits of f32).
+/// With free flight off, the golden scene is Rapier's solution of every
+/// step of the sleeping scene (a box with a pad near it kept awake,
+/// `grasper::sleep`; recorded when that rule came with flight near the
+/// box). Flight differs from it in the jaws' last bits of f32
+/// (`tests/flight.rs`), so the two digests differ.
 #[test]
-fn golden_digest_without_flight_is_the_sleeping_scene() {
+fn golden_digest_without_flight() {
     let d = digest(&record_scene(0.0, 0, true, false));
-    assert_eq!(d, 0xdbaa_53e7_7ac2_0c22, "got {d:#018x}");
+    assert_eq!(d, 0xf5ec_6dd6_8e57_4565, "got {d:#018x}");
 }
 
 /// With sleeping off, the golden scene is the scene from before sleeping

@@ -128,7 +128,9 @@ fn a_trial_with_sleeping_equals_one_without_within_tolerance() {
 
 /// A box the pads touch never falls asleep, not even when it and the
 /// commands rest: a held box may be slipping slowly, and sleep would
-/// freeze the slip. Once released and resting it sleeps again.
+/// freeze the slip. Nor does one with the open pads still around it
+/// (within the clearance). Once released, resting and the pads gone, it
+/// sleeps again.
 #[test]
 fn a_held_box_never_sleeps() {
     let (p, mut env, open) = open_jaws_around_the_resting_box();
@@ -161,7 +163,16 @@ fn a_held_box_never_sleeps() {
     };
     hold(&mut env, &release, 720);
     assert!(
+        !env.object_sleeping(),
+        "the released box asleep with the pads around it"
+    );
+    let away = Command {
+        gantry_m: [g[0], g[1], g[2] + 0.1],
+        ..release
+    };
+    hold(&mut env, &away, 720);
+    assert!(
         env.object_sleeping(),
-        "the released, resting box should sleep"
+        "the released, resting box should sleep once the pads are gone"
     );
 }
