@@ -858,7 +858,7 @@ fn rig_experiment_resets_a_virtual_rig_over_a_link_before_every_trial() {
             "--trials",
             "2",
         ])
-        .args(["--mass-g", "200", "--seed", "4", "--set", "max_time_s=45"])
+        .args(["--mass-g", "100", "--seed", "4", "--set", "max_time_s=45"])
         .arg("--out")
         .arg(d.path().join("x"))
         .stdin(Stdio::null())
@@ -871,14 +871,14 @@ fn rig_experiment_resets_a_virtual_rig_over_a_link_before_every_trial() {
     assert_eq!(
         resets,
         [
-            "0.0,reset,seed 4000 mass 200 g",
-            "0.0,reset,seed 4001 mass 200 g"
+            "0.0,reset,seed 4000 mass 100 g",
+            "0.0,reset,seed 4001 mass 100 g"
         ],
         "{events}"
     );
-    // The first trial moved the box (here it pushes the 200 g box by
-    // under a millimetre while its grips slip), the second starts with it
-    // back at its start, bit for bit.
+    // The first trial moved the box (here it lifts the 100 g box and
+    // carries it about 15 cm; a heavier one slips and barely moves), the
+    // second starts with it back at its start, bit for bit.
     let first_pose = |n: &str| {
         let text =
             std::fs::read_to_string(d.path().join(format!("x/trials/{n}/ticks.csv"))).unwrap();

@@ -3,20 +3,27 @@
 //! law's spring toward the carrier, its damping and force cap, the travel
 //! limits, and the gantry's velocity changes, which the joint's lateral
 //! locks pass on to the jaw while its travel keeps its own momentum.
-//! [`Flight::step`] integrates exactly that (implicit Euler over the same
+//! `Flight::step` integrates exactly that (implicit Euler over the same
 //! substeps as the solver). A step flies when no pad touched the box at
-//! the last step and every pad is farther from it than [`clearance_m`]:
-//! there Rapier would build no contact between them, so the box's island
-//! is the box alone. While they fly the jaws are out of Rapier (kinematic
+//! the last step and every pad is apart from it by more than the pad's
+//! sweep over the step, the box's motion over it ([`body_move_m`]) and
+//! [`margin_m`]. Rapier builds contacts within its prediction distance
+//! (2 cm), but those of a pad that stays apart over the step are
+//! speculative: no impulse, and a pair's friction is bounded by its
+//! points' impulses, so the pad exerts nothing on the box. What the pads'
+//! contacts do change is the box's island, and so its sleep: a pad within
+//! [`clearance_m`] keeps the box awake whether the jaws fly or not
+//! (`crate::sleep`). While they fly the jaws are out of Rapier (kinematic
 //! bodies, their joints and pad colliders disabled) and `Env::step` sets
 //! their poses; Rapier steps the box alone while it is awake and nothing
 //! while it sleeps, and takes the jaws over again, from the flight's
-//! states, as soon as a pad comes near the box.
+//! states, as soon as a pad comes that near the box.
 //!
 //! Why: the box sleeps for most of the approach to it and after it is
-//! placed, and rests awake for its first second and after a release,
-//! while the gantry moves the jaws through the air; Rapier solves the
-//! three jaw joints at every substep of those steps (docs/performance.md).
+//! placed, and rests awake while the pads close on it, between a slip and
+//! the regrasp, for its first second and after a release; Rapier solves
+//! the three jaw joints at every substep of those steps
+//! (docs/performance.md).
 //! The box is bit for bit what Rapier would leave (`tests/flight.rs`); the
 //! jaws differ from Rapier's solution of their joints in the last bits of
 //! f32, 2e-8 m (bounded there at 1e-6 m). [`crate::Env::set_free_flight`]

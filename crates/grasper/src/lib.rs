@@ -46,10 +46,10 @@
 //!   This cuts a scripted trial's time by about a third; with [`Env::set_sleeping`]
 //!   `(false)` the scene is the one from before, bit for bit.
 //! - Steps in which no pad can touch the box fly ([`flight`]): while every
-//!   pad is farther from the box than [`flight::clearance_m`], the jaws'
-//!   servos are integrated here and the jaws are out of Rapier, which steps
-//!   the box alone while it is awake and nothing while it sleeps. About
-//!   40 % of a closed-loop trial's steps fly; with
+//!   pad stays apart from the box over the step, the jaws' servos are
+//!   integrated here and the jaws are out of Rapier, which steps the box
+//!   alone while it is awake and nothing while it sleeps. About 70 % of a
+//!   closed-loop trial's steps fly; with
 //!   [`Env::set_free_flight`]`(false)` Rapier solves every step.
 //! - No continuous collision detection pass: nothing moves fast enough to
 //!   tunnel.

@@ -4,7 +4,11 @@
 //! with no pad touching it; they wake up when the commands move them again
 //! or a jaw touches the box. A box the pads touch never sleeps: it is held,
 //! pushed or slipping, and a slow slip frozen by sleep would be a change
-//! of the physics (and one a calibration's replay would see jump).
+//! of the physics (and one a calibration's replay would see jump). Nor
+//! does a box with a pad within [`crate::flight::clearance_m`] (it wakes
+//! when one comes that near): Rapier joins it to the jaws' island there,
+//! and an island sleeps only as a whole, so with the rule the box sleeps
+//! at the same step whether the jaws are solved or fly.
 //!
 //! Why: the box rests on the floor for most of a trial (while the gantry
 //! travels to it, and after it is placed), and the jaws rest with the
