@@ -281,6 +281,14 @@ pub struct Env {
     gantry_vel: DVec3,
     /// Steps flown since reset.
     flight_steps: u64,
+    /// Rapier steps of the box in a row after which it rested untouched
+    /// ([`flight::resting`]).
+    box_rest_steps: u64,
+    /// Steps since reset in which the resting box was paused.
+    paused_steps: u64,
+    /// A resting box may be paused while the jaws fly ([`crate::flight`];
+    /// on by default).
+    pausing: bool,
     /// The jaw carrier of the last step: the jaws are woken when it or the
     /// gantry target (`prev_target`) changes.
     prev_carrier_m: f64,
@@ -335,6 +343,9 @@ impl Env {
             prev_target: Vec3::ZERO,
             gantry_vel: DVec3::ZERO,
             flight_steps: 0,
+            box_rest_steps: 0,
+            paused_steps: 0,
+            pausing: true,
             prev_carrier_m: 0.0,
         };
         env.jaw_positions_m = env.read_jaw_positions_m();
@@ -387,6 +398,19 @@ impl Env {
         self.flight_steps
     }
 
+    /// Lets a resting box be paused while the jaws fly (`true`, the
+    /// default) or has Rapier step it whenever it is awake (`false`), from
+    /// now on. See [`crate::flight`].
+    pub fn set_pausing(&mut self, pausing: bool) {
+        self.pausing = pausing;
+    }
+
+    /// Flown steps since the last reset in which the resting box was
+    /// paused ([`crate::flight`]).
+    pub fn paused_steps(&self) -> u64 {
+        self.paused_steps
+    }
+
     /// The gantry body's position at home (m, world).
     fn home_target(&self) -> Vec3 {
         Vec3::new(0.0, 0.0, self.params.home_height_m() as f32)
@@ -407,6 +431,8 @@ impl Env {
         self.prev_target = self.home_target();
         self.gantry_vel = DVec3::ZERO;
         self.flight_steps = 0;
+        self.box_rest_steps = 0;
+        self.paused_steps = 0;
         self.gantry_m = [0.0; 3];
         self.gantry_setpoint_m = [0.0; 3];
         self.gantry_v_m_s = [0.0; 3];
@@ -485,15 +511,24 @@ impl Env {
             // A pad near the box: it may not fall asleep ([`crate::sleep`]).
             sleep::keep_awake(&mut self.scene.world, self.scene.object);
         }
+        let mut stepped_box = false;
+        let pause_after = flight::pause_steps(dt);
         if let Some(f) = flight {
             self.fly(target, f);
-            if !self.object_sleeping() {
+            if self.object_sleeping() {
+                // Nothing for Rapier to step.
+            } else if self.pausing && self.box_rest_steps >= pause_after {
+                // The resting box is paused ([`crate::flight`]).
+                self.paused_steps += 1;
+            } else {
                 // The awake box alone: the flying jaws are out of the solver.
                 self.scene.world.step();
+                stepped_box = true;
             }
         } else {
             self.land();
             self.solve(target, &servos);
+            stepped_box = true;
         }
         self.prev_target = target;
         self.prev_carrier_m = carrier;
@@ -506,6 +541,9 @@ impl Env {
             }
         }
         let obs = self.observe();
+        if stepped_box {
+            self.count_box_rest();
+        }
         if self.sleeping && self.touching {
             // A box the pads touch is held, pushed or slipping: neither it
             // nor the jaws touching it may fall asleep ([`crate::sleep`]).
@@ -579,7 +617,7 @@ impl Env {
             } else {
                 flight::gap_m(&object, &pad)
             };
-            near |= !(gap > clearance);
+            near |= gap.partial_cmp(&clearance) != Some(std::cmp::Ordering::Greater);
             apart &= gap > need;
         }
         (near, flight.filter(|_| apart))
@@ -639,6 +677,29 @@ impl Env {
         }
         self.flight = Some(f);
         self.flight_steps += 1;
+    }
+
+    /// Counts the box's rest after a step in which Rapier stepped it
+    /// ([`flight::PAUSE_SPEED_M_S`]).
+    fn count_box_rest(&mut self) {
+        let reach = self
+            .params
+            .object_size_m
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt()
+            / 2.0;
+        let resting = !self.touching
+            && self
+                .scene
+                .world
+                .bodies
+                .get(self.scene.object)
+                .is_some_and(|b| {
+                    flight::resting(b.linvel().as_dvec3(), b.angvel().as_dvec3(), reach)
+                });
+        self.box_rest_steps = if resting { self.box_rest_steps + 1 } else { 0 };
     }
 
     /// Ends a flight, if one is under way: the jaws are dynamic again, with

@@ -19,12 +19,23 @@
 //! while it sleeps, and takes the jaws over again, from the flight's
 //! states, as soon as a pad comes that near the box.
 //!
+//! A box that has rested for [`PAUSE_AFTER_S`] (no point of it faster
+//! than [`PAUSE_SPEED_M_S`], untouched) is paused while the jaws fly:
+//! Rapier does not step it, and it keeps its pose, its velocities and its
+//! contacts with the floor, so when Rapier next steps it (a pad coming
+//! near, the flight ending) it goes on from where it stopped. Unlike
+//! Rapier's sleep, which zeroes the velocities and forgets the contact
+//! impulses (a woken box drops 0.13 mm onto the floor and resettles), a
+//! pause takes nothing from the box but its jitter, under 1 um/s: over a
+//! pause of a second, under a micrometre of motion.
+//!
 //! Why: the box sleeps for most of the approach to it and after it is
 //! placed, and rests awake while the pads close on it, between a slip and
 //! the regrasp, for its first second and after a release; Rapier solves
 //! the three jaw joints at every substep of those steps
 //! (docs/performance.md).
-//! The box is bit for bit what Rapier would leave (`tests/flight.rs`); the
+//! Until it is paused the box is bit for bit what Rapier would leave
+//! (`tests/flight.rs`); the
 //! jaws differ from Rapier's solution of their joints in the last bits of
 //! f32, 2e-8 m (bounded there at 1e-6 m). [`crate::Env::set_free_flight`]
 //! turns it off.
@@ -61,6 +72,25 @@ pub fn margin_m(p: &SceneParams) -> f64 {
 /// may change it) and a free fall.
 pub fn body_move_m(v: DVec3, w: DVec3, reach_m: f64, gravity_m_s2: f64, dt_s: f64) -> f64 {
     2.0 * (v.length() + w.length() * reach_m) * dt_s + gravity_m_s2 * dt_s * dt_s
+}
+
+/// Speed (m/s) under which the box counts as resting for a pause: 1 um/s,
+/// a thousandth of [`crate::sleep::SLEEP_SPEED_M_S`]. A box resting on the
+/// floor jitters at 0.1-1 um/s in Rapier (docs/performance.md).
+pub const PAUSE_SPEED_M_S: f64 = 1.0e-6;
+
+/// Time (s) the box must rest before it is paused (24 steps at 240 Hz).
+pub const PAUSE_AFTER_S: f64 = 0.5;
+
+/// Rapier steps of rest before a pause in steps of `dt_s`.
+pub(crate) fn pause_steps(dt_s: f64) -> u64 {
+    (PAUSE_AFTER_S / dt_s).round() as u64
+}
+
+/// Whether a body moving at `v` and turning at `w` rests for a pause: no
+/// point within `reach_m` of its centre faster than [`PAUSE_SPEED_M_S`].
+pub(crate) fn resting(v: DVec3, w: DVec3, reach_m: f64) -> bool {
+    v.length() + w.length() * reach_m < PAUSE_SPEED_M_S
 }
 
 /// The jaws' state while flying: travel (m, inward from open) and its rate
@@ -153,41 +183,116 @@ impl Cube {
             half_m: half_m.as_dvec3(),
         }
     }
-
-    /// Half the length of this cuboid's projection on the unit axis `l`.
-    fn reach(&self, l: DVec3) -> f64 {
-        (0..3)
-            .map(|i| self.half_m[i] * self.axes[i].dot(l).abs())
-            .sum()
-    }
 }
 
 /// A lower bound on the distance (m) between two cuboids: the largest gap
 /// between their projections on the separating-axis candidates (the six
 /// face normals and the nine edge cross products). Exact when a face
 /// separates them; never more than the distance, so a pad it clears is
-/// clear. Negative when they overlap.
+/// clear. Negative when they overlap. Computed in `a`'s frame (the
+/// classic oriented-box test): `r[i][j]` is `a`'s axis `i` on `b`'s axis `j`.
 pub(crate) fn gap_m(a: &Cube, b: &Cube) -> f64 {
     let d = b.centre - a.centre;
-    let gap = |l: DVec3| d.dot(l).abs() - a.reach(l) - b.reach(l);
-    let faces = a.axes.iter().chain(&b.axes).copied();
-    let edges = a.axes.iter().flat_map(|&u| {
-        b.axes.iter().filter_map(move |&v| {
-            let c = u.cross(v);
-            let n = c.length();
+    let t = a.axes.map(|u| d.dot(u));
+    let r = a.axes.map(|u| b.axes.map(|v| u.dot(v)));
+    let (ha, hb) = (a.half_m.to_array(), b.half_m.to_array());
+    let mut best = f64::NEG_INFINITY;
+    // `a`'s face normals, then `b`'s.
+    for i in 0..3 {
+        let rb: f64 = (0..3).map(|j| hb[j] * r[i][j].abs()).sum();
+        best = best.max(t[i].abs() - ha[i] - rb);
+    }
+    for j in 0..3 {
+        let ra: f64 = (0..3).map(|i| ha[i] * r[i][j].abs()).sum();
+        let tj: f64 = (0..3).map(|i| t[i] * r[i][j]).sum();
+        best = best.max(tj.abs() - ra - hb[j]);
+    }
+    // The edge pairs: l = a_i x b_j in `a`'s frame, b's axis j being
+    // column j of `r`.
+    for i in 0..3 {
+        for j in 0..3 {
+            let c = DVec3::new(r[0][j], r[1][j], r[2][j]);
+            let l = [DVec3::X, DVec3::Y, DVec3::Z][i].cross(c);
+            let n = l.length();
             // Parallel edges add nothing the face normals do not.
-            (n > 1e-9).then(|| c / n)
-        })
-    });
-    faces
-        .chain(edges)
-        .map(gap)
-        .fold(f64::NEG_INFINITY, f64::max)
+            if n <= 1e-9 {
+                continue;
+            }
+            let ra = ha[0] * l.x.abs() + ha[1] * l.y.abs() + ha[2] * l.z.abs();
+            let rb: f64 = (0..3)
+                .map(|k| hb[k] * (r[0][k] * l.x + r[1][k] * l.y + r[2][k] * l.z).abs())
+                .sum();
+            let tl = t[0] * l.x + t[1] * l.y + t[2] * l.z;
+            best = best.max((tl.abs() - ra - rb) / n);
+        }
+    }
+    best
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Half the length of the cuboid `c`'s projection on the unit axis `l`.
+    fn reach(c: &Cube, l: DVec3) -> f64 {
+        (0..3).map(|i| c.half_m[i] * c.axes[i].dot(l).abs()).sum()
+    }
+
+    /// The gap of [`gap_m`] over the same axes in world coordinates: the largest gap
+    /// between their projections on the separating-axis candidates (the six
+    /// face normals and the nine edge cross products). Exact when a face
+    /// separates them; never more than the distance, so a pad it clears is
+    /// clear. Negative when they overlap.
+    fn world_gap_m(a: &Cube, b: &Cube) -> f64 {
+        let d = b.centre - a.centre;
+        let gap = |l: DVec3| d.dot(l).abs() - reach(a, l) - reach(b, l);
+        let faces = a.axes.iter().chain(&b.axes).copied();
+        let edges = a.axes.iter().flat_map(|&u| {
+            b.axes.iter().filter_map(move |&v| {
+                let c = u.cross(v);
+                let n = c.length();
+                // Parallel edges add nothing the face normals do not.
+                (n > 1e-9).then(|| c / n)
+            })
+        });
+        faces
+            .chain(edges)
+            .map(gap)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn the_gap_in_the_first_boxs_frame_equals_the_gap_in_the_world() {
+        let mut rng = 12345u64;
+        let mut next = || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..2000 {
+            let mut cube = || {
+                let axis = Vec3::new(next() as f32, next() as f32, next() as f32);
+                let turn = Pose::rotation(axis * 6.0);
+                let at = Pose::from_translation(Vec3::new(
+                    0.1 * next() as f32,
+                    0.1 * next() as f32,
+                    0.1 * next() as f32,
+                )) * turn;
+                let half = Vec3::new(
+                    0.03 * (next() + 0.6) as f32,
+                    0.03 * (next() + 0.6) as f32,
+                    0.03 * (next() + 0.6) as f32,
+                );
+                Cube::at(&at, half)
+            };
+            let (a, b) = (cube(), cube());
+            // The axes come from f32 rotations, orthonormal to about 1e-7:
+            // the two frames agree to that times the 0.1 m of the poses.
+            let (g, w) = (gap_m(&a, &b), world_gap_m(&a, &b));
+            assert!((g - w).abs() < 1e-7, "{g} against {w}");
+        }
+    }
 
     fn jaw() -> JawLimits {
         JawLimits {

@@ -1,8 +1,10 @@
-//! Free flight (`grasper::flight`): steps far from the box are integrated
-//! without Rapier's jaws, the jaws then move as Rapier moves them and the
-//! box, asleep or awake, as Rapier moves it, a pad nearing the box is
-//! Rapier's steps before it could touch, and a scripted trial with flight
-//! equals one without.
+//! Free flight (`grasper::flight`): steps in which no pad can touch the
+//! box are integrated without Rapier's jaws, the jaws then move as Rapier
+//! moves them and the box, asleep or awake, far from the pads or beside
+//! them, as Rapier moves it; a pad closing on the box is Rapier's before it
+//! touches; a scripted trial with flight equals one without. And the pause
+//! of a resting box while the jaws fly: the box stays where Rapier keeps
+//! it, and trials with it equal trials without.
 
 use grasper::scripted::pick_and_place_in;
 use grasper::*;
@@ -14,9 +16,13 @@ fn scene() -> SceneParams {
     }
 }
 
+/// The scene with free flight on or off; a resting box is never paused
+/// (the pause has its own tests below), so that the box flown is bit for
+/// bit the box Rapier steps.
 fn env(flight: bool) -> Env {
     let mut env = Env::new(scene()).unwrap();
     env.set_free_flight(flight);
+    env.set_pausing(false);
     env.reset(0);
     env
 }
@@ -115,7 +121,11 @@ fn hover(short_m: f64) -> Vec<Command> {
 
 /// Each step's observation and whether it flew.
 fn run_flights(flight: bool, cmds: &[Command]) -> Vec<(Observation, bool)> {
-    let mut env = env(flight);
+    run_in(&mut env(flight), cmds)
+}
+
+/// Each step's observation in `env` and whether it flew.
+fn run_in(env: &mut Env, cmds: &[Command]) -> Vec<(Observation, bool)> {
     cmds.iter()
         .map(|c| {
             let before = env.flight_steps();
@@ -193,6 +203,7 @@ fn a_scripted_trial_with_flight_equals_one_without() {
     let run = |flight: bool| {
         let mut env = Env::new(scene()).unwrap();
         env.set_free_flight(flight);
+        env.set_pausing(false);
         let o = pick_and_place_in(&mut env, 3.0, 1).unwrap();
         (o, env.flight_steps())
     };
@@ -203,4 +214,78 @@ fn a_scripted_trial_with_flight_equals_one_without() {
     assert!(d < 1e-4, "final distances differ by {d} m");
     let f = (flown.max_force_n / solved.max_force_n - 1.0).abs();
     assert!(f < 0.005, "peak forces differ by {:.3} %", 100.0 * f);
+}
+
+/// The bound (m) on the paused box's difference from Rapier's: measured
+/// 8e-8 m over the hover's 1,866 paused steps (the resting box's jitter,
+/// which the pause leaves out).
+const PAUSED_BOUND_M: f64 = 1.0e-6;
+
+#[test]
+fn a_resting_box_beside_flying_pads_is_paused_and_stays_where_rapier_keeps_it() {
+    let cmds = hover(0.004);
+    let mut paused_env = env(true);
+    paused_env.set_pausing(true);
+    let (paused, solved) = (run_in(&mut paused_env, &cmds), run_flights(false, &cmds));
+    let n = paused_env.paused_steps();
+    // The box rests from its first steps on; the pads hover around it
+    // for 1,600 steps, all flown: all but the rest before the pause.
+    assert!(n >= 1400, "only {n} steps paused");
+    assert!(n as usize <= cmds.len(), "{n}");
+    let mut worst = 0.0f64;
+    for (k, ((a, _), (b, _))) in paused.iter().zip(&solved).enumerate() {
+        for (x, y) in a.object_position_m.iter().zip(b.object_position_m) {
+            worst = worst.max((x - y).abs());
+        }
+        for (x, y) in a.object_rotation.iter().zip(b.object_rotation) {
+            assert!((x - y).abs() < 1e-5, "step {k}: rotation {x} and {y}");
+        }
+        assert_eq!(a.jaw_contact_forces_n, [0.0; 3], "step {k}");
+    }
+    assert!(
+        worst < PAUSED_BOUND_M,
+        "the paused box {worst} m off Rapier's"
+    );
+    // Without the pause the same run is bit for bit Rapier's (the test
+    // above): the pause is what differs.
+    assert!(worst > 0.0 || n == 0);
+}
+
+/// Scripted trials of three boxes with the pause and without: the same
+/// verdict, the final box position within 0.1 mm and the peak jaw force
+/// within 0.5 % (measured: 0.03-0.2 %). A pause before the floor's contact
+/// impulses have settled (0.1 s of rest instead of 0.5 s) is 2.3 % off.
+#[test]
+fn a_scripted_trial_with_pausing_equals_one_without() {
+    for mass in [0.2, 0.3, 0.5] {
+        let run = |pausing: bool| {
+            let mut env = Env::new(SceneParams {
+                object_mass_kg: mass,
+                ..SceneParams::default()
+            })
+            .unwrap();
+            env.set_pausing(pausing);
+            let o = pick_and_place_in(&mut env, 3.0, 1).unwrap();
+            (o, env.paused_steps())
+        };
+        let ((paused, n), (stepped, m)) = (run(true), run(false));
+        assert_eq!(m, 0);
+        assert!(
+            n >= 2000,
+            "{mass} kg: only {n} of {} steps paused",
+            paused.steps
+        );
+        assert_eq!(
+            paused.placed, stepped.placed,
+            "{mass} kg: {paused:?} {stepped:?}"
+        );
+        let d = (paused.final_distance_m - stepped.final_distance_m).abs();
+        assert!(d < 1e-4, "{mass} kg: final distances differ by {d} m");
+        let f = (paused.max_force_n / stepped.max_force_n - 1.0).abs();
+        assert!(
+            f < 0.005,
+            "{mass} kg: peak forces differ by {:.3} %",
+            100.0 * f
+        );
+    }
 }

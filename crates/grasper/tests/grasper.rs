@@ -583,7 +583,7 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0x6033_b4a9_199e_221f,
+        d, 0x194c_b40a_36fc_9884,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }

@@ -23,10 +23,12 @@ fn hold(env: &mut Env, cmd: &Command, steps: usize) -> Observation {
 
 /// The scene, an environment whose open jaws have stood around the box at
 /// the grasp point for 900 steps (3.75 s: the box has come to rest), and
-/// the command that holds them there.
+/// the command that holds them there. The resting box is not paused
+/// (`grasper::flight`), so that it sleeps.
 fn open_jaws_around_the_resting_box() -> (SceneParams, Env, Command) {
     let p = scene();
     let mut env = Env::new(p.clone()).unwrap();
+    env.set_pausing(false);
     env.reset(0);
     let open = Command {
         gantry_m: p.object_grasp_point(),
@@ -116,6 +118,7 @@ fn a_trial_with_sleeping_equals_one_without_within_tolerance() {
     let run = |sleeping: bool| {
         let mut env = Env::new(scene()).unwrap();
         env.set_sleeping(sleeping);
+        env.set_pausing(false);
         pick_and_place_in(&mut env, 3.0, 1).unwrap()
     };
     let (asleep, awake) = (run(true), run(false));
