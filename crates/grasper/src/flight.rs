@@ -79,8 +79,14 @@ pub fn body_move_m(v: DVec3, w: DVec3, reach_m: f64, gravity_m_s2: f64, dt_s: f6
 /// floor jitters at 0.1-1 um/s in Rapier (docs/performance.md).
 pub const PAUSE_SPEED_M_S: f64 = 1.0e-6;
 
-/// Time (s) the box must rest before it is paused (24 steps at 240 Hz).
-pub const PAUSE_AFTER_S: f64 = 0.5;
+/// Time (s) the box must rest before it is paused (144 steps at 240 Hz):
+/// its velocity falls under [`PAUSE_SPEED_M_S`] within 0.1 s of coming to
+/// rest, but the floor's contact impulses settle among its four corners
+/// for about 0.4 s more, and a box paused before they have grasps
+/// differently (a 2.3 % higher peak force after 0.1 s: `tests/flight.rs`).
+/// After 0.5 s the grasps agreed too, but `rig calibrate`'s recovery test
+/// then missed its noise floor (docs/performance.md).
+pub const PAUSE_AFTER_S: f64 = 0.6;
 
 /// Rapier steps of rest before a pause in steps of `dt_s`.
 pub(crate) fn pause_steps(dt_s: f64) -> u64 {

@@ -48,7 +48,8 @@
 //! - Steps in which no pad can touch the box fly ([`flight`]): while every
 //!   pad stays apart from the box over the step, the jaws' servos are
 //!   integrated here and the jaws are out of Rapier, which steps the box
-//!   alone while it is awake and nothing while it sleeps. About 70 % of a
+//!   alone while it is awake and nothing while it sleeps or rests (a box
+//!   resting for 0.6 s is paused while they fly). About 70 % of a
 //!   closed-loop trial's steps fly; with
 //!   [`Env::set_free_flight`]`(false)` Rapier solves every step.
 //! - No continuous collision detection pass: nothing moves fast enough to

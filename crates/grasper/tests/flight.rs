@@ -253,8 +253,9 @@ fn a_resting_box_beside_flying_pads_is_paused_and_stays_where_rapier_keeps_it() 
 
 /// Scripted trials of three boxes with the pause and without: the same
 /// verdict, the final box position within 0.1 mm and the peak jaw force
-/// within 0.5 % (measured: 0.03-0.2 %). A pause before the floor's contact
-/// impulses have settled (0.1 s of rest instead of 0.5 s) is 2.3 % off.
+/// within 0.5 % (measured: 0.05-0.3 %; 0.2-0.9 % over 0.1-0.5 kg in steps
+/// of 0.1 kg). A pause before the floor's contact impulses have settled
+/// (0.1 s of rest instead of 0.6 s) is 2.3 % off.
 #[test]
 fn a_scripted_trial_with_pausing_equals_one_without() {
     for mass in [0.2, 0.3, 0.5] {

@@ -583,7 +583,7 @@ fn golden_digest_of_a_fixed_scripted_scene() {
     let d = digest(&observations);
     println!("golden digest: {d:#018x}");
     assert_eq!(
-        d, 0x194c_b40a_36fc_9884,
+        d, 0xce95_3b31_69b9_8a07,
         "the scene's physics changed (see the doc comment to re-record)"
     );
 }

@@ -236,35 +236,46 @@ fn a_diverged_trial_stops_and_is_recorded_as_diverged() {
 /// A closed-loop trial with free flight (`grasper::flight`) and one with
 /// every step solved by Rapier: the same outcome and attempts, the time to
 /// success within a step and the peak force within 0.1 % (measured: the
-/// same to every printed digit; over the default experiment 11 of 1,980
-/// trials.csv rows differ in any field and none in its outcome,
-/// docs/performance.md).
+/// same time, 0.01 and 0.05 %). With the resting box paused while the
+/// jaws fly (the default), the same outcome and attempts, the time to
+/// success within 0.05 s and the peak force within 1 % (measured: two
+/// steps later, 0.3 and 0.2 %; docs/performance.md).
 #[test]
 fn a_closed_loop_trial_with_free_flight_equals_one_without() {
     for (variant, mass) in [(Variant::Modulated, 0.5), (Variant::Velocity, 0.8)] {
         let spec = TrialSpec::new(variant, mass);
-        let run = |flight: bool| {
+        let run = |flight: bool, pausing: bool| {
             let mut env = grasper::Env::new(spec.scene()).unwrap();
             env.set_free_flight(flight);
+            env.set_pausing(pausing);
             lab::trial::run_in(&spec, env, false).expect("trial runs").0
         };
-        let (flown, solved) = (run(true), run(false));
-        assert_eq!(
-            (flown.outcome, flown.attempts),
-            (solved.outcome, solved.attempts),
-            "{flown:?} {solved:?}"
-        );
-        let dt = spec.scene().dt_s;
-        match (flown.time_to_success_s, solved.time_to_success_s) {
-            (Some(a), Some(b)) => assert!((a - b).abs() <= dt + 1e-9, "{a} {b}"),
-            (a, b) => assert_eq!(a, b),
+        let solved = run(false, false);
+        for (pausing, dt_bound, force_bound) in
+            [(false, spec.scene().dt_s, 1e-3), (true, 0.05, 1e-2)]
+        {
+            let flown = run(true, pausing);
+            assert_eq!(
+                (flown.outcome, flown.attempts),
+                (solved.outcome, solved.attempts),
+                "pausing {pausing}: {flown:?} {solved:?}"
+            );
+            match (flown.time_to_success_s, solved.time_to_success_s) {
+                (Some(a), Some(b)) => {
+                    assert!(
+                        (a - b).abs() <= dt_bound + 1e-9,
+                        "pausing {pausing}: {a} {b}"
+                    )
+                }
+                (a, b) => assert_eq!(a, b),
+            }
+            let f = (flown.max_force_n / solved.max_force_n - 1.0).abs();
+            assert!(
+                f < force_bound,
+                "{variant:?}, pausing {pausing}: peak forces differ by {:.3} %",
+                100.0 * f
+            );
         }
-        let f = (flown.max_force_n / solved.max_force_n - 1.0).abs();
-        assert!(
-            f < 1e-3,
-            "{variant:?}: peak forces differ by {:.3} %",
-            100.0 * f
-        );
     }
 }
 

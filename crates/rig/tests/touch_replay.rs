@@ -90,13 +90,13 @@ fn a_touch_trial_replays_bit_for_bit_and_needs_its_touch_columns() {
 }
 
 /// A trial whose jaws come down on the box's top during a re-attempt.
-/// Chosen by running the seeds 1000-1029 once the jaws also fly near the
-/// awake box (docs/performance.md): 1000, 1004, 1019 and 1024 press on the
-/// top. Which seeds do shifts with any change of the physics: 1006 (found
-/// in a `rig experiment --conditions k=29,touch` run's ticks.csv) did
-/// before sleeping, 1004 and 1017 before flight beside the awake box, 1005
-/// before flight near it.
-const TOUCH_SEED: u64 = 1000;
+/// Chosen by running the seeds 1000-1029 once a resting box is paused
+/// while the jaws fly (docs/performance.md): 1003, 1007, 1010 and 1014
+/// press on the top. Which seeds do shifts with any change of the physics:
+/// 1006 (found in a `rig experiment --conditions k=29,touch` run's
+/// ticks.csv) did before sleeping, 1004 and 1017 before flight beside the
+/// awake box, 1005 before flight near it, 1000 before the pause.
+const TOUCH_SEED: u64 = 1003;
 
 #[test]
 fn a_log_without_touch_columns_still_replays() {
