@@ -27,16 +27,9 @@ fn env(flight: bool) -> Env {
     env
 }
 
-/// Through the air beside the box: a rest (the box, awake for its first
-/// second, falls asleep), then gantry moves with accelerations, the jaws
-/// closing and opening on the way.
-fn moves() -> Vec<Command> {
-    let legs = [
-        ([0.0, 0.0, -0.05], 0.0, 300),
-        ([0.06, 0.04, -0.1], 0.02, 400),
-        ([-0.05, 0.08, -0.05], 0.005, 400),
-        ([0.0, 0.0, -0.05], 0.0, 300),
-    ];
+/// The commands of `legs`: each (gantry set-point, closure, steps) held
+/// for its steps.
+fn commands(legs: &[([f64; 3], f64, usize)]) -> Vec<Command> {
     legs.iter()
         .flat_map(|&(gantry_m, closure_m, n)| {
             std::iter::repeat_n(
@@ -48,6 +41,19 @@ fn moves() -> Vec<Command> {
             )
         })
         .collect()
+}
+
+/// Through the air beside the box: a rest (the box, awake for its first
+/// second, falls asleep), then gantry moves with accelerations, the jaws
+/// closing and opening on the way.
+fn moves() -> Vec<Command> {
+    let legs = [
+        ([0.0, 0.0, -0.05], 0.0, 300),
+        ([0.06, 0.04, -0.1], 0.02, 400),
+        ([-0.05, 0.08, -0.05], 0.005, 400),
+        ([0.0, 0.0, -0.05], 0.0, 300),
+    ];
+    commands(&legs)
 }
 
 /// The bound (m) on the jaws' difference from Rapier's solution: measured
@@ -106,17 +112,7 @@ fn hover(short_m: f64) -> Vec<Command> {
         (g, 0.0, 200),
         (up, 0.0, 400),
     ];
-    legs.iter()
-        .flat_map(|&(gantry_m, closure_m, n)| {
-            std::iter::repeat_n(
-                Command {
-                    gantry_m,
-                    closure_m,
-                },
-                n,
-            )
-        })
-        .collect()
+    commands(&legs)
 }
 
 /// Each step's observation and whether it flew.
