@@ -579,6 +579,7 @@ impl Env {
         let prediction = f64::from(world.integration_parameters.prediction_distance());
         let clearance = flight::clearance_m(p, prediction);
         let flight = (self.free_flight && !self.touching).then(|| self.flight_after(servos, vel));
+        let object_reach = object_half.as_dvec3().length();
         let box_move = world
             .bodies
             .get(self.scene.object)
@@ -586,7 +587,7 @@ impl Env {
                 flight::body_move_m(
                     b.linvel().as_dvec3(),
                     b.angvel().as_dvec3(),
-                    object_half.as_dvec3().length(),
+                    object_reach,
                     p.gravity_m_s2,
                     p.dt_s,
                 )
@@ -609,9 +610,8 @@ impl Env {
             // The centres' distance less both reaches bounds the gap from
             // below; where it already clears both tests, the exact gap
             // decides nothing more.
-            let spheres = (pad.centre - object.centre).length()
-                - pad_half.as_dvec3().length()
-                - object_half.as_dvec3().length();
+            let spheres =
+                (pad.centre - object.centre).length() - pad_half.as_dvec3().length() - object_reach;
             let gap = if spheres > clearance && spheres > need {
                 spheres
             } else {

@@ -33,12 +33,10 @@
 //! placed, and rests awake while the pads close on it, between a slip and
 //! the regrasp, for its first second and after a release; Rapier solves
 //! the three jaw joints at every substep of those steps
-//! (docs/performance.md).
-//! Until it is paused the box is bit for bit what Rapier would leave
-//! (`tests/flight.rs`); the
-//! jaws differ from Rapier's solution of their joints in the last bits of
-//! f32, 2e-8 m (bounded there at 1e-6 m). [`crate::Env::set_free_flight`]
-//! turns it off.
+//! (docs/performance.md). Until it is paused the box is bit for bit what
+//! Rapier would leave (`tests/flight.rs`); the jaws differ from Rapier's
+//! solution of their joints in the last bits of f32, 2e-8 m (bounded there
+//! at 1e-6 m). [`crate::Env::set_free_flight`] turns it off.
 
 use rapier3d::glamx::DVec3;
 use rapier3d::prelude::*;
@@ -71,7 +69,13 @@ pub fn margin_m(p: &SceneParams) -> f64 {
 /// largest distance of a point from its centre: twice its speed (the step
 /// may change it) and a free fall.
 pub fn body_move_m(v: DVec3, w: DVec3, reach_m: f64, gravity_m_s2: f64, dt_s: f64) -> f64 {
-    2.0 * (v.length() + w.length() * reach_m) * dt_s + gravity_m_s2 * dt_s * dt_s
+    2.0 * point_speed_m_s(v, w, reach_m) * dt_s + gravity_m_s2 * dt_s * dt_s
+}
+
+/// A bound (m/s) on the speed of any point within `reach_m` of the centre
+/// of a body moving at `v` and turning at `w`.
+fn point_speed_m_s(v: DVec3, w: DVec3, reach_m: f64) -> f64 {
+    v.length() + w.length() * reach_m
 }
 
 /// Speed (m/s) under which the box counts as resting for a pause: 1 um/s,
@@ -96,7 +100,7 @@ pub(crate) fn pause_steps(dt_s: f64) -> u64 {
 /// Whether a body moving at `v` and turning at `w` rests for a pause: no
 /// point within `reach_m` of its centre faster than [`PAUSE_SPEED_M_S`].
 pub(crate) fn resting(v: DVec3, w: DVec3, reach_m: f64) -> bool {
-    v.length() + w.length() * reach_m < PAUSE_SPEED_M_S
+    point_speed_m_s(v, w, reach_m) < PAUSE_SPEED_M_S
 }
 
 /// The jaws' state while flying: travel (m, inward from open) and its rate

@@ -213,7 +213,7 @@ fn a_scripted_trial_with_flight_equals_one_without() {
 }
 
 /// The bound (m) on the paused box's difference from Rapier's: measured
-/// 8e-8 m over the hover's 1,866 paused steps (the resting box's jitter,
+/// 8e-8 m over the hover's 1,842 paused steps (the resting box's jitter,
 /// which the pause leaves out).
 const PAUSED_BOUND_M: f64 = 1.0e-6;
 
@@ -244,7 +244,7 @@ fn a_resting_box_beside_flying_pads_is_paused_and_stays_where_rapier_keeps_it() 
     );
     // Without the pause the same run is bit for bit Rapier's (the test
     // above): the pause is what differs.
-    assert!(worst > 0.0 || n == 0);
+    assert!(worst > 0.0, "the paused box never left Rapier's path");
 }
 
 /// Scripted trials of three boxes with the pause and without: the same
