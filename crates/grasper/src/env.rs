@@ -541,7 +541,11 @@ impl Env {
             }
         }
         let obs = self.observe();
-        if stepped_box {
+        if self.object_sleeping() {
+            // Asleep, the box has lost its contact impulses (Rapier's
+            // sleep): its rest for a pause restarts when it wakes.
+            self.box_rest_steps = 0;
+        } else if stepped_box {
             self.count_box_rest();
         }
         if self.sleeping && self.touching {

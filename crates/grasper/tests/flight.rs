@@ -286,3 +286,40 @@ fn a_scripted_trial_with_pausing_equals_one_without() {
         );
     }
 }
+
+/// A box woken from Rapier's sleep has lost its contact impulses, so its
+/// rest for a pause starts again: after resting asleep with flight off,
+/// then woken by the pads coming near with flight on, it is stepped for
+/// at least the pause's rest before it is paused.
+#[test]
+fn a_box_woken_from_sleep_rests_again_before_it_is_paused() {
+    let p = scene();
+    let mut env = Env::new(p.clone()).unwrap();
+    env.set_free_flight(false);
+    env.reset(0);
+    let home = Command {
+        gantry_m: [0.0; 3],
+        closure_m: 0.0,
+    };
+    for _ in 0..400 {
+        env.step(&home);
+    }
+    assert!(env.object_sleeping(), "the resting box should be asleep");
+    env.set_free_flight(true);
+    let cmds = hover(0.004);
+    let mut woken = None;
+    for (k, c) in cmds.iter().enumerate() {
+        env.step(c);
+        if woken.is_none() && !env.object_sleeping() {
+            woken = Some(k);
+        }
+        if let Some(w) = woken {
+            if env.paused_steps() > 0 {
+                let rest = (grasper::flight::PAUSE_AFTER_S / p.dt_s).round() as usize;
+                assert!(k >= w + rest, "woken at step {w}, paused at {k}");
+                return;
+            }
+        }
+    }
+    panic!("the box was never paused (woken at {woken:?})");
+}
